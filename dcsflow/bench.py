@@ -1,0 +1,49 @@
+"""``dcsflow bench``: the benchmark suite. Plugins contribute benchmarks through a hook.
+
+A benchmark measures its figures against a baseline run in the same process, so the result is a
+ratio or a budget on this machine, and states its target. ``--quick`` runs smaller sizes (for CI).
+"""
+
+from __future__ import annotations
+
+import platform
+import os
+from dataclasses import dataclass
+from typing import Callable
+
+
+@dataclass
+class Figure:
+    name: str
+    value: float
+    unit: str
+    target: str  # e.g. "<= 2.0"
+    ok: bool
+
+    def to_json(self) -> dict:
+        return {"name": self.name, "value": self.value, "unit": self.unit, "target": self.target, "ok": self.ok}
+
+
+def at_most(name: str, value: float, limit: float, unit: str) -> Figure:
+    return Figure(name, round(value, 4), unit, f"<= {limit}", value <= limit)
+
+
+def at_least(name: str, value: float, limit: float, unit: str) -> Figure:
+    return Figure(name, round(value, 4), unit, f">= {limit}", value >= limit)
+
+
+@dataclass
+class Benchmark:
+    name: str
+    doc: str
+    run: Callable[[bool], list[Figure]]
+
+
+def machine() -> dict:
+    mem = 0
+    try:
+        mem = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError):
+        pass
+    return {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
+            "memory_gib": round(mem / 2**30, 1), "python": platform.python_version(), "system": platform.platform()}

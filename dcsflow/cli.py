@@ -1,0 +1,215 @@
+"""The ``dcsflow`` command (DESIGN section 9). Exit codes: 0 success, 1 a work item failed,
+2 bad input detected before running. No traceback reaches the user for bad input."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from . import __version__
+from .errors import GraphErrors, StoreError, UserError
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        self.print_usage(sys.stderr)
+        print(f"error: {message}", file=sys.stderr)
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
+def _bad(message: str) -> int:
+    print(f"error: {message}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def _frames(text: str) -> tuple[int, int]:
+    try:
+        a, b = text.split(":")
+        lo, hi = int(a) if a else 0, int(b) if b else 1 << 62
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--frames {text!r} must be A:B (frames A to B-1)")
+    if lo < 0 or hi <= lo:
+        raise argparse.ArgumentTypeError(f"--frames {text!r}: need 0 <= A < B")
+    return lo, hi
+
+
+def _load_graph(path: str):
+    from . import graph as graph_mod
+    return graph_mod.load(path)
+
+
+def _defaults(graph_path: str, store: str | None, out: str | None) -> tuple[str, str]:
+    stem = Path(graph_path).stem
+    return store or f"{stem}.dcs", out or f"{stem}-out"
+
+
+def cmd_validate(args) -> int:
+    g = _load_graph(args.graph)
+    print(f"ok: {args.graph}: {len(g.nodes)} nodes, {sum(len(n.decl.inputs) for n in g.nodes.values())} connections")
+    return EXIT_OK
+
+
+def cmd_run(args) -> int:
+    from . import driver
+    g = _load_graph(args.graph)
+    for name, node_id in [("--until", args.until)] + [("--force", f) for f in args.force]:
+        if node_id is not None and node_id not in g.nodes:
+            return _bad(f"{name} {node_id}: the graph has no node '{node_id}' (nodes: {', '.join(g.nodes)})")
+    store, out = _defaults(args.graph, args.store, args.out)
+
+    def say(line: str) -> None:
+        print(line, file=sys.stderr)
+
+    summary = driver.run(
+        g, store, out, executor=args.executor, workers=args.workers, scheduler=args.scheduler, frames=args.frames,
+        until=args.until, force=tuple(args.force), keep_going=args.keep_going,
+        explain=(lambda line: say(f"explain: {line}")) if args.explain else None,
+        progress=not args.json, warn=lambda line: say(f"warning: {line}"))
+    for f in summary.failures:
+        say(f"failed: {f}")
+    if summary.not_run:
+        say(f"{summary.not_run} items were not run because an item they need failed"
+            + ("" if args.keep_going else " or the run stopped at the first failure (--keep-going runs the rest)"))
+    if args.json:
+        print(json.dumps(summary.to_json()))
+    say(f"{'failed' if summary.failed else 'done'}: ran {summary.ran}, cached {summary.cached}, "
+        f"failed {summary.failed} in {summary.seconds:.1f} s")
+    say(f"store: {Path(store).resolve()}")
+    if Path(out).exists():
+        say(f"outputs: {Path(out).resolve()}")
+    return EXIT_FAILED if summary.failed else EXIT_OK
+
+
+def cmd_status(args) -> int:
+    from . import status
+    g = _load_graph(args.graph)
+    store, out = _defaults(args.graph, args.store, args.out)
+    result = status.status(g, store, out)
+    if args.json:
+        print(json.dumps({n: s.to_json() for n, s in result.items()}))
+        return EXIT_OK
+    width = max((len(n) for n in result), default=4)
+    for node_id, s in result.items():
+        state = "fresh" if not s.stale else f"{s.stale} stale"
+        print(f"{node_id:<{width}}  {s.fresh + s.stale:5d} items  {state}")
+        for r in s.reasons[:20]:
+            print(f"{'':<{width}}    {r}")
+        if len(s.reasons) > 20:
+            print(f"{'':<{width}}    ... and {len(s.reasons) - 20} more")
+    return EXIT_OK
+
+
+def cmd_plugins(args) -> int:
+    from . import registry, schema
+    reg = registry.load()
+    if args.schema:
+        print(json.dumps(schema.graph_schema(reg), indent=2))
+        return EXIT_OK
+    nodes = [dict(reg.nodes[t].describe(), plugin=reg.node_plugin[t]) for t in sorted(reg.nodes)]
+    failures = [{"plugin": f.plugin, "reason": f.reason} for f in reg.failures]
+    if args.json:
+        print(json.dumps({"nodes": nodes, "types": [t.describe() for t in reg.types], "failures": failures}, indent=2))
+        return EXIT_OK
+    for n in nodes:
+        print(f"{n['type']}  v{n['version']}  [{n['footprint']}]  from {n['plugin']}")
+        if n["doc"]:
+            print(f"    {n['doc'].splitlines()[0]}")
+        for p in n["inputs"]:
+            print(f"    in   {p['name']}: {p['type']}{' (optional)' if p['optional'] else ''}")
+        for p in n["outputs"]:
+            print(f"    out  {p['name']}: {p['type']}")
+        for p in n["params"]:
+            units = f" {p['units']}" if p.get("units") else ""
+            print(f"    param {p['name']} = {p['default']!r}{units}  ({p['allowed']})  {p['doc']}")
+    for f in failures:
+        print(f"failed to load: {f['plugin']}: {f['reason']}", file=sys.stderr)
+    return EXIT_OK
+
+
+def cmd_bench(args) -> int:
+    from . import bench, registry
+    reg = registry.load()
+    chosen = [b for b in reg.benchmarks if not args.only or any(o in b.name for o in args.only)]
+    results, all_ok = [], True
+    for b in chosen:
+        print(f"bench {b.name}: {b.doc}", file=sys.stderr)
+        t0 = time.perf_counter()
+        figures = b.run(args.quick)
+        for f in figures:
+            all_ok &= f.ok
+            print(f"  {'ok ' if f.ok else 'MISS'} {f.name}: {f.value} {f.unit} (target {f.target})", file=sys.stderr)
+        results.append({"name": b.name, "seconds": round(time.perf_counter() - t0, 2),
+                        "figures": [f.to_json() for f in figures]})
+    if args.json:
+        print(json.dumps({"machine": bench.machine(), "quick": args.quick, "benchmarks": results}, indent=2))
+    return EXIT_OK if all_ok else EXIT_FAILED
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="dcsflow", description="3D facial performance capture to animation data.")
+    p.add_argument("--version", action="version", version=f"dcsflow {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    r = sub.add_parser("run", help="run a graph, recomputing only what is stale")
+    r.add_argument("graph")
+    r.add_argument("--store", help="the take store (default: <graph stem>.dcs)")
+    r.add_argument("--out", help="folder for exported files (default: <graph stem>-out)")
+    r.add_argument("--frames", type=_frames, help="only frames A:B (and what they need)")
+    r.add_argument("--executor", choices=("serial", "processes"), default="serial")
+    r.add_argument("--workers", type=int, help="worker processes for the processes executor")
+    r.add_argument("--scheduler", help="address of a Dask scheduler")
+    r.add_argument("--until", metavar="NODE", help="run only NODE and what it needs")
+    r.add_argument("--force", metavar="NODE", action="append", default=[], help="rerun NODE's items even if fresh")
+    r.add_argument("--keep-going", action="store_true", help="after a failed item, run everything that does not need it")
+    r.add_argument("--explain", action="store_true", help="say why each item that runs is stale")
+    r.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    r.set_defaults(fn=cmd_run)
+
+    v = sub.add_parser("validate", help="check a graph file without running it")
+    v.add_argument("graph")
+    v.set_defaults(fn=cmd_validate)
+
+    pl = sub.add_parser("plugins", help="list node types, their ports and params, and plugins that failed")
+    pl.add_argument("--json", action="store_true")
+    pl.add_argument("--schema", action="store_true", help="print a JSON Schema of graph files")
+    pl.set_defaults(fn=cmd_plugins)
+
+    s = sub.add_parser("status", help="per node: items fresh and stale, and why")
+    s.add_argument("graph")
+    s.add_argument("--store")
+    s.add_argument("--out")
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(fn=cmd_status)
+
+    b = sub.add_parser("bench", help="run the benchmark suite")
+    b.add_argument("--quick", action="store_true", help="smaller sizes, for CI")
+    b.add_argument("--json", action="store_true")
+    b.add_argument("--only", action="append", default=[], help="benchmarks whose name contains this")
+    b.set_defaults(fn=cmd_bench)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if getattr(args, "workers", None) is not None and args.workers < 1:
+        return _bad("--workers must be at least 1")
+    try:
+        return args.fn(args)
+    except GraphErrors as e:
+        for err in e.errors:
+            print(f"error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except (UserError, StoreError) as e:
+        return _bad(str(e))
+    except KeyboardInterrupt:
+        print("interrupted: finished items are kept; run again to continue", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

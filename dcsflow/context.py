@@ -1,0 +1,130 @@
+"""What a node's compute sees: its frames, params, and reads limited to its footprint."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import digest
+from .manifest import STATIC
+
+
+class FootprintViolation(RuntimeError):
+    """A node read frames its footprint does not declare: a plugin bug that would break caching."""
+
+
+class Context:
+    def __init__(self, task, store, types):
+        self.task = task
+        self._store = store
+        self._types = types
+        self.params: dict[str, Any] = task.params
+        self.n_frames: int = task.n_frames
+        self.frames = range(*task.frames)
+        self.chunk: int = task.chunk
+        self.keyframes: tuple[int, ...] = task.keyframes
+        self.warnings: list[str] = []
+        self.written: dict[str, set[int]] = {}
+        self.digests: dict[str, dict[int, bytes]] = {}
+        self.files: dict[str, Path] = {}
+        self._reads = {r.port: r for r in task.reads}
+        self._statics = {port: (node, out) for port, node, out in task.static_inputs}
+
+    # -------------------------------------------------------------- reading
+
+    def connected(self, port: str) -> bool:
+        return port in self._reads or port in self._statics
+
+    def allowed(self, port: str) -> list[range]:
+        r = self._reads.get(port)
+        return [range(a, b) for a, b in r.ranges] if r else []
+
+    def read(self, port: str, frames: range | None = None):
+        """Frames of a per-frame input: an array [n, ...] (dense) or a list of dicts (ragged).
+
+        By default the frames the footprint gives (with halo, clipped to the take); any other
+        range must lie inside it.
+        """
+        r = self._reads.get(port)
+        if r is None:
+            if port in self._statics:
+                raise FootprintViolation(f"input '{port}' is static: use ctx.static('{port}')")
+            return None
+        allowed = self.allowed(port)
+        if frames is None:
+            if len(allowed) != 1:
+                raise FootprintViolation(f"input '{port}' is read in several ranges {allowed}: name the frames")
+            frames = allowed[0]
+        if len(frames) and not any(frames.start >= a.start and frames.stop <= a.stop for a in allowed):
+            raise FootprintViolation(f"node read frames {frames.start}-{frames.stop - 1} of input '{port}' "
+                                     f"outside its footprint {[(a.start, a.stop - 1) for a in allowed]}")
+        if r.kind == "ragged":
+            ptype = self._ragged_fields(r.node, r.out_port)
+            return self._store.read_ragged(r.node, r.out_port, frames, ptype)
+        return self._store.read_frames(r.node, r.out_port, frames)
+
+    def _ragged_fields(self, node: str, port: str):
+        return self._types.get(self.task.upstream_types[(node, port)]).fields
+
+    def static(self, port: str):
+        """A static input, or one of this node's own static outputs (in chunk items)."""
+        if port in self._statics:
+            node, out = self._statics[port]
+            return self._store.read_static(node, out)
+        if self.task.own_statics and port in self.task.static_outputs:
+            return self._store.read_static(self.task.node, port)
+        return None
+
+    def state(self, port: str) -> np.ndarray | None:
+        """A segmented node's own output at the frame before its first (None at a segment start)."""
+        if not self.task.state:
+            return None
+        prev = self.frames.start - 1
+        return self._store.read_frames(self.task.node, port, range(prev, prev + 1))[0]
+
+    def edits(self, frame: int) -> dict[str, Any]:
+        """The journal edits of a frame this item reads (empty if none)."""
+        return self.task.edits.get(frame, {})
+
+    # -------------------------------------------------------------- writing
+
+    def write(self, port: str, start: int, data) -> None:
+        """Write some of this item's frames of a per-frame output (for nodes that stream)."""
+        spec = self.task.outputs[port]
+        n = len(data)
+        if start < self.frames.start or start + n > self.frames.stop:
+            raise ValueError(f"write to frames {start}-{start + n - 1} of '{port}' outside the item's frames")
+        if spec["kind"] == "frames":
+            arr = np.asarray(data)
+            shape = (n, *spec["frame_shape"])
+            if arr.shape != shape:
+                raise ValueError(f"output '{port}' got shape {arr.shape}, expected {shape}")
+            arr = arr.astype(spec["dtype"], copy=False)
+            self._store.write_frames(self.task.node, port, start, arr)
+            d = self.digests.setdefault(port, {})
+            for i, frame in enumerate(arr):
+                d[start + i] = digest.of_array(frame)
+        else:
+            raise ValueError(f"output '{port}' is ragged: return it from compute() as a list of frames")
+        self.written.setdefault(port, set()).update(range(start, start + n))
+
+    def output_file(self, name: str) -> Path:
+        """A path to write an output file to; it gets its final name only if compute succeeds."""
+        if Path(name).is_absolute() or ".." in Path(name).parts:
+            raise ValueError(f"output file name {name!r} must be relative to the output folder")
+        final = Path(self.task.out_dir) / name
+        final.parent.mkdir(parents=True, exist_ok=True)
+        tmp = final.with_name(f".{final.name}.{os.getpid()}.part")
+        self.files[name] = tmp
+        return tmp
+
+    def warn(self, message: str, frame: int | None = None) -> None:
+        where = f"frame {frame}: " if frame is not None else ""
+        self.warnings.append(where + message)
+
+    @property
+    def is_static(self) -> bool:
+        return self.chunk == STATIC

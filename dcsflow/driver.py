@@ -1,0 +1,246 @@
+"""The driver: plans a run, decides per item cached or stale, hands stale items to an executor,
+and records what succeeded in the manifest. The only writer of the manifest."""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from . import executors as executors_mod
+from . import plan as plan_mod
+from . import workitem
+from .graph import Graph
+from .journal import Journal
+from .lock import StoreLock
+from .manifest import STATIC, Manifest
+from .node import FrameSpec, RaggedSpec
+from .store import Store
+
+_FLUSH_SECONDS = 1.0
+
+
+@dataclass
+class NodeSummary:
+    ran: int = 0
+    cached: int = 0
+    failed: int = 0
+    seconds: float = 0.0
+
+    def to_json(self) -> dict:
+        return {"ran": self.ran, "cached": self.cached, "failed": self.failed, "seconds": round(self.seconds, 3)}
+
+
+@dataclass
+class RunSummary:
+    nodes: dict[str, NodeSummary]
+    seconds: float = 0.0
+    ran_items: list[tuple[str, int]] = field(default_factory=list)
+    failures: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    not_run: int = 0
+    compute_seconds: float = 0.0
+
+    @property
+    def ran(self) -> int:
+        return sum(n.ran for n in self.nodes.values())
+
+    @property
+    def cached(self) -> int:
+        return sum(n.cached for n in self.nodes.values())
+
+    @property
+    def failed(self) -> int:
+        return sum(n.failed for n in self.nodes.values())
+
+    def to_json(self) -> dict:
+        return {"ran": self.ran, "cached": self.cached, "failed": self.failed, "seconds": round(self.seconds, 3),
+                "nodes": {k: v.to_json() for k, v in self.nodes.items()}}
+
+
+def task_for(plan: plan_mod.Plan, item: plan_mod.PlannedItem, out_dir: str) -> workitem.Task:
+    np_ = plan.nodes[item.node]
+    b = np_.node
+    types = plan.graph.registry.types
+    outputs, statics = {}, []
+    for p in b.cls.outputs:
+        spec = b.specs[p.name].to_json()
+        spec["type"] = p.type
+        outputs[p.name] = spec
+        if spec["kind"] == "static":
+            statics.append(p.name)
+    upstream_types = {}
+    for r in item.reads:
+        up = plan.graph.nodes[r.node]
+        upstream_types[(r.node, r.out_port)] = next(p.type for p in up.cls.outputs if p.name == r.out_port)
+    return workitem.Task(
+        node=item.node, type=b.cls.type, params=b.params, plugins=plan.graph.plugin_specs, chunk=item.chunk,
+        frames=item.frames, n_frames=np_.n_frames, frame_chunk=plan.frame_chunk, reads=item.reads,
+        static_inputs=item.static_inputs, upstream_types=upstream_types, outputs=outputs,
+        static_outputs=tuple(statics), own_statics=item.own_statics, state=item.state, keyframes=item.keyframes,
+        edits={f: np_.journal[f] for f in item.journal_frames}, out_dir=out_dir)
+
+
+def prepare(plan: plan_mod.Plan, store: Store, manifest: Manifest) -> None:
+    """Create or reshape the arrays of every node in the plan (the driver's job, before any item)."""
+    for node_id, np_ in plan.nodes.items():
+        if not np_.items:
+            continue
+        b = np_.node
+        remade = False
+        for p in b.cls.outputs:
+            spec = b.specs[p.name]
+            if isinstance(spec, FrameSpec):
+                remade |= store.ensure_frames(node_id, p.name, spec)
+            elif isinstance(spec, RaggedSpec):
+                remade |= store.ensure_ragged(node_id, p.name)
+        if remade and manifest.node(node_id).items:
+            manifest.reset(node_id)
+
+
+class Progress:
+    """One tqdm bar per node, on a terminal only."""
+
+    def __init__(self, plan: plan_mod.Plan, enabled: bool):
+        self.bars = {}
+        if not (enabled and sys.stderr.isatty()):
+            return
+        from tqdm import tqdm
+        for i, (node_id, np_) in enumerate(n for n in plan.nodes.items() if n[1].items):
+            self.bars[node_id] = tqdm(total=len(np_.items), desc=node_id, unit="item", position=i,
+                                      leave=True, file=sys.stderr, dynamic_ncols=True)
+
+    def step(self, node_id: str) -> None:
+        bar = self.bars.get(node_id)
+        if bar is not None:
+            bar.update(1)
+
+    def close(self) -> None:
+        for bar in self.bars.values():
+            bar.close()
+
+
+def run(graph: Graph, store_location: str, out_dir: str, executor: str = "serial", workers: int | None = None,
+        scheduler: str | None = None, frames: tuple[int, int] | None = None, until: str | None = None,
+        force: tuple[str, ...] = (), keep_going: bool = False, explain: Callable[[str], None] | None = None,
+        progress: bool = True, warn: Callable[[str], None] | None = None) -> RunSummary:
+    t0 = time.perf_counter()
+    store = Store.create_or_open(store_location, graph.source.frame_chunk)
+    out_path = Path(out_dir).resolve()
+    with StoreLock(store.engine_dir):
+        journal = Journal(store.engine_dir)
+        manifest = Manifest(store.engine_dir)
+        plan = plan_mod.build(graph, journal, frames, until)
+        prepare(plan, store, manifest)
+        for node_id, np_ in plan.nodes.items():
+            manifest.set_node(node_id, np_.sig.hex(), np_.node.cls.type, np_.node.cls.version, np_.sig_params)
+        manifest.flush()
+        ex = executors_mod.make(executor, workers, scheduler)
+        bars = Progress(plan, progress)
+        try:
+            summary = _loop(plan, store, manifest, ex, str(out_path), set(force), keep_going, explain, bars, warn)
+        finally:
+            bars.close()
+            ex.close()
+            manifest.compact()
+    summary.seconds = time.perf_counter() - t0
+    return summary
+
+
+def _log_failure(store: Store, item, res) -> None:
+    """Keep the full traceback for the plugin's author; the user sees the one-line message."""
+    with open(store.engine_dir / "failures.log", "a") as f:
+        f.write(f"--- {time.strftime('%Y-%m-%dT%H:%M:%S')} {item.label()}\n{res.error}\n{res.detail}\n")
+
+
+def _loop(plan, store, manifest, ex, out_dir, force, keep_going, explain, bars, warn) -> RunSummary:
+    summary = RunSummary({n: NodeSummary() for n, np_ in plan.nodes.items() if np_.items})
+    items = plan.items
+    waiting = {i: sum(1 for d in it.deps if d in items) for i, it in items.items()}
+    dependents: dict = {i: [] for i in items}
+    for i, it in items.items():
+        for d in it.deps:
+            if d in items:
+                dependents[d].append(i)
+    ready = deque(i for i, n in waiting.items() if n == 0)
+    inflight: dict = {}
+    keys: dict = {}
+    stop = False
+    blocked: set = set()
+    last_flush = time.monotonic()
+    limit = max(1, getattr(ex, "workers", 1) * 2)
+
+    def finish(i):
+        bars.step(i[0])
+        for j in dependents[i]:
+            waiting[j] -= 1
+            if waiting[j] == 0 and j not in blocked:
+                ready.append(j)
+
+    def block(i):
+        stack = list(dependents[i])
+        while stack:
+            j = stack.pop()
+            if j not in blocked:
+                blocked.add(j)
+                stack.extend(dependents[j])
+
+    while ready or inflight:
+        while ready and len(inflight) < limit and not stop:
+            i = ready.popleft()
+            it = items[i]
+            key, reads = plan_mod.item_key(plan, it, manifest)
+            rec = manifest.node(it.node).items.get(it.chunk)
+            if it.node not in force and rec is not None and rec.key == key and rec.files_intact(Path(out_dir)):
+                summary.nodes[it.node].cached += 1
+                finish(i)
+                continue
+            if explain is not None:
+                reason = "forced (--force)" if it.node in force else (
+                    "an output file is missing or was changed" if rec is not None and rec.key == key
+                    else plan_mod.why_stale(plan, it, manifest, reads))
+                explain(f"{it.label()}: {reason}")
+            manifest.invalidate([i])
+            keys[i] = (key, reads)
+            inflight[ex.submit(workitem.run, task_for(plan, it, out_dir), store.location)] = i
+        if stop and not inflight:
+            break
+        if not inflight:
+            break
+        for fut in ex.wait(list(inflight)):
+            i = inflight.pop(fut)
+            it = items[i]
+            ns = summary.nodes[it.node]
+            try:
+                res = fut.result()
+            except Exception as e:  # the executor lost the item (a worker died)
+                res = workitem.Result(it.node, it.chunk, ok=False, error=f"worker lost: {type(e).__name__}: {e}")
+            ns.seconds += res.seconds
+            summary.compute_seconds += res.compute_seconds
+            for w in res.warnings:
+                msg = f"{it.label()}: {w}"
+                summary.warnings.append(msg)
+                if warn is not None:
+                    warn(msg)
+            if res.ok:
+                key, reads = keys.pop(i)
+                manifest.done(it.node, it.chunk, key, it.frames, res.digests, reads, res.files)
+                ns.ran += 1
+                summary.ran_items.append(i)
+                finish(i)
+            else:
+                ns.failed += 1
+                summary.failures.append(f"{it.label()}: {res.error}")
+                _log_failure(store, it, res)
+                block(i)
+                if not keep_going:
+                    stop = True
+        if time.monotonic() - last_flush > _FLUSH_SECONDS:
+            manifest.flush()
+            last_flush = time.monotonic()
+    manifest.flush()
+    summary.not_run = len(items) - sum(n.ran + n.cached + n.failed for n in summary.nodes.values())
+    return summary

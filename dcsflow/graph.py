@@ -1,0 +1,402 @@
+"""Graph files: YAML -> overlays resolved -> nodes bound to their types and validated.
+
+Everything here happens before any work runs and never touches a store. All problems found are
+reported together, each with ``file:line`` and the node (see :mod:`dcsflow.errors`).
+"""
+
+from __future__ import annotations
+
+import difflib
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import networkx as nx
+
+from . import params as params_mod
+from . import registry as registry_mod
+from . import yamlsource
+from .errors import GraphErrors, Location, UserError
+from .footprint import Footprint
+from .node import Node, Spec, SpecError
+
+FORMAT_VERSION = 1
+DEFAULT_FRAME_CHUNK = 25
+_ID = re.compile(r"^[A-Za-z_][A-Za-z0-9_-]*$")
+_TOP_KEYS = ("dcsflow", "extends", "plugins", "nodes", "override", "frame_chunk")
+_NODE_KEYS = ("id", "type", "params", "inputs")
+_OVERRIDE_KEYS = ("type", "params", "inputs")
+
+
+@dataclass
+class NodeDecl:
+    """One node as the graph files declare it, with where each part was written."""
+
+    id: str
+    type: str
+    loc: Location
+    type_loc: Location
+    params: dict[str, Any] = field(default_factory=dict)
+    param_locs: dict[str, Location] = field(default_factory=dict)
+    param_dirs: dict[str, Path] = field(default_factory=dict)
+    inputs: dict[str, str] = field(default_factory=dict)
+    input_locs: dict[str, Location] = field(default_factory=dict)
+
+
+@dataclass
+class GraphSource:
+    """A graph file with its overlays resolved, not yet bound to plugins."""
+
+    path: Path
+    nodes: list[NodeDecl]
+    plugins: list[tuple[str, Path, Location]]
+    frame_chunk: int
+
+
+def _shown(path: Path) -> str:
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
+def read(path: str | Path) -> GraphSource:
+    """Read a graph file and everything it extends. Raises GraphErrors."""
+    errors: list[UserError] = []
+    src = _read_file(Path(path), errors, chain=())
+    if errors:
+        raise GraphErrors(errors)
+    return src
+
+
+def _read_file(path: Path, errors: list[UserError], chain: tuple[Path, ...]) -> GraphSource:
+    shown = _shown(path)
+    empty = GraphSource(path, [], [], DEFAULT_FRAME_CHUNK)
+    if path.resolve() in chain:
+        names = " -> ".join(_shown(p) for p in chain + (path.resolve(),))
+        errors.append(UserError(f"extends forms a cycle: {names}", Location(shown)))
+        return empty
+    try:
+        doc = yamlsource.load(path, shown)
+    except UserError as e:
+        errors.append(e)
+        return empty
+    if not isinstance(doc, yamlsource.LocatedDict):
+        errors.append(UserError("a graph file must be a mapping with 'dcsflow: 1' and 'nodes:'", Location(shown, 1)))
+        return empty
+    for key in doc:
+        if key not in _TOP_KEYS:
+            errors.append(UserError(f"unknown top-level key '{key}'{_hint(key, _TOP_KEYS)}; "
+                                    f"allowed: {', '.join(_TOP_KEYS)}", doc.at(key)))
+    version = doc.get("dcsflow")
+    if version is None:
+        errors.append(UserError(f"missing format header 'dcsflow: {FORMAT_VERSION}'", doc.at()))
+    elif version != FORMAT_VERSION:
+        errors.append(UserError(f"graph format version {version!r} is not supported (this dcsflow reads "
+                                f"version {FORMAT_VERSION})", doc.at("dcsflow")))
+    base_dir = path.parent
+    if "extends" in doc:
+        ext = doc["extends"]
+        if not isinstance(ext, str):
+            errors.append(UserError("'extends' must be a file name", doc.at("extends")))
+            src = empty
+        else:
+            target = (base_dir / ext) if not Path(ext).is_absolute() else Path(ext)
+            if not target.exists():
+                errors.append(UserError(f"extends a file that does not exist: {_shown(target)}", doc.at("extends")))
+                src = empty
+            else:
+                src = _read_file(target, errors, chain + (path.resolve(),))
+    else:
+        src = GraphSource(path, [], [], DEFAULT_FRAME_CHUNK)
+    src.path = path
+    if "frame_chunk" in doc:
+        fc = doc["frame_chunk"]
+        if isinstance(fc, bool) or not isinstance(fc, int) or not 1 <= fc <= 10000:
+            errors.append(UserError(f"'frame_chunk' = {fc!r} must be an int in [1, 10000]", doc.at("frame_chunk")))
+        else:
+            src.frame_chunk = fc
+    _read_plugins(doc, base_dir, src, errors)
+    _read_nodes(doc, base_dir, src, errors)
+    _read_overrides(doc, base_dir, src, errors)
+    return src
+
+
+def _hint(name: str, options) -> str:
+    close = difflib.get_close_matches(str(name), [str(o) for o in options], n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def _read_plugins(doc, base_dir: Path, src: GraphSource, errors) -> None:
+    plugins = doc.get("plugins", [])
+    if plugins is None:
+        return
+    if not isinstance(plugins, list):
+        errors.append(UserError("'plugins' must be a list of module names or paths", doc.at("plugins")))
+        return
+    for i, spec in enumerate(plugins):
+        loc = Location(doc.file, plugins.item_lines[i])
+        if not isinstance(spec, str) or not spec:
+            errors.append(UserError(f"plugins entry {spec!r} must be a module name or a path", loc))
+        elif spec not in [p[0] for p in src.plugins]:
+            src.plugins.append((spec, base_dir, loc))
+
+
+def _read_inputs(raw, owner: yamlsource.LocatedDict, key: str, node_id: str, errors) -> tuple[dict, dict]:
+    inputs, locs = {}, {}
+    if raw is None:
+        return inputs, locs
+    if not isinstance(raw, yamlsource.LocatedDict):
+        errors.append(UserError("'inputs' must map each input port to 'node.port'", owner.at(key, node_id)))
+        return inputs, locs
+    for port, ref in raw.items():
+        loc = raw.at(port, node_id)
+        if not isinstance(ref, str) or ref.count(".") != 1 or not all(ref.split(".")):
+            errors.append(UserError(f"input '{port}' = {ref!r} must be written 'node.port'", loc))
+            continue
+        inputs[str(port)], locs[str(port)] = ref, loc
+    return inputs, locs
+
+
+def _read_params(raw, owner, key, node_id, base_dir, decl: NodeDecl, errors) -> None:
+    if raw is None:
+        return
+    if not isinstance(raw, yamlsource.LocatedDict):
+        errors.append(UserError("'params' must be a mapping of param names to values", owner.at(key, node_id)))
+        return
+    for name, value in raw.items():
+        decl.params[str(name)] = value
+        decl.param_locs[str(name)] = raw.at(name, node_id)
+        decl.param_dirs[str(name)] = base_dir
+
+
+def _read_nodes(doc, base_dir: Path, src: GraphSource, errors) -> None:
+    nodes = doc.get("nodes")
+    if nodes is None:
+        if "extends" not in doc:
+            errors.append(UserError("a graph needs a 'nodes:' list", doc.at()))
+        return
+    if not isinstance(nodes, list):
+        errors.append(UserError("'nodes' must be a list of nodes", doc.at("nodes")))
+        return
+    seen = {d.id: d for d in src.nodes}
+    for i, raw in enumerate(nodes):
+        if not isinstance(raw, yamlsource.LocatedDict):
+            errors.append(UserError("each node must be a mapping with 'id' and 'type'",
+                                    Location(doc.file, nodes.item_lines[i])))
+            continue
+        node_id = raw.get("id")
+        if not isinstance(node_id, str) or not _ID.match(node_id):
+            errors.append(UserError(f"node id {node_id!r} must be a name of letters, digits, '_' or '-' "
+                                    "(no dots: inputs are written 'node.port')", raw.at("id" if "id" in raw else None)))
+            continue
+        for key in raw:
+            if key not in _NODE_KEYS:
+                errors.append(UserError(f"unknown key '{key}'{_hint(key, _NODE_KEYS)}; allowed: "
+                                        f"{', '.join(_NODE_KEYS)}", raw.at(key, node_id)))
+        ntype = raw.get("type")
+        if not isinstance(ntype, str) or not ntype:
+            errors.append(UserError("missing 'type'", raw.at("type" if "type" in raw else None, node_id)))
+            continue
+        if node_id in seen:
+            first = seen[node_id].loc
+            errors.append(UserError(f"duplicate node id (first defined at {first.file}:{first.line})", raw.at("id", node_id)))
+            continue
+        decl = NodeDecl(node_id, ntype, raw.at(None, node_id), raw.at("type", node_id))
+        _read_params(raw.get("params"), raw, "params", node_id, base_dir, decl, errors)
+        decl.inputs, decl.input_locs = _read_inputs(raw.get("inputs"), raw, "inputs", node_id, errors)
+        src.nodes.append(decl)
+        seen[node_id] = decl
+
+
+def _read_overrides(doc, base_dir: Path, src: GraphSource, errors) -> None:
+    over = doc.get("override")
+    if over is None:
+        return
+    if not isinstance(over, yamlsource.LocatedDict):
+        errors.append(UserError("'override' must map node ids to {type, params, inputs}", doc.at("override")))
+        return
+    by_id = {d.id: d for d in src.nodes}
+    for node_id, change in over.items():
+        loc = over.at(node_id, str(node_id))
+        if node_id not in by_id:
+            errors.append(UserError(f"override names a node the graph does not have{_hint(node_id, by_id)}", loc))
+            continue
+        if not isinstance(change, yamlsource.LocatedDict):
+            errors.append(UserError("an override must be a mapping with type, params or inputs", loc))
+            continue
+        decl = by_id[node_id]
+        for key in change:
+            if key not in _OVERRIDE_KEYS:
+                errors.append(UserError(f"unknown override key '{key}'{_hint(key, _OVERRIDE_KEYS)}; allowed: "
+                                        f"{', '.join(_OVERRIDE_KEYS)}", change.at(key, node_id)))
+        if "type" in change:
+            if not isinstance(change["type"], str) or not change["type"]:
+                errors.append(UserError("override 'type' must be a node type name", change.at("type", node_id)))
+            else:
+                decl.type, decl.type_loc = change["type"], change.at("type", node_id)
+        _read_params(change.get("params"), change, "params", node_id, base_dir, decl, errors)
+        inputs, locs = _read_inputs(change.get("inputs"), change, "inputs", node_id, errors)
+        decl.inputs.update(inputs)
+        decl.input_locs.update(locs)
+
+
+# ----------------------------------------------------------------------------------- binding
+
+
+@dataclass
+class BoundNode:
+    decl: NodeDecl
+    cls: type[Node]
+    node: Node
+    params: dict[str, Any]
+    footprint: Footprint
+    specs: dict[str, Spec] = field(default_factory=dict)
+
+    @property
+    def id(self) -> str:
+        return self.decl.id
+
+
+@dataclass
+class Graph:
+    source: GraphSource
+    registry: registry_mod.Registry
+    nodes: dict[str, BoundNode]  # in topological order
+    edges: nx.DiGraph
+
+    @property
+    def plugin_specs(self) -> tuple[str, ...]:
+        return tuple(str(_plugin_path(spec, base)) for spec, base, _ in self.source.plugins)
+
+    def upstream(self, node_id: str) -> set[str]:
+        return nx.ancestors(self.edges, node_id) | {node_id}
+
+    def downstream(self, node_id: str) -> set[str]:
+        return nx.descendants(self.edges, node_id) | {node_id}
+
+
+def _plugin_path(spec: str, base: Path) -> str:
+    """A plugins: entry as workers must see it: paths made absolute, module names as they are."""
+    p = Path(spec).expanduser()
+    if spec.endswith(".py") or "/" in spec or "\\" in spec or (base / p).exists():
+        return str(p if p.is_absolute() else (base / p).resolve())
+    return spec
+
+
+def load(path: str | Path) -> Graph:
+    """Read, bind and validate a graph file. Raises GraphErrors listing every problem found."""
+    src = read(path)
+    return bind(src)
+
+
+def bind(src: GraphSource) -> Graph:
+    errors: list[UserError] = []
+    base_dir = src.path.parent
+    plugin_specs = tuple(_plugin_path(spec, base) for spec, base, _ in src.plugins)
+    reg = registry_mod.load(plugin_specs, None)
+    failed = {f.plugin: f for f in reg.failures}
+    for (spec, base, loc), abs_spec in zip(src.plugins, plugin_specs):
+        if abs_spec in failed:
+            errors.append(UserError(f"plugin '{spec}' failed to load: {failed[abs_spec].reason}", loc))
+    entry_failures = [f for f in reg.failures if f.plugin not in plugin_specs]
+
+    bound: dict[str, BoundNode] = {}
+    for decl in src.nodes:
+        cls = reg.node_class(decl.type)
+        if cls is None:
+            close = reg.closest(decl.type)
+            msg = f"unknown node type '{decl.type}'"
+            msg += f" (closest: {', '.join(close)})" if close else " (see 'dcsflow plugins')"
+            for f in entry_failures:
+                msg += f"; note: plugin '{f.plugin}' failed to load: {f.reason}"
+            errors.append(UserError(msg, decl.type_loc))
+            continue
+        values, bad = {}, False
+        by_name = {p.name: p for p in cls.params}
+        for name, value in decl.params.items():
+            if name not in by_name:
+                errors.append(UserError(f"unknown param '{name}'{_hint(name, by_name)}; known params: "
+                                        f"{', '.join(sorted(by_name)) or 'none'}", decl.param_locs[name]))
+                bad = True
+        for p in cls.params:
+            if p.name in decl.params:
+                try:
+                    values[p.name] = p.check(decl.params[p.name], decl.param_dirs[p.name])
+                except ValueError as e:
+                    errors.append(UserError(str(e), decl.param_locs[p.name]))
+                    bad = True
+            else:
+                values[p.name] = p.check(p.default, base_dir) if p.default is not None else None
+        if bad:
+            continue
+        node = cls()
+        try:
+            fp = node.footprint(values)
+        except (ValueError, TypeError) as e:
+            errors.append(UserError(f"bad params: {e}", decl.loc))
+            continue
+        bound[decl.id] = BoundNode(decl, cls, node, values, fp)
+
+    edges = nx.DiGraph()
+    edges.add_nodes_from(d.id for d in src.nodes)
+    all_ids = {d.id for d in src.nodes}
+    for decl in src.nodes:
+        b = bound.get(decl.id)
+        for port, ref in decl.inputs.items():
+            loc = decl.input_locs[port]
+            up_id, up_port = ref.split(".")
+            if up_id not in all_ids:
+                errors.append(UserError(f"input '{port}' refers to unknown node '{up_id}'{_hint(up_id, all_ids)}", loc))
+                continue
+            edges.add_edge(up_id, decl.id)
+            if b is None:
+                continue
+            in_ports = {p.name: p for p in b.cls.inputs}
+            if port not in in_ports:
+                errors.append(UserError(f"'{decl.type}' has no input port '{port}'{_hint(port, in_ports)}; inputs: "
+                                        f"{', '.join(in_ports) or 'none'}", loc))
+                continue
+            up = bound.get(up_id)
+            if up is None:
+                continue
+            out_ports = {p.name: p for p in up.cls.outputs}
+            if up_port not in out_ports:
+                errors.append(UserError(f"node '{up_id}' ({up.decl.type}) has no output port '{up_port}'"
+                                        f"{_hint(up_port, out_ports)}; outputs: {', '.join(out_ports) or 'none'}", loc))
+                continue
+            if not in_ports[port].takes(out_ports[up_port].type):
+                errors.append(UserError(f"input '{port}' takes type '{in_ports[port].type}' but '{ref}' gives "
+                                        f"'{out_ports[up_port].type}'", loc))
+        if b is not None:
+            for p in b.cls.inputs:
+                if p.name not in decl.inputs and not p.optional:
+                    errors.append(UserError(f"input port '{p.name}' ({p.type}) is not connected", decl.loc))
+
+    cycles = list(nx.simple_cycles(edges))
+    for cycle in cycles:
+        first = min(cycle)
+        i = cycle.index(first)
+        ring = cycle[i:] + cycle[:i] + [first]
+        decl = next(d for d in src.nodes if d.id == first)
+        errors.append(UserError(f"the graph has a cycle: {' -> '.join(ring)}", decl.loc))
+    if errors:
+        raise GraphErrors(errors)
+
+    order = list(nx.topological_sort(edges))
+    nodes = {i: bound[i] for i in order}
+    graph = Graph(src, reg, nodes, edges)
+    for b in nodes.values():
+        inputs = {port: nodes[ref.split(".")[0]].specs.get(ref.split(".")[1]) for port, ref in b.decl.inputs.items()}
+        try:
+            specs = b.node.specs(b.params, inputs, reg.types)
+        except SpecError as e:
+            errors.append(UserError(str(e), b.decl.loc))
+            raise GraphErrors(errors)
+        missing = [p.name for p in b.cls.outputs if p.name not in specs]
+        if missing:
+            errors.append(UserError(f"node type '{b.decl.type}' gave no spec for outputs {missing} (a plugin bug)", b.decl.loc))
+            raise GraphErrors(errors)
+        b.specs = specs
+    return graph

@@ -1,0 +1,165 @@
+"""The edits journal: manual corrections as source data, append-only, replayable, with undo.
+
+Lives in ``_dcsflow/journal.jsonl`` in the store. Every entry is one JSON line, written with
+fsync before the command that made it returns; nothing in dcsflow ever rewrites or truncates
+the file, so no rerun, upstream change or crash drops an edit. A torn last line (a crash while
+writing it) is ignored on reading.
+
+Entries::
+
+    {"seq": 7, "time": "...", "user": "ana", "op": "set", "target": "landmarks",
+     "frame": 41, "key": "2.1", "old": [x, y, z] | null, "new": [x, y, z]}
+    {"seq": 8, ..., "op": "undo", "of": 7}
+    {"seq": 9, ..., "op": "redo", "of": 7}
+
+The effective edits are the ``set`` entries not undone (a redo re-applies one). Nodes that read
+a journal target see, per frame, a mapping key -> value; its digest per frame goes into their
+cache keys, so an edit reruns exactly the work that reads that frame.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import getpass
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from . import digest
+
+
+@dataclass(frozen=True)
+class Entry:
+    seq: int
+    time: str
+    user: str
+    op: str
+    target: str = ""
+    frame: int = -1
+    key: str = ""
+    old: Any = None
+    new: Any = None
+    of: int = -1
+
+    def to_json(self) -> dict:
+        d = {"seq": self.seq, "time": self.time, "user": self.user, "op": self.op}
+        if self.op == "set":
+            d.update(target=self.target, frame=self.frame, key=self.key, old=self.old, new=self.new)
+        else:
+            d["of"] = self.of
+        return d
+
+
+class JournalError(ValueError):
+    pass
+
+
+class Journal:
+    def __init__(self, engine_dir: Path):
+        self.path = engine_dir / "journal.jsonl"
+        self.entries: list[Entry] = []
+        self._read()
+
+    def _read(self) -> None:
+        if not self.path.exists():
+            return
+        lines = self.path.read_text(encoding="utf-8").split("\n")
+        for i, line in enumerate(lines):
+            if not line.strip():
+                continue
+            try:
+                self.entries.append(Entry(**json.loads(line)))
+            except (json.JSONDecodeError, TypeError):
+                if i == len(lines) - 1 or all(not rest.strip() for rest in lines[i + 1:]):
+                    continue  # torn final line of a crash while appending
+                raise JournalError(f"{self.path}:{i + 1}: damaged journal entry")
+
+    # -------------------------------------------------------------- state
+
+    def active(self) -> list[Entry]:
+        """The set entries in force, in the order they were made."""
+        on: dict[int, Entry] = {}
+        sets = {e.seq: e for e in self.entries if e.op == "set"}
+        for e in self.entries:
+            if e.op == "set":
+                on[e.seq] = e
+            elif e.op == "undo":
+                on.pop(e.of, None)
+            elif e.op == "redo" and e.of in sets:
+                on[e.of] = sets[e.of]
+        return sorted(on.values(), key=lambda e: e.seq)
+
+    def edits(self, target: str) -> dict[int, dict[str, Any]]:
+        """frame -> {key: value} of the effective edits of a target (later edits win)."""
+        out: dict[int, dict[str, Any]] = {}
+        for e in self.active():
+            if e.target == target:
+                out.setdefault(e.frame, {})[e.key] = e.new
+        return out
+
+    def frame_digests(self, target: str) -> dict[int, bytes]:
+        return {f: digest.of_json(kv) for f, kv in self.edits(target).items()}
+
+    def _undo_candidates(self) -> tuple[list[int], list[int]]:
+        """(undoable set seqs, redoable set seqs), most recent last."""
+        undone: list[int] = []
+        active = {e.seq for e in self.active()}
+        for e in self.entries:
+            if e.op == "undo":
+                undone.append(e.of)
+            elif e.op == "redo" and e.of in undone:
+                undone.remove(e.of)
+            elif e.op == "set":
+                undone.clear()  # a new edit ends the redo chain
+        return sorted(active), undone
+
+    # -------------------------------------------------------------- appending
+
+    def _append(self, **fields) -> Entry:
+        seq = (self.entries[-1].seq + 1) if self.entries else 1
+        now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")
+        entry = Entry(seq=seq, time=now, user=_user(), **fields)
+        line = json.dumps(entry.to_json(), separators=(",", ":")) + "\n"
+        fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+        try:
+            if os.fstat(fd).st_size and not _ends_with_newline(self.path):
+                os.write(fd, b"\n")  # close a torn line so the new entry stands alone
+            os.write(fd, line.encode())
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        self.entries.append(entry)
+        return entry
+
+    def set(self, target: str, frame: int, key: str, new: Any, old: Any = None) -> Entry:
+        return self._append(op="set", target=target, frame=int(frame), key=str(key), old=old, new=new)
+
+    def undo(self) -> Entry:
+        active, _ = self._undo_candidates()
+        if not active:
+            raise JournalError("nothing to undo")
+        return self._append(op="undo", of=active[-1])
+
+    def redo(self) -> Entry:
+        _, undone = self._undo_candidates()
+        if not undone:
+            raise JournalError("nothing to redo")
+        return self._append(op="redo", of=undone[-1])
+
+    def entry(self, seq: int) -> Entry:
+        return next(e for e in self.entries if e.seq == seq)
+
+
+def _ends_with_newline(path: Path) -> bool:
+    with open(path, "rb") as f:
+        f.seek(-1, os.SEEK_END)
+        return f.read(1) == b"\n"
+
+
+def _user() -> str:
+    try:
+        return os.environ.get("DCSFLOW_USER") or getpass.getuser()
+    except (KeyError, OSError):
+        return "unknown"

@@ -1,0 +1,228 @@
+"""The manifest: what is complete in a store, with the cache key and output digests of each item.
+
+It is the only authority on completeness (not the presence of Zarr chunks) and only the driver
+writes it. On disk it is a log of small segment files (``_dcsflow/manifest/seg-*.jsonl``), each
+written whole under a temporary name and renamed, so a crash at any point leaves a readable log
+whose last records are at worst missing: those items run again. A finished run compacts the log
+into one segment.
+
+Records (one JSON object a line):
+
+- ``{"t": "node", "node", "sig", "type", "version", "params"}``: a node's signature as last run.
+- ``{"t": "done", "node", "chunk", "key", "frames": [a, b], "out": {port: hex}, "reads": ...}``:
+  an item completed; ``out`` holds 32 hex digits of digest per output frame (or one for a static).
+- ``{"t": "invalid", "items": [[node, chunk], ...]}``: items about to be overwritten.
+- ``{"t": "reset", "node"}``: a node's arrays were made anew; none of its items stand.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .digest import SIZE
+
+STATIC = -1  # the chunk number of a node's static item
+_ZERO = bytes(SIZE)
+_HISTORY = 20
+
+
+@dataclass
+class ItemRecord:
+    key: str
+    frames: tuple[int, int]
+    reads: dict = field(default_factory=dict)
+    files: dict = field(default_factory=dict)
+
+    def files_intact(self, out_dir: Path) -> bool:
+        """The item's output files are still there as it wrote them (same size and time)."""
+        for name, (_, size, mtime) in self.files.items():
+            try:
+                st = (out_dir / name).stat()
+            except OSError:
+                return False
+            if st.st_size != size or st.st_mtime_ns != mtime:
+                return False
+        return True
+
+
+@dataclass
+class NodeState:
+    sig: str = ""
+    type: str = ""
+    version: int = 0
+    params: dict = field(default_factory=dict)
+    items: dict[int, ItemRecord] = field(default_factory=dict)
+    digests: dict[str, bytearray] = field(default_factory=dict)  # port -> SIZE bytes per frame
+    statics: dict[str, bytes] = field(default_factory=dict)
+    #: short signature -> {type, version, params} of recent signatures, for explanations
+    history: dict[str, dict] = field(default_factory=dict)
+
+    def remember(self, sig: str, type_name: str, version: int, params: dict) -> None:
+        self.history.pop(sig[:16], None)
+        self.history[sig[:16]] = {"type": type_name, "version": version, "params": params}
+        while len(self.history) > _HISTORY:
+            self.history.pop(next(iter(self.history)))
+
+    def frame_digests(self, port: str, frames: range) -> bytes:
+        buf = self.digests.get(port)
+        if buf is None:
+            return _ZERO * len(frames)
+        out = bytes(buf[frames.start * SIZE:frames.stop * SIZE])
+        return out + _ZERO * (len(frames) - len(out) // SIZE)
+
+    def set_frame_digests(self, port: str, start: int, blob: bytes) -> None:
+        buf = self.digests.setdefault(port, bytearray())
+        end = start * SIZE + len(blob)
+        if len(buf) < end:
+            buf.extend(bytes(end - len(buf)))
+        buf[start * SIZE:end] = blob
+
+    def forget(self, chunk: int) -> None:
+        rec = self.items.pop(chunk, None)
+        if rec is None:
+            return
+        if chunk == STATIC:
+            self.statics.clear()
+            return
+        a, b = rec.frames
+        for buf in self.digests.values():
+            if len(buf) >= a * SIZE:
+                stop = min(len(buf), b * SIZE)
+                buf[a * SIZE:stop] = bytes(stop - a * SIZE)
+
+
+class Manifest:
+    def __init__(self, engine_dir: Path):
+        self.dir = engine_dir / "manifest"
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.nodes: dict[str, NodeState] = {}
+        self._pending: list[dict] = []
+        self._seq = 0
+        self._segments: list[Path] = []
+        self._load()
+
+    # -------------------------------------------------------------- reading
+
+    def _load(self) -> None:
+        for tmp in self.dir.glob("*.tmp"):
+            tmp.unlink(missing_ok=True)
+        segs = sorted(self.dir.glob("seg-*.jsonl"))
+        for seg in segs:
+            self._seq = max(self._seq, int(seg.stem.split("-")[1]))
+            for line in seg.read_text().splitlines():
+                if line.strip():
+                    self._apply(json.loads(line))
+        self._segments = segs
+
+    def node(self, node_id: str) -> NodeState:
+        return self.nodes.setdefault(node_id, NodeState())
+
+    def _apply(self, r: dict) -> None:
+        t = r["t"]
+        if t == "node":
+            st = self.node(r["node"])
+            st.sig, st.type, st.version, st.params = r["sig"], r["type"], r["version"], r["params"]
+            st.remember(r["sig"], r["type"], r["version"], r["params"])
+        elif t == "done":
+            st = self.node(r["node"])
+            chunk = r["chunk"]
+            st.items[chunk] = ItemRecord(r["key"], tuple(r["frames"]), r.get("reads", {}), r.get("files", {}))
+            for port, hexd in r["out"].items():
+                blob = bytes.fromhex(hexd)
+                if chunk == STATIC:
+                    st.statics[port] = blob
+                else:
+                    st.set_frame_digests(port, r["frames"][0], blob)
+        elif t == "invalid":
+            for node_id, chunk in r["items"]:
+                self.node(node_id).forget(chunk)
+        elif t == "reset":
+            old = self.nodes.pop(r["node"], None)
+            if old is not None:
+                self.node(r["node"]).history = old.history
+
+    # -------------------------------------------------------------- writing
+
+    def record(self, r: dict) -> None:
+        self._apply(r)
+        self._pending.append(r)
+
+    def set_node(self, node_id: str, sig: str, type_name: str, version: int, params: dict) -> None:
+        st = self.node(node_id)
+        if (st.sig, st.type, st.version, st.params) != (sig, type_name, version, params):
+            self.record({"t": "node", "node": node_id, "sig": sig, "type": type_name, "version": version,
+                         "params": params})
+
+    def done(self, node_id: str, chunk: int, key: str, frames: tuple[int, int], out: dict[str, bytes],
+             reads: dict, files: dict | None = None) -> None:
+        r = {"t": "done", "node": node_id, "chunk": chunk, "key": key, "frames": list(frames),
+             "out": {p: d.hex() for p, d in out.items()}, "reads": reads}
+        if files:
+            r["files"] = files
+        self.record(r)
+
+    def invalidate(self, items: list[tuple[str, int]]) -> None:
+        """Forget items before they are overwritten, and make that durable at once."""
+        items = [(n, c) for n, c in items if c in self.node(n).items]
+        if items:
+            self.record({"t": "invalid", "items": [list(i) for i in items]})
+            self.flush()
+
+    def reset(self, node_id: str) -> None:
+        self.record({"t": "reset", "node": node_id})
+
+    def flush(self) -> None:
+        if not self._pending:
+            return
+        self._seq += 1
+        text = "".join(json.dumps(r, separators=(",", ":")) + "\n" for r in self._pending)
+        path = self.dir / f"seg-{self._seq:08d}.jsonl"
+        _write_atomic(path, text)
+        self._segments.append(path)
+        self._pending.clear()
+
+    def compact(self) -> None:
+        """Rewrite the log as one segment holding only the current state."""
+        self.flush()
+        if len(self._segments) <= 1:
+            return
+        records = []
+        for node_id, st in self.nodes.items():
+            for short, h in st.history.items():
+                if short != st.sig[:16]:
+                    records.append({"t": "node", "node": node_id, "sig": short, **h})
+            if st.sig:
+                records.append({"t": "node", "node": node_id, "sig": st.sig, "type": st.type,
+                                "version": st.version, "params": st.params})
+            for chunk, rec in sorted(st.items.items()):
+                if chunk == STATIC:
+                    out = {p: d.hex() for p, d in st.statics.items()}
+                else:
+                    out = {p: st.frame_digests(p, range(*rec.frames)).hex() for p in st.digests}
+                r = {"t": "done", "node": node_id, "chunk": chunk, "key": rec.key, "frames": list(rec.frames),
+                     "out": out, "reads": rec.reads}
+                if rec.files:
+                    r["files"] = rec.files
+                records.append(r)
+        old = list(self._segments)
+        self._seq += 1
+        path = self.dir / f"seg-{self._seq:08d}.jsonl"
+        _write_atomic(path, "".join(json.dumps(r, separators=(",", ":")) + "\n" for r in records))
+        # Once the compacted segment is in place the old ones are redundant; a crash between the
+        # two steps leaves both, and replaying old then new gives the same state.
+        self._segments = [path]
+        for seg in old:
+            seg.unlink(missing_ok=True)
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_suffix(f".{os.getpid()}.{time.monotonic_ns()}.tmp")
+    with open(tmp, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)

@@ -1,0 +1,134 @@
+"""Typed node parameters: defaults, bounds, choices, and validation with clear messages."""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+_KINDS = ("int", "float", "bool", "str", "path", "list", "dict")
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter of a node type.
+
+    ``kind`` is one of int, float, bool, str, path, list, dict. A ``path`` is resolved relative to
+    the graph file that names it and must exist (``must_exist``); in cache keys it stands for the
+    content of the file (or the listing of the folder), never for where it is. ``affects_output``
+    False keeps a param (a thread count, a simulated cost) out of cache keys.
+    """
+
+    name: str
+    kind: str
+    default: Any = None
+    doc: str = ""
+    min: float | None = None
+    max: float | None = None
+    choices: tuple | None = None
+    units: str | None = None
+    affects_output: bool = True
+    must_exist: bool = True
+    item_kind: str | None = None  # for list params: the kind of each element
+
+    def __post_init__(self) -> None:
+        if self.kind not in _KINDS:
+            raise ValueError(f"param '{self.name}': kind must be one of {', '.join(_KINDS)}")
+
+    def allowed(self) -> str:
+        """The allowed values, in words, for error messages and listings."""
+        if self.choices is not None:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        if self.min is not None and self.max is not None:
+            return f"{self.kind} in [{self.min}, {self.max}]"
+        if self.min is not None:
+            return f"{self.kind} >= {self.min}"
+        if self.max is not None:
+            return f"{self.kind} <= {self.max}"
+        return self.kind
+
+    def describe(self) -> dict:
+        out = {"name": self.name, "kind": self.kind, "default": self.default, "doc": self.doc,
+               "allowed": self.allowed()}
+        if self.units:
+            out["units"] = self.units
+        if not self.affects_output:
+            out["affects_output"] = False
+        return out
+
+    def check(self, value: Any, base_dir: Path | None) -> Any:
+        """The validated value, or ValueError with a message naming the param and what is allowed."""
+        v = self._coerce(value)
+        if self.kind in ("int", "float"):
+            if self.min is not None and v < self.min or self.max is not None and v > self.max:
+                raise ValueError(f"param '{self.name}' = {value!r} is out of range: allowed {self.allowed()}")
+        if self.kind == "list" and self.item_kind is not None:
+            item = Param(self.name + "[]", self.item_kind, min=self.min, max=self.max, choices=self.choices)
+            v = [item.check(x, base_dir) for x in v]
+        elif self.choices is not None and v not in self.choices:
+            close = difflib.get_close_matches(str(v), [str(c) for c in self.choices], n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ValueError(f"param '{self.name}' = {value!r} is not allowed: {self.allowed()}{hint}")
+        if self.kind == "path" and v is not None:
+            p = Path(v).expanduser()
+            if not p.is_absolute() and base_dir is not None:
+                p = base_dir / p
+            if self.must_exist and not p.exists():
+                raise ValueError(f"param '{self.name}': file not found: {p}")
+            v = str(p)
+        return v
+
+    def _coerce(self, value: Any) -> Any:
+        bad = ValueError(f"param '{self.name}' = {value!r} has the wrong type: expected {self.allowed()}")
+        if value is None:
+            if self.default is None:
+                return None
+            raise bad
+        if self.kind == "bool":
+            if isinstance(value, bool):
+                return value
+            raise bad
+        if self.kind == "int":
+            if isinstance(value, bool) or not isinstance(value, int):
+                if isinstance(value, float) and value.is_integer():
+                    return int(value)
+                raise bad
+            return int(value)
+        if self.kind == "float":
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise bad
+            return float(value)
+        if self.kind in ("str", "path"):
+            if not isinstance(value, str):
+                raise bad
+            return value
+        if self.kind == "list":
+            if not isinstance(value, (list, tuple)):
+                raise bad
+            return list(value)
+        if self.kind == "dict":
+            if not isinstance(value, dict):
+                raise bad
+            return dict(value)
+        raise bad
+
+
+def resolve(params: tuple[Param, ...], given: dict[str, Any], base_dir: Path | None) -> tuple[dict, list[str]]:
+    """Defaults filled in and every value checked; returns (values, error messages)."""
+    errors: list[str] = []
+    by_name = {p.name: p for p in params}
+    for name in given:
+        if name not in by_name:
+            close = difflib.get_close_matches(name, list(by_name), n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            known = ", ".join(sorted(by_name)) or "none"
+            errors.append(f"unknown param '{name}'{hint}; known params: {known}")
+    values: dict[str, Any] = {}
+    for p in params:
+        raw = given.get(p.name, p.default)
+        try:
+            values[p.name] = p.check(raw, base_dir) if raw is not None or p.default is not None else None
+        except ValueError as e:
+            errors.append(str(e))
+    return values, errors

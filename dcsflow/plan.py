@@ -1,0 +1,345 @@
+"""Work items, their dependencies, cache keys and the reasons an item is stale.
+
+A work item is (node, chunk): chunk ``c`` covers output frames [c * chunk, (c + 1) * chunk)
+clipped to the take; chunk ``STATIC`` (-1) produces the node's static outputs; a whole-footprint
+node has the single chunk 0 over every frame. The plan is a value: plain dataclasses that can be
+printed, pickled and sent to a worker.
+
+The cache key of an item (DESIGN section 4) hashes the node's signature (type, version, the params
+that affect output, with files standing for their content), the item's frames, and the digests of
+exactly what it reads: the input frames of its footprint with halo, static inputs, its own static
+outputs, the journal edits of the frames it reads, and for a segmented node its own output at
+the frame before. Keys are computed when an item's inputs are complete, from the digests its
+upstream items reported, so an upstream rerun that reproduces its old output stops there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from . import digest
+from .footprint import Segmented
+from .graph import BoundNode, Graph
+from .manifest import STATIC, Manifest
+
+ItemId = tuple[str, int]
+
+
+@dataclass(frozen=True)
+class InputRead:
+    port: str
+    node: str
+    out_port: str
+    kind: str  # frames | ragged
+    ranges: tuple[tuple[int, int], ...]
+
+
+@dataclass
+class PlannedItem:
+    node: str
+    chunk: int
+    frames: tuple[int, int]
+    reads: tuple[InputRead, ...] = ()
+    static_inputs: tuple[tuple[str, str, str], ...] = ()  # (port, node, out_port)
+    own_statics: bool = False
+    state: bool = False
+    keyframes: tuple[int, ...] = ()
+    journal_frames: tuple[int, ...] = ()
+    deps: list[ItemId] = field(default_factory=list)
+
+    @property
+    def id(self) -> ItemId:
+        return (self.node, self.chunk)
+
+    def label(self) -> str:
+        if self.chunk == STATIC:
+            return f"{self.node} (static)"
+        a, b = self.frames
+        return f"{self.node} frames {a}-{b - 1}"
+
+
+@dataclass
+class NodePlan:
+    node: BoundNode
+    sig: bytes
+    sig_params: dict
+    n_frames: int
+    items: list[PlannedItem]
+    journal: dict[int, dict] = field(default_factory=dict)
+    journal_digests: dict[int, bytes] = field(default_factory=dict)
+
+
+@dataclass
+class Plan:
+    graph: Graph
+    frame_chunk: int
+    nodes: dict[str, NodePlan]
+    items: dict[ItemId, PlannedItem]
+
+    def order(self) -> list[PlannedItem]:
+        return list(self.items.values())
+
+
+# ------------------------------------------------------------------------- signatures
+
+_file_digests: dict[tuple, bytes] = {}
+
+
+def _path_digest(path: str) -> str:
+    p = Path(path)
+    st = p.stat()
+    key = (str(p.resolve()), st.st_size, st.st_mtime_ns, p.is_dir())
+    if key not in _file_digests:
+        _file_digests[key] = digest.of_tree(p) if p.is_dir() else digest.of_file(p)
+    return _file_digests[key].hex()
+
+
+def signature(b: BoundNode) -> tuple[bytes, dict]:
+    """The node's part of every cache key, and the params as they enter it."""
+    keyed: dict[str, Any] = {}
+    for p in b.cls.params:
+        if not p.affects_output:
+            continue
+        v = b.params.get(p.name)
+        keyed[p.name] = {"content": _path_digest(v)} if p.kind == "path" and v is not None and Path(v).exists() else v
+    return digest.of_json([b.cls.type, b.cls.version, keyed]), keyed
+
+
+# ------------------------------------------------------------------------- building
+
+
+def _kind(graph: Graph, node_id: str, port: str) -> str:
+    b = graph.nodes[node_id]
+    ptype = next(p.type for p in b.cls.outputs if p.name == port)
+    return graph.registry.types.get(ptype).kind
+
+
+def _n_frames(b: BoundNode) -> int:
+    counts = {s.n_frames for s in b.specs.values()}
+    if not counts:
+        return 0
+    return max(counts)
+
+
+def _covering(nodeplan: NodePlan, r: range, fc: int) -> list[ItemId]:
+    if nodeplan.node.footprint.whole:
+        return [(nodeplan.node.id, 0)]
+    if not len(r):
+        return []
+    return [(nodeplan.node.id, c) for c in range(r.start // fc, (r.stop - 1) // fc + 1)
+            if any(it.chunk == c for it in nodeplan.items)]
+
+
+def build(graph: Graph, journal=None, frames: tuple[int, int] | None = None, until: str | None = None) -> Plan:
+    """Every work item of the graph (or of ``until`` and its upstream, or of ``frames``)."""
+    fc = graph.source.frame_chunk
+    nodes: dict[str, NodePlan] = {}
+    items: dict[ItemId, PlannedItem] = {}
+    for node_id, b in graph.nodes.items():
+        sig, sig_params = signature(b)
+        n = _n_frames(b)
+        kinds = {p.name: graph.registry.types.get(p.type).kind for p in b.cls.outputs}
+        has_static = "static" in kinds.values()
+        has_chunks = any(k != "static" for k in kinds.values())
+        j_edits = journal.edits(b.cls.journal) if (journal is not None and b.cls.journal) else {}
+        j_edits = {f: kv for f, kv in j_edits.items() if 0 <= f < n}
+        keyframes = sorted({k for k in b.node.keyframes(b.params) if 0 <= k < n} | set(j_edits))
+        np_ = NodePlan(b, sig, sig_params, n, [], j_edits, {f: digest.of_json(kv) for f, kv in j_edits.items()})
+        nodes[node_id] = np_
+
+        per_frame_inputs, static_inputs = [], []
+        for port, ref in b.decl.inputs.items():
+            up, up_port = ref.split(".")
+            k = _kind(graph, up, up_port)
+            (static_inputs if k == "static" else per_frame_inputs).append((port, up, up_port, k))
+
+        def make(chunk: int, a: int, bb: int, ranges_of) -> PlannedItem:
+            # An item sees only the keyframes that shape its own frames: the start of the
+            # segment holding its first frame and those inside it. Others stay out of its key.
+            start = Segmented.segment_start(a, keyframes)
+            own_keys = tuple(sorted({start} | {k for k in keyframes if a <= k < bb})) if keyframes else ()
+            item = PlannedItem(node_id, chunk, (a, bb), keyframes=own_keys)
+            reads, deps = [], []
+            all_frames: set[int] = set()
+            for port, up, up_port, k in per_frame_inputs:
+                rs = ranges_of(nodes[up].n_frames)
+                reads.append(InputRead(port, up, up_port, k, tuple((r.start, r.stop) for r in rs)))
+                for r in rs:
+                    deps.extend(_covering(nodes[up], r, fc))
+                    all_frames.update(r)
+            item.reads = tuple(reads)
+            item.static_inputs = tuple((port, up, up_port) for port, up, up_port, _ in static_inputs)
+            for _, up, _, _ in static_inputs:
+                deps.append((up, STATIC))
+            if chunk != STATIC and has_static:
+                item.own_statics = True
+                deps.append((node_id, STATIC))
+            if chunk != STATIC and b.footprint.carries_state(a, keyframes):
+                item.state = True
+                deps.append((node_id, chunk - 1))
+            if not per_frame_inputs and chunk != STATIC:
+                all_frames.update(range(a, bb))
+            item.journal_frames = tuple(sorted(f for f in all_frames if f in j_edits)) if b.cls.journal else ()
+            item.deps = list(dict.fromkeys(deps))
+            return item
+
+        if has_static:
+            sf = tuple(f for f in b.node.static_frames(b.params))
+            it = make(STATIC, 0, n, lambda m: [range(f, f + 1) for f in sf if 0 <= f < m])
+            np_.items.append(it)
+        if has_chunks:
+            if b.footprint.whole:
+                spans = [(0, 0, n)]
+            else:
+                spans = [(c, c * fc, min(n, (c + 1) * fc)) for c in range((n + fc - 1) // fc)]
+            for c, a, bb in spans:
+                it = make(c, a, bb, lambda m, a=a, bb=bb: b.footprint.reads(a, bb, m, keyframes))
+                np_.items.append(it)
+        for it in np_.items:
+            items[it.id] = it
+
+    selected = set(items)
+    if until is not None:
+        keep = graph.upstream(until)
+        selected = {i for i in selected if i[0] in keep}
+    if frames is not None:
+        lo, hi = frames
+        wanted = set()
+        for i in selected:
+            it = items[i]
+            whole = nodes[i[0]].node.footprint.whole
+            if i[1] == STATIC or (not whole and it.frames[0] < hi and it.frames[1] > lo) \
+                    or (whole and lo <= 0 and hi >= nodes[i[0]].n_frames):
+                wanted.add(i)
+        stack = list(wanted)
+        while stack:
+            for d in items[stack.pop()].deps:
+                if d not in wanted:
+                    wanted.add(d)
+                    stack.append(d)
+        selected &= wanted
+    items = {i: it for i, it in items.items() if i in selected}
+    for np_ in nodes.values():
+        np_.items = [it for it in np_.items if it.id in items]
+    return Plan(graph, fc, nodes, items)
+
+
+# ------------------------------------------------------------------------- keys
+
+
+def _short(blob: bytes) -> str:
+    from .digest import SIZE
+    return "".join(blob[i:i + 4].hex() for i in range(0, len(blob), SIZE))
+
+
+def item_key(plan: Plan, item: PlannedItem, manifest: Manifest) -> tuple[str, dict]:
+    """The cache key of an item from the digests its inputs have now, and what went into it
+    (kept in the manifest so that ``explain`` can say what changed)."""
+    np_ = plan.nodes[item.node]
+    parts = [np_.sig, f"{item.chunk}:{item.frames[0]}:{item.frames[1]}".encode()]
+    reads: dict[str, Any] = {"sig": np_.sig.hex()[:16], "frames": list(item.frames)}
+    for r in item.reads:
+        st = manifest.node(r.node)
+        blobs = [st.frame_digests(r.out_port, range(a, b)) for a, b in r.ranges]
+        parts.append(f"in:{r.port}:{r.ranges}".encode())
+        parts.extend(blobs)
+        reads.setdefault("inputs", {})[r.port] = [[a, _short(bl)] for (a, _), bl in zip(r.ranges, blobs)]
+    for port, up, up_port in item.static_inputs:
+        d = manifest.node(up).statics.get(up_port, b"")
+        parts.append(f"static:{port}:".encode() + d)
+        reads.setdefault("statics", {})[port] = d.hex()[:8]
+    if item.own_statics:
+        own = manifest.node(item.node).statics
+        for port in sorted(own):
+            parts.append(f"own:{port}:".encode() + own[port])
+        reads["own_statics"] = digest.combine(own[p] for p in sorted(own)).hex()[:8]
+    if item.journal_frames:
+        jd = {f: np_.journal_digests[f] for f in item.journal_frames}
+        parts.append(b"journal:" + b"".join(f.to_bytes(8, "little") + d for f, d in jd.items()))
+        reads["journal"] = {str(f): d.hex()[:8] for f, d in jd.items()}
+    if item.state:
+        st = manifest.node(item.node)
+        prev = item.frames[0] - 1
+        blob = b"".join(st.frame_digests(p, range(prev, prev + 1)) for p in sorted(st.digests))
+        parts.append(b"state:" + blob)
+        reads["state"] = blob.hex()[:8]
+    if item.keyframes and plan.nodes[item.node].node.footprint.name == "segmented":
+        parts.append(f"keyframes:{list(item.keyframes)}".encode())
+        reads["keyframes"] = list(item.keyframes)
+    return digest.combine(parts).hex(), reads
+
+
+# ------------------------------------------------------------------------- explanations
+
+
+def _frame_spans(frames: list[int]) -> str:
+    frames = sorted(frames)
+    spans, start = [], None
+    for i, f in enumerate(frames):
+        if start is None:
+            start = f
+        if i + 1 == len(frames) or frames[i + 1] != f + 1:
+            spans.append(f"{start}" if start == f else f"{start}-{f}")
+            start = None
+    return ", ".join(spans)
+
+
+def why_stale(plan: Plan, item: PlannedItem, manifest: Manifest, reads_now: dict) -> str:
+    """Why an item must run, in words, by comparing what it reads now with its last run."""
+    st = manifest.node(item.node)
+    rec = st.items.get(item.chunk)
+    np_ = plan.nodes[item.node]
+    b = np_.node
+    if rec is None:
+        return "never run (or its output was lost)"
+    before = rec.reads
+    reasons = []
+    if before.get("sig") != reads_now.get("sig"):
+        was = st.history.get(before.get("sig", ""), {})
+        if was.get("type") and was["type"] != b.cls.type:
+            reasons.append(f"node type changed {was['type']} -> {b.cls.type}")
+        elif was.get("version") and was["version"] != b.cls.version:
+            reasons.append(f"node version changed {was['version']} -> {b.cls.version}")
+        elif was:
+            old_params = was.get("params", {})
+            changed = [f"{k} {old_params.get(k)!r} -> {v!r}" for k, v in np_.sig_params.items()
+                       if old_params.get(k) != v]
+            reasons.append("params changed: " + (", ".join(changed) if changed else "(content of a file param)"))
+        else:
+            reasons.append("node type, version or params changed")
+    if list(before.get("frames", [])) != list(reads_now.get("frames", [])):
+        reasons.append(f"frames changed {before.get('frames')} -> {reads_now.get('frames')}")
+    old_in, new_in = before.get("inputs", {}), reads_now.get("inputs", {})
+    for port, spans in new_in.items():
+        if old_in.get(port) == spans:
+            continue
+        changed = []
+        old_map = {}
+        for a, short in old_in.get(port, []):
+            for i in range(0, len(short), 8):
+                old_map[a + i // 8] = short[i:i + 8]
+        for a, short in spans:
+            for i in range(0, len(short), 8):
+                if old_map.get(a + i // 8) != short[i:i + 8]:
+                    changed.append(a + i // 8)
+        ref = next(r for r in item.reads if r.port == port)
+        where = f" on frames {_frame_spans(changed)}" if changed else " (frames read changed)"
+        reasons.append(f"input '{port}' ({ref.node}.{ref.out_port}) changed{where}")
+    for key, words in (("statics", "static input"), ):
+        if before.get(key) != reads_now.get(key):
+            reasons.append(f"{words} changed")
+    if before.get("own_statics") != reads_now.get("own_statics"):
+        reasons.append("its own static output changed")
+    if before.get("journal") != reads_now.get("journal"):
+        old_j, new_j = before.get("journal", {}), reads_now.get("journal", {})
+        frames = sorted({int(f) for f in set(old_j) | set(new_j) if old_j.get(f) != new_j.get(f)})
+        reasons.append(f"journal edits changed on frames {_frame_spans(frames)}")
+    if before.get("state") != reads_now.get("state"):
+        reasons.append(f"its state at frame {item.frames[0] - 1} changed")
+    if before.get("keyframes") != reads_now.get("keyframes"):
+        reasons.append(f"keyframes changed {before.get('keyframes')} -> {reads_now.get('keyframes')}")
+    if not reasons:
+        reasons.append("its inputs changed")
+    return "; ".join(reasons)

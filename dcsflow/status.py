@@ -1,0 +1,61 @@
+"""What a run would do, without running: per item fresh or stale, and why (``dcsflow status``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import plan as plan_mod
+from .graph import Graph
+from .journal import Journal
+from .manifest import Manifest
+from .store import Store, local_path
+
+
+@dataclass
+class NodeStatus:
+    fresh: int = 0
+    stale: int = 0
+    reasons: list[str] = field(default_factory=list)
+
+    def to_json(self) -> dict:
+        return {"fresh": self.fresh, "stale": self.stale, "reasons": self.reasons}
+
+
+def status(graph: Graph, store_location: str, out_dir: str, frames=None, until=None) -> dict[str, NodeStatus]:
+    """Per node, the items that are fresh and those that would run, each with its reason.
+
+    An item whose upstream would run is reported as waiting on it: it may still turn out fresh
+    when the upstream reproduces its old output.
+    """
+    path = local_path(store_location)
+    if (path / "zarr.json").exists():
+        store = Store.open(store_location, mode="r")
+        journal, manifest = Journal(store.engine_dir), Manifest(store.engine_dir)
+    else:
+        journal, manifest = None, None
+    plan = plan_mod.build(graph, journal, frames, until)
+    out: dict[str, NodeStatus] = {n: NodeStatus() for n, np_ in plan.nodes.items() if np_.items}
+    stale: set = set()
+    for it in plan.order():
+        ns = out[it.node]
+        up = [d for d in it.deps if d in stale]
+        if manifest is None:
+            reason = "never run (no store yet)"
+        elif up:
+            names = sorted({d[0] for d in up})
+            reason = f"after upstream {', '.join(names)} (may stay fresh if its output does not change)"
+        else:
+            key, reads = plan_mod.item_key(plan, it, manifest)
+            rec = manifest.node(it.node).items.get(it.chunk)
+            if rec is not None and rec.key == key:
+                if rec.files_intact(Path(out_dir).resolve()):
+                    ns.fresh += 1
+                    continue
+                reason = "an output file is missing or was changed"
+            else:
+                reason = plan_mod.why_stale(plan, it, manifest, reads)
+        stale.add(it.id)
+        ns.stale += 1
+        ns.reasons.append(f"{it.label()}: {reason}")
+    return out

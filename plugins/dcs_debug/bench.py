@@ -1,0 +1,81 @@
+"""Engine benchmarks on debug nodes: no-op rerun, per-item overhead, one-frame edit."""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+from dcsflow import driver, graph
+from dcsflow.bench import Benchmark, at_most
+from dcsflow.journal import Journal
+from dcsflow.store import Store
+
+SIX_NODES = """\
+dcsflow: 1
+nodes:
+  - {{id: src, type: debug.ramp, params: {{frames: {frames}, width: 3}}}}
+  - {{id: scaled, type: debug.scale, inputs: {{x: src.y}}}}
+  - {{id: smooth, type: debug.moving_average, params: {{radius: 3}}, inputs: {{x: scaled.y}}}}
+  - {{id: rel, type: debug.relative, inputs: {{x: smooth.y}}}}
+  - {{id: acc, type: debug.cumulative, inputs: {{x: rel.y}}}}
+  - {{id: both, type: debug.add, inputs: {{a: acc.y, b: scaled.y}}}}
+"""
+
+
+def _graph(tmp: Path, frames: int) -> graph.Graph:
+    path = tmp / "bench.yaml"
+    path.write_text(SIX_NODES.format(frames=frames))
+    return graph.load(path)
+
+
+def _run(g, tmp: Path):
+    return driver.run(g, str(tmp / "bench.dcs"), str(tmp / "out"), progress=False)
+
+
+def noop_rerun(quick: bool):
+    frames = 2000 if quick else 10_000
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        g = _graph(tmp, frames)
+        t0 = time.perf_counter()
+        first = _run(g, tmp)
+        full = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        g = _graph(tmp, frames)  # a rerun starts from the file, as the CLI does
+        again = _run(g, tmp)
+        rerun = time.perf_counter() - t0
+    assert again.ran == 0 and again.cached == first.ran
+    return [at_most(f"no-op rerun, 6 nodes x {frames} frames ({first.ran} items)", rerun, 2.0, "s"),
+            at_most("no-op rerun / full run", rerun / full, 1.0, "ratio")]
+
+
+def overhead(quick: bool):
+    frames = 2500 if quick else 10_000
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        g = _graph(tmp, frames)
+        t0 = time.perf_counter()
+        s = _run(g, tmp)
+        wall = time.perf_counter() - t0
+    per_item = (wall - s.compute_seconds) / s.ran * 1000
+    return [at_most(f"engine overhead per work item ({s.ran} items, serial)", per_item, 5.0, "ms")]
+
+
+def edit_one_frame(quick: bool):
+    frames = 1000
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        g = _graph(tmp, frames)
+        full = _run(g, tmp)
+        Journal(Store.open(str(tmp / "bench.dcs")).engine_dir).set("debug", 500, "y", [1.0, 2.0, 3.0])
+        again = _run(_graph(tmp, frames), tmp)
+    return [at_most(f"items rerun after editing frame 500 of {frames} ({again.ran} of {full.ran})",
+                    100.0 * again.ran / full.ran, 5.0, "%")]
+
+
+BENCHMARKS = [
+    Benchmark("engine.noop_rerun", "a rerun with nothing changed plans and finishes quickly", noop_rerun),
+    Benchmark("engine.overhead", "engine time per work item beyond the nodes' own compute", overhead),
+    Benchmark("engine.edit_one_frame", "a one-frame journal edit reruns only what reads that frame", edit_one_frame),
+]
