@@ -49,7 +49,7 @@ def of_array(array: np.ndarray) -> bytes:
     a = np.ascontiguousarray(array)
     h = _hasher()
     h.update(f"nd:{a.dtype.str}:{a.shape}".encode())
-    h.update(memoryview(a).cast("B"))
+    h.update(a.tobytes() if a.size == 0 else memoryview(a).cast("B"))
     return h.digest()
 
 

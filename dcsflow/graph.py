@@ -96,16 +96,17 @@ def _read_file(path: Path, errors: list[UserError], chain: tuple[Path, ...]) -> 
         errors.append(UserError(f"graph format version {version!r} is not supported (this dcsflow reads "
                                 f"version {FORMAT_VERSION})", doc.at("dcsflow")))
     base_dir = path.parent
+    extends_failed = False
     if "extends" in doc:
         ext = doc["extends"]
         if not isinstance(ext, str):
             errors.append(UserError("'extends' must be a file name", doc.at("extends")))
-            src = empty
+            src, extends_failed = empty, True
         else:
             target = (base_dir / ext) if not Path(ext).is_absolute() else Path(ext)
             if not target.exists():
                 errors.append(UserError(f"extends a file that does not exist: {_shown(target)}", doc.at("extends")))
-                src = empty
+                src, extends_failed = empty, True
             else:
                 src = _read_file(target, errors, chain + (path.resolve(),))
     else:
@@ -119,7 +120,8 @@ def _read_file(path: Path, errors: list[UserError], chain: tuple[Path, ...]) -> 
             src.frame_chunk = fc
     _read_plugins(doc, base_dir, src, errors)
     _read_nodes(doc, base_dir, src, errors)
-    _read_overrides(doc, base_dir, src, errors)
+    if not extends_failed:  # overrides of a base that could not be read would only add noise
+        _read_overrides(doc, base_dir, src, errors)
     return src
 
 
@@ -235,6 +237,9 @@ def _read_overrides(doc, base_dir: Path, src: GraphSource, errors) -> None:
             if not isinstance(change["type"], str) or not change["type"]:
                 errors.append(UserError("override 'type' must be a node type name", change.at("type", node_id)))
             else:
+                if change["type"] != decl.type:
+                    # Another type has other params: the base's params do not carry over.
+                    decl.params, decl.param_locs, decl.param_dirs = {}, {}, {}
                 decl.type, decl.type_loc = change["type"], change.at("type", node_id)
         _read_params(change.get("params"), change, "params", node_id, base_dir, decl, errors)
         inputs, locs = _read_inputs(change.get("inputs"), change, "inputs", node_id, errors)
@@ -299,7 +304,7 @@ def bind(src: GraphSource) -> Graph:
     failed = {f.plugin: f for f in reg.failures}
     for (spec, base, loc), abs_spec in zip(src.plugins, plugin_specs):
         if abs_spec in failed:
-            errors.append(UserError(f"plugin '{spec}' failed to load: {failed[abs_spec].reason}", loc))
+            errors.append(UserError(f"cannot load plugin '{spec}': {failed[abs_spec].reason}", loc))
     entry_failures = [f for f in reg.failures if f.plugin not in plugin_specs]
 
     bound: dict[str, BoundNode] = {}
@@ -393,6 +398,10 @@ def bind(src: GraphSource) -> Graph:
             specs = b.node.specs(b.params, inputs, reg.types)
         except SpecError as e:
             errors.append(UserError(str(e), b.decl.loc))
+            raise GraphErrors(errors)
+        except Exception as e:  # a plugin's bug must still come out as one clear line
+            errors.append(UserError(f"node type '{b.decl.type}' ({reg.node_plugin[b.decl.type]}) failed to say "
+                                    f"what it outputs: {type(e).__name__}: {e}", b.decl.loc))
             raise GraphErrors(errors)
         missing = [p.name for p in b.cls.outputs if p.name not in specs]
         if missing:

@@ -97,7 +97,7 @@ class Registry:
         try:
             module = import_plugin(spec, base_dir)
         except Exception as e:
-            return self._fail(spec, f"cannot load plugin '{spec}': {type(e).__name__}: {e}")
+            return self._fail(spec, f"{type(e).__name__}: {e}")
         return self.load_module(module, spec)
 
 

@@ -52,6 +52,52 @@ class Ramp(Node):
         return {"y": y}
 
 
+class Load(Node):
+    type = "debug.load"
+    version = 1
+    doc = "A source: a series read from a .npy file of shape [frames, width]."
+    outputs = (Port("y", "series"),)
+    params = (Param("file", "path", None, "the .npy file"), _COST)
+
+    def _array(self, params):
+        try:
+            a = np.load(params["file"], mmap_mode="r")
+        except (OSError, ValueError) as e:
+            raise SpecError(f"param 'file': cannot read {params['file']}: {e}")
+        if a.ndim != 2:
+            raise SpecError(f"param 'file': {params['file']} holds shape {a.shape}, expected [frames, width]")
+        return a
+
+    def specs(self, params, inputs, types):
+        if params["file"] is None:
+            raise SpecError("param 'file' is required")
+        a = self._array(params)
+        return {"y": FrameSpec(a.shape[0], (a.shape[1],), "float64")}
+
+    def compute(self, ctx):
+        _spend(ctx)
+        return {"y": np.asarray(self._array(ctx.params)[ctx.frames.start:ctx.frames.stop], dtype=np.float64)}
+
+
+class Fail(Node):
+    type = "debug.fail"
+    version = 1
+    doc = "Local: y = x, but the items holding any of the frames 'fail_at' raise an error (for testing failure paths)."
+    inputs = (Port("x", "series"),)
+    outputs = (Port("y", "series"),)
+    params = (Param("fail_at", "list", [], "frames whose item fails", item_kind="int", min=0, max=10_000_000), _COST)
+
+    def specs(self, params, inputs, types):
+        return {"y": _same_as(inputs, "x")}
+
+    def compute(self, ctx):
+        _spend(ctx)
+        bad = sorted(set(ctx.params["fail_at"]) & set(ctx.frames))
+        if bad:
+            raise ValueError(f"asked to fail at frames {bad}")
+        return {"y": ctx.read("x")}
+
+
 class Scale(Node):
     type = "debug.scale"
     version = 1
@@ -216,13 +262,51 @@ class Mean(Node):
         return {"y": ctx.read("x") - np.asarray(ctx.static("mean"))}
 
 
+class Points(Node):
+    type = "debug.points"
+    version = 1
+    doc = "Local, ragged output: frame f holds (f mod 7) points (none on every 7th frame) derived from x."
+    inputs = (Port("x", "series"),)
+    outputs = (Port("points", "pointcloud"),)
+    params = (_COST,)
+
+    def compute(self, ctx):
+        _spend(ctx)
+        x = ctx.read("x")
+        frames = []
+        for i, f in enumerate(ctx.frames):
+            n = f % 7
+            xyz = (np.arange(n * 3, dtype=np.float32).reshape(n, 3) + np.float32(x[i, 0]))
+            frames.append({"xyz": xyz, "rgb": np.full((n, 3), f % 256, np.uint8),
+                           "normal": np.tile(np.float32([0, 0, 1]), (n, 1)),
+                           "confidence": np.linspace(0, 1, n, dtype=np.float32), "pod": np.zeros(n, np.uint8)})
+        return {"points": frames}
+
+
+class Count(Node):
+    type = "debug.count"
+    version = 1
+    doc = "Local, ragged input: per frame the number of points and the sum of their coordinates."
+    inputs = (Port("points", "pointcloud"),)
+    outputs = (Port("y", "series"),)
+    params = (_COST,)
+
+    def compute(self, ctx):
+        _spend(ctx)
+        return {"y": np.array([[len(p["xyz"]), float(p["xyz"].sum())] for p in ctx.read("points")])}
+
+    def specs(self, params, inputs, types):
+        return {"y": FrameSpec(inputs["points"].n_frames, (2,), "float64")}
+
+
 class Summary(Node):
     type = "debug.summary"
     version = 1
     doc = "Whole: writes <node id>.csv with the sum of x per frame, streaming chunk by chunk."
     inputs = (Port("x", "series"),)
     outputs = (Port("csv", "files"),)
-    params = (Param("filename", "str", "", "output file name (default: <node id>.csv)"), _COST)
+    params = (Param("filename", "str", "", "output file name (default: <node id>.csv)"),
+              Param("separator", "str", ",", "column separator", choices=(",", ";", "\t")), _COST)
 
     def footprint(self, params):
         return Whole()
@@ -232,15 +316,16 @@ class Summary(Node):
         name = ctx.params["filename"] or f"{ctx.task.node}.csv"
         step = ctx.task.frame_chunk
         with open(ctx.output_file(name), "w") as f:
-            f.write("frame,sum\n")
+            sep = ctx.params["separator"]
+            f.write(f"frame{sep}sum\n")
             for a in range(0, ctx.n_frames, step):
                 x = ctx.read("x", range(a, min(ctx.n_frames, a + step)))
                 for i, s in enumerate(x.sum(axis=1)):
-                    f.write(f"{a + i},{float(s)!r}\n")
+                    f.write(f"{a + i}{sep}{float(s)!r}\n")
         return {}
 
 
-NODES = [Ramp, Scale, Square, Add, MovingAverage, Relative, Cumulative, Mean, Summary]
+NODES = [Ramp, Load, Fail, Scale, Square, Add, MovingAverage, Relative, Cumulative, Mean, Points, Count, Summary]
 
 
 @hookimpl

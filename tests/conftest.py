@@ -1,0 +1,57 @@
+import hashlib
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+import zarr
+
+DATA = Path(__file__).parent / "data"
+ROOT = Path(__file__).parent.parent
+
+
+def tree_state(path: Path) -> dict:
+    """Every file under a folder with its size, time and content hash (to show nothing changed)."""
+    out = {}
+    if not path.exists():
+        return out
+    for p in sorted(path.rglob("*")):
+        if p.is_file():
+            st = p.stat()
+            out[str(p.relative_to(path))] = (st.st_size, st.st_mtime_ns, hashlib.sha1(p.read_bytes()).hexdigest())
+    return out
+
+
+def store_arrays(store: Path) -> dict[str, np.ndarray]:
+    """Every array of every node in a store, read with plain zarr."""
+    root = zarr.open_group(str(store), mode="r")
+    out = {}
+    nodes = root["nodes"] if "nodes" in root else None
+    if nodes is None:
+        return out
+
+    def walk(group, prefix):
+        for name, arr in group.arrays():
+            out[f"{prefix}/{name}"] = arr[...]
+        for name, sub in group.groups():
+            walk(sub, f"{prefix}/{name}")
+    walk(nodes, "nodes")
+    return out
+
+
+def write_graph(tmp: Path, text: str, name: str = "g.yaml") -> Path:
+    p = tmp / name
+    p.write_text(text)
+    return p
+
+
+def shared(*parts: str) -> Path:
+    """A file from ../shared: must exist in CI, may be absent elsewhere (then the test skips)."""
+    p = ROOT.parent / "shared"
+    for part in parts:
+        p = p / part
+    if not p.exists():
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"{p} is missing: CI must have ../shared")
+        pytest.skip(f"{p} not here")
+    return p

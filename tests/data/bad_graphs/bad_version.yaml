@@ -1,0 +1,5 @@
+# expect: graph format version 7 is not supported
+# line: 3
+dcsflow: 7
+nodes:
+  - {id: src, type: debug.ramp}

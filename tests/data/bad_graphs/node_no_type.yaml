@@ -1,0 +1,6 @@
+# expect: node 'src': missing 'type'
+# line: 5
+dcsflow: 1
+nodes:
+  - id: src
+    params: {frames: 10}

@@ -1,0 +1,309 @@
+"""Engine behaviour through the CLI and the driver: caching, overlays, executors, failures,
+ragged and static data, store integrity and locking."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import zarr
+
+from dcsflow import cli, driver, graph
+from dcsflow.errors import StoreError
+from dcsflow.journal import Journal
+from dcsflow.lock import StoreLock
+from dcsflow.store import Store
+from conftest import DATA, store_arrays, tree_state, write_graph
+
+CHAIN = """\
+dcsflow: 1
+frame_chunk: 10
+nodes:
+  - {id: src, type: debug.ramp, params: {frames: 45, width: 3}}
+  - {id: scaled, type: debug.scale, inputs: {x: src.y}}
+  - {id: smooth, type: debug.moving_average, params: {radius: 3}, inputs: {x: scaled.y}}
+  - {id: acc, type: debug.cumulative, inputs: {x: smooth.y}}
+  - {id: pts, type: debug.points, inputs: {x: acc.y}}
+  - {id: count, type: debug.count, inputs: {points: pts.points}}
+  - {id: mean, type: debug.mean, params: {frames: [0, 9]}, inputs: {x: count.y}}
+  - {id: csv, type: debug.summary, inputs: {x: mean.y}}
+"""
+
+
+def run_json(capsys, *args) -> dict:
+    code = cli.main(["run", *map(str, args), "--json"])
+    captured = capsys.readouterr()
+    result = json.loads(captured.out)
+    result["code"], result["stderr"] = code, captured.err
+    return result
+
+
+@pytest.fixture
+def take(tmp_path):
+    g = write_graph(tmp_path, CHAIN)
+    return g, tmp_path / "take.dcs", tmp_path / "out"
+
+
+def test_json_summary_shape_and_noop_rerun(take, capsys):
+    g, store, out = take
+    first = run_json(capsys, g, "--store", store, "--out", out)
+    assert set(first) == {"ran", "cached", "failed", "seconds", "nodes", "code", "stderr"}
+    assert first["code"] == 0 and first["failed"] == 0 and first["cached"] == 0
+    assert set(first["nodes"]) == {"src", "scaled", "smooth", "acc", "pts", "count", "mean", "csv"}
+    assert first["nodes"]["src"] == {"ran": 5, "cached": 0, "failed": 0, "seconds": first["nodes"]["src"]["seconds"]}
+    assert first["nodes"]["mean"]["ran"] == 6  # a static item and five chunks
+    assert first["nodes"]["csv"]["ran"] == 1
+    again = run_json(capsys, g, "--store", store, "--out", out)
+    assert again["ran"] == 0 and again["cached"] == first["ran"]
+
+
+def test_default_store_and_out_are_named_after_the_graph(tmp_path, capsys, monkeypatch):
+    g = write_graph(tmp_path, CHAIN, "studio_take.yaml")
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["run", "studio_take.yaml"]) == 0
+    assert (tmp_path / "studio_take.dcs" / "zarr.json").exists()
+    assert (tmp_path / "studio_take-out" / "csv.csv").exists()
+    err = capsys.readouterr().err
+    assert f"store: {tmp_path / 'studio_take.dcs'}" in err and f"outputs: {tmp_path / 'studio_take-out'}" in err
+
+
+def test_ragged_and_static_round_trip(take, capsys):
+    g, store, out = take
+    assert cli.main(["run", str(g), "--store", str(store), "--out", str(out)]) == 0
+    st = Store.open(str(store))
+    from dcsflow.registry import load
+    fields = load().types.get("pointcloud").fields
+    acc = st.read_frames("acc", "y", range(0, 45))
+    pts = st.read_ragged("pts", "points", range(3, 24), fields)
+    assert [len(p["xyz"]) for p in pts] == [f % 7 for f in range(3, 24)]
+    assert np.allclose(pts[5]["xyz"][:, 0], np.arange(0, 3 * (8 % 7), 3) + np.float32(acc[8, 0]))
+    count = st.read_frames("count", "y", range(0, 45))
+    assert count[:, 0].tolist() == [f % 7 for f in range(45)]
+    mean = st.read_static("mean", "mean")
+    assert np.allclose(mean, (count[0] + count[9]) / 2)
+    # plain zarr reads the same ragged data (docs/store.md)
+    root = zarr.open_group(str(store), mode="r")
+    chunk = root["nodes/pts/points/c000001"]
+    off = chunk["xyz_offsets"][...]
+    assert np.array_equal(chunk["xyz"][off[3]:off[4]], pts[13 - 3]["xyz"])
+
+
+def test_param_change_reruns_that_node_and_downstream_only(take, capsys):
+    g, store, out = take
+    run_json(capsys, g, "--store", store, "--out", out)
+    g.write_text(CHAIN.replace("{radius: 3}", "{radius: 1}"))
+    r = run_json(capsys, g, "--store", store, "--out", out)
+    assert r["nodes"]["src"]["ran"] == 0 and r["nodes"]["scaled"]["ran"] == 0
+    assert r["nodes"]["smooth"]["ran"] == 5 and r["nodes"]["acc"]["ran"] == 5
+
+
+def test_early_cutoff_when_an_upstream_rerun_gives_the_same_output(take, capsys):
+    g, store, out = take
+    run_json(capsys, g, "--store", store, "--out", out)
+    # cost_ms does not affect output; --force reruns src, whose digests are unchanged
+    r = run_json(capsys, g, "--store", store, "--out", out, "--force", "src")
+    assert r["nodes"]["src"]["ran"] == 5
+    assert all(r["nodes"][n]["ran"] == 0 for n in ("scaled", "smooth", "acc", "csv"))
+
+
+def test_overlay_swapping_a_type_reruns_exactly_its_subgraph(take, capsys):
+    g, store, out = take
+    base = run_json(capsys, g, "--store", store, "--out", out)
+    overlay = g.parent / "production.yaml"
+    overlay.write_text(f"dcsflow: 1\nextends: {g.name}\noverride:\n  scaled: {{type: debug.square}}\n")
+    r = run_json(capsys, overlay, "--store", store, "--out", out)
+    down = {"scaled", "smooth", "acc", "pts", "count", "mean", "csv"}
+    assert r["nodes"]["src"]["ran"] == 0
+    for n in down:
+        assert r["nodes"][n]["ran"] == base["nodes"][n]["ran"], n
+    assert graph.load(overlay).nodes["scaled"].cls.type == "debug.square"
+
+
+def test_frames_and_until(take, capsys):
+    g, store, out = take
+    r = run_json(capsys, g, "--store", store, "--out", out, "--frames", "12:18")
+    # acc's chunk 10-19 carries state from its chunk 0-9 (one segment from keyframe 0), so both
+    # run, and so smooth's chunks 0 and 1; smooth's halo of 3 reaches scaled's chunks 0, 1 and 2
+    assert r["nodes"]["acc"]["ran"] == 2
+    assert r["nodes"]["smooth"]["ran"] == 2 and r["nodes"]["scaled"]["ran"] == 3
+    # mean's static item reads count at frames 0 and 9, so count runs chunks 0 and 1
+    assert r["nodes"]["count"]["ran"] == 2 and r["nodes"]["mean"]["ran"] == 2
+    assert "csv" not in r["nodes"] or r["nodes"]["csv"]["ran"] == 0  # a whole-take item needs every frame
+    r = run_json(capsys, g, "--store", store, "--out", out, "--until", "smooth")
+    assert set(k for k, v in r["nodes"].items() if v["ran"] or v["cached"]) == {"src", "scaled", "smooth"}
+
+
+def test_failure_exit_1_and_keep_going(tmp_path, capsys):
+    g = write_graph(tmp_path, """\
+dcsflow: 1
+frame_chunk: 10
+nodes:
+  - {id: src, type: debug.ramp, params: {frames: 40}}
+  - {id: bad, type: debug.fail, params: {fail_at: [15]}, inputs: {x: src.y}}
+  - {id: after, type: debug.scale, inputs: {x: bad.y}}
+  - {id: other, type: debug.scale, inputs: {x: src.y}}
+""")
+    store = tmp_path / "t.dcs"
+    r = run_json(capsys, g, "--store", store, "--keep-going")
+    assert r["code"] == 1 and r["failed"] == 1
+    assert r["nodes"]["bad"] == {"ran": 3, "cached": 0, "failed": 1, "seconds": r["nodes"]["bad"]["seconds"]}
+    assert r["nodes"]["after"]["ran"] == 3 and r["nodes"]["other"]["ran"] == 4
+    err = r["stderr"]
+    assert "failed: bad frames 10-19: ValueError: asked to fail at frames [15]" in err
+    assert "Traceback" not in err
+    assert "Traceback" in (store / "_dcsflow" / "failures.log").read_text()
+    # fixing the param reruns only the failed item and what waited on it
+    g.write_text(g.read_text().replace("fail_at: [15]", "fail_at: []"))
+    r = run_json(capsys, g, "--store", store)
+    assert r["code"] == 0 and r["ran"] == 5  # bad: all 4 (param changed); after: the one that never ran
+
+
+def test_without_keep_going_the_run_stops(tmp_path, capsys):
+    g = write_graph(tmp_path, """\
+dcsflow: 1
+frame_chunk: 10
+nodes:
+  - {id: src, type: debug.ramp, params: {frames: 100}}
+  - {id: bad, type: debug.fail, params: {fail_at: [5]}, inputs: {x: src.y}}
+""")
+    r = run_json(capsys, g, "--store", tmp_path / "t.dcs")
+    assert r["code"] == 1 and r["failed"] == 1
+    assert r["ran"] + r["failed"] < 20
+    assert "--keep-going runs the rest" in r["stderr"]
+
+
+def test_processes_executor_gives_the_same_store(take, tmp_path, capsys):
+    g, store, out = take
+    assert run_json(capsys, g, "--store", store, "--out", out)["code"] == 0
+    par = tmp_path / "par.dcs"
+    r = run_json(capsys, g, "--store", par, "--out", tmp_path / "par-out", "--executor", "processes", "--workers", "2")
+    assert r["code"] == 0
+    a, b = store_arrays(store), store_arrays(par)
+    assert a.keys() == b.keys()
+    assert all(np.array_equal(a[k], b[k]) for k in a)
+    assert (out / "csv.csv").read_bytes() == (tmp_path / "par-out" / "csv.csv").read_bytes()
+
+
+def test_status_reports_reasons(take, capsys):
+    g, store, out = take
+    assert cli.main(["status", str(g), "--store", str(store), "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["src"]["stale"] == 5 and "never run" in s["src"]["reasons"][0]
+    run_json(capsys, g, "--store", store, "--out", out)
+    Journal(store / "_dcsflow").set("debug", 23, "y", [9.0, 9.0, 9.0])
+    assert cli.main(["status", str(g), "--store", str(store), "--out", str(out), "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["src"] == {"fresh": 4, "stale": 1, "reasons": ["src frames 20-29: journal edits changed on frames 23"]}
+    assert s["scaled"]["stale"] == 1 and "after upstream src" in s["scaled"]["reasons"][0]
+    assert cli.main(["run", str(g), "--store", str(store), "--out", str(out), "--explain"]) == 0
+    err = capsys.readouterr().err
+    assert "explain: scaled frames 20-29: input 'x' (src.y) changed on frames 23" in err
+    (out / "csv.csv").unlink()
+    assert cli.main(["status", str(g), "--store", str(store), "--out", str(out), "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["csv"]["reasons"] == ["csv frames 0-44: an output file is missing or was changed"]
+
+
+def test_explain_names_changed_params(take, capsys):
+    g, store, out = take
+    run_json(capsys, g, "--store", store, "--out", out)
+    g.write_text(CHAIN.replace("{radius: 3}", "{radius: 2}"))
+    assert cli.main(["run", str(g), "--store", str(store), "--out", str(out), "--explain"]) == 0
+    assert "explain: smooth frames 0-9: params changed: radius 3 -> 2" in capsys.readouterr().err
+
+
+def test_undo_restores_outputs_byte_for_byte(take, capsys):
+    g, store, out = take
+    run_json(capsys, g, "--store", store, "--out", out)
+    before = store_arrays(store)
+    journal = Journal(store / "_dcsflow")
+    journal.set("debug", 17, "y", [1.0, 1.0, 1.0])
+    r = run_json(capsys, g, "--store", store, "--out", out)
+    assert 0 < r["ran"] < 40
+    changed = store_arrays(store)
+    assert not np.array_equal(changed["nodes/acc/y"], before["nodes/acc/y"])
+    journal.undo()
+    run_json(capsys, g, "--store", store, "--out", out)
+    after = store_arrays(store)
+    assert all(np.array_equal(after[k], before[k]) for k in before)
+    journal.redo()
+    run_json(capsys, g, "--store", store, "--out", out)
+    assert all(np.array_equal(store_arrays(store)[k], changed[k]) for k in changed)
+
+
+def test_damaged_chunk_is_detected_on_read(take, capsys):
+    g, store, out = take
+    run_json(capsys, g, "--store", store, "--out", out)
+    chunk = next((store / "nodes" / "acc" / "y" / "c").rglob("*"))
+    while chunk.is_dir():
+        chunk = next(chunk.iterdir())
+    data = bytearray(chunk.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    chunk.write_bytes(bytes(data))
+    with pytest.raises(Exception) as e:
+        Store.open(str(store)).read_frames("acc", "y", range(0, 45))
+    assert "checksum" in str(e.value).lower() or "crc" in str(e.value).lower()
+
+
+def test_a_second_driver_is_refused(take, capsys):
+    g, store, out = take
+    run_json(capsys, g, "--store", store, "--out", out)
+    with StoreLock(store / "_dcsflow"):
+        before = tree_state(store)
+        assert cli.main(["run", str(g), "--store", str(store)]) == 2
+        assert "is in use by pid" in capsys.readouterr().err
+        with pytest.raises(StoreError):
+            StoreLock(store / "_dcsflow").acquire()
+    assert cli.main(["run", str(g), "--store", str(store)]) == 0
+
+
+def test_refuses_to_write_into_a_folder_that_is_not_a_store(take, capsys):
+    g, store, out = take
+    store.mkdir()
+    (store / "precious.txt").write_text("keep me")
+    assert cli.main(["run", str(g), "--store", str(store)]) == 2
+    assert "is not a dcsflow store" in capsys.readouterr().err
+    assert (store / "precious.txt").read_text() == "keep me"
+
+
+def test_take_that_grows_and_shrinks(take, capsys):
+    g, store, out = take
+    run_json(capsys, g, "--store", store, "--out", out)
+    for frames in (52, 31):
+        g.write_text(CHAIN.replace("frames: 45", f"frames: {frames}"))
+        run_json(capsys, g, "--store", store, "--out", out)
+        clean = g.parent / f"clean{frames}.dcs"
+        run_json(capsys, g, "--store", clean, "--out", g.parent / "clean-out")
+        a, b = store_arrays(store), store_arrays(clean)
+        for k in b:
+            assert np.array_equal(a[k], b[k]), k
+
+
+def test_plugins_listing_and_schema(capsys):
+    assert cli.main(["plugins", "--json"]) == 0
+    listing = json.loads(capsys.readouterr().out)
+    by_type = {n["type"]: n for n in listing["nodes"]}
+    smooth = by_type["debug.moving_average"]
+    assert smooth["plugin"] == "debug = dcs_debug" and smooth["footprint"] == "window(2)"
+    assert smooth["params"][0]["name"] == "radius" and smooth["params"][0]["allowed"] == "int in [0, 10000]"
+    assert {t["name"] for t in listing["types"]} >= {"series", "landmarks", "pointcloud"}
+    assert cli.main(["plugins", "--schema"]) == 0
+    schema = json.loads(capsys.readouterr().out)
+    variants = schema["properties"]["nodes"]["items"]["oneOf"]
+    ma = next(v for v in variants if v["properties"]["type"]["const"] == "debug.moving_average")
+    assert ma["properties"]["params"]["properties"]["radius"] == {
+        "type": "integer", "description": "half width of the window", "default": 2, "minimum": 0, "maximum": 10000}
+    assert cli.main(["plugins"]) == 0
+    assert "debug.cumulative  v1  [segmented]" in capsys.readouterr().out
+
+
+def test_schema_accepts_the_shipped_graphs():
+    jsonschema = pytest.importorskip("jsonschema")
+    import yaml
+    from dcsflow import registry, schema
+    s = schema.graph_schema(registry.load())
+    for path in [DATA / "graphs" / "small.yaml"]:
+        jsonschema.validate(yaml.safe_load(path.read_text()), s)
