@@ -6,8 +6,8 @@ ratio or a budget on this machine, and states its target. ``--quick`` runs small
 
 from __future__ import annotations
 
-import platform
 import os
+import platform
 from dataclasses import dataclass
 from typing import Callable
 
@@ -39,11 +39,21 @@ class Benchmark:
     run: Callable[[bool], list[Figure]]
 
 
+def _cpu_name() -> str:
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def machine() -> dict:
     mem = 0
     try:
         mem = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (ValueError, OSError):
         pass
-    return {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
+    return {"cpu": _cpu_name(), "cores": os.cpu_count(),
             "memory_gib": round(mem / 2**30, 1), "python": platform.python_version(), "system": platform.platform()}

@@ -56,6 +56,8 @@ def cmd_validate(args) -> int:
 
 def cmd_run(args) -> int:
     from . import driver
+    if args.scheduler and args.executor != "dask":
+        return _bad("--scheduler names a Dask scheduler: it goes with --executor dask")
     g = _load_graph(args.graph)
     for name, node_id in [("--until", args.until)] + [("--force", f) for f in args.force]:
         if node_id is not None and node_id not in g.nodes:

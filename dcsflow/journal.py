@@ -1,9 +1,9 @@
 """The edits journal: manual corrections as source data, append-only, replayable, with undo.
 
 Lives in ``_dcsflow/journal.jsonl`` in the store. Every entry is one JSON line, written with
-fsync before the command that made it returns; nothing in dcsflow ever rewrites or truncates
-the file, so no rerun, upstream change or crash drops an edit. A torn last line (a crash while
-writing it) is ignored on reading.
+fsync before the command that made it returns; nothing in dcsflow ever rewrites a complete
+entry, so no rerun, upstream change or crash drops an edit. An unterminated last line (a crash
+while appending it) was never an entry: reading ignores it and the next append cuts it off.
 
 Entries::
 
@@ -72,8 +72,8 @@ class Journal:
             try:
                 self.entries.append(Entry(**json.loads(line)))
             except (json.JSONDecodeError, TypeError):
-                if i == len(lines) - 1 or all(not rest.strip() for rest in lines[i + 1:]):
-                    continue  # torn final line of a crash while appending
+                if i == len(lines) - 1:
+                    continue  # an unterminated last line: a crash while appending it
                 raise JournalError(f"{self.path}:{i + 1}: damaged journal entry")
 
     # -------------------------------------------------------------- state
@@ -122,10 +122,9 @@ class Journal:
         now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")
         entry = Entry(seq=seq, time=now, user=_user(), **fields)
         line = json.dumps(entry.to_json(), separators=(",", ":")) + "\n"
+        _drop_torn_tail(self.path)
         fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
         try:
-            if os.fstat(fd).st_size and not _ends_with_newline(self.path):
-                os.write(fd, b"\n")  # close a torn line so the new entry stands alone
             os.write(fd, line.encode())
             os.fsync(fd)
         finally:
@@ -152,10 +151,23 @@ class Journal:
         return next(e for e in self.entries if e.seq == seq)
 
 
-def _ends_with_newline(path: Path) -> bool:
-    with open(path, "rb") as f:
+def _drop_torn_tail(path: Path) -> None:
+    """Cut an unterminated last line (a crash while appending it): it never was an entry."""
+    try:
+        size = path.stat().st_size
+    except FileNotFoundError:
+        return
+    if not size:
+        return
+    with open(path, "rb+") as f:
         f.seek(-1, os.SEEK_END)
-        return f.read(1) == b"\n"
+        if f.read(1) == b"\n":
+            return
+        f.seek(0)
+        data = f.read()
+        f.truncate(data.rfind(b"\n") + 1)
+        f.flush()
+        os.fsync(f.fileno())
 
 
 def _user() -> str:

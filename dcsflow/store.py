@@ -5,8 +5,8 @@
     NAME.dcs/
       zarr.json                      root group, attrs {"dcsflow_store": 1, "frame_chunk": 25}
       nodes/<node>/<port>            dense per-frame output [F, ...], chunked along frames
-      nodes/<node>/<port>/c000003/   ragged output of frame chunk 3: <field> flat [N, ...] and
-                                     <field>_offsets [frames + 1] (CSR)
+      nodes/<node>/<port>/c000003/   ragged output of frame chunk 3: <field> flat [N, ...] per
+                                     field, offsets [fields, frames + 1] (CSR)
       nodes/<node>/<port>            static output: an array, a group of arrays, or a group whose
                                      attrs hold a JSON value
       _dcsflow/                      engine files outside Zarr: manifest/, journal.jsonl, lock
@@ -16,7 +16,7 @@ Every chunk is zstd-compressed and carries a CRC32C checksum, so a damaged chunk
 
 from __future__ import annotations
 
-import shutil
+import os
 from pathlib import Path
 from typing import Any
 
@@ -83,6 +83,22 @@ class Store:
         self.root = root
         self.path = local_path(location)
         self.frame_chunk: int = int(root.attrs["frame_chunk"])
+        self._arrays: dict[str, tuple[tuple, zarr.Array]] = {}
+
+    def _array(self, key: str) -> zarr.Array:
+        """An array handle, reused while its metadata file is unchanged (opening one costs about
+        a millisecond; a stat costs microseconds, and Zarr replaces metadata files atomically)."""
+        try:
+            st = os.stat(self.path / key / "zarr.json")
+        except FileNotFoundError:
+            raise KeyError(key)
+        stamp = (st.st_ino, st.st_mtime_ns, st.st_size)
+        hit = self._arrays.get(key)
+        if hit is not None and hit[0] == stamp:
+            return hit[1]
+        arr = self.root[key]
+        self._arrays[key] = (stamp, arr)
+        return arr
 
     # -------------------------------------------------------------- opening
 
@@ -148,12 +164,10 @@ class Store:
         return True
 
     def write_frames(self, node: str, port: str, start: int, data: np.ndarray) -> None:
-        arr = self.root[self.key(node, port)]
-        arr[start:start + len(data)] = data
+        self._array(self.key(node, port))[start:start + len(data)] = data
 
     def read_frames(self, node: str, port: str, frames: range) -> np.ndarray:
-        arr = self.root[self.key(node, port)]
-        return arr[frames.start:frames.stop]
+        return self._array(self.key(node, port))[frames.start:frames.stop]
 
     # -------------------------------------------------------------- ragged per-frame data
 
@@ -175,34 +189,38 @@ class Store:
 
     def write_ragged(self, node: str, port: str, chunk: int, frames: list[dict[str, np.ndarray]],
                      fields) -> None:
-        """Write one frame chunk of ragged data: per field, all frames flat plus offsets."""
+        """Write one frame chunk of ragged data: per field all frames flat, and one ``offsets``
+        array [fields, frames + 1] whose row i gives field i's frame boundaries (CSR)."""
         g = self.root.create_group(self.ragged_chunk_key(node, port, chunk), overwrite=True,
-                                   attributes={"frames": len(frames)})
-        for f in fields:
+                                   attributes={"frames": len(frames), "fields": [f.name for f in fields]})
+        offsets = np.zeros((len(fields), len(frames) + 1), dtype=np.int64)
+        for i, f in enumerate(fields):
             parts = [np.asarray(fr[f.name], dtype=f.dtype).reshape((-1, *f.shape)) for fr in frames]
-            offsets = np.zeros(len(parts) + 1, dtype=np.int64)
-            offsets[1:] = np.cumsum([len(p) for p in parts])
+            offsets[i, 1:] = np.cumsum([len(p) for p in parts])
             flat = np.concatenate(parts) if parts else np.zeros((0, *f.shape), f.dtype)
             a = g.create_array(f.name, shape=flat.shape, chunks=(max(len(flat), 1), *f.shape), dtype=f.dtype,
                                compressors=_codecs(), fill_value=0)
-            a[...] = flat
-            o = g.create_array(f"{f.name}_offsets", shape=offsets.shape, chunks=offsets.shape, dtype="int64",
-                               compressors=_codecs(), fill_value=0)
-            o[...] = offsets
+            if flat.size:
+                a[...] = flat
+        o = g.create_array("offsets", shape=offsets.shape, chunks=offsets.shape, dtype="int64",
+                           compressors=_codecs(), fill_value=0)
+        o[...] = offsets
 
     def read_ragged(self, node: str, port: str, frames: range, fields) -> list[dict[str, np.ndarray]]:
         out = []
         fc = self.frame_chunk
         for chunk in range(frames.start // fc, (frames.stop - 1) // fc + 1 if len(frames) else 0):
-            g = self.root[self.ragged_chunk_key(node, port, chunk)]
+            key = self.ragged_chunk_key(node, port, chunk)
+            offsets = self._array(f"{key}/offsets")[...]
             lo, hi = max(frames.start, chunk * fc) - chunk * fc, min(frames.stop, (chunk + 1) * fc) - chunk * fc
             cols = {}
-            for f in fields:
-                offsets = g[f"{f.name}_offsets"][...]
-                flat = g[f.name][offsets[lo]:offsets[hi]]
-                cols[f.name] = (offsets[lo:hi + 1] - offsets[lo], flat)
-            for i in range(hi - lo):
-                out.append({name: flat[off[i]:off[i + 1]] for name, (off, flat) in cols.items()})
+            for i, f in enumerate(fields):
+                off = offsets[i]
+                flat = self._array(f"{key}/{f.name}")[off[lo]:off[hi]] if off[hi] > off[lo] else \
+                    np.zeros((0, *f.shape), f.dtype)
+                cols[f.name] = (off[lo:hi + 1] - off[lo], flat)
+            for j in range(hi - lo):
+                out.append({name: flat[off[j]:off[j + 1]] for name, (off, flat) in cols.items()})
         return out
 
     # -------------------------------------------------------------- static values
@@ -239,6 +257,3 @@ class Store:
         except KeyError:
             pass
 
-
-def remove(location: str) -> None:
-    shutil.rmtree(local_path(location), ignore_errors=True)

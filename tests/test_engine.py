@@ -87,7 +87,7 @@ def test_ragged_and_static_round_trip(take, capsys):
     # plain zarr reads the same ragged data (docs/store.md)
     root = zarr.open_group(str(store), mode="r")
     chunk = root["nodes/pts/points/c000001"]
-    off = chunk["xyz_offsets"][...]
+    off = chunk["offsets"][chunk.attrs["fields"].index("xyz")]
     assert np.array_equal(chunk["xyz"][off[3]:off[4]], pts[13 - 3]["xyz"])
 
 

@@ -1,0 +1,56 @@
+"""The ICT generic head (skin only), shipped with dcsflow: see data/ICT-FaceKit-SOURCE.txt.
+
+Millimetres, +y up, +z forward. 11,248 vertices, 22,288 triangles, 57 expression blendshapes,
+30 identity shapes.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+DATA = Path(__file__).parent / "data" / "ict_skin.npz"
+
+
+@dataclass(frozen=True)
+class HeadModel:
+    neutral: np.ndarray          # [V, 3] float32, mm
+    faces: np.ndarray            # [T, 3] int32
+    expression_names: tuple[str, ...]
+    expressions: np.ndarray      # [E, V, 3] float32 deltas, mm
+    identities: np.ndarray       # [I, V, 3] float32 deltas, mm
+    landmarks68: np.ndarray      # [68] vertex ids (iBUG 68-point order)
+
+    def expression(self, name: str) -> int:
+        try:
+            return self.expression_names.index(name)
+        except ValueError:
+            raise KeyError(f"the head model has no expression '{name}'") from None
+
+    def shape(self, identity: np.ndarray) -> np.ndarray:
+        """The neutral face of an identity: neutral + sum_i w_i identity_i, [V, 3] float32."""
+        w = np.asarray(identity, dtype=np.float32)
+        return self.neutral + np.tensordot(w, self.identities[:len(w)], axes=1)
+
+    def pose(self, base: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """Expressions applied to a neutral face: base + sum_e w_e expression_e, for each row of
+        weights [F, E]; returns [F, V, 3] float32."""
+        w = np.asarray(weights, dtype=np.float32)
+        flat = self.expressions.reshape(len(self.expression_names), -1)
+        return base[None] + (w @ flat).reshape(len(w), *base.shape)
+
+
+@functools.lru_cache(maxsize=1)
+def load() -> HeadModel:
+    with np.load(DATA) as d:
+        return HeadModel(
+            neutral=d["neutral"].astype(np.float32),
+            faces=d["faces"].astype(np.int32),
+            expression_names=tuple(str(n) for n in d["expression_names"]),
+            expressions=d["expressions"].astype(np.float32),
+            identities=d["identities"].astype(np.float32),
+            landmarks68=d["landmarks68"].astype(np.int64),
+        )

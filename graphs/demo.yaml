@@ -1,0 +1,6 @@
+# The main job: a synthetic take of the ICT head, end to end through what dcsflow has.
+dcsflow: 1
+nodes:
+  - id: performance
+    type: synthetic.performance
+    params: {frames: 50, identity_seed: 3, expression_seed: 0}

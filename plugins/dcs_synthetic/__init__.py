@@ -1,0 +1,10 @@
+"""The synthetic 3D-DCS: a performance of the ICT head whose truth is known (issue 3)."""
+
+from dcsflow import hookimpl
+
+from .performance import Performance
+
+
+@hookimpl
+def dcsflow_node_types():
+    return [Performance]
