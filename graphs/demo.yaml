@@ -4,3 +4,6 @@ nodes:
   - id: performance
     type: synthetic.performance
     params: {frames: 50, identity_seed: 3, expression_seed: 0}
+  - id: rig
+    type: synthetic.rig
+    inputs: {mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}

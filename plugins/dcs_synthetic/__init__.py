@@ -3,8 +3,9 @@
 from dcsflow import hookimpl
 
 from .performance import Performance
+from .rig import Rig
 
 
 @hookimpl
 def dcsflow_node_types():
-    return [Performance]
+    return [Performance, Rig]

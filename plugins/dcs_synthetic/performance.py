@@ -21,6 +21,30 @@ def _identity(params) -> np.ndarray:
     return np.random.default_rng(params["identity_seed"]).normal(0.0, params["identity_sigma"], n).astype(np.float32)
 
 
+def albedo(neutral: np.ndarray, landmarks68: np.ndarray) -> np.ndarray:
+    """A plausible skin colour per vertex [V, 3] uint8: mottled skin, redder lips, darker brows and hair."""
+    lm = neutral[landmarks68]
+    x, y, z = neutral.T
+    mottle = 1.0 + 0.05 * np.sin(x / 9.0) * np.cos(y / 11.0) + 0.03 * np.sin((y + z) / 5.0)
+    rgb = np.array([205.0, 160.0, 135.0])[None] * mottle[:, None]
+
+    def near(points, radius):
+        d = np.linalg.norm(neutral[:, None] - points[None], axis=2).min(1)
+        return np.clip(1.0 - d / radius, 0.0, 1.0)[:, None]
+
+    def polyline(points, steps=8):
+        a, b = points[:-1], points[1:]
+        return (a[:, None] + (b - a)[:, None] * np.linspace(0, 1, steps)[None, :, None]).reshape(-1, 3)
+
+    lips = near(lm[48:68], 7.0)
+    brows = near(np.concatenate([polyline(lm[17:22]), polyline(lm[22:27])]), 5.0)
+    hair = np.clip((y - 95.0) / 30.0, 0.0, 1.0)[:, None] * (z < 90.0)[:, None]
+    rgb = rgb * (1 - lips) + np.array([175.0, 95.0, 95.0]) * lips
+    rgb = rgb * (1 - brows) + np.array([95.0, 72.0, 60.0]) * brows
+    rgb = rgb * (1 - hair) + np.array([85.0, 62.0, 50.0]) * hair
+    return np.clip(rgb, 0, 255).astype(np.uint8)
+
+
 def pivot(neutral: np.ndarray, landmarks68: np.ndarray) -> np.ndarray:
     """The head's rotation centre: the midpoint of the two jaw-line points by the ears (iBUG 0 and 16)."""
     return 0.5 * (neutral[landmarks68[0]] + neutral[landmarks68[16]])
@@ -35,6 +59,7 @@ class Performance(Node):
     outputs = (
         Port("mesh", "mesh.sequence", "true vertex positions, mm"),
         Port("topology", "mesh.topology", "faces of the mesh"),
+        Port("albedo", "mesh.colours", "skin colour per vertex"),
         Port("landmarks", "landmarks", "true landmark positions (iBUG 68 points for now), mm"),
         Port("pose", "pose", "true rigid head pose: neutral head to this frame"),
         Port("weights", "series", "true expression weights [57] in [0, 1], in the head model's order"),
@@ -57,13 +82,14 @@ class Performance(Node):
     def specs(self, params, inputs, types):
         model = ict.load()
         n, v = params["frames"], len(model.neutral)
-        return {"mesh": FrameSpec(n, (v, 3), "float32"), "topology": StaticSpec(n),
+        return {"mesh": FrameSpec(n, (v, 3), "float32"), "topology": StaticSpec(n), "albedo": StaticSpec(n),
                 "landmarks": FrameSpec(n, (len(model.landmarks68), 3), "float32"),
                 "pose": FrameSpec(n, (4, 4), "float64"),
                 "weights": FrameSpec(n, (len(model.expression_names),), "float32")}
 
     def compute_static(self, ctx):
-        return {"topology": {"faces": ict.load().faces}}
+        model = ict.load()
+        return {"topology": {"faces": model.faces}, "albedo": albedo(model.neutral, model.landmarks68)}
 
     def compute(self, ctx):
         p = ctx.params

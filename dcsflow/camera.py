@@ -1,0 +1,95 @@
+"""Calibrated cameras: the pinhole model with OpenCV's distortion, and the calibration format.
+
+Convention (OpenCV's): a world point X (mm) is seen at x_cam = R X + t; pixels are
+K @ distort(x_cam / z). The calibration a rig writes and ``capture.images`` reads is JSON::
+
+    {"units": "mm",
+     "cameras": [{"name": "pod0.left", "pod": 0, "role": "left" | "right" | "colour",
+                  "width": 640, "height": 480,
+                  "K": [[fx, 0, cx], [0, fy, cy], [0, 0, 1]],
+                  "dist": [k1, k2, p1, p2, k3],
+                  "R": [[...], [...], [...]], "t": [tx, ty, tz]}, ...],
+     "projectors": [...same fields, role "projector"...]}
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Camera:
+    name: str
+    width: int
+    height: int
+    K: np.ndarray                       # [3, 3]
+    R: np.ndarray                       # [3, 3] world -> camera
+    t: np.ndarray                       # [3] mm
+    dist: np.ndarray = field(default_factory=lambda: np.zeros(5))
+    pod: int = 0
+    role: str = ""
+
+    @property
+    def centre(self) -> np.ndarray:
+        """The camera centre in world coordinates (mm)."""
+        return -self.R.T @ self.t
+
+    def to_json(self) -> dict:
+        return {"name": self.name, "pod": self.pod, "role": self.role, "width": self.width,
+                "height": self.height, "K": self.K.tolist(), "dist": self.dist.tolist(), "R": self.R.tolist(),
+                "t": self.t.tolist()}
+
+    @classmethod
+    def from_json(cls, d: dict) -> "Camera":
+        return cls(d["name"], int(d["width"]), int(d["height"]), np.asarray(d["K"], float), np.asarray(d["R"], float),
+                   np.asarray(d["t"], float).reshape(3), np.asarray(d.get("dist", [0] * 5), float).ravel(),
+                   int(d.get("pod", 0)), d.get("role", ""))
+
+    def project(self, points: np.ndarray) -> np.ndarray:
+        """Pixels [n, 2] of world points [n, 3] (distortion applied)."""
+        rvec, _ = cv2.Rodrigues(self.R)
+        px, _ = cv2.projectPoints(np.asarray(points, np.float64).reshape(-1, 1, 3), rvec, self.t, self.K, self.dist)
+        return px.reshape(-1, 2)
+
+    def depth_of(self, points: np.ndarray) -> np.ndarray:
+        """Depth along the optical axis (mm) of world points [n, 3]."""
+        return (np.asarray(points) @ self.R.T + self.t)[:, 2]
+
+    def rays(self, pixels: np.ndarray) -> np.ndarray:
+        """Unit ray directions in world coordinates [n, 3] through pixels [n, 2] (distortion undone)."""
+        norm = cv2.undistortPoints(np.asarray(pixels, np.float64).reshape(-1, 1, 2), self.K, self.dist)
+        d = np.concatenate([norm.reshape(-1, 2), np.ones((len(norm), 1))], axis=1)
+        d = d @ self.R  # camera -> world: R^T d, written for rows
+        return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+    def pixel_grid(self) -> np.ndarray:
+        """Centres of every pixel, row-major [H * W, 2] (x, y)."""
+        ys, xs = np.mgrid[0:self.height, 0:self.width]
+        return np.stack([xs.ravel(), ys.ravel()], axis=1).astype(np.float64)
+
+
+def look_at(centre: np.ndarray, target: np.ndarray, up=(0.0, 1.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+    """R, t of a camera at ``centre`` looking at ``target`` with image y pointing down (world up is up)."""
+    z = np.asarray(target, float) - np.asarray(centre, float)
+    z /= np.linalg.norm(z)
+    x = np.cross(z, np.asarray(up, float))  # image x to the right when up is world up and y points down
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    R = np.stack([x, y, z])
+    return R, -R @ np.asarray(centre, float)
+
+
+def intrinsics(width: int, height: int, focal_px: float) -> np.ndarray:
+    return np.array([[focal_px, 0.0, (width - 1) / 2], [0.0, focal_px, (height - 1) / 2], [0.0, 0.0, 1.0]])
+
+
+def calibration_json(cameras: list[Camera], projectors: list[Camera] = ()) -> dict:
+    return {"units": "mm", "cameras": [c.to_json() for c in cameras], "projectors": [p.to_json() for p in projectors]}
+
+
+def cameras_of(calibration: dict, role: str | None = None) -> list[Camera]:
+    cams = [Camera.from_json(c) for c in calibration["cameras"]]
+    return [c for c in cams if role is None or c.role == role]

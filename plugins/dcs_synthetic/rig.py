@@ -1,0 +1,259 @@
+"""``synthetic.rig``: the 3D-DCS of the seed (section 2) rendered on the CPU by ray casting.
+
+Pods of two monochrome cameras (a horizontal stereo pair) and one colour camera, 640x480, spread
+over an arc in front of the head. Each pod has a slide projector throwing a random-dot pattern:
+the mono cameras see the dots (from every projector) on the skin under dim room light; the colour
+cameras see the skin's albedo under their strobe, without dots. Optics blur, shot and read
+noise and 8-bit quantisation follow; lenses have radial distortion, which the calibration gives.
+
+Where a camera's ray meets the inside of the head (through the eye sockets or an open mouth of
+the skin-only model) the pixel counts as unseen: depth 0 and dark, as an eye or mouth interior
+would not be measured by stereo either.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+
+import cv2
+import numpy as np
+import open3d as o3d
+
+from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
+from dcsflow.camera import Camera, calibration_json, cameras_of, intrinsics, look_at
+
+TARGET = np.array([0.0, 10.0, 60.0])  # the point of the head the pods aim at (mm, head frame)
+
+
+def build_rig(params) -> tuple[list[Camera], list[Camera]]:
+    """Cameras (pod-major: left, right, colour) and one projector per pod."""
+    w, h = params["width"], params["height"]
+    f_px = params["focal_mm"] / (params["pixel_um"] / 1000.0)
+    K = intrinsics(w, h, f_px)
+    dist = np.array([params["k1"], params["k2"], 0.0, 0.0, 0.0])
+    n = params["pods"]
+    arc = np.deg2rad(params["arc_deg"])
+    cams, projs = [], []
+    for i in range(n):
+        az = -arc / 2 + arc * (i + 0.5) / n
+        el = np.deg2rad(8.0 if i % 2 else -4.0)
+        d = params["distance_mm"]
+        centre = TARGET + d * np.array([np.sin(az) * np.cos(el), np.sin(el), np.cos(az) * np.cos(el)])
+        R0, _ = look_at(centre, TARGET)
+        right, up = R0[0], -R0[1]
+        b = params["baseline_mm"] / 2
+        for role, offset in (("left", -b * right), ("right", b * right), ("colour", 0.5 * b * up)):
+            R, t = look_at(centre + offset, TARGET)
+            cams.append(Camera(f"pod{i}.{role}", w, h, K, R, t, dist if role != "colour" else dist * 0.5, i, role))
+        pc = centre - 1.2 * b * up
+        R, t = look_at(pc, TARGET)
+        res = params["projector_px"]
+        projs.append(Camera(f"pod{i}.projector", res, res, intrinsics(res, res, res / 2 / np.tan(np.deg2rad(14))),
+                            R, t, np.zeros(5), i, "projector"))
+    return cams, projs
+
+
+@functools.lru_cache(maxsize=4)
+def dot_slide(seed: int, size: int, density: float, dot_px: float) -> np.ndarray:
+    """A random-dot slide [size, size] float32 in [0, 1]: round dots of radius dot_px."""
+    rng = np.random.default_rng(seed)
+    count = int(density * size * size / (np.pi * dot_px * dot_px))
+    img = np.zeros((size, size), np.float32)
+    xy = rng.uniform(0, size, (count, 2))
+    # each dot splatted by its sub-pixel position, then shaped by a small Gaussian
+    xi, yi = np.floor(xy).astype(int).T
+    np.add.at(img, (yi.clip(0, size - 1), xi.clip(0, size - 1)), 1.0)
+    img = cv2.GaussianBlur(img, (0, 0), dot_px * 0.6)
+    return np.clip(img / img.max() * 2.5, 0, 1).astype(np.float32)
+
+
+def vertex_normals(verts: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    fn = np.cross(verts[faces[:, 1]] - verts[faces[:, 0]], verts[faces[:, 2]] - verts[faces[:, 0]])
+    n = np.zeros_like(verts)
+    for k in range(3):
+        np.add.at(n, faces[:, k], fn)
+    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+
+
+def sample(img: np.ndarray, px: np.ndarray) -> np.ndarray:
+    """Bilinear samples of img at pixels px [n, 2]; 0 outside."""
+    n = len(px)
+    cols = 4096  # remap wants maps under 32767 rows: lay the samples out as an image
+    rows = max(1, -(-n // cols))
+    m = np.full((rows * cols, 2), -1.0, np.float32)
+    m[:n] = px
+    m = m.reshape(rows, cols, 2)
+    out = cv2.remap(img, m[..., 0], m[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    return out.ravel()[:n]
+
+
+@functools.lru_cache(maxsize=64)
+def _pixel_rays(camera_json: str):
+    """Every pixel's ray as an Open3D tensor [H * W, 6] (origin, unit direction), the directions
+    [H * W, 3] float32 and their optical-axis cosines.
+
+    Undistorting 300k pixels takes OpenCV most of a second: done once per camera per process."""
+    cam = Camera.from_json(json.loads(camera_json))
+    d = cam.rays(cam.pixel_grid()).astype(np.float32)
+    o = np.broadcast_to(cam.centre.astype(np.float32), d.shape)
+    return o3d.core.Tensor(np.ascontiguousarray(np.concatenate([o, d], axis=1))), d, d @ cam.R[2].astype(np.float32)
+
+
+def pixel_rays(cam: Camera):
+    return _pixel_rays(json.dumps(cam.to_json(), sort_keys=True))
+
+
+def pinhole(cam: Camera, points: np.ndarray) -> np.ndarray:
+    """Pixels of points for a camera without distortion (the projectors), in float32."""
+    q = points @ cam.R.T.astype(np.float32) + cam.t.astype(np.float32)
+    uv = q[:, :2] / q[:, 2:3]
+    return uv @ cam.K[:2, :2].T.astype(np.float32) + cam.K[:2, 2].astype(np.float32)
+
+
+class Renderer:
+    """One frame's scene, cast from every camera of the rig."""
+
+    def __init__(self, verts: np.ndarray, faces: np.ndarray):
+        self.verts, self.faces = verts.astype(np.float32), faces
+        self.scene = o3d.t.geometry.RaycastingScene()
+        self.scene.add_triangles(o3d.core.Tensor(self.verts), o3d.core.Tensor(faces.astype(np.uint32)))
+        self.normals = vertex_normals(self.verts, faces)
+
+    def cast(self, cam: Camera):
+        """What a camera sees: (pixel indices seen, depth there, hit points, barycentric weights,
+        triangle ids). A hit on a back face (the inside of the head, through a hole) is unseen."""
+        rays, dirs, cos_axis = pixel_rays(cam)
+        ans = self.scene.cast_rays(rays)
+        t = ans["t_hit"].numpy()
+        hit = np.flatnonzero(np.isfinite(t))
+        facing = np.einsum("ij,ij->i", ans["primitive_normals"].numpy()[hit], dirs[hit])
+        seen = hit[facing < 0]
+        tri = ans["primitive_ids"].numpy()[seen].astype(np.int64)
+        uv = ans["primitive_uvs"].numpy()[seen]
+        bary = np.stack([1 - uv[:, 0] - uv[:, 1], uv[:, 0], uv[:, 1]], axis=1)
+        ts = t[seen]
+        pts = cam.centre.astype(np.float32) + ts[:, None] * dirs[seen]
+        return seen, ts * cos_axis[seen], pts, bary, tri
+
+    def lit_by(self, projectors: list[Camera]) -> np.ndarray:
+        """[V, P] per vertex: cosine to each projector times its visibility (shadow rays)."""
+        out = np.zeros((len(self.verts), len(projectors)), np.float32)
+        for j, p in enumerate(projectors):
+            to = p.centre[None].astype(np.float32) - self.verts
+            dist = np.linalg.norm(to, axis=1, keepdims=True)
+            l = to / dist
+            cos = (self.normals * l).sum(1)
+            start = self.verts + 0.05 * self.normals
+            rays = np.concatenate([start, l], axis=1).astype(np.float32)
+            blocked = self.scene.test_occlusions(o3d.core.Tensor(rays), tnear=0.01, tfar=float(dist.max())).numpy()
+            out[:, j] = np.where(blocked, 0.0, np.clip(cos, 0.0, 1.0))
+        return out
+
+    def interpolate(self, values: np.ndarray, tri: np.ndarray, bary: np.ndarray) -> np.ndarray:
+        """Per-vertex values [V, k] at hit points given by triangles and barycentric weights."""
+        f = self.faces[tri]
+        return (values[f[:, 0]] * bary[:, 0:1] + values[f[:, 1]] * bary[:, 1:2] + values[f[:, 2]] * bary[:, 2:3])
+
+
+class Rig(Node):
+    type = "synthetic.rig"
+    version = 1
+    doc = ("The seed's 3D Dynamic Capture System, rendered: pods of two mono cameras and a colour camera "
+           "with random-dot projectors, real intrinsics, distortion, blur and sensor noise; with true depth.")
+    inputs = (Port("mesh", "mesh.sequence", "the subject per frame, mm"),
+              Port("topology", "mesh.topology", "its faces"),
+              Port("albedo", "mesh.colours", "its colour per vertex", optional=True))
+    outputs = (Port("mono", "images.mono", "mono cameras, pod-major (pod0.left, pod0.right, pod1.left, ...)"),
+               Port("colour", "images.colour", "colour cameras, one per pod"),
+               Port("depth", "depth", "true depth per mono camera (mm along the optical axis, 0 unseen)"),
+               Port("calibration", "calibration", "cameras and projectors (docs/sources.md)"))
+    params = (
+        Param("pods", "int", 4, "pods of 2 mono + 1 colour camera", min=2, max=8),
+        Param("width", "int", 640, "image width", min=64, max=4096, units="px"),
+        Param("height", "int", 480, "image height", min=48, max=4096, units="px"),
+        Param("focal_mm", "float", 12.0, "lens focal length", min=2.0, max=200.0, units="mm"),
+        Param("pixel_um", "float", 7.4, "pixel pitch (Sony XC55: 7.4 um)", min=1.0, max=30.0, units="um"),
+        Param("k1", "float", -0.06, "radial distortion k1 of the mono lenses", min=-1.0, max=1.0),
+        Param("k2", "float", 0.02, "radial distortion k2 of the mono lenses", min=-1.0, max=1.0),
+        Param("distance_mm", "float", 800.0, "distance from the pods to the head", min=200.0, max=5000.0, units="mm"),
+        Param("baseline_mm", "float", 120.0, "distance between a pod's two mono cameras", min=10.0, max=1000.0,
+              units="mm"),
+        Param("arc_deg", "float", 150.0, "the arc in front of the head the pods spread over", min=0.0, max=360.0,
+              units="deg"),
+        Param("projector_px", "int", 1024, "resolution of the dot slide", min=128, max=8192, units="px"),
+        Param("dot_density", "float", 0.35, "fraction of the slide covered by dots", min=0.01, max=1.0),
+        Param("dot_px", "float", 1.3, "dot radius on the slide", min=0.5, max=20.0, units="px"),
+        Param("pattern_seed", "int", 7, "seed of the dot pattern", min=0, max=2**31),
+        Param("projector_power", "float", 0.8, "dot brightness on white skin (1 = full scale)", min=0.0, max=4.0),
+        Param("ambient", "float", 0.12, "room light seen by the mono cameras", min=0.0, max=1.0),
+        Param("strobe", "float", 0.85, "strobe light at each colour camera", min=0.0, max=2.0),
+        Param("blur_px", "float", 0.5, "optics blur (Gaussian sigma)", min=0.0, max=10.0, units="px"),
+        Param("read_noise_dn", "float", 1.5, "read noise (standard deviation)", min=0.0, max=50.0, units="DN"),
+        Param("shot_noise", "float", 0.25, "shot noise: variance in DN^2 per DN of signal", min=0.0, max=10.0),
+        Param("noise_seed", "int", 0, "seed of the sensor noise", min=0, max=2**31),
+    )
+
+    def specs(self, params, inputs, types):
+        n = inputs["mesh"].n_frames
+        p, h, w = params["pods"], params["height"], params["width"]
+        return {"mono": FrameSpec(n, (2 * p, h, w), "uint8"), "colour": FrameSpec(n, (p, h, w, 3), "uint8"),
+                "depth": FrameSpec(n, (2 * p, h, w), "float32"), "calibration": StaticSpec(n)}
+
+    def compute_static(self, ctx):
+        cams, projs = build_rig(ctx.params)
+        return {"calibration": calibration_json(cams, projs)}
+
+    def compute(self, ctx):
+        p = ctx.params
+        calib = ctx.static("calibration")
+        cams = cameras_of(calib)
+        projs = [Camera.from_json(c) for c in calib["projectors"]]
+        faces = ctx.static("topology")["faces"]
+        meshes = ctx.read("mesh")
+        albedo = ctx.static("albedo")
+        if albedo is not None and len(albedo) != meshes.shape[1]:
+            raise ValueError(f"albedo has {len(albedo)} vertices, the mesh {meshes.shape[1]}")
+        rgb = albedo.astype(np.float32) / 255.0 if albedo is not None else np.full((meshes.shape[1], 3), 0.7, np.float32)
+        grey = rgb @ np.float32([0.3, 0.59, 0.11])
+        slide = dot_slide(p["pattern_seed"], p["projector_px"], p["dot_density"], p["dot_px"])
+        n, h, w = len(ctx.frames), p["height"], p["width"]
+        mono = np.zeros((n, 2 * p["pods"], h, w), np.uint8)
+        colour = np.zeros((n, p["pods"], h, w, 3), np.uint8)
+        depth = np.zeros((n, 2 * p["pods"], h, w), np.float32)
+        for i, frame in enumerate(ctx.frames):
+            r = Renderer(meshes[i], faces)
+            mono_attrs = np.concatenate([grey[:, None], r.lit_by(projs)], axis=1)  # albedo, light per projector
+            colour_attrs = np.concatenate([rgb, r.normals], axis=1)
+            mi = ci = 0
+            for k, cam in enumerate(cams):
+                seen, dep, pts, bary, tri = r.cast(cam)
+                rng = np.random.default_rng([p["noise_seed"], frame, k])
+                if cam.role == "colour":
+                    a = r.interpolate(colour_attrs, tri, bary)
+                    to_cam = cam.centre.astype(np.float32) - pts
+                    cos = np.einsum("ij,ij->i", a[:, 3:], to_cam) / np.maximum(
+                        np.linalg.norm(a[:, 3:], axis=1) * np.linalg.norm(to_cam, axis=1), 1e-9)
+                    value = np.zeros((h * w, 3), np.float32)
+                    value[seen] = a[:, :3] * (p["strobe"] * np.clip(cos, 0, 1))[:, None]
+                    colour[i, ci] = self._sensor(value.reshape(h, w, 3), p, rng)
+                    ci += 1
+                    continue
+                a = r.interpolate(mono_attrs, tri, bary)
+                dots = sum(sample(slide, pinhole(pr, pts)) * a[:, 1 + j] for j, pr in enumerate(projs))
+                value = np.zeros(h * w, np.float32)
+                value[seen] = a[:, 0] * (p["ambient"] + p["projector_power"] * dots)
+                mono[i, mi] = self._sensor(value.reshape(h, w), p, rng)
+                depth[i, mi].flat[seen] = dep
+                mi += 1
+        return {"mono": mono, "colour": colour, "depth": depth}
+
+    @staticmethod
+    def _sensor(value: np.ndarray, p, rng) -> np.ndarray:
+        """Optics blur, then shot and read noise on the signal in DN, then 8-bit quantisation."""
+        signal = value * 255.0
+        if p["blur_px"] > 0:
+            signal = cv2.GaussianBlur(signal, (0, 0), p["blur_px"])
+        sigma = np.sqrt(p["read_noise_dn"] ** 2 + p["shot_noise"] * np.maximum(signal, 0))
+        noisy = signal + sigma * rng.standard_normal(signal.shape, dtype=np.float32)
+        return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
