@@ -1,0 +1,214 @@
+"""The synthetic 3D-DCS: its truth is consistent with itself and with its calibration."""
+
+import json
+
+import numpy as np
+import pytest
+import zarr
+
+from dcsflow import cli
+from dcsflow.camera import Camera, cameras_of
+from dcsflow.face import ict
+from conftest import store_arrays, write_graph
+
+PERFORMANCE = """\
+dcsflow: 1
+frame_chunk: {chunk}
+nodes:
+  - id: performance
+    type: synthetic.performance
+    params: {{frames: {frames}, identity_seed: 5, expression_seed: 2}}
+"""
+
+RIG = PERFORMANCE + """\
+  - id: rig
+    type: synthetic.rig
+    inputs: {{mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}
+"""
+
+
+def run(tmp_path, text, name="g.yaml"):
+    g = write_graph(tmp_path, text, name)
+    store = tmp_path / (g.stem + ".dcs")
+    assert cli.main(["run", str(g), "--store", str(store), "--out", str(tmp_path / "out")]) == 0
+    return zarr.open_group(str(store), mode="r")
+
+
+@pytest.fixture(scope="module")
+def long_take(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("perf")
+    return run(tmp, PERFORMANCE.format(frames=500, chunk=25))
+
+
+def rotation_angle_deg(R):
+    return np.rad2deg(np.arccos(np.clip((np.trace(R, axis1=1, axis2=2) - 1) / 2, -1, 1)))
+
+
+def test_frame_0_is_neutral_and_faces_forward(long_take):
+    pose = long_take["nodes/performance/pose"][...]
+    mesh0 = long_take["nodes/performance/mesh"][0]
+    w = long_take["nodes/performance/weights"][...]
+    assert np.array_equal(pose[0], np.eye(4))
+    assert np.all(w[0] == 0)
+    from dcs_synthetic.performance import _identity, Performance
+    params = {p.name: p.default for p in Performance.params} | {"identity_seed": 5}
+    assert np.allclose(mesh0, ict.load().shape(_identity(params)), atol=1e-4)
+
+
+def test_head_motion_is_within_bounds_and_real(long_take):
+    pose = long_take["nodes/performance/pose"][...]
+    angles = rotation_angle_deg(pose[:, :3, :3])
+    assert angles.max() <= 15.0 * np.sqrt(3) and angles.max() > 3.0
+    # each axis angle within 15 degrees: recover the Euler angles of R = Rz Ry Rx
+    R = pose[:, :3, :3]
+    yaw = np.rad2deg(np.arcsin(-R[:, 2, 0]))
+    pitch = np.rad2deg(np.arctan2(R[:, 2, 1], R[:, 2, 2]))
+    roll = np.rad2deg(np.arctan2(R[:, 1, 0], R[:, 0, 0]))
+    assert max(np.abs(yaw).max(), np.abs(pitch).max(), np.abs(roll).max()) <= 15.0 + 1e-9
+    # translation of the pivot within 20 mm per axis
+    from dcs_synthetic.performance import pivot
+    model = ict.load()
+    mesh0 = long_take["nodes/performance/mesh"][0]
+    c = pivot(mesh0, model.landmarks68)
+    moved = np.einsum("fij,j->fi", pose[:, :3, :3], c) + pose[:, :3, 3] - c
+    assert np.abs(moved).max() <= 20.0 + 1e-6 and np.abs(moved).max() > 2.0
+    # smooth: no frame-to-frame jump over 1 degree
+    step = rotation_angle_deg(np.einsum("fji,fjk->fik", R[:-1], R[1:]))
+    assert step.max() < 1.0
+
+
+def test_the_face_performs(long_take):
+    names = ict.load().expression_names
+    w = long_take["nodes/performance/weights"][...]
+    peak = dict(zip(names, w.max(0)))
+    assert peak["eyeBlink_L"] > 0.85 and peak["eyeBlink_R"] > 0.85
+    assert peak["jawOpen"] > 0.15 and peak["browInnerUp_L"] > 0.2 and peak["mouthSmile_L"] > 0.2
+    blinks = np.sum(np.diff((w[:, names.index("eyeBlink_L")] > 0.5).astype(int)) == 1)
+    assert 2 <= blinks <= 12  # a blink every 2 to 6 s over 20 s
+    assert np.all((w >= 0) & (w <= 1))
+
+
+def test_landmarks_are_mesh_vertices(long_take):
+    model = ict.load()
+    mesh = long_take["nodes/performance/mesh"][100:125]
+    lm = long_take["nodes/performance/landmarks"][100:125]
+    assert np.array_equal(lm, mesh[:, model.landmarks68])
+
+
+def test_same_params_same_bytes_whatever_the_chunking(tmp_path):
+    a = run(tmp_path, PERFORMANCE.format(frames=60, chunk=25), "a.yaml")
+    b = run(tmp_path, PERFORMANCE.format(frames=60, chunk=7), "b.yaml")
+    for port in ("mesh", "landmarks", "pose", "weights"):
+        assert np.array_equal(a[f"nodes/performance/{port}"][...], b[f"nodes/performance/{port}"][...]), port
+
+
+# ------------------------------------------------------------------------------------ the rig
+
+
+@pytest.fixture(scope="module")
+def rig_take(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("rig")
+    root = run(tmp, RIG.format(frames=2, chunk=2))
+    return tmp, root
+
+
+def _intersect(origin, dirs, tris):
+    """Nearest hit distance of rays with triangles (Moller-Trumbore), inf where none; and whether
+    the nearest hit faces the ray (front)."""
+    v0, e1, e2 = tris[:, 0], tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
+    out, front = np.full(len(dirs), np.inf), np.zeros(len(dirs), bool)
+    n = np.cross(e1, e2)
+    for i, d in enumerate(dirs):
+        p = np.cross(d, e2)
+        det = (e1 * p).sum(1)
+        ok = np.abs(det) > 1e-12
+        inv = np.where(ok, 1.0 / np.where(ok, det, 1), 0)
+        s = origin - v0
+        u = (s * p).sum(1) * inv
+        q = np.cross(s, e1)
+        v = (q * d).sum(1) * inv
+        t = (q * e2).sum(1) * inv
+        good = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)
+        if good.any():
+            j = np.flatnonzero(good)[np.argmin(t[good])]
+            out[i], front[i] = t[j], (n[j] @ d) < 0
+    return out, front
+
+
+def test_true_depth_is_the_ray_distance_to_the_true_mesh(rig_take):
+    tmp, root = rig_take
+    calib = root["nodes/rig/calibration"].attrs["value"]
+    cam = next(c for c in cameras_of(calib) if c.name == "pod1.left")  # mono camera 2
+    mesh = root["nodes/performance/mesh"][1].astype(np.float64)
+    faces = root["nodes/performance/topology/faces"][...]
+    depth = root["nodes/rig/depth"][1, 2]
+    rng = np.random.default_rng(0)
+    seen = np.flatnonzero(depth.ravel() > 0)
+    unseen = np.flatnonzero(depth.ravel() == 0)
+    pick = np.concatenate([rng.choice(seen, 60, replace=False), rng.choice(unseen, 20, replace=False)])
+    px = np.stack([pick % cam.width, pick // cam.width], 1).astype(float)
+    dirs = cam.rays(px)
+    t, front = _intersect(cam.centre, dirs, mesh[faces])
+    want = np.where(np.isfinite(t) & front, t * (dirs @ cam.R[2]), 0.0)
+    assert np.allclose(depth.ravel()[pick], want, atol=2e-3)
+    assert (depth > 0).mean() > 0.3
+
+
+def test_landmarks_project_where_the_renderer_draws_them(rig_take):
+    tmp, root = rig_take
+    calib = root["nodes/rig/calibration"].attrs["value"]
+    lm = root["nodes/performance/landmarks"][0].astype(np.float64)
+    checked = 0
+    for k, cam in enumerate(cameras_of(calib, None)):
+        if cam.role == "colour":
+            continue
+        depth = root["nodes/rig/depth"][0, [c.name for c in cameras_of(calib) if c.role != "colour"].index(cam.name)]
+        px = cam.project(lm)
+        for p, X in zip(px, lm):
+            x0, y0 = np.floor(p).astype(int)
+            if not (0 <= x0 < cam.width - 1 and 0 <= y0 < cam.height - 1):
+                continue
+            d4 = depth[y0:y0 + 2, x0:x0 + 2]
+            if (d4 == 0).any() or abs(cam.depth_of(X[None])[0] - d4.mean()) > 1.0:
+                continue  # hidden from this camera
+            # the renderer's surface points at the 4 pixels around, interpolated at the projection
+            grid = np.array([[x0, y0], [x0 + 1, y0], [x0, y0 + 1], [x0 + 1, y0 + 1]], float)
+            rays = cam.rays(grid)
+            pts = cam.centre + rays * (d4.ravel()[:, None] / (rays @ cam.R[2])[:, None])
+            fx, fy = p - [x0, y0]
+            P = (pts[0] * (1 - fx) * (1 - fy) + pts[1] * fx * (1 - fy) + pts[2] * (1 - fx) * fy + pts[3] * fx * fy)
+            assert np.linalg.norm(cam.project(P[None])[0] - p) < 0.5
+            checked += 1
+    assert checked > 40
+
+
+def test_mono_sees_dots_and_colour_does_not(rig_take):
+    tmp, root = rig_take
+    mono = root["nodes/rig/mono"][0, 2].astype(float)
+    colour = root["nodes/rig/colour"][0, 1].astype(float).mean(axis=2)
+    depth = root["nodes/rig/depth"][0, 2]
+    face = depth > 0
+    def texture(img):
+        lap = np.abs(img[1:-1, 1:-1] * 4 - img[:-2, 1:-1] - img[2:, 1:-1] - img[1:-1, :-2] - img[1:-1, 2:])
+        return lap[face[1:-1, 1:-1]].mean()
+    assert texture(mono) > 3 * texture(colour)
+    assert mono[face].mean() > 40 and mono[~face].mean() < 10
+
+
+def test_rig_is_deterministic(rig_take, tmp_path):
+    tmp, root = rig_take
+    again = run(tmp_path, RIG.format(frames=2, chunk=2))
+    for port in ("mono", "colour", "depth"):
+        assert np.array_equal(again[f"nodes/rig/{port}"][...], root[f"nodes/rig/{port}"][...]), port
+    assert again["nodes/rig/calibration"].attrs["value"] == root["nodes/rig/calibration"].attrs["value"]
+
+
+def test_calibration_has_every_camera_of_the_layout(rig_take):
+    tmp, root = rig_take
+    calib = root["nodes/rig/calibration"].attrs["value"]
+    names = [c["name"] for c in calib["cameras"]]
+    assert names == [f"pod{i}.{r}" for i in range(4) for r in ("left", "right", "colour")]
+    cam = Camera.from_json(calib["cameras"][0])
+    assert cam.width == 640 and cam.height == 480 and abs(cam.K[0, 0] - 12 / 0.0074) < 1e-6
+    left, right = (Camera.from_json(c) for c in calib["cameras"][:2])
+    assert abs(np.linalg.norm(left.centre - right.centre) - 120.0) < 1e-6
