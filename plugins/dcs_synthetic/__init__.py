@@ -9,3 +9,9 @@ from .rig import Rig
 @hookimpl
 def dcsflow_node_types():
     return [Performance, Rig]
+
+
+@hookimpl
+def dcsflow_benchmarks():
+    from . import bench
+    return bench.BENCHMARKS

@@ -15,15 +15,23 @@ from __future__ import annotations
 
 import functools
 import json
+from concurrent.futures import ThreadPoolExecutor
 
-import cv2
-import numpy as np
-import open3d as o3d
+import os
+
+# Open3D's OpenMP threads otherwise spin for a while after each ray cast, taking the cores from
+# the NumPy shading that follows (measured: projecting 1.6k points went from 0.8 ms to 13 ms).
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+import open3d as o3d  # noqa: E402
 
 from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
 from dcsflow.camera import Camera, calibration_json, cameras_of, intrinsics, look_at
 
 TARGET = np.array([0.0, 10.0, 60.0])  # the point of the head the pods aim at (mm, head frame)
+_POOL = ThreadPoolExecutor(2, thread_name_prefix="rig")
 
 
 def build_rig(params) -> tuple[list[Camera], list[Camera]]:
@@ -90,25 +98,31 @@ def sample(img: np.ndarray, px: np.ndarray) -> np.ndarray:
 
 @functools.lru_cache(maxsize=64)
 def _pixel_rays(camera_json: str):
-    """Every pixel's ray as an Open3D tensor [H * W, 6] (origin, unit direction), the directions
+    """Every pixel's ray [H * W, 6] (origin, unit direction) float32, the directions
     [H * W, 3] float32 and their optical-axis cosines.
 
     Undistorting 300k pixels takes OpenCV most of a second: done once per camera per process."""
     cam = Camera.from_json(json.loads(camera_json))
     d = cam.rays(cam.pixel_grid()).astype(np.float32)
     o = np.broadcast_to(cam.centre.astype(np.float32), d.shape)
-    return o3d.core.Tensor(np.ascontiguousarray(np.concatenate([o, d], axis=1))), d, d @ cam.R[2].astype(np.float32)
+    return np.ascontiguousarray(np.concatenate([o, d], axis=1)), d, d @ cam.R[2].astype(np.float32)
 
 
 def pixel_rays(cam: Camera):
     return _pixel_rays(json.dumps(cam.to_json(), sort_keys=True))
 
 
-def pinhole(cam: Camera, points: np.ndarray) -> np.ndarray:
-    """Pixels of points for a camera without distortion (the projectors), in float32."""
-    q = points @ cam.R.T.astype(np.float32) + cam.t.astype(np.float32)
-    uv = q[:, :2] / q[:, 2:3]
-    return uv @ cam.K[:2, :2].T.astype(np.float32) + cam.K[:2, 2].astype(np.float32)
+def pinhole(cams: list[Camera], points: np.ndarray) -> np.ndarray:
+    """Pixels [P, n, 2] of points in cameras without distortion (the projectors), in float32."""
+    out = np.empty((len(cams), len(points), 2), np.float32)
+    x, y, z = (np.ascontiguousarray(points[:, k]) for k in range(3))
+    for j, c in enumerate(cams):
+        # written out per row of the projection matrix: a 3-column matmul costs more through BLAS
+        P = (c.K @ np.hstack([c.R, c.t[:, None]])).astype(np.float32)
+        w = x * P[2, 0] + y * P[2, 1] + z * P[2, 2] + P[2, 3]
+        out[j, :, 0] = (x * P[0, 0] + y * P[0, 1] + z * P[0, 2] + P[0, 3]) / w
+        out[j, :, 1] = (x * P[1, 0] + y * P[1, 1] + z * P[1, 2] + P[1, 3]) / w
+    return out
 
 
 class Renderer:
@@ -124,15 +138,22 @@ class Renderer:
         """What a camera sees: (pixel indices seen, depth there, hit points, barycentric weights,
         triangle ids). A hit on a back face (the inside of the head, through a hole) is unseen."""
         rays, dirs, cos_axis = pixel_rays(cam)
-        ans = self.scene.cast_rays(rays)
+        # only the pixels inside the mesh's image bounds (with a margin): the rest see nothing
+        px = cam.project(self.verts[::7])
+        x0, y0 = np.clip(np.floor(px.min(0)) - 4, 0, [cam.width, cam.height]).astype(int)
+        x1, y1 = np.clip(np.ceil(px.max(0)) + 5, 0, [cam.width, cam.height]).astype(int)
+        rows = np.arange(y0, y1)
+        idx = (rows[:, None] * cam.width + np.arange(x0, x1)[None]).ravel()
+        ans = self.scene.cast_rays(o3d.core.Tensor(rays[idx]))
         t = ans["t_hit"].numpy()
         hit = np.flatnonzero(np.isfinite(t))
-        facing = np.einsum("ij,ij->i", ans["primitive_normals"].numpy()[hit], dirs[hit])
-        seen = hit[facing < 0]
-        tri = ans["primitive_ids"].numpy()[seen].astype(np.int64)
-        uv = ans["primitive_uvs"].numpy()[seen]
+        facing = np.einsum("ij,ij->i", ans["primitive_normals"].numpy()[hit], dirs[idx[hit]])
+        local = hit[facing < 0]
+        tri = ans["primitive_ids"].numpy()[local].astype(np.int64)
+        uv = ans["primitive_uvs"].numpy()[local]
         bary = np.stack([1 - uv[:, 0] - uv[:, 1], uv[:, 0], uv[:, 1]], axis=1)
-        ts = t[seen]
+        ts = t[local]
+        seen = idx[local]
         pts = cam.centre.astype(np.float32) + ts[:, None] * dirs[seen]
         return seen, ts * cos_axis[seen], pts, bary, tri
 
@@ -152,8 +173,14 @@ class Renderer:
 
     def interpolate(self, values: np.ndarray, tri: np.ndarray, bary: np.ndarray) -> np.ndarray:
         """Per-vertex values [V, k] at hit points given by triangles and barycentric weights."""
-        f = self.faces[tri]
-        return (values[f[:, 0]] * bary[:, 0:1] + values[f[:, 1]] * bary[:, 1:2] + values[f[:, 2]] * bary[:, 2:3])
+        f = np.take(self.faces, tri, axis=0)
+        out = np.take(values, f[:, 0], axis=0)
+        out *= bary[:, 0:1]
+        for corner in (1, 2):
+            term = np.take(values, f[:, corner], axis=0)
+            term *= bary[:, corner:corner + 1]
+            out += term
+        return out
 
 
 class Rig(Node):
@@ -221,12 +248,15 @@ class Rig(Node):
         mono = np.zeros((n, 2 * p["pods"], h, w), np.uint8)
         colour = np.zeros((n, p["pods"], h, w, 3), np.uint8)
         depth = np.zeros((n, 2 * p["pods"], h, w), np.float32)
+        mono_index = {c.name: j for j, c in enumerate(c for c in cams if c.role != "colour")}
+        colour_index = {c.name: j for j, c in enumerate(c for c in cams if c.role == "colour")}
         for i, frame in enumerate(ctx.frames):
             r = Renderer(meshes[i], faces)
             mono_attrs = np.concatenate([grey[:, None], r.lit_by(projs)], axis=1)  # albedo, light per projector
             colour_attrs = np.concatenate([rgb, r.normals], axis=1)
-            mi = ci = 0
-            for k, cam in enumerate(cams):
+
+            def shoot(k: int) -> None:
+                cam = cams[k]
                 seen, dep, pts, bary, tri = r.cast(cam)
                 rng = np.random.default_rng([p["noise_seed"], frame, k])
                 if cam.role == "colour":
@@ -236,16 +266,20 @@ class Rig(Node):
                         np.linalg.norm(a[:, 3:], axis=1) * np.linalg.norm(to_cam, axis=1), 1e-9)
                     value = np.zeros((h * w, 3), np.float32)
                     value[seen] = a[:, :3] * (p["strobe"] * np.clip(cos, 0, 1))[:, None]
-                    colour[i, ci] = self._sensor(value.reshape(h, w, 3), p, rng)
-                    ci += 1
-                    continue
+                    colour[i, colour_index[cam.name]] = self._sensor(value.reshape(h, w, 3), p, rng)
+                    return
                 a = r.interpolate(mono_attrs, tri, bary)
-                dots = sum(sample(slide, pinhole(pr, pts)) * a[:, 1 + j] for j, pr in enumerate(projs))
+                dots = sum(sample(slide, px) * a[:, 1 + j] for j, px in enumerate(pinhole(projs, pts)))
                 value = np.zeros(h * w, np.float32)
                 value[seen] = a[:, 0] * (p["ambient"] + p["projector_power"] * dots)
-                mono[i, mi] = self._sensor(value.reshape(h, w), p, rng)
-                depth[i, mi].flat[seen] = dep
-                mi += 1
+                m = mono_index[cam.name]
+                mono[i, m] = self._sensor(value.reshape(h, w), p, rng)
+                depth[i, m].flat[seen] = dep
+
+            # Two cameras at a time: one casts (Open3D, no GIL) while the other shades (NumPy).
+            # Each camera writes its own images and draws from its own seeded noise: the result
+            # does not depend on the order.
+            list(_POOL.map(shoot, range(len(cams))))
         return {"mono": mono, "colour": colour, "depth": depth}
 
     @staticmethod
