@@ -93,3 +93,106 @@ def calibration_json(cameras: list[Camera], projectors: list[Camera] = ()) -> di
 def cameras_of(calibration: dict, role: str | None = None) -> list[Camera]:
     cams = [Camera.from_json(c) for c in calibration["cameras"]]
     return [c for c in cams if role is None or c.role == role]
+
+
+class CalibrationError(ValueError):
+    pass
+
+
+def _role(name: str) -> str:
+    for role in ("left", "right", "colour"):
+        if name.endswith("." + role) or name.endswith("_" + role):
+            return role
+    if name.endswith("color"):
+        return "colour"
+    return ""
+
+
+def _pod(name: str) -> int:
+    digits = "".join(ch for ch in name.split(".")[0] if ch.isdigit())
+    return int(digits) if digits else 0
+
+
+def _from_opencv_node(name: str, node, where: str) -> Camera:
+    """One camera from an OpenCV FileStorage map: camera_matrix (or K), distortion_coefficients (or
+    D, dist), image_width / image_height, and R (3x3, or a 3x1 Rodrigues rvec) with T (or tvec)."""
+    def mat(*keys, required=True):
+        for k in keys:
+            n = node.getNode(k)
+            if not n.empty():
+                m = n.mat()
+                if m is None:
+                    m = np.array([n.at(i).real() for i in range(n.size())]) if n.isSeq() else np.array([n.real()])
+                return np.asarray(m, float)
+        if required:
+            raise CalibrationError(f"{where}: camera '{name}' has no {' or '.join(keys)}")
+        return None
+
+    K = mat("camera_matrix", "K", "M").reshape(3, 3)
+    dist = mat("distortion_coefficients", "D", "dist", required=False)
+    dist = np.zeros(5) if dist is None else np.pad(dist.ravel(), (0, max(0, 5 - dist.size)))[:max(5, dist.size)]
+    R = mat("R", "rotation", "rvec", required=False)
+    if R is None:
+        R = np.eye(3)
+    elif R.size == 3:
+        R = cv2.Rodrigues(R.reshape(3, 1))[0]
+    t = mat("T", "translation", "tvec", required=False)
+    t = np.zeros(3) if t is None else t.reshape(3)
+    w, h = node.getNode("image_width"), node.getNode("image_height")
+    if w.empty() or h.empty():
+        raise CalibrationError(f"{where}: camera '{name}' has no image_width / image_height")
+    return Camera(name, int(w.real()), int(h.real()), K, R.reshape(3, 3), t, dist, _pod(name), _role(name))
+
+
+def read_calibration(path) -> dict:
+    """A calibration in dcsflow's JSON, or OpenCV FileStorage (YAML, XML or JSON) with either a
+    sequence ``cameras`` of maps each with ``name``, or one top-level map per camera named by it.
+    Returns dcsflow's JSON form. Raises CalibrationError naming the file and camera."""
+    from pathlib import Path
+    import json
+
+    path = Path(path)
+    if path.is_dir():
+        cams = []
+        for f in sorted(path.glob("*.y*ml")) + sorted(path.glob("*.xml")):
+            fs = cv2.FileStorage(str(f), cv2.FILE_STORAGE_READ)
+            cams.append(_from_opencv_node(f.stem, fs.root(), str(f)))
+            fs.release()
+        if not cams:
+            raise CalibrationError(f"{path}: no camera files (*.yaml, *.xml) in this folder")
+        return calibration_json(cams)
+    if not path.exists():
+        raise CalibrationError(f"{path}: calibration file not found")
+    if path.suffix == ".json":
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, ValueError) as e:
+            raise CalibrationError(f"{path}: not readable JSON: {e}")
+        if isinstance(data, dict) and isinstance(data.get("cameras"), list) and data["cameras"] \
+                and "K" in data["cameras"][0]:
+            try:
+                return calibration_json([Camera.from_json(c) for c in data["cameras"]],
+                                        [Camera.from_json(c) for c in data.get("projectors", [])])
+            except (KeyError, ValueError, TypeError) as e:
+                raise CalibrationError(f"{path}: a camera entry lacks or mangles a field: {e}")
+    try:
+        fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
+    except cv2.error as e:
+        raise CalibrationError(f"{path}: not an OpenCV calibration file: {e}")
+    if not fs.isOpened():
+        raise CalibrationError(f"{path}: cannot open as an OpenCV calibration file")
+    root, cams = fs.root(), []
+    seq = root.getNode("cameras")
+    if not seq.empty() and seq.isSeq():
+        for i in range(seq.size()):
+            node = seq.at(i)
+            name = node.getNode("name").string() or f"camera{i}"
+            cams.append(_from_opencv_node(name, node, str(path)))
+    else:
+        for name in root.keys():
+            if root.getNode(name).isMap():
+                cams.append(_from_opencv_node(name, root.getNode(name), str(path)))
+    fs.release()
+    if not cams:
+        raise CalibrationError(f"{path}: no cameras found")
+    return calibration_json(cams)

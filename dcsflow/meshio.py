@@ -1,0 +1,129 @@
+"""Reading per-frame models: VRML 2.0 (the 3D-DCS's format), OBJ and PLY, as triangle meshes.
+
+OBJ and PLY go through pymeshlab. VRML goes first through dcsflow's own reader of the subset the
+3D-DCS wrote, which keeps vertex order and colours exactly: ``Shape``s holding an
+``IndexedFaceSet`` with ``Coordinate { point [...] }``, ``coordIndex [...]`` (polygons fanned
+into triangles) and an optional per-vertex ``Color { color [...] }``. A VRML file outside that
+subset (``DEF``/``USE``, ``Transform``, ...) goes to pymeshlab. Texture coordinates are not read.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+SUFFIXES = (".wrl", ".vrml", ".obj", ".ply")
+
+
+class MeshReadError(ValueError):
+    pass
+
+
+@dataclass
+class Mesh:
+    vertices: np.ndarray  # [N, 3] float32
+    faces: np.ndarray     # [M, 3] int32
+    rgb: np.ndarray       # [N, 3] uint8
+
+    def record(self) -> dict:
+        return {"vertices": self.vertices, "faces": self.faces, "rgb": self.rgb}
+
+
+def read(path: Path, scale: float = 1.0) -> Mesh:
+    """A triangle mesh in mm (``scale`` converts the file's units). MeshReadError names the file."""
+    path = Path(path)
+    if path.suffix.lower() in (".wrl", ".vrml"):
+        try:
+            mesh = _read_vrml(path)
+        except MeshReadError as own:
+            try:
+                mesh = _read_meshlab(path)
+            except MeshReadError:
+                raise own from None
+            if len(mesh.vertices) == 0:
+                raise own
+    else:
+        mesh = _read_meshlab(path)
+    if len(mesh.vertices) == 0 or len(mesh.faces) == 0:
+        raise MeshReadError(f"{path}: no geometry (no vertices or no faces)")
+    if mesh.faces.min() < 0 or mesh.faces.max() >= len(mesh.vertices):
+        raise MeshReadError(f"{path}: faces name vertices that do not exist")
+    mesh.vertices = (mesh.vertices * scale).astype(np.float32)
+    return mesh
+
+
+def _read_meshlab(path: Path) -> Mesh:
+    import pymeshlab
+    ms = pymeshlab.MeshSet()
+    try:
+        ms.load_new_mesh(str(path))
+    except pymeshlab.PyMeshLabException as e:
+        raise MeshReadError(f"{path}: cannot read: {e}")
+    m = ms.current_mesh()
+    v = m.vertex_matrix().astype(np.float32)
+    f = m.face_matrix().astype(np.int32)
+    if m.has_vertex_color():
+        rgb = np.clip(m.vertex_color_matrix()[:, :3] * 255 + 0.5, 0, 255).astype(np.uint8)
+    else:
+        rgb = np.full((len(v), 3), 200, np.uint8)
+    return Mesh(v, f, rgb)
+
+
+_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+
+
+def _block(text: str, start: int) -> str:
+    """The text inside the brackets [ ... ] that open after ``start``."""
+    i = text.index("[", start)
+    j = text.index("]", i)
+    return text[i + 1:j]
+
+
+def _read_vrml(path: Path) -> Mesh:
+    try:
+        text = path.read_text(encoding="utf-8", errors="replace")
+    except OSError as e:
+        raise MeshReadError(f"{path}: cannot read: {e}")
+    if not text.startswith("#VRML V2.0"):
+        raise MeshReadError(f"{path}: not a VRML 2.0 file (no '#VRML V2.0' header)")
+    text = re.sub(r"#[^\n]*", "", text)
+    verts, faces, colours = [], [], []
+    offset = 0
+    for m in re.finditer(r"IndexedFaceSet\s*\{", text):
+        body_start = m.end()
+        nxt = text.find("IndexedFaceSet", body_start)
+        body = text[body_start:nxt if nxt >= 0 else len(text)]
+        pm = re.search(r"Coordinate\s*\{\s*point", body)
+        cm = re.search(r"coordIndex", body)
+        if not pm or not cm:
+            continue
+        try:
+            pts = np.array(re.findall(_NUMBER, _block(body, pm.end())), float).reshape(-1, 3)
+            idx = np.array(re.findall(r"-?\d+", _block(body, cm.end())), int)
+        except ValueError as e:
+            raise MeshReadError(f"{path}: malformed IndexedFaceSet: {e}")
+        tris = []
+        poly: list[int] = []
+        for k in list(idx) + [-1]:
+            if k < 0:
+                tris.extend([poly[0], poly[i], poly[i + 1]] for i in range(1, len(poly) - 1))
+                poly = []
+            else:
+                poly.append(k)
+        col = np.full((len(pts), 3), 200, np.uint8)
+        colm = re.search(r"Color\s*\{\s*color", body)
+        if colm:
+            c = np.array(re.findall(_NUMBER, _block(body, colm.end())), float).reshape(-1, 3)
+            if len(c) == len(pts):
+                col = np.clip(c * 255 + 0.5, 0, 255).astype(np.uint8)
+        verts.append(pts)
+        faces.append(np.array(tris, int).reshape(-1, 3) + offset)
+        colours.append(col)
+        offset += len(pts)
+    if not verts:
+        raise MeshReadError(f"{path}: no geometry (no IndexedFaceSet with Coordinate and coordIndex)")
+    return Mesh(np.concatenate(verts).astype(np.float32), np.concatenate(faces).astype(np.int32),
+                np.concatenate(colours))

@@ -1,0 +1,50 @@
+"""``capture.models``: per-frame 3D models as the 3D-DCS produced them (VRML 2.0, OBJ, PLY)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from dcsflow import Node, Param, Port, RaggedSpec, SpecError
+from dcsflow.meshio import SUFFIXES, MeshReadError, read
+
+UNITS = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
+
+
+def model_files(folder: Path) -> list[Path]:
+    return sorted(p for p in folder.iterdir() if p.suffix.lower() in SUFFIXES)
+
+
+class Models(Node):
+    type = "capture.models"
+    version = 1
+    doc = "A folder of per-frame models (.wrl VRML 2.0, .obj, .ply), one file a frame in name order."
+    outputs = (Port("scan", "scan", "the model of each frame, mm"),)
+    params = (Param("folder", "path", None, "folder of per-frame model files"),
+              Param("units", "str", "mm", "units of the files", choices=tuple(UNITS)),
+              Param("first", "int", 0, "first frame to take", min=0, max=10_000_000),
+              Param("frames", "int", 0, "frames to take (0: all from 'first')", min=0, max=10_000_000))
+
+    def _files(self, params) -> list[Path]:
+        if params["folder"] is None:
+            raise SpecError("param 'folder' is required")
+        folder = Path(params["folder"])
+        files = model_files(folder)
+        if not files:
+            raise SpecError(f"{folder}: no model files ({', '.join(SUFFIXES)})")
+        first, n = params["first"], params["frames"] or len(files) - params["first"]
+        if n <= 0 or first + n > len(files):
+            raise SpecError(f"{folder}: frames {first}..{first + max(n, 1) - 1} asked, the folder has {len(files)}")
+        return files[first:first + n]
+
+    def specs(self, params, inputs, types):
+        return {"scan": RaggedSpec(len(self._files(params)))}
+
+    def compute(self, ctx):
+        files = self._files(ctx.params)
+        out = []
+        for f in ctx.frames:
+            try:
+                out.append(read(files[f], UNITS[ctx.params["units"]]).record())
+            except MeshReadError as e:
+                raise ValueError(f"frame {f}: {e}")
+        return {"scan": out}
