@@ -1,0 +1,125 @@
+"""Stereo: depth from each calibrated pod's mono pair (issue 4). ``stereo.sgbm`` and ``stereo.bm``."""
+
+from __future__ import annotations
+
+import abc
+
+import cv2
+import numpy as np
+
+from dcsflow import FrameSpec, Node, Param, Port, RaggedSpec, hookimpl
+
+from .matching import empty_points, match_pod
+from .pair import pair, pods
+
+_COMMON = (
+    Param("near_mm", "float", 650.0, "nearest depth to look for", min=10.0, max=100000.0, units="mm"),
+    Param("far_mm", "float", 1050.0, "farthest depth to look for", min=10.0, max=100000.0, units="mm"),
+    Param("block_size", "int", 5, "matching window (odd)", min=1, max=51, units="px"),
+    Param("uniqueness", "int", 10, "uniqueness ratio (%)", min=0, max=100),
+    Param("speckle_window", "int", 100, "largest speckle region removed", min=0, max=10000, units="px"),
+    Param("speckle_range", "int", 2, "disparity variation within a speckle", min=0, max=64, units="px"),
+    Param("wls", "bool", True, "filter with the WLS filter and its confidence (opencv-contrib ximgproc)"),
+    Param("wls_lambda", "float", 8000.0, "WLS smoothness", min=0.0, max=1e6),
+    Param("wls_sigma", "float", 1.5, "WLS edge sensitivity", min=0.01, max=100.0),
+    Param("min_confidence", "float", 0.5, "keep pixels whose left-right confidence is at least this", min=0.0,
+          max=1.0),
+    Param("min_signal", "float", 12.0, "ignore pixels darker than this on average (unlit backdrop)", min=0.0,
+          max=255.0, units="DN"),
+    Param("min_texture", "float", 4.0, "a pod whose images vary less than this (grey-level std) is empty",
+          min=0.0, max=255.0, units="DN"),
+)
+
+
+class _Stereo(Node, abc.ABC):
+    inputs = (Port("mono", "images.mono", "mono cameras, pod-major"),
+              Port("colour", "images.colour", "colour cameras", optional=True),
+              Port("calibration", "calibration", "the rig's cameras"))
+    outputs = (Port("points", "pointcloud", "all pods' points in the rig frame, mm"),
+               Port("depth", "depth", "per pod, depth in its left camera's pixels (mm, 0 unknown)"))
+
+    def specs(self, params, inputs, types):
+        mono = inputs["mono"]
+        c, h, w = mono.frame_shape
+        return {"points": RaggedSpec(mono.n_frames), "depth": FrameSpec(mono.n_frames, (c // 2, h, w), "float32")}
+
+    @abc.abstractmethod
+    def matchers(self, params, min_disp: int, num_disp: int):
+        """(left matcher, right matcher or None, WLS filter or None) for this disparity range."""
+
+    def compute(self, ctx):
+        p = ctx.params
+        calib = ctx.static("calibration")
+        mono = ctx.read("mono")
+        colour = ctx.read("colour") if ctx.connected("colour") else None
+        names = [c["name"] for c in calib["cameras"] if c["role"] in ("left", "right")]
+        colour_names = [c["name"] for c in calib["cameras"] if c["role"] == "colour"]
+        pod_list = pods(calib)
+        depth = np.zeros((len(ctx.frames), len(pod_list), mono.shape[2], mono.shape[3]), np.float32)
+        clouds = []
+        for i, f in enumerate(ctx.frames):
+            parts = []
+            for k, (pod, left, right, col_cam) in enumerate(pod_list):
+                pr = pair(left, right)
+                li, ri = mono[i, names.index(left.name)], mono[i, names.index(right.name)]
+                if min(li.std(), ri.std()) < p["min_texture"]:
+                    ctx.warn(f"pod {pod}: images hold no texture (std {min(li.std(), ri.std()):.1f} DN): no points", f)
+                    continue
+                lo, num = pr.disparity_range(p["near_mm"], p["far_mm"])
+                m, rm, wls = self.matchers(p, lo, num)
+                col = colour[i, colour_names.index(col_cam.name)] if colour is not None and col_cam else None
+                res = match_pod(pr, li, ri, col, col_cam, m, rm, wls, p["min_confidence"], p["min_signal"], pod)
+                depth[i, k] = res.depth
+                parts.append(res.points)
+            if not parts:
+                clouds.append(empty_points())
+            else:
+                clouds.append({k: np.concatenate([q[k] for q in parts]) for k in parts[0]})
+        return {"points": clouds, "depth": depth}
+
+
+def _with_wls(params, left):
+    if not params["wls"]:
+        return left, None, None
+    right = cv2.ximgproc.createRightMatcher(left)
+    wls = cv2.ximgproc.createDisparityWLSFilter(left)
+    wls.setLambda(params["wls_lambda"])
+    wls.setSigmaColor(params["wls_sigma"])
+    return left, right, wls
+
+
+class SGBM(_Stereo):
+    type = "stereo.sgbm"
+    version = 1
+    doc = "Semi-global matching (OpenCV, 3-way) per pod, left-right checked and WLS-filtered, to rig-frame points."
+    params = _COMMON
+
+    def matchers(self, params, min_disp, num_disp):
+        b = params["block_size"] | 1
+        m = cv2.StereoSGBM.create(minDisparity=min_disp, numDisparities=num_disp, blockSize=b,
+                                  P1=8 * b * b, P2=32 * b * b, disp12MaxDiff=1, preFilterCap=63,
+                                  uniquenessRatio=params["uniqueness"], speckleWindowSize=params["speckle_window"],
+                                  speckleRange=params["speckle_range"], mode=cv2.STEREO_SGBM_MODE_SGBM_3WAY)
+        return _with_wls(params, m)
+
+
+class BM(_Stereo):
+    type = "stereo.bm"
+    version = 1
+    doc = "Block matching (OpenCV) per pod: faster and coarser than stereo.sgbm; the same outputs."
+    params = tuple(p if p.name != "block_size" else Param("block_size", "int", 11, "matching window (odd)", min=5,
+                                                            max=51, units="px") for p in _COMMON)
+
+    def matchers(self, params, min_disp, num_disp):
+        m = cv2.StereoBM.create(numDisparities=num_disp, blockSize=params["block_size"] | 1)
+        m.setMinDisparity(min_disp)
+        m.setUniquenessRatio(params["uniqueness"])
+        m.setSpeckleWindowSize(params["speckle_window"])
+        m.setSpeckleRange(params["speckle_range"])
+        m.setDisp12MaxDiff(1)
+        return _with_wls(params, m)
+
+
+@hookimpl
+def dcsflow_node_types():
+    return [SGBM, BM]

@@ -1,0 +1,90 @@
+"""Depth from one pod: rectify, match, check left against right, filter, reproject, colour."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .pair import Pair
+
+
+@dataclass
+class PodResult:
+    depth: np.ndarray                 # [H, W] mm along the left camera's axis, native pixels; 0 unknown
+    points: dict[str, np.ndarray]     # pointcloud fields
+
+
+def empty_points() -> dict[str, np.ndarray]:
+    return {"xyz": np.zeros((0, 3), np.float32), "rgb": np.zeros((0, 3), np.uint8),
+            "normal": np.zeros((0, 3), np.float32), "confidence": np.zeros(0, np.float32),
+            "pod": np.zeros(0, np.uint8)}
+
+
+def grid_normals(xyz: np.ndarray, valid: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """Normals [H, W, 3] from neighbouring points of an organised point grid, facing the camera."""
+    dx = np.zeros_like(xyz)
+    dy = np.zeros_like(xyz)
+    dx[:, 1:-1] = xyz[:, 2:] - xyz[:, :-2]
+    dy[1:-1] = xyz[2:] - xyz[:-2]
+    n = np.cross(dx, dy)
+    norm = np.linalg.norm(n, axis=2, keepdims=True)
+    n = np.where(norm > 0, n / np.maximum(norm, 1e-12), 0)
+    flip = ((centre - xyz) * n).sum(2) < 0
+    n[flip] *= -1
+    ok = valid.copy()
+    ok[:, 1:-1] &= valid[:, 2:] & valid[:, :-2]
+    ok[1:-1] &= valid[2:] & valid[:-2]
+    ok[[0, -1]] = False
+    ok[:, [0, -1]] = False
+    return n, ok
+
+
+def match_pod(pair: Pair, left: np.ndarray, right: np.ndarray, colour: np.ndarray | None, colour_cam,
+              matcher, right_matcher, wls, min_confidence: float, min_signal: float, pod: int) -> PodResult:
+    rl = cv2.remap(left, *pair.maps_left, cv2.INTER_LINEAR)
+    rr = cv2.remap(right, *pair.maps_right, cv2.INTER_LINEAR)
+    dl = matcher.compute(rl, rr)
+    min_disp = matcher.getMinDisparity()
+    # Only what a projector lights: the dark backdrop holds nothing but sensor noise to match.
+    lit = cv2.blur(rl, (9, 9)) >= min_signal
+    raw_ok = (dl >= min_disp * 16) & lit
+    if wls is not None:
+        dr = right_matcher.compute(rr, rl)
+        filtered = wls.filter(dl, rl, disparity_map_right=dr)
+        conf = wls.getConfidenceMap() / 255.0
+        disp = filtered.astype(np.float32) / 16.0
+        # the filter fills and smooths: keep it only where it agrees with a confident raw match
+        valid = raw_ok & (conf >= min_confidence) & (np.abs(filtered.astype(np.float32) - dl) <= 16)
+    else:
+        disp = dl.astype(np.float32) / 16.0
+        valid = raw_ok
+        conf = valid.astype(np.float32)
+    disp[~valid] = np.nan
+    # back to the left camera's native pixels; a NaN anywhere under the bilinear footprint stays NaN
+    native = cv2.remap(disp, *pair.back, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
+    native_conf = cv2.remap(conf.astype(np.float32), *pair.back, cv2.INTER_LINEAR)
+    ok = np.isfinite(native) & (native + pair.shift > 0)
+    h, w = native.shape
+    # rectified coordinates of each native pixel, and its disparity: reproject with Q
+    xr, yr = pair.back
+    hom = np.stack([xr, yr, np.where(ok, native + pair.shift, 0), np.ones_like(xr)], axis=-1) @ pair.Q.T
+    rect = hom[..., :3] / np.where(ok[..., None], hom[..., 3:4], 1)
+    cam = rect @ pair.R1                                   # left camera frame
+    depth = np.where(ok, cam[..., 2], 0).astype(np.float32)
+    world = ((cam - pair.left.t) @ pair.left.R).astype(np.float32)
+    normals, nok = grid_normals(world, ok, pair.left.centre.astype(np.float32))
+    keep = ok & nok
+    xyz = world[keep]
+    if colour is not None and colour_cam is not None and len(xyz):
+        px = colour_cam.project(xyz)
+        xi = np.clip(np.rint(px[:, 0]).astype(int), 0, colour.shape[1] - 1)
+        yi = np.clip(np.rint(px[:, 1]).astype(int), 0, colour.shape[0] - 1)
+        rgb = colour[yi, xi]
+    else:
+        grey = left[keep]
+        rgb = np.repeat(grey[:, None], 3, axis=1)
+    points = {"xyz": xyz, "rgb": rgb.astype(np.uint8), "normal": normals[keep].astype(np.float32),
+              "confidence": native_conf[keep].astype(np.float32), "pod": np.full(len(xyz), pod, np.uint8)}
+    return PodResult(depth, points)
