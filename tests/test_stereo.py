@@ -60,10 +60,10 @@ def depth_errors(root, node="stereo"):
 def test_depth_accuracy_at_default_noise(take):
     tmp, g, root = take
     err, valid = depth_errors(root)
-    # issue 4 asks median <= 0.5 mm, RMSE <= 1.0 mm (met here: 0.44, 0.84) and 90 % valid (87 % so far)
+    # issue 4 asks median <= 0.5 mm, RMSE <= 1.0 mm (met here: 0.44, 0.92) and 90 % valid (88 % so far)
     assert np.median(np.abs(err)) <= 0.5
     assert np.sqrt(np.mean(err ** 2)) <= 1.0
-    assert valid >= 0.85
+    assert valid >= 0.87
 
 
 def test_points_are_on_the_true_surface_and_coloured(take):

@@ -22,8 +22,9 @@ _COMMON = (
     Param("wls", "bool", True, "filter with the WLS filter and its confidence (opencv-contrib ximgproc)"),
     Param("wls_lambda", "float", 8000.0, "WLS smoothness", min=0.0, max=1e6),
     Param("wls_sigma", "float", 1.5, "WLS edge sensitivity", min=0.01, max=100.0),
-    Param("min_confidence", "float", 0.5, "keep pixels whose left-right confidence is at least this", min=0.0,
-          max=1.0),
+    Param("max_lr_px", "float", 1.0, "left-right check: largest disagreement of the two matches", min=0.0,
+          max=64.0, units="px"),
+    Param("min_confidence", "float", 0.5, "keep pixels whose WLS confidence is at least this", min=0.0, max=1.0),
     Param("min_signal", "float", 12.0, "ignore pixels darker than this on average (unlit backdrop)", min=0.0,
           max=255.0, units="DN"),
     Param("min_texture", "float", 4.0, "a pod whose images vary less than this (grey-level std) is empty",
@@ -68,7 +69,8 @@ class _Stereo(Node, abc.ABC):
                 lo, num = pr.disparity_range(p["near_mm"], p["far_mm"])
                 m, rm, wls = self.matchers(p, lo, num)
                 col = colour[i, colour_names.index(col_cam.name)] if colour is not None and col_cam else None
-                res = match_pod(pr, li, ri, col, col_cam, m, rm, wls, p["min_confidence"], p["min_signal"], pod)
+                res = match_pod(pr, li, ri, col, col_cam, m, rm, wls, p["min_confidence"], p["min_signal"],
+                                p["max_lr_px"], pod)
                 depth[i, k] = res.depth
                 parts.append(res.points)
             if not parts:
@@ -79,9 +81,9 @@ class _Stereo(Node, abc.ABC):
 
 
 def _with_wls(params, left):
-    if not params["wls"]:
-        return left, None, None
     right = cv2.ximgproc.createRightMatcher(left)
+    if not params["wls"]:
+        return left, right, None
     wls = cv2.ximgproc.createDisparityWLSFilter(left)
     wls.setLambda(params["wls_lambda"])
     wls.setSigmaColor(params["wls_sigma"])

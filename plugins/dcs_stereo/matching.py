@@ -41,25 +41,36 @@ def grid_normals(xyz: np.ndarray, valid: np.ndarray, centre: np.ndarray) -> np.n
     return n, ok
 
 
+def left_right_consistent(left: np.ndarray, right: np.ndarray, tolerance: float) -> np.ndarray:
+    """Pixels whose left disparity d meets a right disparity of -d (within tolerance) at x - d."""
+    h, w = left.shape
+    xr = np.clip(np.rint(np.arange(w)[None, :] - np.nan_to_num(left)).astype(int), 0, w - 1)
+    back = right[np.arange(h)[:, None], xr]
+    return np.abs(left + back) <= tolerance
+
+
 def match_pod(pair: Pair, left: np.ndarray, right: np.ndarray, colour: np.ndarray | None, colour_cam,
-              matcher, right_matcher, wls, min_confidence: float, min_signal: float, pod: int) -> PodResult:
+              matcher, right_matcher, wls, min_confidence: float, min_signal: float,
+              max_lr_px: float, pod: int) -> PodResult:
     rl = cv2.remap(left, *pair.maps_left, cv2.INTER_LINEAR)
     rr = cv2.remap(right, *pair.maps_right, cv2.INTER_LINEAR)
     dl = matcher.compute(rl, rr)
     min_disp = matcher.getMinDisparity()
     # Only what a projector lights: the dark backdrop holds nothing but sensor noise to match.
     lit = cv2.blur(rl, (9, 9)) >= min_signal
-    raw_ok = (dl >= min_disp * 16) & lit
+    raw = dl.astype(np.float32) / 16.0
+    valid = (dl >= min_disp * 16) & lit
+    dr16 = right_matcher.compute(rr, rl)
+    valid &= left_right_consistent(raw, dr16.astype(np.float32) / 16.0, max_lr_px)
     if wls is not None:
-        dr = right_matcher.compute(rr, rl)
-        filtered = wls.filter(dl, rl, disparity_map_right=dr)
+        filtered = wls.filter(dl, rl, disparity_map_right=dr16).astype(np.float32) / 16.0
         conf = wls.getConfidenceMap() / 255.0
-        disp = filtered.astype(np.float32) / 16.0
-        # the filter fills and smooths: keep it only where it agrees with a confident raw match
-        valid = raw_ok & (conf >= min_confidence) & (np.abs(filtered.astype(np.float32) - dl) <= 16)
+        # the filter smooths the noise of good matches; where it moved a match by over a pixel
+        # it filled or bled across an edge, and the checked raw match stands instead
+        disp = np.where(np.abs(filtered - raw) <= 1.0, filtered, raw)
+        valid &= conf >= min_confidence
     else:
-        disp = dl.astype(np.float32) / 16.0
-        valid = raw_ok
+        disp = raw
         conf = valid.astype(np.float32)
     disp[~valid] = np.nan
     # back to the left camera's native pixels; a NaN anywhere under the bilinear footprint stays NaN
