@@ -1,4 +1,5 @@
-# The main job: a synthetic take of the ICT head, end to end through what dcsflow has.
+# The main job: a synthetic take of the ICT head, end to end through what dcsflow has:
+# a performance, the 4-pod rig that films it, and stereo from every pod.
 dcsflow: 1
 nodes:
   - id: performance
@@ -7,3 +8,6 @@ nodes:
   - id: rig
     type: synthetic.rig
     inputs: {mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}
+  - id: stereo
+    type: stereo.sgbm
+    inputs: {mono: rig.mono, colour: rig.colour, calibration: rig.calibration}

@@ -1,0 +1,99 @@
+"""Meshers: one scan mesh per frame from the pods' points or depth maps (issue 4).
+
+``mesh.poisson`` (Open3D), ``mesh.screened_poisson`` (pymeshlab), ``mesh.tsdf`` (Open3D TSDF
+fusion of the depth maps). All fuse the pods of a frame, drop outliers, reconstruct, trim the
+surface no point supports, keep vertex colours and may decimate to a target size.
+"""
+
+from __future__ import annotations
+
+import abc
+
+import numpy as np
+
+from dcsflow import Node, Param, Port, RaggedSpec, hookimpl
+
+from . import surface
+
+_COMMON = (
+    Param("outlier_neighbours", "int", 20, "statistical outlier removal: neighbours looked at", min=0, max=200),
+    Param("outlier_std", "float", 2.0, "statistical outlier removal: std ratio", min=0.1, max=10.0),
+    Param("voxel_mm", "float", 0.0, "thin the fused points on this grid first (0: keep all)", min=0.0,
+          max=50.0, units="mm"),
+    Param("trim_mm", "float", 1.5, "drop surface farther than this from every point (unseen surface)",
+          min=0.0, max=100.0, units="mm"),
+    Param("target_faces", "int", 0, "decimate to about this many triangles (0: keep)", min=0, max=10_000_000),
+)
+
+
+class _Mesher(Node, abc.ABC):
+    outputs = (Port("scan", "scan", "the frame's mesh, mm, with vertex colours"),)
+
+    def specs(self, params, inputs, types):
+        return {"scan": RaggedSpec(next(s for s in inputs.values() if s is not None).n_frames)}
+
+    @abc.abstractmethod
+    def reconstruct(self, ctx, frame: int, points: dict) -> surface.Surface:
+        """The frame's surface before trimming."""
+
+    def compute(self, ctx):
+        p = ctx.params
+        clouds = ctx.read("points")
+        out = []
+        for i, f in enumerate(ctx.frames):
+            pts = surface.clean(clouds[i], p["outlier_neighbours"], p["outlier_std"], p["voxel_mm"])
+            if len(pts["xyz"]) < 100:
+                raise ValueError(f"frame {f}: only {len(pts['xyz'])} points: nothing to mesh (is the rig lit?)")
+            s = self.reconstruct(ctx, f, pts)
+            s = surface.trim(s, pts["xyz"], p["trim_mm"])
+            if p["target_faces"]:
+                s = surface.decimate(s, p["target_faces"])
+            out.append(s.record())
+        return {"scan": out}
+
+
+class Poisson(_Mesher):
+    type = "mesh.poisson"
+    version = 1
+    doc = "Poisson surface reconstruction (Open3D) of the fused, oriented points of each frame."
+    inputs = (Port("points", "pointcloud", "the pods' points with normals"),)
+    params = (Param("depth", "int", 9, "octree depth", min=4, max=12),
+              Param("density_quantile", "float", 0.02, "drop the least supported vertices (this fraction)",
+                    min=0.0, max=0.5)) + _COMMON
+
+    def reconstruct(self, ctx, frame, points):
+        return surface.poisson(points, ctx.params["depth"], ctx.params["density_quantile"])
+
+
+class ScreenedPoisson(_Mesher):
+    type = "mesh.screened_poisson"
+    version = 1
+    doc = "Screened Poisson reconstruction (pymeshlab) of the fused, oriented points of each frame."
+    inputs = (Port("points", "pointcloud", "the pods' points with normals"),)
+    params = (Param("depth", "int", 9, "octree depth", min=4, max=12),) + _COMMON
+
+    def reconstruct(self, ctx, frame, points):
+        return surface.screened_poisson(points, ctx.params["depth"])
+
+
+class TSDF(_Mesher):
+    type = "mesh.tsdf"
+    version = 1
+    doc = "TSDF fusion (Open3D voxel block grid) of each pod's depth map, then marching cubes."
+    inputs = (Port("points", "pointcloud", "the pods' points (for trimming and colour)"),
+              Port("depth", "depth", "per pod, depth in its left camera's pixels"),
+              Port("calibration", "calibration", "the rig's cameras"))
+    params = (Param("voxel_mm_tsdf", "float", 1.0, "TSDF voxel size", min=0.1, max=20.0, units="mm"),
+              Param("truncation_voxels", "float", 4.0, "truncation distance in voxels", min=1.0, max=50.0),
+              Param("min_weight", "float", 1.0, "keep surface seen by at least this many depth maps", min=0.0,
+                    max=100.0)) + _COMMON
+
+    def reconstruct(self, ctx, frame, points):
+        depth = ctx.read("depth", range(frame, frame + 1))[0]
+        return surface.tsdf(depth, ctx.static("calibration"), points, ctx.params["voxel_mm_tsdf"],
+                            ctx.params["truncation_voxels"], ctx.params["min_weight"])
+
+
+@hookimpl
+def dcsflow_node_types():
+    return [Poisson, ScreenedPoisson, TSDF]

@@ -1,0 +1,123 @@
+"""Surface reconstruction steps shared by the meshers, on plain arrays (mm)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import open3d as o3d
+
+from dcsflow.camera import Camera
+
+
+@dataclass
+class Surface:
+    vertices: np.ndarray  # [N, 3] float32
+    faces: np.ndarray     # [M, 3] int32
+    rgb: np.ndarray       # [N, 3] uint8
+
+    def record(self) -> dict:
+        return {"vertices": self.vertices.astype(np.float32), "faces": self.faces.astype(np.int32),
+                "rgb": self.rgb.astype(np.uint8)}
+
+
+def _cloud(points: dict) -> o3d.geometry.PointCloud:
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points["xyz"].astype(np.float64)))
+    pc.normals = o3d.utility.Vector3dVector(points["normal"].astype(np.float64))
+    pc.colors = o3d.utility.Vector3dVector(points["rgb"].astype(np.float64) / 255.0)
+    return pc
+
+
+def clean(points: dict, neighbours: int, std: float, voxel: float) -> dict:
+    """Fused points without statistical outliers (and thinned on a voxel grid if asked)."""
+    if len(points["xyz"]) == 0:
+        return points
+    pc = _cloud(points)
+    if voxel > 0:
+        pc = pc.voxel_down_sample(voxel)
+    if neighbours > 0 and len(pc.points) > neighbours:
+        pc, _ = pc.remove_statistical_outlier(neighbours, std)
+    return {"xyz": np.asarray(pc.points, np.float32), "normal": np.asarray(pc.normals, np.float32),
+            "rgb": np.clip(np.asarray(pc.colors) * 255 + 0.5, 0, 255).astype(np.uint8)}
+
+
+def _from_o3d(mesh: o3d.geometry.TriangleMesh) -> Surface:
+    v = np.asarray(mesh.vertices, np.float32)
+    rgb = (np.clip(np.asarray(mesh.vertex_colors) * 255 + 0.5, 0, 255).astype(np.uint8)
+           if mesh.has_vertex_colors() else np.full((len(v), 3), 200, np.uint8))
+    return Surface(v, np.asarray(mesh.triangles, np.int32), rgb)
+
+
+def poisson(points: dict, depth: int, density_quantile: float) -> Surface:
+    mesh, dens = o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(_cloud(points), depth=depth)
+    dens = np.asarray(dens)
+    if density_quantile > 0:
+        mesh.remove_vertices_by_mask(dens < np.quantile(dens, density_quantile))
+    return _from_o3d(mesh)
+
+
+def screened_poisson(points: dict, depth: int) -> Surface:
+    import pymeshlab
+    ms = pymeshlab.MeshSet()
+    colours = np.concatenate([points["rgb"] / 255.0, np.ones((len(points["rgb"]), 1))], axis=1)
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=points["xyz"].astype(np.float64),
+                               v_normals_matrix=points["normal"].astype(np.float64),
+                               v_color_matrix=colours))
+    ms.generate_surface_reconstruction_screened_poisson(depth=depth, preclean=True)
+    m = ms.current_mesh()
+    v = m.vertex_matrix().astype(np.float32)
+    rgb = (np.clip(m.vertex_color_matrix()[:, :3] * 255 + 0.5, 0, 255).astype(np.uint8)
+           if m.has_vertex_color() else np.full((len(v), 3), 200, np.uint8))
+    return Surface(v, m.face_matrix().astype(np.int32), rgb)
+
+
+def tsdf(depth: np.ndarray, calibration: dict, points: dict, voxel: float, truncation_voxels: float,
+         min_weight: float) -> Surface:
+    """TSDF fusion of each pod's depth map (undistorted to a pinhole image first)."""
+    lefts = [c for c in (Camera.from_json(j) for j in calibration["cameras"]) if c.role == "left"]
+    grid = o3d.t.geometry.VoxelBlockGrid(attr_names=("tsdf", "weight"), attr_dtypes=(o3d.core.float32, o3d.core.float32),
+                                         attr_channels=((1), (1)), voxel_size=voxel, block_resolution=16,
+                                         block_count=50_000)
+    trunc = voxel * truncation_voxels
+    for cam, d in zip(lefts, depth):
+        if not (d > 0).any():
+            continue
+        mx, my = cv2.initUndistortRectifyMap(cam.K, cam.dist, np.eye(3), cam.K, (cam.width, cam.height), cv2.CV_32FC1)
+        pin = cv2.remap(d, mx, my, cv2.INTER_NEAREST)
+        img = o3d.t.geometry.Image(o3d.core.Tensor(np.ascontiguousarray(pin, np.float32)))
+        K = o3d.core.Tensor(cam.K, o3d.core.float64)
+        E = np.eye(4)
+        E[:3, :3], E[:3, 3] = cam.R, cam.t
+        E = o3d.core.Tensor(E, o3d.core.float64)
+        blocks = grid.compute_unique_block_coordinates(img, K, E, depth_scale=1.0, depth_max=5000.0, trunc_voxel_multiplier=truncation_voxels)
+        grid.integrate(blocks, img, K, E, depth_scale=1.0, depth_max=5000.0, trunc_voxel_multiplier=truncation_voxels)
+    mesh = grid.extract_triangle_mesh(weight_threshold=min_weight).to_legacy()
+    s = _from_o3d(mesh)
+    # colour from the nearest fused point
+    if len(s.vertices) and len(points["xyz"]):
+        from scipy.spatial import cKDTree
+        _, idx = cKDTree(points["xyz"]).query(s.vertices)
+        s.rgb = points["rgb"][idx]
+    return s
+
+
+def trim(s: Surface, xyz: np.ndarray, max_mm: float) -> Surface:
+    """Drop vertices (and their faces) farther than max_mm from every measured point."""
+    if max_mm <= 0 or not len(s.vertices):
+        return s
+    from scipy.spatial import cKDTree
+    d, _ = cKDTree(xyz).query(s.vertices, distance_upper_bound=max_mm)
+    keep = np.isfinite(d)
+    faces = s.faces[keep[s.faces].all(axis=1)]
+    index = np.cumsum(keep) - 1
+    return Surface(s.vertices[keep], index[faces].astype(np.int32), s.rgb[keep])
+
+
+def decimate(s: Surface, target_faces: int) -> Surface:
+    if len(s.faces) <= target_faces:
+        return s
+    m = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(s.vertices.astype(np.float64)),
+                                  o3d.utility.Vector3iVector(s.faces))
+    m.vertex_colors = o3d.utility.Vector3dVector(s.rgb / 255.0)
+    return _from_o3d(m.simplify_quadric_decimation(target_faces))
