@@ -49,10 +49,23 @@ class Camera:
                    int(d.get("pod", 0)), d.get("role", ""))
 
     def project(self, points: np.ndarray) -> np.ndarray:
-        """Pixels [n, 2] of world points [n, 3] (distortion applied)."""
-        rvec, _ = cv2.Rodrigues(self.R)
-        px, _ = cv2.projectPoints(np.asarray(points, np.float64).reshape(-1, 1, 3), rvec, self.t, self.K, self.dist)
-        return px.reshape(-1, 2)
+        """Pixels [n, 2] of world points [n, 3] (distortion applied), in the dtype of the points
+        (float32 points stay float32: projecting a frame's worth of points is a hot path)."""
+        pts = np.asarray(points)
+        if self.dist.size > 5:  # OpenCV's rational and thin-prism models
+            rvec, _ = cv2.Rodrigues(self.R)
+            px, _ = cv2.projectPoints(pts.astype(np.float64).reshape(-1, 1, 3), rvec, self.t, self.K, self.dist)
+            return px.reshape(-1, 2)
+        dt = pts.dtype if pts.dtype in (np.float32, np.float64) else np.float64
+        q = pts.astype(dt, copy=False) @ self.R.T.astype(dt) + self.t.astype(dt)
+        x, y = q[:, 0] / q[:, 2], q[:, 1] / q[:, 2]
+        k1, k2, p1, p2, k3 = (float(v) for v in np.pad(self.dist.ravel(), (0, 5 - self.dist.size)))
+        r2 = x * x + y * y
+        radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+        yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+        K = self.K
+        return np.stack([K[0, 0] * xd + K[0, 1] * yd + K[0, 2], K[1, 1] * yd + K[1, 2]], axis=1).astype(dt, copy=False)
 
     def depth_of(self, points: np.ndarray) -> np.ndarray:
         """Depth along the optical axis (mm) of world points [n, 3]."""

@@ -125,3 +125,9 @@ class BM(_Stereo):
 @hookimpl
 def dcsflow_node_types():
     return [SGBM, BM]
+
+
+@hookimpl
+def dcsflow_benchmarks():
+    from . import bench
+    return bench.BENCHMARKS

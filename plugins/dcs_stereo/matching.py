@@ -49,15 +49,17 @@ def left_right_consistent(left: np.ndarray, right: np.ndarray, tolerance: float)
     return np.abs(left + back) <= tolerance
 
 
-def match_pod(pair: Pair, left: np.ndarray, right: np.ndarray, colour: np.ndarray | None, colour_cam,
-              matcher, right_matcher, wls, min_confidence: float, min_signal: float,
-              max_lr_px: float, pod: int) -> PodResult:
-    rl = cv2.remap(left, *pair.maps_left, cv2.INTER_LINEAR)
-    rr = cv2.remap(right, *pair.maps_right, cv2.INTER_LINEAR)
+def match_rectified(rl: np.ndarray, rr: np.ndarray, matcher, right_matcher, wls, min_confidence: float,
+                    min_signal: float, max_lr_px: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Disparity (px, float32, NaN where invalid) and confidence in [0, 1] of a rectified pair.
+
+    The left matches are checked against the right ones; the WLS filter smooths the noise of good
+    matches, but where it moved a match by over a pixel it filled a hole or bled across an edge,
+    and the checked raw match stands instead."""
     dl = matcher.compute(rl, rr)
     min_disp = matcher.getMinDisparity()
-    # Only what a projector lights: the dark backdrop holds nothing but sensor noise to match.
-    lit = cv2.blur(rl, (9, 9)) >= min_signal
+    # only what a projector lights: a dark backdrop holds nothing but sensor noise to match
+    lit = cv2.blur(rl, (9, 9)) >= min_signal if min_signal > 0 else np.ones(rl.shape, bool)
     raw = dl.astype(np.float32) / 16.0
     valid = (dl >= min_disp * 16) & lit
     dr16 = right_matcher.compute(rr, rl)
@@ -65,26 +67,35 @@ def match_pod(pair: Pair, left: np.ndarray, right: np.ndarray, colour: np.ndarra
     if wls is not None:
         filtered = wls.filter(dl, rl, disparity_map_right=dr16).astype(np.float32) / 16.0
         conf = wls.getConfidenceMap() / 255.0
-        # the filter smooths the noise of good matches; where it moved a match by over a pixel
-        # it filled or bled across an edge, and the checked raw match stands instead
         disp = np.where(np.abs(filtered - raw) <= 1.0, filtered, raw)
         valid &= conf >= min_confidence
     else:
         disp = raw
         conf = valid.astype(np.float32)
+    disp = disp.copy()
     disp[~valid] = np.nan
+    return disp, valid, conf.astype(np.float32)
+
+
+def match_pod(pair: Pair, left: np.ndarray, right: np.ndarray, colour: np.ndarray | None, colour_cam,
+              matcher, right_matcher, wls, min_confidence: float, min_signal: float,
+              max_lr_px: float, pod: int) -> PodResult:
+    rl = cv2.remap(left, *pair.maps_left, cv2.INTER_LINEAR)
+    rr = cv2.remap(right, *pair.maps_right, cv2.INTER_LINEAR)
+    disp, valid, conf = match_rectified(rl, rr, matcher, right_matcher, wls, min_confidence, min_signal, max_lr_px)
     # back to the left camera's native pixels; a NaN anywhere under the bilinear footprint stays NaN
     native = cv2.remap(disp, *pair.back, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
-    native_conf = cv2.remap(conf.astype(np.float32), *pair.back, cv2.INTER_LINEAR)
-    ok = np.isfinite(native) & (native + pair.shift > 0)
-    h, w = native.shape
-    # rectified coordinates of each native pixel, and its disparity: reproject with Q
+    native_conf = cv2.remap(conf, *pair.back, cv2.INTER_LINEAR)
+    d = native + np.float32(pair.shift)
+    ok = np.isfinite(d) & (d > 0)
+    # rectified coordinates of each native pixel and its disparity, to 3D (what Q does, in float32)
+    f, cx, cy = (np.float32(v) for v in (pair.P1[0, 0], pair.P1[0, 2], pair.P1[1, 2]))
     xr, yr = pair.back
-    hom = np.stack([xr, yr, np.where(ok, native + pair.shift, 0), np.ones_like(xr)], axis=-1) @ pair.Q.T
-    rect = hom[..., :3] / np.where(ok[..., None], hom[..., 3:4], 1)
-    cam = rect @ pair.R1                                   # left camera frame
+    z = np.where(ok, np.float32(pair.focal * pair.baseline) / np.where(ok, d, 1), 0).astype(np.float32)
+    rect = np.stack([(xr - cx) * z / f, (yr - cy) * z / f, z], axis=-1)
+    cam = rect @ pair.R1.astype(np.float32)                # left camera frame
     depth = np.where(ok, cam[..., 2], 0).astype(np.float32)
-    world = ((cam - pair.left.t) @ pair.left.R).astype(np.float32)
+    world = (cam - pair.left.t.astype(np.float32)) @ pair.left.R.astype(np.float32)
     normals, nok = grid_normals(world, ok, pair.left.centre.astype(np.float32))
     keep = ok & nok
     xyz = world[keep]
