@@ -127,3 +127,26 @@ def _read_vrml(path: Path) -> Mesh:
         raise MeshReadError(f"{path}: no geometry (no IndexedFaceSet with Coordinate and coordIndex)")
     return Mesh(np.concatenate(verts).astype(np.float32), np.concatenate(faces).astype(np.int32),
                 np.concatenate(colours))
+
+
+def write_vrml(path: Path, vertices: np.ndarray, faces: np.ndarray, rgb: np.ndarray | None = None,
+               comment: str = "") -> None:
+    """A VRML 2.0 file of one triangle mesh (mm), as the 3D-DCS wrote its per-frame models.
+
+    Coordinates are written with 9 significant digits, so float32 values read back exactly."""
+    with open(path, "w", encoding="utf-8") as f:
+        f.write("#VRML V2.0 utf8\n")
+        if comment:
+            f.write(f"# {comment}\n")
+        f.write("Shape {\n  appearance Appearance { material Material { } }\n  geometry IndexedFaceSet {\n")
+        f.write("    solid FALSE\n    coord Coordinate { point [\n")
+        np.savetxt(f, np.asarray(vertices, np.float32), fmt="%.9g", delimiter=" ", newline=",\n")
+        f.write("    ] }\n")
+        if rgb is not None and len(rgb):
+            f.write("    colorPerVertex TRUE\n    color Color { color [\n")
+            np.savetxt(f, np.asarray(rgb, np.float64) / 255.0, fmt="%.6f", delimiter=" ", newline=",\n")
+            f.write("    ] }\n")
+        f.write("    coordIndex [\n")
+        tri = np.concatenate([np.asarray(faces, np.int64), -np.ones((len(faces), 1), np.int64)], axis=1)
+        np.savetxt(f, tri, fmt="%d", delimiter=", ", newline=",\n")
+        f.write("    ]\n  }\n}\n")

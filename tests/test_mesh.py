@@ -23,6 +23,7 @@ nodes:
   - {id: poisson, type: mesh.poisson, inputs: {points: stereo.points}}
   - {id: screened, type: mesh.screened_poisson, inputs: {points: stereo.points}}
   - {id: tsdf, type: mesh.tsdf, inputs: {points: stereo.points, depth: stereo.depth, calibration: rig.calibration}}
+  - {id: vrml, type: export.vrml, inputs: {scan: tsdf.scan}}
 """
 
 
@@ -73,3 +74,15 @@ def test_mesh_against_the_true_surface(take, node, coverage):
     median, p95, covered, scan = figures(take, node)
     assert median <= 0.31 and p95 <= 1.5 and covered >= coverage
     assert len(scan["faces"]) > 50_000 and scan["rgb"].mean() > 60
+
+
+def test_vrml_export_reads_back_identically(take, tmp_path):
+    folder = take.parent / "out" / "vrml"
+    assert sorted(p.name for p in folder.iterdir()) == ["000000.wrl"]
+    g = write_graph(tmp_path, f"dcsflow: 1\nnodes:\n  - {{id: back, type: capture.models, params: {{folder: {folder}}}}}\n")
+    assert cli.main(["run", str(g), "--store", str(tmp_path / "b.dcs"), "--out", str(tmp_path / "o")]) == 0
+    fields = load().types.get("scan").fields
+    a = Store.open(str(take)).read_ragged("tsdf", "scan", range(0, 1), fields)[0]
+    b = Store.open(str(tmp_path / "b.dcs")).read_ragged("back", "scan", range(0, 1), fields)[0]
+    for k in ("vertices", "faces", "rgb"):
+        assert np.array_equal(a[k], b[k]), k

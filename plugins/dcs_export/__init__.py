@@ -1,0 +1,10 @@
+"""Exporters (issue 4 onwards): files for other packages, written into the run's output folder."""
+
+from dcsflow import hookimpl
+
+from .vrml import VRML
+
+
+@hookimpl
+def dcsflow_node_types():
+    return [VRML]
