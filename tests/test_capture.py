@@ -163,7 +163,7 @@ def test_video_take(rig, take, tmp_path, capsys):
     w.write(np.zeros((480, 640, 3), np.uint8))
     w.release()
     code, err = run(tmp_path / "..", graph(tmp_path, "capture.video", folder), capsys)
-    assert code == 2 and "videos shorter than the others (3 frames): camera pod0.right has 1" in err
+    assert code == 2 and "cameras have different frame counts: {'pod0.right': 1} against 3" in err
 
 
 def write_obj(path, v, f):

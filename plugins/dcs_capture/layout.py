@@ -1,13 +1,16 @@
-"""What the capture sources share: a take folder's calibration and its cameras in order."""
+"""What the capture sources share: a take folder's calibration, its cameras in order, and the
+node that reads images of every camera frame by frame."""
 
 from __future__ import annotations
 
+import abc
 from pathlib import Path
+from typing import Iterator
 
 import cv2
 import numpy as np
 
-from dcsflow import SpecError
+from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
 from dcsflow.camera import CalibrationError, Camera, cameras_of, read_calibration
 
 CALIBRATION_NAMES = ("calibration.json", "calibration.yaml", "calibration.yml", "calibration.xml", "calibration")
@@ -57,3 +60,62 @@ def check_size(img: np.ndarray, cam: Camera, frame: int, source: str) -> None:
                          f"the calibration says {cam.width}x{cam.height}")
     if img.dtype != np.uint8:
         raise ValueError(f"camera {cam.name} frame {frame}: {source} holds {img.dtype} pixels; 8-bit images are supported")
+
+
+class CameraSource(Node, abc.ABC):
+    """A take folder with a calibration and the images of every camera, in calibration order."""
+
+    outputs = (Port("mono", "images.mono", "mono cameras in calibration order"),
+               Port("colour", "images.colour", "colour cameras in calibration order"),
+               Port("calibration", "calibration", "the cameras, in dcsflow's calibration format"))
+    params = (Param("folder", "path", None, "the take folder"),
+              Param("calibration", "path", None, "calibration file or folder (default: found in the take folder)"),
+              Param("first", "int", 0, "first frame to take", min=0, max=10_000_000),
+              Param("frames", "int", 0, "frames to take (0: all from 'first')", min=0, max=10_000_000))
+
+    @abc.abstractmethod
+    def frame_counts(self, folder: Path, cams: list[Camera]) -> dict[str, int]:
+        """Frames each camera has; SpecError for what the folder lacks."""
+
+    @abc.abstractmethod
+    def images(self, folder: Path, cam: Camera, start: int, count: int) -> Iterator[tuple[np.ndarray, str]]:
+        """The camera's images from frame ``start`` (of the folder), with where each came from."""
+
+    def layout(self, params):
+        if params["folder"] is None:
+            raise SpecError("param 'folder' is required")
+        folder = Path(params["folder"])
+        calib, mono, colour = load_cameras(folder, params["calibration"])
+        counts = self.frame_counts(folder, mono + colour)
+        most = max(counts.values())
+        short = {n: c for n, c in counts.items() if c < most}
+        if short:
+            raise SpecError(f"{folder}: cameras have different frame counts: {short} against {most}")
+        first = params["first"]
+        n = params["frames"] or most - first
+        if n <= 0 or first + n > most:
+            raise SpecError(f"{folder}: frames {first}..{first + max(n, 1) - 1} asked, the cameras have {most}")
+        return folder, calib, mono, colour, n
+
+    def specs(self, params, inputs, types):
+        folder, calib, mono, colour, n = self.layout(params)
+        h, w = mono[0].height, mono[0].width
+        return {"mono": FrameSpec(n, (len(mono), h, w), "uint8"),
+                "colour": FrameSpec(n, (len(colour), h, w, 3), "uint8"), "calibration": StaticSpec(n)}
+
+    def compute_static(self, ctx):
+        return {"calibration": self.layout(ctx.params)[1]}
+
+    def compute(self, ctx):
+        folder, _, mono, colour, _ = self.layout(ctx.params)
+        first = ctx.params["first"]
+        h, w = mono[0].height, mono[0].width
+        out_m = np.zeros((len(ctx.frames), len(mono), h, w), np.uint8)
+        out_c = np.zeros((len(ctx.frames), len(colour), h, w, 3), np.uint8)
+        for cams, out, convert in ((mono, out_m, as_mono), (colour, out_c, as_colour)):
+            for k, cam in enumerate(cams):
+                images = self.images(folder, cam, first + ctx.frames.start, len(ctx.frames))
+                for i, (f, (img, source)) in enumerate(zip(ctx.frames, images)):
+                    check_size(img, cam, f, source)
+                    out[i, k] = convert(img)
+        return {"mono": out_m, "colour": out_c}

@@ -2,24 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import cv2
 import numpy as np
 import open3d as o3d
 
 from dcsflow.camera import Camera
-
-
-@dataclass
-class Surface:
-    vertices: np.ndarray  # [N, 3] float32
-    faces: np.ndarray     # [M, 3] int32
-    rgb: np.ndarray       # [N, 3] uint8
-
-    def record(self) -> dict:
-        return {"vertices": self.vertices.astype(np.float32), "faces": self.faces.astype(np.int32),
-                "rgb": self.rgb.astype(np.uint8)}
+from dcsflow.meshio import Mesh as Surface
 
 
 def _cloud(points: dict) -> o3d.geometry.PointCloud:
