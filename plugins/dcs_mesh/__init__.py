@@ -28,6 +28,8 @@ _COMMON = (
 
 class _Mesher(Node, abc.ABC):
     outputs = (Port("scan", "scan", "the frame's mesh, mm, with vertex colours"),)
+    #: the reconstruction has no colours of its own: take each vertex's from the nearest point
+    colour_from_points = False
 
     def specs(self, params, inputs, types):
         return {"scan": RaggedSpec(next(s for s in inputs.values() if s is not None).n_frames)}
@@ -45,7 +47,7 @@ class _Mesher(Node, abc.ABC):
             if len(pts["xyz"]) < 100:
                 raise ValueError(f"frame {f}: only {len(pts['xyz'])} points: nothing to mesh (is the rig lit?)")
             s = self.reconstruct(ctx, f, pts)
-            s = surface.trim(s, pts["xyz"], p["trim_mm"])
+            s = surface.trim(s, pts, p["trim_mm"], colour=self.colour_from_points)
             if p["target_faces"]:
                 s = surface.decimate(s, p["target_faces"])
             out.append(s.record())
@@ -80,20 +82,29 @@ class TSDF(_Mesher):
     type = "mesh.tsdf"
     version = 1
     doc = "TSDF fusion (Open3D voxel block grid) of each pod's depth map, then marching cubes."
+    colour_from_points = True
     inputs = (Port("points", "pointcloud", "the pods' points (for trimming and colour)"),
               Port("depth", "depth", "per pod, depth in its left camera's pixels"),
               Port("calibration", "calibration", "the rig's cameras"))
     params = (Param("voxel_mm_tsdf", "float", 1.0, "TSDF voxel size", min=0.1, max=20.0, units="mm"),
               Param("truncation_voxels", "float", 4.0, "truncation distance in voxels", min=1.0, max=50.0),
               Param("min_weight", "float", 1.0, "keep surface seen by at least this many depth maps", min=0.0,
-                    max=100.0)) + _COMMON
+                    max=100.0)) + tuple(
+        Param(q.name, q.kind, 0, q.doc + " (0 here: fusion averages outliers out)", min=q.min, max=q.max)
+        if q.name == "outlier_neighbours" else q for q in _COMMON)
 
     def reconstruct(self, ctx, frame, points):
         depth = ctx.read("depth", range(frame, frame + 1))[0]
-        return surface.tsdf(depth, ctx.static("calibration"), points, ctx.params["voxel_mm_tsdf"],
+        return surface.tsdf(depth, ctx.static("calibration"), ctx.params["voxel_mm_tsdf"],
                             ctx.params["truncation_voxels"], ctx.params["min_weight"])
 
 
 @hookimpl
 def dcsflow_node_types():
     return [Poisson, ScreenedPoisson, TSDF]
+
+
+@hookimpl
+def dcsflow_benchmarks():
+    from . import bench
+    return bench.BENCHMARKS

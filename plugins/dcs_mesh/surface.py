@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import functools
+import json
+
 import cv2
 import numpy as np
 import open3d as o3d
@@ -60,46 +63,44 @@ def screened_poisson(points: dict, depth: int) -> Surface:
     return Surface(v, m.face_matrix().astype(np.int32), rgb)
 
 
-def tsdf(depth: np.ndarray, calibration: dict, points: dict, voxel: float, truncation_voxels: float,
-         min_weight: float) -> Surface:
-    """TSDF fusion of each pod's depth map (undistorted to a pinhole image first)."""
+@functools.lru_cache(maxsize=32)
+def _undistort_maps(camera_json: str):
+    cam = Camera.from_json(json.loads(camera_json))
+    return cv2.initUndistortRectifyMap(cam.K, cam.dist, np.eye(3), cam.K, (cam.width, cam.height), cv2.CV_32FC1)
+
+
+def tsdf(depth: np.ndarray, calibration: dict, voxel: float, truncation_voxels: float, min_weight: float) -> Surface:
+    """TSDF fusion of each pod's depth map (undistorted to a pinhole image first), without colour."""
     lefts = [c for c in (Camera.from_json(j) for j in calibration["cameras"]) if c.role == "left"]
     grid = o3d.t.geometry.VoxelBlockGrid(attr_names=("tsdf", "weight"), attr_dtypes=(o3d.core.float32, o3d.core.float32),
                                          attr_channels=((1), (1)), voxel_size=voxel, block_resolution=16,
-                                         block_count=50_000)
-    trunc = voxel * truncation_voxels
+                                         block_count=4000)  # a head takes about 1,500; the map grows if needed
     for cam, d in zip(lefts, depth):
         if not (d > 0).any():
             continue
-        mx, my = cv2.initUndistortRectifyMap(cam.K, cam.dist, np.eye(3), cam.K, (cam.width, cam.height), cv2.CV_32FC1)
-        pin = cv2.remap(d, mx, my, cv2.INTER_NEAREST)
-        img = o3d.t.geometry.Image(o3d.core.Tensor(np.ascontiguousarray(pin, np.float32)))
+        mx, my = _undistort_maps(json.dumps(cam.to_json(), sort_keys=True))
+        img = o3d.t.geometry.Image(o3d.core.Tensor(np.ascontiguousarray(cv2.remap(d, mx, my, cv2.INTER_NEAREST))))
         K = o3d.core.Tensor(cam.K, o3d.core.float64)
         E = np.eye(4)
         E[:3, :3], E[:3, 3] = cam.R, cam.t
         E = o3d.core.Tensor(E, o3d.core.float64)
-        blocks = grid.compute_unique_block_coordinates(img, K, E, depth_scale=1.0, depth_max=5000.0, trunc_voxel_multiplier=truncation_voxels)
-        grid.integrate(blocks, img, K, E, depth_scale=1.0, depth_max=5000.0, trunc_voxel_multiplier=truncation_voxels)
-    mesh = grid.extract_triangle_mesh(weight_threshold=min_weight).to_legacy()
-    s = _from_o3d(mesh)
-    # colour from the nearest fused point
-    if len(s.vertices) and len(points["xyz"]):
-        from scipy.spatial import cKDTree
-        _, idx = cKDTree(points["xyz"]).query(s.vertices)
-        s.rgb = points["rgb"][idx]
-    return s
+        kw = dict(depth_scale=1.0, depth_max=5000.0, trunc_voxel_multiplier=truncation_voxels)
+        grid.integrate(grid.compute_unique_block_coordinates(img, K, E, **kw), img, K, E, **kw)
+    return _from_o3d(grid.extract_triangle_mesh(weight_threshold=min_weight).to_legacy())
 
 
-def trim(s: Surface, xyz: np.ndarray, max_mm: float) -> Surface:
-    """Drop vertices (and their faces) farther than max_mm from every measured point."""
-    if max_mm <= 0 or not len(s.vertices):
+def trim(s: Surface, points: dict, max_mm: float, colour: bool = False) -> Surface:
+    """Drop vertices (and their faces) farther than max_mm from every measured point; with
+    ``colour``, give each vertex the colour of its nearest point (one k-d tree for both)."""
+    if not len(s.vertices) or (max_mm <= 0 and not colour):
         return s
     from scipy.spatial import cKDTree
-    d, _ = cKDTree(xyz).query(s.vertices, distance_upper_bound=max_mm)
+    d, idx = cKDTree(points["xyz"]).query(s.vertices, distance_upper_bound=max_mm if max_mm > 0 else np.inf)
     keep = np.isfinite(d)
+    rgb = points["rgb"][np.where(keep, idx, 0)] if colour else s.rgb
     faces = s.faces[keep[s.faces].all(axis=1)]
     index = np.cumsum(keep) - 1
-    return Surface(s.vertices[keep], index[faces].astype(np.int32), s.rgb[keep])
+    return Surface(s.vertices[keep], index[faces].astype(np.int32), rgb[keep])
 
 
 def decimate(s: Surface, target_faces: int) -> Surface:
