@@ -124,3 +124,41 @@ nodes:
     assert "warning: stereo frames 0-1: frame 0: pod 2: images hold no texture" in err
     depth = zarr.open_group(str(tmp_path / "c.dcs"), mode="r")["nodes/stereo/depth"][...]
     assert np.all(depth[:, 2] == 0) and (depth[:, 1] > 0).mean() > 0.2
+
+
+def test_a_frame_without_points_fails_alone_and_keep_going_runs_the_rest(take, tmp_path, capsys):
+    """Frame 1 black in every camera: stereo warns and gives no points, TSDF fails that frame
+    with a message naming it, and --keep-going finishes frame 0."""
+    tmp, g, root = take
+    import cv2
+    folder = tmp_path / "take"
+    folder.mkdir()
+    calib = root["nodes/rig/calibration"].attrs["value"]
+    (folder / "calibration.json").write_text(json.dumps(calib))
+    mono, colour = root["nodes/rig/mono"][...], root["nodes/rig/colour"][...]
+    names = [c["name"] for c in calib["cameras"]]
+    mono_k = colour_k = 0
+    for name in names:
+        (folder / name).mkdir()
+        for f in range(2):
+            img = mono[f, mono_k] if not name.endswith("colour") else colour[f, colour_k][..., ::-1]
+            cv2.imwrite(str(folder / name / f"{f:06d}.png"), img if f == 0 else np.zeros_like(img))
+        if name.endswith("colour"):
+            colour_k += 1
+        else:
+            mono_k += 1
+    g2 = write_graph(tmp_path, f"""\
+dcsflow: 1
+frame_chunk: 1
+nodes:
+  - {{id: cap, type: capture.images, params: {{folder: {folder}}}}}
+  - {{id: stereo, type: stereo.sgbm, inputs: {{mono: cap.mono, colour: cap.colour, calibration: cap.calibration}}}}
+  - {{id: tsdf, type: mesh.tsdf, inputs: {{points: stereo.points, depth: stereo.depth, calibration: cap.calibration}}}}
+""")
+    code = cli.main(["run", str(g2), "--store", str(tmp_path / "k.dcs"), "--out", str(tmp_path / "o"),
+                     "--keep-going", "--json"])
+    out = capsys.readouterr()
+    r = json.loads(out.out)
+    assert code == 1 and r["nodes"]["tsdf"] == {"ran": 1, "cached": 0, "failed": 1, "seconds": r["nodes"]["tsdf"]["seconds"]}
+    assert "failed: tsdf frames 1-1: ValueError: frame 1: only 0 points: nothing to mesh" in out.err
+    assert "Traceback" not in out.err

@@ -195,9 +195,13 @@ def test_mono_sees_dots_and_colour_does_not(rig_take):
     assert mono[face].mean() > 40 and mono[~face].mean() < 10
 
 
-def test_rig_is_deterministic(rig_take, tmp_path):
+def test_rig_is_deterministic_on_any_executor(rig_take, tmp_path):
     tmp, root = rig_take
-    again = run(tmp_path, RIG.format(frames=2, chunk=2))
+    g = write_graph(tmp_path, RIG.format(frames=2, chunk=1))
+    store = tmp_path / "p.dcs"
+    assert cli.main(["run", str(g), "--store", str(store), "--out", str(tmp_path / "o"),
+                     "--executor", "processes", "--workers", "2"]) == 0
+    again = zarr.open_group(str(store), mode="r")
     for port in ("mono", "colour", "depth"):
         assert np.array_equal(again[f"nodes/rig/{port}"][...], root[f"nodes/rig/{port}"][...]), port
     assert again["nodes/rig/calibration"].attrs["value"] == root["nodes/rig/calibration"].attrs["value"]
