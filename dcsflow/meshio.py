@@ -140,13 +140,19 @@ def write_vrml(path: Path, vertices: np.ndarray, faces: np.ndarray, rgb: np.ndar
             f.write(f"# {comment}\n")
         f.write("Shape {\n  appearance Appearance { material Material { } }\n  geometry IndexedFaceSet {\n")
         f.write("    solid FALSE\n    coord Coordinate { point [\n")
-        np.savetxt(f, np.asarray(vertices, np.float32), fmt="%.9g", delimiter=" ", newline=",\n")
+        _rows(f, np.asarray(vertices, np.float32), "%.9g %.9g %.9g,\n")
         f.write("    ] }\n")
         if rgb is not None and len(rgb):
             f.write("    colorPerVertex TRUE\n    color Color { color [\n")
-            np.savetxt(f, np.asarray(rgb, np.float64) / 255.0, fmt="%.6f", delimiter=" ", newline=",\n")
+            _rows(f, np.asarray(rgb, np.float64) / 255.0, "%.6f %.6f %.6f,\n")
             f.write("    ] }\n")
         f.write("    coordIndex [\n")
-        tri = np.concatenate([np.asarray(faces, np.int64), -np.ones((len(faces), 1), np.int64)], axis=1)
-        np.savetxt(f, tri, fmt="%d", delimiter=", ", newline=",\n")
+        _rows(f, np.asarray(faces, np.int64), "%d, %d, %d, -1,\n")
         f.write("    ]\n  }\n}\n")
+
+
+def _rows(f, values: np.ndarray, row_format: str, batch: int = 20000) -> None:
+    """Write rows with one format (a single % over many rows is several times faster than savetxt)."""
+    for i in range(0, len(values), batch):
+        part = values[i:i + batch]
+        f.write((row_format * len(part)) % tuple(part.ravel().tolist()))
