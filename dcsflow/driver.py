@@ -128,24 +128,26 @@ def run(graph: Graph, store_location: str, out_dir: str, executor: str = "serial
         force: tuple[str, ...] = (), keep_going: bool = False, explain: Callable[[str], None] | None = None,
         progress: bool = True, warn: Callable[[str], None] | None = None) -> RunSummary:
     t0 = time.perf_counter()
-    store = Store.create_or_open(store_location, graph.source.frame_chunk)
-    out_path = Path(out_dir).resolve()
-    with StoreLock(store.engine_dir):
-        journal = Journal(store.engine_dir)
-        manifest = Manifest(store.engine_dir)
-        plan = plan_mod.build(graph, journal, frames, until)
-        prepare(plan, store, manifest)
-        for node_id, np_ in plan.nodes.items():
-            manifest.set_node(node_id, np_.sig.hex(), np_.node.cls.type, np_.node.cls.version, np_.sig_params)
-        manifest.flush()
-        ex = executors_mod.make(executor, workers, scheduler)
-        bars = Progress(plan, progress)
-        try:
-            summary = _loop(plan, store, manifest, ex, str(out_path), set(force), keep_going, explain, bars, warn)
-        finally:
-            bars.close()
-            ex.close()
-            manifest.compact()
+    ex = executors_mod.make(executor, workers, scheduler)  # an unreachable cluster is found before the store is touched
+    try:
+        store = Store.create_or_open(store_location, graph.source.frame_chunk)
+        out_path = Path(out_dir).resolve()
+        with StoreLock(store.engine_dir):
+            journal = Journal(store.engine_dir)
+            manifest = Manifest(store.engine_dir)
+            plan = plan_mod.build(graph, journal, frames, until)
+            prepare(plan, store, manifest)
+            for node_id, np_ in plan.nodes.items():
+                manifest.set_node(node_id, np_.sig.hex(), np_.node.cls.type, np_.node.cls.version, np_.sig_params)
+            manifest.flush()
+            bars = Progress(plan, progress)
+            try:
+                summary = _loop(plan, store, manifest, ex, str(out_path), set(force), keep_going, explain, bars, warn)
+            finally:
+                bars.close()
+                manifest.compact()
+    finally:
+        ex.close()
     summary.seconds = time.perf_counter() - t0
     return summary
 

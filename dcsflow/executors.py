@@ -2,6 +2,9 @@
 
 - ``serial``: in the driver's process, one item at a time, in plan order (the default).
 - ``processes``: a local pool of worker processes (``--workers N``).
+- ``dask``: dask.distributed, a LocalCluster of ``--workers N`` processes by default, or the
+  scheduler at ``--scheduler tcp://host:port``. Workers get plain tasks and the store location,
+  load the plugins themselves and write their chunks; the driver keeps the manifest.
 
 Each executor offers ``submit(fn, *args) -> future`` and ``wait(futures) -> finished``; the
 driver does the rest.
@@ -12,6 +15,8 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing
 import os
+
+from .errors import UserError
 
 
 class SerialExecutor:
@@ -49,7 +54,37 @@ class ProcessExecutor:
         self._pool.shutdown(wait=True, cancel_futures=True)
 
 
-EXECUTORS = ("serial", "processes")
+class DaskExecutor:
+    name = "dask"
+
+    def __init__(self, workers: int | None = None, scheduler: str | None = None):
+        from dask import distributed
+        self._distributed = distributed
+        self._cluster = None
+        if scheduler:
+            self._client = distributed.Client(scheduler, timeout="10s")
+        else:
+            n = workers or os.cpu_count() or 1
+            self._cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                                     dashboard_address=None)
+            self._client = distributed.Client(self._cluster)
+        self.workers = max(1, len(self._client.scheduler_info().get("workers", {})) or (workers or 1))
+
+    def submit(self, fn, *args):
+        # pure=False: an item must run each time it is submitted (a retry after a crash included)
+        return self._client.submit(fn, *args, pure=False)
+
+    def wait(self, futures) -> set:
+        done, _ = self._distributed.wait(futures, return_when="FIRST_COMPLETED")
+        return set(done)
+
+    def close(self) -> None:
+        self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+
+EXECUTORS = ("serial", "processes", "dask")
 
 
 def make(name: str, workers: int | None = None, scheduler: str | None = None):
@@ -57,4 +92,10 @@ def make(name: str, workers: int | None = None, scheduler: str | None = None):
         return SerialExecutor()
     if name == "processes":
         return ProcessExecutor(workers)
+    if name == "dask":
+        try:
+            return DaskExecutor(workers, scheduler)
+        except (OSError, TimeoutError, ValueError) as e:
+            where = f"the Dask scheduler at {scheduler}" if scheduler else "a local Dask cluster"
+            raise UserError(f"--executor dask: cannot reach {where}: {type(e).__name__}: {e}") from None
     raise ValueError(f"unknown executor '{name}': choose one of {', '.join(EXECUTORS)}")

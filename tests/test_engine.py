@@ -187,6 +187,25 @@ def test_processes_executor_gives_the_same_store(take, tmp_path, capsys):
     assert (out / "csv.csv").read_bytes() == (tmp_path / "par-out" / "csv.csv").read_bytes()
 
 
+def test_dask_executor_gives_the_same_store(take, tmp_path, capsys):
+    g, store, out = take
+    assert run_json(capsys, g, "--store", store, "--out", out)["code"] == 0
+    farm = tmp_path / "farm.dcs"
+    r = run_json(capsys, g, "--store", farm, "--out", tmp_path / "farm-out", "--executor", "dask", "--workers", "2")
+    assert r["code"] == 0 and r["failed"] == 0
+    a, b = store_arrays(store), store_arrays(farm)
+    assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+    assert (out / "csv.csv").read_bytes() == (tmp_path / "farm-out" / "csv.csv").read_bytes()
+
+
+def test_an_unreachable_scheduler_is_bad_input(take, capsys):
+    g, store, out = take
+    code = cli.main(["run", str(g), "--store", str(store), "--executor", "dask", "--scheduler", "tcp://127.0.0.1:9"])
+    err = capsys.readouterr().err
+    assert code == 2 and "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in err and "Traceback" not in err
+    assert not store.exists()
+
+
 def test_status_reports_reasons(take, capsys):
     g, store, out = take
     assert cli.main(["status", str(g), "--store", str(store), "--json"]) == 0
