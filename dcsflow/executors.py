@@ -58,8 +58,13 @@ class DaskExecutor:
     name = "dask"
 
     def __init__(self, workers: int | None = None, scheduler: str | None = None):
+        import dask
         from dask import distributed
         self._distributed = distributed
+        # Dask's nanny starts workers with OMP_NUM_THREADS=1 and friends; some libraries' results
+        # then differ in the last bits (Open3D's ray casting, at a few edge pixels), and stores must
+        # not depend on the executor. Workers keep the driver's environment instead.
+        dask.config.set({"distributed.nanny.pre-spawn-environ": {"MALLOC_TRIM_THRESHOLD_": 65536}})
         self._cluster = None
         if scheduler:
             self._client = distributed.Client(scheduler, timeout="10s")

@@ -86,7 +86,23 @@ def tsdf(depth: np.ndarray, calibration: dict, voxel: float, truncation_voxels: 
         E = o3d.core.Tensor(E, o3d.core.float64)
         kw = dict(depth_scale=1.0, depth_max=5000.0, trunc_voxel_multiplier=truncation_voxels)
         grid.integrate(grid.compute_unique_block_coordinates(img, K, E, **kw), img, K, E, **kw)
-    return _from_o3d(grid.extract_triangle_mesh(weight_threshold=min_weight).to_legacy())
+    return canonical(_from_o3d(grid.extract_triangle_mesh(weight_threshold=min_weight).to_legacy()))
+
+
+def canonical(s: Surface) -> Surface:
+    """The same mesh in an order that depends on its geometry alone: vertices sorted by position,
+    each face rotated to start at its smallest index (orientation kept), faces sorted.
+
+    The voxel block grid's hash map yields its surface in an order that varies from run to run
+    (threads insert blocks), and the store must not."""
+    order = np.lexsort((s.vertices[:, 2], s.vertices[:, 1], s.vertices[:, 0]))
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    f = rank[s.faces]
+    shift = np.argmin(f, axis=1)
+    f = np.stack([f[np.arange(len(f)), (shift + k) % 3] for k in range(3)], axis=1)
+    f = f[np.lexsort((f[:, 2], f[:, 1], f[:, 0]))]
+    return Surface(s.vertices[order], f.astype(np.int32), s.rgb[order])
 
 
 def trim(s: Surface, points: dict, max_mm: float, colour: bool = False) -> Surface:
