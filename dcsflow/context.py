@@ -9,7 +9,6 @@ from typing import Any
 import numpy as np
 
 from . import digest
-from .manifest import STATIC
 
 
 class FootprintViolation(RuntimeError):
@@ -124,7 +123,3 @@ class Context:
     def warn(self, message: str, frame: int | None = None) -> None:
         where = f"frame {frame}: " if frame is not None else ""
         self.warnings.append(where + message)
-
-    @property
-    def is_static(self) -> bool:
-        return self.chunk == STATIC

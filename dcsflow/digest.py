@@ -53,11 +53,6 @@ def of_array(array: np.ndarray) -> bytes:
     return h.digest()
 
 
-def of_frames(frames: np.ndarray) -> list[bytes]:
-    """One digest per frame of a frame-first array."""
-    return [of_array(f) for f in frames]
-
-
 def of_record(record: dict[str, np.ndarray]) -> bytes:
     """Digest of a ragged frame: a few named arrays."""
     h = _hasher()

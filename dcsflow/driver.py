@@ -16,7 +16,7 @@ from . import workitem
 from .graph import Graph
 from .journal import Journal
 from .lock import StoreLock
-from .manifest import STATIC, Manifest
+from .manifest import Manifest
 from .node import FrameSpec, RaggedSpec
 from .store import Store
 
@@ -64,7 +64,6 @@ class RunSummary:
 def task_for(plan: plan_mod.Plan, item: plan_mod.PlannedItem, out_dir: str) -> workitem.Task:
     np_ = plan.nodes[item.node]
     b = np_.node
-    types = plan.graph.registry.types
     outputs, statics = {}, []
     for p in b.cls.outputs:
         spec = b.specs[p.name].to_json()

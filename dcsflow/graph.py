@@ -14,7 +14,6 @@ from typing import Any
 
 import networkx as nx
 
-from . import params as params_mod
 from . import registry as registry_mod
 from . import yamlsource
 from .errors import GraphErrors, Location, UserError
@@ -278,8 +277,6 @@ class Graph:
     def upstream(self, node_id: str) -> set[str]:
         return nx.ancestors(self.edges, node_id) | {node_id}
 
-    def downstream(self, node_id: str) -> set[str]:
-        return nx.descendants(self.edges, node_id) | {node_id}
 
 
 def _plugin_path(spec: str, base: Path) -> str:

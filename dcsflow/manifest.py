@@ -23,8 +23,6 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from .digest import SIZE
 
 STATIC = -1  # the chunk number of a node's static item

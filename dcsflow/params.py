@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import difflib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -113,22 +113,3 @@ class Param:
             return dict(value)
         raise bad
 
-
-def resolve(params: tuple[Param, ...], given: dict[str, Any], base_dir: Path | None) -> tuple[dict, list[str]]:
-    """Defaults filled in and every value checked; returns (values, error messages)."""
-    errors: list[str] = []
-    by_name = {p.name: p for p in params}
-    for name in given:
-        if name not in by_name:
-            close = difflib.get_close_matches(name, list(by_name), n=1)
-            hint = f" (did you mean '{close[0]}'?)" if close else ""
-            known = ", ".join(sorted(by_name)) or "none"
-            errors.append(f"unknown param '{name}'{hint}; known params: {known}")
-    values: dict[str, Any] = {}
-    for p in params:
-        raw = given.get(p.name, p.default)
-        try:
-            values[p.name] = p.check(raw, base_dir) if raw is not None or p.default is not None else None
-        except ValueError as e:
-            errors.append(str(e))
-    return values, errors

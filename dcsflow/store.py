@@ -250,10 +250,3 @@ class Store:
         if kind == "arrays":
             return {name: a[...] for name, a in obj.arrays()}
         return obj.attrs["value"]
-
-    def drop_node(self, node: str) -> None:
-        try:
-            del self.root[f"nodes/{node}"]
-        except KeyError:
-            pass
-

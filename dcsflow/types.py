@@ -16,7 +16,7 @@ Plugins add types through the ``dcsflow_port_types`` hook.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 Kind = Literal["frames", "ragged", "static", "file"]

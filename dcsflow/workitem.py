@@ -13,7 +13,6 @@ import time
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -73,11 +72,6 @@ def _open(location: str) -> Store:
     if st is None:
         st = _stores[location] = Store.open(location)
     return st
-
-
-def forget_stores() -> None:
-    """Drop cached store handles (after the driver recreated arrays in this process)."""
-    _stores.clear()
 
 
 def run(task: Task, store_location: str) -> Result:

@@ -2,21 +2,17 @@
 ragged and static data, store integrity and locking."""
 
 import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 import zarr
 
-from dcsflow import cli, driver, graph
+from dcsflow import cli, graph
 from dcsflow.errors import StoreError
 from dcsflow.journal import Journal
 from dcsflow.lock import StoreLock
 from dcsflow.store import Store
-from conftest import DATA, store_arrays, tree_state, write_graph
+from conftest import DATA, store_arrays, write_graph
 
 CHAIN = """\
 dcsflow: 1
@@ -271,7 +267,6 @@ def test_a_second_driver_is_refused(take, capsys):
     g, store, out = take
     run_json(capsys, g, "--store", store, "--out", out)
     with StoreLock(store / "_dcsflow"):
-        before = tree_state(store)
         assert cli.main(["run", str(g), "--store", str(store)]) == 2
         assert "is in use by pid" in capsys.readouterr().err
         with pytest.raises(StoreError):

@@ -57,6 +57,25 @@ def depth_errors(root, node="stereo"):
     return np.concatenate(errors), valid / seen
 
 
+def write_take(root, folder, black):
+    """The rig's frames as a real rig's take folder; images where black(camera, frame) are black."""
+    import cv2
+    folder.mkdir()
+    calib = root["nodes/rig/calibration"].attrs["value"]
+    (folder / "calibration.json").write_text(json.dumps(calib))
+    images = {"mono": root["nodes/rig/mono"][...], "colour": root["nodes/rig/colour"][...]}
+    count = {"mono": 0, "colour": 0}
+    for cam in calib["cameras"]:
+        kind = "colour" if cam["role"] == "colour" else "mono"
+        (folder / cam["name"]).mkdir()
+        for f in range(len(images[kind])):
+            img = images[kind][f, count[kind]]
+            img = img[..., ::-1] if kind == "colour" else img
+            cv2.imwrite(str(folder / cam["name"] / f"{f:06d}.png"), np.zeros_like(img) if black(cam["name"], f) else img)
+        count[kind] += 1
+    return folder
+
+
 def test_depth_accuracy_at_default_noise(take):
     tmp, g, root = take
     err, valid = depth_errors(root)
@@ -95,23 +114,7 @@ def test_bm_swaps_in_by_overlay(take, capsys):
 
 def test_a_pod_without_texture_gives_an_empty_cloud_and_a_warning(take, tmp_path, capsys):
     tmp, g, root = take
-    import cv2
-    folder = tmp_path / "take"
-    folder.mkdir()
-    calib = root["nodes/rig/calibration"].attrs["value"]
-    (folder / "calibration.json").write_text(json.dumps(calib))
-    mono, colour = root["nodes/rig/mono"][...], root["nodes/rig/colour"][...]
-    names = [c["name"] for c in calib["cameras"]]
-    for name in names:
-        (folder / name).mkdir()
-    mono_names = [n for n in names if not n.endswith("colour")]
-    for k, name in enumerate(mono_names):
-        for f in range(2):
-            img = mono[f, k] if not name.startswith("pod2.") else np.zeros_like(mono[f, k])  # pod 2 black
-            cv2.imwrite(str(folder / name / f"{f:06d}.png"), img)
-    for k, name in enumerate(n for n in names if n.endswith("colour")):
-        for f in range(2):
-            cv2.imwrite(str(folder / name / f"{f:06d}.png"), colour[f, k])
+    folder = write_take(root, tmp_path / "take", lambda name, f: name.startswith("pod2."))  # pod 2 black
     g2 = write_graph(tmp_path, f"""\
 dcsflow: 1
 frame_chunk: 2
@@ -130,23 +133,7 @@ def test_a_frame_without_points_fails_alone_and_keep_going_runs_the_rest(take, t
     """Frame 1 black in every camera: stereo warns and gives no points, TSDF fails that frame
     with a message naming it, and --keep-going finishes frame 0."""
     tmp, g, root = take
-    import cv2
-    folder = tmp_path / "take"
-    folder.mkdir()
-    calib = root["nodes/rig/calibration"].attrs["value"]
-    (folder / "calibration.json").write_text(json.dumps(calib))
-    mono, colour = root["nodes/rig/mono"][...], root["nodes/rig/colour"][...]
-    names = [c["name"] for c in calib["cameras"]]
-    mono_k = colour_k = 0
-    for name in names:
-        (folder / name).mkdir()
-        for f in range(2):
-            img = mono[f, mono_k] if not name.endswith("colour") else colour[f, colour_k][..., ::-1]
-            cv2.imwrite(str(folder / name / f"{f:06d}.png"), img if f == 0 else np.zeros_like(img))
-        if name.endswith("colour"):
-            colour_k += 1
-        else:
-            mono_k += 1
+    folder = write_take(root, tmp_path / "take", lambda name, f: f == 1)
     g2 = write_graph(tmp_path, f"""\
 dcsflow: 1
 frame_chunk: 1

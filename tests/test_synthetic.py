@@ -1,6 +1,5 @@
 """The synthetic 3D-DCS: its truth is consistent with itself and with its calibration."""
 
-import json
 
 import numpy as np
 import pytest
@@ -9,7 +8,7 @@ import zarr
 from dcsflow import cli
 from dcsflow.camera import Camera, cameras_of
 from dcsflow.face import ict
-from conftest import store_arrays, write_graph
+from conftest import write_graph
 
 PERFORMANCE = """\
 dcsflow: 1

@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import abc
 
-import numpy as np
-
 from dcsflow import Node, Param, Port, RaggedSpec, hookimpl
 
 from . import surface

@@ -27,7 +27,7 @@ import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 import open3d as o3d  # noqa: E402
 
-from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
+from dcsflow import FrameSpec, Node, Param, Port, StaticSpec
 from dcsflow.camera import Camera, calibration_json, cameras_of, intrinsics, look_at
 
 TARGET = np.array([0.0, 10.0, 60.0])  # the point of the head the pods aim at (mm, head frame)
