@@ -68,6 +68,11 @@ class Context:
     def _ragged_fields(self, node: str, port: str):
         return self._types.get(self.task.upstream_types[(node, port)]).fields
 
+    def labels(self, port: str) -> tuple[str, ...]:
+        """The names of the first frame dimension of a dense input (the landmark ids), or ()."""
+        r = self._reads.get(port)
+        return self._store.labels(r.node, r.out_port) if r is not None else ()
+
     def static(self, port: str):
         """A static input, or one of this node's own static outputs (in chunk items)."""
         if port in self._statics:

@@ -50,14 +50,23 @@ class Port:
 
 @dataclass(frozen=True)
 class FrameSpec:
-    """A dense per-frame output: ``n_frames`` frames of ``frame_shape`` and ``dtype``."""
+    """A dense per-frame output: ``n_frames`` frames of ``frame_shape`` and ``dtype``. ``labels``
+    name the entries of the first frame dimension where they have names (landmark ids)."""
 
     n_frames: int
     frame_shape: tuple[int, ...]
     dtype: str
+    labels: tuple[str, ...] = ()
+
+    def __post_init__(self):
+        if self.labels and len(self.labels) != self.frame_shape[0]:
+            raise SpecError(f"{len(self.labels)} labels for a first dimension of {self.frame_shape[0]}")
 
     def to_json(self):
-        return {"kind": "frames", "n_frames": self.n_frames, "frame_shape": list(self.frame_shape), "dtype": self.dtype}
+        out = {"kind": "frames", "n_frames": self.n_frames, "frame_shape": list(self.frame_shape), "dtype": self.dtype}
+        if self.labels:
+            out["labels"] = list(self.labels)
+        return out
 
 
 @dataclass(frozen=True)
@@ -72,12 +81,17 @@ class RaggedSpec:
 
 @dataclass(frozen=True)
 class StaticSpec:
-    """One value for the take; ``n_frames`` is the take it belongs to."""
+    """One value for the take; ``n_frames`` is the take it belongs to. ``labels`` name what it
+    describes where that has names (the landmark ids of a neutral face)."""
 
     n_frames: int
+    labels: tuple[str, ...] = ()
 
     def to_json(self):
-        return {"kind": "static", "n_frames": self.n_frames}
+        out = {"kind": "static", "n_frames": self.n_frames}
+        if self.labels:
+            out["labels"] = list(self.labels)
+        return out
 
 
 @dataclass(frozen=True)

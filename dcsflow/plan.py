@@ -244,6 +244,9 @@ def item_key(plan: Plan, item: PlannedItem, manifest: Manifest) -> tuple[str, di
         st = manifest.node(r.node)
         blobs = [st.frame_digests(r.out_port, range(a, b)) for a, b in r.ranges]
         parts.append(f"in:{r.port}:{r.ranges}".encode())
+        labels = getattr(plan.nodes[r.node].node.specs.get(r.out_port), "labels", ())
+        if labels:
+            parts.append(("labels:" + "\x1f".join(labels)).encode())
         parts.extend(blobs)
         reads.setdefault("inputs", {})[r.port] = [[a, _short(bl)] for (a, _), bl in zip(r.ranges, blobs)]
     for port, up, up_port in item.static_inputs:

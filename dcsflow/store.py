@@ -156,12 +156,18 @@ class Store:
                 and arr.chunks == chunks:
             if arr.shape != shape:
                 arr.resize(shape)
+            if arr.attrs.get("labels", []) != list(spec.labels):
+                arr.attrs["labels"] = list(spec.labels)
             return False
         if arr is not None:
             del self.root[key]
         self.root.create_array(key, shape=shape, chunks=chunks, dtype=spec.dtype, compressors=_codecs(),
-                               fill_value=0, overwrite=True)
+                               fill_value=0, overwrite=True, attributes={"labels": list(spec.labels)})
         return True
+
+    def labels(self, node: str, port: str) -> tuple[str, ...]:
+        """The names of the first frame dimension of a dense output (landmark ids), or ()."""
+        return tuple(self._array(self.key(node, port)).attrs.get("labels", ()))
 
     def write_frames(self, node: str, port: str, start: int, data: np.ndarray) -> None:
         self._array(self.key(node, port))[start:start + len(data)] = data

@@ -68,6 +68,8 @@ BUILTIN_TYPES: tuple[PortType, ...] = (
              "float32", ("L",)),
     PortType("pose", "frames", "rigid head pose per frame: 4x4 matrix, head to rig", "float64", (4, 4), units="mm"),
     PortType("faps", "frames", "MPEG-4 facial animation parameter values per frame (68)", "int32", (68,)),
+    PortType("fapu", "static", "the neutral face FAPs are measured against: FAP units (mm), pivot, head axes "
+             "and the mask of FAPs given (JSON)"),
     PortType("images.mono", "frames", "monochrome camera images per frame [cameras, H, W]", "uint8", ("C", "H", "W")),
     PortType("images.colour", "frames", "colour camera images per frame [cameras, H, W, 3]", "uint8", ("C", "H", "W", 3)),
     PortType("depth", "frames", "depth maps per frame [cameras, H, W], 0 where unknown", "float32", ("C", "H", "W"), units="mm"),

@@ -7,7 +7,7 @@ import zarr
 
 from dcsflow import cli
 from dcsflow.camera import Camera, cameras_of
-from dcsflow.face import ict
+from dcsflow.face import ict, landmarks
 from conftest import write_graph
 
 PERFORMANCE = """\
@@ -66,9 +66,9 @@ def test_head_motion_is_within_bounds_and_real(long_take):
     assert max(np.abs(yaw).max(), np.abs(pitch).max(), np.abs(roll).max()) <= 15.0 + 1e-9
     # translation of the pivot within 20 mm per axis
     from dcs_synthetic.performance import pivot
-    model = ict.load()
+    lmset = landmarks.load_set()
     mesh0 = long_take["nodes/performance/mesh"][0]
-    c = pivot(mesh0, model.landmarks68)
+    c = pivot(mesh0, lmset, landmarks.load_placement().vertex_ids(lmset))
     moved = np.einsum("fij,j->fi", pose[:, :3, :3], c) + pose[:, :3, 3] - c
     assert np.abs(moved).max() <= 20.0 + 1e-6 and np.abs(moved).max() > 2.0
     # smooth: no frame-to-frame jump over 1 degree
@@ -88,16 +88,31 @@ def test_the_face_performs(long_take):
 
 
 def test_landmarks_are_mesh_vertices(long_take):
-    model = ict.load()
+    lmset = landmarks.load_set()
     mesh = long_take["nodes/performance/mesh"][100:125]
     lm = long_take["nodes/performance/landmarks"][100:125]
-    assert np.array_equal(lm, mesh[:, model.landmarks68])
+    assert np.array_equal(lm, mesh[:, landmarks.load_placement().vertex_ids(lmset)])
+    assert tuple(long_take["nodes/performance/landmarks"].attrs["labels"]) == lmset.ids
+
+
+def test_the_skull_holds_the_ears_and_eye_corners(long_take):
+    """The pivot and the six rigid landmarks move only with the head (the seed's head pose rests on it),
+    while the face around them performs."""
+    from dcsflow.face import fap
+    lmset = landmarks.load_set()
+    lm = long_take["nodes/performance/landmarks"][...].astype(np.float64)
+    pose = long_take["nodes/performance/pose"][...]
+    local = np.einsum("fji,flj->fli", pose[:, :3, :3], lm - pose[:, None, :3, 3])
+    moved = np.linalg.norm(local - local[:1], axis=-1)
+    held = lmset.indices(fap.RIGID + fap.EARS_LEFT + fap.EARS_RIGHT)
+    assert moved[:, held].max() < 1e-3
+    assert moved[:, lmset.index("2.1")].max() > 5.0 and moved[:, lmset.index("3.1")].max() > 5.0
 
 
 def test_same_params_same_bytes_whatever_the_chunking(tmp_path):
     a = run(tmp_path, PERFORMANCE.format(frames=60, chunk=25), "a.yaml")
     b = run(tmp_path, PERFORMANCE.format(frames=60, chunk=7), "b.yaml")
-    for port in ("mesh", "landmarks", "pose", "weights"):
+    for port in ("mesh", "landmarks", "pose", "weights", "faps"):
         assert np.array_equal(a[f"nodes/performance/{port}"][...], b[f"nodes/performance/{port}"][...]), port
 
 

@@ -35,11 +35,12 @@ class HeadModel:
         w = np.asarray(identity, dtype=np.float32)
         return self.neutral + np.tensordot(w, self.identities[:len(w)], axes=1)
 
-    def pose(self, base: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    def pose(self, base: np.ndarray, weights: np.ndarray, expressions: np.ndarray | None = None) -> np.ndarray:
         """Expressions applied to a neutral face: base + sum_e w_e expression_e, for each row of
-        weights [F, E]; returns [F, V, 3] float32."""
+        weights [F, E]; returns [F, V, 3] float32. ``expressions`` replaces the model's deltas."""
         w = np.asarray(weights, dtype=np.float32)
-        flat = self.expressions.reshape(len(self.expression_names), -1)
+        deltas = self.expressions if expressions is None else expressions
+        flat = deltas.reshape(len(self.expression_names), -1)
         return base[None] + (w @ flat).reshape(len(w), *base.shape)
 
 

@@ -2,9 +2,10 @@
 
 from dcsflow import hookimpl
 
+from .fap import FapFile
 from .vrml import VRML
 
 
 @hookimpl
 def dcsflow_node_types():
-    return [VRML]
+    return [VRML, FapFile]

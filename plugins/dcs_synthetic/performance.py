@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
-from dcsflow import FrameSpec, Node, Param, Port, StaticSpec
-from dcsflow.face import ict
+from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
+from dcsflow.face import fap, headpose, ict, landmarks
 
 from . import script
 
@@ -45,24 +47,70 @@ def albedo(neutral: np.ndarray, landmarks68: np.ndarray) -> np.ndarray:
     return np.clip(rgb, 0, 255).astype(np.uint8)
 
 
-def pivot(neutral: np.ndarray, landmarks68: np.ndarray) -> np.ndarray:
-    """The head's rotation centre: the midpoint of the two jaw-line points by the ears (iBUG 0 and 16)."""
-    return 0.5 * (neutral[landmarks68[0]] + neutral[landmarks68[16]])
+def pivot(neutral: np.ndarray, lmset: landmarks.LandmarkSet, vertex_ids: np.ndarray) -> np.ndarray:
+    """The head's rotation centre: the mean of the ten ear points (seed section 5.2)."""
+    return neutral[vertex_ids[lmset.indices(fap.EARS_LEFT + fap.EARS_RIGHT)]].mean(0)
+
+
+def _ramp(d: np.ndarray, inner: float, outer: float) -> np.ndarray:
+    u = np.clip((d - inner) / (outer - inner), 0.0, 1.0)
+    return u * u * (3 - 2 * u)
+
+
+@functools.lru_cache(maxsize=2)
+def anchored_expressions(set_path: str, placement_path: str) -> np.ndarray:
+    """The head model's expression deltas with the skin anchored to the skull at the ears and the
+    eye corners, [E, V, 3].
+
+    The ICT blendshapes move the ears by up to 1.5 mm in a smile and the ear lobes by 2 mm when
+    the jaw opens, and the eye corners by 0.6 mm in a blink; on a real head the auricle and the
+    canthal tendons hold these to the skull, and the seed's head pose (section 5.3) rests on it.
+    The deltas fade out within 30-42 mm of each ear's centre and 2-7 mm of each eye corner.
+    """
+    model = ict.load()
+    lmset = landmarks.load_set(set_path)
+    ids = landmarks.load_placement(placement_path, len(model.neutral)).vertex_ids(lmset)
+    n = model.neutral
+    keep = np.ones(len(n))
+    for ears in (fap.EARS_LEFT, fap.EARS_RIGHT):
+        centre = n[ids[lmset.indices(ears)]].mean(0)
+        keep = np.minimum(keep, _ramp(np.linalg.norm(n - centre, axis=1), 30.0, 42.0))
+    for corner in ("3.7", "3.8", "3.11", "3.12"):
+        keep = np.minimum(keep, _ramp(np.linalg.norm(n - n[ids[lmset.index(corner)]], axis=1), 2.0, 7.0))
+    return (model.expressions * keep[None, :, None]).astype(np.float32)
+
+
+def _landmarks(params) -> tuple[landmarks.LandmarkSet, np.ndarray]:
+    """The landmark set and its vertex on the ICT head for each landmark."""
+    try:
+        lmset = landmarks.load_set(params["landmark_set"] or landmarks.DEFAULT_SET)
+        placement = landmarks.load_placement(params["landmark_placement"] or landmarks.ICT_PLACEMENT,
+                                             len(ict.load().neutral))
+        landmarks.check_placement(lmset, placement)
+        missing = [i for i in fap.EARS_LEFT + fap.EARS_RIGHT if not lmset.has(i)]
+        if missing:
+            raise SpecError(f"the landmark set {lmset.source} has no ear points {missing}: the head pivot and "
+                            f"the reference FAPs need all ten")
+        return lmset, placement.vertex_ids(lmset)
+    except landmarks.LandmarkFileError as e:
+        raise SpecError(str(e)) from None
 
 
 class Performance(Node):
     type = "synthetic.performance"
-    version = 1
+    version = 2
     doc = ("A seeded performance of the ICT head (speech, blinks, brow raises, smiles, rigid head motion) "
-           "with its truth: meshes, landmarks, head pose and expression weights per frame. Frame 0 is "
-           "neutral and faces forward (+z).")
+           "with its truth: meshes, landmarks, head pose, expression weights and reference FAPs per frame. "
+           "Frame 0 is neutral and faces forward (+z).")
     outputs = (
         Port("mesh", "mesh.sequence", "true vertex positions, mm"),
         Port("topology", "mesh.topology", "faces of the mesh"),
         Port("albedo", "mesh.colours", "skin colour per vertex"),
-        Port("landmarks", "landmarks", "true landmark positions (iBUG 68 points for now), mm"),
+        Port("landmarks", "landmarks", "true positions of the landmark set, mm"),
         Port("pose", "pose", "true rigid head pose: neutral head to this frame"),
         Port("weights", "series", "true expression weights [57] in [0, 1], in the head model's order"),
+        Port("faps", "faps", "reference MPEG-4 FAPs: the true landmarks with the true head pose removed"),
+        Port("fapu", "fapu", "the neutral face the reference FAPs are measured against (frame 0)"),
     )
     params = (
         Param("frames", "int", 50, "frames in the take", min=1, max=1_000_000),
@@ -77,35 +125,54 @@ class Performance(Node):
               units="deg"),
         Param("max_translation_mm", "float", 20.0, "bound of head translation along each axis", min=0.0,
               max=200.0, units="mm"),
+        Param("landmark_set", "path", None, "landmark set file (default: the built-in MPEG-4 set)"),
+        Param("landmark_placement", "path", None, "the set's vertex on the ICT head per landmark "
+              "(default: the built-in placement)"),
     )
 
     def specs(self, params, inputs, types):
         model = ict.load()
+        lmset, _ = _landmarks(params)
         n, v = params["frames"], len(model.neutral)
         return {"mesh": FrameSpec(n, (v, 3), "float32"), "topology": StaticSpec(n), "albedo": StaticSpec(n),
-                "landmarks": FrameSpec(n, (len(model.landmarks68), 3), "float32"),
+                "landmarks": FrameSpec(n, (len(lmset.ids), 3), "float32", labels=lmset.ids),
                 "pose": FrameSpec(n, (4, 4), "float64"),
-                "weights": FrameSpec(n, (len(model.expression_names),), "float32")}
+                "weights": FrameSpec(n, (len(model.expression_names),), "float32"),
+                "faps": FrameSpec(n, (68,), "int32"), "fapu": StaticSpec(n, labels=lmset.ids)}
+
+    def _neutral(self, params) -> tuple[landmarks.LandmarkSet, np.ndarray, np.ndarray, fap.NeutralFace]:
+        model = ict.load()
+        lmset, ids = _landmarks(params)
+        base = model.shape(_identity(params))
+        return lmset, ids, base, fap.neutral_face(base[ids], lmset)
 
     def compute_static(self, ctx):
         model = ict.load()
-        return {"topology": {"faces": model.faces}, "albedo": albedo(model.neutral, model.landmarks68)}
+        lmset, *_, neutral = self._neutral(ctx.params)
+        return {"topology": {"faces": model.faces}, "albedo": albedo(model.neutral, model.landmarks68),
+                "fapu": neutral.to_json(lmset)}
 
     def compute(self, ctx):
         p = ctx.params
         model = ict.load()
+        lmset, ids, base, neutral = self._neutral(p)
         perf = script.perform(p["expression_seed"], p["frames"] / p["fps"], p["max_rotation_deg"],
                               p["max_translation_mm"], p["speech"])
         t = np.arange(ctx.frames.start, ctx.frames.stop) / p["fps"]
         weights = perf.weights(model.expression_names, t).astype(np.float32)
-        base = model.shape(_identity(p))
-        local = model.pose(base, weights)
+        expressions = anchored_expressions(str(p["landmark_set"] or landmarks.DEFAULT_SET),
+                                           str(p["landmark_placement"] or landmarks.ICT_PLACEMENT))
+        local = model.pose(base, weights, expressions)
         angles, shift = perf.motion(t)
-        rot = script.rotation_matrix(angles)
-        c = pivot(base, model.landmarks68)
+        rot = headpose.from_euler_xyz(angles)
+        c = pivot(base, lmset, ids)
         pose = np.tile(np.eye(4), (len(t), 1, 1))
         pose[:, :3, :3] = rot
         pose[:, :3, 3] = c - rot @ c + shift
         mesh = (np.einsum("fij,fvj->fvi", rot.astype(np.float32), local)
                 + pose[:, None, :3, 3].astype(np.float32)).astype(np.float32)
-        return {"mesh": mesh, "landmarks": mesh[:, model.landmarks68], "pose": pose, "weights": weights}
+        # reference FAPs: the true local landmarks, in the neutral face's head frame
+        head_frame = (local[:, ids].astype(np.float64) - neutral.pivot) @ neutral.axes.T
+        head_rot = neutral.axes @ rot @ neutral.axes.T
+        faps = fap.faps_from_local(head_frame, head_rot, neutral, lmset)
+        return {"mesh": mesh, "landmarks": mesh[:, ids], "pose": pose, "weights": weights, "faps": faps}

@@ -29,6 +29,7 @@ import open3d as o3d  # noqa: E402
 
 from dcsflow import FrameSpec, Node, Param, Port, StaticSpec
 from dcsflow.camera import Camera, calibration_json, cameras_of, intrinsics, look_at
+from dcsflow.surface import vertex_normals
 
 TARGET = np.array([0.0, 10.0, 60.0])  # the point of the head the pods aim at (mm, head frame)
 _POOL = ThreadPoolExecutor(2, thread_name_prefix="rig")
@@ -74,14 +75,6 @@ def dot_slide(seed: int, size: int, density: float, dot_px: float) -> np.ndarray
     np.add.at(img, (yi.clip(0, size - 1), xi.clip(0, size - 1)), 1.0)
     img = cv2.GaussianBlur(img, (0, 0), dot_px * 0.6)
     return np.clip(img / img.max() * 2.5, 0, 1).astype(np.float32)
-
-
-def vertex_normals(verts: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    fn = np.cross(verts[faces[:, 1]] - verts[faces[:, 0]], verts[faces[:, 2]] - verts[faces[:, 0]])
-    n = np.zeros_like(verts)
-    for k in range(3):
-        np.add.at(n, faces[:, k], fn)
-    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
 
 
 def sample(img: np.ndarray, px: np.ndarray) -> np.ndarray:

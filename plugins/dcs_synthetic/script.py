@@ -130,14 +130,3 @@ def perform(seed: int, duration: float, max_rotation_deg: float, max_translation
     add(["cheekSquint_L", "cheekSquint_R"], [Bump(b.start, b.length, b.amplitude * 0.5) for b in smiles])
     return Performance({k: tuple(v) for k, v in ch.items()},
                        _sinusoids(rng, np.deg2rad(max_rotation_deg)), _sinusoids(rng, max_translation_mm))
-
-
-def rotation_matrix(angles: np.ndarray) -> np.ndarray:
-    """[n, 3, 3] from angles [n, 3] (rad): R = Rz(roll) @ Ry(yaw) @ Rx(pitch)."""
-    x, y, z = angles[:, 0], angles[:, 1], angles[:, 2]
-    cx, sx, cy, sy, cz, sz = np.cos(x), np.sin(x), np.cos(y), np.sin(y), np.cos(z), np.sin(z)
-    one, zero = np.ones_like(x), np.zeros_like(x)
-    rx = np.stack([one, zero, zero, zero, cx, -sx, zero, sx, cx], -1).reshape(-1, 3, 3)
-    ry = np.stack([cy, zero, sy, zero, one, zero, -sy, zero, cy], -1).reshape(-1, 3, 3)
-    rz = np.stack([cz, -sz, zero, sz, cz, zero, zero, zero, one], -1).reshape(-1, 3, 3)
-    return rz @ ry @ rx

@@ -1,0 +1,19 @@
+"""MPEG-4 FAPs (issue 8): the encoder of seed section 5, .fap files, a decoder, exaggeration and re-timing."""
+
+from dcsflow import hookimpl
+
+from .decode import Decode
+from .encode import Encode
+from .read import Read
+from .timing import Exaggerate, Retime
+
+
+@hookimpl
+def dcsflow_node_types():
+    return [Encode, Decode, Read, Exaggerate, Retime]
+
+
+@hookimpl
+def dcsflow_benchmarks():
+    from . import bench
+    return bench.BENCHMARKS

@@ -1,0 +1,296 @@
+"""MPEG-4 FAPs: the encoder against the synthetic truth, .fap files, decoding onto other faces."""
+
+import json
+
+import numpy as np
+import pytest
+import zarr
+
+from dcsflow import cli
+from dcsflow.face import fap, fapfile, landmarks, mpeg4
+from conftest import shared, write_graph
+
+TAKE = """\
+dcsflow: 1
+nodes:
+  - id: a
+    type: synthetic.performance
+    params: {{frames: {frames}, identity_seed: 3, expression_seed: 1}}
+  - id: b
+    type: synthetic.performance
+    params: {{frames: 2, identity_seed: 11, identity_sigma: 1.2}}
+  - id: encode
+    type: fap.encode
+    inputs: {{landmarks: a.landmarks}}
+  - id: fapfile
+    type: export.fap
+    inputs: {{faps: encode.faps, fapu: encode.fapu}}
+  - id: on_a
+    type: fap.decode
+    inputs: {{faps: encode.faps, face: a.fapu}}
+  - id: on_b
+    type: fap.decode
+    inputs: {{faps: encode.faps, face: b.fapu}}
+"""
+
+
+@pytest.fixture(scope="module")
+def take(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("fap")
+    g = write_graph(tmp, TAKE.format(frames=250))
+    assert cli.main(["run", str(g), "--store", str(tmp / "t.dcs"), "--out", str(tmp / "out")]) == 0
+    return tmp, zarr.open_group(str(tmp / "t.dcs"), mode="r")
+
+
+def translational(mask):
+    m = np.asarray(mask, bool).copy()
+    m[47:50] = False
+    return m
+
+
+def test_true_landmarks_give_the_reference_faps(take):
+    _, root = take
+    mask = np.array(root["nodes/encode/fapu"].attrs["value"]["mask"], bool)
+    got, ref = root["nodes/encode/faps"][...], root["nodes/a/faps"][...]
+    m = translational(mask)
+    within = np.abs(got[:, m] - ref[:, m]) <= 1
+    assert within.mean() >= 0.99, within.mean()
+    rot_err_deg = np.rad2deg(np.abs(got[:, 47:50] - ref[:, 47:50]) * mpeg4.ANGLE_UNIT)
+    assert rot_err_deg.max() <= 0.05
+    # the take moves: the test would be empty if every FAP stayed 0
+    assert np.abs(ref[:, 2]).max() > 300 and np.abs(ref[:, 47:50]).max() > np.deg2rad(5) / 1e-5
+    # the estimated head pose is the true one
+    assert np.abs(root["nodes/encode/pose"][...] - root["nodes/a/pose"][...]).max() < 1e-3
+
+
+def test_the_mask_is_what_the_landmark_set_supports(take):
+    _, root = take
+    numbers = root["nodes/encode/fapu"].attrs["value"]["fap_numbers"]
+    assert set(numbers) == set(range(3, 23)) | set(range(31, 39)) | {48, 49, 50} | set(range(51, 69))
+    faps = root["nodes/encode/faps"][...]
+    off = np.ones(68, bool)
+    off[np.array(numbers) - 1] = False
+    assert not faps[:, off].any()  # masked-off FAPs are never filled
+
+
+def test_fapu_are_measured_on_the_neutral_frame(take):
+    _, root = take
+    units = root["nodes/encode/fapu"].attrs["value"]["fapu"]
+    # plausible adult face, mm / 1024
+    assert 20 < units["MW"] * 1024 < 70 and 50 < units["ES"] * 1024 < 75 and 12 < units["MNS"] * 1024 < 30
+    assert 30 < units["ENS"] * 1024 < 60 and 5 < units["IRISD"] * 1024 < 15 and units["AU"] == 1e-5
+
+
+def test_export_fap_reads_back_identically(take):
+    tmp, root = take
+    stream = fapfile.read(tmp / "out" / "fapfile.fap")
+    assert len(stream) == 250 and stream.fps == 25.0
+    assert np.array_equal(stream.faps, root["nodes/encode/faps"][...])
+    assert np.array_equal(stream.mask[0], np.array(root["nodes/encode/fapu"].attrs["value"]["mask"], bool))
+
+
+def _local(root, node, pose_node):
+    """Landmarks with the head pose removed: [F, L, 3] in the neutral face's head frame."""
+    face = root[f"nodes/{pose_node}/fapu"].attrs["value"]
+    lm = root[f"nodes/{node}/landmarks"][...].astype(np.float64)
+    pose = root[f"nodes/{node}/pose"][...]
+    back = np.einsum("fji,flj->fli", pose[:, :3, :3], lm - pose[:, None, :3, 3])
+    return (back - np.array(face["pivot"])) @ np.array(face["axes"]).T, face
+
+
+def test_decoding_onto_the_same_face_gives_its_motion_back(take):
+    _, root = take
+    truth, face = _local(root, "a", "a")
+    decoded, _ = _local(root, "on_a", "a")
+    lmset = landmarks.LandmarkSet.from_ids(face["labels"])
+    checked = 0
+    for f in mpeg4.faps():
+        if not face["mask"][f.number - 1] or not f.translational:
+            continue
+        i, ax = lmset.index(f.feature_point), f.axis_index
+        want = truth[:, i, ax] - face["local"][i][ax]
+        if not f.bidirectional:  # a unidirectional FAP holds only motion its positive way
+            want = f.sign * np.maximum(f.sign * want, 0.0)
+        err = np.abs(decoded[:, i, ax] - face["local"][i][ax] - want)
+        assert err.max() <= 0.5 * face["fapu"][f.fapu] + 1e-3, f.name
+        checked += 1
+    assert checked == 46
+
+
+def test_decoding_onto_another_face_scales_by_its_units(take):
+    _, root = take
+    a_local, a_face = _local(root, "a", "a")
+    b_local, b_face = _local(root, "on_b", "b")
+    assert not np.allclose(a_face["fapu"]["MW"], b_face["fapu"]["MW"], rtol=0.02)  # a different face
+    lmset = landmarks.LandmarkSet.from_ids(a_face["labels"])
+    a0, b0 = np.array(a_face["local"]), np.array(b_face["local"])
+    for f in mpeg4.faps():
+        if not a_face["mask"][f.number - 1] or not f.translational:
+            continue
+        i, ax = lmset.index(f.feature_point), f.axis_index
+        ratio = b_face["fapu"][f.fapu] / a_face["fapu"][f.fapu]
+        want = a_local[:, i, ax] - a0[i, ax]
+        if not f.bidirectional:
+            want = f.sign * np.maximum(f.sign * want, 0.0)
+        want = want * ratio
+        got = b_local[:, i, ax] - b0[i, ax]
+        assert np.abs(got - want).max() <= 0.5 * b_face["fapu"][f.fapu] + 1e-3, f.name
+    # the head turns the same way on both faces, in each face's own head frame
+    turn = {}
+    for node, face in (("on_a", a_face), ("on_b", b_face)):
+        axes = np.array(face["axes"])
+        turn[node] = axes @ root[f"nodes/{node}/pose"][:, :3, :3] @ axes.T
+    assert np.allclose(turn["on_a"], turn["on_b"], atol=1e-9)
+
+
+# ------------------------------------------------------------------------------ .fap files
+
+FILES = {  # frames, FAPs set in the first frame's mask, version, fps
+    "xface_joy.fap": (108, 42, "2.1", 25.0), "xface_anger.fap": (108, 48, "2.1", 25.0),
+    "xface_fear.fap": (107, 50, "2.1", 25.0), "greta_AU_Interpolation_1270.fap": (1, 4, "2.1", 25.0),
+    "greta_1-Welcome_1.fap": (1, 1, "2.1", 25.0), "vreng_jag.fap": (169, 66, "2.0", 5.0),
+    "vreng_joy.fap": (20, 18, "2.1", 10.0), "vreng_eyes.fap": (52, 8, "2.0", 2.0),
+}
+
+
+@pytest.mark.parametrize("name", sorted(FILES))
+def test_every_real_fap_file_parses(name, tmp_path):
+    path = shared("data", "fap-files", name)
+    frames, first_mask, version, fps = FILES[name]
+    s = fapfile.read(path)
+    assert len(s) == frames == s.declared_frames
+    assert int(s.mask[0].sum()) == first_mask and s.version == version and s.fps == fps
+    # round trip: what the writer writes reads back the same (FAPs 1 and 2 are not written)
+    back = fapfile.read(fapfile.write(tmp_path / "x.fap", s))
+    low = s.mask.copy()
+    low[:, :2] = False
+    assert np.array_equal(back.mask, low) and np.array_equal(back.faps, np.where(low, s.faps, 0))
+
+
+def test_fap_file_dialects():
+    jag = fapfile.read(shared("data", "fap-files", "vreng_jag.fap"))  # tab separated
+    assert jag.faps[0, 2] == 57 and jag.faps[0, 3] == 26 and jag.faps[0, 47] == -7716
+    eyes = fapfile.read(shared("data", "fap-files", "vreng_eyes.fap"))
+    assert eyes.frame_numbers[0] == 1  # numbered from 1
+    greta = fapfile.read(shared("data", "fap-files", "greta_AU_Interpolation_1270.fap"))  # 69-entry masks
+    assert list(greta.faps[0, 18:22]) == [626, 626, 133, 133]
+    welcome = fapfile.read(shared("data", "fap-files", "greta_1-Welcome_1.fap"))  # the viseme as one integer
+    assert welcome.high_level[0] == {1: [0]}
+    xface = fapfile.read(shared("data", "fap-files", "xface_joy.fap"))
+    assert xface.name.startswith("C:\\Users")  # a name with a path in it
+
+
+@pytest.mark.parametrize("text, line, words", [
+    ("2.1 x 25 1\n" + "1 " * 67 + "\n0" + " 1" * 65 + "\n", 2, "68 entries"),
+    ("2.1 x 25 1\n" + "0 0 " + "1 " * 66 + "\n0 1 2 3\n", 3, "4 values"),
+    ("2.1 x 25 1\n" + "0 0 " + "2 " * 66 + "\n0\n", 2, "other values"),
+    ("2.1 x 25 1\n" + "0 0 1" + " 0" * 65 + "\n0 abc\n", 3, "not a number"),
+    ("2.1 x 25 1\n" + "0 0 1" + " 0" * 65 + "\n", 2, "without its value line"),
+])
+def test_a_bad_fap_file_names_its_line(tmp_path, text, line, words):
+    p = tmp_path / "bad.fap"
+    p.write_text(text)
+    with pytest.raises(fapfile.FapFileError, match=rf"bad.fap:{line}: .*{words}"):
+        fapfile.read(p)
+
+
+# ------------------------------------------------------------------------------ bad landmarks
+
+def _neutral_landmarks():
+    from dcsflow.face import ict
+    lmset = landmarks.load_set()
+    return landmarks.load_placement().positions(lmset, ict.load().neutral), lmset
+
+
+def test_nan_on_the_neutral_frame_names_the_frame_and_points():
+    x, lmset = _neutral_landmarks()
+    x[lmset.index("10.9")] = np.nan
+    with pytest.raises(fap.FapError, match=r"frame 0: landmarks \['10.9'\] are missing"):
+        fap.neutral_face(x, lmset)
+    x, _ = _neutral_landmarks()
+    x[lmset.index("8.3")] = np.nan
+    with pytest.raises(fap.FapError, match=r"frame 0: landmarks \['8.3'\]"):
+        fap.neutral_face(x, lmset)
+
+
+def test_collinear_rigid_landmarks_are_refused():
+    x, lmset = _neutral_landmarks()
+    rigid = lmset.indices(fap.RIGID)
+    t = np.linspace(0, 1, len(rigid))[:, None]
+    x[rigid] = x[rigid[0]] + t * [100.0, 0.0, 0.0]
+    with pytest.raises(fap.FapError, match="collinear"):
+        fap.neutral_face(x, lmset)
+
+
+def test_a_frame_losing_its_ear_points_is_named():
+    x, lmset = _neutral_landmarks()
+    neutral = fap.neutral_face(x, lmset)
+    frames = np.repeat(x[None], 5, axis=0)
+    frames[3, lmset.index("10.4")] = np.nan
+    with pytest.raises(fap.FapError, match=r"frame 13: landmarks \['10.4'\] are missing"):
+        fap.encode(frames, neutral, lmset, first_frame=10)
+
+
+def test_landmarks_without_ears_are_refused_before_running(tmp_path, capsys):
+    from dcs_fap.encode import Encode
+    from dcsflow import FrameSpec, SpecError
+    ids = ("3.7", "3.8", "3.11", "3.12", "8.3", "8.4")
+    with pytest.raises(SpecError, match=r"no \['10.1', '10.3'"):
+        Encode().specs({"neutral_frame": 0, "landmark_set": None},
+                       {"landmarks": FrameSpec(10, (6, 3), "float32", labels=ids)}, None)
+    (tmp_path / "set.yaml").write_text(json.dumps({"name": "no-ears", "points": [{"id": i} for i in ids]}))
+    bad = write_graph(tmp_path, """\
+dcsflow: 1
+nodes:
+  - id: p
+    type: synthetic.performance
+    params: {frames: 2, landmark_set: set.yaml, landmark_placement: place.yaml}
+""", "bad.yaml")
+    (tmp_path / "place.yaml").write_text(json.dumps({"vertices": {"3.7": 1, "3.8": 2, "3.11": 3, "3.12": 4,
+                                                                  "8.3": 5, "8.4": 6}}))
+    assert cli.main(["validate", str(bad)]) == 2
+    assert "ear points" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------------------ editing FAPs
+
+EDIT = """\
+dcsflow: 1
+nodes:
+  - id: src
+    type: fap.read
+    params: {{path: {path}}}
+  - id: edit
+    type: {type}
+    params: {params}
+    inputs: {{faps: src.faps}}
+"""
+
+
+def _edit(tmp_path, type_, params):
+    src = shared("data", "fap-files", "xface_joy.fap")
+    g = write_graph(tmp_path, EDIT.format(path=src, type=type_, params=json.dumps(params)))
+    assert cli.main(["run", str(g), "--store", str(tmp_path / "e.dcs"), "--out", str(tmp_path / "o")]) == 0
+    root = zarr.open_group(str(tmp_path / "e.dcs"), mode="r")
+    return root["nodes/src/faps"][...].astype(np.int64), root["nodes/edit/faps"][...].astype(np.int64)
+
+
+def test_exaggerate_by_group_and_by_fap(tmp_path):
+    src, out = _edit(tmp_path, "fap.exaggerate", {"gain": 1.0, "groups": {"eyebrows": 2.0}, "faps": {"open_jaw": 0.5}})
+    assert src[:, 2].min() < 0  # Xface writes a slightly closed jaw: the gain keeps it
+    brows = slice(30, 38)
+    assert np.array_equal(out[:, brows], 2 * src[:, brows])
+    assert np.array_equal(out[:, 2], np.rint(0.5 * src[:, 2]))
+    others = np.ones(68, bool)
+    others[30:38] = others[2] = False
+    assert np.array_equal(out[:, others], src[:, others])
+
+
+def test_retime_speed_and_warp(tmp_path):
+    src, out = _edit(tmp_path, "fap.retime", {"speed": 2.0})
+    assert len(out) == 54 and np.array_equal(out, src[::2])
+    src, out = _edit(tmp_path, "fap.retime", {"keys": [[0, 0], [200, 107]]})  # slowed to 201 frames
+    assert len(out) == 201 and np.array_equal(out[0], src[0]) and np.array_equal(out[-1], src[-1])
+    t = 100 * 107 / 200
+    want = np.rint(src[int(t)] * (1 - (t % 1)) + src[int(t) + 1] * (t % 1))
+    assert np.array_equal(out[100], want)
