@@ -152,6 +152,48 @@ def cmd_bench(args) -> int:
     return EXIT_OK if all_ok else EXIT_FAILED
 
 
+def cmd_landmarks(args) -> int:
+    from . import landmark_edits
+    from .store import Store
+    store = Store.open(args.store, "r" if args.action == "show" else "r+")
+    if args.action == "show":
+        shown = landmark_edits.show(store, args.frame)
+        if args.json:
+            print(json.dumps(shown, indent=2))
+            return EXIT_OK
+        print(f"frame {shown['frame']} of node '{shown['node']}' in {shown['store']}:")
+        for row in shown["landmarks"]:
+            xyz = "  ".join("     nan" if v is None else f"{v:8.2f}" for v in row["xyz"])
+            conf = f"  confidence {row['confidence']:.2f}" if "confidence" in row else ""
+            mark = "  (edited)" if "edited" in row else ""
+            print(f"  {row['id']:>12}  {xyz}{conf}{mark}")
+        return EXIT_OK
+    if args.action == "edit":
+        done = landmark_edits.edit(store, args.frame, args.landmark, args.xyz)
+        print(f"edit {done['seq']}: frame {done['frame']}, landmark {done['landmark']}: {done['old']} -> {done['new']} "
+              f"(journaled; `dcsflow run` reruns what it touches)")
+    else:
+        done = landmark_edits.undo(store)
+        print(f"undid edit {done['undid']}: frame {done['frame']}, landmark {done['landmark']} back to {done['restored']}")
+    if args.json:
+        print(json.dumps(done))
+    return EXIT_OK
+
+
+def cmd_preview(args) -> int:
+    from .face import fapfile, preview
+    if args.fps is not None and args.fps <= 0:
+        return _bad("--fps must be positive")
+    try:
+        out = preview.render_file(args.fapfile, args.output, fps=args.fps)
+    except fapfile.FapFileError as e:
+        return _bad(str(e))
+    except OSError as e:
+        return _bad(str(e))
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="dcsflow", description="3D facial performance capture to animation data.")
     p.add_argument("--version", action="version", version=f"dcsflow {__version__}")
@@ -188,6 +230,21 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true")
     s.set_defaults(fn=cmd_status)
 
+    lm = sub.add_parser("landmarks", help="show, edit (journaled) and undo landmarks in a store")
+    lm.add_argument("action", choices=("show", "edit", "undo"))
+    lm.add_argument("store")
+    lm.add_argument("--frame", type=int)
+    lm.add_argument("--landmark", metavar="ID", help="a landmark id of the set, e.g. 8.3 or forehead_c")
+    lm.add_argument("--xyz", type=float, nargs=3, metavar=("X", "Y", "Z"), help="the corrected position, mm")
+    lm.add_argument("--json", action="store_true")
+    lm.set_defaults(fn=cmd_landmarks)
+
+    pv = sub.add_parser("preview", help="the FAP pre-visualisation: FAPs on a set of landmarks, drawn as outlines")
+    pv.add_argument("fapfile")
+    pv.add_argument("-o", "--output", help="an .mp4, .gif or a folder for PNG frames (default: FAPFILE.mp4)")
+    pv.add_argument("--fps", type=float, help="frame rate (default: the file's)")
+    pv.set_defaults(fn=cmd_preview)
+
     b = sub.add_parser("bench", help="run the benchmark suite")
     b.add_argument("--quick", action="store_true", help="smaller sizes, for CI")
     b.add_argument("--json", action="store_true")
@@ -200,6 +257,11 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if getattr(args, "workers", None) is not None and args.workers < 1:
         return _bad("--workers must be at least 1")
+    if args.command == "landmarks":
+        needed = {"show": ["frame"], "edit": ["frame", "landmark", "xyz"], "undo": []}[args.action]
+        missing = [f"--{n}" for n in needed if getattr(args, n) is None]
+        if missing:
+            return _bad(f"landmarks {args.action} needs {' '.join(missing)}")
     try:
         return args.fn(args)
     except GraphErrors as e:

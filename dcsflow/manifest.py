@@ -224,3 +224,18 @@ def _write_atomic(path: Path, text: str) -> None:
     with open(tmp, "w") as f:
         f.write(text)
     os.replace(tmp, path)
+
+
+def node_types(engine_dir: Path) -> dict[str, str]:
+    """Node id -> node type as last run, read without touching the manifest (for commands that
+    only look at a store, perhaps while a run writes it)."""
+    out: dict[str, str] = {}
+    for seg in sorted((engine_dir / "manifest").glob("seg-*.jsonl")):
+        for line in seg.read_text().splitlines():
+            try:
+                r = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            if r.get("t") == "node":
+                out[r["node"]] = r["type"]
+    return out

@@ -160,6 +160,8 @@ def build(graph: Graph, journal=None, frames: tuple[int, int] | None = None, unt
             # segment holding its first frame and those inside it. Others stay out of its key.
             start = Segmented.segment_start(a, keyframes)
             own_keys = tuple(sorted({start} | {k for k in keyframes if a <= k < bb})) if keyframes else ()
+            if chunk == STATIC:  # static outputs are once per take: keyframes do not shape them
+                own_keys = ()
             item = PlannedItem(node_id, chunk, (a, bb), keyframes=own_keys)
             reads, deps = [], []
             all_frames: set[int] = set()

@@ -1,6 +1,8 @@
 # The main job: a synthetic take of the ICT head, end to end through what dcsflow has:
 # a performance, the 4-pod rig that films it, stereo from every pod, one scan mesh per frame
-# (TSDF fusion of the pods' depth maps), written out as VRML 2.0 as the 3D-DCS did.
+# (TSDF fusion of the pods' depth maps), written out as VRML 2.0 as the 3D-DCS did; the MPEG-4
+# landmark set placed on the first scan, tracked through the take, with any manual edits from the
+# store's journal (dcsflow landmarks edit), then MPEG-4 FAPs as a .fap file.
 dcsflow: 1
 nodes:
   - id: performance
@@ -18,3 +20,21 @@ nodes:
   - id: models
     type: export.vrml
     inputs: {scan: scan.scan}
+  - id: place
+    type: landmarks.place
+    inputs: {scan: scan.scan, calibration: rig.calibration}
+  - id: track
+    type: landmarks.track
+    inputs: {colour: rig.colour, calibration: rig.calibration, scan: scan.scan, start: place.keyframe}
+  - id: landmarks
+    type: landmarks.edits
+    inputs: {landmarks: track.landmarks, confidence: track.confidence}
+  - id: landmark_table
+    type: export.landmarks
+    inputs: {landmarks: landmarks.landmarks, confidence: landmarks.confidence}
+  - id: faps
+    type: fap.encode
+    inputs: {landmarks: landmarks.landmarks}
+  - id: fap_file
+    type: export.fap
+    inputs: {faps: faps.faps, fapu: faps.fapu}

@@ -5,7 +5,9 @@ Two routes, both starting from a rough pose that has the face look at the camera
   fitted to the scan (``fit.HeadFitter``), so the base becomes close to the subject;
 - any other mesh with its landmarks: rigid ICP, then a radial-basis-function warp of the base
   towards the scan (thin-plate spline through matched control points), refined a few times.
-Either way the landmarks end projected onto the scan surface.
+The fitted head's own landmark vertices are the ICT route's answer (on the synthetic rig they are
+closer to the truth than the nearest scan points, which slide at the scan's edges, the ears above
+all); the warped mesh's landmarks are projected onto the scan.
 """
 
 from __future__ import annotations
@@ -84,16 +86,16 @@ def snap(surface: Surface, points: np.ndarray, max_distance: float = 3.0) -> tup
 
 def place_ict(surface: Surface, fitter: HeadFitter, landmark_vertices: np.ndarray,
               cameras: list[Camera]) -> tuple[np.ndarray, FitState, float]:
-    """The ICT head fitted to a neutral scan: landmarks [L, 3] on the scan, the fit, its RMS (mm)."""
+    """The ICT head fitted in pose and identity to a neutral scan: its landmarks [L, 3], the fit, and
+    the fit's RMS point-to-plane distance (mm). Expressions stay 0: freed, they slide the surface
+    along itself (2.3 mm landmark RMSE instead of 0.8 on the synthetic rig)."""
     model: HeadModel = fitter.model
     R, t = rough_pose(surface.vertices, model.neutral[fitter.samples].astype(np.float64), cameras)
     R, t, _ = rigid_icp(surface, model.neutral[fitter.samples].astype(np.float64), R, t)
     state = fitter.neutral_state(R, t)
     state, _ = fitter.fit(surface, state, expression=False, iterations=6, max_distance=8.0)
-    state, _ = fitter.fit(surface, state, identity=True, expression=False, iterations=10, max_distance=5.0)
-    state, rms = fitter.fit(surface, state, identity=True, expression=True, iterations=10, max_distance=3.0)
-    points, _ = snap(surface, fitter.world(state, landmark_vertices))
-    return points, state, rms
+    state, rms = fitter.fit(surface, state, identity=True, expression=False, iterations=15, max_distance=5.0)
+    return fitter.world(state, landmark_vertices), state, rms
 
 
 def place_mesh(surface: Surface, base_vertices: np.ndarray, base_landmarks: np.ndarray, cameras: list[Camera],

@@ -107,6 +107,8 @@ class HeadFitter:
         """Refine a state; returns it with the RMS point-to-plane distance (mm) of the last pairs.
 
         ``targets``: (vertex ids [k], positions [k, 3], sigma mm) the fit must pass near.
+        ``observations``: pixels of model vertices; each weighs as Huber's loss at 2 sigma, so a
+        track that went astray pulls little.
         """
         m = self.model
         n_id = len(state.identity) if identity else 0
@@ -184,9 +186,10 @@ class HeadFitter:
             target = cv2.undistortPoints(o.pixel.reshape(1, 1, 2).astype(np.float64), c.K, c.dist).ravel()
             f = c.K[0, 0] / o.sigma_px
             r = (p[:2] / p[2] - target) * f
+            huber = np.sqrt(min(1.0, 2.0 / max(float(np.linalg.norm(r)), 1e-9)))
             dproj = np.array([[1 / p[2], 0, -p[0] / p[2] ** 2], [0, 1 / p[2], -p[1] / p[2] ** 2]]) @ c.R
-            rows.append(f * dproj @ Jv[i])
-            res.append(r)
+            rows.append(huber * f * dproj @ Jv[i])
+            res.append(huber * r)
         return np.concatenate(rows), np.concatenate(res)
 
     @staticmethod

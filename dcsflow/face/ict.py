@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 DATA = Path(__file__).parent / "data" / "ict_skin.npz"
+FACE_VERTICES = 9409  # vertices 0..9408 are the face with the ears; the rest is head and neck
 
 
 @dataclass(frozen=True)

@@ -3,9 +3,10 @@
 from dcsflow import hookimpl
 
 from .fap import FapFile
+from .landmarks import LandmarksFile
 from .vrml import VRML
 
 
 @hookimpl
 def dcsflow_node_types():
-    return [VRML, FapFile]
+    return [VRML, FapFile, LandmarksFile]

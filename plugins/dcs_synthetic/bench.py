@@ -34,7 +34,7 @@ def render(quick: bool):
     cams, projs = rig.build_rig(params)
     model = ict.load()
     statics = {"calibration": calibration_json(cams, projs), "topology": {"faces": model.faces},
-               "albedo": albedo(model.neutral, model.landmarks68)}
+               "albedo": albedo(model.neutral, model.faces, model.landmarks68)}
     meshes = np.repeat(model.neutral[None], frames, axis=0)
     node = rig.Rig()
     node.compute(_Context(params, 1, statics, meshes[:1]))  # rays of every pixel, once per process

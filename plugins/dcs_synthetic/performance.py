@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
+from scipy import sparse
 
 from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
-from dcsflow.face import fap, headpose, ict, landmarks
+from dcsflow.face import anchored, fap, headpose, ict, landmarks
 
 from . import script
 
@@ -23,12 +22,29 @@ def _identity(params) -> np.ndarray:
     return np.random.default_rng(params["identity_seed"]).normal(0.0, params["identity_sigma"], n).astype(np.float32)
 
 
-def albedo(neutral: np.ndarray, landmarks68: np.ndarray) -> np.ndarray:
-    """A plausible skin colour per vertex [V, 3] uint8: mottled skin, redder lips, darker brows and hair."""
+def _skin_grain(faces: np.ndarray, n: int, seed: int = 11) -> np.ndarray:
+    """Seeded per-vertex brightness variation of skin, [n] around 1: fine grain (pores, blemishes),
+    softened over each vertex's neighbours, and sparse darker freckles. At the head model's
+    2-3 mm vertex spacing it is the finest texture the mesh can carry."""
+    rng = np.random.default_rng(seed)
+    grain = rng.normal(0.0, 1.0, n)
+    freckles = np.where(rng.uniform(size=n) < 0.06, -2.5, 0.0)
+    i = np.concatenate([faces[:, 0], faces[:, 1], faces[:, 2], faces[:, 1], faces[:, 2], faces[:, 0]])
+    j = np.concatenate([faces[:, 1], faces[:, 2], faces[:, 0], faces[:, 0], faces[:, 1], faces[:, 2]])
+    adj = sparse.coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n)).tocsr()
+    adj.data[:] = 1.0
+    degree = np.asarray(adj.sum(1)).ravel()
+    soft = (grain + freckles + adj @ (grain + freckles) * 0.5 / np.maximum(degree, 1)) / 1.5
+    return 1.0 + 0.06 * soft
+
+
+def albedo(neutral: np.ndarray, faces: np.ndarray, landmarks68: np.ndarray) -> np.ndarray:
+    """A plausible skin colour per vertex [V, 3] uint8: mottled, grainy skin with freckles, redder
+    lips, darker brows and hair."""
     lm = neutral[landmarks68]
     x, y, z = neutral.T
     mottle = 1.0 + 0.05 * np.sin(x / 9.0) * np.cos(y / 11.0) + 0.03 * np.sin((y + z) / 5.0)
-    rgb = np.array([205.0, 160.0, 135.0])[None] * mottle[:, None]
+    rgb = np.array([205.0, 160.0, 135.0])[None] * (mottle * _skin_grain(faces, len(neutral)))[:, None]
 
     def near(points, radius):
         d = np.linalg.norm(neutral[:, None] - points[None], axis=2).min(1)
@@ -50,34 +66,6 @@ def albedo(neutral: np.ndarray, landmarks68: np.ndarray) -> np.ndarray:
 def pivot(neutral: np.ndarray, lmset: landmarks.LandmarkSet, vertex_ids: np.ndarray) -> np.ndarray:
     """The head's rotation centre: the mean of the ten ear points (seed section 5.2)."""
     return neutral[vertex_ids[lmset.indices(fap.EARS_LEFT + fap.EARS_RIGHT)]].mean(0)
-
-
-def _ramp(d: np.ndarray, inner: float, outer: float) -> np.ndarray:
-    u = np.clip((d - inner) / (outer - inner), 0.0, 1.0)
-    return u * u * (3 - 2 * u)
-
-
-@functools.lru_cache(maxsize=2)
-def anchored_expressions(set_path: str, placement_path: str) -> np.ndarray:
-    """The head model's expression deltas with the skin anchored to the skull at the ears and the
-    eye corners, [E, V, 3].
-
-    The ICT blendshapes move the ears by up to 1.5 mm in a smile and the ear lobes by 2 mm when
-    the jaw opens, and the eye corners by 0.6 mm in a blink; on a real head the auricle and the
-    canthal tendons hold these to the skull, and the seed's head pose (section 5.3) rests on it.
-    The deltas fade out within 30-42 mm of each ear's centre and 2-7 mm of each eye corner.
-    """
-    model = ict.load()
-    lmset = landmarks.load_set(set_path)
-    ids = landmarks.load_placement(placement_path, len(model.neutral)).vertex_ids(lmset)
-    n = model.neutral
-    keep = np.ones(len(n))
-    for ears in (fap.EARS_LEFT, fap.EARS_RIGHT):
-        centre = n[ids[lmset.indices(ears)]].mean(0)
-        keep = np.minimum(keep, _ramp(np.linalg.norm(n - centre, axis=1), 30.0, 42.0))
-    for corner in ("3.7", "3.8", "3.11", "3.12"):
-        keep = np.minimum(keep, _ramp(np.linalg.norm(n - n[ids[lmset.index(corner)]], axis=1), 2.0, 7.0))
-    return (model.expressions * keep[None, :, None]).astype(np.float32)
 
 
 def _landmarks(params) -> tuple[landmarks.LandmarkSet, np.ndarray]:
@@ -149,7 +137,7 @@ class Performance(Node):
     def compute_static(self, ctx):
         model = ict.load()
         lmset, *_, neutral = self._neutral(ctx.params)
-        return {"topology": {"faces": model.faces}, "albedo": albedo(model.neutral, model.landmarks68),
+        return {"topology": {"faces": model.faces}, "albedo": albedo(model.neutral, model.faces, model.landmarks68),
                 "fapu": neutral.to_json(lmset)}
 
     def compute(self, ctx):
@@ -160,9 +148,8 @@ class Performance(Node):
                               p["max_translation_mm"], p["speech"])
         t = np.arange(ctx.frames.start, ctx.frames.stop) / p["fps"]
         weights = perf.weights(model.expression_names, t).astype(np.float32)
-        expressions = anchored_expressions(str(p["landmark_set"] or landmarks.DEFAULT_SET),
-                                           str(p["landmark_placement"] or landmarks.ICT_PLACEMENT))
-        local = model.pose(base, weights, expressions)
+        local = model.pose(base, weights, anchored.expressions(str(p["landmark_set"] or landmarks.DEFAULT_SET),
+                                                               str(p["landmark_placement"] or landmarks.ICT_PLACEMENT)))
         angles, shift = perf.motion(t)
         rot = headpose.from_euler_xyz(angles)
         c = pivot(base, lmset, ids)

@@ -1,0 +1,92 @@
+"""Looking at a store's landmarks and correcting them: ``dcsflow landmarks show|edit|undo``.
+
+Corrections go to the store's journal (target "landmarks"); they are source data, and the next
+``dcsflow run`` reruns exactly what reads the edited frames (the trackers restart there, the
+landmarks.edits node puts the value in). The landmarks shown and checked against are the final
+ones: those of a ``landmarks.edits`` node where the store has one, else of the last node with
+landmarks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import StoreError
+from .journal import Journal, JournalError
+from .manifest import node_types
+from .store import Store
+
+TARGET = "landmarks"
+
+
+@dataclass(frozen=True)
+class LandmarkArrays:
+    node: str
+    labels: tuple[str, ...]
+    n_frames: int
+
+
+def find(store: Store) -> LandmarkArrays:
+    types = node_types(store.engine_dir)
+    candidates = []
+    if "nodes" in store.root:
+        for node_id, group in sorted(store.root["nodes"].groups()):
+            if "landmarks" in group and group["landmarks"].attrs.get("labels"):
+                candidates.append(node_id)
+    if not candidates:
+        raise StoreError(f"{store.location}: no landmarks in this store (run a graph with a landmark tracker)")
+    edited = [c for c in candidates if types.get(c) == "landmarks.edits"]
+    node = (edited or candidates)[-1]
+    arr = store.root[f"nodes/{node}/landmarks"]
+    return LandmarkArrays(node, tuple(arr.attrs["labels"]), arr.shape[0])
+
+
+def _check_frame(found: LandmarkArrays, frame: int) -> None:
+    if not 0 <= frame < found.n_frames:
+        raise StoreError(f"--frame {frame}: the take has frames 0 to {found.n_frames - 1}")
+
+
+def show(store: Store, frame: int) -> dict:
+    found = find(store)
+    _check_frame(found, frame)
+    xyz = store.read_frames(found.node, "landmarks", range(frame, frame + 1))[0]
+    conf = None
+    if "confidence" in store.root[f"nodes/{found.node}"]:
+        conf = store.read_frames(found.node, "confidence", range(frame, frame + 1))[0]
+    edits = Journal(store.engine_dir).edits(TARGET).get(frame, {})
+    rows = []
+    for i, lid in enumerate(found.labels):
+        row = {"id": lid, "xyz": [None if not np.isfinite(v) else round(float(v), 3) for v in xyz[i]]}
+        if conf is not None:
+            row["confidence"] = round(float(conf[i]), 3)
+        if lid in edits:
+            row["edited"] = [round(float(v), 3) for v in edits[lid]]
+        rows.append(row)
+    return {"store": store.location, "node": found.node, "frame": frame, "landmarks": rows}
+
+
+def edit(store: Store, frame: int, landmark: str, xyz: list[float]) -> dict:
+    found = find(store)
+    _check_frame(found, frame)
+    if landmark not in found.labels:
+        raise StoreError(f"--landmark {landmark!r}: node '{found.node}' has no such landmark "
+                         f"(it has {', '.join(found.labels[:8])}, ...)")
+    if not all(np.isfinite(xyz)):
+        raise StoreError(f"--xyz {xyz}: a position needs three finite numbers (mm)")
+    old = store.read_frames(found.node, "landmarks", range(frame, frame + 1))[0][found.labels.index(landmark)]
+    old_list = [round(float(v), 4) for v in old] if np.all(np.isfinite(old)) else None
+    entry = Journal(store.engine_dir).set(TARGET, frame, landmark, [float(v) for v in xyz], old=old_list)
+    return {"seq": entry.seq, "frame": frame, "landmark": landmark, "old": old_list, "new": entry.new}
+
+
+def undo(store: Store) -> dict:
+    journal = Journal(store.engine_dir)
+    try:
+        entry = journal.undo()
+    except JournalError as e:
+        raise StoreError(f"{store.location}: {e}") from None
+    undone = journal.entry(entry.of)
+    return {"seq": entry.seq, "undid": undone.seq, "frame": undone.frame, "landmark": undone.key,
+            "restored": undone.old, "was": undone.new}

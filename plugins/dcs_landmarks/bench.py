@@ -1,0 +1,140 @@
+"""Benchmark of the landmark trackers on the synthetic rig at its default noise (issue 5).
+
+A take through performance, rig, stereo and TSDF meshing; the set placed on frame 0; then
+``landmarks.track`` and, as the baseline, ``landmarks.project``, both against the true landmarks.
+The full run also edits one landmark at frame 120 and checks what reruns, and that undo gives the
+same store back.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import tempfile
+from contextlib import redirect_stdout
+from pathlib import Path
+
+import numpy as np
+import zarr
+
+from dcsflow.bench import Benchmark, Figure, at_least, at_most
+from dcsflow.face import landmarks
+
+from . import accuracy
+
+
+def take_graph(frames: int, frame_chunk: int = 25, expression_seed: int = 0) -> str:
+    """A graph of a synthetic take up to both trackers and the edits node."""
+    return f"""\
+dcsflow: 1
+frame_chunk: {frame_chunk}
+nodes:
+  - id: performance
+    type: synthetic.performance
+    params: {{frames: {frames}, identity_seed: 3, expression_seed: {expression_seed}}}
+  - id: rig
+    type: synthetic.rig
+    inputs: {{mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}
+  - id: stereo
+    type: stereo.sgbm
+    inputs: {{mono: rig.mono, colour: rig.colour, calibration: rig.calibration}}
+  - id: scan
+    type: mesh.tsdf
+    inputs: {{points: stereo.points, depth: stereo.depth, calibration: rig.calibration}}
+  - id: place
+    type: landmarks.place
+    inputs: {{scan: scan.scan, calibration: rig.calibration}}
+  - id: track
+    type: landmarks.track
+    inputs: {{colour: rig.colour, calibration: rig.calibration, scan: scan.scan, start: place.keyframe}}
+  - id: project
+    type: landmarks.project
+    inputs: {{scan: scan.scan, start: place.keyframe}}
+  - id: edited
+    type: landmarks.edits
+    inputs: {{landmarks: track.landmarks, confidence: track.confidence}}
+"""
+
+
+def _run(graph: Path, store: Path, *extra) -> dict:
+    from dcsflow import cli
+    buf = io.StringIO()
+    with redirect_stdout(buf):
+        code = cli.main(["run", str(graph), "--store", str(store), "--out", str(store.parent / "out"), "--json", *extra])
+    if code != 0:
+        raise RuntimeError(f"the benchmark's graph failed (exit {code})")
+    return json.loads(buf.getvalue().strip().splitlines()[-1])
+
+
+def _arrays(store: Path) -> dict:
+    root = zarr.open_group(str(store), mode="r")
+    return {f"{n}/{p}": root[f"nodes/{n}/{p}"][...] for n in ("track", "project", "edited")
+            for p in ("landmarks", "confidence")}
+
+
+def trackers(quick: bool):
+    frames = 50 if quick else 250
+    lmset = landmarks.load_set()
+    with tempfile.TemporaryDirectory() as tmp:
+        graph = Path(tmp) / "take.yaml"
+        graph.write_text(take_graph(frames))
+        store = Path(tmp) / "take.dcs"
+        summary = _run(graph, store)
+        root = zarr.open_group(str(store), mode="r")
+        truth = root["nodes/performance/landmarks"][...]
+        got = {node: accuracy.measure(truth, root[f"nodes/{node}/landmarks"][...],
+                                      root[f"nodes/{node}/confidence"][...], lmset) for node in ("track", "project")}
+        t, p = got["track"], got["project"]
+        per_frame = summary["nodes"]["track"]["seconds"] / frames
+        figures = [
+            at_most(f"track: RMSE over {frames} frames", t.rmse, 1.0, "mm"),
+            at_most("track: 95th percentile", t.p95, 2.0, "mm"),
+            at_most("track: RMSE of the rigid set (eye corners, ear top joins)", t.rigid_rmse, 0.8, "mm"),
+            at_most("track: RMSE last 50 frames / first 50", t.drift, 1.3, "ratio"),
+            at_most("track: landmark-frames off by more than 2 mm", 100 * t.off, 2.0, "%"),
+            at_least("track: of those, flagged by the confidence", 100 * t.flagged, 80.0, "%"),
+            Figure("track: good landmark-frames flagged too", round(100 * t.false_flags, 1), "%", "(for information)",
+                   True),
+            at_most("track: RMSE / project's RMSE (the baseline)", t.rmse / p.rmse, 1.0, "ratio"),
+            Figure("project: RMSE", round(p.rmse, 3), "mm", "(baseline)", True),
+            Figure("project: 95th percentile", round(p.p95, 3), "mm", "(baseline)", True),
+            Figure("project: RMSE of the rigid set", round(p.rigid_rmse, 3), "mm", "(baseline)", True),
+            Figure("project: drift ratio", round(p.drift, 3), "ratio", "(baseline)", True),
+            Figure("project: landmark-frames off by more than 2 mm", round(100 * p.off, 1), "%", "(baseline)", True),
+            Figure("track: seconds a frame", round(per_frame, 3), "s", "(for information)", True),
+        ]
+        if not quick:
+            figures += _edit_at_120(graph, store, frames)
+    return figures
+
+
+def _edit_at_120(graph: Path, store: Path, frames: int) -> list[Figure]:
+    from dcsflow import cli
+    before = _arrays(store)
+    root = zarr.open_group(str(store), mode="r")
+    i = list(root["nodes/edited/landmarks"].attrs["labels"]).index("2.1")
+    xyz = root["nodes/edited/landmarks"][120, i] + np.array([1.0, -1.0, 0.5])
+    with redirect_stdout(io.StringIO()):
+        cli.main(["landmarks", "edit", str(store), "--frame", "120", "--landmark", "2.1", "--xyz", *map(str, xyz)])
+    after = _run(graph, store)
+    changed = [f for f in range(frames) if not np.array_equal(_arrays(store)["track/landmarks"][f],
+                                                              before["track/landmarks"][f])]
+    with redirect_stdout(io.StringIO()):
+        cli.main(["landmarks", "undo", str(store)])
+    _run(graph, store)
+    restored = all(np.array_equal(v, before[k]) for k, v in _arrays(store).items())
+    track = after["nodes"]["track"]
+    return [
+        Figure("edit at frame 120: track items rerun (chunks 100-124 .. 225-249: the segment runs to the end)",
+               track["ran"], "items", "(for information)", True),
+        Figure("edit at frame 120: first track frame that changed", min(changed) if changed else -1, "frame",
+               ">= 120", bool(changed) and min(changed) >= 120),
+        Figure("edit at frame 120: upstream items rerun", sum(after["nodes"][n]["ran"] for n in
+                                                             ("performance", "rig", "stereo", "scan", "place")),
+               "items", "== 0", all(after["nodes"][n]["ran"] == 0 for n in ("performance", "rig", "stereo", "scan",
+                                                                           "place"))),
+        Figure("undo: every landmark output byte for byte as before", int(restored), "bool", "== 1", restored),
+    ]
+
+
+BENCHMARKS = [Benchmark("landmarks.trackers", "landmark tracking against the truth on the synthetic rig", trackers)]

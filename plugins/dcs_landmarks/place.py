@@ -1,0 +1,81 @@
+"""``landmarks.place``: the landmark set placed on one frame of a take from a base model (seed section 3)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dcsflow import Node, Param, Port, SpecError, StaticSpec
+from dcsflow import meshio
+from dcsflow.camera import cameras_of
+from dcsflow.face import align, landmarks
+from dcsflow.surface import Surface
+
+from .common import SET_PARAMS, fitter, landmark_set
+
+
+def _base(params, lmset: landmarks.LandmarkSet):
+    """A base mesh given by params: its vertices and the set's landmarks on it [L, 3] (mm)."""
+    try:
+        mesh = meshio.read(params["base_model"], params["base_scale"])
+    except meshio.MeshReadError as e:
+        raise SpecError(str(e)) from None
+    if params["base_landmarks"] is None:
+        raise SpecError("param 'base_landmarks' is required with 'base_model': the model's landmark file")
+    try:
+        placement = landmarks.load_placement(params["base_landmarks"], len(mesh.vertices))
+        missing = landmarks.check_placement(lmset, placement)
+    except landmarks.LandmarkFileError as e:
+        raise SpecError(str(e)) from None
+    if missing:
+        raise SpecError(f"the base model's landmark file {params['base_landmarks']} lacks {missing} of the set "
+                        f"'{lmset.name}': every landmark needs a place on the base")
+    return mesh.vertices.astype(np.float64), placement.positions(lmset, mesh.vertices.astype(np.float64))
+
+
+class Place(Node):
+    type = "landmarks.place"
+    version = 1
+    doc = ("Places the landmark set on one frame's scan (a neutral face, frame 0 by default) from a base model "
+           "with landmarks: the ICT head by default, fitted in pose, identity and expression; or any mesh with its "
+           "landmark file, aligned rigidly then warped by radial basis functions. The landmarks end on the scan.")
+    inputs = (Port("scan", "scan", "the take's scan meshes"),
+              Port("calibration", "calibration", "cameras: the face is taken to look at them", optional=True))
+    outputs = (Port("keyframe", "landmarks.frame", "the landmarks of that frame"),)
+    params = (
+        Param("frame", "int", 0, "the frame to place the landmarks on", min=0, max=10_000_000),
+        Param("base_model", "path", None, "a base mesh (OBJ, PLY, VRML) instead of the ICT head"),
+        Param("base_scale", "float", 1.0, "millimetres per unit of the base mesh file", min=1e-6, max=1e6),
+        Param("base_landmarks", "path", None, "the base mesh's landmark file (vertex ids or positions)"),
+    ) + SET_PARAMS
+
+    def static_frames(self, params):
+        return [params["frame"]]
+
+    def specs(self, params, inputs, types):
+        lmset, _ = landmark_set(params)
+        if params["base_model"] is not None:
+            _base(params, lmset)
+        n = inputs["scan"].n_frames
+        if params["frame"] >= n:
+            raise SpecError(f"param 'frame' = {params['frame']}, but the take has {n} frames")
+        return {"keyframe": StaticSpec(n, labels=lmset.ids)}
+
+    def compute_static(self, ctx):
+        f = ctx.params["frame"]
+        lmset, vertex_ids = landmark_set(ctx.params)
+        scan = ctx.read("scan", range(f, f + 1))[0]
+        if not len(scan["faces"]):
+            raise ValueError(f"frame {f}: the scan is empty: no surface to place the landmarks on "
+                             f"(choose another frame with param 'frame')")
+        surface = Surface(scan["vertices"], scan["faces"])
+        calib = ctx.static("calibration")
+        cams = cameras_of(calib) if calib is not None else []
+        if ctx.params["base_model"] is None:
+            points, _, rms = align.place_ict(surface, fitter(), vertex_ids, cams)
+        else:
+            base, marks = _base(ctx.params, lmset)
+            points, rms = align.place_mesh(surface, base, marks, cams)
+        if rms > 2.0:
+            ctx.warn(f"the base fits the scan to {rms:.1f} mm RMS only: check the landmarks", f)
+        return {"keyframe": {"frame": f, "labels": list(lmset.ids), "xyz": np.round(points, 4).tolist(),
+                             "fit_rms_mm": round(rms, 3)}}

@@ -1,0 +1,323 @@
+"""``landmarks.track``: the automatic tracker the seed's conclusion asks for.
+
+Per segment (from a keyframe to the next) and per frame:
+
+1. optical flow in each colour camera, from the keyframe's image straight to this frame's
+   (temporally disjoint pairs: errors do not add up along the take), started where the previous
+   frame's landmarks project; pyramidal Lucas-Kanade, checked forward-backward and by patch
+   correlation. Where the keyframe's appearance is too far gone, flow chained from the previous
+   frame takes over;
+2. the tracks lifted to 3D by fitting the generic head (ICT: pose and expression, the subject's
+   identity fixed once per take) to this frame's scan and to every good track in every camera at
+   once: the cameras triangulate, the scan holds the surface;
+3. each landmark is its vertex of the fitted head (held to the scan by the fit: the nearest scan
+   point itself slides at the scan's edges).
+
+Each landmark gets a confidence in [0, 1], mostly from how closely the fitted head meets the scan
+around it (a misfit there is what puts a landmark off), a little from its best track
+(forward-backward error, patch correlation, residual after the fit). Keyframes: frame 0
+(where ``landmarks.place`` put the set), the frames of param 'keyframes', and every frame with a
+manual edit, which the fit at that frame must meet.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from dcsflow import FrameSpec, Node, Param, Port, Segmented, SpecError, StaticSpec
+from dcsflow.camera import Camera, cameras_of
+from dcsflow.face import align
+from dcsflow.face.fit import FitState, Observation
+from dcsflow.surface import Surface, vertex_normals
+
+from .common import SET_PARAMS, fitter, frame_edits, landmark_set
+
+LK = dict(winSize=(21, 21), maxLevel=3, criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 0.01))
+
+
+def _grey(img: np.ndarray) -> np.ndarray:
+    return cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)
+
+
+def _ncc(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.ndarray, size: int = 11) -> np.ndarray:
+    """Normalised cross-correlation of size x size patches around pa in a and pb in b."""
+    out = np.zeros(len(pa))
+    for i, (p, q) in enumerate(zip(pa, pb)):
+        x = cv2.getRectSubPix(a, (size, size), (float(p[0]), float(p[1]))).astype(np.float64).ravel()
+        y = cv2.getRectSubPix(b, (size, size), (float(q[0]), float(q[1]))).astype(np.float64).ravel()
+        x -= x.mean()
+        y -= y.mean()
+        den = np.sqrt((x * x).sum() * (y * y).sum())
+        out[i] = (x * y).sum() / den if den > 1e-6 else 0.0
+    return out
+
+
+def _lk(a: np.ndarray, b: np.ndarray, pa: np.ndarray, guess: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points pa of image a found in image b (starting at guess), and their forward-backward error (px)."""
+    pa = pa.astype(np.float32).reshape(-1, 1, 2)
+    pb, ok, _ = cv2.calcOpticalFlowPyrLK(a, b, pa, guess.astype(np.float32).reshape(-1, 1, 2).copy(),
+                                         flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **LK)
+    back, ok2, _ = cv2.calcOpticalFlowPyrLK(b, a, pb, pa.copy(), flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **LK)
+    fb = np.linalg.norm((back - pa).reshape(-1, 2), axis=1)
+    fb[(ok.ravel() == 0) | (ok2.ravel() == 0)] = np.inf
+    return pb.reshape(-1, 2), fb
+
+
+@dataclass(frozen=True)
+class Keyframe:
+    frame: int
+    images: list[np.ndarray]   # grey, per colour camera
+    points: np.ndarray         # [L, 3] its landmarks
+    seen: list[np.ndarray]     # per camera: [L] bool, the landmarks it sees
+    state: FitState
+
+
+class Tracker:
+    """The state of one work item: the keyframe's images and landmarks, and the fitting."""
+
+    def __init__(self, params, cams: list[Camera], vertex_ids: np.ndarray, identity: np.ndarray):
+        self.p = params
+        self.cams = cams
+        self.vid = vertex_ids
+        self.fit = fitter(weight_sigma=params["expression_sigma"])
+        self.identity = identity
+        neutral = self.fit.model.neutral
+        self.neighbours = [np.flatnonzero(np.linalg.norm(neutral[self.fit.samples] - neutral[v], axis=1) < 8.0)
+                           for v in vertex_ids]
+
+    # ------------------------------------------------------------------ keyframes
+
+    def keyframe(self, surface: Surface, targets: dict[int, np.ndarray], start: FitState | None,
+                 sigma: float) -> FitState:
+        """The fit at a keyframe: from the take's start pose (or a fresh rough pose) onto the scan,
+        meeting the targets (landmark index -> xyz) there."""
+        f = self.fit
+        if start is None:
+            R, t = align.rough_pose(surface.vertices, f.local(f.neutral_state(np.eye(3), np.zeros(3)), f.samples),
+                                    self.cams)
+            start = FitState(R, t, self.identity, np.zeros(len(f.model.expression_names)))
+            R, t, _ = align.rigid_icp(surface, f.local(start, f.samples), start.rotation, start.translation)
+            start = FitState(R, t, self.identity, start.weights)
+        tgt = self._targets(targets, sigma)
+        state, _ = f.fit(surface, start, expression=False, iterations=6, max_distance=8.0, targets=tgt)
+        state, _ = f.fit(surface, state, expression=True, iterations=12, max_distance=4.0, targets=tgt)
+        return state
+
+    def _targets(self, targets: dict[int, np.ndarray], sigma: float):
+        if not targets:
+            return None
+        idx = np.array(sorted(targets))
+        return self.vid[idx], np.array([targets[i] for i in idx], float), sigma
+
+    def visible(self, state: FitState) -> list[np.ndarray]:
+        """Per camera, the landmarks it sees on the fitted head (facing it, not hidden)."""
+        verts = self.fit.world(state)
+        normals = vertex_normals(verts, self.fit.model.faces)
+        head = Surface(verts, self.fit.model.faces)
+        pts, nrm = verts[self.vid], normals[self.vid]
+        out = []
+        for c in self.cams:
+            to = c.centre - pts
+            dist = np.linalg.norm(to, axis=1)
+            to /= dist[:, None]
+            facing = np.einsum("ij,ij->i", to, nrm) > self.p["min_view_cos"]
+            hit = head.hit(pts + 0.5 * to, to)
+            px = c.project(pts)
+            inside = (px[:, 0] > 12) & (px[:, 0] < c.width - 12) & (px[:, 1] > 12) & (px[:, 1] < c.height - 12)
+            out.append(facing & inside & (hit > dist - 1.0))
+        return out
+
+    # ------------------------------------------------------------------ one frame
+
+    def track(self, key: "Keyframe", prev_imgs, prev_points, imgs, surface: Surface, state: FitState):
+        """Landmarks [L, 3], confidence [L] and the fit of one frame (not a keyframe: no edits)."""
+        key_imgs, key_points, seen = key.images, key.points, key.seen
+        p = self.p
+        L = len(self.vid)
+        obs: list[Observation] = []
+        views = []  # (camera index, landmark indices, pixels, fb, ncc)
+        for c, cam in enumerate(self.cams):
+            idx = np.flatnonzero(seen[c])
+            if not len(idx):
+                continue
+            ref = cam.project(key_points[idx])
+            guess = cam.project(prev_points[idx])
+            got, fb = _lk(key_imgs[c], imgs[c], ref, guess)
+            ncc = _ncc(key_imgs[c], imgs[c], ref, got)
+            weak = (fb > p["fb_max_px"]) | (ncc < p["min_correlation"])
+            if prev_imgs is not None and weak.any():
+                chained, fb2 = _lk(prev_imgs[c], imgs[c], guess[weak], guess[weak])
+                ncc2 = _ncc(prev_imgs[c], imgs[c], guess[weak], chained)
+                better = (fb2 <= p["fb_max_px"]) & (ncc2 >= p["min_correlation"])
+                w = np.flatnonzero(weak)[better]
+                got[w], fb[w], ncc[w] = chained[better], fb2[better] + p["chain_penalty_px"], ncc2[better]
+            good = (fb <= p["fb_max_px"] + p["chain_penalty_px"]) & (ncc >= p["min_correlation"])
+            for i in np.flatnonzero(good):
+                obs.append(Observation(cam, int(self.vid[idx[i]]), got[i], p["flow_sigma_px"] + fb[i]))
+            views.append((c, idx, got, fb, ncc, good))
+        state, _ = self.fit.fit(surface, state, expression=True, iterations=p["iterations"], max_distance=4.0,
+                                observations=obs)
+        points = self.fit.world(state, self.vid)
+        # confidence: how well the fitted head meets the scan around the landmark (the best single
+        # predictor of a landmark off by more than 2 mm on the synthetic rig), and its best track
+        best = np.zeros(L)
+        for c, idx, got, fb, ncc, good in views:
+            resid = np.linalg.norm(self.cams[c].project(points[idx]) - got, axis=1)
+            score = np.clip(ncc, 0, 1) * np.exp(-(fb / p["fb_max_px"]) ** 2) * np.exp(-(resid / 2.0) ** 2)
+            best[idx] = np.maximum(best[idx], np.where(good, score, 0.0))
+        fit_score = 0.5 ** ((self.local_residual(surface, state) / p["residual_scale_mm"]) ** 2)
+        return points, np.clip(fit_score * (0.85 + 0.15 * best), 0.0, 1.0), state
+
+    def local_residual(self, surface: Surface, state: FitState) -> np.ndarray:
+        """[L] mean distance (mm) from the scan of the head's sample vertices within 8 mm of each
+        landmark (inf where none of them meets the scan)."""
+        k, s, n = self.fit.pairs(surface, state, 4.0)
+        dist = np.full(len(self.fit.samples), np.nan)
+        dist[k] = np.abs(np.einsum("ij,ij->i", self.fit.world(state, self.fit.samples[k]) - s, n))
+        out = np.full(len(self.vid), np.inf)
+        for i, nb in enumerate(self.neighbours):
+            d = dist[nb]
+            d = d[np.isfinite(d)]
+            if len(d):
+                out[i] = d.mean()
+        return out
+
+
+class Track(Node):
+    type = "landmarks.track"
+    version = 1
+    doc = ("Tracks the landmark set through a take: optical flow in the colour cameras from the keyframe to each "
+           "frame (chained flow where that fails), lifted to 3D by fitting the generic head to the frame's scan and "
+           "to every track at once, then onto the scan. A confidence per landmark and frame. Restarts at every "
+           "keyframe: frame 0, param 'keyframes' and each manually edited frame, whose edits the fit meets.")
+    inputs = (Port("colour", "images.colour", "the colour cameras"),
+              Port("calibration", "calibration"),
+              Port("scan", "scan", "the scan mesh of each frame"),
+              Port("start", "landmarks.frame", "the landmarks placed on the first frame (landmarks.place)"))
+    outputs = (Port("landmarks", "landmarks", "landmarks per frame, mm"),
+               Port("confidence", "landmarks.confidence", "per landmark and frame"),
+               Port("fit", "series", "the generic head's fit per frame: rotation, translation, identity, weights"),
+               Port("subject", "table", "the subject's identity weights, fitted once on the first frame"))
+    params = (
+        Param("keyframes", "list", [], "extra frames to restart at (frame 0 and edited frames always are)",
+              item_kind="int", min=0, max=10_000_000),
+        Param("fb_max_px", "float", 1.0, "largest forward-backward flow error of a good track", min=0.05, max=20.0,
+              units="px"),
+        Param("min_correlation", "float", 0.7, "least patch correlation of a good track", min=-1.0, max=1.0),
+        Param("chain_penalty_px", "float", 0.3, "extra uncertainty of chained flow", min=0.0, max=10.0, units="px"),
+        Param("flow_sigma_px", "float", 0.7, "uncertainty of a good track", min=0.05, max=20.0, units="px"),
+        Param("edit_sigma_mm", "float", 0.2, "how closely the fit meets a manual edit", min=0.01, max=10.0,
+              units="mm"),
+        Param("min_view_cos", "float", 0.3, "a camera sees a landmark when it faces it at least this much",
+              min=0.0, max=1.0),
+        Param("residual_scale_mm", "float", 0.55, "confidence is 0.5 where the head meets the scan around a "
+              "landmark to this mean distance", min=0.01, max=20.0, units="mm"),
+        Param("iterations", "int", 6, "fitting iterations per frame", min=1, max=100),
+        Param("expression_sigma", "float", 0.05, "prior spread of the head's expression weights: smaller keeps "
+              "the fit from explaining scan noise with expressions", min=0.01, max=10.0),
+    ) + SET_PARAMS
+    journal = "landmarks"
+
+    def footprint(self, params):
+        return Segmented()
+
+    def keyframes(self, params):
+        return sorted(set(params["keyframes"]) | {0})
+
+    def static_frames(self, params):
+        return [0]
+
+    def specs(self, params, inputs, types):
+        lmset, _ = landmark_set(params)
+        start = inputs["start"]
+        if start.labels and tuple(start.labels) != lmset.ids:
+            raise SpecError("input 'start' holds another landmark set than this node's param 'landmark_set'")
+        n = inputs["scan"].n_frames
+        if inputs["colour"].n_frames != n:
+            raise SpecError(f"input 'colour' has {inputs['colour'].n_frames} frames, 'scan' {n}")
+        size = FitState.size(fitter().model)
+        return {"landmarks": FrameSpec(n, (len(lmset.ids), 3), "float32", labels=lmset.ids),
+                "confidence": FrameSpec(n, (len(lmset.ids),), "float32", labels=lmset.ids),
+                "fit": FrameSpec(n, (size,), "float64"), "subject": StaticSpec(n)}
+
+    def compute_static(self, ctx):
+        """The subject's identity: the generic head fitted to the first frame's scan through the
+        placed landmarks."""
+        start = ctx.static("start")
+        _, vertex_ids = landmark_set(ctx.params)
+        f = int(start["frame"])
+        if f != 0:
+            raise ValueError(f"input 'start' places the landmarks on frame {f}: the tracker starts at frame 0")
+        scan = ctx.read("scan", range(0, 1))[0]
+        if not len(scan["faces"]):
+            raise ValueError("frame 0: the scan is empty: the tracker cannot start")
+        surface = Surface(scan["vertices"], scan["faces"])
+        fit = fitter()
+        cams = cameras_of(ctx.static("calibration"), "colour")
+        placed = np.array(start["xyz"], float)
+        R, t = align.rough_pose(surface.vertices, fit.model.neutral[fit.samples].astype(np.float64), cams)
+        R, t, _ = align.rigid_icp(surface, fit.model.neutral[fit.samples].astype(np.float64), R, t)
+        state = fit.neutral_state(R, t)
+        ok = np.isfinite(placed).all(1)
+        tgt = (landmark_set(ctx.params)[1][ok], placed[ok], 1.0)
+        state, _ = fit.fit(surface, state, identity=True, expression=False, iterations=15, max_distance=5.0,
+                           targets=tgt)
+        return {"subject": {"identity": state.identity.tolist(), "start": state.vector().tolist()}}
+
+    def compute(self, ctx):
+        p = ctx.params
+        lmset, vertex_ids = landmark_set(p)
+        subject = ctx.static("subject")
+        fit = fitter(weight_sigma=p["expression_sigma"])
+        n_id = len(fit.model.identities)
+        tracker = Tracker(p, cameras_of(ctx.static("calibration"), "colour"), vertex_ids, np.array(subject["identity"]))
+        placed = np.array(ctx.static("start")["xyz"], float)
+        keys = set(ctx.keyframes)
+
+        def frame_data(f: int):
+            scan = ctx.read("scan", range(f, f + 1))[0]
+            imgs = [_grey(im) for im in ctx.read("colour", range(f, f + 1))[0]]
+            return Surface(scan["vertices"], scan["faces"]), imgs
+
+        def start_segment(k: int) -> Keyframe:
+            """A keyframe, as every item of its segment recomputes it (a pure function of its inputs)."""
+            surface, imgs = frame_data(k)
+            if surface.empty:
+                raise ValueError(f"frame {k}: keyframe with an empty scan: nothing to start tracking from")
+            targets, sigma = frame_edits(ctx, lmset, k), p["edit_sigma_mm"]
+            if k == 0 and not targets:  # the placed landmarks are the first keyframe's
+                targets = {i: placed[i] for i in range(len(placed)) if np.isfinite(placed[i]).all()}
+                sigma = 1.0
+            start = FitState.from_vector(subject["start"], n_id) if k == 0 else None
+            state = tracker.keyframe(surface, targets, start, sigma)
+            points = fit.world(state, vertex_ids)
+            for i, xyz in targets.items():
+                points[i] = xyz
+            return Keyframe(k, imgs, points, tracker.visible(state), state)
+
+        key = start_segment(Segmented.segment_start(ctx.frames.start, sorted(keys)))
+        prev_state, prev_points, prev_imgs = ctx.state("fit"), ctx.state("landmarks"), None
+        if prev_state is not None:
+            prev_state, prev_points = FitState.from_vector(prev_state, n_id), prev_points.astype(np.float64)
+        n, L = len(ctx.frames), len(vertex_ids)
+        out_lm = np.zeros((n, L, 3), np.float32)
+        out_conf = np.zeros((n, L), np.float32)
+        out_fit = np.zeros((n, FitState.size(fit.model)))
+        for i, f in enumerate(ctx.frames):
+            if f in keys and f != key.frame:
+                key = start_segment(f)
+            if f == key.frame:
+                points, conf, state, imgs = key.points, np.ones(L), key.state, key.images
+            else:
+                surface, imgs = frame_data(f)
+                if surface.empty:
+                    ctx.warn("the scan is empty: landmarks held from the previous frame, confidence 0", f)
+                    points, conf, state = prev_points, np.zeros(L), prev_state
+                else:
+                    points, conf, state = tracker.track(key, prev_imgs, prev_points, imgs, surface, prev_state)
+            out_lm[i], out_conf[i], out_fit[i] = points, conf, state.vector()
+            prev_points, prev_state, prev_imgs = np.asarray(points, np.float64), state, imgs
+        return {"landmarks": out_lm, "confidence": out_conf, "fit": out_fit}
