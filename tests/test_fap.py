@@ -294,3 +294,37 @@ def test_retime_speed_and_warp(tmp_path):
     t = 100 * 107 / 200
     want = np.rint(src[int(t)] * (1 - (t % 1)) + src[int(t) + 1] * (t % 1))
     assert np.array_equal(out[100], want)
+
+
+# ------------------------------------------------------------------------------ the preview
+
+@pytest.mark.parametrize("name", sorted(FILES))
+def test_preview_plays_every_real_file(name, tmp_path, capsys):
+    import cv2
+    path = shared("data", "fap-files", name)
+    assert cli.main(["preview", str(path), "-o", str(tmp_path / "frames")]) == 0
+    frames = sorted((tmp_path / "frames").glob("*.png"))
+    assert len(frames) == FILES[name][0]
+    img = cv2.imread(str(frames[-1]))
+    assert img.shape == (360, 720, 3) and (img > 100).mean() > 0.005  # outlines drawn
+
+
+def test_preview_writes_mp4_and_gif_and_moves(tmp_path):
+    import cv2
+    path = shared("data", "fap-files", "xface_joy.fap")
+    assert cli.main(["preview", str(path), "-o", str(tmp_path / "joy.mp4")]) == 0
+    video = cv2.VideoCapture(str(tmp_path / "joy.mp4"))
+    assert int(video.get(cv2.CAP_PROP_FRAME_COUNT)) == 108
+    assert cli.main(["preview", str(path), "-o", str(tmp_path / "joy.gif"), "--fps", "10"]) == 0
+    assert (tmp_path / "joy.gif").stat().st_size > 10_000
+    frames = tmp_path / "png"
+    assert cli.main(["preview", str(path), "-o", str(frames)]) == 0
+    first, middle = cv2.imread(str(frames / "000000.png")), cv2.imread(str(frames / "000060.png"))
+    assert np.abs(first.astype(int) - middle.astype(int)).sum() > 0  # the face moves
+
+
+def test_preview_of_a_bad_file_is_exit_2(tmp_path, capsys):
+    bad = tmp_path / "bad.fap"
+    bad.write_text("2.1 x 25 1\n1 1 1\n0 1\n")
+    assert cli.main(["preview", str(bad), "-o", str(tmp_path / "x.gif")]) == 2
+    assert "bad.fap:2" in capsys.readouterr().err
