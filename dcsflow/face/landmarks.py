@@ -151,3 +151,13 @@ def check_placement(lmset: LandmarkSet, placement: Placement) -> list[str]:
         raise LandmarkFileError(f"{placement.source}: names landmarks {unknown} that the set '{lmset.name}' "
                                 f"({lmset.source}) does not have")
     return [pid for pid in lmset.ids if pid not in placement.points]
+
+
+def set_on_model(set_path: str | Path, placement_path: str | Path, n_vertices: int) -> tuple[LandmarkSet, np.ndarray]:
+    """A landmark set and the vertex of a model (with n_vertices) that each of its landmarks is
+    placed on; LandmarkFileError naming the file if the placement names unknown points or leaves
+    some of the set off the model's vertices."""
+    lmset = load_set(set_path)
+    placement = load_placement(placement_path, n_vertices)
+    check_placement(lmset, placement)
+    return lmset, placement.vertex_ids(lmset)

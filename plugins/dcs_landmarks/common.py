@@ -7,7 +7,7 @@ import functools
 
 import numpy as np
 
-from dcsflow import Param, SpecError
+from dcsflow import Node, Param, Segmented, SpecError
 from dcsflow.face import anchored, ict, landmarks
 from dcsflow.face.fit import HeadFitter
 
@@ -20,13 +20,28 @@ SET_PARAMS = (
 def landmark_set(params) -> tuple[landmarks.LandmarkSet, np.ndarray]:
     """The set and the ICT vertex of each of its landmarks; SpecError naming the file otherwise."""
     try:
-        lmset = landmarks.load_set(params["landmark_set"] or landmarks.DEFAULT_SET)
-        placement = landmarks.load_placement(params["ict_landmarks"] or landmarks.ICT_PLACEMENT,
-                                             len(ict.load().neutral))
-        landmarks.check_placement(lmset, placement)
-        return lmset, placement.vertex_ids(lmset)
+        return landmarks.set_on_model(params["landmark_set"] or landmarks.DEFAULT_SET,
+                                      params["ict_landmarks"] or landmarks.ICT_PLACEMENT, len(ict.load().neutral))
     except landmarks.LandmarkFileError as e:
         raise SpecError(str(e)) from None
+
+
+class SegmentedTracker(Node):
+    """What both trackers share: they read the landmark edits journal, run in segments restarting
+    at frame 0, at param 'keyframes' and at each edited frame, and start from landmarks.place."""
+
+    journal = "landmarks"
+
+    def footprint(self, params):
+        return Segmented()
+
+    def keyframes(self, params):
+        return sorted(set(params["keyframes"]) | {0})
+
+    @staticmethod
+    def check_start(inputs, lmset: landmarks.LandmarkSet) -> None:
+        if inputs["start"].labels and tuple(inputs["start"].labels) != lmset.ids:
+            raise SpecError("input 'start' holds another landmark set than this node's param 'landmark_set'")
 
 
 @functools.lru_cache(maxsize=4)

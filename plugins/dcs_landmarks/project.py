@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from dcsflow import FrameSpec, Node, Param, Port, Segmented, SpecError
+from dcsflow import FrameSpec, Param, Port
 from dcsflow.face import align
 from dcsflow.surface import Surface
 
-from .common import SET_PARAMS, frame_edits, landmark_set
+from .common import SET_PARAMS, SegmentedTracker, frame_edits, landmark_set
 
 
 def follow(surface: Surface, previous: np.ndarray, radius: float, snap_mm: float) -> tuple[np.ndarray, np.ndarray]:
@@ -33,7 +33,7 @@ def follow(surface: Surface, previous: np.ndarray, radius: float, snap_mm: float
     return align.snap(surface, out, snap_mm)
 
 
-class Project(Node):
+class Project(SegmentedTracker):
     type = "landmarks.project"
     version = 1
     doc = ("Geometric tracking without images: each frame the previous landmarks are aligned rigidly to the new "
@@ -49,18 +49,10 @@ class Project(Node):
         Param("snap_mm", "float", 3.0, "move landmarks onto the scan when it is this close", min=0.0, max=20.0,
               units="mm"),
     ) + SET_PARAMS
-    journal = "landmarks"
-
-    def footprint(self, params):
-        return Segmented()
-
-    def keyframes(self, params):
-        return sorted(set(params["keyframes"]) | {0})
 
     def specs(self, params, inputs, types):
         lmset, _ = landmark_set(params)
-        if inputs["start"].labels and tuple(inputs["start"].labels) != lmset.ids:
-            raise SpecError("input 'start' holds another landmark set than this node's param 'landmark_set'")
+        self.check_start(inputs, lmset)
         n = inputs["scan"].n_frames
         return {"landmarks": FrameSpec(n, (len(lmset.ids), 3), "float32", labels=lmset.ids),
                 "confidence": FrameSpec(n, (len(lmset.ids),), "float32", labels=lmset.ids)}

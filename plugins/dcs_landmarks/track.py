@@ -27,13 +27,13 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from dcsflow import FrameSpec, Node, Param, Port, Segmented, SpecError, StaticSpec
+from dcsflow import FrameSpec, Param, Port, Segmented, SpecError, StaticSpec
 from dcsflow.camera import Camera, cameras_of
 from dcsflow.face import align
 from dcsflow.face.fit import FitState, Observation
 from dcsflow.surface import Surface, vertex_normals
 
-from .common import SET_PARAMS, fitter, frame_edits, landmark_set
+from .common import SET_PARAMS, SegmentedTracker, fitter, frame_edits, landmark_set
 
 LK = dict(winSize=(21, 21), maxLevel=3, criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 0.01))
 
@@ -186,7 +186,7 @@ class Tracker:
         return out
 
 
-class Track(Node):
+class Track(SegmentedTracker):
     type = "landmarks.track"
     version = 1
     doc = ("Tracks the landmark set through a take: optical flow in the colour cameras from the keyframe to each "
@@ -219,22 +219,13 @@ class Track(Node):
         Param("expression_sigma", "float", 0.05, "prior spread of the head's expression weights: smaller keeps "
               "the fit from explaining scan noise with expressions", min=0.01, max=10.0),
     ) + SET_PARAMS
-    journal = "landmarks"
-
-    def footprint(self, params):
-        return Segmented()
-
-    def keyframes(self, params):
-        return sorted(set(params["keyframes"]) | {0})
 
     def static_frames(self, params):
         return [0]
 
     def specs(self, params, inputs, types):
         lmset, _ = landmark_set(params)
-        start = inputs["start"]
-        if start.labels and tuple(start.labels) != lmset.ids:
-            raise SpecError("input 'start' holds another landmark set than this node's param 'landmark_set'")
+        self.check_start(inputs, lmset)
         n = inputs["scan"].n_frames
         if inputs["colour"].n_frames != n:
             raise SpecError(f"input 'colour' has {inputs['colour'].n_frames} frames, 'scan' {n}")
@@ -287,14 +278,18 @@ class Track(Node):
             surface, imgs = frame_data(k)
             if surface.empty:
                 raise ValueError(f"frame {k}: keyframe with an empty scan: nothing to start tracking from")
-            targets, sigma = frame_edits(ctx, lmset, k), p["edit_sigma_mm"]
-            if k == 0 and not targets:  # the placed landmarks are the first keyframe's
+            edits = frame_edits(ctx, lmset, k)
+            if k == 0 and not edits:
+                # the placed landmarks guide the first keyframe's fit; its own landmarks are the
+                # fitted head's, as on every later frame, so that frame 0 and the rest agree (FAP
+                # units are measured on frame 0: a jump there would scale every FAP)
                 targets = {i: placed[i] for i in range(len(placed)) if np.isfinite(placed[i]).all()}
-                sigma = 1.0
-            start = FitState.from_vector(subject["start"], n_id) if k == 0 else None
-            state = tracker.keyframe(surface, targets, start, sigma)
+                state = tracker.keyframe(surface, targets, FitState.from_vector(subject["start"], n_id), 1.0)
+            else:
+                start = FitState.from_vector(subject["start"], n_id) if k == 0 else None
+                state = tracker.keyframe(surface, edits, start, p["edit_sigma_mm"])
             points = fit.world(state, vertex_ids)
-            for i, xyz in targets.items():
+            for i, xyz in edits.items():
                 points[i] = xyz
             return Keyframe(k, imgs, points, tracker.visible(state), state)
 

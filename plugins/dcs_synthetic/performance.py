@@ -71,17 +71,16 @@ def pivot(neutral: np.ndarray, lmset: landmarks.LandmarkSet, vertex_ids: np.ndar
 def _landmarks(params) -> tuple[landmarks.LandmarkSet, np.ndarray]:
     """The landmark set and its vertex on the ICT head for each landmark."""
     try:
-        lmset = landmarks.load_set(params["landmark_set"] or landmarks.DEFAULT_SET)
-        placement = landmarks.load_placement(params["landmark_placement"] or landmarks.ICT_PLACEMENT,
-                                             len(ict.load().neutral))
-        landmarks.check_placement(lmset, placement)
-        missing = [i for i in fap.EARS_LEFT + fap.EARS_RIGHT if not lmset.has(i)]
-        if missing:
-            raise SpecError(f"the landmark set {lmset.source} has no ear points {missing}: the head pivot and "
-                            f"the reference FAPs need all ten")
-        return lmset, placement.vertex_ids(lmset)
+        lmset, ids = landmarks.set_on_model(params["landmark_set"] or landmarks.DEFAULT_SET,
+                                            params["landmark_placement"] or landmarks.ICT_PLACEMENT,
+                                            len(ict.load().neutral))
     except landmarks.LandmarkFileError as e:
         raise SpecError(str(e)) from None
+    missing = [i for i in fap.EARS_LEFT + fap.EARS_RIGHT if not lmset.has(i)]
+    if missing:
+        raise SpecError(f"the landmark set {lmset.source} has no ear points {missing}: the head pivot and "
+                        f"the reference FAPs need all ten")
+    return lmset, ids
 
 
 class Performance(Node):
