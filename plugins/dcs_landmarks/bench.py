@@ -18,13 +18,13 @@ import numpy as np
 import zarr
 
 from dcsflow.bench import Benchmark, Figure, at_least, at_most
-from dcsflow.face import landmarks
+from dcsflow.face import landmarks, mpeg4
 
 from . import accuracy
 
 
 def take_graph(frames: int, frame_chunk: int = 25, expression_seed: int = 0) -> str:
-    """A graph of a synthetic take up to both trackers and the edits node."""
+    """A graph of a synthetic take up to both trackers, the edits node and FAPs of the edited landmarks."""
     return f"""\
 dcsflow: 1
 frame_chunk: {frame_chunk}
@@ -53,6 +53,9 @@ nodes:
   - id: edited
     type: landmarks.edits
     inputs: {{landmarks: track.landmarks, confidence: track.confidence}}
+  - id: faps
+    type: fap.encode
+    inputs: {{landmarks: edited.landmarks}}
 """
 
 
@@ -103,9 +106,21 @@ def trackers(quick: bool):
             Figure("project: landmark-frames off by more than 2 mm", round(100 * p.off, 1), "%", "(baseline)", True),
             Figure("track: seconds a frame", round(per_frame, 3), "s", "(for information)", True),
         ]
+        figures += _faps(root)
         if not quick:
             figures += _edit_at_120(graph, store, frames)
     return figures
+
+
+def _faps(root) -> list[Figure]:
+    """FAPs of the tracked landmarks against the reference FAPs (from the true landmarks and pose)."""
+    got, ref = root["nodes/faps/faps"][...].astype(float), root["nodes/performance/faps"][...].astype(float)
+    mask = np.array(root["nodes/faps/fapu"].attrs["value"]["mask"], bool)
+    lip_jaw = [f.number - 1 for f in mpeg4.faps() if f.group in (2, 8) and mask[f.number - 1]]
+    rot = np.rad2deg(np.abs(got[:, 47:50] - ref[:, 47:50]) * mpeg4.ANGLE_UNIT)
+    return [at_most("FAPs of tracked landmarks: lip and jaw FAPs, median abs. error",
+                    float(np.median(np.abs(got[:, lip_jaw] - ref[:, lip_jaw]))), 20.0, "units"),
+            at_most("FAPs of tracked landmarks: head rotation error, max", float(rot.max()), 0.5, "deg")]
 
 
 def _edit_at_120(graph: Path, store: Path, frames: int) -> list[Figure]:
