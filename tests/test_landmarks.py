@@ -179,3 +179,26 @@ nodes:
     assert cli.main(["validate", str(g)]) == 2
     err = capsys.readouterr().err
     assert "base.yaml" in err and "lacks" in err and "4.1" in err
+
+
+def test_a_frame_without_a_scan_gets_confidence_0_and_a_warning(tmp_path, capsys):
+    from conftest import DATA
+    g = write_graph(tmp_path, f"""\
+dcsflow: 1
+plugins: [{DATA / 'plugins' / 'gappy_scans.py'}]
+nodes:
+  - id: scans
+    type: test.gappy_scans
+  - id: place
+    type: landmarks.place
+    inputs: {{scan: scans.scan}}
+  - id: project
+    type: landmarks.project
+    inputs: {{scan: scans.scan, start: place.keyframe}}
+""")
+    assert run(g, tmp_path / "g.dcs", tmp_path / "out") == 0
+    assert "frame 2: the scan is empty" in capsys.readouterr().err
+    root = zarr.open_group(str(tmp_path / "g.dcs"), mode="r")
+    lm, conf = root["nodes/project/landmarks"][...], root["nodes/project/confidence"][...]
+    assert np.all(conf[2] == 0) and np.array_equal(lm[2], lm[1])  # held, and flagged
+    assert conf[3].mean() > 0.5 and not np.array_equal(lm[3], lm[2])  # and on again after the gap
