@@ -15,9 +15,6 @@ from conftest import shared, store_arrays, write_graph
 
 FRAMES = 40
 TAKE = take_graph(FRAMES, frame_chunk=10, expression_seed=4) + """\
-  - id: faps
-    type: fap.encode
-    inputs: {landmarks: edited.landmarks}
   - id: table
     type: export.landmarks
     inputs: {landmarks: edited.landmarks, confidence: edited.confidence}
