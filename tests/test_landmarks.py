@@ -199,3 +199,14 @@ nodes:
     lm, conf = root["nodes/project/landmarks"][...], root["nodes/project/confidence"][...]
     assert np.all(conf[2] == 0) and np.array_equal(lm[2], lm[1])  # held, and flagged
     assert conf[3].mean() > 0.5 and not np.array_equal(lm[3], lm[2])  # and on again after the gap
+
+
+def test_faps_of_tracked_landmarks_meet_the_reference(take):
+    from dcsflow.face import mpeg4
+    root = _root(take)
+    got, ref = root["nodes/faps/faps"][...].astype(float), root["nodes/performance/faps"][...].astype(float)
+    mask = np.array(root["nodes/faps/fapu"].attrs["value"]["mask"], bool)
+    lip_jaw = [f.number - 1 for f in mpeg4.faps() if f.group in (2, 8) and mask[f.number - 1]]
+    assert np.abs(ref[:, lip_jaw]).max() > 100  # the lips and jaw move in this take
+    assert np.median(np.abs(got[:, lip_jaw] - ref[:, lip_jaw])) <= 20
+    assert np.rad2deg(np.abs(got[:, 47:50] - ref[:, 47:50]) * mpeg4.ANGLE_UNIT).max() <= 0.5
