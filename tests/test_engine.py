@@ -57,7 +57,7 @@ def test_json_summary_shape_and_noop_rerun(take, capsys):
 
 
 def test_default_store_and_out_are_named_after_the_graph(tmp_path, capsys, monkeypatch):
-    g = write_graph(tmp_path, CHAIN, "studio_take.yaml")
+    write_graph(tmp_path, CHAIN, "studio_take.yaml")
     monkeypatch.chdir(tmp_path)
     assert cli.main(["run", "studio_take.yaml"]) == 0
     assert (tmp_path / "studio_take.dcs" / "zarr.json").exists()
