@@ -202,11 +202,10 @@ nodes:
 
 
 def test_faps_of_tracked_landmarks_meet_the_reference(take):
-    from dcsflow.face import mpeg4
     root = _root(take)
-    got, ref = root["nodes/faps/faps"][...].astype(float), root["nodes/performance/faps"][...].astype(float)
+    got, ref = root["nodes/faps/faps"][...], root["nodes/performance/faps"][...]
     mask = np.array(root["nodes/faps/fapu"].attrs["value"]["mask"], bool)
-    lip_jaw = [f.number - 1 for f in mpeg4.faps() if f.group in (2, 8) and mask[f.number - 1]]
-    assert np.abs(ref[:, lip_jaw]).max() > 100  # the lips and jaw move in this take
-    assert np.median(np.abs(got[:, lip_jaw] - ref[:, lip_jaw])) <= 20
-    assert np.rad2deg(np.abs(got[:, 47:50] - ref[:, 47:50]) * mpeg4.ANGLE_UNIT).max() <= 0.5
+    assert np.abs(ref[:, accuracy.lip_jaw_columns(mask)]).max() > 100  # the lips and jaw move in this take
+    lip_jaw, rotation = accuracy.fap_errors(got, ref, mask)
+    assert lip_jaw <= 20
+    assert rotation <= 0.5

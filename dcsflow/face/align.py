@@ -12,13 +12,14 @@ all); the warped mesh's landmarks are projected onto the scan.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from scipy.interpolate import RBFInterpolator
 
 from ..camera import Camera
 from ..surface import Surface
 from .fit import FitState, HeadFitter
-from .ict import HeadModel
 
 
 def _kabsch(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -84,15 +85,24 @@ def snap(surface: Surface, points: np.ndarray, max_distance: float = 3.0) -> tup
     return out, np.where(near, d, np.inf)
 
 
+def rigid_start(surface: Surface, fitter: HeadFitter, cameras: list[Camera],
+                identity: np.ndarray | None = None) -> FitState:
+    """The head on a scan before any fitting: the rough pose (facing the cameras) of the generic
+    head, refined by rigid ICP of the head with this identity (0 by default); no expression."""
+    state = fitter.neutral_state(np.eye(3), np.zeros(3))
+    R, t = rough_pose(surface.vertices, fitter.local(state, fitter.samples), cameras)
+    if identity is not None:
+        state = replace(state, identity=np.asarray(identity, np.float64))
+    R, t, _ = rigid_icp(surface, fitter.local(state, fitter.samples), R, t)
+    return replace(state, rotation=R, translation=t)
+
+
 def place_ict(surface: Surface, fitter: HeadFitter, landmark_vertices: np.ndarray,
               cameras: list[Camera]) -> tuple[np.ndarray, FitState, float]:
     """The ICT head fitted in pose and identity to a neutral scan: its landmarks [L, 3], the fit, and
     the fit's RMS point-to-plane distance (mm). Expressions stay 0: freed, they slide the surface
     along itself (2.3 mm landmark RMSE instead of 0.8 on the synthetic rig)."""
-    model: HeadModel = fitter.model
-    R, t = rough_pose(surface.vertices, model.neutral[fitter.samples].astype(np.float64), cameras)
-    R, t, _ = rigid_icp(surface, model.neutral[fitter.samples].astype(np.float64), R, t)
-    state = fitter.neutral_state(R, t)
+    state = rigid_start(surface, fitter, cameras)
     state, _ = fitter.fit(surface, state, expression=False, iterations=6, max_distance=8.0)
     state, rms = fitter.fit(surface, state, identity=True, expression=False, iterations=15, max_distance=5.0)
     return fitter.world(state, landmark_vertices), state, rms

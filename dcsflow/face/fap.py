@@ -16,7 +16,7 @@ each divided by 1024; the angle unit is 1e-5 rad.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -210,8 +210,7 @@ def decode(faps: np.ndarray, mask: np.ndarray, neutral: NeutralFace, lmset: Land
     """Landmarks [F, L, 3] (rig coordinates of the neutral face) and head poses [F, 4, 4] from FAPs
     [F, 68] applied to a face measured by ``neutral``. Head rotation turns about the pivot; FAPs
     carry no head translation. Landmarks no FAP moves stay where the neutral face has them."""
-    driven = NeutralFace(neutral.frame, neutral.pivot, neutral.axes, neutral.fapu, neutral.local,
-                         neutral.key_rigid, np.asarray(mask, bool) & neutral.mask)
+    driven = replace(neutral, mask=np.asarray(mask, bool) & neutral.mask)
     cols = _columns(driven, lmset)
     f = np.asarray(faps, np.float64)
     local = np.repeat(neutral.local[None], len(f), axis=0)

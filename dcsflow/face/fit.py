@@ -12,6 +12,7 @@ Positions are rows in mm; the model frame is the head model's (+y up, +z forward
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, replace
 
 import cv2
@@ -51,6 +52,12 @@ class Observation:
     vertex: int
     pixel: np.ndarray  # [2]
     sigma_px: float
+
+    @functools.cached_property
+    def normalised(self) -> np.ndarray:
+        """The pixel undistorted, in normalised image coordinates (x/z, y/z) [2]."""
+        c = self.camera
+        return cv2.undistortPoints(self.pixel.reshape(1, 1, 2).astype(np.float64), c.K, c.dist).ravel()
 
 
 class HeadFitter:
@@ -183,9 +190,8 @@ class HeadFitter:
         for i, o in enumerate(observations):
             c = o.camera
             p = c.R @ v[i] + c.t
-            target = cv2.undistortPoints(o.pixel.reshape(1, 1, 2).astype(np.float64), c.K, c.dist).ravel()
             f = c.K[0, 0] / o.sigma_px
-            r = (p[:2] / p[2] - target) * f
+            r = (p[:2] / p[2] - o.normalised) * f
             huber = np.sqrt(min(1.0, 2.0 / max(float(np.linalg.norm(r)), 1e-9)))
             dproj = np.array([[1 / p[2], 0, -p[0] / p[2] ** 2], [0, 1 / p[2], -p[1] / p[2] ** 2]]) @ c.R
             rows.append(huber * f * dproj @ Jv[i])

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dcsflow.face import fap, landmarks
+from dcsflow.face import fap, landmarks, mpeg4
 
 FLAG = 0.5   # a landmark-frame with confidence below this is flagged for a person to check
 OFF_MM = 2.0  # off by more than this: one a person would fix
@@ -43,3 +43,17 @@ def measure(truth: np.ndarray, estimate: np.ndarray, confidence: np.ndarray, lms
                     float(np.sqrt((err[:, rigid] ** 2).mean())), drift, float(off.mean()),
                     float(flagged[off].mean()) if off.any() else 1.0,
                     float(flagged[~off].mean()) if (~off).any() else 0.0)
+
+
+def lip_jaw_columns(mask: np.ndarray) -> list[int]:
+    """The columns of the lip and jaw FAPs (groups 2 and 8) a mask gives."""
+    return [f.number - 1 for f in mpeg4.faps() if f.group in (2, 8) and mask[f.number - 1]]
+
+
+def fap_errors(got: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> tuple[float, float]:
+    """FAPs [F, 68] against reference FAPs: the median absolute error of the lip and jaw FAPs
+    (units), and the largest head rotation error (degrees)."""
+    got, ref = got.astype(np.float64), ref.astype(np.float64)
+    cols = lip_jaw_columns(mask)
+    rot = np.rad2deg(np.abs(got[:, 47:50] - ref[:, 47:50]) * mpeg4.ANGLE_UNIT)
+    return float(np.median(np.abs(got[:, cols] - ref[:, cols]))), float(rot.max())

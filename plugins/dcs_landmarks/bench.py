@@ -18,7 +18,7 @@ import numpy as np
 import zarr
 
 from dcsflow.bench import Benchmark, Figure, at_least, at_most
-from dcsflow.face import landmarks, mpeg4
+from dcsflow.face import landmarks
 
 from . import accuracy
 
@@ -114,13 +114,10 @@ def trackers(quick: bool):
 
 def _faps(root) -> list[Figure]:
     """FAPs of the tracked landmarks against the reference FAPs (from the true landmarks and pose)."""
-    got, ref = root["nodes/faps/faps"][...].astype(float), root["nodes/performance/faps"][...].astype(float)
     mask = np.array(root["nodes/faps/fapu"].attrs["value"]["mask"], bool)
-    lip_jaw = [f.number - 1 for f in mpeg4.faps() if f.group in (2, 8) and mask[f.number - 1]]
-    rot = np.rad2deg(np.abs(got[:, 47:50] - ref[:, 47:50]) * mpeg4.ANGLE_UNIT)
-    return [at_most("FAPs of tracked landmarks: lip and jaw FAPs, median abs. error",
-                    float(np.median(np.abs(got[:, lip_jaw] - ref[:, lip_jaw]))), 20.0, "units"),
-            at_most("FAPs of tracked landmarks: head rotation error, max", float(rot.max()), 0.5, "deg")]
+    lip_jaw, rotation = accuracy.fap_errors(root["nodes/faps/faps"][...], root["nodes/performance/faps"][...], mask)
+    return [at_most("FAPs of tracked landmarks: lip and jaw FAPs, median abs. error", lip_jaw, 20.0, "units"),
+            at_most("FAPs of tracked landmarks: head rotation error, max", rotation, 0.5, "deg")]
 
 
 def _edit_at_120(graph: Path, store: Path, frames: int) -> list[Figure]:

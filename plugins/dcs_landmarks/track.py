@@ -96,11 +96,7 @@ class Tracker:
         meeting the targets (landmark index -> xyz) there."""
         f = self.fit
         if start is None:
-            R, t = align.rough_pose(surface.vertices, f.local(f.neutral_state(np.eye(3), np.zeros(3)), f.samples),
-                                    self.cams)
-            start = FitState(R, t, self.identity, np.zeros(len(f.model.expression_names)))
-            R, t, _ = align.rigid_icp(surface, f.local(start, f.samples), start.rotation, start.translation)
-            start = FitState(R, t, self.identity, start.weights)
+            start = align.rigid_start(surface, f, self.cams, self.identity)
         tgt = self._targets(targets, sigma)
         state, _ = f.fit(surface, start, expression=False, iterations=6, max_distance=8.0, targets=tgt)
         state, _ = f.fit(surface, state, expression=True, iterations=12, max_distance=4.0, targets=tgt)
@@ -249,13 +245,9 @@ class Track(SegmentedTracker):
         fit = fitter()
         cams = cameras_of(ctx.static("calibration"), "colour")
         placed = np.array(start["xyz"], float)
-        R, t = align.rough_pose(surface.vertices, fit.model.neutral[fit.samples].astype(np.float64), cams)
-        R, t, _ = align.rigid_icp(surface, fit.model.neutral[fit.samples].astype(np.float64), R, t)
-        state = fit.neutral_state(R, t)
         ok = np.isfinite(placed).all(1)
-        tgt = (landmark_set(ctx.params)[1][ok], placed[ok], 1.0)
-        state, _ = fit.fit(surface, state, identity=True, expression=False, iterations=15, max_distance=5.0,
-                           targets=tgt)
+        state, _ = fit.fit(surface, align.rigid_start(surface, fit, cams), identity=True, expression=False,
+                           iterations=15, max_distance=5.0, targets=(vertex_ids[ok], placed[ok], 1.0))
         return {"subject": {"identity": state.identity.tolist(), "start": state.vector().tolist()}}
 
     def compute(self, ctx):
