@@ -27,9 +27,18 @@ class Mesh:
     vertices: np.ndarray  # [N, 3] float32
     faces: np.ndarray     # [M, 3] int32
     rgb: np.ndarray       # [N, 3] uint8
+    corner_uv: np.ndarray | None = None  # [M * 3, 2] float32 texture coordinates per face corner, if any
 
     def record(self) -> dict:
         return {"vertices": self.vertices, "faces": self.faces, "rgb": self.rgb}
+
+    def uv_per_corner(self) -> tuple[np.ndarray, np.ndarray]:
+        """The distinct texture coordinates [U, 2] and the uv id of each face corner [M, 3]
+        (both empty when the file had none)."""
+        if self.corner_uv is None:
+            return np.zeros((0, 2), np.float32), np.zeros((0, 3), np.int32)
+        uv, inverse = np.unique(self.corner_uv, axis=0, return_inverse=True)
+        return uv.astype(np.float32), inverse.reshape(-1, 3).astype(np.int32)
 
 
 def read(path: Path, scale: float = 1.0) -> Mesh:
@@ -69,7 +78,8 @@ def _read_meshlab(path: Path) -> Mesh:
         rgb = np.clip(m.vertex_color_matrix()[:, :3] * 255 + 0.5, 0, 255).astype(np.uint8)
     else:
         rgb = np.full((len(v), 3), 200, np.uint8)
-    return Mesh(v, f, rgb)
+    corner_uv = m.wedge_tex_coord_matrix().astype(np.float32) if m.has_wedge_tex_coord() else None
+    return Mesh(v, f, rgb, corner_uv)
 
 
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"

@@ -31,12 +31,20 @@ class Surface:
             self.scene.add_triangles(o3d.core.Tensor(self.vertices), o3d.core.Tensor(self.faces))
 
     def closest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The closest surface points [n, 3] and the unit normals of their triangles [n, 3]."""
+        """The closest surface points [n, 3] and the unit normals of their triangles [n, 3]
+        (NaN on an empty surface)."""
         if self.empty:
             nan = np.full((len(points), 3), np.nan)
             return nan, nan
+        return self.closest_triangles(points)[:2]
+
+    def closest_triangles(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """As ``closest``, plus the index of each closest point's triangle [n]; not on an empty surface."""
+        if self.empty:
+            raise ValueError("an empty surface has no triangles")
         ans = self.scene.compute_closest_points(o3d.core.Tensor(np.ascontiguousarray(points, np.float32)))
-        return ans["points"].numpy().astype(np.float64), ans["primitive_normals"].numpy().astype(np.float64)
+        return (ans["points"].numpy().astype(np.float64), ans["primitive_normals"].numpy().astype(np.float64),
+                ans["primitive_ids"].numpy().astype(np.int64))
 
     def hit(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
         """Distances along unit rays to the first hit [n] (inf where a ray misses)."""

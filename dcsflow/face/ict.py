@@ -24,6 +24,8 @@ class HeadModel:
     expressions: np.ndarray      # [E, V, 3] float32 deltas, mm
     identities: np.ndarray       # [I, V, 3] float32 deltas, mm
     landmarks68: np.ndarray      # [68] vertex ids (iBUG 68-point order)
+    uv: np.ndarray               # [U, 2] float32 texture coordinates (the face in u 0..1, the head in 1..2)
+    faces_uv: np.ndarray         # [T, 3] int32 uv ids per face corner
 
     def expression(self, name: str) -> int:
         try:
@@ -55,4 +57,18 @@ def load() -> HeadModel:
             expressions=d["expressions"].astype(np.float32),
             identities=d["identities"].astype(np.float32),
             landmarks68=d["landmarks68"].astype(np.int64),
+            uv=d["uv"].astype(np.float32),
+            faces_uv=d["faces_uv"].astype(np.int32),
         )
+
+
+@functools.lru_cache(maxsize=1)
+def snap_mask(rim_rings: int = 2) -> np.ndarray:
+    """[V] bool: the vertices the conformer may draw onto a scan: the face with the ears, less
+    ``rim_rings`` rings of vertices around the eye and mouth openings (the scan bridges them or
+    sees into them) and the head and neck behind (no pod sees them)."""
+    from ..conform import border_loops, rings
+    model = load()
+    openings = [loop for loop in border_loops(model.faces) if loop.max() < FACE_VERTICES]
+    mask = np.arange(len(model.neutral)) < FACE_VERTICES
+    return mask & ~rings(model.faces, len(model.neutral), np.concatenate(openings), rim_rings)

@@ -1,0 +1,10 @@
+"""The conformer (issue 7): one generic mesh fitted to every frame's scan."""
+
+from dcsflow import hookimpl
+
+from .rbf import RBF
+
+
+@hookimpl
+def dcsflow_node_types():
+    return [RBF]

@@ -1,0 +1,10 @@
+"""Temporal filters (issue 7): per-vertex Gaussian smoothing through the take."""
+
+from dcsflow import hookimpl
+
+from .gaussian import Gaussian, GaussianLandmarks
+
+
+@hookimpl
+def dcsflow_node_types():
+    return [Gaussian, GaussianLandmarks]

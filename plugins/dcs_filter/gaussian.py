@@ -1,0 +1,144 @@
+"""``filter.gaussian`` and ``filter.gaussian_landmarks``: each vertex (or landmark) trajectory
+convolved with the seed's symmetric Gaussian kernel (seed section 4).
+
+The kernel has sigma in frames and reaches ceil(4 sigma) frames each way; at the ends of the take
+it is cut off and renormalised, so an item that reads its frames plus that halo computes exactly
+what filtering the whole take at once does. The half-power cutoff of a Gaussian of sigma frames
+at fps frames a second is sqrt(ln 2) / (2 pi sigma / fps) Hz: 3.3 Hz for sigma 1 at 25 fps.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.ndimage import correlate1d
+
+from dcsflow import FrameSpec, Node, Param, Port, SpecError, Window, vertexmap
+
+
+def cutoff_hz(sigma: float, fps: float) -> float:
+    """The half-power (-3 dB) frequency of a Gaussian of sigma frames at fps."""
+    return math.sqrt(math.log(2)) * fps / (2 * math.pi * sigma)
+
+
+def halo(sigma: float) -> int:
+    return math.ceil(4 * sigma)
+
+
+def kernel(sigma: float) -> np.ndarray:
+    r = halo(sigma)
+    k = np.exp(-0.5 * (np.arange(-r, r + 1) / sigma) ** 2)
+    return k / k.sum()
+
+
+def smooth(x: np.ndarray, sigma: float) -> np.ndarray:
+    """x [F, ...] filtered along frames, the kernel cut off and renormalised at the ends of the
+    take and around unknown (NaN) values, which stay NaN."""
+    x = x.astype(np.float64)
+    if sigma <= 0:
+        return x
+    k = kernel(sigma)
+    known = np.isfinite(x)
+    if known.all():
+        num = correlate1d(x, k, axis=0, mode="constant", cval=0.0)
+        return num / correlate1d(np.ones(len(x)), k, mode="constant", cval=0.0).reshape(-1, *([1] * (x.ndim - 1)))
+    num = correlate1d(np.where(known, x, 0.0), k, axis=0, mode="constant", cval=0.0)
+    den = correlate1d(known.astype(np.float64), k, axis=0, mode="constant", cval=0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(known, num / den, np.nan)
+
+
+def _rigid(pose: np.ndarray, x: np.ndarray, inverse: bool) -> np.ndarray:
+    """Points x [F, N, 3] taken into the head's frame (inverse) or back out, by pose [F, 4, 4]."""
+    R, t = pose[:, :3, :3], pose[:, :3, 3]
+    if inverse:
+        return np.einsum("fji,fnj->fni", R, x - t[:, None])
+    return np.einsum("fij,fnj->fni", R, x) + t[:, None]
+
+
+class _Gaussian(Node):
+    """What both filters share; subclasses name the data's port type."""
+
+    data_type = ""
+    data_doc = ""
+
+    def __init_subclass__(cls, **kw):
+        super().__init_subclass__(**kw)
+        cls.inputs = (Port("input", cls.data_type, cls.data_doc),
+                      Port("pose", "pose", "the head pose per frame: filter in the head's frame (the rigid motion "
+                           "taken out first and put back after)", optional=True))
+        cls.outputs = (Port("output", cls.data_type, "the filtered " + cls.data_doc),)
+
+    params = (
+        Param("sigma", "float", 1.0, "the kernel's sigma in frames; its half-power cutoff is "
+              "sqrt(ln 2) fps / (2 pi sigma) Hz: at 25 fps 6.6 Hz for 0.5, 3.3 Hz for 1, 1.7 Hz for 2, "
+              "0.8 Hz for 4", min=0.05, max=100.0, units="frames"),
+        Param("sigma_map", "path", None, "a sigma per point (.npy or text, one number each, 0 = unfiltered), "
+              "instead of 'sigma'"),
+        Param("mask", "path", None, "only these points are filtered (.npy flags or ids, or a text file of ids)"),
+    )
+
+    def footprint(self, params):
+        return Window(halo(self._max_sigma(params)))
+
+    @staticmethod
+    def _max_sigma(params) -> float:
+        if params.get("sigma_map"):
+            try:
+                return float(np.max(vertexmap.values(params["sigma_map"], None, "sigma_map", 0.0, 100.0)))
+            except vertexmap.VertexMapError:
+                return params["sigma"]  # specs() reports the file's problem
+        return params["sigma"]
+
+    def _sigmas(self, params, n_points: int) -> np.ndarray:
+        """[N] sigma per point (0 = unfiltered); SpecError naming the param and file."""
+        try:
+            sig = (vertexmap.values(params["sigma_map"], n_points, "sigma_map", 0.0, 100.0) if params["sigma_map"]
+                   else np.full(n_points, params["sigma"]))
+            if params["mask"]:
+                sig = np.where(vertexmap.flags(params["mask"], n_points, "mask"), sig, 0.0)
+        except vertexmap.VertexMapError as e:
+            raise SpecError(str(e)) from None
+        if len(np.unique(sig)) > 64:
+            raise SpecError("param 'sigma_map' has more than 64 distinct sigmas: round them (each costs a pass)")
+        return sig
+
+    def specs(self, params, inputs, types):
+        spec = inputs["input"]
+        self._sigmas(params, spec.frame_shape[0])
+        return {"output": FrameSpec(spec.n_frames, spec.frame_shape, spec.dtype, labels=spec.labels)}
+
+    def compute(self, ctx):
+        (window,) = ctx.allowed("input")
+        x = ctx.read("input").astype(np.float64)
+        pose = ctx.read("pose") if ctx.connected("pose") else None
+        if pose is not None:
+            x = _rigid(pose, x, inverse=True)
+        sig = self._sigmas(ctx.params, x.shape[1])
+        y = x.copy()
+        for s in np.unique(sig[sig > 0]):
+            pick = sig == s
+            y[:, pick] = smooth(x[:, pick], float(s))
+        if pose is not None:
+            y = _rigid(pose, y, inverse=False)
+        a = ctx.frames.start - window.start
+        return {"output": y[a:a + len(ctx.frames)]}
+
+
+class Gaussian(_Gaussian):
+    type = "filter.gaussian"
+    version = 1
+    doc = ("Smooths each vertex trajectory of a mesh sequence through time with a symmetric Gaussian kernel "
+           "(sigma in frames, window ceil(4 sigma) each way); optionally per-vertex sigmas or a mask, and in the "
+           "head's frame when a pose is given.")
+    data_type = "mesh.sequence"
+    data_doc = "vertex positions per frame, mm"
+
+
+class GaussianLandmarks(_Gaussian):
+    type = "filter.gaussian_landmarks"
+    version = 1
+    doc = "As filter.gaussian, for landmark trajectories (NaN where a landmark is unknown stays NaN)."
+    data_type = "landmarks"
+    data_doc = "landmark positions per frame, mm"
