@@ -195,6 +195,13 @@ def cmd_preview(args) -> int:
     return EXIT_OK
 
 
+def cmd_plot(args) -> int:
+    from . import plot
+    out = plot.trajectory(args.store, args.node, args.vertex, args.output)
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="dcsflow", description="3D facial performance capture to animation data.")
     p.add_argument("--version", action="version", version=f"dcsflow {__version__}")
@@ -245,6 +252,14 @@ def build_parser() -> argparse.ArgumentParser:
     pv.add_argument("-o", "--output", help="an .mp4, .gif or a folder for PNG frames (default: FAPFILE.mp4)")
     pv.add_argument("--fps", type=float, help="frame rate (default: the file's)")
     pv.set_defaults(fn=cmd_preview)
+
+    pt = sub.add_parser("plot", help="pictures of what is in a store")
+    pt.add_argument("what", choices=["trajectory"], help="trajectory: one vertex before and after a filter")
+    pt.add_argument("store")
+    pt.add_argument("--node", required=True, help="the filter node")
+    pt.add_argument("--vertex", type=int, required=True, help="the vertex (or landmark) index")
+    pt.add_argument("-o", "--output", help="the PNG to write (default: NODE_vertexV.png)")
+    pt.set_defaults(fn=cmd_plot)
 
     b = sub.add_parser("bench", help="run the benchmark suite")
     b.add_argument("--quick", action="store_true", help="smaller sizes, for CI")

@@ -137,7 +137,8 @@ def run(graph: Graph, store_location: str, out_dir: str, executor: str = "serial
             plan = plan_mod.build(graph, journal, frames, until)
             prepare(plan, store, manifest)
             for node_id, np_ in plan.nodes.items():
-                manifest.set_node(node_id, np_.sig.hex(), np_.node.cls.type, np_.node.cls.version, np_.sig_params)
+                manifest.set_node(node_id, np_.sig.hex(), np_.node.cls.type, np_.node.cls.version, np_.sig_params,
+                                  dict(np_.node.decl.inputs))
             manifest.flush()
             bars = Progress(plan, progress)
             try:

@@ -55,6 +55,7 @@ class NodeState:
     type: str = ""
     version: int = 0
     params: dict = field(default_factory=dict)
+    inputs: dict = field(default_factory=dict)  # port -> "node.port" it reads, as last run
     items: dict[int, ItemRecord] = field(default_factory=dict)
     digests: dict[str, bytearray] = field(default_factory=dict)  # port -> SIZE bytes per frame
     statics: dict[str, bytes] = field(default_factory=dict)
@@ -126,6 +127,7 @@ class Manifest:
         if t == "node":
             st = self.node(r["node"])
             st.sig, st.type, st.version, st.params = r["sig"], r["type"], r["version"], r["params"]
+            st.inputs = r.get("inputs", {})
             st.remember(r["sig"], r["type"], r["version"], r["params"])
         elif t == "done":
             st = self.node(r["node"])
@@ -151,11 +153,12 @@ class Manifest:
         self._apply(r)
         self._pending.append(r)
 
-    def set_node(self, node_id: str, sig: str, type_name: str, version: int, params: dict) -> None:
+    def set_node(self, node_id: str, sig: str, type_name: str, version: int, params: dict,
+                 inputs: dict[str, str]) -> None:
         st = self.node(node_id)
-        if (st.sig, st.type, st.version, st.params) != (sig, type_name, version, params):
+        if (st.sig, st.type, st.version, st.params, st.inputs) != (sig, type_name, version, params, inputs):
             self.record({"t": "node", "node": node_id, "sig": sig, "type": type_name, "version": version,
-                         "params": params})
+                         "params": params, "inputs": inputs})
 
     def done(self, node_id: str, chunk: int, key: str, frames: tuple[int, int], out: dict[str, bytes],
              reads: dict, files: dict | None = None) -> None:
@@ -197,7 +200,7 @@ class Manifest:
                     records.append({"t": "node", "node": node_id, "sig": short, **h})
             if st.sig:
                 records.append({"t": "node", "node": node_id, "sig": st.sig, "type": st.type,
-                                "version": st.version, "params": st.params})
+                                "version": st.version, "params": st.params, "inputs": st.inputs})
             for chunk, rec in sorted(st.items.items()):
                 if chunk == STATIC:
                     out = {p: d.hex() for p, d in st.statics.items()}
@@ -226,10 +229,10 @@ def _write_atomic(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def node_types(engine_dir: Path) -> dict[str, str]:
-    """Node id -> node type as last run, read without touching the manifest (for commands that
-    only look at a store, perhaps while a run writes it)."""
-    out: dict[str, str] = {}
+def node_records(engine_dir: Path) -> dict[str, dict]:
+    """Node id -> {type, version, params, inputs} as last run, read without touching the manifest
+    (for commands that only look at a store, perhaps while a run writes it)."""
+    out: dict[str, dict] = {}
     for seg in sorted((engine_dir / "manifest").glob("seg-*.jsonl")):
         for line in seg.read_text().splitlines():
             try:
@@ -237,5 +240,10 @@ def node_types(engine_dir: Path) -> dict[str, str]:
             except json.JSONDecodeError:
                 continue
             if r.get("t") == "node":
-                out[r["node"]] = r["type"]
+                out[r["node"]] = {k: r.get(k) for k in ("type", "version", "params")} | {"inputs": r.get("inputs", {})}
     return out
+
+
+def node_types(engine_dir: Path) -> dict[str, str]:
+    """Node id -> node type as last run."""
+    return {node: r["type"] for node, r in node_records(engine_dir).items()}

@@ -2,7 +2,8 @@
 # a performance, the 4-pod rig that films it, stereo from every pod, one scan mesh per frame
 # (TSDF fusion of the pods' depth maps), written out as VRML 2.0 as the 3D-DCS did; the MPEG-4
 # landmark set placed on the first scan, tracked through the take, with any manual edits from the
-# store's journal (dcsflow landmarks edit), then MPEG-4 FAPs as a .fap file.
+# store's journal (dcsflow landmarks edit), then MPEG-4 FAPs as a .fap file; and the ICT head's
+# mesh conformed to every scan through those landmarks, smoothed per vertex through time.
 dcsflow: 1
 nodes:
   - id: performance
@@ -38,3 +39,10 @@ nodes:
   - id: fap_file
     type: export.fap
     inputs: {faps: faps.faps, fapu: faps.fapu}
+  - id: conform
+    type: conform.rbf
+    inputs: {scan: scan.scan, landmarks: landmarks.landmarks}
+  - id: smooth
+    type: filter.gaussian
+    inputs: {input: conform.mesh}
+    params: {sigma: 1.0}

@@ -55,3 +55,33 @@ def shared(*parts: str) -> Path:
             pytest.fail(f"{p} is missing: CI must have ../shared")
         pytest.skip(f"{p} not here")
     return p
+
+
+def run(graph, store, out, *extra) -> int:
+    from dcsflow import cli
+    return cli.main(["run", str(graph), "--store", str(store), "--out", str(out), *extra])
+
+
+#: a 40-frame synthetic take through the rig, stereo, meshing, both trackers, the edits node,
+#: FAPs, the conformer and the filter: shared by the landmark and conformer tests
+TAKE_FRAMES = 40
+
+
+@pytest.fixture(scope="session")
+def take(tmp_path_factory):
+    from dcs_landmarks.bench import take_graph
+    text = take_graph(TAKE_FRAMES, frame_chunk=10, expression_seed=4) + """\
+  - id: table
+    type: export.landmarks
+    inputs: {landmarks: edited.landmarks, confidence: edited.confidence}
+  - id: conform
+    type: conform.rbf
+    inputs: {scan: scan.scan, landmarks: edited.landmarks}
+  - id: smooth
+    type: filter.gaussian
+    inputs: {input: conform.mesh}
+"""
+    tmp = tmp_path_factory.mktemp("take")
+    g = write_graph(tmp, text)
+    assert run(g, tmp / "t.dcs", tmp / "out") == 0
+    return tmp, g

@@ -4,33 +4,12 @@ import csv
 import json
 
 import numpy as np
-import pytest
 import zarr
 
 from dcsflow import cli
 from dcsflow.face import landmarks
 from dcs_landmarks import accuracy
-from dcs_landmarks.bench import take_graph
-from conftest import shared, store_arrays, write_graph
-
-FRAMES = 40
-TAKE = take_graph(FRAMES, frame_chunk=10, expression_seed=4) + """\
-  - id: table
-    type: export.landmarks
-    inputs: {landmarks: edited.landmarks, confidence: edited.confidence}
-"""
-
-
-def run(graph, store, out, *extra):
-    return cli.main(["run", str(graph), "--store", str(store), "--out", str(out), *extra])
-
-
-@pytest.fixture(scope="module")
-def take(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("landmarks")
-    g = write_graph(tmp, TAKE)
-    assert run(g, tmp / "t.dcs", tmp / "out") == 0
-    return tmp, g
+from conftest import TAKE_FRAMES as FRAMES, run, shared, store_arrays, write_graph
 
 
 def _root(take):
@@ -108,6 +87,9 @@ def test_an_edit_reruns_only_what_it_touches_and_undo_restores(take, capsys):
     # the tracker: from the edited frame's chunk (20-29) to the end of the segment (30-39); not 0-19
     assert nodes["track"]["ran"] == 2 and nodes["track"]["cached"] >= 2
     assert nodes["project"]["ran"] == 2
+    # the conformer is local: the edited landmarks change chunks 20-39; the filter's halo of 4 frames
+    # reaches back into chunk 10-19
+    assert nodes["conform"]["ran"] == 2 and nodes["smooth"]["ran"] == 3, (nodes["conform"], nodes["smooth"])
     for upstream in ("performance", "rig", "stereo", "scan", "place"):
         assert nodes[upstream]["ran"] == 0, upstream
     after = store_arrays(store)

@@ -8,3 +8,9 @@ from .rbf import RBF
 @hookimpl
 def dcsflow_node_types():
     return [RBF]
+
+
+@hookimpl
+def dcsflow_benchmarks():
+    from . import bench
+    return bench.BENCHMARKS

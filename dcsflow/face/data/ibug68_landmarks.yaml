@@ -1,0 +1,75 @@
+# The iBUG / Multi-PIE 68-point annotation (Sagonas et al., 300 Faces in-the-Wild, 2013) as a
+# landmark set: ids ibug_00..ibug_67 in the annotation's own 0-based order. Used to conform the
+# ICT head to scans that come with 68-point landmarks (docs/conform.md). The jaw contour
+# (ibug_00..ibug_16) follows the face's outline in an image, so it lies elsewhere on a 3D surface
+# from one annotator to the next.
+name: ibug68
+points:
+  - {id: ibug_00, region: jaw}
+  - {id: ibug_01, region: jaw}
+  - {id: ibug_02, region: jaw}
+  - {id: ibug_03, region: jaw}
+  - {id: ibug_04, region: jaw}
+  - {id: ibug_05, region: jaw}
+  - {id: ibug_06, region: jaw}
+  - {id: ibug_07, region: jaw}
+  - {id: ibug_08, region: jaw}
+  - {id: ibug_09, region: jaw}
+  - {id: ibug_10, region: jaw}
+  - {id: ibug_11, region: jaw}
+  - {id: ibug_12, region: jaw}
+  - {id: ibug_13, region: jaw}
+  - {id: ibug_14, region: jaw}
+  - {id: ibug_15, region: jaw}
+  - {id: ibug_16, region: jaw}
+  - {id: ibug_17, region: brows}
+  - {id: ibug_18, region: brows}
+  - {id: ibug_19, region: brows}
+  - {id: ibug_20, region: brows}
+  - {id: ibug_21, region: brows}
+  - {id: ibug_22, region: brows}
+  - {id: ibug_23, region: brows}
+  - {id: ibug_24, region: brows}
+  - {id: ibug_25, region: brows}
+  - {id: ibug_26, region: brows}
+  - {id: ibug_27, region: nose}
+  - {id: ibug_28, region: nose}
+  - {id: ibug_29, region: nose}
+  - {id: ibug_30, region: nose}
+  - {id: ibug_31, region: nose}
+  - {id: ibug_32, region: nose}
+  - {id: ibug_33, region: nose}
+  - {id: ibug_34, region: nose}
+  - {id: ibug_35, region: nose}
+  - {id: ibug_36, region: eyes}
+  - {id: ibug_37, region: eyes}
+  - {id: ibug_38, region: eyes}
+  - {id: ibug_39, region: eyes}
+  - {id: ibug_40, region: eyes}
+  - {id: ibug_41, region: eyes}
+  - {id: ibug_42, region: eyes}
+  - {id: ibug_43, region: eyes}
+  - {id: ibug_44, region: eyes}
+  - {id: ibug_45, region: eyes}
+  - {id: ibug_46, region: eyes}
+  - {id: ibug_47, region: eyes}
+  - {id: ibug_48, region: outer_lip}
+  - {id: ibug_49, region: outer_lip}
+  - {id: ibug_50, region: outer_lip}
+  - {id: ibug_51, region: outer_lip}
+  - {id: ibug_52, region: outer_lip}
+  - {id: ibug_53, region: outer_lip}
+  - {id: ibug_54, region: outer_lip}
+  - {id: ibug_55, region: outer_lip}
+  - {id: ibug_56, region: outer_lip}
+  - {id: ibug_57, region: outer_lip}
+  - {id: ibug_58, region: outer_lip}
+  - {id: ibug_59, region: outer_lip}
+  - {id: ibug_60, region: inner_lip}
+  - {id: ibug_61, region: inner_lip}
+  - {id: ibug_62, region: inner_lip}
+  - {id: ibug_63, region: inner_lip}
+  - {id: ibug_64, region: inner_lip}
+  - {id: ibug_65, region: inner_lip}
+  - {id: ibug_66, region: inner_lip}
+  - {id: ibug_67, region: inner_lip}

@@ -1,0 +1,85 @@
+"""``dcsflow plot trajectory``: one vertex's path through the take before and after a filter
+(the seed's figure 8), drawn with OpenCV as a PNG: x, y and z against the frame, one panel each."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .errors import StoreError
+from .manifest import node_records
+from .store import Store
+
+WIDTH, PANEL, MARGIN_L, MARGIN_R, TOP = 1000, 230, 90, 30, 60
+BEFORE, AFTER, INK, GRID = (170, 150, 120), (40, 40, 220), (40, 40, 40), (225, 225, 225)
+FONT = cv2.FONT_HERSHEY_SIMPLEX
+
+
+def _arrays(store: Store, node: str) -> tuple[str, str, str]:
+    """The node's output array and the input it filtered (same shape): their keys and the source's name."""
+    records = node_records(store.engine_dir)
+    if node not in records or f"nodes/{node}" not in store.root:
+        known = ", ".join(sorted(records)) or "none"
+        raise StoreError(f"--node {node}: no such node in {store.location} (nodes: {known})")
+    outputs = [name for name, arr in store.root[f"nodes/{node}"].arrays() if arr.ndim == 3 and arr.shape[2] == 3]
+    for port, ref in records[node]["inputs"].items():
+        up, up_port = ref.split(".")
+        key = f"nodes/{up}/{up_port}"
+        for out in outputs:
+            if key in store.root and store.root[key].shape == store.root[f"nodes/{node}/{out}"].shape:
+                return key, f"nodes/{node}/{out}", ref
+    raise StoreError(f"--node {node} ({records[node]['type']}): no per-vertex input and output of the same shape "
+                     f"to compare (is it a filter?)")
+
+
+def _nice_ticks(lo: float, hi: float, n: int = 4) -> np.ndarray:
+    step = 10 ** np.floor(np.log10(max(hi - lo, 1e-9) / n))
+    step *= next(m for m in (1, 2, 5, 10) if (hi - lo) / (step * m) <= n + 1)
+    return np.arange(np.ceil(lo / step) * step, hi + step / 2, step)
+
+
+def _panel(img, y0: int, t: np.ndarray, before: np.ndarray, after: np.ndarray, label: str) -> None:
+    x0, x1, y1 = MARGIN_L, WIDTH - MARGIN_R, y0 + PANEL - 40
+    lo, hi = float(min(before.min(), after.min())), float(max(before.max(), after.max()))
+    pad = max(hi - lo, 0.1) * 0.08
+    lo, hi = lo - pad, hi + pad
+
+    def px(frame, value):
+        return (x0 + (frame - t[0]) / max(t[-1] - t[0], 1) * (x1 - x0), y1 - (value - lo) / (hi - lo) * (y1 - y0))
+
+    for v in _nice_ticks(lo, hi):
+        _, yy = px(t[0], v)
+        cv2.line(img, (x0, int(yy)), (x1, int(yy)), GRID, 1)
+        cv2.putText(img, f"{v:.1f}", (8, int(yy) + 5), FONT, 0.45, INK, 1, cv2.LINE_AA)
+    for f in _nice_ticks(float(t[0]), float(t[-1]), 8):
+        xx, _ = px(f, lo)
+        cv2.line(img, (int(xx), y0), (int(xx), y1), GRID, 1)
+        cv2.putText(img, f"{int(f)}", (int(xx) - 10, y1 + 18), FONT, 0.45, INK, 1, cv2.LINE_AA)
+    cv2.rectangle(img, (x0, y0), (x1, y1), INK, 1)
+    for series, colour, thick in ((before, BEFORE, 1), (after, AFTER, 2)):
+        pts = np.array([px(f, v) for f, v in zip(t, series)], np.float64)
+        cv2.polylines(img, [np.round(pts * 16).astype(np.int32)], False, colour, thick, cv2.LINE_AA, shift=4)
+    cv2.putText(img, label, (x0 + 8, y0 + 20), FONT, 0.55, INK, 1, cv2.LINE_AA)
+
+
+def trajectory(location: str, node: str, vertex: int, out: Path | None = None) -> Path:
+    """Draw vertex ``vertex`` of a filter node's input and output; returns the PNG's path."""
+    store = Store.open(location, mode="r")
+    src_key, out_key, ref = _arrays(store, node)
+    n_vertices = store.root[out_key].shape[1]
+    if not 0 <= vertex < n_vertices:
+        raise StoreError(f"--vertex {vertex}: the mesh has vertices 0 to {n_vertices - 1}")
+    before = store.root[src_key][:, vertex].astype(np.float64)
+    after = store.root[out_key][:, vertex].astype(np.float64)
+    t = np.arange(len(before), dtype=np.float64)
+    img = np.full((TOP + 3 * PANEL + 30, WIDTH, 3), 255, np.uint8)
+    cv2.putText(img, f"vertex {vertex}: {ref} (grey) and {node} (red), mm against frame", (MARGIN_L, 32), FONT, 0.65,
+                INK, 1, cv2.LINE_AA)
+    for k, axis in enumerate("xyz"):
+        _panel(img, TOP + k * PANEL, t, before[:, k], after[:, k], axis)
+    path = Path(out) if out is not None else Path(f"{node}_vertex{vertex}.png")
+    if not cv2.imwrite(str(path), img):
+        raise StoreError(f"-o {path}: cannot write the picture there")
+    return path

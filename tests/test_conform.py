@@ -1,0 +1,214 @@
+"""The conformer and the Gaussian filter: against the synthetic truth, on a real scan, and bad input."""
+
+import numpy as np
+import pytest
+import zarr
+
+from dcsflow import cli, conform, meshio
+from dcsflow.face import ict, landmarks, ljson
+from dcsflow.store import Store
+from dcsflow.surface import Surface
+from dcsflow.types import BUILTIN_TYPES
+from dcs_conform import accuracy, generic
+from dcs_filter.gaussian import smooth
+from conftest import run, shared, write_graph
+
+SCAN_FIELDS = next(t for t in BUILTIN_TYPES if t.name == "scan").fields
+FACE = np.arange(11248) < ict.FACE_VERTICES
+
+
+def _scans(store, frames):
+    st = Store.open(str(store), "r")
+    scans = [st.read_ragged("scan", "scan", range(f, f + 1), SCAN_FIELDS)[0] for f in frames]
+    return [Surface(s["vertices"], s["faces"]) for s in scans]
+
+
+def test_conformed_mesh_meets_the_truth_on_the_synthetic_rig(take):
+    """Generic = the ICT neutral head, subject = identity seed 3; tracked landmarks and stereo scans."""
+    tmp, _ = take
+    root = zarr.open_group(str(tmp / "t.dcs"), mode="r")
+    frames = range(0, 40, 3)
+    got = root["nodes/conform/mesh"][frames.start:frames.stop:frames.step]
+    truth = root["nodes/performance/mesh"][frames.start:frames.stop:frames.step]
+    acc = accuracy.measure(got, truth, ict.load().faces, _scans(tmp / "t.dcs", frames), FACE)
+    assert acc.median <= 0.3 and acc.p95 <= 1.0 and acc.vertex_rmse <= 2.0, acc
+    assert acc.seen >= 0.5, acc
+    fit = root["nodes/conform/fit"][...]
+    assert (fit[:, 0] > 0.4).all() and (fit[:, 1] < 0.6).all(), fit
+    topo = root["nodes/conform/topology"]
+    assert topo["faces"].shape == (22288, 3) and topo["uv"].shape[1] == 2 and topo["faces_uv"].shape == (22288, 3)
+
+
+def test_the_mesh_moves_with_the_face(take):
+    root = zarr.open_group(str(take[0] / "t.dcs"), mode="r")
+    mesh = root["nodes/conform/mesh"]
+    truth = root["nodes/performance/mesh"]
+    moved = np.linalg.norm(mesh[39] - mesh[0], axis=1)[FACE].mean()
+    assert moved > 3.0 and abs(moved - np.linalg.norm(truth[39] - truth[0], axis=1)[FACE].mean()) < 1.0
+
+
+@pytest.fixture(scope="module")
+def truth(tmp_path_factory):
+    """A synthetic performance alone: its true meshes serve as scans, its true landmarks as input."""
+    tmp = tmp_path_factory.mktemp("truth")
+    g = write_graph(tmp, "dcsflow: 1\nnodes:\n  - id: performance\n    type: synthetic.performance\n"
+                         "    params: {frames: 60, identity_seed: 3, expression_seed: 2}\n")
+    assert run(g, tmp / "p.dcs", tmp / "out") == 0
+    root = zarr.open_group(str(tmp / "p.dcs"), mode="r")
+    return root["nodes/performance/mesh"][::6].astype(np.float64), root["nodes/performance/landmarks"][::6]
+
+
+def test_true_scans_and_true_landmarks_give_a_tenth_of_a_millimetre(truth):
+    meshes, marks = truth
+    g = generic.load(None, 1.0, None, None)
+    xyz, vid = g.landmarks_for(landmarks.load_set().ids)
+    c = conform.Conformer(g.vertices, g.faces, xyz, vid, g.snap)
+    surfaces = [Surface(m, g.faces) for m in meshes]
+    got = np.stack([c.conform(lm, s).vertices for lm, s in zip(marks, surfaces)])
+    acc = accuracy.measure(got, meshes, g.faces, surfaces, FACE)
+    assert acc.median <= 0.1, acc
+    # the paper's spline through space drags the lips together on an open mouth: the surface spline does not
+    space = conform.Conformer(g.vertices, g.faces, xyz, vid, g.snap, spline="space")
+    worse = accuracy.measure(np.stack([space.conform(lm, s).vertices for lm, s in zip(marks, surfaces)]), meshes,
+                             g.faces, surfaces, FACE)
+    assert acc.vertex_rmse < worse.vertex_rmse, (acc, worse)
+
+
+def test_the_ict_head_conformed_to_a_real_scan():
+    """menpo3d's 'james' scan with its 68 landmarks (the jaw contour left out: annotators put it elsewhere)."""
+    folder = shared("data", "menpo3d-james")
+    scan = meshio.read(folder / "james.obj")
+    points = ljson.read_ibug68(folder / "james.ljson")
+    ids = landmarks.load_set(landmarks.DATA / "ibug68_landmarks.yaml").ids[17:]
+    g = generic.load(None, 1.0, str(landmarks.DATA / "ict_ibug68.yaml"), None)
+    xyz, vid = g.landmarks_for(ids)
+    surface = Surface(scan.vertices, scan.faces)
+    result = conform.Conformer(g.vertices, g.faces, xyz, vid, g.snap).conform(points[17:], surface)
+    closest, _, tri = surface.closest_triangles(result.vertices)
+    covered = g.snap & ~conform.border_triangles(surface)[tri]
+    d = np.linalg.norm(closest - result.vertices, axis=1)[covered]
+    assert covered.sum() > 5000 and np.median(d) <= 0.5, (covered.sum(), np.median(d))
+
+
+def test_filter_chunks_equal_the_whole_take_and_smooth_jitter(tmp_path):
+    """filter.gaussian over 10-frame chunks against one pass over the whole take; noise on the truth."""
+    g = write_graph(tmp_path, """\
+dcsflow: 1
+frame_chunk: 10
+nodes:
+  - id: performance
+    type: synthetic.performance
+    params: {frames: 75, identity_seed: 3, expression_seed: 1}
+  - id: smooth
+    type: filter.gaussian
+    inputs: {input: performance.mesh}
+    params: {sigma: 1.5}
+  - id: smooth_landmarks
+    type: filter.gaussian_landmarks
+    inputs: {input: performance.landmarks, pose: performance.pose}
+""")
+    assert run(g, tmp_path / "s.dcs", tmp_path / "out") == 0
+    root = zarr.open_group(str(tmp_path / "s.dcs"), mode="r")
+    mesh = root["nodes/performance/mesh"][...]
+    assert np.array_equal(root["nodes/smooth/output"][...], smooth(mesh, 1.5).astype(np.float32))
+    marks, pose = root["nodes/performance/landmarks"][...], root["nodes/performance/pose"][...]
+    R, t = pose[:, :3, :3], pose[:, :3, 3]
+    head = np.einsum("fji,fnj->fni", R, marks - t[:, None])
+    back = np.einsum("fij,fnj->fni", R, smooth(head, 1.0)) + t[:, None]
+    assert np.allclose(root["nodes/smooth_landmarks/output"][...], back, atol=1e-4)
+
+
+def test_filter_takes_out_jitter_and_keeps_the_peaks():
+    """sigma = 1 frame on the truth plus 0.3 mm of noise per vertex and frame: jitter (RMS second
+    difference where the truth is still) falls 3 times or more; jaw and blink peaks keep 90%."""
+    model = ict.load()
+    rng = np.random.default_rng(5)
+    # a still stretch, a blink of 8 frames (320 ms) and a jaw opening, on the ICT head with identity 0
+    n = 60
+    w = np.zeros((n, len(model.expression_names)))
+    w[30:50, model.expression("jawOpen")] = np.sin(np.linspace(0, np.pi, 20)) * 0.6
+    w[10:18, model.expression("eyeBlink_L")] = np.sin(np.linspace(0, np.pi, 8))
+    clean = model.pose(model.neutral, w).astype(np.float64)
+    noisy = clean + rng.normal(0, 0.3, clean.shape)
+    out = smooth(noisy, 1.0)
+
+    def jitter(x):
+        return np.sqrt(np.mean(np.diff(x[0:8], 2, axis=0) ** 2))
+    assert jitter(noisy) / jitter(out) >= 3.0
+    for name, frames in (("jawOpen", slice(30, 50)), ("eyeBlink_L", slice(10, 18))):
+        v = int(np.argmax(np.linalg.norm(model.expressions[model.expression(name)], axis=1)))
+        peak = np.linalg.norm(clean[frames, v] - clean[0, v], axis=1).max()
+        got = np.linalg.norm(smooth(clean, 1.0)[frames, v] - clean[0, v], axis=1).max()
+        assert got >= 0.9 * peak, (name, got, peak)
+
+
+def _validate(tmp_path, params: str, capsys):
+    g = write_graph(tmp_path, f"""\
+dcsflow: 1
+nodes:
+  - id: performance
+    type: synthetic.performance
+    params: {{frames: 5}}
+  - id: rig
+    type: synthetic.rig
+    inputs: {{mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}
+  - id: stereo
+    type: stereo.sgbm
+    inputs: {{mono: rig.mono, colour: rig.colour, calibration: rig.calibration}}
+  - id: scan
+    type: mesh.tsdf
+    inputs: {{points: stereo.points, depth: stereo.depth, calibration: rig.calibration}}
+  - id: conform
+    type: conform.rbf
+    inputs: {{scan: scan.scan, landmarks: performance.landmarks}}
+    params: {params}
+""")
+    capsys.readouterr()
+    code = cli.main(["validate", str(g)])
+    return code, capsys.readouterr().err
+
+
+def _obj(path, vertices, faces):
+    path.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in vertices) +
+                    "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in faces))
+    return path
+
+
+def test_bad_generic_meshes_are_refused_before_running(tmp_path, capsys):
+    model = ict.load()
+    placement = tmp_path / "marks.yaml"
+    placement.write_text('model: x\nset: mpeg4-dcs\nvertices:\n  "2.1": 999999\n')
+    code, err = _validate(tmp_path, f"{{generic_landmarks: {placement}}}", capsys)
+    assert code == 2 and "999999" in err and "marks.yaml" in err, err
+
+    # too few landmarks for the spline: a placement naming three
+    few = tmp_path / "few.yaml"
+    few.write_text('model: x\nset: mpeg4-dcs\nvertices:\n  "2.1": 966\n  "2.2": 5533\n  "2.3": 5517\n')
+    code, err = _validate(tmp_path, f"{{generic_landmarks: {few}}}", capsys)
+    assert code == 2 and "at least 6" in err, err
+
+    # a degenerate face (no area: three points on a line) and a non-manifold edge, in copies of the ICT skin
+    # (a face repeating a vertex cannot be tried: pymeshlab drops those as it reads)
+    line = model.neutral[0] + np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0]])
+    faces = np.vstack([model.faces, [[11248, 11249, 11250]]])
+    code, err = _validate(tmp_path, f"{{generic: {_obj(tmp_path / 'degenerate.obj', np.vstack([model.neutral, line]), faces)}, "
+                                    f"generic_landmarks: {landmarks.ICT_PLACEMENT}}}", capsys)
+    assert code == 2 and "degenerate" in err and "degenerate.obj" in err, err
+    a, b = model.faces[0][:2]
+    faces = np.vstack([model.faces, [[a, b, 5000], [a, b, 6000]]])
+    code, err = _validate(tmp_path, f"{{generic: {_obj(tmp_path / 'fan.obj', model.neutral, faces)}, "
+                                    f"generic_landmarks: {landmarks.ICT_PLACEMENT}}}", capsys)
+    assert code == 2 and "non-manifold" in err, err
+
+
+def test_plot_trajectory(take, tmp_path, capsys):
+    import cv2
+    out = tmp_path / "v.png"
+    capsys.readouterr()
+    assert cli.main(["plot", "trajectory", str(take[0] / "t.dcs"), "--node", "smooth", "--vertex", "5523",
+                     "-o", str(out)]) == 0
+    img = cv2.imread(str(out))
+    assert img is not None and img.shape[0] >= 400 and img.shape[1] >= 600
+    assert len(np.unique(img.reshape(-1, 3), axis=0)) > 8  # lines drawn in colours, not a blank page
+    assert cli.main(["plot", "trajectory", str(take[0] / "t.dcs"), "--node", "smooth", "--vertex", "99999"]) == 2
+    assert "99999" in capsys.readouterr().err
