@@ -42,6 +42,23 @@ def _amberg(g: generic.Generic, scan: dict, marks: np.ndarray, ids: tuple[str, .
     return np.asarray(out), time.perf_counter() - t0
 
 
+def _dense_scan(scan: dict, marks: np.ndarray, ids: tuple[str, ...]) -> list[Figure]:
+    """The conformer's own time on one scan subdivided (midpoint) to well over 100,000 vertices."""
+    import open3d as o3d
+    from .rbf import RBF, _conformer
+    mesh = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(scan["vertices"].astype(np.float64)),
+                                     o3d.utility.Vector3iVector(scan["faces"].astype(np.int32)))
+    mesh = mesh.subdivide_midpoint(1)
+    dense = Surface(np.asarray(mesh.vertices), np.asarray(mesh.triangles))
+    defaults = {p.name: p.default for p in RBF.params}
+    conformer = _conformer(tuple(sorted(defaults.items())), ids)
+    conformer.conform(marks, dense)  # the spline's factorisation is made once per worker: leave it out
+    t0 = time.perf_counter()
+    conformer.conform(marks, dense)
+    return [at_most(f"conform.rbf: seconds for one frame onto a scan of {len(dense.vertices)} vertices (the "
+                    f"ICT skin, {len(conformer.vertices)} vertices)", time.perf_counter() - t0, 0.5, "s")]
+
+
 def conformer(quick: bool):
     from dcs_landmarks.bench import _run
     frames, peer_frames = (15, (10,)) if quick else (100, (30, 60, 90))
@@ -70,6 +87,8 @@ def conformer(quick: bool):
             Figure("scan vertices a frame, mean", int(np.mean([len(s["vertices"]) for s in scans])), "vertices",
                    "(for information)", True),
         ]
+        figures += _dense_scan(scans[frames // 2], root["nodes/edited/landmarks"][frames // 2],
+                               tuple(root["nodes/edited/landmarks"].attrs["labels"]))
         # the peer on a few frames, from the same landmarks onto the same scans
         g = generic.load(None, 1.0, None, None)
         ids = tuple(root["nodes/edited/landmarks"].attrs["labels"])

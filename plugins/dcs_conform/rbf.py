@@ -80,10 +80,7 @@ class RBF(Node):
 
     def compute(self, ctx):
         p = ctx.params
-        key = tuple(sorted((k, p[k]) for k in ("generic", "generic_scale", "generic_landmarks", "snap_mask", "spline",
-                                               "max_distance_mm", "max_normal_angle_deg", "stiffness",
-                                               "landmark_weight")))
-        conformer = _conformer(key, ctx.labels("landmarks"))
+        conformer = _conformer(tuple(sorted(p.items())), ctx.labels("landmarks"))
         marks = ctx.read("landmarks")
         out = np.zeros((len(ctx.frames), len(conformer.vertices), 3), np.float32)
         fit = np.zeros((len(ctx.frames), 2))

@@ -4,9 +4,11 @@ from dcsflow import hookimpl
 
 from .fap import FapFile
 from .landmarks import LandmarksFile
+from .pointcache import MDD, PC2
+from .usd import USD
 from .vrml import VRML
 
 
 @hookimpl
 def dcsflow_node_types():
-    return [VRML, FapFile, LandmarksFile]
+    return [VRML, FapFile, LandmarksFile, PC2, MDD, USD]

@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.ndimage import correlate1d
 
 from dcsflow import FrameSpec, Node, Param, Port, SpecError, Window, vertexmap
 
@@ -32,19 +31,36 @@ def kernel(sigma: float) -> np.ndarray:
     return k / k.sum()
 
 
+def _correlate(x: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """sum_j k[j] x[t + j - r] along frames for a symmetric kernel k, with zeros beyond the ends:
+    a multiply-add of contiguous shifted slices per pair of taps (several times faster than a
+    strided convolution along axis 0), in x's own float type."""
+    r = len(k) // 2
+    n = len(x)
+    padded = np.zeros((n + 2 * r, *x.shape[1:]), x.dtype)
+    padded[r:r + n] = x
+    out = padded[r:r + n] * x.dtype.type(k[r])
+    pair = np.empty_like(out)
+    for j in range(r):
+        np.add(padded[j:j + n], padded[2 * r - j:2 * r - j + n], out=pair)
+        pair *= x.dtype.type(k[j])
+        out += pair
+    return out
+
+
 def smooth(x: np.ndarray, sigma: float) -> np.ndarray:
     """x [F, ...] filtered along frames, the kernel cut off and renormalised at the ends of the
-    take and around unknown (NaN) values, which stay NaN."""
-    x = x.astype(np.float64)
+    take and around unknown (NaN) values, which stay NaN; float32 stays float32."""
+    x = x if x.dtype in (np.float32, np.float64) else x.astype(np.float64)
     if sigma <= 0:
-        return x
+        return x.copy()
     k = kernel(sigma)
     known = np.isfinite(x)
     if known.all():
-        num = correlate1d(x, k, axis=0, mode="constant", cval=0.0)
-        return num / correlate1d(np.ones(len(x)), k, mode="constant", cval=0.0).reshape(-1, *([1] * (x.ndim - 1)))
-    num = correlate1d(np.where(known, x, 0.0), k, axis=0, mode="constant", cval=0.0)
-    den = correlate1d(known.astype(np.float64), k, axis=0, mode="constant", cval=0.0)
+        den = _correlate(np.ones(len(x), x.dtype), k)
+        return _correlate(x, k) / den.reshape(-1, *([1] * (x.ndim - 1)))
+    num = _correlate(np.where(known, x, 0), k)
+    den = _correlate(known.astype(x.dtype), k)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(known, num / den, np.nan)
 
@@ -111,15 +127,19 @@ class _Gaussian(Node):
 
     def compute(self, ctx):
         (window,) = ctx.allowed("input")
-        x = ctx.read("input").astype(np.float64)
+        x = ctx.read("input")
         pose = ctx.read("pose") if ctx.connected("pose") else None
         if pose is not None:
-            x = _rigid(pose, x, inverse=True)
+            x = _rigid(pose, x.astype(np.float64), inverse=True)
         sig = self._sigmas(ctx.params, x.shape[1])
-        y = x.copy()
-        for s in np.unique(sig[sig > 0]):
-            pick = sig == s
-            y[:, pick] = smooth(x[:, pick], float(s))
+        levels = np.unique(sig[sig > 0])
+        if len(levels) == 1 and (sig == levels[0]).all():
+            y = smooth(x, float(levels[0]))
+        else:
+            y = x.copy()
+            for s in levels:
+                pick = sig == s
+                y[:, pick] = smooth(x[:, pick], float(s))
         if pose is not None:
             y = _rigid(pose, y, inverse=False)
         a = ctx.frames.start - window.start

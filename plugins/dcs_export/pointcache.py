@@ -1,0 +1,48 @@
+"""``export.pc2`` and ``export.mdd``: the exact per-vertex motion as point caches."""
+
+from __future__ import annotations
+
+from dcsflow import pointcache
+
+from .meshseq import MeshSequenceExporter, units_param
+
+
+class PC2(MeshSequenceExporter):
+    type = "export.pc2"
+    version = 1
+    doc = ("Writes the mesh sequence as a 3ds Max point cache 2 (.pc2: little-endian, one sample a frame), which "
+           "Max's Point Cache modifier, Maya, Houdini and Blender's Mesh Cache modifier read.")
+    extension = ".pc2"
+    params = MeshSequenceExporter.common_params + (units_param("cm"),)
+
+    def compute(self, ctx):
+        return _write(ctx, self, lambda path, v, f: pointcache.PC2Writer(path, v, f))
+
+
+class MDD(MeshSequenceExporter):
+    type = "export.mdd"
+    version = 1
+    doc = ("Writes the mesh sequence as an MDD point cache (big-endian, with each frame's time), which LightWave, "
+           "Blender's Mesh Cache modifier, Max and Houdini read.")
+    extension = ".mdd"
+    params = MeshSequenceExporter.common_params + (units_param("m"),)
+
+    def compute(self, ctx):
+        return _write(ctx, self, lambda path, v, f: pointcache.MDDWriter(path, v, f, ctx.params["fps"]))
+
+
+def _write(ctx, node: MeshSequenceExporter, open_writer) -> dict:
+    (frames,) = ctx.allowed("mesh")
+    writer = None
+    try:
+        for _, block in node.blocks(ctx, node.scale(ctx)):
+            if writer is None:
+                node.topology(ctx, block.shape[1])
+                writer = open_writer(node.path(ctx), block.shape[1], len(frames))
+            writer.write(block)
+    except BaseException:
+        if writer is not None:
+            writer.abandon()  # the engine leaves the part-written file under its temporary name
+        raise
+    writer.close()
+    return {}

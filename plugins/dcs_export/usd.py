@@ -1,0 +1,129 @@
+"""``export.usd``: the mesh sequence as a UsdGeomMesh with time-sampled points (usd-core).
+
+A point sample is written only where the mesh changes: at the first and last frame, and at each
+frame that differs from the one before or after it (so a still stretch keeps its two ends and
+USD's linear interpolation holds it). Long takes go into value clips of ``clip_frames`` frames
+each (``<file>.clips/``), so the exporter holds one clip's samples at a time and a reader loads
+what it plays.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dcsflow import Param
+
+from .meshseq import UNITS, MeshSequenceExporter, units_param
+
+
+def _samples(block: np.ndarray, before: np.ndarray | None, after: np.ndarray | None, a: int,
+             keep: set[int]) -> list[int]:
+    """Frames of a block (its first frame is a) that get a sample: those in ``keep`` and those that
+    differ from the frame before or the frame after (``before``/``after``: the frames either side of
+    the block, None at the take's ends)."""
+    ext = [before] if before is not None else []
+    ext += list(block) + ([after] if after is not None else [])
+    off = 1 if before is not None else 0
+    same = [np.array_equal(ext[i], ext[i + 1]) for i in range(len(ext) - 1)]
+    out = []
+    for i in range(len(block)):
+        j = i + off
+        still = j >= 1 and same[j - 1] and j < len(same) and same[j]
+        if a + i in keep or not still:
+            out.append(a + i)
+    return out
+
+
+class USD(MeshSequenceExporter):
+    type = "export.usd"
+    version = 1
+    doc = ("Writes the mesh sequence as USD (usd-core): a UsdGeomMesh with its UVs (primvars:st), points sampled "
+           "in time where they change, the frame rate and metersPerUnit; long takes in value clips.")
+    extension = ".usdc"
+    params = MeshSequenceExporter.common_params + (
+        units_param("cm"),
+        Param("clip_frames", "int", 500, "frames per value clip; a take no longer than this is one file",
+              min=10, max=1_000_000),
+    )
+
+    def compute(self, ctx):
+        from pxr import Sdf, Tf, Usd, UsdGeom, Vt
+        (frames,) = ctx.allowed("mesh")
+        n, fps, clip = len(frames), ctx.params["fps"], ctx.params["clip_frames"]
+        name = ctx.params["file"] or f"{ctx.task.node}{self.extension}"
+        stage = Usd.Stage.Open(Sdf.Layer.CreateAnonymous("root.usdc"))
+        stage.SetMetadata("metersPerUnit", 0.001 / UNITS[ctx.params["units"]])
+        UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+        stage.SetStartTimeCode(frames.start)
+        stage.SetEndTimeCode(frames.stop - 1)
+        stage.SetTimeCodesPerSecond(fps)
+        stage.SetFramesPerSecond(fps)
+        stage.SetDefaultPrim(UsdGeom.Xform.Define(stage, "/dcsflow").GetPrim())
+        prim_path = f"/dcsflow/{Tf.MakeValidIdentifier(ctx.task.node)}"
+        mesh = UsdGeom.Mesh.Define(stage, prim_path)
+        mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+        clipped = n > clip
+        starts = list(range(frames.start, frames.stop, clip))
+        keep = {frames.start, frames.stop - 1}
+        if clipped:
+            keep |= set(starts) | {min(s + clip, frames.stop) - 1 for s in starts}
+        clip_paths, active, times = [], [], []
+        layer, before = None, None
+        blocks = self.blocks(ctx, self.scale(ctx))
+        pending = next(blocks)
+        while pending is not None:
+            a, block = pending
+            pending = next(blocks, None)
+            if before is None:
+                self._rest(ctx, mesh, block[0], clipped)
+            for f in _samples(block, before, None if pending is None else pending[1][0], a, keep):
+                if clipped and (f - frames.start) % clip == 0:  # a clip starts
+                    if layer is not None:
+                        layer.Export(str(ctx.output_file(clip_paths[-1])))
+                    layer = Sdf.Layer.CreateAnonymous("clip.usdc")
+                    Sdf.CreatePrimInLayer(layer, prim_path).specifier = Sdf.SpecifierOver
+                    for attr in ("points", "extent"):
+                        Sdf.AttributeSpec(layer.GetPrimAtPath(prim_path), attr, Sdf.ValueTypeNames.Point3fArray
+                                          if attr == "points" else Sdf.ValueTypeNames.Float3Array)
+                    end = min(f + clip, frames.stop) - 1
+                    clip_paths.append(f"{name}.clips/{len(clip_paths):05d}.usdc")
+                    active.append((float(f), float(len(clip_paths) - 1)))
+                    times += [(float(f), float(f)), (float(end), float(end))]
+                pts = block[f - a].astype(np.float32)
+                box = Vt.Vec3fArray.FromNumpy(np.stack([pts.min(0), pts.max(0)]))
+                if layer is None:
+                    mesh.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(pts), float(f))
+                    mesh.GetExtentAttr().Set(box, float(f))
+                else:
+                    layer.SetTimeSample(f"{prim_path}.points", float(f), Vt.Vec3fArray.FromNumpy(pts))
+                    layer.SetTimeSample(f"{prim_path}.extent", float(f), box)
+            before = block[-1]
+        if layer is not None:
+            layer.Export(str(ctx.output_file(clip_paths[-1])))
+            clips = Usd.ClipsAPI(mesh.GetPrim())
+            clips.SetClipAssetPaths(Sdf.AssetPathArray([f"./{p}" for p in clip_paths]))
+            clips.SetClipPrimPath(prim_path)
+            clips.SetClipActive(active)
+            clips.SetClipTimes(times)
+        stage.GetRootLayer().Export(str(ctx.output_file(name)))
+        return {}
+
+    def _rest(self, ctx, mesh, first: np.ndarray, clipped: bool) -> None:
+        """Topology, UVs and, in one file, the first frame's points as the rest pose (with clips a
+        default in the root layer would hide the clips' samples)."""
+        from pxr import Sdf, UsdGeom, Vt
+        topo = self.topology(ctx, len(first))
+        faces = np.asarray(topo["faces"])
+        mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(faces), 3, np.int32)))
+        mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(faces.astype(np.int32).ravel()))
+        points = mesh.CreatePointsAttr()
+        if not clipped:
+            points.Set(Vt.Vec3fArray.FromNumpy(first.astype(np.float32)))
+        mesh.CreateExtentAttr()
+        if "uv" in topo:
+            st = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray,
+                                                         UsdGeom.Tokens.faceVarying)
+            st.Set(Vt.Vec2fArray.FromNumpy(np.asarray(topo["uv"], np.float32)))
+            st.SetIndices(Vt.IntArray.FromNumpy(np.asarray(topo["faces_uv"], np.int32).ravel()))
+
+
