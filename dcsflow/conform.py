@@ -203,17 +203,26 @@ class SurfaceSpline:
             self._solvers[key] = (free, factorise(self.Q[free][:, free]), self.Q[free][:, ~free])
         return self._solvers[key]
 
+    def bend(self, displacement: np.ndarray, used: np.ndarray) -> np.ndarray:
+        """The smoothest displacement field [V, 3] (least bending over the surface) that moves the
+        used landmarks' vertices by ``displacement`` [L, 3]."""
+        ids = self.landmark_vertices[used]
+        free, solver, coupling = self._solver(used)
+        held = np.zeros((len(self.vertices), 3))
+        held[ids] = displacement[used]
+        out = held.copy()
+        out[free] = solver.solve(-(coupling @ held[~free]))
+        return out
+
     def map(self, target: np.ndarray, used: np.ndarray) -> np.ndarray:
-        """The vertices [V, 3] moved so the used landmarks [L] bool land on target [L, 3]."""
+        """The vertices [V, 3] moved so the used landmarks [L] bool land on target [L, 3]: the
+        affine map fitted to them, then the bending that takes them the rest of the way."""
         ids = self.landmark_vertices[used]
         A = affine_fit(self.vertices[ids], target[used])
         out = np.c_[self.vertices, np.ones(len(self.vertices))] @ A
-        free, solver, coupling = self._solver(used)
-        held = np.zeros((len(self.vertices), 3))
-        held[ids] = target[used] - out[ids]
-        out[~free] += held[~free]
-        out[free] += solver.solve(-(coupling @ held[~free]))
-        return out
+        rest = np.zeros((len(self.landmark_vertices), 3))
+        rest[used] = target[used] - out[ids]
+        return out + self.bend(rest, used)
 
 
 @dataclass(frozen=True)

@@ -3,6 +3,7 @@
 from dcsflow import hookimpl
 
 from .fap import FapFile
+from .fbx import FBX
 from .landmarks import LandmarksFile
 from .pointcache import MDD, PC2
 from .usd import USD
@@ -11,4 +12,4 @@ from .vrml import VRML
 
 @hookimpl
 def dcsflow_node_types():
-    return [VRML, FapFile, LandmarksFile, PC2, MDD, USD]
+    return [VRML, FapFile, LandmarksFile, PC2, MDD, USD, FBX]
