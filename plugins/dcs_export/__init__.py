@@ -2,6 +2,7 @@
 
 from dcsflow import hookimpl
 
+from .creatoon import CreaToon
 from .fap import FapFile
 from .fbx import FBX
 from .landmarks import LandmarksFile
@@ -12,4 +13,4 @@ from .vrml import VRML
 
 @hookimpl
 def dcsflow_node_types():
-    return [VRML, FapFile, LandmarksFile, PC2, MDD, USD, FBX]
+    return [VRML, FapFile, LandmarksFile, PC2, MDD, USD, FBX, CreaToon]

@@ -24,15 +24,13 @@ from __future__ import annotations
 import numpy as np
 
 from dcsflow import Param, Port, SpecError, fbxbinary as fb, pointcache
-from dcsflow.conform import SurfaceSpline
 from dcsflow.face import fap, headpose, landmarks
 from dcsflow.surface import vertex_normals
 
+from . import rigs
 from .meshseq import MeshSequenceExporter, units_param
 
 TICKS = 46_186_158_000  # FBX time units a second
-SIGMA_MM = 20.0         # reach of a joint's weights
-HEAD_MM = 45.0          # distance beyond which the head joint outweighs a landmark joint
 
 
 class _Ids:
@@ -213,16 +211,6 @@ def _rigid(rest: np.ndarray, current: np.ndarray) -> np.ndarray:
     return pose
 
 
-def skin_weights(rest: np.ndarray, joints: np.ndarray, keep: int = 4) -> np.ndarray:
-    """[V, J + 1] weights of each vertex on the landmark joints and, last, the head: Gaussian in the
-    distance, the ``keep`` strongest kept, rows summing to 1."""
-    d = np.linalg.norm(rest[:, None] - joints[None], axis=2)
-    w = np.exp(-0.5 * (np.c_[d, np.full(len(rest), HEAD_MM)] / SIGMA_MM) ** 2)
-    cut = np.sort(w, axis=1)[:, -keep][:, None]
-    w = np.where(w >= cut, w, 0.0)
-    return w / w.sum(1, keepdims=True)
-
-
 class FBX(MeshSequenceExporter):
     type = "export.fbx"
     version = 1
@@ -271,10 +259,9 @@ class FBX(MeshSequenceExporter):
         scene.add(root)
         scene.oo(root_id, 0)
         # the mesh rests in the head's frame (its pose at frame 0 undone); the root carries the pose
-        head0 = np.linalg.inv(poses[0])
-        rest = (rest_mm @ head0[:3, :3].T + head0[:3, 3]) * scale
+        rest = rigs.to_head(rest_mm[None], poses[:1])[0]
         mesh_id, mesh_model = _model(ids, node, "Mesh")
-        geom_id, geom = _geometry(ids, node, rest, topo)
+        geom_id, geom = _geometry(ids, node, rest * scale, topo)
         scene.add(mesh_model)
         scene.add(geom)
         scene.oo(geom_id, mesh_id)
@@ -284,7 +271,7 @@ class FBX(MeshSequenceExporter):
         if ctx.params["rig"] == "skin":
             self._skin(ctx, scene, root_id, geom_id, rest, poses, scale)
         elif ctx.params["rig"] == "blendshapes":
-            self._blendshapes(ctx, scene, geom_id, root_id, rest_mm, topo, scale)
+            self._blendshapes(ctx, scene, geom_id, rest, topo, scale)
         else:
             self._cache(ctx, scene, geom_id, poses, scale)
         fb.write(self.path(ctx), scene.records(0.1 / scale))  # UnitScaleFactor: cm a unit
@@ -301,11 +288,11 @@ class FBX(MeshSequenceExporter):
             out += [_rigid(rest_mm, b) for b in block]
         return np.array(out)  # frame 0's is the identity: the rest pose is the head's own frame
 
-    def _head_space(self, ctx, poses: np.ndarray, scale: float):
-        """Blocks of the mesh in the head's frame, in file units."""
+    def _head_space(self, ctx, poses: np.ndarray):
+        """Blocks of the mesh in the head's frame, mm."""
+        start = ctx.allowed("mesh")[0].start
         for a, block in self.blocks(ctx):
-            inv = np.linalg.inv(poses[a - ctx.allowed("mesh")[0].start:][:len(block)])
-            yield a, (np.einsum("fij,fvj->fvi", inv[:, :3, :3], block) + inv[:, None, :3, 3]) * scale
+            yield a, rigs.to_head(block, poses[a - start:a - start + len(block)])
 
     # ------------------------------------------------------------------ rig: skin
 
@@ -313,24 +300,21 @@ class FBX(MeshSequenceExporter):
               scale: float) -> None:
         ids = scene.ids
         labels = ctx.labels("landmarks")
-        marks0 = ctx.read("landmarks", range(ctx.allowed("mesh")[0].start, ctx.allowed("mesh")[0].start + 1))[0]
-        head0 = np.linalg.inv(poses[0])
-        joints = (marks0.astype(np.float64) @ head0[:3, :3].T + head0[:3, 3]) * scale
+        start = ctx.allowed("mesh")[0].start
+        marks0 = ctx.read("landmarks", range(start, start + 1)).astype(np.float64)
+        joints = rigs.to_head(marks0, poses[:1])[0]
         known = np.isfinite(joints).all(1)
         joints, labels = joints[known], [lab for lab, k in zip(labels, known) if k]
-        weights = skin_weights(rest / scale, joints / scale)
-        # joint displacements that best reproduce each frame: (W^T W + eps) d = W^T (v - rest)
-        W = weights[:, :-1]
-        solve = np.linalg.inv(W.T @ W + 1e-6 * np.eye(W.shape[1])) @ W.T
+        skin = rigs.Skin(rest, joints)
+        weights = skin.weights
         deltas = np.zeros((scene.n, len(joints), 3))
-        start = ctx.allowed("mesh")[0].start
-        for a, block in self._head_space(ctx, poses, scale):
-            deltas[a - start:a - start + len(block)] = np.einsum("jv,fvk->fjk", solve, block - rest[None])
+        for a, block in self._head_space(ctx, poses):
+            deltas[a - start:a - start + len(block)] = skin.deltas(block)
         skin_id = ids()
-        skin = fb.Record("Deformer", [fb.i64(skin_id), _name(f"{ctx.task.node}_skin", "Deformer"), fb.string("Skin")])
-        skin.add("Version", fb.i32(101))
-        skin.add("Link_DeformAcuracy", fb.f64(50.0))
-        scene.add(skin)
+        record = fb.Record("Deformer", [fb.i64(skin_id), _name(f"{ctx.task.node}_skin", "Deformer"), fb.string("Skin")])
+        record.add("Version", fb.i32(101))
+        record.add("Link_DeformAcuracy", fb.f64(50.0))
+        scene.add(record)
         scene.oo(skin_id, geom_id)
         pose_id = ids()
         bind = fb.Record("Pose", [fb.i64(pose_id), _name(f"{ctx.task.node}_bind", "Pose"), fb.string("BindPose")])
@@ -340,7 +324,7 @@ class FBX(MeshSequenceExporter):
         bind.add("PoseNode").children = [fb.Record("Node", [fb.i64(root_id)]),
                                          fb.Record("Matrix", [fb.array("d", np.eye(4))])]
         names = [f"{ctx.task.node}_{lab}" for lab in labels] + [f"{ctx.task.node}_headjoint"]
-        positions = np.vstack([joints, np.zeros((1, 3))])
+        positions = np.vstack([joints, np.zeros((1, 3))]) * scale
         for j, (name, pos) in enumerate(zip(names, positions)):
             jid, joint = _model(ids, name, "LimbNode", pos)
             scene.add(joint)
@@ -369,13 +353,12 @@ class FBX(MeshSequenceExporter):
             bind.add("PoseNode").children = [fb.Record("Node", [fb.i64(jid)]),
                                              fb.Record("Matrix", [fb.array("d", link)])]
             if j < len(joints):
-                scene.animate(jid, "Lcl Translation", list("XYZ"), pos + deltas[:, j])
+                scene.animate(jid, "Lcl Translation", list("XYZ"), pos + deltas[:, j] * scale)
         scene.add(bind)
 
     # ------------------------------------------------------------------ rig: blend shapes
 
-    def _blendshapes(self, ctx, scene: _Scene, geom_id: int, root_id: int, rest_mm: np.ndarray, topo: dict,
-                     scale: float) -> None:
+    def _blendshapes(self, ctx, scene: _Scene, geom_id: int, rest: np.ndarray, topo: dict, scale: float) -> None:
         ids = scene.ids
         fapu = ctx.static("fapu")
         if fapu is None or "mask" not in fapu:
@@ -383,33 +366,23 @@ class FBX(MeshSequenceExporter):
         try:
             _, lmset = fap.NeutralFace.from_json(fapu)
             placement = landmarks.load_placement(ctx.params["mesh_landmarks"] or landmarks.ICT_PLACEMENT,
-                                                 len(rest_mm))
+                                                 len(rest))
             vids = placement.vertex_ids(lmset)
         except (landmarks.LandmarkFileError, KeyError, fap.FapError) as e:
             raise ValueError(f"the mesh's landmarks for the FAP shapes: {e}") from None
-        target = fap.neutral_face(rest_mm[vids], lmset)
-        spline = SurfaceSpline(rest_mm, np.asarray(topo["faces"]), vids)
-        used = np.ones(len(vids), bool)
         mask = np.array(fapu["mask"], bool)
-        faps = ctx.read("faps").astype(np.float64)
         amount = ctx.params["shape_units"]
+        shapes = rigs.fap_shapes(rest, np.asarray(topo["faces"]), lmset, vids, mask, amount)
+        faps = ctx.read("faps").astype(np.float64)
         blend_id = ids()
         blend = fb.Record("Deformer", [fb.i64(blend_id), _name(f"{ctx.task.node}_faps", "Deformer"),
                                        fb.string("BlendShape")])
         blend.add("Version", fb.i32(100))
         scene.add(blend)
         scene.oo(blend_id, geom_id)
-        base, _ = fap.decode(np.zeros((1, 68)), mask, target, lmset)
-        for number in np.flatnonzero(mask) + 1:
-            if number in (48, 49, 50):  # head rotation: on the root node
-                continue
-            unit = np.zeros((1, 68))
-            unit[0, number - 1] = amount
-            moved, _ = fap.decode(unit, mask, target, lmset)
-            delta = spline.bend(moved[0] - base[0], used) * scale
-            nz = np.flatnonzero(np.linalg.norm(delta, axis=1) > 1e-9)
-            if not len(nz):
-                continue
+        for number, delta_mm in shapes.items():
+            delta = delta_mm * scale
+            nz = np.flatnonzero(np.abs(delta).max(1) > 1e-6)
             name = f"fap{number:02d}"
             shape_id, channel_id = ids(), ids()
             shape = fb.Record("Geometry", [fb.i64(shape_id), _name(name, "Geometry"), fb.string("Shape")])
@@ -437,10 +410,10 @@ class FBX(MeshSequenceExporter):
         path = ctx.output_file(name)
         writer = None
         try:
-            for _, block in self._head_space(ctx, poses, scale):
+            for _, block in self._head_space(ctx, poses):
                 if writer is None:
                     writer = pointcache.PC2Writer(path, block.shape[1], scene.n, scene.first)
-                writer.write(block)
+                writer.write(block * scale)
         except BaseException:
             if writer is not None:
                 writer.abandon()
