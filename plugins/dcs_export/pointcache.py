@@ -25,7 +25,7 @@ class MDD(MeshSequenceExporter):
     doc = ("Writes the mesh sequence as an MDD point cache (big-endian, with each frame's time), which LightWave, "
            "Blender's Mesh Cache modifier, Max and Houdini read.")
     extension = ".mdd"
-    params = MeshSequenceExporter.common_params + (units_param("m"),)
+    params = MeshSequenceExporter.common_params + (units_param("cm"),)
 
     def compute(self, ctx):
         return _write(ctx, self, lambda path, v, f: pointcache.MDDWriter(path, v, f, ctx.params["fps"]))

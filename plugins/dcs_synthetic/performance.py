@@ -85,7 +85,7 @@ def _landmarks(params) -> tuple[landmarks.LandmarkSet, np.ndarray]:
 
 class Performance(Node):
     type = "synthetic.performance"
-    version = 2
+    version = 3
     doc = ("A seeded performance of the ICT head (speech, blinks, brow raises, smiles, rigid head motion) "
            "with its truth: meshes, landmarks, head pose, expression weights and reference FAPs per frame. "
            "Frame 0 is neutral and faces forward (+z).")
@@ -136,7 +136,8 @@ class Performance(Node):
     def compute_static(self, ctx):
         model = ict.load()
         lmset, *_, neutral = self._neutral(ctx.params)
-        return {"topology": {"faces": model.faces}, "albedo": albedo(model.neutral, model.faces, model.landmarks68),
+        return {"topology": {"faces": model.faces, "uv": model.uv, "faces_uv": model.faces_uv},
+                "albedo": albedo(model.neutral, model.faces, model.landmarks68),
                 "fapu": neutral.to_json(lmset)}
 
     def compute(self, ctx):

@@ -1,0 +1,294 @@
+"""Exporters, each checked by an independent reader: ufbx (strict) for FBX, pxr for USD, our own
+readers for the point caches, and Blender (the bpy package, in its own environment) for all."""
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+import zarr
+
+from dcsflow import cli, pointcache
+from dcsflow.face import landmarks
+from dcs_export import rigs
+from conftest import DATA, ROOT, run, write_graph
+
+FRAMES = 40
+CHECK = (0, 13, 27, 39)
+GRAPH = f"""\
+dcsflow: 1
+frame_chunk: 10
+nodes:
+  - id: performance
+    type: synthetic.performance
+    params: {{frames: {FRAMES}, identity_seed: 3, expression_seed: 2}}
+  - id: faps
+    type: fap.encode
+    inputs: {{landmarks: performance.landmarks}}
+  - id: skin
+    type: export.fbx
+    inputs: {{mesh: performance.mesh, topology: performance.topology, landmarks: performance.landmarks,
+              pose: faps.pose}}
+  - id: shapes
+    type: export.fbx
+    inputs: {{mesh: performance.mesh, topology: performance.topology, faps: faps.faps, fapu: faps.fapu,
+              pose: faps.pose}}
+    params: {{rig: blendshapes}}
+  - id: cache
+    type: export.fbx
+    inputs: {{mesh: performance.mesh, topology: performance.topology}}
+    params: {{rig: cache}}
+  - id: usd
+    type: export.usd
+    inputs: {{mesh: performance.mesh, topology: performance.topology}}
+  - id: clips
+    type: export.usd
+    inputs: {{mesh: performance.mesh, topology: performance.topology}}
+    params: {{clip_frames: 15}}
+  - id: pc2
+    type: export.pc2
+    inputs: {{mesh: performance.mesh, topology: performance.topology}}
+  - id: mdd
+    type: export.mdd
+    inputs: {{mesh: performance.mesh, topology: performance.topology}}
+  - id: frames
+    type: export.vrml
+    inputs: {{mesh: performance.mesh, topology: performance.topology}}
+  - id: toon
+    type: export.creatoon
+    inputs: {{faps: faps.faps, fapu: faps.fapu}}
+"""
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("export")
+    g = write_graph(tmp, GRAPH)
+    assert run(g, tmp / "e.dcs", tmp / "out") == 0
+    root = zarr.open_group(str(tmp / "e.dcs"), mode="r")
+    return tmp / "out", root
+
+
+def _ufbx_positions(path: Path, frames) -> tuple[dict, np.ndarray]:
+    """What ufbx reads from an FBX (strict mode), and the mesh's evaluated world positions [n, V, 3]."""
+    import ufbx
+    scene = ufbx.load_file(str(path), strict=True, load_external_files=True)
+    mesh = scene.meshes[0]
+    info = {"vertices": mesh.num_vertices, "faces": mesh.num_faces, "uv": mesh.vertex_uv.exists,
+            "fps": scene.settings.frames_per_second, "unit_m": scene.settings.unit_meters,
+            "skins": [len(s.clusters) for s in mesh.skin_deformers],
+            "channels": [len(b.channels) for b in mesh.blend_deformers], "caches": len(mesh.cache_deformers)}
+    if mesh.vertex_uv.exists:
+        info["uv_values"] = np.array([[v.x, v.y] for v in mesh.vertex_uv.values])
+    out = []
+    for f in frames:
+        ev = ufbx.evaluate_scene(scene, scene.anim, f / 25.0, evaluate_skinning=True, evaluate_caches=True,
+                                 load_external_files=True)
+        m = ev.meshes[0]
+        pos = np.array([[p.x, p.y, p.z] for p in m.skinned_position.values])
+        idx = np.array(list(m.skinned_position.indices))
+        xyz = np.zeros((m.num_vertices, 3))
+        xyz[np.array(list(m.vertex_indices))] = pos[idx]
+        if m.skinned_is_local:
+            M = m.instances[0].geometry_to_world
+            A = np.array([[c.x, c.y, c.z] for c in (M.c0, M.c1, M.c2, M.c3)]).T
+            xyz = xyz @ A[:, :3].T + A[:, 3]
+        out.append(xyz)
+        del m, ev  # an evaluated scene must go before the scene it came from
+    del mesh, scene
+    return info, np.stack(out)
+
+
+def _ours(root, rig: str) -> np.ndarray:
+    """Our own evaluation of each FBX rig at the CHECK frames, cm (the rig's arrays, as in the file)."""
+    mesh = root["nodes/performance/mesh"][...].astype(np.float64)
+    pose = root["nodes/faps/pose"][...]
+    rest = rigs.to_head(mesh[:1], pose[:1])[0]
+    if rig == "skin":
+        joints = rigs.to_head(root["nodes/performance/landmarks"][:1].astype(np.float64), pose[:1])[0]
+        skin = rigs.Skin(rest, joints)
+        deltas = skin.deltas(rigs.to_head(mesh[list(CHECK)], pose[list(CHECK)]))
+        return np.stack([skin.evaluate(d, pose[f]) for d, f in zip(deltas, CHECK)]) * 0.1
+    fapu = root["nodes/faps/fapu"].attrs["value"]
+    lmset = landmarks.LandmarkSet.from_ids(fapu["labels"])
+    vids = landmarks.load_placement().vertex_ids(lmset)
+    mask = np.array(fapu["mask"], bool)
+    shapes = rigs.fap_shapes(rest, np.asarray(root["nodes/performance/topology/faces"]), lmset, vids, mask, 1000.0)
+    faps = root["nodes/faps/faps"][...]
+    return np.stack([rigs.evaluate_shapes(rest, shapes, faps[f], 1000.0, pose[f]) for f in CHECK]) * 0.1
+
+
+@pytest.mark.parametrize("rig", ["skin", "shapes", "cache"])
+def test_fbx_reads_back_in_ufbx_strict_mode(exported, rig):
+    out, root = exported
+    info, got = _ufbx_positions(out / f"{rig}.fbx", CHECK)
+    assert info["vertices"] == 11248 and info["faces"] == 22288 and info["fps"] == 25.0
+    assert info["unit_m"] == pytest.approx(0.01) and info["uv"]
+    uv = np.asarray(root["nodes/performance/topology/uv"])
+    assert np.allclose(np.sort(info["uv_values"], axis=0), np.sort(uv, axis=0), atol=1e-6)
+    truth = root["nodes/performance/mesh"][list(CHECK)].astype(np.float64) * 0.1  # cm
+    if rig == "cache":
+        assert info["caches"] == 1
+        assert np.abs(got - truth).max() <= 1e-4
+        return
+    expect = _ours(root, "skin" if rig == "skin" else "shapes")
+    assert np.abs(got - expect).max() <= 1e-4, np.abs(got - expect).max()
+    if rig == "skin":
+        assert info["skins"] == [len(root["nodes/performance/landmarks"].attrs["labels"]) + 1]
+        err = np.sqrt(np.mean(np.sum((got - truth) ** 2, axis=-1), axis=1)) * 10  # mm
+        assert err.max() <= 2.5, err  # the skinned rig against the exact vertices
+    else:
+        mask = np.array(root["nodes/faps/fapu"].attrs["value"]["mask"], bool)
+        assert info["channels"][0] == mask.sum() - 3  # every FAP but the head rotation, on the root
+
+
+def test_usd_reads_back_in_pxr(exported):
+    from pxr import Usd, UsdGeom
+    out, root = exported
+    truth = root["nodes/performance/mesh"][...].astype(np.float64) * 0.1
+    for name in ("usd", "clips"):
+        stage = Usd.Stage.Open(str(out / f"{name}.usdc"))
+        assert stage.GetFramesPerSecond() == 25.0 and UsdGeom.GetStageMetersPerUnit(stage) == pytest.approx(0.01)
+        assert (stage.GetStartTimeCode(), stage.GetEndTimeCode()) == (0, FRAMES - 1)
+        mesh = UsdGeom.Mesh(stage.GetPrimAtPath(f"/dcsflow/{name}"))
+        for f in range(FRAMES):
+            assert np.abs(np.array(mesh.GetPointsAttr().Get(f)) - truth[f]).max() <= 1e-4, (name, f)
+        st = UsdGeom.PrimvarsAPI(mesh).GetPrimvar("st")
+        assert len(st.Get()) == root["nodes/performance/topology/uv"].shape[0] and len(st.GetIndices()) == 22288 * 3
+    # points are sampled only where they change: the neutral start of the take is one stretch
+    stage = Usd.Stage.Open(str(out / "usd.usdc"))
+    samples = UsdGeom.Mesh(stage.GetPrimAtPath("/dcsflow/usd")).GetPointsAttr().GetTimeSamples()
+    held = [f for f in range(1, FRAMES - 1) if np.array_equal(truth[f - 1], truth[f])
+            and np.array_equal(truth[f], truth[f + 1])]
+    assert held and len(samples) == FRAMES - len(held) and not set(held) & set(samples)
+    assert len(list((out / "clips.usdc.clips").iterdir())) == 3
+
+
+def test_point_caches_have_exact_headers_and_values(exported):
+    out, root = exported
+    truth = root["nodes/performance/mesh"][...]
+    raw = (out / "pc2.pc2").read_bytes()
+    assert raw[:12] == b"POINTCACHE2\x00" and np.frombuffer(raw[12:16], "<i4")[0] == 1
+    pc2, start, rate = pointcache.read_pc2(out / "pc2.pc2")
+    assert (start, rate) == (0.0, 1.0) and np.abs(pc2 - truth * 0.1).max() <= 1e-5
+    mdd, times = pointcache.read_mdd(out / "mdd.mdd")
+    assert np.frombuffer((out / "mdd.mdd").read_bytes()[:4], ">i4")[0] == FRAMES
+    assert np.allclose(times, np.arange(FRAMES) / 25.0) and np.abs(mdd - truth * 0.1).max() <= 1e-5
+    assert len(list((out / "frames").glob("*.wrl"))) == FRAMES
+
+
+def test_creatoon_channel_table(exported):
+    out, root = exported
+    lines = (out / "toon.channels.csv").read_text().splitlines()
+    assert lines[0] == "# dcsflow channel table 1"
+    header = json.loads(lines[1][2:])
+    names = lines[2].split(",")
+    assert header["fps"] == 25.0 and header["frames"] == FRAMES and len(lines) == 3 + FRAMES
+    assert names[:2] == ["frame", "time_s"] and len(names) == 2 + len(header["channels"])
+    faps = root["nodes/faps/faps"][...]
+    jaw = names.index("open_jaw")
+    assert [int(r.split(",")[jaw]) for r in lines[3:]] == list(faps[:, 2])
+    assert {"MNS", "MW", "ENS", "ES", "IRISD"} <= set(header["fapu_mm"])
+
+
+def _blender_python() -> Path | None:
+    p = Path(os.environ.get("DCSFLOW_BLENDER_PYTHON", ROOT / ".venv-blender" / "bin" / "python"))
+    return p if p.exists() else None
+
+
+def test_blender_imports_every_file(exported, tmp_path):
+    py = _blender_python()
+    if py is None:
+        if os.environ.get("CI") == "true":
+            pytest.fail("no Blender environment: .ci/install makes .venv-blender")
+        pytest.skip("no .venv-blender (bash .ci/install makes it)")
+    out, root = exported
+    job = [{"kind": "fbx", "path": str(out / "skin.fbx"), "frames": list(CHECK)},
+           {"kind": "fbx", "path": str(out / "shapes.fbx"), "frames": list(CHECK)},
+           {"kind": "usd", "path": str(out / "usd.usdc"), "frames": list(CHECK)},
+           {"kind": "usd", "path": str(out / "clips.usdc"), "frames": list(CHECK)},
+           {"kind": "cache", "format": "PC2", "path": str(out / "pc2.pc2"), "rest": str(out / "usd.usdc"),
+            "frames": list(CHECK)},
+           {"kind": "cache", "format": "MDD", "path": str(out / "mdd.mdd"), "rest": str(out / "usd.usdc"),
+            "frames": list(CHECK)}]
+    (tmp_path / "job.json").write_text(json.dumps(job))
+    done = subprocess.run([str(py), str(ROOT / "tests" / "blender" / "check_imports.py"), str(tmp_path / "job.json"),
+                           str(tmp_path / "out.json")], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    results = json.loads((tmp_path / "out.json").read_text())
+    # Blender: metres, Z up: (x, y, z) in Y-up cm -> (x, -z, y) / 100
+    truth = root["nodes/performance/mesh"][list(CHECK)].astype(np.float64) * 0.001
+    to_blender = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], float)
+    for entry, res in zip(job, results):
+        assert res["vertices"] == 11248, (entry, res)
+        got = np.load(entry["path"] + ".blender.npy")
+        if entry["path"].endswith("shapes.fbx"):
+            expect = _ours(root, "shapes") * 0.01 @ to_blender.T
+        elif entry["path"].endswith("skin.fbx"):
+            expect = _ours(root, "skin") * 0.01 @ to_blender.T
+        else:
+            expect = truth @ to_blender.T
+        assert np.abs(got - expect).max() <= 2e-5, (entry["path"], np.abs(got - expect).max())
+    skin, shapes = results[0], results[1]
+    assert skin["bones"] == len(root["nodes/performance/landmarks"].attrs["labels"]) + 1 and "ARMATURE" in skin["modifiers"]
+    assert shapes["shape_keys"] > 30
+    assert all(r["action_ranges"] and r["action_ranges"][0] == [0.0, FRAMES - 1.0] for r in (skin, shapes))
+    assert skin["fps"] == 25.0 and skin["uv_layers"] == 1
+    assert results[2]["scene_range"] == [0, FRAMES - 1] and "MESH_SEQUENCE_CACHE" in results[2]["modifiers"]
+
+
+@pytest.mark.parametrize("case", ["topology", "mask"])
+def test_bad_input_is_a_clear_error_and_leaves_no_file(tmp_path, capsys, case):
+    exporter = {"topology": """\
+  - id: bad
+    type: test.small_topology
+  - id: export
+    type: export.pc2
+    inputs: {mesh: performance.mesh, topology: bad.topology}
+""", "mask": """\
+  - id: bad
+    type: test.maskless_fapu
+  - id: faps
+    type: fap.encode
+    inputs: {landmarks: performance.landmarks}
+  - id: export
+    type: export.creatoon
+    inputs: {faps: faps.faps, fapu: bad.fapu}
+"""}[case]
+    g = write_graph(tmp_path, f"""\
+dcsflow: 1
+plugins: [{DATA / 'plugins' / 'broken_statics.py'}]
+nodes:
+  - id: performance
+    type: synthetic.performance
+    params: {{frames: 5}}
+""" + exporter)
+    capsys.readouterr()
+    code = cli.main(["run", str(g), "--store", str(tmp_path / "s.dcs"), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 1 and "export" in err, err
+    assert {"topology": "99999", "mask": "no FAP mask"}[case] in err, err
+    assert not any((tmp_path / "out").rglob("export*")), list((tmp_path / "out").rglob("*"))
+
+
+def test_an_unwritable_output_folder_is_a_clear_error(tmp_path, capsys):
+    g = write_graph(tmp_path, """\
+dcsflow: 1
+nodes:
+  - id: performance
+    type: synthetic.performance
+    params: {frames: 5}
+  - id: pc2
+    type: export.pc2
+    inputs: {mesh: performance.mesh, topology: performance.topology}
+""")
+    blocked = tmp_path / "out"
+    blocked.write_text("a file where the output folder should be")
+    capsys.readouterr()
+    code = cli.main(["run", str(g), "--store", str(tmp_path / "s.dcs"), "--out", str(blocked)])
+    err = capsys.readouterr().err
+    assert code != 0 and "pc2" in err, err
+    assert blocked.read_text().startswith("a file")
+
