@@ -3,7 +3,9 @@
 # (TSDF fusion of the pods' depth maps), written out as VRML 2.0 as the 3D-DCS did; the MPEG-4
 # landmark set placed on the first scan, tracked through the take, with any manual edits from the
 # store's journal (dcsflow landmarks edit), then MPEG-4 FAPs as a .fap file; and the ICT head's
-# mesh conformed to every scan through those landmarks, smoothed per vertex through time.
+# mesh conformed to every scan through those landmarks, smoothed per vertex through time, and
+# written for 3D packages (FBX with a skinned rig, USD, a PC2 point cache) and, with the FAPs, as
+# a channel table for CreaToon.
 dcsflow: 1
 nodes:
   - id: performance
@@ -46,3 +48,15 @@ nodes:
     type: filter.gaussian
     inputs: {input: conform.mesh}
     params: {sigma: 1.0}
+  - id: fbx
+    type: export.fbx
+    inputs: {mesh: smooth.output, topology: conform.topology, landmarks: landmarks.landmarks, pose: faps.pose}
+  - id: usd
+    type: export.usd
+    inputs: {mesh: smooth.output, topology: conform.topology}
+  - id: point_cache
+    type: export.pc2
+    inputs: {mesh: smooth.output, topology: conform.topology}
+  - id: creatoon
+    type: export.creatoon
+    inputs: {faps: faps.faps, fapu: faps.fapu}

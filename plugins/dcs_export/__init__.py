@@ -14,3 +14,9 @@ from .vrml import VRML
 @hookimpl
 def dcsflow_node_types():
     return [VRML, FapFile, LandmarksFile, PC2, MDD, USD, FBX, CreaToon]
+
+
+@hookimpl
+def dcsflow_benchmarks():
+    from . import bench
+    return bench.BENCHMARKS

@@ -1,0 +1,110 @@
+"""Benchmarks of the exporters (issue 9): seconds to write a take of the 11k-vertex ICT skin, and
+whether their memory grows with the take (the same exporter on a take four times as long)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from dcsflow.bench import Benchmark, Figure, at_most
+
+EXPORTERS = {
+    "fbx_skin": ("export.fbx", "{mesh: performance.mesh, topology: performance.topology, "
+                               "landmarks: performance.landmarks, pose: faps.pose}", "{rig: skin}"),
+    "fbx_shapes": ("export.fbx", "{mesh: performance.mesh, topology: performance.topology, faps: faps.faps, "
+                                 "fapu: faps.fapu, pose: faps.pose}", "{rig: blendshapes}"),
+    "fbx_cache": ("export.fbx", "{mesh: performance.mesh, topology: performance.topology}", "{rig: cache}"),
+    "usd": ("export.usd", "{mesh: performance.mesh, topology: performance.topology}", "{}"),
+    "pc2": ("export.pc2", "{mesh: performance.mesh, topology: performance.topology}", "{}"),
+    "mdd": ("export.mdd", "{mesh: performance.mesh, topology: performance.topology}", "{}"),
+    "creatoon": ("export.creatoon", "{faps: faps.faps, fapu: faps.fapu}", "{}"),
+}
+
+# run in a fresh interpreter: one exporter, forced, and the process's peak resident memory
+_MEASURE = """
+import io, json, resource, sys
+from contextlib import redirect_stdout
+from dcsflow import cli
+buf = io.StringIO()
+with redirect_stdout(buf):
+    code = cli.main(["run", sys.argv[1], "--store", sys.argv[2], "--out", sys.argv[3], "--json",
+                     "--until", sys.argv[4], "--force", sys.argv[4]])
+summary = json.loads(buf.getvalue().strip().splitlines()[-1])
+print(json.dumps({"code": code, "seconds": summary["nodes"][sys.argv[4]]["seconds"],
+                  "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def _graph(frames: int) -> str:
+    text = f"""\
+dcsflow: 1
+nodes:
+  - id: performance
+    type: synthetic.performance
+    params: {{frames: {frames}}}
+  - id: faps
+    type: fap.encode
+    inputs: {{landmarks: performance.landmarks}}
+"""
+    for node, (kind, inputs, params) in EXPORTERS.items():
+        text += f"  - id: {node}\n    type: {kind}\n    inputs: {inputs}\n    params: {params}\n"
+    return text
+
+
+def _measure(graph: Path, store: Path, node: str) -> dict:
+    done = subprocess.run([sys.executable, "-c", _MEASURE, str(graph), str(store), str(store.parent / "out"), node],
+                          capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"exporter {node} failed: {done.stderr[-2000:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def _skin_error(store: Path) -> Figure:
+    """The skinned rig of export.fbx (as rigs.Skin evaluates it) against the exact vertices."""
+    import numpy as np
+    import zarr
+    from . import rigs
+    root = zarr.open_group(str(store), mode="r")
+    mesh, pose = root["nodes/performance/mesh"], root["nodes/faps/pose"][...]
+    rest = rigs.to_head(mesh[:1].astype(np.float64), pose[:1])[0]
+    skin = rigs.Skin(rest, rigs.to_head(root["nodes/performance/landmarks"][:1].astype(np.float64), pose[:1])[0])
+    err = []
+    for a in range(0, mesh.shape[0], 100):
+        exact = mesh[a:a + 100].astype(np.float64)
+        deltas = skin.deltas(rigs.to_head(exact, pose[a:a + 100]))
+        got = np.stack([skin.evaluate(d, pose[a + i]) for i, d in enumerate(deltas)])
+        err.append(np.sum((got - exact) ** 2, axis=-1).ravel())
+    e = np.sqrt(np.concatenate(err))
+    return Figure(f"fbx_skin: skinned rig against the exact vertices, RMS / 95th pct ({mesh.shape[0]} frames)",
+                  f"{np.sqrt(np.mean(e ** 2)):.2f} / {np.percentile(e, 95):.2f}", "mm", "(for information)", True)
+
+
+def exporters(quick: bool):
+    short, long = (250, 1000) if quick else (1000, 4000)
+    figures = []
+    with tempfile.TemporaryDirectory() as tmp:
+        runs = {}
+        for frames in (short, long):
+            graph = Path(tmp) / f"g{frames}.yaml"
+            graph.write_text(_graph(frames))
+            store = Path(tmp) / f"s{frames}.dcs"
+            _measure(graph, store, "faps")  # the take itself, once
+            runs[frames] = {node: _measure(graph, store, node) for node in EXPORTERS}
+            if frames == short:
+                figures.append(_skin_error(store))
+    for node in EXPORTERS:
+        a, b = runs[short][node], runs[long][node]
+        seconds = a["seconds"] * 1000 / short
+        figures.append(at_most(f"{node}: seconds for 1,000 frames of the ICT skin (from {short})", seconds, 10.0,
+                               "s"))
+        figures.append(at_most(f"{node}: peak memory on {long} frames / on {short}", b["peak_mb"] / a["peak_mb"],
+                               1.1, "ratio"))
+        figures.append(Figure(f"{node}: peak memory on {long} frames", round(b["peak_mb"]), "MB",
+                              "(for information)", True))
+    return figures
+
+
+BENCHMARKS = [Benchmark("export", "exporters: speed and memory on long takes", exporters)]
