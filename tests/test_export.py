@@ -12,7 +12,7 @@ import zarr
 
 from dcsflow import cli, pointcache
 from dcsflow.face import landmarks
-from dcs_export import rigs
+from dcs_export import readback, rigs
 from conftest import DATA, ROOT, run, write_graph
 
 FRAMES = 40
@@ -71,36 +71,6 @@ def exported(tmp_path_factory):
     return tmp / "out", root
 
 
-def _ufbx_positions(path: Path, frames) -> tuple[dict, np.ndarray]:
-    """What ufbx reads from an FBX (strict mode), and the mesh's evaluated world positions [n, V, 3]."""
-    import ufbx
-    scene = ufbx.load_file(str(path), strict=True, load_external_files=True)
-    mesh = scene.meshes[0]
-    info = {"vertices": mesh.num_vertices, "faces": mesh.num_faces, "uv": mesh.vertex_uv.exists,
-            "fps": scene.settings.frames_per_second, "unit_m": scene.settings.unit_meters,
-            "skins": [len(s.clusters) for s in mesh.skin_deformers],
-            "channels": [len(b.channels) for b in mesh.blend_deformers], "caches": len(mesh.cache_deformers)}
-    if mesh.vertex_uv.exists:
-        info["uv_values"] = np.array([[v.x, v.y] for v in mesh.vertex_uv.values])
-    out = []
-    for f in frames:
-        ev = ufbx.evaluate_scene(scene, scene.anim, f / 25.0, evaluate_skinning=True, evaluate_caches=True,
-                                 load_external_files=True)
-        m = ev.meshes[0]
-        pos = np.array([[p.x, p.y, p.z] for p in m.skinned_position.values])
-        idx = np.array(list(m.skinned_position.indices))
-        xyz = np.zeros((m.num_vertices, 3))
-        xyz[np.array(list(m.vertex_indices))] = pos[idx]
-        if m.skinned_is_local:
-            M = m.instances[0].geometry_to_world
-            A = np.array([[c.x, c.y, c.z] for c in (M.c0, M.c1, M.c2, M.c3)]).T
-            xyz = xyz @ A[:, :3].T + A[:, 3]
-        out.append(xyz)
-        del m, ev  # an evaluated scene must go before the scene it came from
-    del mesh, scene
-    return info, np.stack(out)
-
-
 def _ours(root, rig: str) -> np.ndarray:
     """Our own evaluation of each FBX rig at the CHECK frames, cm (the rig's arrays, as in the file)."""
     mesh = root["nodes/performance/mesh"][...].astype(np.float64)
@@ -123,7 +93,7 @@ def _ours(root, rig: str) -> np.ndarray:
 @pytest.mark.parametrize("rig", ["skin", "shapes", "cache"])
 def test_fbx_reads_back_in_ufbx_strict_mode(exported, rig):
     out, root = exported
-    info, got = _ufbx_positions(out / f"{rig}.fbx", CHECK)
+    info, got = readback.ufbx_positions(out / f"{rig}.fbx", [f / 25.0 for f in CHECK])
     assert info["vertices"] == 11248 and info["faces"] == 22288 and info["fps"] == 25.0
     assert info["unit_m"] == pytest.approx(0.01) and info["uv"]
     uv = np.asarray(root["nodes/performance/topology/uv"])

@@ -23,7 +23,8 @@ EXPORTERS = {
     "creatoon": ("export.creatoon", "{faps: faps.faps, fapu: faps.fapu}", "{}"),
 }
 
-# run in a fresh interpreter: one exporter, forced, and the process's peak resident memory
+# run in a fresh interpreter: one exporter, forced, and the process's peak resident memory (VmHWM:
+# ru_maxrss would carry the parent's peak across fork and exec)
 _MEASURE = """
 import io, json, resource, sys
 from contextlib import redirect_stdout
@@ -33,8 +34,11 @@ with redirect_stdout(buf):
     code = cli.main(["run", sys.argv[1], "--store", sys.argv[2], "--out", sys.argv[3], "--json",
                      "--until", sys.argv[4], "--force", sys.argv[4]])
 summary = json.loads(buf.getvalue().strip().splitlines()[-1])
-print(json.dumps({"code": code, "seconds": summary["nodes"][sys.argv[4]]["seconds"],
-                  "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+try:
+    hwm = next(int(line.split()[1]) for line in open("/proc/self/status") if line.startswith("VmHWM:"))
+except (OSError, StopIteration):
+    hwm = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(json.dumps({"code": code, "seconds": summary["nodes"][sys.argv[4]]["seconds"], "peak_mb": hwm / 1024}))
 """
 
 
@@ -82,6 +86,25 @@ def _skin_error(store: Path) -> Figure:
                   f"{np.sqrt(np.mean(e ** 2)):.2f} / {np.percentile(e, 95):.2f}", "mm", "(for information)", True)
 
 
+def _round_trip(store: Path, frames: int) -> Figure:
+    """The exact-motion files read back by independent readers at the first, middle and last frames."""
+    import numpy as np
+    import zarr
+    from dcsflow import pointcache
+    from . import readback
+    out = store.parent / "out"
+    pick = [0, frames // 2, frames - 1]
+    truth = zarr.open_group(str(store), mode="r")["nodes/performance/mesh"].get_orthogonal_selection(
+        (pick, slice(None), slice(None))).astype(np.float64) * 0.1
+    _, fbx = readback.ufbx_positions(out / "fbx_cache.fbx", [f / 25.0 for f in pick])
+    _, usd = readback.usd_points(out / "usd.usdc", "/dcsflow/usd", pick)
+    pc2 = pointcache.read_pc2(out / "pc2.pc2")[0][pick]
+    mdd = pointcache.read_mdd(out / "mdd.mdd")[0][pick]
+    worst = max(float(np.abs(x - truth).max()) for x in (fbx, usd, pc2, mdd))
+    return at_most(f"round trip of {frames} frames (FBX cache via ufbx, USD via pxr, PC2, MDD): largest error",
+                   worst, 1e-4, "cm")
+
+
 def exporters(quick: bool):
     short, long = (250, 1000) if quick else (1000, 4000)
     figures = []
@@ -94,7 +117,7 @@ def exporters(quick: bool):
             _measure(graph, store, "faps")  # the take itself, once
             runs[frames] = {node: _measure(graph, store, node) for node in EXPORTERS}
             if frames == short:
-                figures.append(_skin_error(store))
+                figures += [_skin_error(store), _round_trip(store, frames)]
     for node in EXPORTERS:
         a, b = runs[short][node], runs[long][node]
         seconds = a["seconds"] * 1000 / short

@@ -1,0 +1,48 @@
+"""Reading exported files back with independent readers (ufbx, pxr), for tests and benchmarks."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def ufbx_positions(path: Path, times: list[float]) -> tuple[dict, np.ndarray]:
+    """What ufbx reads from an FBX in strict mode, and the first mesh's evaluated world positions
+    [len(times), V, 3] (file units) at the given times (seconds)."""
+    import ufbx
+    scene = ufbx.load_file(str(path), strict=True, load_external_files=True)
+    mesh = scene.meshes[0]
+    info = {"vertices": mesh.num_vertices, "faces": mesh.num_faces, "uv": mesh.vertex_uv.exists,
+            "fps": scene.settings.frames_per_second, "unit_m": scene.settings.unit_meters,
+            "skins": [len(s.clusters) for s in mesh.skin_deformers],
+            "channels": [len(b.channels) for b in mesh.blend_deformers], "caches": len(mesh.cache_deformers)}
+    if mesh.vertex_uv.exists:
+        info["uv_values"] = np.array([[v.x, v.y] for v in mesh.vertex_uv.values])
+    out = []
+    for t in times:
+        ev = ufbx.evaluate_scene(scene, scene.anim, t, evaluate_skinning=True, evaluate_caches=True,
+                                 load_external_files=True)
+        m = ev.meshes[0]
+        pos = np.array([[p.x, p.y, p.z] for p in m.skinned_position.values])
+        xyz = np.zeros((m.num_vertices, 3))
+        xyz[np.array(list(m.vertex_indices))] = pos[np.array(list(m.skinned_position.indices))]
+        if m.skinned_is_local:
+            M = m.instances[0].geometry_to_world
+            A = np.array([[c.x, c.y, c.z] for c in (M.c0, M.c1, M.c2, M.c3)]).T
+            xyz = xyz @ A[:, :3].T + A[:, 3]
+        out.append(xyz)
+        del m, ev  # an evaluated scene must be freed before the scene it came from
+    del mesh, scene
+    return info, np.stack(out)
+
+
+def usd_points(path: Path, prim: str, frames: list[int]) -> tuple[dict, np.ndarray]:
+    """The stage's frame rate, unit and time range, and a mesh's points at the frames [n, V, 3]."""
+    from pxr import Usd, UsdGeom
+    stage = Usd.Stage.Open(str(path))
+    mesh = UsdGeom.Mesh(stage.GetPrimAtPath(prim))
+    info = {"fps": stage.GetFramesPerSecond(), "meters_per_unit": UsdGeom.GetStageMetersPerUnit(stage),
+            "range": (stage.GetStartTimeCode(), stage.GetEndTimeCode()),
+            "samples": list(mesh.GetPointsAttr().GetTimeSamples())}
+    return info, np.stack([np.array(mesh.GetPointsAttr().Get(f)) for f in frames])
