@@ -91,26 +91,46 @@ def test_the_ict_head_conformed_to_a_real_scan():
 
 
 def test_filter_chunks_equal_the_whole_take_and_smooth_jitter(tmp_path):
-    """filter.gaussian over 10-frame chunks against one pass over the whole take; noise on the truth."""
-    g = write_graph(tmp_path, """\
+    """filter.gaussian over 10-frame chunks against one pass over the whole take; a mask and a
+    sigma map; landmarks filtered in the head's frame."""
+    np.save(tmp_path / "mouth.npy", np.arange(5000, 7000))
+    sigmas = np.zeros(11248)
+    sigmas[:3000], sigmas[3000:6000] = 0.5, 2.0
+    np.savetxt(tmp_path / "sigmas.txt", sigmas)
+    g = write_graph(tmp_path, f"""\
 dcsflow: 1
 frame_chunk: 10
 nodes:
   - id: performance
     type: synthetic.performance
-    params: {frames: 75, identity_seed: 3, expression_seed: 1}
+    params: {{frames: 75, identity_seed: 3, expression_seed: 1}}
   - id: smooth
     type: filter.gaussian
-    inputs: {input: performance.mesh}
-    params: {sigma: 1.5}
+    inputs: {{input: performance.mesh}}
+    params: {{sigma: 1.5}}
+  - id: masked
+    type: filter.gaussian
+    inputs: {{input: performance.mesh}}
+    params: {{mask: {tmp_path / 'mouth.npy'}}}
+  - id: mapped
+    type: filter.gaussian
+    inputs: {{input: performance.mesh}}
+    params: {{sigma_map: {tmp_path / 'sigmas.txt'}}}
   - id: smooth_landmarks
     type: filter.gaussian_landmarks
-    inputs: {input: performance.landmarks, pose: performance.pose}
+    inputs: {{input: performance.landmarks, pose: performance.pose}}
 """)
     assert run(g, tmp_path / "s.dcs", tmp_path / "out") == 0
     root = zarr.open_group(str(tmp_path / "s.dcs"), mode="r")
     mesh = root["nodes/performance/mesh"][...]
     assert np.array_equal(root["nodes/smooth/output"][...], smooth(mesh, 1.5).astype(np.float32))
+    masked = root["nodes/masked/output"][...]
+    assert np.array_equal(masked[:, :5000], mesh[:, :5000]) and np.array_equal(masked[:, 7000:], mesh[:, 7000:])
+    assert np.array_equal(masked[:, 5000:7000], smooth(mesh[:, 5000:7000], 1.0))
+    mapped = root["nodes/mapped/output"][...]
+    assert np.array_equal(mapped[:, :3000], smooth(mesh[:, :3000], 0.5))
+    assert np.array_equal(mapped[:, 3000:6000], smooth(mesh[:, 3000:6000], 2.0))
+    assert np.array_equal(mapped[:, 6000:], mesh[:, 6000:])
     marks, pose = root["nodes/performance/landmarks"][...], root["nodes/performance/pose"][...]
     R, t = pose[:, :3, :3], pose[:, :3, 3]
     head = np.einsum("fji,fnj->fni", R, marks - t[:, None])

@@ -40,6 +40,11 @@ nodes:
     type: export.fbx
     inputs: {{mesh: performance.mesh, topology: performance.topology}}
     params: {{rig: cache}}
+  - id: expressions
+    type: export.fbx
+    inputs: {{mesh: performance.mesh, topology: performance.topology, shapes: performance.shapes,
+              weights: performance.weights, pose: performance.pose}}
+    params: {{rig: blendshapes}}
   - id: usd
     type: export.usd
     inputs: {{mesh: performance.mesh, topology: performance.topology}}
@@ -90,7 +95,7 @@ def _ours(root, rig: str) -> np.ndarray:
     return np.stack([rigs.evaluate_shapes(rest, shapes, faps[f], 1000.0, pose[f]) for f in CHECK]) * 0.1
 
 
-@pytest.mark.parametrize("rig", ["skin", "shapes", "cache"])
+@pytest.mark.parametrize("rig", ["skin", "shapes", "cache", "expressions"])
 def test_fbx_reads_back_in_ufbx_strict_mode(exported, rig):
     out, root = exported
     info, got = readback.ufbx_positions(out / f"{rig}.fbx", [f / 25.0 for f in CHECK])
@@ -99,8 +104,8 @@ def test_fbx_reads_back_in_ufbx_strict_mode(exported, rig):
     uv = np.asarray(root["nodes/performance/topology/uv"])
     assert np.allclose(np.sort(info["uv_values"], axis=0), np.sort(uv, axis=0), atol=1e-6)
     truth = root["nodes/performance/mesh"][list(CHECK)].astype(np.float64) * 0.1  # cm
-    if rig == "cache":
-        assert info["caches"] == 1
+    if rig in ("cache", "expressions"):  # the exact motion: a point cache, or the take's own blend shapes
+        assert info["caches"] == 1 if rig == "cache" else info["channels"] == [57]
         assert np.abs(got - truth).max() <= 1e-4
         return
     expect = _ours(root, "skin" if rig == "skin" else "shapes")
@@ -177,6 +182,7 @@ def test_blender_imports_every_file(exported, tmp_path):
     out, root = exported
     job = [{"kind": "fbx", "path": str(out / "skin.fbx"), "frames": list(CHECK)},
            {"kind": "fbx", "path": str(out / "shapes.fbx"), "frames": list(CHECK)},
+           {"kind": "fbx", "path": str(out / "expressions.fbx"), "frames": list(CHECK)},
            {"kind": "usd", "path": str(out / "usd.usdc"), "frames": list(CHECK)},
            {"kind": "usd", "path": str(out / "clips.usdc"), "frames": list(CHECK)},
            {"kind": "cache", "format": "PC2", "path": str(out / "pc2.pc2"), "rest": str(out / "usd.usdc"),
@@ -202,11 +208,12 @@ def test_blender_imports_every_file(exported, tmp_path):
             expect = truth @ to_blender.T
         assert np.abs(got - expect).max() <= 2e-5, (entry["path"], np.abs(got - expect).max())
     skin, shapes = results[0], results[1]
+    assert results[2]["shape_keys"] == 57
     assert skin["bones"] == len(root["nodes/performance/landmarks"].attrs["labels"]) + 1 and "ARMATURE" in skin["modifiers"]
     assert shapes["shape_keys"] > 30
     assert all(r["action_ranges"] and r["action_ranges"][0] == [0.0, FRAMES - 1.0] for r in (skin, shapes))
     assert skin["fps"] == 25.0 and skin["uv_layers"] == 1
-    assert results[2]["scene_range"] == [0, FRAMES - 1] and "MESH_SEQUENCE_CACHE" in results[2]["modifiers"]
+    assert results[3]["scene_range"] == [0, FRAMES - 1] and "MESH_SEQUENCE_CACHE" in results[3]["modifiers"]
 
 
 @pytest.mark.parametrize("case", ["topology", "mask"])

@@ -6,7 +6,8 @@
   each joint's translation is keyed every frame with the displacement that best reproduces the
   exact conformed vertices (least squares over the mesh), so any package plays it with no side
   file. The error against the exact vertices is reported by the benchmark.
-- ``blendshapes``: one shape per FAP of the input's mask, built on the mesh's first frame (the
+- ``blendshapes``: shapes the graph supplies (inputs ``shapes`` and ``weights``), and/or one shape
+  per FAP of the input's mask, built on the mesh's first frame (the
   neutral face): the FAP decoder moves that FAP's feature point by ``shape_units`` units and the
   rest of the mesh follows smoothly (the conformer's surface spline, every other landmark held);
   each channel is keyed with the FAP's value / ``shape_units``, the head rotation FAPs turn the
@@ -226,6 +227,10 @@ class FBX(MeshSequenceExporter):
         Port("faps", "faps", "FAPs per frame, for rig blendshapes", optional=True),
         Port("fapu", "fapu", "the FAP encoder's neutral face (its mask and landmark ids), for rig blendshapes",
              optional=True),
+        Port("shapes", "mesh.shapes", "blend shapes of the mesh (deltas in the head's frame), for rig blendshapes",
+             optional=True),
+        Port("weights", "series", "each shape's weight per frame (0 to 1), named by its labels, with input shapes",
+             optional=True),
     )
     params = MeshSequenceExporter.common_params + (
         units_param("cm"),
@@ -239,10 +244,14 @@ class FBX(MeshSequenceExporter):
 
     def specs(self, params, inputs, types):
         out = super().specs(params, inputs, types)
-        need = {"skin": ("landmarks",), "blendshapes": ("faps", "fapu"), "cache": ()}[params["rig"]]
-        missing = [p for p in need if inputs.get(p) is None]
-        if missing:
-            raise SpecError(f"rig '{params['rig']}' needs input(s) {missing}")
+        have = {p for p, spec in inputs.items() if spec is not None}
+        for pair in (("faps", "fapu"), ("shapes", "weights")):
+            if len(have & set(pair)) == 1:
+                raise SpecError(f"inputs {pair[0]!r} and {pair[1]!r} go together: connect both or neither")
+        if params["rig"] == "skin" and "landmarks" not in have:
+            raise SpecError("rig 'skin' needs input 'landmarks' (a joint at each)")
+        if params["rig"] == "blendshapes" and not have & {"faps", "shapes"}:
+            raise SpecError("rig 'blendshapes' needs inputs 'faps' and 'fapu', or 'shapes' and 'weights'")
         return out
 
     def compute(self, ctx):
@@ -359,32 +368,28 @@ class FBX(MeshSequenceExporter):
     # ------------------------------------------------------------------ rig: blend shapes
 
     def _blendshapes(self, ctx, scene: _Scene, geom_id: int, rest: np.ndarray, topo: dict, scale: float) -> None:
-        ids = scene.ids
-        fapu = ctx.static("fapu")
-        if fapu is None or "mask" not in fapu:
-            raise ValueError("input 'fapu' has no FAP mask: connect the FAP encoder's fapu output")
-        try:
-            _, lmset = fap.NeutralFace.from_json(fapu)
-            placement = landmarks.load_placement(ctx.params["mesh_landmarks"] or landmarks.ICT_PLACEMENT,
-                                                 len(rest))
-            vids = placement.vertex_ids(lmset)
-        except (landmarks.LandmarkFileError, KeyError, fap.FapError) as e:
-            raise ValueError(f"the mesh's landmarks for the FAP shapes: {e}") from None
-        mask = np.array(fapu["mask"], bool)
-        amount = ctx.params["shape_units"]
-        shapes = rigs.fap_shapes(rest, np.asarray(topo["faces"]), lmset, vids, mask, amount)
-        faps = ctx.read("faps").astype(np.float64)
-        blend_id = ids()
-        blend = fb.Record("Deformer", [fb.i64(blend_id), _name(f"{ctx.task.node}_faps", "Deformer"),
+        """Channels for the graph's shapes (inputs shapes, weights) and for the FAPs (faps, fapu)."""
+        channels = []  # (name, displacement [V, 3] mm, percent per frame [F])
+        if ctx.connected("shapes"):
+            deltas = np.asarray(ctx.static("shapes")["deltas"], np.float64)
+            weights = ctx.read("weights").astype(np.float64)
+            names = list(ctx.labels("weights")) or [f"shape{k:03d}" for k in range(weights.shape[1])]
+            if deltas.shape[1:] != rest.shape or weights.shape[1] != len(deltas):
+                raise ValueError(f"input 'shapes' holds deltas of shape {deltas.shape} and 'weights' {weights.shape[1]} "
+                                 f"a frame, for a mesh of {len(rest)} vertices")
+            channels += [(name, deltas[k], 100.0 * weights[:, k]) for k, name in enumerate(names)]
+        if ctx.connected("faps"):
+            channels += self._fap_channels(ctx, rest, topo)
+        blend_id = scene.ids()
+        blend = fb.Record("Deformer", [fb.i64(blend_id), _name(f"{ctx.task.node}_shapes", "Deformer"),
                                        fb.string("BlendShape")])
         blend.add("Version", fb.i32(100))
         scene.add(blend)
         scene.oo(blend_id, geom_id)
-        for number, delta_mm in shapes.items():
+        for name, delta_mm, percent in channels:
             delta = delta_mm * scale
             nz = np.flatnonzero(np.abs(delta).max(1) > 1e-6)
-            name = f"fap{number:02d}"
-            shape_id, channel_id = ids(), ids()
+            shape_id, channel_id = scene.ids(), scene.ids()
             shape = fb.Record("Geometry", [fb.i64(shape_id), _name(name, "Geometry"), fb.string("Shape")])
             shape.add("Version", fb.i32(100))
             shape.add("Indexes", fb.array("i", nz))
@@ -400,7 +405,23 @@ class FBX(MeshSequenceExporter):
             scene.add(channel)
             scene.oo(channel_id, blend_id)
             scene.oo(shape_id, channel_id)
-            scene.animate(channel_id, "DeformPercent", ["DeformPercent"], 100.0 * faps[:, [number - 1]] / amount)
+            scene.animate(channel_id, "DeformPercent", ["DeformPercent"], percent[:, None])
+
+    def _fap_channels(self, ctx, rest: np.ndarray, topo: dict) -> list:
+        fapu = ctx.static("fapu")
+        if fapu is None or "mask" not in fapu:
+            raise ValueError("input 'fapu' has no FAP mask: connect the FAP encoder's fapu output")
+        try:
+            _, lmset = fap.NeutralFace.from_json(fapu)
+            placement = landmarks.load_placement(ctx.params["mesh_landmarks"] or landmarks.ICT_PLACEMENT,
+                                                 len(rest))
+            vids = placement.vertex_ids(lmset)
+        except (landmarks.LandmarkFileError, KeyError, fap.FapError) as e:
+            raise ValueError(f"the mesh's landmarks for the FAP shapes: {e}") from None
+        amount = ctx.params["shape_units"]
+        shapes = rigs.fap_shapes(rest, np.asarray(topo["faces"]), lmset, vids, np.array(fapu["mask"], bool), amount)
+        faps = ctx.read("faps").astype(np.float64)
+        return [(f"fap{number:02d}", delta, 100.0 * faps[:, number - 1] / amount) for number, delta in shapes.items()]
 
     # ------------------------------------------------------------------ rig: cache
 

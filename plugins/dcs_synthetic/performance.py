@@ -96,6 +96,7 @@ class Performance(Node):
         Port("landmarks", "landmarks", "true positions of the landmark set, mm"),
         Port("pose", "pose", "true rigid head pose: neutral head to this frame"),
         Port("weights", "series", "true expression weights [57] in [0, 1], in the head model's order"),
+        Port("shapes", "mesh.shapes", "the expression blendshapes the performance is made of (deltas, mm)"),
         Port("faps", "faps", "reference MPEG-4 FAPs: the true landmarks with the true head pose removed"),
         Port("fapu", "fapu", "the neutral face the reference FAPs are measured against (frame 0)"),
     )
@@ -122,9 +123,10 @@ class Performance(Node):
         lmset, _ = _landmarks(params)
         n, v = params["frames"], len(model.neutral)
         return {"mesh": FrameSpec(n, (v, 3), "float32"), "topology": StaticSpec(n), "albedo": StaticSpec(n),
+                "shapes": StaticSpec(n),
                 "landmarks": FrameSpec(n, (len(lmset.ids), 3), "float32", labels=lmset.ids),
                 "pose": FrameSpec(n, (4, 4), "float64"),
-                "weights": FrameSpec(n, (len(model.expression_names),), "float32"),
+                "weights": FrameSpec(n, (len(model.expression_names),), "float32", labels=model.expression_names),
                 "faps": FrameSpec(n, (68,), "int32"), "fapu": StaticSpec(n, labels=lmset.ids)}
 
     def _neutral(self, params) -> tuple[landmarks.LandmarkSet, np.ndarray, np.ndarray, fap.NeutralFace]:
@@ -136,7 +138,10 @@ class Performance(Node):
     def compute_static(self, ctx):
         model = ict.load()
         lmset, *_, neutral = self._neutral(ctx.params)
+        shapes = anchored.expressions(str(ctx.params["landmark_set"] or landmarks.DEFAULT_SET),
+                                      str(ctx.params["landmark_placement"] or landmarks.ICT_PLACEMENT))
         return {"topology": {"faces": model.faces, "uv": model.uv, "faces_uv": model.faces_uv},
+                "shapes": {"deltas": np.asarray(shapes, np.float32)},
                 "albedo": albedo(model.neutral, model.faces, model.landmarks68),
                 "fapu": neutral.to_json(lmset)}
 
