@@ -111,7 +111,17 @@ def test_fbx_reads_back_in_ufbx_strict_mode(exported, rig):
     expect = _ours(root, "skin" if rig == "skin" else "shapes")
     assert np.abs(got - expect).max() <= 1e-4, np.abs(got - expect).max()
     if rig == "skin":
-        assert info["skins"] == [len(root["nodes/performance/landmarks"].attrs["labels"]) + 1]
+        labels = list(root["nodes/performance/landmarks"].attrs["labels"])
+        assert info["skins"] == [len(labels) + 1]
+        pose = root["nodes/faps/pose"][...]
+        weights = rigs.Skin(rigs.to_head(root["nodes/performance/mesh"][:1].astype(np.float64), pose[:1])[0],
+                            rigs.to_head(root["nodes/performance/landmarks"][:1].astype(np.float64),
+                                         pose[:1])[0]).weights
+        bound = readback.ufbx_skin_weights(out / "skin.fbx")
+        for j, name in enumerate(labels + ["headjoint"]):
+            vertices, w = bound[f"skin_{name}"]
+            assert np.array_equal(vertices, np.flatnonzero(weights[:, j] > 0))
+            assert np.allclose(w, weights[vertices, j], atol=1e-9)
         err = np.sqrt(np.mean(np.sum((got - truth) ** 2, axis=-1), axis=1)) * 10  # mm
         assert err.max() <= 2.5, err  # the skinned rig against the exact vertices
     else:

@@ -37,6 +37,23 @@ def ufbx_positions(path: Path, times: list[float]) -> tuple[dict, np.ndarray]:
     return info, np.stack(out)
 
 
+def ufbx_skin_weights(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per joint of the first mesh's first skin: the vertices it binds and their weights, as ufbx
+    reads them (a scene of its own: ufbx 0.0.5's bindings crash when list objects of a scene
+    outlive an evaluation of it)."""
+    import ufbx
+    scene = ufbx.load_file(str(path), strict=True)
+    mesh = scene.meshes[0]
+    clusters = mesh.skin_deformers[0].clusters
+    out = {}
+    for i in range(len(clusters)):
+        c = clusters[i]
+        out[c.bone_node.name] = (np.array(list(c.vertices)), np.array(list(c.weights)))
+        del c
+    del clusters, mesh, scene
+    return out
+
+
 def usd_points(path: Path, prim: str, frames: list[int]) -> tuple[dict, np.ndarray]:
     """The stage's frame rate, unit and time range, and a mesh's points at the frames [n, V, 3]."""
     from pxr import Usd, UsdGeom
