@@ -87,9 +87,10 @@ def test_an_edit_reruns_only_what_it_touches_and_undo_restores(take, capsys):
     # the tracker: from the edited frame's chunk (20-29) to the end of the segment (30-39); not 0-19
     assert nodes["track"]["ran"] == 2 and nodes["track"]["cached"] >= 2
     assert nodes["project"]["ran"] == 2
-    # the conformer is local: the edited landmarks change chunks 20-39; the filter's halo of 4 frames
-    # reaches back into chunk 10-19
-    assert nodes["conform"]["ran"] == 2 and nodes["smooth"]["ran"] == 3, (nodes["conform"], nodes["smooth"])
+    # the conformer is local: it reruns chunks 20-29 and 30-39, whose landmarks changed from frame 25 on;
+    # the filter's chunk 10-19 reads up to frame 23 (a halo of 4), unchanged: it stays cached
+    assert nodes["conform"]["ran"] == 2 and nodes["smooth"]["ran"] == 2, (nodes["conform"], nodes["smooth"])
+    assert nodes["smooth"]["cached"] >= 2
     for upstream in ("performance", "rig", "stereo", "scan", "place"):
         assert nodes[upstream]["ran"] == 0, upstream
     after = store_arrays(store)
