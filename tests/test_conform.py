@@ -11,6 +11,7 @@ from dcsflow.surface import Surface
 from dcsflow.types import BUILTIN_TYPES
 from dcs_conform import accuracy, generic
 from dcs_filter.gaussian import smooth
+from dcs_landmarks.bench import take_graph
 from conftest import run, shared, write_graph
 
 SCAN_FIELDS = next(t for t in BUILTIN_TYPES if t.name == "scan").fields
@@ -163,24 +164,11 @@ def test_filter_takes_out_jitter_and_keeps_the_peaks():
 
 
 def _validate(tmp_path, params: str, capsys):
-    g = write_graph(tmp_path, f"""\
-dcsflow: 1
-nodes:
-  - id: performance
-    type: synthetic.performance
-    params: {{frames: 5}}
-  - id: rig
-    type: synthetic.rig
-    inputs: {{mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}
-  - id: stereo
-    type: stereo.sgbm
-    inputs: {{mono: rig.mono, colour: rig.colour, calibration: rig.calibration}}
-  - id: scan
-    type: mesh.tsdf
-    inputs: {{points: stereo.points, depth: stereo.depth, calibration: rig.calibration}}
+    """Validate (nothing runs) a synthetic take's graph ending in a conformer with these params."""
+    g = write_graph(tmp_path, take_graph(5) + f"""\
   - id: conform
     type: conform.rbf
-    inputs: {{scan: scan.scan, landmarks: performance.landmarks}}
+    inputs: {{scan: scan.scan, landmarks: edited.landmarks}}
     params: {params}
 """)
     capsys.readouterr()
