@@ -11,7 +11,7 @@ import pytest
 import zarr
 
 from dcsflow import cli, pointcache
-from dcsflow.face import landmarks
+from dcsflow.face import headpose, landmarks
 from dcs_export import readback, rigs
 from conftest import DATA, ROOT, run, write_graph
 
@@ -80,11 +80,11 @@ def _ours(root, rig: str) -> np.ndarray:
     """Our own evaluation of each FBX rig at the CHECK frames, cm (the rig's arrays, as in the file)."""
     mesh = root["nodes/performance/mesh"][...].astype(np.float64)
     pose = root["nodes/faps/pose"][...]
-    rest = rigs.to_head(mesh[:1], pose[:1])[0]
+    rest = headpose.to_head(mesh[:1], pose[:1])[0]
     if rig == "skin":
-        joints = rigs.to_head(root["nodes/performance/landmarks"][:1].astype(np.float64), pose[:1])[0]
+        joints = headpose.to_head(root["nodes/performance/landmarks"][:1].astype(np.float64), pose[:1])[0]
         skin = rigs.Skin(rest, joints)
-        deltas = skin.deltas(rigs.to_head(mesh[list(CHECK)], pose[list(CHECK)]))
+        deltas = skin.deltas(headpose.to_head(mesh[list(CHECK)], pose[list(CHECK)]))
         return np.stack([skin.evaluate(d, pose[f]) for d, f in zip(deltas, CHECK)]) * 0.1
     fapu = root["nodes/faps/fapu"].attrs["value"]
     lmset = landmarks.LandmarkSet.from_ids(fapu["labels"])
@@ -114,8 +114,8 @@ def test_fbx_reads_back_in_ufbx_strict_mode(exported, rig):
         labels = list(root["nodes/performance/landmarks"].attrs["labels"])
         assert info["skins"] == [len(labels) + 1]
         pose = root["nodes/faps/pose"][...]
-        weights = rigs.Skin(rigs.to_head(root["nodes/performance/mesh"][:1].astype(np.float64), pose[:1])[0],
-                            rigs.to_head(root["nodes/performance/landmarks"][:1].astype(np.float64),
+        weights = rigs.Skin(headpose.to_head(root["nodes/performance/mesh"][:1].astype(np.float64), pose[:1])[0],
+                            headpose.to_head(root["nodes/performance/landmarks"][:1].astype(np.float64),
                                          pose[:1])[0]).weights
         bound = readback.ufbx_skin_weights(out / "skin.fbx")
         for j, name in enumerate(labels + ["headjoint"]):

@@ -22,7 +22,7 @@ from ..surface import Surface
 from .fit import FitState, HeadFitter
 
 
-def _kabsch(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def kabsch(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """R, t minimising |R src + t - dst| (rows)."""
     cs, cd = src.mean(0), dst.mean(0)
     u, _, vt = np.linalg.svd((src - cs).T @ (dst - cd))
@@ -70,7 +70,7 @@ def rigid_icp(surface: Surface, points: np.ndarray, R: np.ndarray, t: np.ndarray
         if ok.sum() < 10:
             break
         rms = float(np.sqrt(np.mean(d[ok] ** 2)))
-        dR, dt = _kabsch(moved[ok], s[ok])
+        dR, dt = kabsch(moved[ok], s[ok])
         R, t = dR @ R, dR @ t + dt
     return R, t, rms
 

@@ -64,3 +64,15 @@ def from_euler_xyz(angles: np.ndarray) -> np.ndarray:
     ry = np.stack([cy, zero, sy, zero, one, zero, -sy, zero, cy], -1).reshape(-1, 3, 3)
     rz = np.stack([cz, -sz, zero, sz, cz, zero, zero, zero, one], -1).reshape(-1, 3, 3)
     return rz @ ry @ rx
+
+
+def to_head(points: np.ndarray, poses: np.ndarray) -> np.ndarray:
+    """Points [F, N, 3] in the rig taken into the head's frame: the inverse of each frame's pose
+    [F, 4, 4] (head to rig) applied."""
+    R, t = poses[:, :3, :3], poses[:, :3, 3]
+    return np.einsum("fji,fnj->fni", R, points - t[:, None])
+
+
+def from_head(points: np.ndarray, poses: np.ndarray) -> np.ndarray:
+    """Points [F, N, 3] in the head's frame put in the rig by each frame's pose [F, 4, 4]."""
+    return np.einsum("fij,fnj->fni", poses[:, :3, :3], points) + poses[:, None, :3, 3]

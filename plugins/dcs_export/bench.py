@@ -70,15 +70,16 @@ def _skin_error(store: Path) -> Figure:
     """The skinned rig of export.fbx (as rigs.Skin evaluates it) against the exact vertices."""
     import numpy as np
     import zarr
+    from dcsflow.face import headpose
     from . import rigs
     root = zarr.open_group(str(store), mode="r")
     mesh, pose = root["nodes/performance/mesh"], root["nodes/faps/pose"][...]
-    rest = rigs.to_head(mesh[:1].astype(np.float64), pose[:1])[0]
-    skin = rigs.Skin(rest, rigs.to_head(root["nodes/performance/landmarks"][:1].astype(np.float64), pose[:1])[0])
+    rest = headpose.to_head(mesh[:1].astype(np.float64), pose[:1])[0]
+    skin = rigs.Skin(rest, headpose.to_head(root["nodes/performance/landmarks"][:1].astype(np.float64), pose[:1])[0])
     err = []
     for a in range(0, mesh.shape[0], 100):
         exact = mesh[a:a + 100].astype(np.float64)
-        deltas = skin.deltas(rigs.to_head(exact, pose[a:a + 100]))
+        deltas = skin.deltas(headpose.to_head(exact, pose[a:a + 100]))
         got = np.stack([skin.evaluate(d, pose[a + i]) for i, d in enumerate(deltas)])
         err.append(np.sum((got - exact) ** 2, axis=-1).ravel())
     e = np.sqrt(np.concatenate(err))

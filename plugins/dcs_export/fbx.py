@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from dcsflow import Param, Port, SpecError, fbxbinary as fb, pointcache
-from dcsflow.face import fap, headpose, landmarks
+from dcsflow.face import align, fap, headpose, landmarks
 from dcsflow.surface import vertex_normals
 
 from . import rigs
@@ -202,16 +202,6 @@ def _geometry(ids, name: str, vertices: np.ndarray, topo: dict) -> tuple[int, fb
     return gid, rec
 
 
-def _rigid(rest: np.ndarray, current: np.ndarray) -> np.ndarray:
-    """The rigid pose [4, 4] taking rest points onto current ones (least squares)."""
-    cr, cc = rest.mean(0), current.mean(0)
-    u, _, vt = np.linalg.svd((rest - cr).T @ (current - cc))
-    R = vt.T @ np.diag([1, 1, np.sign(np.linalg.det(vt.T @ u.T))]) @ u.T
-    pose = np.eye(4)
-    pose[:3, :3], pose[:3, 3] = R, cc - R @ cr
-    return pose
-
-
 class FBX(MeshSequenceExporter):
     type = "export.fbx"
     version = 1
@@ -268,7 +258,7 @@ class FBX(MeshSequenceExporter):
         scene.add(root)
         scene.oo(root_id, 0)
         # the mesh rests in the head's frame (its pose at frame 0 undone); the root carries the pose
-        rest = rigs.to_head(rest_mm[None], poses[:1])[0]
+        rest = headpose.to_head(rest_mm[None], poses[:1])[0]
         mesh_id, mesh_model = _model(ids, node, "Mesh")
         geom_id, geom = _geometry(ids, node, rest * scale, topo)
         scene.add(mesh_model)
@@ -294,14 +284,17 @@ class FBX(MeshSequenceExporter):
             return ctx.read("pose").astype(np.float64)
         out = []
         for _, block in self.blocks(ctx):
-            out += [_rigid(rest_mm, b) for b in block]
+            for frame in block:
+                pose = np.eye(4)
+                pose[:3, :3], pose[:3, 3] = align.kabsch(rest_mm, frame)
+                out.append(pose)
         return np.array(out)  # frame 0's is the identity: the rest pose is the head's own frame
 
     def _head_space(self, ctx, poses: np.ndarray):
         """Blocks of the mesh in the head's frame, mm."""
         start = ctx.allowed("mesh")[0].start
         for a, block in self.blocks(ctx):
-            yield a, rigs.to_head(block, poses[a - start:a - start + len(block)])
+            yield a, headpose.to_head(block, poses[a - start:a - start + len(block)])
 
     # ------------------------------------------------------------------ rig: skin
 
@@ -311,7 +304,7 @@ class FBX(MeshSequenceExporter):
         labels = ctx.labels("landmarks")
         start = ctx.allowed("mesh")[0].start
         marks0 = ctx.read("landmarks", range(start, start + 1)).astype(np.float64)
-        joints = rigs.to_head(marks0, poses[:1])[0]
+        joints = headpose.to_head(marks0, poses[:1])[0]
         known = np.isfinite(joints).all(1)
         joints, labels = joints[known], [lab for lab, k in zip(labels, known) if k]
         skin = rigs.Skin(rest, joints)

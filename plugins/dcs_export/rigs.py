@@ -7,22 +7,16 @@ from __future__ import annotations
 import numpy as np
 
 from dcsflow.conform import SurfaceSpline
-from dcsflow.face import fap, landmarks
+from dcsflow.face import fap, headpose, landmarks
 
 SIGMA_MM = 20.0   # reach of a joint's weights
 HEAD_MM = 45.0    # the head joint's constant distance: beyond it the head outweighs a landmark joint
 KEEP = 4          # joints a vertex is bound to
 
 
-def to_head(points: np.ndarray, poses: np.ndarray) -> np.ndarray:
-    """Points [F, N, 3] in the rig taken into the head's frame by the inverse of poses [F, 4, 4]."""
-    R, t = poses[:, :3, :3], poses[:, :3, 3]
-    return np.einsum("fji,fnj->fni", R, points - t[:, None])
-
-
 def from_head(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
     """Points [N, 3] in the head's frame put in the rig by one pose [4, 4]."""
-    return points @ pose[:3, :3].T + pose[:3, 3]
+    return headpose.from_head(points[None], pose[None])[0]
 
 
 def skin_weights(rest: np.ndarray, joints: np.ndarray, keep: int = KEEP) -> np.ndarray:

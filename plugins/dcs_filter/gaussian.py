@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from dcsflow import FrameSpec, Node, Param, Port, SpecError, Window, vertexmap
+from dcsflow.face import headpose
 
 
 def cutoff_hz(sigma: float, fps: float) -> float:
@@ -63,14 +64,6 @@ def smooth(x: np.ndarray, sigma: float) -> np.ndarray:
     den = _correlate(known.astype(x.dtype), k)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(known, num / den, np.nan)
-
-
-def _rigid(pose: np.ndarray, x: np.ndarray, inverse: bool) -> np.ndarray:
-    """Points x [F, N, 3] taken into the head's frame (inverse) or back out, by pose [F, 4, 4]."""
-    R, t = pose[:, :3, :3], pose[:, :3, 3]
-    if inverse:
-        return np.einsum("fji,fnj->fni", R, x - t[:, None])
-    return np.einsum("fij,fnj->fni", R, x) + t[:, None]
 
 
 class _Gaussian(Node):
@@ -130,7 +123,7 @@ class _Gaussian(Node):
         x = ctx.read("input")
         pose = ctx.read("pose") if ctx.connected("pose") else None
         if pose is not None:
-            x = _rigid(pose, x.astype(np.float64), inverse=True)
+            x = headpose.to_head(x.astype(np.float64), pose)
         sig = self._sigmas(ctx.params, x.shape[1])
         levels = np.unique(sig[sig > 0])
         if len(levels) == 1 and (sig == levels[0]).all():
@@ -141,7 +134,7 @@ class _Gaussian(Node):
                 pick = sig == s
                 y[:, pick] = smooth(x[:, pick], float(s))
         if pose is not None:
-            y = _rigid(pose, y, inverse=False)
+            y = headpose.from_head(y, pose)
         a = ctx.frames.start - window.start
         return {"output": y[a:a + len(ctx.frames)]}
 
