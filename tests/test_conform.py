@@ -220,3 +220,31 @@ def test_plot_trajectory(take, tmp_path, capsys):
     assert len(np.unique(img.reshape(-1, 3), axis=0)) > 8  # lines drawn in colours, not a blank page
     assert cli.main(["plot", "trajectory", str(take[0] / "t.dcs"), "--node", "smooth", "--vertex", "99999"]) == 2
     assert "99999" in capsys.readouterr().err
+
+
+def test_a_generic_mesh_from_a_file_conforms_as_the_built_in_one(tmp_path, truth):
+    """The ICT head written as an OBJ with its UVs, and its landmarks as positions (not vertex
+    ids): the conformer reads both and gives what the built-in head gives."""
+    model = ict.load()
+    lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in model.neutral]
+    lines += [f"vt {u:.6f} {v:.6f}" for u, v in model.uv]
+    lines += [f"f {a + 1}/{ta + 1} {b + 1}/{tb + 1} {c + 1}/{tc + 1}"
+              for (a, b, c), (ta, tb, tc) in zip(model.faces, model.faces_uv)]
+    (tmp_path / "head.obj").write_text("\n".join(lines) + "\n")
+    lmset = landmarks.load_set()
+    xyz = landmarks.load_placement().positions(lmset, model.neutral.astype(np.float64))
+    (tmp_path / "head.yaml").write_text("model: head\nset: mpeg4-dcs\npoints:\n" + "".join(
+        f'  "{pid}": [{x:.6f}, {y:.6f}, {z:.6f}]\n' for pid, (x, y, z) in zip(lmset.ids, xyz)))
+    from_file = generic.load(str(tmp_path / "head.obj"), 1.0, str(tmp_path / "head.yaml"), None)
+    built_in = generic.load(None, 1.0, None, None)
+    assert from_file.faces_uv.shape == (22288, 3)  # the same UV at every face corner (ids may differ)
+    assert np.allclose(from_file.uv[from_file.faces_uv], built_in.uv[built_in.faces_uv], atol=1e-6)
+    meshes, marks = truth
+    surface = Surface(meshes[4], built_in.faces)
+    got = []
+    for g in (from_file, built_in):
+        gx, gv = g.landmarks_for(lmset.ids)
+        got.append(conform.Conformer(g.vertices, g.faces, gx, gv, FACE).conform(marks[4], surface).vertices)
+    d = np.linalg.norm(got[0] - got[1], axis=1)
+    # the file's 6 decimals tip a few matches either side of a rejection threshold
+    assert np.percentile(d, 99) < 1e-3 and d.max() < 0.5, (np.percentile(d, 99), d.max())
