@@ -142,7 +142,8 @@ def run(graph: Graph, store_location: str, out_dir: str, executor: str = "serial
             manifest.flush()
             bars = Progress(plan, progress)
             try:
-                summary = _loop(plan, store, manifest, ex, str(out_path), set(force), keep_going, explain, bars, warn)
+                summary = _loop(plan, store, manifest, ex, str(out_path), set(force), keep_going, explain, bars, warn,
+                                graph.source.retries)
             finally:
                 bars.close()
                 manifest.compact()
@@ -158,7 +159,7 @@ def _log_failure(store: Store, item, res) -> None:
         f.write(f"--- {time.strftime('%Y-%m-%dT%H:%M:%S')} {item.label()}\n{res.error}\n{res.detail}\n")
 
 
-def _loop(plan, store, manifest, ex, out_dir, force, keep_going, explain, bars, warn) -> RunSummary:
+def _loop(plan, store, manifest, ex, out_dir, force, keep_going, explain, bars, warn, retries: int) -> RunSummary:
     summary = RunSummary({n: NodeSummary() for n, np_ in plan.nodes.items() if np_.items})
     items = plan.items
     waiting = {i: sum(1 for d in it.deps if d in items) for i, it in items.items()}
@@ -170,6 +171,7 @@ def _loop(plan, store, manifest, ex, out_dir, force, keep_going, explain, bars, 
     ready = deque(i for i, n in waiting.items() if n == 0)
     inflight: dict = {}
     keys: dict = {}
+    attempts: dict = {}
     stop = False
     blocked: set = set()
     last_flush = time.monotonic()
@@ -207,6 +209,7 @@ def _loop(plan, store, manifest, ex, out_dir, force, keep_going, explain, bars, 
                 explain(f"{it.label()}: {reason}")
             manifest.invalidate([i])
             keys[i] = (key, reads)
+            attempts[i] = 1
             inflight[ex.submit(workitem.run, task_for(plan, it, out_dir), store.location)] = i
         if stop and not inflight:
             break
@@ -233,9 +236,18 @@ def _loop(plan, store, manifest, ex, out_dir, force, keep_going, explain, bars, 
                 ns.ran += 1
                 summary.ran_items.append(i)
                 finish(i)
+            elif attempts[i] <= retries and not stop:
+                _log_failure(store, it, res)
+                msg = f"{it.label()}: attempt {attempts[i]} failed ({res.error}): running it again"
+                summary.warnings.append(msg)
+                if warn is not None:
+                    warn(msg)
+                attempts[i] += 1
+                inflight[ex.submit(workitem.run, task_for(plan, it, out_dir), store.location)] = i
             else:
                 ns.failed += 1
-                summary.failures.append(f"{it.label()}: {res.error}")
+                tries = f" (after {attempts[i]} attempts)" if attempts[i] > 1 else ""
+                summary.failures.append(f"{it.label()}: {res.error}{tries}")
                 _log_failure(store, it, res)
                 block(i)
                 if not keep_going:

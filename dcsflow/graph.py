@@ -23,7 +23,8 @@ from .node import Node, Spec, SpecError
 FORMAT_VERSION = 1
 DEFAULT_FRAME_CHUNK = 25
 _ID = re.compile(r"^[A-Za-z_][A-Za-z0-9_-]*$")
-_TOP_KEYS = ("dcsflow", "extends", "plugins", "nodes", "override", "frame_chunk")
+_TOP_KEYS = ("dcsflow", "extends", "plugins", "nodes", "override", "frame_chunk", "retries")
+DEFAULT_RETRIES = 1
 _NODE_KEYS = ("id", "type", "params", "inputs")
 _OVERRIDE_KEYS = ("type", "params", "inputs")
 
@@ -51,6 +52,7 @@ class GraphSource:
     nodes: list[NodeDecl]
     plugins: list[tuple[str, Path, Location]]
     frame_chunk: int
+    retries: int = DEFAULT_RETRIES
 
 
 def _shown(path: Path) -> str:
@@ -117,6 +119,12 @@ def _read_file(path: Path, errors: list[UserError], chain: tuple[Path, ...]) -> 
             errors.append(UserError(f"'frame_chunk' = {fc!r} must be an int in [1, 10000]", doc.at("frame_chunk")))
         else:
             src.frame_chunk = fc
+    if "retries" in doc:
+        rt = doc["retries"]
+        if isinstance(rt, bool) or not isinstance(rt, int) or not 0 <= rt <= 10:
+            errors.append(UserError(f"'retries' = {rt!r} must be an int in [0, 10]", doc.at("retries")))
+        else:
+            src.retries = rt
     _read_plugins(doc, base_dir, src, errors)
     _read_nodes(doc, base_dir, src, errors)
     if not extends_failed:  # overrides of a base that could not be read would only add noise

@@ -54,6 +54,8 @@ def graph_schema(reg: Registry) -> dict:
             "extends": {"type": "string", "description": "a graph file this one overlays, relative to it"},
             "plugins": {"type": "array", "items": {"type": "string"}},
             "frame_chunk": {"type": "integer", "minimum": 1, "maximum": 10000, "default": 25},
+            "retries": {"type": "integer", "minimum": 0, "maximum": 10, "default": 1,
+                        "description": "times a failed work item is run again before the run reports it"},
             "nodes": {"type": "array", "items": {"oneOf": node_variants}},
             "override": {"type": "object", "additionalProperties": override},
         },

@@ -148,13 +148,35 @@ nodes:
     assert r["nodes"]["bad"] == {"ran": 3, "cached": 0, "failed": 1, "seconds": r["nodes"]["bad"]["seconds"]}
     assert r["nodes"]["after"]["ran"] == 3 and r["nodes"]["other"]["ran"] == 4
     err = r["stderr"]
-    assert "failed: bad frames 10-19: ValueError: asked to fail at frames [15]" in err
+    assert "failed: bad frames 10-19: ValueError: asked to fail at frames [15] (after 2 attempts)" in err
     assert "Traceback" not in err
     assert "Traceback" in (store / "_dcsflow" / "failures.log").read_text()
     # fixing the param reruns only the failed item and what waited on it
     g.write_text(g.read_text().replace("fail_at: [15]", "fail_at: []"))
     r = run_json(capsys, g, "--store", store)
     assert r["code"] == 0 and r["ran"] == 5  # bad: all 4 (param changed); after: the one that never ran
+
+
+def test_a_failed_item_is_run_again_as_often_as_the_graph_says(tmp_path, capsys):
+    def graph(retries):
+        return write_graph(tmp_path, f"""\
+dcsflow: 1
+frame_chunk: 10
+retries: {retries}
+nodes:
+  - {{id: src, type: debug.ramp, params: {{frames: 30}}}}
+  - {{id: flaky, type: debug.fail, params: {{fail_at: [15], flaky: {tmp_path / 'marks'}}}, inputs: {{x: src.y}}}}
+""", f"r{retries}.yaml")
+    r = run_json(capsys, graph(1), "--store", tmp_path / "a.dcs")
+    assert r["code"] == 0 and r["nodes"]["flaky"]["ran"] == 3 and r["failed"] == 0
+    assert "flaky frames 10-19: attempt 1 failed (ValueError: asked to fail at frames [15]): running it again" \
+        in r["stderr"]
+    (tmp_path / "marks").unlink()
+    r = run_json(capsys, graph(0), "--store", tmp_path / "b.dcs")
+    assert r["code"] == 1 and "flaky frames 10-19: ValueError: asked to fail at frames [15]\n" in r["stderr"] + "\n"
+    assert "attempts" not in r["stderr"]
+    code = cli.main(["validate", str(write_graph(tmp_path, "dcsflow: 1\nretries: -1\nnodes: []\n", "bad.yaml"))])
+    assert code == 2 and "'retries' = -1 must be an int in [0, 10]" in capsys.readouterr().err
 
 
 def test_without_keep_going_the_run_stops(tmp_path, capsys):

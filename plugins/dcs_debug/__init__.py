@@ -7,6 +7,7 @@ vectors per frame (port type ``series``).
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -82,10 +83,13 @@ class Load(Node):
 class Fail(Node):
     type = "debug.fail"
     version = 1
-    doc = "Local: y = x, but the items holding any of the frames 'fail_at' raise an error (for testing failure paths)."
+    doc = ("Local: y = x, but the items holding any of the frames 'fail_at' raise an error (for testing failure "
+           "paths); with 'flaky', only their first attempt fails.")
     inputs = (Port("x", "series"),)
     outputs = (Port("y", "series"),)
-    params = (Param("fail_at", "list", [], "frames whose item fails", item_kind="int", min=0, max=10_000_000), _COST)
+    params = (Param("fail_at", "list", [], "frames whose item fails", item_kind="int", min=0, max=10_000_000), _COST,
+              Param("flaky", "path", None, "a file each failing attempt marks: an item already marked there succeeds",
+                    must_exist=False))
 
     def specs(self, params, inputs, types):
         return {"y": _same_as(inputs, "x")}
@@ -93,7 +97,14 @@ class Fail(Node):
     def compute(self, ctx):
         _spend(ctx)
         bad = sorted(set(ctx.params["fail_at"]) & set(ctx.frames))
+        flaky = ctx.params["flaky"]
+        mark = f"{ctx.task.node} {ctx.frames.start}\n"
+        if bad and flaky and os.path.exists(flaky) and mark in open(flaky).read():
+            bad = []
         if bad:
+            if flaky:
+                with open(flaky, "a") as f:
+                    f.write(mark)
             raise ValueError(f"asked to fail at frames {bad}")
         return {"y": ctx.read("x")}
 
