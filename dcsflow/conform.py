@@ -67,24 +67,27 @@ def check_mesh(vertices: np.ndarray, faces: np.ndarray, source: str) -> None:
     if len(bad):
         raise ConformError(f"{source}: {len(bad)} degenerate faces (a repeated vertex or no area), "
                            f"the first {bad[:5].tolist()}")
-    edges = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    uniq, count = np.unique(edges, axis=0, return_counts=True)
+    uniq, count = _edge_counts(faces)
     over = uniq[count > 2]
     if len(over):
         raise ConformError(f"{source}: {len(over)} non-manifold edges (shared by more than two faces), "
                            f"the first between vertices {over[0].tolist()}")
 
 
+def _edge_counts(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The unique undirected edges [E, 2] of a triangle mesh and how many faces use each."""
+    e = np.sort(np.asarray(faces)[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    return np.unique(e, axis=0, return_counts=True)
+
+
 def edges_of(faces: np.ndarray) -> np.ndarray:
     """The unique undirected edges [E, 2] of a triangle mesh."""
-    e = np.sort(np.asarray(faces)[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    return np.unique(e, axis=0)
+    return _edge_counts(faces)[0]
 
 
 def boundary_edges(faces: np.ndarray) -> np.ndarray:
     """Edges [B, 2] used by one face only: the mesh's borders."""
-    e = np.sort(np.asarray(faces)[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    uniq, count = np.unique(e, axis=0, return_counts=True)
+    uniq, count = _edge_counts(faces)
     return uniq[count == 1]
 
 
@@ -172,10 +175,10 @@ def affine_fit(source: np.ndarray, target: np.ndarray) -> np.ndarray:
     return A
 
 
-def space_spline(source: np.ndarray, target: np.ndarray, points: np.ndarray, smoothing: float = 0.0) -> np.ndarray:
+def space_spline(source: np.ndarray, target: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Points moved by the thin-plate spline through space with an affine part (r^2 log r) that
-    takes source landmarks [L, 3] to target landmarks [L, 3] (exactly, with smoothing 0)."""
-    warp = RBFInterpolator(source, target - source, kernel="thin_plate_spline", degree=1, smoothing=smoothing)
+    takes source landmarks [L, 3] to target landmarks [L, 3] exactly."""
+    warp = RBFInterpolator(source, target - source, kernel="thin_plate_spline", degree=1)
     return points + warp(points)
 
 
