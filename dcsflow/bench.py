@@ -6,9 +6,13 @@ ratio or a budget on this machine, and states its target. ``--quick`` runs small
 
 from __future__ import annotations
 
+import io
+import json
 import os
 import platform
+from contextlib import redirect_stdout
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable
 
 
@@ -57,3 +61,15 @@ def machine() -> dict:
         pass
     return {"cpu": _cpu_name(), "cores": os.cpu_count(),
             "memory_gib": round(mem / 2**30, 1), "python": platform.python_version(), "system": platform.platform()}
+
+
+def run_graph(graph: Path, store: Path, *extra: str) -> dict:
+    """``dcsflow run GRAPH --store STORE --json`` (outputs beside the store, in ``out``), in this
+    process: its JSON summary; RuntimeError if the run fails."""
+    from . import cli
+    buf = io.StringIO()
+    with redirect_stdout(buf):
+        code = cli.main(["run", str(graph), "--store", str(store), "--out", str(store.parent / "out"), "--json", *extra])
+    if code != 0:
+        raise RuntimeError(f"the benchmark's graph failed (exit {code})")
+    return json.loads(buf.getvalue().strip().splitlines()[-1])

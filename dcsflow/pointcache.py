@@ -65,6 +65,23 @@ class MDDWriter(_Writer):
                          struct.pack(">ii", frames, points) + (np.arange(frames) / fps).astype(">f4").tobytes())
 
 
+def write_blocks(open_writer, blocks) -> None:
+    """Write blocks of frames [n, P, 3] through a writer that ``open_writer(points)`` opens on the
+    first block; a failure on the way closes the file unchecked (it is never used) and re-raises."""
+    writer = None
+    try:
+        for block in blocks:
+            if writer is None:
+                writer = open_writer(block.shape[1])
+            writer.write(block)
+    except BaseException:
+        if writer is not None:
+            writer.abandon()
+        raise
+    if writer is not None:
+        writer.close()
+
+
 def read_pc2(path: Path) -> tuple[np.ndarray, float, float]:
     """Samples [S, P, 3] float32, the first frame and the frames between samples."""
     data = Path(path).read_bytes()

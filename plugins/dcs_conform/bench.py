@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import zarr
 
-from dcsflow.bench import Benchmark, Figure, at_least, at_most
+from dcsflow.bench import Benchmark, Figure, at_least, at_most, run_graph
 from dcsflow.face import ict
 from dcsflow.store import Store
 from dcsflow.surface import Surface
@@ -60,7 +60,6 @@ def _dense_scan(scan: dict, marks: np.ndarray, ids: tuple[str, ...]) -> list[Fig
 
 
 def conformer(quick: bool):
-    from dcs_landmarks.bench import _run
     frames, peer_frames = (15, (10,)) if quick else (100, (30, 60, 90))
     face = np.arange(len(ict.load().neutral)) < ict.FACE_VERTICES
     faces = ict.load().faces
@@ -68,7 +67,7 @@ def conformer(quick: bool):
         graph = Path(tmp) / "take.yaml"
         graph.write_text(_graph(frames))
         store = Path(tmp) / "take.dcs"
-        summary = _run(graph, store)
+        summary = run_graph(graph, store)
         root = zarr.open_group(str(store), mode="r")
         st = Store.open(str(store), "r")
         scans = st.read_ragged("scan", "scan", range(frames), SCAN_FIELDS)
@@ -117,7 +116,6 @@ def conformer(quick: bool):
 
 def gaussian(quick: bool):
     """filter.gaussian through the engine on the ICT head's sequence, against the convolution alone."""
-    from dcs_landmarks.bench import _run
     from dcs_filter.gaussian import smooth
     frames = 250 if quick else 1000
     with tempfile.TemporaryDirectory() as tmp:
@@ -132,7 +130,7 @@ nodes:
     type: filter.gaussian
     inputs: {{input: performance.mesh}}
 """)
-        summary = _run(graph, Path(tmp) / "f.dcs")
+        summary = run_graph(graph, Path(tmp) / "f.dcs")
         rate = frames / summary["nodes"]["smooth"]["seconds"]
         x = zarr.open_group(str(Path(tmp) / "f.dcs"), mode="r")["nodes/performance/mesh"][...]
         t0 = time.perf_counter()

@@ -29,7 +29,7 @@ from dcsflow.face import align, fap, headpose, landmarks
 from dcsflow.surface import vertex_normals
 
 from . import rigs
-from .meshseq import MeshSequenceExporter, units_param
+from .meshseq import MeshSequenceExporter
 
 TICKS = 46_186_158_000  # FBX time units a second
 
@@ -223,7 +223,6 @@ class FBX(MeshSequenceExporter):
              optional=True),
     )
     params = MeshSequenceExporter.common_params + (
-        units_param("cm"),
         Param("rig", "str", "skin", "how the animation is carried: skin, blendshapes or cache",
               choices=("skin", "blendshapes", "cache")),
         Param("mesh_landmarks", "path", None, "the mesh's landmark file (vertex ids), for rig blendshapes "
@@ -422,17 +421,8 @@ class FBX(MeshSequenceExporter):
         ids = scene.ids
         name = (ctx.params["file"] or f"{ctx.task.node}.fbx").rsplit(".", 1)[0] + ".pc2"
         path = ctx.output_file(name)
-        writer = None
-        try:
-            for _, block in self._head_space(ctx, poses):
-                if writer is None:
-                    writer = pointcache.PC2Writer(path, block.shape[1], scene.n, scene.first)
-                writer.write(block * scale)
-        except BaseException:
-            if writer is not None:
-                writer.abandon()
-            raise
-        writer.close()
+        pointcache.write_blocks(lambda points: pointcache.PC2Writer(path, points, scene.n, scene.first),
+                                (block * scale for _, block in self._head_space(ctx, poses)))
         deformer_id, cache_id = ids(), ids()
         deformer = fb.Record("Deformer", [fb.i64(deformer_id), _name(f"{ctx.task.node}_cache", "Deformer"),
                                           fb.string("VertexCacheDeformer")])

@@ -12,10 +12,6 @@ UNITS = {"mm": 1.0, "cm": 0.1, "m": 0.001, "in": 1 / 25.4}
 BLOCK = 100  # frames read at a time
 
 
-def units_param(default: str) -> Param:
-    return Param("units", "str", default, "the file's length unit (the store is in mm)", choices=tuple(UNITS))
-
-
 class MeshSequenceExporter(Node):
     """Base of exporters reading ``mesh`` (and ``topology``) whole, a block of frames at a time."""
 
@@ -25,7 +21,8 @@ class MeshSequenceExporter(Node):
     extension = ""
     common_params = (Param("file", "str", "", "file name in the output folder (default: <node id> and the "
                                                 "format's extension)"),
-                     Param("fps", "float", 25.0, "frame rate", min=0.1, max=1000.0, units="Hz"))
+                     Param("fps", "float", 25.0, "frame rate", min=0.1, max=1000.0, units="Hz"),
+                     Param("units", "str", "cm", "the file's length unit (the store is in mm)", choices=tuple(UNITS)))
 
     def footprint(self, params):
         return Whole()

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dcsflow import pointcache
 
-from .meshseq import MeshSequenceExporter, units_param
+from .meshseq import MeshSequenceExporter
 
 
 class PC2(MeshSequenceExporter):
@@ -13,7 +13,7 @@ class PC2(MeshSequenceExporter):
     doc = ("Writes the mesh sequence as a 3ds Max point cache 2 (.pc2: little-endian, one sample a frame), which "
            "Max's Point Cache modifier, Maya, Houdini and Blender's Mesh Cache modifier read.")
     extension = ".pc2"
-    params = MeshSequenceExporter.common_params + (units_param("cm"),)
+    params = MeshSequenceExporter.common_params
 
     def compute(self, ctx):
         return _write(ctx, self, lambda path, v, f: pointcache.PC2Writer(path, v, f))
@@ -25,7 +25,7 @@ class MDD(MeshSequenceExporter):
     doc = ("Writes the mesh sequence as an MDD point cache (big-endian, with each frame's time), which LightWave, "
            "Blender's Mesh Cache modifier, Max and Houdini read.")
     extension = ".mdd"
-    params = MeshSequenceExporter.common_params + (units_param("cm"),)
+    params = MeshSequenceExporter.common_params
 
     def compute(self, ctx):
         return _write(ctx, self, lambda path, v, f: pointcache.MDDWriter(path, v, f, ctx.params["fps"]))
@@ -33,16 +33,10 @@ class MDD(MeshSequenceExporter):
 
 def _write(ctx, node: MeshSequenceExporter, open_writer) -> dict:
     (frames,) = ctx.allowed("mesh")
-    writer = None
-    try:
-        for _, block in node.blocks(ctx, node.scale(ctx)):
-            if writer is None:
-                node.topology(ctx, block.shape[1])
-                writer = open_writer(node.path(ctx), block.shape[1], len(frames))
-            writer.write(block)
-    except BaseException:
-        if writer is not None:
-            writer.abandon()  # the engine leaves the part-written file under its temporary name
-        raise
-    writer.close()
+
+    def start(points: int):
+        node.topology(ctx, points)
+        return open_writer(node.path(ctx), points, len(frames))
+    # a failure leaves the part-written file under the engine's temporary name
+    pointcache.write_blocks(start, (block for _, block in node.blocks(ctx, node.scale(ctx))))
     return {}

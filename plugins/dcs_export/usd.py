@@ -13,7 +13,7 @@ import numpy as np
 
 from dcsflow import Param
 
-from .meshseq import UNITS, MeshSequenceExporter, units_param
+from .meshseq import MeshSequenceExporter
 
 
 def _samples(block: np.ndarray, before: np.ndarray | None, after: np.ndarray | None, a: int,
@@ -41,7 +41,6 @@ class USD(MeshSequenceExporter):
            "in time where they change, the frame rate and metersPerUnit; long takes in value clips.")
     extension = ".usdc"
     params = MeshSequenceExporter.common_params + (
-        units_param("cm"),
         Param("clip_frames", "int", 500, "frames per value clip; a take no longer than this is one file",
               min=10, max=1_000_000),
     )
@@ -52,7 +51,7 @@ class USD(MeshSequenceExporter):
         n, fps, clip = len(frames), ctx.params["fps"], ctx.params["clip_frames"]
         name = ctx.params["file"] or f"{ctx.task.node}{self.extension}"
         stage = Usd.Stage.Open(Sdf.Layer.CreateAnonymous("root.usdc"))
-        stage.SetMetadata("metersPerUnit", 0.001 / UNITS[ctx.params["units"]])
+        stage.SetMetadata("metersPerUnit", 0.001 / self.scale(ctx))
         UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
         stage.SetStartTimeCode(frames.start)
         stage.SetEndTimeCode(frames.stop - 1)

@@ -9,7 +9,9 @@ at fps frames a second is sqrt(ln 2) / (2 pi sigma / fps) Hz: 3.3 Hz for sigma 1
 
 from __future__ import annotations
 
+import functools
 import math
+import os
 
 import numpy as np
 
@@ -66,6 +68,34 @@ def smooth(x: np.ndarray, sigma: float) -> np.ndarray:
         return np.where(known, num / den, np.nan)
 
 
+def _stamp(path: str | None) -> tuple:
+    """What says a file is the same as before: its size and modification time."""
+    if not path:
+        return ()
+    try:
+        st = os.stat(path)
+    except OSError:
+        return ()
+    return st.st_size, st.st_mtime_ns
+
+
+@functools.lru_cache(maxsize=8)
+def _sigma_per_point(sigma: float, sigma_map: str | None, map_stamp: tuple, mask: str | None, mask_stamp: tuple,
+                     n_points: int) -> np.ndarray:
+    """The files read once per worker while they stay the same, not once per item."""
+    try:
+        sig = (vertexmap.values(sigma_map, n_points, "sigma_map", 0.0, 100.0) if sigma_map
+               else np.full(n_points, sigma))
+        if mask:
+            sig = np.where(vertexmap.flags(mask, n_points, "mask"), sig, 0.0)
+    except vertexmap.VertexMapError as e:
+        raise SpecError(str(e)) from None
+    if len(np.unique(sig)) > 64:
+        raise SpecError("param 'sigma_map' has more than 64 distinct sigmas: round them (each costs a pass)")
+    sig.setflags(write=False)
+    return sig
+
+
 class _Gaussian(Node):
     """What both filters share; subclasses name the data's port type."""
 
@@ -100,18 +130,11 @@ class _Gaussian(Node):
                 return params["sigma"]  # specs() reports the file's problem
         return params["sigma"]
 
-    def _sigmas(self, params, n_points: int) -> np.ndarray:
+    @staticmethod
+    def _sigmas(params, n_points: int) -> np.ndarray:
         """[N] sigma per point (0 = unfiltered); SpecError naming the param and file."""
-        try:
-            sig = (vertexmap.values(params["sigma_map"], n_points, "sigma_map", 0.0, 100.0) if params["sigma_map"]
-                   else np.full(n_points, params["sigma"]))
-            if params["mask"]:
-                sig = np.where(vertexmap.flags(params["mask"], n_points, "mask"), sig, 0.0)
-        except vertexmap.VertexMapError as e:
-            raise SpecError(str(e)) from None
-        if len(np.unique(sig)) > 64:
-            raise SpecError("param 'sigma_map' has more than 64 distinct sigmas: round them (each costs a pass)")
-        return sig
+        return _sigma_per_point(params["sigma"], params["sigma_map"], _stamp(params["sigma_map"]), params["mask"],
+                                _stamp(params["mask"]), n_points)
 
     def specs(self, params, inputs, types):
         spec = inputs["input"]

@@ -9,7 +9,6 @@ same store back.
 from __future__ import annotations
 
 import io
-import json
 import tempfile
 from contextlib import redirect_stdout
 from pathlib import Path
@@ -17,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import zarr
 
-from dcsflow.bench import Benchmark, Figure, at_least, at_most
+from dcsflow.bench import Benchmark, Figure, at_least, at_most, run_graph
 from dcsflow.face import landmarks
 
 from . import accuracy
@@ -59,16 +58,6 @@ nodes:
 """
 
 
-def _run(graph: Path, store: Path, *extra) -> dict:
-    from dcsflow import cli
-    buf = io.StringIO()
-    with redirect_stdout(buf):
-        code = cli.main(["run", str(graph), "--store", str(store), "--out", str(store.parent / "out"), "--json", *extra])
-    if code != 0:
-        raise RuntimeError(f"the benchmark's graph failed (exit {code})")
-    return json.loads(buf.getvalue().strip().splitlines()[-1])
-
-
 def _arrays(store: Path) -> dict:
     root = zarr.open_group(str(store), mode="r")
     return {f"{n}/{p}": root[f"nodes/{n}/{p}"][...] for n in ("track", "project", "edited")
@@ -82,7 +71,7 @@ def trackers(quick: bool):
         graph = Path(tmp) / "take.yaml"
         graph.write_text(take_graph(frames))
         store = Path(tmp) / "take.dcs"
-        summary = _run(graph, store)
+        summary = run_graph(graph, store)
         root = zarr.open_group(str(store), mode="r")
         truth = root["nodes/performance/landmarks"][...]
         got = {node: accuracy.measure(truth, root[f"nodes/{node}/landmarks"][...],
@@ -128,12 +117,12 @@ def _edit_at_120(graph: Path, store: Path, frames: int) -> list[Figure]:
     xyz = root["nodes/edited/landmarks"][120, i] + np.array([1.0, -1.0, 0.5])
     with redirect_stdout(io.StringIO()):
         cli.main(["landmarks", "edit", str(store), "--frame", "120", "--landmark", "2.1", "--xyz", *map(str, xyz)])
-    after = _run(graph, store)
+    after = run_graph(graph, store)
     changed = [f for f in range(frames) if not np.array_equal(_arrays(store)["track/landmarks"][f],
                                                               before["track/landmarks"][f])]
     with redirect_stdout(io.StringIO()):
         cli.main(["landmarks", "undo", str(store)])
-    _run(graph, store)
+    run_graph(graph, store)
     restored = all(np.array_equal(v, before[k]) for k, v in _arrays(store).items())
     track = after["nodes"]["track"]
     return [
