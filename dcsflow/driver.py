@@ -12,7 +12,7 @@ from typing import Callable
 
 from . import executors as executors_mod
 from . import plan as plan_mod
-from . import workitem
+from . import runrecord, workitem
 from .graph import Graph
 from .journal import Journal
 from .lock import StoreLock
@@ -140,6 +140,7 @@ def run(graph: Graph, store_location: str, out_dir: str, executor: str = "serial
                 manifest.set_node(node_id, np_.sig.hex(), np_.node.cls.type, np_.node.cls.version, np_.sig_params,
                                   dict(np_.node.decl.inputs))
             manifest.flush()
+            runrecord.write(store.engine_dir, graph.source.path, out_path)
             bars = Progress(plan, progress)
             try:
                 summary = _loop(plan, store, manifest, ex, str(out_path), set(force), keep_going, explain, bars, warn,
