@@ -181,6 +181,27 @@ def cmd_landmarks(args) -> int:
     return EXIT_OK
 
 
+def cmd_markup(args) -> int:
+    from . import markup
+    if not 0 <= args.port <= 65535:
+        return _bad(f"--port {args.port}: a port is 0 to 65535 (0: any free port)")
+
+    def ready(server) -> None:
+        print(f"mark-up page for {server.take.store.location}: {server.url}", flush=True)
+        if server.server_address[0] not in ("127.0.0.1", "localhost"):
+            print(f"warning: listening on {server.server_address[0]}: anyone who reaches it can edit this take",
+                  file=sys.stderr)
+        print("Ctrl-C stops it; every edit is already in the store's journal", file=sys.stderr, flush=True)
+
+    try:
+        markup.serve(args.store, args.port, args.host, ready)
+    except OSError as e:
+        return _bad(f"cannot listen on {args.host}:{args.port}: {e.strerror or e}")
+    except KeyboardInterrupt:
+        print("stopped", file=sys.stderr)
+    return EXIT_OK
+
+
 def cmd_preview(args) -> int:
     from .face import fapfile, preview
     if args.fps is not None and args.fps <= 0:
@@ -246,6 +267,13 @@ def build_parser() -> argparse.ArgumentParser:
     lm.add_argument("--xyz", type=float, nargs=3, metavar=("X", "Y", "Z"), help="the corrected position, mm")
     lm.add_argument("--json", action="store_true")
     lm.set_defaults(fn=cmd_landmarks)
+
+    mk = sub.add_parser("markup", help="the mark-up web page: correct landmarks on each frame's model in a browser")
+    mk.add_argument("store")
+    mk.add_argument("--port", type=int, default=8765, help="port to listen on (default 8765; 0: any free port)")
+    mk.add_argument("--host", default="127.0.0.1",
+                    help="address to listen on (default 127.0.0.1, this machine only)")
+    mk.set_defaults(fn=cmd_markup)
 
     pv = sub.add_parser("preview", help="the FAP pre-visualisation: FAPs on a set of landmarks, drawn as outlines")
     pv.add_argument("fapfile")

@@ -16,6 +16,9 @@ import numpy as np
 import yaml
 
 DATA = Path(__file__).parent / "data"
+#: a landmark-frame whose confidence is below this is one for a person to check (the mark-up
+#: page lists them, the landmark benchmark counts how many of the wrong ones it catches)
+LOW_CONFIDENCE = 0.5
 DEFAULT_SET = DATA / "mpeg4_landmarks.yaml"
 ICT_PLACEMENT = DATA / "ict_landmarks.yaml"
 

@@ -8,7 +8,7 @@ import numpy as np
 
 from dcsflow.face import fap, landmarks, mpeg4
 
-FLAG = 0.5   # a landmark-frame with confidence below this is flagged for a person to check
+FLAG = landmarks.LOW_CONFIDENCE
 OFF_MM = 2.0  # off by more than this: one a person would fix
 
 

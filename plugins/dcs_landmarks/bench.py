@@ -4,6 +4,9 @@ A take through performance, rig, stereo and TSDF meshing; the set placed on fram
 ``landmarks.track`` and, as the baseline, ``landmarks.project``, both against the true landmarks.
 The full run also edits one landmark at frame 120 and checks what reruns, and that undo gives the
 same store back.
+
+The mark-up page's benchmark opens a take of the demo's length in headless Chromium and times
+frame switches (issue 6).
 """
 
 from __future__ import annotations
@@ -64,40 +67,51 @@ def _arrays(store: Path) -> dict:
             for p in ("landmarks", "confidence")}
 
 
+_TAKES: dict[int, tuple[Path, Path, dict]] = {}
+_TMP: list[tempfile.TemporaryDirectory] = []
+
+
+def _take(frames: int) -> tuple[Path, Path, dict]:
+    """(graph, store, run summary) of a synthetic take, made once per process for both benchmarks."""
+    if frames not in _TAKES:
+        _TMP.append(tempfile.TemporaryDirectory())
+        graph = Path(_TMP[-1].name) / "take.yaml"
+        graph.write_text(take_graph(frames))
+        store = Path(_TMP[-1].name) / "take.dcs"
+        _TAKES[frames] = graph, store, run_graph(graph, store)
+    return _TAKES[frames]
+
+
 def trackers(quick: bool):
     frames = 50 if quick else 250
     lmset = landmarks.load_set()
-    with tempfile.TemporaryDirectory() as tmp:
-        graph = Path(tmp) / "take.yaml"
-        graph.write_text(take_graph(frames))
-        store = Path(tmp) / "take.dcs"
-        summary = run_graph(graph, store)
-        root = zarr.open_group(str(store), mode="r")
-        truth = root["nodes/performance/landmarks"][...]
-        got = {node: accuracy.measure(truth, root[f"nodes/{node}/landmarks"][...],
-                                      root[f"nodes/{node}/confidence"][...], lmset) for node in ("track", "project")}
-        t, p = got["track"], got["project"]
-        per_frame = summary["nodes"]["track"]["seconds"] / frames
-        figures = [
-            at_most(f"track: RMSE over {frames} frames", t.rmse, 1.0, "mm"),
-            at_most("track: 95th percentile", t.p95, 2.0, "mm"),
-            at_most("track: RMSE of the rigid set (eye corners, ear top joins)", t.rigid_rmse, 0.8, "mm"),
-            at_most("track: RMSE last 50 frames / first 50", t.drift, 1.3, "ratio"),
-            at_most("track: landmark-frames off by more than 2 mm", 100 * t.off, 2.0, "%"),
-            at_least("track: of those, flagged by the confidence", 100 * t.flagged, 80.0, "%"),
-            Figure("track: good landmark-frames flagged too", round(100 * t.false_flags, 1), "%", "(for information)",
-                   True),
-            at_most("track: RMSE / project's RMSE (the baseline)", t.rmse / p.rmse, 1.0, "ratio"),
-            Figure("project: RMSE", round(p.rmse, 3), "mm", "(baseline)", True),
-            Figure("project: 95th percentile", round(p.p95, 3), "mm", "(baseline)", True),
-            Figure("project: RMSE of the rigid set", round(p.rigid_rmse, 3), "mm", "(baseline)", True),
-            Figure("project: drift ratio", round(p.drift, 3), "ratio", "(baseline)", True),
-            Figure("project: landmark-frames off by more than 2 mm", round(100 * p.off, 1), "%", "(baseline)", True),
-            Figure("track: seconds a frame", round(per_frame, 3), "s", "(for information)", True),
-        ]
-        figures += _faps(root)
-        if not quick:
-            figures += _edit_at_120(graph, store, frames)
+    graph, store, summary = _take(frames)
+    root = zarr.open_group(str(store), mode="r")
+    truth = root["nodes/performance/landmarks"][...]
+    got = {node: accuracy.measure(truth, root[f"nodes/{node}/landmarks"][...],
+                                  root[f"nodes/{node}/confidence"][...], lmset) for node in ("track", "project")}
+    t, p = got["track"], got["project"]
+    per_frame = summary["nodes"]["track"]["seconds"] / frames
+    figures = [
+        at_most(f"track: RMSE over {frames} frames", t.rmse, 1.0, "mm"),
+        at_most("track: 95th percentile", t.p95, 2.0, "mm"),
+        at_most("track: RMSE of the rigid set (eye corners, ear top joins)", t.rigid_rmse, 0.8, "mm"),
+        at_most("track: RMSE last 50 frames / first 50", t.drift, 1.3, "ratio"),
+        at_most("track: landmark-frames off by more than 2 mm", 100 * t.off, 2.0, "%"),
+        at_least("track: of those, flagged by the confidence", 100 * t.flagged, 80.0, "%"),
+        Figure("track: good landmark-frames flagged too", round(100 * t.false_flags, 1), "%", "(for information)",
+               True),
+        at_most("track: RMSE / project's RMSE (the baseline)", t.rmse / p.rmse, 1.0, "ratio"),
+        Figure("project: RMSE", round(p.rmse, 3), "mm", "(baseline)", True),
+        Figure("project: 95th percentile", round(p.p95, 3), "mm", "(baseline)", True),
+        Figure("project: RMSE of the rigid set", round(p.rigid_rmse, 3), "mm", "(baseline)", True),
+        Figure("project: drift ratio", round(p.drift, 3), "ratio", "(baseline)", True),
+        Figure("project: landmark-frames off by more than 2 mm", round(100 * p.off, 1), "%", "(baseline)", True),
+        Figure("track: seconds a frame", round(per_frame, 3), "s", "(for information)", True),
+    ]
+    figures += _faps(root)
+    if not quick:
+        figures += _edit_at_120(graph, store, frames)
     return figures
 
 
@@ -138,4 +152,46 @@ def _edit_at_120(graph: Path, store: Path, frames: int) -> list[Figure]:
     ]
 
 
-BENCHMARKS = [Benchmark("landmarks.trackers", "landmark tracking against the truth on the synthetic rig", trackers)]
+def markup(quick: bool):
+    """Frame switches on the mark-up page: stepping to the next frame as a person does (a moment
+    on each frame, so the page and the server can read ahead) and jumping to frames far away."""
+    import random
+    import threading
+    import time
+
+    from dcsflow.markup import MarkupServer, MarkupTake, browser
+    frames = 50  # the demo's take
+    _, store, _ = _take(frames)
+    server = MarkupServer(MarkupTake(str(store)), port=0)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    steps = 10 if quick else 40
+    try:
+        with browser.page(server.url) as pg:
+            first = pg.evaluate("window.markup.lastFrameMs")
+            for f in range(1, steps + 1):
+                time.sleep(0.5)
+                pg.keyboard.press("ArrowRight")
+                browser.wait_loaded(pg, f % frames)
+            stepped = [s["ms"] for s in pg.evaluate("window.markup.switches")[1:]]
+            rng = random.Random(0)
+            for f in rng.sample(range(frames), 5 if quick else 15):
+                time.sleep(0.5)
+                pg.evaluate(f"window.markup.goto({f}, false)")
+                browser.wait_loaded(pg, f)
+            jumped = [s["ms"] for s in pg.evaluate("window.markup.switches")[1 + len(stepped):]]
+    finally:
+        server.shutdown()
+        server.server_close()
+    return [
+        at_most(f"mark-up: next frame, median of {len(stepped)} (projected landmarks, software WebGL)",
+                float(np.median(stepped)), 200.0, "ms"),
+        Figure("mark-up: next frame, 90th percentile", round(float(np.percentile(stepped, 90)), 1), "ms",
+               "(for information)", True),
+        Figure(f"mark-up: jump to a frame far away, median of {len(jumped)}", round(float(np.median(jumped)), 1),
+               "ms", "(for information)", True),
+        Figure("mark-up: page open to first frame drawn", round(first, 1), "ms", "(for information)", True),
+    ]
+
+
+BENCHMARKS = [Benchmark("landmarks.trackers", "landmark tracking against the truth on the synthetic rig", trackers),
+              Benchmark("landmarks.markup", "frame switches on the mark-up page in headless Chromium", markup)]

@@ -1,0 +1,79 @@
+"""What the page's edits will rerun, and rerunning it: the graph that last ran on the store (its
+run record), asked for its status, and run again as a ``dcsflow run`` of its own process."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+from .. import runrecord, status
+from ..errors import GraphErrors, StoreError, UserError
+from ..graph import load
+
+LOG = "markup-rerun.log"
+
+
+class Rerun:
+    def __init__(self, location: str, engine_dir: Path):
+        self.location = location
+        self.engine_dir = engine_dir
+        self.log = engine_dir / LOG
+        self._graph = None
+        self._graph_stamp = None
+        self._proc: subprocess.Popen | None = None
+        self._lock = threading.Lock()
+
+    def _load(self):
+        record = runrecord.read(self.engine_dir)
+        if record is None:
+            raise StoreError("no graph has run on this store yet: run it with `dcsflow run GRAPH --store STORE`")
+        try:
+            stamp = (record.graph, record.graph.stat().st_mtime_ns)
+        except OSError:
+            raise StoreError(f"{record.graph}: the graph that last ran on this store is gone") from None
+        if stamp != self._graph_stamp:
+            self._graph, self._graph_stamp = load(record.graph), stamp
+        return record, self._graph
+
+    def pending(self) -> dict:
+        """Per node the items a run would redo now, with the first reasons; or why it is not known."""
+        with self._lock:
+            running = self._proc is not None and self._proc.poll() is None
+            try:
+                record, graph = self._load()
+                result = status.status(graph, self.location, str(record.out))
+            except GraphErrors as e:
+                return {"known": False, "why": "; ".join(str(x) for x in e.errors), "running": running}
+            except (StoreError, UserError, OSError) as e:
+                return {"known": False, "why": str(e), "running": running}
+        nodes = {n: {"stale": s.stale, "fresh": s.fresh, "reasons": s.reasons[:3]} for n, s in result.items()
+                 if s.stale}
+        return {"known": True, "graph": str(record.graph), "nodes": nodes, "running": running}
+
+    def start(self) -> dict:
+        with self._lock:
+            if self._proc is not None and self._proc.poll() is None:
+                return self.state_locked()
+            record, _ = self._load()
+            log = open(self.log, "w")
+            self._proc = subprocess.Popen(
+                [sys.executable, "-m", "dcsflow.cli", "run", str(record.graph), "--store", self.location,
+                 "--out", str(record.out)], stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+            log.close()
+            return self.state_locked()
+
+    def state(self) -> dict:
+        with self._lock:
+            return self.state_locked()
+
+    def state_locked(self) -> dict:
+        if self._proc is None:
+            return {"running": False, "returncode": None, "log": ""}
+        code = self._proc.poll()
+        try:
+            tail = self.log.read_text(errors="replace").replace("\r", "\n").splitlines()[-12:]
+        except OSError:
+            tail = []
+        return {"running": code is None, "returncode": code, "log": "\n".join(tail)}
