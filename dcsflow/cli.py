@@ -72,7 +72,10 @@ def cmd_run(args) -> int:
         g, store, out, executor=args.executor, workers=args.workers, scheduler=args.scheduler, frames=args.frames,
         until=args.until, force=tuple(args.force), keep_going=args.keep_going,
         explain=(lambda line: say(f"explain: {line}")) if args.explain else None,
-        progress=not args.json, warn=lambda line: say(f"warning: {line}"))
+        progress=not args.json, warn=lambda line: say(f"warning: {line}"), repair=args.repair)
+    if args.repair:
+        say(f"repair: {len(summary.repaired)} damaged items found and recomputed" if summary.repaired
+            else "repair: every stored output matches what its item wrote")
     for f in summary.failures:
         say(f"failed: {f}")
     if summary.not_run:
@@ -240,6 +243,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--force", metavar="NODE", action="append", default=[], help="rerun NODE's items even if fresh")
     r.add_argument("--keep-going", action="store_true", help="after a failed item, run everything that does not need it")
     r.add_argument("--explain", action="store_true", help="say why each item that runs is stale")
+    r.add_argument("--repair", action="store_true",
+                   help="first read back every stored output, check it against its digest, recompute what is damaged")
     r.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     r.set_defaults(fn=cmd_run)
 

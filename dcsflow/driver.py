@@ -12,6 +12,7 @@ from typing import Callable
 
 from . import executors as executors_mod
 from . import plan as plan_mod
+from . import repair as repair_mod
 from . import runrecord, workitem
 from .graph import Graph
 from .journal import Journal
@@ -43,6 +44,7 @@ class RunSummary:
     warnings: list[str] = field(default_factory=list)
     not_run: int = 0
     compute_seconds: float = 0.0
+    repaired: list[str] = field(default_factory=list)  # items found damaged by --repair
 
     @property
     def ran(self) -> int:
@@ -58,7 +60,7 @@ class RunSummary:
 
     def to_json(self) -> dict:
         return {"ran": self.ran, "cached": self.cached, "failed": self.failed, "seconds": round(self.seconds, 3),
-                "nodes": {k: v.to_json() for k, v in self.nodes.items()}}
+                "repaired": self.repaired, "nodes": {k: v.to_json() for k, v in self.nodes.items()}}
 
 
 def task_for(plan: plan_mod.Plan, item: plan_mod.PlannedItem, out_dir: str) -> workitem.Task:
@@ -125,7 +127,7 @@ class Progress:
 def run(graph: Graph, store_location: str, out_dir: str, executor: str = "serial", workers: int | None = None,
         scheduler: str | None = None, frames: tuple[int, int] | None = None, until: str | None = None,
         force: tuple[str, ...] = (), keep_going: bool = False, explain: Callable[[str], None] | None = None,
-        progress: bool = True, warn: Callable[[str], None] | None = None) -> RunSummary:
+        progress: bool = True, warn: Callable[[str], None] | None = None, repair: bool = False) -> RunSummary:
     t0 = time.perf_counter()
     ex = executors_mod.make(executor, workers, scheduler)  # an unreachable cluster is found before the store is touched
     try:
@@ -141,6 +143,7 @@ def run(graph: Graph, store_location: str, out_dir: str, executor: str = "serial
                                   dict(np_.node.decl.inputs))
             manifest.flush()
             runrecord.write(store.engine_dir, graph.source.path, out_path)
+            damaged = _repair(plan, store, manifest, out_path, warn) if repair else []
             bars = Progress(plan, progress)
             try:
                 summary = _loop(plan, store, manifest, ex, str(out_path), set(force), keep_going, explain, bars, warn,
@@ -148,10 +151,21 @@ def run(graph: Graph, store_location: str, out_dir: str, executor: str = "serial
             finally:
                 bars.close()
                 manifest.compact()
+            summary.repaired = [d.label() for d in damaged]
     finally:
         ex.close()
     summary.seconds = time.perf_counter() - t0
     return summary
+
+
+def _repair(plan, store: Store, manifest: Manifest, out_dir: Path, warn) -> list:
+    """Check every completed item's stored outputs; forget the damaged ones so the run redoes them."""
+    damaged = repair_mod.check(plan, store, manifest, out_dir)
+    for d in damaged:
+        if warn is not None:
+            warn(f"repair: {d.label()}: recomputing it")
+    manifest.invalidate([(d.node, d.chunk) for d in damaged])
+    return damaged
 
 
 def _log_failure(store: Store, item, res) -> None:

@@ -17,6 +17,7 @@ Every chunk is zstd-compressed and carries a CRC32C checksum, so a damaged chunk
 from __future__ import annotations
 
 import os
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -173,7 +174,8 @@ class Store:
         self._array(self.key(node, port))[start:start + len(data)] = data
 
     def read_frames(self, node: str, port: str, frames: range) -> np.ndarray:
-        return self._array(self.key(node, port))[frames.start:frames.stop]
+        with _reading(self, node, port, frames):
+            return self._array(self.key(node, port))[frames.start:frames.stop]
 
     # -------------------------------------------------------------- ragged per-frame data
 
@@ -213,6 +215,10 @@ class Store:
         o[...] = offsets
 
     def read_ragged(self, node: str, port: str, frames: range, fields) -> list[dict[str, np.ndarray]]:
+        with _reading(self, node, port, frames):
+            return self._read_ragged(node, port, frames, fields)
+
+    def _read_ragged(self, node: str, port: str, frames: range, fields) -> list[dict[str, np.ndarray]]:
         out = []
         fc = self.frame_chunk
         for chunk in range(frames.start // fc, (frames.stop - 1) // fc + 1 if len(frames) else 0):
@@ -249,6 +255,10 @@ class Store:
             self.root.create_group(key, overwrite=True, attributes={"dcsflow_static": "json", "value": value})
 
     def read_static(self, node: str, port: str) -> Any:
+        with _reading(self, node, port, None):
+            return self._read_static(node, port)
+
+    def _read_static(self, node: str, port: str) -> Any:
         obj = self.root[self.key(node, port)]
         kind = obj.attrs.get("dcsflow_static")
         if kind == "array":
@@ -256,3 +266,14 @@ class Store:
         if kind == "arrays":
             return {name: a[...] for name, a in obj.arrays()}
         return obj.attrs["value"]
+
+
+@contextmanager
+def _reading(store: Store, node: str, port: str, frames: range | None):
+    """A chunk that fails its checksum or does not decode: a StoreError naming what is damaged."""
+    try:
+        yield
+    except (ValueError, RuntimeError, OSError) as e:
+        where = "its static value" if frames is None else f"frames {frames.start}-{frames.stop - 1}"
+        raise StoreError(f"{store.location}: node '{node}' output '{port}', {where}: damaged in the store "
+                         f"({type(e).__name__}: {e}); `dcsflow run GRAPH --repair` recomputes it") from e

@@ -285,6 +285,42 @@ def test_damaged_chunk_is_detected_on_read(take, capsys):
     assert "checksum" in str(e.value).lower() or "crc" in str(e.value).lower()
 
 
+def _flip_a_byte(path):
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    path.write_bytes(bytes(data))
+
+
+def test_repair_recomputes_damaged_chunks_and_files(take, capsys):
+    g, store, out = take
+    run_json(capsys, g, "--store", store, "--out", out)
+    before = store_arrays(store)
+    csv_before = (out / "csv.csv").read_bytes()
+    acc_chunk = sorted(p for p in (store / "nodes" / "acc" / "y" / "c").rglob("*") if p.is_file())[2]
+    _flip_a_byte(acc_chunk)  # fails its checksum on read
+
+    # a run that must read the damaged chunk names the node, output and frames, and the remedy
+    r = run_json(capsys, g, "--store", store, "--out", out, "--force", "pts", "--keep-going")
+    assert r["code"] == 1
+    assert "node 'acc' output 'y', frames" in r["stderr"] and "--repair" in r["stderr"]
+
+    ragged = sorted(p for p in (store / "nodes" / "pts" / "points").rglob("*") if p.is_file() and "/c/" in str(p))
+    _flip_a_byte(ragged[0])
+    (out / "csv.csv").write_text("edited by hand\n")
+
+    r = run_json(capsys, g, "--store", store, "--out", out, "--repair")
+    assert r["code"] == 0, r["stderr"]
+    damaged = " | ".join(r["repaired"])
+    assert "acc frames" in damaged and "pts frames" in damaged and "csv" in damaged
+    assert "checksum" in damaged.lower()
+    assert r["nodes"]["acc"]["ran"] == 1 and r["nodes"]["src"]["ran"] == 0
+    after = store_arrays(store)
+    assert after.keys() == before.keys() and all(np.array_equal(after[k], before[k]) for k in before)
+    assert (out / "csv.csv").read_bytes() == csv_before
+    r = run_json(capsys, g, "--store", store, "--out", out, "--repair")
+    assert r["repaired"] == [] and r["ran"] == 0
+
+
 def test_a_second_driver_is_refused(take, capsys):
     g, store, out = take
     run_json(capsys, g, "--store", store, "--out", out)
