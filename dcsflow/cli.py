@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 from . import __version__
-from .errors import GraphErrors, StoreError, UserError
+from .errors import GraphErrors, RunError, StoreError, UserError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -319,6 +319,9 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except (UserError, StoreError) as e:
         return _bad(str(e))
+    except RunError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return EXIT_FAILED
     except KeyboardInterrupt:
         print("interrupted: finished items are kept; run again to continue", file=sys.stderr)
         return 130

@@ -14,6 +14,7 @@ from . import executors as executors_mod
 from . import plan as plan_mod
 from . import repair as repair_mod
 from . import runrecord, workitem
+from .errors import RunError
 from .graph import Graph
 from .journal import Journal
 from .lock import StoreLock
@@ -131,29 +132,40 @@ def run(graph: Graph, store_location: str, out_dir: str, executor: str = "serial
     t0 = time.perf_counter()
     ex = executors_mod.make(executor, workers, scheduler)  # an unreachable cluster is found before the store is touched
     try:
-        store = Store.create_or_open(store_location, graph.source.frame_chunk)
-        out_path = Path(out_dir).resolve()
-        with StoreLock(store.engine_dir):
-            journal = Journal(store.engine_dir)
-            manifest = Manifest(store.engine_dir)
-            plan = plan_mod.build(graph, journal, frames, until)
-            prepare(plan, store, manifest)
-            for node_id, np_ in plan.nodes.items():
-                manifest.set_node(node_id, np_.sig.hex(), np_.node.cls.type, np_.node.cls.version, np_.sig_params,
-                                  dict(np_.node.decl.inputs))
-            manifest.flush()
-            runrecord.write(store.engine_dir, graph.source.path, out_path)
-            damaged = _repair(plan, store, manifest, out_path, warn) if repair else []
-            bars = Progress(plan, progress)
-            try:
-                summary = _loop(plan, store, manifest, ex, str(out_path), set(force), keep_going, explain, bars, warn,
-                                graph.source.retries)
-            finally:
-                bars.close()
-                manifest.compact()
-            summary.repaired = [d.label() for d in damaged]
+        return _run(graph, store_location, out_dir, ex, frames, until, force, keep_going, explain, progress, warn,
+                    repair, t0)
+    except OSError as e:
+        what = f"{e.strerror or e}" + (f": {e.filename}" if e.filename else "")
+        raise RunError(f"{store_location}: cannot write the store ({what}). What was recorded before stands and "
+                       "the landmark edits are in the journal: free space (or mount the store again) and run "
+                       "again") from e
     finally:
         ex.close()
+
+
+def _run(graph, store_location, out_dir, ex, frames, until, force, keep_going, explain, progress, warn, repair,
+         t0) -> RunSummary:
+    store = Store.create_or_open(store_location, graph.source.frame_chunk)
+    out_path = Path(out_dir).resolve()
+    with StoreLock(store.engine_dir):
+        journal = Journal(store.engine_dir)
+        manifest = Manifest(store.engine_dir)
+        plan = plan_mod.build(graph, journal, frames, until)
+        prepare(plan, store, manifest)
+        for node_id, np_ in plan.nodes.items():
+            manifest.set_node(node_id, np_.sig.hex(), np_.node.cls.type, np_.node.cls.version, np_.sig_params,
+                              dict(np_.node.decl.inputs))
+        manifest.flush()
+        runrecord.write(store.engine_dir, graph.source.path, out_path)
+        damaged = _repair(plan, store, manifest, out_path, warn) if repair else []
+        bars = Progress(plan, progress)
+        try:
+            summary = _loop(plan, store, manifest, ex, str(out_path), set(force), keep_going, explain, bars, warn,
+                            graph.source.retries)
+        finally:
+            bars.close()
+            manifest.compact()
+        summary.repaired = [d.label() for d in damaged]
     summary.seconds = time.perf_counter() - t0
     return summary
 

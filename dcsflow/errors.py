@@ -63,3 +63,8 @@ class NodeFailure(Exception):
 
 class StoreError(Exception):
     """The store cannot be used as asked (locked, damaged, wrong version)."""
+
+
+class RunError(Exception):
+    """A run that cannot go on because its store cannot be written (a full disk, a lost mount).
+    What the manifest recorded before stands; the journal is untouched."""

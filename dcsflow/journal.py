@@ -122,13 +122,19 @@ class Journal:
         now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")
         entry = Entry(seq=seq, time=now, user=_user(), **fields)
         line = json.dumps(entry.to_json(), separators=(",", ":")) + "\n"
-        _drop_torn_tail(self.path)
-        fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
         try:
-            os.write(fd, line.encode())
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+            _drop_torn_tail(self.path)
+            fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+            try:
+                data = memoryview(line.encode())
+                while data:  # a nearly full disk takes part of a write and refuses the rest
+                    data = data[os.write(fd, data):]
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+        except OSError as e:  # a full disk: at worst a torn last line, which was never an entry
+            raise JournalError(f"{self.path}: cannot write the edit ({e.strerror or e}); the journal holds "
+                               "every edit made before it") from e
         self.entries.append(entry)
         return entry
 

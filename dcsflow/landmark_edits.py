@@ -77,7 +77,10 @@ def edit(store: Store, frame: int, landmark: str, xyz: list[float]) -> dict:
         raise StoreError(f"--xyz {xyz}: a position needs three finite numbers (mm)")
     old = store.read_frames(found.node, "landmarks", range(frame, frame + 1))[0][found.labels.index(landmark)]
     old_list = [round(float(v), 4) for v in old] if np.all(np.isfinite(old)) else None
-    entry = Journal(store.engine_dir).set(TARGET, frame, landmark, [float(v) for v in xyz], old=old_list)
+    try:
+        entry = Journal(store.engine_dir).set(TARGET, frame, landmark, [float(v) for v in xyz], old=old_list)
+    except JournalError as e:
+        raise StoreError(str(e)) from None
     return {"seq": entry.seq, "frame": frame, "landmark": landmark, "old": old_list, "new": entry.new}
 
 

@@ -278,7 +278,10 @@ class MarkupTake:
         with self._journal_lock:
             journal = Journal(self.store.engine_dir)
             for lid, i, xyz in checked:
-                entry = journal.set(landmark_edits.TARGET, frame, lid, xyz, old=before[i]["xyz"])
+                try:
+                    entry = journal.set(landmark_edits.TARGET, frame, lid, xyz, old=before[i]["xyz"])
+                except JournalError as e:
+                    raise MarkupError(507, f"{e} ({len(done)} of this batch written)") from None
                 done.append({"seq": entry.seq, "frame": frame, "landmark": lid, "xyz": xyz})
         return done
 
