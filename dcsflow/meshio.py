@@ -1,6 +1,7 @@
 """Reading per-frame models: VRML 2.0 (the 3D-DCS's format), OBJ and PLY, as triangle meshes.
 
-OBJ and PLY go through pymeshlab. VRML goes first through dcsflow's own reader of the subset the
+OBJ and PLY go through pymeshlab, run in a child process (dcsflow.meshlab_loader) as some damaged
+files crash it. VRML goes first through dcsflow's own reader of the subset the
 3D-DCS wrote, which keeps vertex order and colours exactly: ``Shape``s holding an
 ``IndexedFaceSet`` with ``Coordinate { point [...] }``, ``coordIndex [...]`` (polygons fanned
 into triangles) and an optional per-vertex ``Color { color [...] }``. A VRML file outside that
@@ -14,6 +15,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from . import meshlab_loader
 
 SUFFIXES = (".wrl", ".vrml", ".obj", ".ply")
 
@@ -65,21 +68,15 @@ def read(path: Path, scale: float = 1.0) -> Mesh:
 
 
 def _read_meshlab(path: Path) -> Mesh:
-    import pymeshlab
-    ms = pymeshlab.MeshSet()
     try:
-        ms.load_new_mesh(str(path))
-    except pymeshlab.PyMeshLabException as e:
-        raise MeshReadError(f"{path}: cannot read: {e}")
-    m = ms.current_mesh()
-    v = m.vertex_matrix().astype(np.float32)
-    f = m.face_matrix().astype(np.int32)
-    if m.has_vertex_color():
-        rgb = np.clip(m.vertex_color_matrix()[:, :3] * 255 + 0.5, 0, 255).astype(np.uint8)
-    else:
-        rgb = np.full((len(v), 3), 200, np.uint8)
-    corner_uv = m.wedge_tex_coord_matrix().astype(np.float32) if m.has_wedge_tex_coord() else None
-    return Mesh(v, f, rgb, corner_uv)
+        got = meshlab_loader.load(str(path))
+    except meshlab_loader.LoaderCrashed as e:
+        raise MeshReadError(f"{path}: cannot read: {e}; the file is damaged or in a form it does not know") from None
+    if "error" in got:
+        raise MeshReadError(f"{path}: cannot read: {got['error']}")
+    v = got["vertices"]
+    rgb = got["rgb"] if "rgb" in got else np.full((len(v), 3), 200, np.uint8)
+    return Mesh(v, got["faces"], rgb, got.get("corner_uv"))
 
 
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
@@ -110,11 +107,17 @@ def _read_vrml(path: Path) -> Mesh:
         cm = re.search(r"coordIndex", body)
         if not pm or not cm:
             continue
+        colm = re.search(r"Color\s*\{\s*color", body)
         try:
             pts = np.array(re.findall(_NUMBER, _block(body, pm.end())), float).reshape(-1, 3)
             idx = np.array(re.findall(r"-?\d+", _block(body, cm.end())), int)
+            c = np.array(re.findall(_NUMBER, _block(body, colm.end())), float).reshape(-1, 3) if colm else None
         except ValueError as e:
             raise MeshReadError(f"{path}: malformed IndexedFaceSet: {e}")
+        if not np.isfinite(pts).all():
+            raise MeshReadError(f"{path}: an IndexedFaceSet has coordinates that are not finite numbers")
+        if len(idx) and idx.max() >= len(pts):
+            raise MeshReadError(f"{path}: coordIndex {idx.max()} refers past the {len(pts)} points of its IndexedFaceSet")
         tris = []
         poly: list[int] = []
         for k in list(idx) + [-1]:
@@ -124,11 +127,8 @@ def _read_vrml(path: Path) -> Mesh:
             else:
                 poly.append(k)
         col = np.full((len(pts), 3), 200, np.uint8)
-        colm = re.search(r"Color\s*\{\s*color", body)
-        if colm:
-            c = np.array(re.findall(_NUMBER, _block(body, colm.end())), float).reshape(-1, 3)
-            if len(c) == len(pts):
-                col = np.clip(c * 255 + 0.5, 0, 255).astype(np.uint8)
+        if c is not None and len(c) == len(pts):
+            col = np.clip(np.nan_to_num(c) * 255 + 0.5, 0, 255).astype(np.uint8)
         verts.append(pts)
         faces.append(np.array(tris, int).reshape(-1, 3) + offset)
         colours.append(col)

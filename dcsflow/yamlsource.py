@@ -71,9 +71,10 @@ def load(path: Path, shown_as: str | None = None):
         raise UserError("graph file not found", Location(name))
     except (OSError, UnicodeDecodeError) as e:
         raise UserError(f"cannot read graph file: {e}", Location(name))
-    loader = _Loader(text)
-    loader.name = name
+    loader = None
     try:
+        loader = _Loader(text)  # it already reads: a control character fails here
+        loader.name = name
         return loader.get_single_data()
     except yaml.MarkedYAMLError as e:
         mark = e.problem_mark or e.context_mark
@@ -82,4 +83,5 @@ def load(path: Path, shown_as: str | None = None):
     except yaml.YAMLError as e:
         raise UserError(f"not valid YAML: {e}", Location(name))
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
