@@ -9,6 +9,7 @@ import cv2
 import numpy as np
 import pytest
 import zarr
+from hypothesis import HealthCheck, given, settings, strategies as st
 
 from dcsflow import cli
 from dcsflow.camera import Camera, read_calibration
@@ -206,3 +207,30 @@ def test_vrml_without_geometry(tmp_path, capsys):
     (folder / "f000.wrl").write_text("#VRML V2.0 utf8\nShape { appearance Appearance { } }\n")
     code, err = run(tmp_path, graph(tmp_path, "capture.models", folder), capsys)
     assert code == 1 and "frame 0:" in err and "f000.wrl: no geometry" in err
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=list(HealthCheck))
+@given(edits=st.lists(st.tuples(st.integers(0, 1 << 20), st.integers(0, 255)), min_size=1, max_size=10),
+       cut=st.one_of(st.none(), st.integers(0, 20000)))
+def test_damaged_images_fuzzed(take, tmp_path, capsys, edits, cut):
+    """Any damage to one image: the frame reads (PNG's checksums may pass) or fails, naming the
+    camera and frame; never a traceback, and the store stays consistent."""
+    path = take / "pod1.colour" / "000002.png"
+    good = path.read_bytes()
+    data = bytearray(good)
+    for pos, value in edits:
+        data[pos % len(data)] = value
+    path.write_bytes(bytes(data[:cut] if cut is not None else data))
+    store = tmp_path / "t.dcs"
+    try:
+        g = graph(tmp_path, "capture.images", take)
+        code, err = run(tmp_path, g, capsys)
+        assert code in (0, 1) and "Traceback" not in err, err
+        if code == 1:
+            assert "camera pod1.colour frame 2" in err, err
+        assert cli.main(["status", str(g), "--store", str(store), "--json"]) == 0
+        stale = json.loads(capsys.readouterr().out)["src"]["stale"]
+        assert stale == (1 if code == 1 else 0)
+    finally:
+        path.write_bytes(good)
+        shutil.rmtree(store, ignore_errors=True)
