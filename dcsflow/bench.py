@@ -10,6 +10,8 @@ import io
 import json
 import os
 import platform
+import subprocess
+import sys
 from contextlib import redirect_stdout
 from dataclasses import dataclass
 from pathlib import Path
@@ -73,3 +75,31 @@ def run_graph(graph: Path, store: Path, *extra: str) -> dict:
     if code != 0:
         raise RuntimeError(f"the benchmark's graph failed (exit {code})")
     return json.loads(buf.getvalue().strip().splitlines()[-1])
+
+
+# a run in a fresh interpreter that reports its peak resident memory (VmHWM: ru_maxrss would carry
+# the parent's peak across fork and exec)
+_MEASURED = """
+import io, json, resource, sys
+from contextlib import redirect_stdout
+from dcsflow import cli
+buf = io.StringIO()
+with redirect_stdout(buf):
+    code = cli.main(["run", *sys.argv[1:], "--json"])
+summary = json.loads(buf.getvalue().strip().splitlines()[-1])
+try:
+    hwm = next(int(line.split()[1]) for line in open("/proc/self/status") if line.startswith("VmHWM:"))
+except (OSError, StopIteration):
+    hwm = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(json.dumps({"code": code, "summary": summary, "peak_mb": hwm / 1024}))
+"""
+
+
+def run_measured(graph: Path, store: Path, *extra: str) -> dict:
+    """``dcsflow run GRAPH --store STORE`` (outputs in ``out`` beside the store) in a fresh process:
+    {"summary": its JSON summary, "peak_mb": its peak resident memory}; RuntimeError if it fails."""
+    done = subprocess.run([sys.executable, "-c", _MEASURED, str(graph), "--store", str(store),
+                           "--out", str(store.parent / "out"), *extra], capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"the benchmark's graph {graph.name} failed: {done.stderr[-2000:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])

@@ -86,3 +86,25 @@ def test_vrml_export_reads_back_identically(take, tmp_path):
     b = Store.open(str(tmp_path / "b.dcs")).read_ragged("back", "scan", range(0, 1), fields)[0]
     for k in ("vertices", "faces", "rgb"):
         assert np.array_equal(a[k], b[k]), k
+
+
+def test_a_mesh_sequence_as_scans(tmp_path):
+    g = write_graph(tmp_path, """\
+dcsflow: 1
+nodes:
+  - {id: performance, type: synthetic.performance, params: {frames: 4}}
+  - {id: scan, type: mesh.from_sequence, inputs: {mesh: performance.mesh, topology: performance.topology,
+     colours: performance.albedo}}
+  - {id: grey, type: mesh.from_sequence, inputs: {mesh: performance.mesh, topology: performance.topology}}
+""")
+    assert cli.main(["run", str(g), "--store", str(tmp_path / "s.dcs"), "--out", str(tmp_path / "out")]) == 0
+    store = Store.open(str(tmp_path / "s.dcs"), "r")
+    types = load().types
+    mesh = store.read_frames("performance", "mesh", range(0, 4))
+    faces = store.read_static("performance", "topology")["faces"]
+    albedo = store.read_static("performance", "albedo")
+    scans = store.read_ragged("scan", "scan", range(0, 4), types.get("scan").fields)
+    grey = store.read_ragged("grey", "scan", range(0, 4), types.get("scan").fields)
+    for f in range(4):
+        assert np.array_equal(scans[f]["vertices"], mesh[f]) and np.array_equal(scans[f]["faces"], faces)
+        assert np.array_equal(scans[f]["rgb"], albedo) and (grey[f]["rgb"] == 200).all()

@@ -1,4 +1,5 @@
-"""Engine benchmarks on debug nodes: no-op rerun, per-item overhead, one-frame edit."""
+"""Engine benchmarks: no-op rerun, per-item overhead, one-frame edit (on debug nodes), and memory
+on a ten-minute take (the post-capture pipeline of the built-in plugins, issue 10)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import time
 from pathlib import Path
 
 from dcsflow import driver, graph
-from dcsflow.bench import Benchmark, at_most
+from dcsflow.bench import Benchmark, Figure, at_most, run_measured
 from dcsflow.journal import Journal
 from dcsflow.store import Store
 
@@ -74,9 +75,54 @@ def edit_one_frame(quick: bool):
     return [at_most(f"items rerun after editing frame 510 of {frames} ({again.ran} of {full.ran})",
                     100.0 * again.ran / full.ran, 5.0, "%")]
 
+#: after capture: a mesh sequence (the synthetic performance's) as scans, landmarks placed and
+#: tracked, edits, FAPs, the conformer, the filter and every exporter
+POST_CAPTURE = """\
+dcsflow: 1
+nodes:
+  - {{id: performance, type: synthetic.performance, params: {{frames: {frames}}}}}
+  - {{id: scan, type: mesh.from_sequence, inputs: {{mesh: performance.mesh, topology: performance.topology,
+     colours: performance.albedo}}}}
+  - {{id: place, type: landmarks.place, inputs: {{scan: scan.scan}}}}
+  - {{id: track, type: landmarks.project, inputs: {{scan: scan.scan, start: place.keyframe}}}}
+  - {{id: landmarks, type: landmarks.edits, inputs: {{landmarks: track.landmarks, confidence: track.confidence}}}}
+  - {{id: faps, type: fap.encode, inputs: {{landmarks: landmarks.landmarks}}}}
+  - {{id: conform, type: conform.rbf, inputs: {{scan: scan.scan, landmarks: landmarks.landmarks}}}}
+  - {{id: smooth, type: filter.gaussian, inputs: {{input: conform.mesh}}}}
+  - {{id: fap_file, type: export.fap, inputs: {{faps: faps.faps, fapu: faps.fapu}}}}
+  - {{id: creatoon, type: export.creatoon, inputs: {{faps: faps.faps, fapu: faps.fapu}}}}
+  - {{id: table, type: export.landmarks, inputs: {{landmarks: landmarks.landmarks, confidence: landmarks.confidence}}}}
+  - {{id: fbx, type: export.fbx, inputs: {{mesh: smooth.output, topology: conform.topology,
+     landmarks: landmarks.landmarks, pose: faps.pose}}}}
+  - {{id: usd, type: export.usd, inputs: {{mesh: smooth.output, topology: conform.topology}}}}
+  - {{id: pc2, type: export.pc2, inputs: {{mesh: smooth.output, topology: conform.topology}}}}
+"""
+
+
+def long_take(quick: bool):
+    """The post-capture graph on a ten-minute take (15,000 frames) and on a tenth of it, each in
+    a fresh process: peak resident memory, and how it grows with the take."""
+    short, long = (60, 600) if quick else (1500, 15_000)
+    runs = {}
+    with tempfile.TemporaryDirectory() as d:
+        for frames in (short, long):
+            folder = Path(d) / str(frames)
+            folder.mkdir()
+            (folder / "take.yaml").write_text(POST_CAPTURE.format(frames=frames))
+            runs[frames] = run_measured(folder / "take.yaml", folder / "take.dcs")
+    a, b = runs[short], runs[long]
+    return [
+        at_most(f"post-capture graph, {long} frames: peak resident memory", b["peak_mb"], 1536.0, "MB"),
+        at_most(f"peak memory on {long} frames / on {short}", b["peak_mb"] / a["peak_mb"], 1.3, "ratio"),
+        Figure(f"peak resident memory on {short} frames", round(a["peak_mb"]), "MB", "(for information)", True),
+        Figure(f"seconds a frame on {long} frames", round(b["summary"]["seconds"] / long, 3), "s",
+               "(for information)", True),
+    ]
+
 
 BENCHMARKS = [
     Benchmark("engine.noop_rerun", "a rerun with nothing changed plans and finishes quickly", noop_rerun),
     Benchmark("engine.overhead", "engine time per work item beyond the nodes' own compute", overhead),
     Benchmark("engine.edit_one_frame", "a one-frame journal edit reruns only what reads that frame", edit_one_frame),
+    Benchmark("engine.long_take", "memory of the post-capture graph on a ten-minute take", long_take),
 ]

@@ -3,13 +3,10 @@ whether their memory grows with the take (the same exporter on a take four times
 
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
-from dcsflow.bench import Benchmark, Figure, at_most
+from dcsflow.bench import Benchmark, Figure, at_most, run_measured
 
 EXPORTERS = {
     "fbx_skin": ("export.fbx", "{mesh: performance.mesh, topology: performance.topology, "
@@ -23,23 +20,6 @@ EXPORTERS = {
     "creatoon": ("export.creatoon", "{faps: faps.faps, fapu: faps.fapu}", "{}"),
 }
 
-# run in a fresh interpreter: one exporter, forced, and the process's peak resident memory (VmHWM:
-# ru_maxrss would carry the parent's peak across fork and exec)
-_MEASURE = """
-import io, json, resource, sys
-from contextlib import redirect_stdout
-from dcsflow import cli
-buf = io.StringIO()
-with redirect_stdout(buf):
-    code = cli.main(["run", sys.argv[1], "--store", sys.argv[2], "--out", sys.argv[3], "--json",
-                     "--until", sys.argv[4], "--force", sys.argv[4]])
-summary = json.loads(buf.getvalue().strip().splitlines()[-1])
-try:
-    hwm = next(int(line.split()[1]) for line in open("/proc/self/status") if line.startswith("VmHWM:"))
-except (OSError, StopIteration):
-    hwm = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print(json.dumps({"code": code, "seconds": summary["nodes"][sys.argv[4]]["seconds"], "peak_mb": hwm / 1024}))
-"""
 
 
 def _graph(frames: int) -> str:
@@ -59,11 +39,9 @@ nodes:
 
 
 def _measure(graph: Path, store: Path, node: str) -> dict:
-    done = subprocess.run([sys.executable, "-c", _MEASURE, str(graph), str(store), str(store.parent / "out"), node],
-                          capture_output=True, text=True, check=False)
-    if done.returncode != 0:
-        raise RuntimeError(f"exporter {node} failed: {done.stderr[-2000:]}")
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    """One exporter, forced, in a fresh process: its seconds and the process's peak memory."""
+    done = run_measured(graph, store, "--until", node, "--force", node)
+    return {"seconds": done["summary"]["nodes"][node]["seconds"], "peak_mb": done["peak_mb"]}
 
 
 def _skin_error(store: Path) -> Figure:

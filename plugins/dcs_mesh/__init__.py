@@ -1,7 +1,8 @@
 """Meshers: one scan mesh per frame from the pods' points or depth maps (issue 4).
 
 ``mesh.poisson`` (Open3D), ``mesh.screened_poisson`` (pymeshlab), ``mesh.tsdf`` (Open3D TSDF
-fusion of the depth maps). All fuse the pods of a frame, drop outliers, reconstruct, trim the
+fusion of the depth maps), and ``mesh.from_sequence`` for takes that come as a mesh sequence. The
+meshers fuse the pods of a frame, drop outliers, reconstruct, trim the
 surface no point supports, keep vertex colours and may decimate to a target size.
 """
 
@@ -99,7 +100,8 @@ class TSDF(_Mesher):
 
 @hookimpl
 def dcsflow_node_types():
-    return [Poisson, ScreenedPoisson, TSDF]
+    from .sequence import FromSequence
+    return [Poisson, ScreenedPoisson, TSDF, FromSequence]
 
 
 @hookimpl
