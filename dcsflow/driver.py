@@ -45,7 +45,7 @@ class RunSummary:
     warnings: list[str] = field(default_factory=list)
     not_run: int = 0
     compute_seconds: float = 0.0
-    repaired: list[str] = field(default_factory=list)  # items found damaged by --repair
+    repaired: list[str] | None = None  # with --repair: the items it found damaged
 
     @property
     def ran(self) -> int:
@@ -60,8 +60,11 @@ class RunSummary:
         return sum(n.failed for n in self.nodes.values())
 
     def to_json(self) -> dict:
-        return {"ran": self.ran, "cached": self.cached, "failed": self.failed, "seconds": round(self.seconds, 3),
-                "repaired": self.repaired, "nodes": {k: v.to_json() for k, v in self.nodes.items()}}
+        out = {"ran": self.ran, "cached": self.cached, "failed": self.failed, "seconds": round(self.seconds, 3),
+               "nodes": {k: v.to_json() for k, v in self.nodes.items()}}
+        if self.repaired is not None:  # the DESIGN's summary, plus what --repair found when asked
+            out["repaired"] = self.repaired
+        return out
 
 
 def task_for(plan: plan_mod.Plan, item: plan_mod.PlannedItem, out_dir: str) -> workitem.Task:
@@ -157,7 +160,7 @@ def _run(graph, store_location, out_dir, ex, frames, until, force, keep_going, e
                               dict(np_.node.decl.inputs))
         manifest.flush()
         runrecord.write(store.engine_dir, graph.source.path, out_path)
-        damaged = _repair(plan, store, manifest, out_path, warn) if repair else []
+        damaged = _repair(plan, store, manifest, out_path, warn) if repair else None
         bars = Progress(plan, progress)
         try:
             summary = _loop(plan, store, manifest, ex, str(out_path), set(force), keep_going, explain, bars, warn,
@@ -165,7 +168,8 @@ def _run(graph, store_location, out_dir, ex, frames, until, force, keep_going, e
         finally:
             bars.close()
             manifest.compact()
-        summary.repaired = [d.label() for d in damaged]
+        if damaged is not None:
+            summary.repaired = [d.label() for d in damaged]
     summary.seconds = time.perf_counter() - t0
     return summary
 

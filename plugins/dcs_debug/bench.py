@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from dcsflow import driver, graph
-from dcsflow.bench import Benchmark, Figure, at_most, run_measured
+from dcsflow.bench import Benchmark, Figure, at_least, at_most, run_measured
 from dcsflow.journal import Journal
 from dcsflow.store import Store
 
@@ -119,10 +119,54 @@ def long_take(quick: bool):
                "(for information)", True),
     ]
 
+#: the stereo-heavy part of the demo: the performance, the 4-pod rig and stereo from every pod
+STEREO_PART = """\
+dcsflow: 1
+frame_chunk: {chunk}
+nodes:
+  - {{id: performance, type: synthetic.performance, params: {{frames: {frames}, identity_seed: 3}}}}
+  - {{id: rig, type: synthetic.rig, inputs: {{mesh: performance.mesh, topology: performance.topology,
+     albedo: performance.albedo}}}}
+  - {{id: stereo, type: stereo.sgbm, inputs: {{mono: rig.mono, colour: rig.colour, calibration: rig.calibration}}}}
+"""
+
+
+def dask_speedup(quick: bool):
+    """The stereo-heavy part of the demo, serial and then on a LocalCluster of 2 Dask workers,
+    in one command on this 2-core machine. Both stores must be byte-identical."""
+    import numpy as np
+    import zarr
+
+    from dcsflow.bench import run_graph
+    frames, chunk = (8, 2) if quick else (40, 5)
+    with tempfile.TemporaryDirectory() as d:
+        graph_path = Path(d) / "stereo.yaml"
+        graph_path.write_text(STEREO_PART.format(frames=frames, chunk=chunk))
+        seconds = {}
+        for name, extra in (("serial", ()), ("dask", ("--executor", "dask", "--workers", "2"))):
+            store = Path(d) / name / "s.dcs"
+            store.parent.mkdir()
+            t0 = time.perf_counter()
+            run_graph(graph_path, store, *extra)
+            seconds[name] = time.perf_counter() - t0
+        a, b = (zarr.open_group(str(Path(d) / n / "s.dcs"), mode="r") for n in ("serial", "dask"))
+        same = all(np.array_equal(a[f"nodes/{k}"][...], b[f"nodes/{k}"][...])
+                   for k in ("rig/mono", "rig/colour", "stereo/depth"))
+    return [
+        at_least(f"stereo-heavy part, {frames} frames: serial / 2 Dask workers", seconds["serial"] / seconds["dask"],
+                 1.6, "ratio"),
+        Figure("serial seconds", round(seconds["serial"], 1), "s", "(for information)", True),
+        Figure("2 Dask workers seconds (with the cluster's start)", round(seconds["dask"], 1), "s",
+               "(for information)", True),
+        Figure("the same bytes on both", int(same), "bool", "== 1", same),
+    ]
+
 
 BENCHMARKS = [
     Benchmark("engine.noop_rerun", "a rerun with nothing changed plans and finishes quickly", noop_rerun),
     Benchmark("engine.overhead", "engine time per work item beyond the nodes' own compute", overhead),
     Benchmark("engine.edit_one_frame", "a one-frame journal edit reruns only what reads that frame", edit_one_frame),
     Benchmark("engine.long_take", "memory of the post-capture graph on a ten-minute take", long_take),
+    Benchmark("engine.dask_speedup", "the stereo-heavy part of the demo on 2 Dask workers against serial",
+              dask_speedup),
 ]
