@@ -41,6 +41,7 @@ class Markup {
     this.selected = null;
     this.drag = null;
     this.loading = 0;
+    this.loadToken = 0;
     this.lastFrameMs = null;
     this.switches = [];      // every frame switch: {frame, ms, fetch_ms}, for the benchmark
     this.generic = { frame: null };
@@ -119,11 +120,13 @@ class Markup {
     frame = Math.max(0, Math.min(this.take.frames - 1, Math.round(frame)));
     const t0 = performance.now();
     const from = this.frame;
+    const token = ++this.loadToken;  // a later goto (a fast scrub) wins over this one
     this.loading++;
     try {
       const [model, stored, projected] = await Promise.all([
         this.modelOf(frame), api.get(`/api/frames/${frame}/landmarks`),
         carry ? api.get(`/api/frames/${frame}/projected?from=${from}`) : null]);
+      if (token !== this.loadToken) return;
       const tFetched = performance.now();
       this.frame = frame;
       this.viewer.setModel(model);
