@@ -55,20 +55,20 @@ class Rerun:
     def start(self) -> dict:
         with self._lock:
             if self._proc is not None and self._proc.poll() is None:
-                return self.state_locked()
+                return self._state()
             record, _ = self._load()
             log = open(self.log, "w")
             self._proc = subprocess.Popen(
                 [sys.executable, "-m", "dcsflow.cli", "run", str(record.graph), "--store", self.location,
                  "--out", str(record.out)], stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
             log.close()
-            return self.state_locked()
+            return self._state()
 
     def state(self) -> dict:
         with self._lock:
-            return self.state_locked()
+            return self._state()
 
-    def state_locked(self) -> dict:
+    def _state(self) -> dict:
         if self._proc is None:
             return {"running": False, "returncode": None, "log": ""}
         code = self._proc.poll()
