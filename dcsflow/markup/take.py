@@ -22,7 +22,7 @@ from ..face import align, landmarks
 from ..journal import Journal, JournalError
 from ..manifest import node_records
 from ..store import Store
-from ..surface import Surface
+from ..surface import Surface, vertex_normals
 from ..types import BUILTIN_TYPES
 
 SCAN = next(t for t in BUILTIN_TYPES if t.name == "scan")
@@ -70,18 +70,8 @@ class FrameModel:
         rgb = self.rgb.astype(np.uint8).tobytes()
         rgb += bytes(-len(rgb) % 4)
         return b"".join([b"DCSM", np.array([v, f], "<u4").tobytes(), self.vertices.astype("<f4").tobytes(),
-                         _normals(self.vertices, self.faces).astype("<f4").tobytes(), rgb,
+                         vertex_normals(self.vertices, self.faces).astype("<f4").tobytes(), rgb,
                          self.faces.astype("<u4").tobytes()])
-
-
-def _normals(verts: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Area-weighted vertex normals (bincount: a few times faster than np.add.at on scans)."""
-    fn = np.cross(verts[faces[:, 1]] - verts[faces[:, 0]], verts[faces[:, 2]] - verts[faces[:, 0]])
-    n = np.zeros((len(verts), 3), np.float64)
-    for k in range(3):
-        for c in range(3):
-            n[:, c] += np.bincount(faces[:, k], fn[:, c], minlength=len(verts))
-    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
 
 
 class MarkupTake:
