@@ -84,24 +84,23 @@ def sample(img: np.ndarray, px: np.ndarray) -> np.ndarray:
     rows = max(1, -(-n // cols))
     m = np.full((rows * cols, 2), -1.0, np.float32)
     m[:n] = px
-    m = m.reshape(rows, cols, 2)
-    out = cv2.remap(img, m[..., 0], m[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    out = cv2.remap(img, m.reshape(rows, cols, 2), None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                    borderValue=0)
     return out.ravel()[:n]
 
 
 @functools.lru_cache(maxsize=64)
-def _pixel_rays(camera_json: str):
-    """Every pixel's ray [H * W, 6] (origin, unit direction) float32, the directions
-    [H * W, 3] float32 and their optical-axis cosines.
+def _pixel_rays(camera_json: str) -> np.ndarray:
+    """Every pixel's ray [H * W, 6] (origin, unit direction), float32.
 
     Undistorting 300k pixels takes OpenCV most of a second: done once per camera per process."""
     cam = Camera.from_json(json.loads(camera_json))
     d = cam.rays(cam.pixel_grid()).astype(np.float32)
     o = np.broadcast_to(cam.centre.astype(np.float32), d.shape)
-    return np.ascontiguousarray(np.concatenate([o, d], axis=1)), d, d @ cam.R[2].astype(np.float32)
+    return np.ascontiguousarray(np.concatenate([o, d], axis=1))
 
 
-def pixel_rays(cam: Camera):
+def pixel_rays(cam: Camera) -> np.ndarray:
     return _pixel_rays(json.dumps(cam.to_json(), sort_keys=True))
 
 
@@ -126,59 +125,63 @@ class Renderer:
         self.scene = o3d.t.geometry.RaycastingScene()
         self.scene.add_triangles(o3d.core.Tensor(self.verts), o3d.core.Tensor(faces.astype(np.uint32)))
         self.normals = vertex_normals(self.verts, faces)
+        corners = np.take(self.verts, faces, axis=0)
+        self._corner = corners[:, 0]
+        self._face_normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
 
-    def cast(self, cam: Camera):
-        """What a camera sees: (pixel indices seen, depth there, hit points, barycentric weights,
-        triangle ids). A hit on a back face (the inside of the head, through a hole) is unseen."""
-        rays, dirs, cos_axis = pixel_rays(cam)
-        # only the pixels inside the mesh's image bounds (with a margin): the rest see nothing
-        px = cam.project(self.verts[::7])
-        x0, y0 = np.clip(np.floor(px.min(0)) - 4, 0, [cam.width, cam.height]).astype(int)
-        x1, y1 = np.clip(np.ceil(px.max(0)) + 5, 0, [cam.width, cam.height]).astype(int)
-        rows = np.arange(y0, y1)
-        idx = (rows[:, None] * cam.width + np.arange(x0, x1)[None]).ravel()
-        ans = self.scene.cast_rays(o3d.core.Tensor(rays[idx]))
-        t = ans["t_hit"].numpy()
-        hit = np.flatnonzero(np.isfinite(t))
-        facing = np.einsum("ij,ij->i", ans["primitive_normals"].numpy()[hit], dirs[idx[hit]])
-        local = hit[facing < 0]
-        tri = ans["primitive_ids"].numpy()[local].astype(np.int64)
-        uv = ans["primitive_uvs"].numpy()[local]
-        bary = np.stack([1 - uv[:, 0] - uv[:, 1], uv[:, 0], uv[:, 1]], axis=1)
-        ts = t[local]
-        seen = idx[local]
-        pts = cam.centre.astype(np.float32) + ts[:, None] * dirs[seen]
-        return seen, ts * cos_axis[seen], pts, bary, tri
+    def table(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per-vertex values [V, k] laid out per triangle, ready for interpolation by barycentric
+        (u, v): the value at each triangle's first corner and the differences to the other two,
+        three arrays [k, F] (a row per value, so that each value is contiguous once gathered)."""
+        c = np.take(np.asarray(values, np.float32).T, self.faces, axis=1)  # [k, F, 3]
+        return (np.ascontiguousarray(c[..., 0]), np.ascontiguousarray(c[..., 1] - c[..., 0]),
+                np.ascontiguousarray(c[..., 2] - c[..., 0]))
+
+    def cast(self, cam: Camera, table) -> tuple[np.ndarray, np.ndarray]:
+        """What a camera sees: the pixel indices seen [n] and the table's values [k, n]
+        interpolated at the surface point each of them sees. A hit on a back face (the inside of
+        the head, through a hole) is unseen."""
+        # only the rows of pixels the mesh spans (with a margin): the rest see nothing
+        py = cam.project(self.verts[::7])[:, 1]
+        y0, y1 = (int(np.clip(v, 0, cam.height)) for v in (np.floor(py.min()) - 4, np.ceil(py.max()) + 5))
+        band = pixel_rays(cam)[y0 * cam.width:y1 * cam.width]
+        ans = self.scene.cast_rays(o3d.core.Tensor.from_numpy(band))
+        ids = ans["primitive_ids"].numpy()
+        # every ray leaves the camera centre, so a triangle faces all of them or none; a miss has
+        # the invalid id 2**32 - 1, which the clip sends to the last entry, False
+        facing = np.einsum("ij,ij->i", self._face_normal, self._corner - cam.centre.astype(np.float32)) < 0
+        hit = np.flatnonzero(np.take(np.append(facing, False), ids, mode="clip"))
+        tri = np.take(ids, hit)
+        uv = np.take(ans["primitive_uvs"].numpy(), hit, axis=0).T.copy()
+        first, du, dv = (np.take(t, tri, axis=1) for t in table)
+        du *= uv[0]
+        dv *= uv[1]
+        first += du
+        first += dv
+        return hit + y0 * cam.width, first
+
+    def facing(self, point: np.ndarray) -> np.ndarray:
+        """[V] per vertex: the cosine between its normal and the direction to a point, 0 if negative."""
+        to = np.asarray(point, np.float32)[None] - self.verts
+        cos = np.einsum("ij,ij->i", self.normals, to) / np.linalg.norm(to, axis=1)
+        return np.clip(cos, 0.0, 1.0)
 
     def lit_by(self, projectors: list[Camera]) -> np.ndarray:
         """[V, P] per vertex: cosine to each projector times its visibility (shadow rays)."""
         out = np.zeros((len(self.verts), len(projectors)), np.float32)
+        start = self.verts + 0.05 * self.normals
         for j, p in enumerate(projectors):
             to = p.centre[None].astype(np.float32) - self.verts
             dist = np.linalg.norm(to, axis=1, keepdims=True)
-            l = to / dist
-            cos = (self.normals * l).sum(1)
-            start = self.verts + 0.05 * self.normals
-            rays = np.concatenate([start, l], axis=1).astype(np.float32)
+            rays = np.concatenate([start, to / dist], axis=1).astype(np.float32)
             blocked = self.scene.test_occlusions(o3d.core.Tensor(rays), tnear=0.01, tfar=float(dist.max())).numpy()
-            out[:, j] = np.where(blocked, 0.0, np.clip(cos, 0.0, 1.0))
-        return out
-
-    def interpolate(self, values: np.ndarray, tri: np.ndarray, bary: np.ndarray) -> np.ndarray:
-        """Per-vertex values [V, k] at hit points given by triangles and barycentric weights."""
-        f = np.take(self.faces, tri, axis=0)
-        out = np.take(values, f[:, 0], axis=0)
-        out *= bary[:, 0:1]
-        for corner in (1, 2):
-            term = np.take(values, f[:, corner], axis=0)
-            term *= bary[:, corner:corner + 1]
-            out += term
+            out[:, j] = np.where(blocked, 0.0, self.facing(p.centre))
         return out
 
 
 class Rig(Node):
     type = "synthetic.rig"
-    version = 1
+    version = 2
     doc = ("The seed's 3D Dynamic Capture System, rendered: pods of two mono cameras and a colour camera "
            "with random-dot projectors, real intrinsics, distortion, blur and sensor noise; with true depth.")
     inputs = (Port("mesh", "mesh.sequence", "the subject per frame, mm"),
@@ -245,42 +248,55 @@ class Rig(Node):
         colour_index = {c.name: j for j, c in enumerate(c for c in cams if c.role == "colour")}
         for i, frame in enumerate(ctx.frames):
             r = Renderer(meshes[i], faces)
-            mono_attrs = np.concatenate([grey[:, None], r.lit_by(projs)], axis=1)  # albedo, light per projector
-            colour_attrs = np.concatenate([rgb, r.normals], axis=1)
+            # per triangle: position, albedo and light per projector for the mono cameras
+            mono_table = r.table(np.concatenate([r.verts, grey[:, None], r.lit_by(projs)], axis=1))
 
             def shoot(k: int) -> None:
                 cam = cams[k]
-                seen, dep, pts, bary, tri = r.cast(cam)
-                rng = np.random.default_rng([p["noise_seed"], frame, k])
+                centre = cam.centre.astype(np.float32)
+                seed = int(np.random.default_rng([p["noise_seed"], frame, k]).integers(2**31))
                 if cam.role == "colour":
-                    a = r.interpolate(colour_attrs, tri, bary)
-                    to_cam = cam.centre.astype(np.float32) - pts
-                    cos = np.einsum("ij,ij->i", a[:, 3:], to_cam) / np.maximum(
-                        np.linalg.norm(a[:, 3:], axis=1) * np.linalg.norm(to_cam, axis=1), 1e-9)
+                    # the strobe sits at the camera: the albedo shaded by the cosine to it, per vertex
+                    seen, a = r.cast(cam, r.table(rgb * (p["strobe"] * r.facing(cam.centre))[:, None]))
                     value = np.zeros((h * w, 3), np.float32)
-                    value[seen] = a[:, :3] * (p["strobe"] * np.clip(cos, 0, 1))[:, None]
-                    colour[i, colour_index[cam.name]] = self._sensor(value.reshape(h, w, 3), p, rng)
+                    value[seen] = a.T
+                    colour[i, colour_index[cam.name]] = self._sensor(value.reshape(h, w, 3), p, seed)
                     return
-                a = r.interpolate(mono_attrs, tri, bary)
-                dots = sum(sample(slide, px) * a[:, 1 + j] for j, px in enumerate(pinhole(projs, pts)))
+                seen, a = r.cast(cam, mono_table)
+                dots = np.zeros(a.shape[1], np.float32)
+                for j, px in enumerate(pinhole(projs, a[:3].T)):
+                    dots += sample(slide, px) * a[4 + j]
+                dots *= p["projector_power"]
+                dots += p["ambient"]
+                dots *= a[3]
                 value = np.zeros(h * w, np.float32)
-                value[seen] = a[:, 0] * (p["ambient"] + p["projector_power"] * dots)
+                value[seen] = dots
                 m = mono_index[cam.name]
-                mono[i, m] = self._sensor(value.reshape(h, w), p, rng)
-                depth[i, m].flat[seen] = dep
+                mono[i, m] = self._sensor(value.reshape(h, w), p, seed)
+                axis = cam.R[2].astype(np.float32)
+                depth[i, m].flat[seen] = ((a[0] - centre[0]) * axis[0] + (a[1] - centre[1]) * axis[1]
+                                          + (a[2] - centre[2]) * axis[2])
 
-            # Two cameras at a time: one casts (Open3D, no GIL) while the other shades (NumPy).
-            # Each camera writes its own images and draws from its own seeded noise: the result
-            # does not depend on the order.
+            # Two cameras at a time: while Open3D casts one camera's rays (without the GIL), the
+            # other camera shades. Each camera writes its own images and draws from its own seeded
+            # noise: the result does not depend on the order.
             list(_POOL.map(shoot, range(len(cams))))
         return {"mono": mono, "colour": colour, "depth": depth}
 
     @staticmethod
-    def _sensor(value: np.ndarray, p, rng) -> np.ndarray:
-        """Optics blur, then shot and read noise on the signal in DN, then 8-bit quantisation."""
-        signal = value * 255.0
-        if p["blur_px"] > 0:
-            signal = cv2.GaussianBlur(signal, (0, 0), p["blur_px"])
-        sigma = np.sqrt(p["read_noise_dn"] ** 2 + p["shot_noise"] * np.maximum(signal, 0))
-        noisy = signal + sigma * rng.standard_normal(signal.shape, dtype=np.float32)
-        return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+    def _sensor(value: np.ndarray, p, seed: int) -> np.ndarray:
+        """Optics blur, then shot and read noise on the signal in DN, then 8-bit quantisation.
+
+        The noise comes from OpenCV's generator (one per thread, seeded here), which draws normal
+        samples four times faster than NumPy's."""
+        signal = cv2.GaussianBlur(value, (0, 0), p["blur_px"]) if p["blur_px"] > 0 else value.copy()
+        signal *= 255.0
+        variance = np.maximum(signal, 0)
+        variance *= p["shot_noise"]
+        variance += p["read_noise_dn"] ** 2
+        noisy = np.empty_like(signal)
+        cv2.setRNGSeed(seed)
+        cv2.randn(noisy, 0.0, 1.0)
+        noisy *= np.sqrt(variance, out=variance)
+        noisy += signal
+        return np.clip(np.rint(noisy, out=noisy), 0, 255, out=noisy).astype(np.uint8)
