@@ -5,9 +5,11 @@ import json
 import numpy as np
 import pytest
 import zarr
+from scipy.spatial import cKDTree
 
 from dcsflow import cli
 from dcsflow.camera import Camera
+from dcsflow.face import ict
 from conftest import write_graph
 
 GRAPH = """\
@@ -32,13 +34,16 @@ def take(tmp_path_factory):
     return tmp, g, zarr.open_group(str(tmp / "s.dcs"), mode="r")
 
 
-def depth_errors(root, node="stereo"):
-    """Errors (mm) on the face pixels each pod sees with both its cameras, and the valid fraction."""
+def depth_errors(root, node="stereo", face_only=True):
+    """Errors (mm) on the pixels each pod sees with both its cameras, and the valid fraction. With
+    ``face_only``, only pixels whose surface point is on ICT's face region (the face with the ears,
+    as the mesh coverage counts it), not the scalp and neck."""
     calib = root["nodes/rig/calibration"].attrs["value"]
     cams = [Camera.from_json(c) for c in calib["cameras"] if c["role"] != "colour"]
     true, est = root["nodes/rig/depth"][...], root[f"nodes/{node}/depth"][...]
     errors, seen, valid = [], 0, 0
     for f in range(true.shape[0]):
+        nearest = cKDTree(root["nodes/performance/mesh"][f])
         for pod in range(est.shape[1]):
             left, right = cams[2 * pod], cams[2 * pod + 1]
             t = true[f, 2 * pod]
@@ -50,6 +55,8 @@ def depth_errors(root, node="stereo"):
             both = np.zeros(len(xs), bool)
             tr = true[f, 2 * pod + 1]
             both[inside] = np.abs(tr[px[inside, 1], px[inside, 0]] - right.depth_of(X[inside])) < 1.0
+            if face_only:
+                both &= nearest.query(X)[1] < ict.FACE_VERTICES
             e, tt = est[f, pod][ys[both], xs[both]], t[ys[both], xs[both]]
             seen += both.sum()
             valid += (e > 0).sum()
@@ -78,11 +85,14 @@ def write_take(root, folder, black):
 
 def test_depth_accuracy_at_default_noise(take):
     tmp, g, root = take
+    # issue 4 asks, on the face: median <= 0.5 mm, RMSE <= 1.0 mm and 90 % valid (0.43, 0.84, 91.1 % here)
     err, valid = depth_errors(root)
-    # issue 4 asks median <= 0.5 mm, RMSE <= 1.0 mm (met here: 0.44, 0.92) and 90 % valid (88 % so far)
     assert np.median(np.abs(err)) <= 0.5
     assert np.sqrt(np.mean(err ** 2)) <= 1.0
-    assert valid >= 0.87
+    assert valid >= 0.90
+    # the whole head the pods see, scalp and neck too, where surfaces turn away: 0.44, 0.94, 88.3 %
+    err, valid = depth_errors(root, face_only=False)
+    assert np.median(np.abs(err)) <= 0.5 and np.sqrt(np.mean(err ** 2)) <= 1.0 and valid >= 0.87
 
 
 def test_points_are_on_the_true_surface_and_coloured(take):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import abc
+from concurrent.futures import ThreadPoolExecutor
 
 import cv2
 import numpy as np
@@ -11,6 +12,8 @@ from dcsflow import FrameSpec, Node, Param, Port, RaggedSpec, hookimpl
 
 from .matching import empty_points, match_pod
 from .pair import pair, pods
+
+_POOL = ThreadPoolExecutor(2, thread_name_prefix="stereo")
 
 _COMMON = (
     Param("near_mm", "float", 650.0, "nearest depth to look for", min=10.0, max=100000.0, units="mm"),
@@ -59,24 +62,31 @@ class _Stereo(Node, abc.ABC):
         depth = np.zeros((len(ctx.frames), len(pod_list), mono.shape[2], mono.shape[3]), np.float32)
         clouds = []
         for i, f in enumerate(ctx.frames):
-            parts = []
+            jobs = []
             for k, (pod, left, right, col_cam) in enumerate(pod_list):
-                pr = pair(left, right)
                 li, ri = mono[i, names.index(left.name)], mono[i, names.index(right.name)]
-                if min(li.std(), ri.std()) < p["min_texture"]:
-                    ctx.warn(f"pod {pod}: images hold no texture (std {min(li.std(), ri.std()):.1f} DN): no points", f)
+                texture = min(cv2.meanStdDev(li)[1].item(), cv2.meanStdDev(ri)[1].item())
+                if texture < p["min_texture"]:
+                    ctx.warn(f"pod {pod}: images hold no texture (std {texture:.1f} DN): no points", f)
                     continue
+                col = colour[i, colour_names.index(col_cam.name)] if colour is not None and col_cam else None
+                jobs.append((k, pod, left, right, li, ri, col, col_cam))
+
+            def match(job):
+                k, pod, left, right, li, ri, col, col_cam = job
+                pr = pair(left, right)
                 lo, num = pr.disparity_range(p["near_mm"], p["far_mm"])
                 m, rm, wls = self.matchers(p, lo, num)
-                col = colour[i, colour_names.index(col_cam.name)] if colour is not None and col_cam else None
-                res = match_pod(pr, li, ri, col, col_cam, m, rm, wls, p["min_confidence"], p["min_signal"],
-                                p["max_lr_px"], pod)
+                return k, match_pod(pr, li, ri, col, col_cam, m, rm, wls, p["min_confidence"], p["min_signal"],
+                                    p["max_lr_px"], pod)
+
+            # Two pods at a time: OpenCV's matchers leave some of the cores idle, which the other
+            # pod's NumPy work (reprojection, normals, colour) takes up. Results stay in pod order.
+            parts = []
+            for k, res in _POOL.map(match, jobs):
                 depth[i, k] = res.depth
                 parts.append(res.points)
-            if not parts:
-                clouds.append(empty_points())
-            else:
-                clouds.append({k: np.concatenate([q[k] for q in parts]) for k in parts[0]})
+            clouds.append({k: np.concatenate([q[k] for q in parts]) for k in parts[0]} if parts else empty_points())
         return {"points": clouds, "depth": depth}
 
 
@@ -92,7 +102,7 @@ def _with_wls(params, left):
 
 class SGBM(_Stereo):
     type = "stereo.sgbm"
-    version = 1
+    version = 2
     doc = "Semi-global matching (OpenCV, 3-way) per pod, left-right checked and WLS-filtered, to rig-frame points."
     params = _COMMON
 
@@ -107,7 +117,7 @@ class SGBM(_Stereo):
 
 class BM(_Stereo):
     type = "stereo.bm"
-    version = 1
+    version = 2
     doc = "Block matching (OpenCV) per pod: faster and coarser than stereo.sgbm; the same outputs."
     params = tuple(p if p.name != "block_size" else Param("block_size", "int", 11, "matching window (odd)", min=5,
                                                             max=51, units="px") for p in _COMMON)

@@ -22,30 +22,34 @@ def empty_points() -> dict[str, np.ndarray]:
             "pod": np.zeros(0, np.uint8)}
 
 
-def grid_normals(xyz: np.ndarray, valid: np.ndarray, centre: np.ndarray) -> np.ndarray:
-    """Normals [H, W, 3] from neighbouring points of an organised point grid, facing the camera."""
-    dx = np.zeros_like(xyz)
-    dy = np.zeros_like(xyz)
-    dx[:, 1:-1] = xyz[:, 2:] - xyz[:, :-2]
-    dy[1:-1] = xyz[2:] - xyz[:-2]
-    n = np.cross(dx, dy)
-    norm = np.linalg.norm(n, axis=2, keepdims=True)
-    n = np.where(norm > 0, n / np.maximum(norm, 1e-12), 0)
-    flip = ((centre - xyz) * n).sum(2) < 0
-    n[flip] *= -1
-    ok = valid.copy()
-    ok[:, 1:-1] &= valid[:, 2:] & valid[:, :-2]
-    ok[1:-1] &= valid[2:] & valid[:-2]
-    ok[[0, -1]] = False
-    ok[:, [0, -1]] = False
+_CENTRAL = np.array([[-1.0, 0.0, 1.0]], np.float32)
+_CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+
+
+def grid_normals(grid: np.ndarray, valid: np.ndarray, pixels: np.ndarray, centre: np.ndarray):
+    """Normals [n, 3] at the given flat pixel indices of an organised point grid [H, W, 3], from
+    the central differences to their four neighbours, facing the camera at ``centre``; and which
+    of those pixels have all four neighbours valid (and are off the border)."""
+    dx = np.take(cv2.filter2D(grid, -1, _CENTRAL, borderType=cv2.BORDER_CONSTANT).reshape(-1, 3), pixels, axis=0)
+    dy = np.take(cv2.filter2D(grid, -1, _CENTRAL.T, borderType=cv2.BORDER_CONSTANT).reshape(-1, 3), pixels, axis=0)
+    inner = cv2.erode(valid.view(np.uint8), _CROSS, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    ok = np.take(inner, pixels) > 0
+    n = np.stack([dx[:, 1] * dy[:, 2] - dx[:, 2] * dy[:, 1], dx[:, 2] * dy[:, 0] - dx[:, 0] * dy[:, 2],
+                  dx[:, 0] * dy[:, 1] - dx[:, 1] * dy[:, 0]], axis=1)
+    norm = np.sqrt(np.einsum("ij,ij->i", n, n))
+    ok &= norm > 0
+    n /= np.where(norm > 0, norm, 1)[:, None]
+    away = np.einsum("ij,ij->i", centre - np.take(grid.reshape(-1, 3), pixels, axis=0), n) < 0
+    n[away] *= -1
     return n, ok
 
 
 def left_right_consistent(left: np.ndarray, right: np.ndarray, tolerance: float) -> np.ndarray:
     """Pixels whose left disparity d meets a right disparity of -d (within tolerance) at x - d."""
     h, w = left.shape
-    xr = np.clip(np.rint(np.arange(w)[None, :] - np.nan_to_num(left)).astype(int), 0, w - 1)
-    back = right[np.arange(h)[:, None], xr]
+    xr = np.arange(w, dtype=np.float32)[None, :] - np.nan_to_num(left)
+    back = cv2.remap(right, xr, np.broadcast_to(np.arange(h, dtype=np.float32)[:, None], (h, w)).copy(),
+                     cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
     return np.abs(left + back) <= tolerance
 
 
@@ -66,7 +70,7 @@ def match_rectified(rl: np.ndarray, rr: np.ndarray, matcher, right_matcher, wls,
     valid &= left_right_consistent(raw, dr16.astype(np.float32) / 16.0, max_lr_px)
     if wls is not None:
         filtered = wls.filter(dl, rl, disparity_map_right=dr16).astype(np.float32) / 16.0
-        conf = wls.getConfidenceMap() / 255.0
+        conf = wls.getConfidenceMap() / np.float32(255.0)
         disp = np.where(np.abs(filtered - raw) <= 1.0, filtered, raw)
         valid &= conf >= min_confidence
     else:
@@ -84,29 +88,33 @@ def match_pod(pair: Pair, left: np.ndarray, right: np.ndarray, colour: np.ndarra
     rr = cv2.remap(right, *pair.maps_right, cv2.INTER_LINEAR)
     disp, valid, conf = match_rectified(rl, rr, matcher, right_matcher, wls, min_confidence, min_signal, max_lr_px)
     # back to the left camera's native pixels; a NaN anywhere under the bilinear footprint stays NaN
-    native = cv2.remap(disp, *pair.back, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
-    native_conf = cv2.remap(conf, *pair.back, cv2.INTER_LINEAR)
+    native = cv2.remap(disp, *pair.back_fixed, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
+    native_conf = cv2.remap(conf, *pair.back_fixed, cv2.INTER_LINEAR)
     d = native + np.float32(pair.shift)
     ok = np.isfinite(d) & (d > 0)
+    pixels = np.flatnonzero(ok)
     # rectified coordinates of each native pixel and its disparity, to 3D (what Q does, in float32)
     f, cx, cy = (np.float32(v) for v in (pair.P1[0, 0], pair.P1[0, 2], pair.P1[1, 2]))
-    xr, yr = pair.back
-    z = np.where(ok, np.float32(pair.focal * pair.baseline) / np.where(ok, d, 1), 0).astype(np.float32)
-    rect = np.stack([(xr - cx) * z / f, (yr - cy) * z / f, z], axis=-1)
+    z = np.float32(pair.focal * pair.baseline) / d.ravel()[pixels]
+    rect = np.stack([(pair.back[0].ravel()[pixels] - cx) * (z / f), (pair.back[1].ravel()[pixels] - cy) * (z / f), z],
+                    axis=1)
     cam = rect @ pair.R1.astype(np.float32)                # left camera frame
-    depth = np.where(ok, cam[..., 2], 0).astype(np.float32)
+    depth = np.zeros(left.shape, np.float32)
+    depth.flat[pixels] = cam[:, 2]
     world = (cam - pair.left.t.astype(np.float32)) @ pair.left.R.astype(np.float32)
-    normals, nok = grid_normals(world, ok, pair.left.centre.astype(np.float32))
-    keep = ok & nok
+    grid = np.zeros(left.shape + (3,), np.float32)
+    grid.reshape(-1, 3)[pixels] = world
+    normals, keep = grid_normals(grid, ok, pixels, pair.left.centre.astype(np.float32))
     xyz = world[keep]
+    pixels = pixels[keep]
     if colour is not None and colour_cam is not None and len(xyz):
         px = colour_cam.project(xyz)
-        xi = np.clip(np.rint(px[:, 0]).astype(int), 0, colour.shape[1] - 1)
-        yi = np.clip(np.rint(px[:, 1]).astype(int), 0, colour.shape[0] - 1)
-        rgb = colour[yi, xi]
+        xi = np.clip(np.rint(px[:, 0]), 0, colour.shape[1] - 1).astype(np.intp)
+        yi = np.clip(np.rint(px[:, 1]), 0, colour.shape[0] - 1).astype(np.intp)
+        rgb = np.take(colour.reshape(-1, 3), yi * colour.shape[1] + xi, axis=0)
     else:
-        grey = left[keep]
+        grey = left.ravel()[pixels]
         rgb = np.repeat(grey[:, None], 3, axis=1)
-    points = {"xyz": xyz, "rgb": rgb.astype(np.uint8), "normal": normals[keep].astype(np.float32),
-              "confidence": native_conf[keep].astype(np.float32), "pod": np.full(len(xyz), pod, np.uint8)}
+    points = {"xyz": xyz, "rgb": rgb.astype(np.uint8), "normal": normals[keep],
+              "confidence": native_conf.ravel()[pixels], "pod": np.full(len(xyz), pod, np.uint8)}
     return PodResult(depth, points)

@@ -22,6 +22,7 @@ class Pair:
     P1: np.ndarray          # rectified left projection [3, 4]
     Q: np.ndarray           # disparity -> rectified 3D [4, 4]
     back: tuple[np.ndarray, np.ndarray]  # for each native left pixel, where it is in the rectified image
+    back_fixed: tuple[np.ndarray, np.ndarray]  # the same as OpenCV's fixed-point maps (remap is 3x faster)
     shift: float            # the right image is moved by this: true disparity = matched + shift
 
     @property
@@ -64,7 +65,9 @@ def _pair(left_json: str, right_json: str) -> Pair:
     px = left.pixel_grid().reshape(-1, 1, 2)
     rect = cv2.undistortPoints(px, left.K, left.dist, R=R1, P=P1).reshape(left.height, left.width, 2)
     back = (np.ascontiguousarray(rect[..., 0], np.float32), np.ascontiguousarray(rect[..., 1], np.float32))
-    return Pair(left, right, ml, mr, R1, P1, Q, back, shift)
+    back_fixed = cv2.convertMaps(*back, cv2.CV_16SC2)
+    ml, mr = cv2.convertMaps(*ml, cv2.CV_16SC2), cv2.convertMaps(*mr, cv2.CV_16SC2)
+    return Pair(left, right, ml, mr, R1, P1, Q, back, back_fixed, shift)
 
 
 def _convergence(R: np.ndarray) -> float:
