@@ -79,7 +79,7 @@ class ScreenedPoisson(_Mesher):
 
 class TSDF(_Mesher):
     type = "mesh.tsdf"
-    version = 1
+    version = 2
     doc = "TSDF fusion (Open3D voxel block grid) of each pod's depth map, then marching cubes."
     colour_from_points = True
     inputs = (Port("points", "pointcloud", "the pods' points (for trimming and colour)"),
@@ -87,15 +87,16 @@ class TSDF(_Mesher):
               Port("calibration", "calibration", "the rig's cameras"))
     params = (Param("voxel_mm_tsdf", "float", 1.0, "TSDF voxel size", min=0.1, max=20.0, units="mm"),
               Param("truncation_voxels", "float", 4.0, "truncation distance in voxels", min=1.0, max=50.0),
-              Param("min_weight", "float", 1.0, "keep surface seen by at least this many depth maps", min=0.0,
-                    max=100.0)) + tuple(
+              Param("min_views", "int", 1, "keep surface seen by at least this many depth maps (2 keeps a smaller, "
+                    "smoother surface where pods overlap)", min=1,
+                    max=100)) + tuple(
         Param(q.name, q.kind, 0, q.doc + " (0 here: fusion averages outliers out)", min=q.min, max=q.max)
         if q.name == "outlier_neighbours" else q for q in _COMMON)
 
     def reconstruct(self, ctx, frame, points):
         depth = ctx.read("depth", range(frame, frame + 1))[0]
         return surface.tsdf(depth, ctx.static("calibration"), ctx.params["voxel_mm_tsdf"],
-                            ctx.params["truncation_voxels"], ctx.params["min_weight"])
+                            ctx.params["truncation_voxels"], ctx.params["min_views"], frame)
 
 
 @hookimpl

@@ -69,8 +69,10 @@ def _undistort_maps(camera_json: str):
     return cv2.initUndistortRectifyMap(cam.K, cam.dist, np.eye(3), cam.K, (cam.width, cam.height), cv2.CV_32FC1)
 
 
-def tsdf(depth: np.ndarray, calibration: dict, voxel: float, truncation_voxels: float, min_weight: float) -> Surface:
-    """TSDF fusion of each pod's depth map (undistorted to a pinhole image first), without colour."""
+def tsdf(depth: np.ndarray, calibration: dict, voxel: float, truncation_voxels: float, min_views: int,
+         frame: int) -> Surface:
+    """TSDF fusion of each pod's depth map (undistorted to a pinhole image first), without colour,
+    keeping the surface that at least min_views depth maps see."""
     lefts = [c for c in (Camera.from_json(j) for j in calibration["cameras"]) if c.role == "left"]
     grid = o3d.t.geometry.VoxelBlockGrid(attr_names=("tsdf", "weight"), attr_dtypes=(o3d.core.float32, o3d.core.float32),
                                          attr_channels=((1), (1)), voxel_size=voxel, block_resolution=16,
@@ -86,7 +88,11 @@ def tsdf(depth: np.ndarray, calibration: dict, voxel: float, truncation_voxels: 
         E = o3d.core.Tensor(E, o3d.core.float64)
         kw = dict(depth_scale=1.0, depth_max=5000.0, trunc_voxel_multiplier=truncation_voxels)
         grid.integrate(grid.compute_unique_block_coordinates(img, K, E, **kw), img, K, E, **kw)
-    return canonical(_from_o3d(grid.extract_triangle_mesh(weight_threshold=min_weight).to_legacy()))
+    # a voxel's weight counts the depth maps that saw it, and the grid keeps weights above the threshold
+    weights = grid.attribute("weight").numpy()
+    if not (weights > min_views - 0.5).any():
+        raise ValueError(f"frame {frame}: no surface is seen by {min_views} depth maps (param min_views)")
+    return canonical(_from_o3d(grid.extract_triangle_mesh(weight_threshold=min_views - 0.5).to_legacy()))
 
 
 def canonical(s: Surface) -> Surface:
