@@ -1,11 +1,12 @@
 # The main job: a synthetic take of the ICT head, end to end through what dcsflow has:
 # a performance, the 4-pod rig that films it, stereo from every pod, one scan mesh per frame
-# (TSDF fusion of the pods' depth maps), written out as VRML 2.0 as the 3D-DCS did; the MPEG-4
-# landmark set placed on the first scan, tracked through the take, with any manual edits from the
-# store's journal (dcsflow landmarks edit), then MPEG-4 FAPs as a .fap file; and the ICT head's
-# mesh conformed to every scan through those landmarks, smoothed per vertex through time, and
-# written for 3D packages (FBX with a skinned rig, USD, a PC2 point cache) and, with the FAPs, as
-# a channel table for CreaToon.
+# (TSDF fusion of the pods' depth maps: everything a pod sees, for the landmarks, and only what
+# two pods see, the cleaner surface the conformer snaps onto), written out as VRML 2.0 as the
+# 3D-DCS did; the MPEG-4 landmark set placed on the first scan, tracked through the take, with any
+# manual edits from the store's journal (dcsflow landmarks edit), then MPEG-4 FAPs as a .fap
+# file; and the ICT head's mesh conformed to every scan through those landmarks, smoothed per
+# vertex through time, and written for 3D packages (FBX with a skinned rig, USD, a PC2 point
+# cache) and, with the FAPs, as a channel table for CreaToon.
 dcsflow: 1
 nodes:
   - id: performance
@@ -19,6 +20,10 @@ nodes:
     inputs: {mono: rig.mono, colour: rig.colour, calibration: rig.calibration}
   - id: scan
     type: mesh.tsdf
+    inputs: {points: stereo.points, depth: stereo.depth, calibration: rig.calibration}
+  - id: overlap
+    type: mesh.tsdf
+    params: {min_views: 2}
     inputs: {points: stereo.points, depth: stereo.depth, calibration: rig.calibration}
   - id: models
     type: export.vrml
@@ -43,7 +48,7 @@ nodes:
     inputs: {faps: faps.faps, fapu: faps.fapu}
   - id: conform
     type: conform.rbf
-    inputs: {scan: scan.scan, landmarks: landmarks.landmarks}
+    inputs: {scan: overlap.scan, landmarks: landmarks.landmarks}
   - id: smooth
     type: filter.gaussian
     inputs: {input: conform.mesh}

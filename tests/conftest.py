@@ -70,13 +70,13 @@ TAKE_FRAMES = 40
 @pytest.fixture(scope="session")
 def take(tmp_path_factory):
     from dcs_landmarks.bench import take_graph
-    text = take_graph(TAKE_FRAMES, frame_chunk=10, expression_seed=4) + """\
+    text = take_graph(TAKE_FRAMES, frame_chunk=10, expression_seed=4, overlap_scan=True) + """\
   - id: table
     type: export.landmarks
     inputs: {landmarks: edited.landmarks, confidence: edited.confidence}
   - id: conform
     type: conform.rbf
-    inputs: {scan: scan.scan, landmarks: edited.landmarks}
+    inputs: {scan: overlap.scan, landmarks: edited.landmarks}
   - id: smooth
     type: filter.gaussian
     inputs: {input: conform.mesh}

@@ -23,10 +23,10 @@ SCAN_FIELDS = next(t for t in BUILTIN_TYPES if t.name == "scan").fields
 
 def _graph(frames: int) -> str:
     from dcs_landmarks.bench import take_graph
-    return take_graph(frames) + """\
+    return take_graph(frames, overlap_scan=True) + """\
   - id: conform
     type: conform.rbf
-    inputs: {scan: scan.scan, landmarks: edited.landmarks}
+    inputs: {scan: overlap.scan, landmarks: edited.landmarks}
 """
 
 
@@ -70,7 +70,7 @@ def conformer(quick: bool):
         summary = run_graph(graph, store)
         root = zarr.open_group(str(store), mode="r")
         st = Store.open(str(store), "r")
-        scans = st.read_ragged("scan", "scan", range(frames), SCAN_FIELDS)
+        scans = st.read_ragged("overlap", "scan", range(frames), SCAN_FIELDS)
         surfaces = [Surface(s["vertices"], s["faces"]) for s in scans]
         got, truth = root["nodes/conform/mesh"][...], root["nodes/performance/mesh"][...]
         ours = accuracy.measure(got, truth, faces, surfaces, face)

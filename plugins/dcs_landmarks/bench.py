@@ -25,8 +25,15 @@ from dcsflow.face import landmarks
 from . import accuracy
 
 
-def take_graph(frames: int, frame_chunk: int = 25, expression_seed: int = 0) -> str:
-    """A graph of a synthetic take up to both trackers, the edits node and FAPs of the edited landmarks."""
+def take_graph(frames: int, frame_chunk: int = 25, expression_seed: int = 0, overlap_scan: bool = False) -> str:
+    """A graph of a synthetic take up to both trackers, the edits node and FAPs of the edited landmarks;
+    with ``overlap_scan``, also node 'overlap': the scans of what two pods see, for a conformer."""
+    overlap = """\
+  - id: overlap
+    type: mesh.tsdf
+    params: {min_views: 2}
+    inputs: {points: stereo.points, depth: stereo.depth, calibration: rig.calibration}
+""" if overlap_scan else ""
     return f"""\
 dcsflow: 1
 frame_chunk: {frame_chunk}
@@ -58,7 +65,7 @@ nodes:
   - id: faps
     type: fap.encode
     inputs: {{landmarks: edited.landmarks}}
-"""
+""" + overlap
 
 
 def _arrays(store: Path) -> dict:
