@@ -89,10 +89,15 @@ def tsdf(depth: np.ndarray, calibration: dict, voxel: float, truncation_voxels: 
         kw = dict(depth_scale=1.0, depth_max=5000.0, trunc_voxel_multiplier=truncation_voxels)
         grid.integrate(grid.compute_unique_block_coordinates(img, K, E, **kw), img, K, E, **kw)
     # a voxel's weight counts the depth maps that saw it, and the grid keeps weights above the threshold
-    weights = grid.attribute("weight").numpy()
-    if not (weights > min_views - 0.5).any():
-        raise ValueError(f"frame {frame}: no surface is seen by {min_views} depth maps (param min_views)")
-    return canonical(_from_o3d(grid.extract_triangle_mesh(weight_threshold=min_views - 0.5).to_legacy()))
+    threshold = min_views - 0.5
+    try:
+        mesh = grid.extract_triangle_mesh(weight_threshold=threshold)
+    except RuntimeError:
+        # Open3D fails on a surface with no vertices (it cannot colour them): say why, if that is why
+        if (grid.attribute("weight").numpy() > threshold).any():
+            raise
+        raise ValueError(f"frame {frame}: no surface is seen by {min_views} depth maps (param min_views)") from None
+    return canonical(_from_o3d(mesh.to_legacy()))
 
 
 def canonical(s: Surface) -> Surface:
