@@ -61,6 +61,15 @@ class _Stereo(Node, abc.ABC):
         pod_list = pods(calib)
         depth = np.zeros((len(ctx.frames), len(pod_list), mono.shape[2], mono.shape[3]), np.float32)
         clouds = []
+
+        def match(job):
+            k, pod, left, right, li, ri, col, col_cam = job
+            pr = pair(left, right)
+            lo, num = pr.disparity_range(p["near_mm"], p["far_mm"])
+            m, rm, wls = self.matchers(p, lo, num)
+            return k, match_pod(pr, li, ri, col, col_cam, m, rm, wls, p["min_confidence"], p["min_signal"],
+                                p["max_lr_px"], pod)
+
         for i, f in enumerate(ctx.frames):
             jobs = []
             for k, (pod, left, right, col_cam) in enumerate(pod_list):
@@ -71,14 +80,6 @@ class _Stereo(Node, abc.ABC):
                     continue
                 col = colour[i, colour_names.index(col_cam.name)] if colour is not None and col_cam else None
                 jobs.append((k, pod, left, right, li, ri, col, col_cam))
-
-            def match(job):
-                k, pod, left, right, li, ri, col, col_cam = job
-                pr = pair(left, right)
-                lo, num = pr.disparity_range(p["near_mm"], p["far_mm"])
-                m, rm, wls = self.matchers(p, lo, num)
-                return k, match_pod(pr, li, ri, col, col_cam, m, rm, wls, p["min_confidence"], p["min_signal"],
-                                    p["max_lr_px"], pod)
 
             # Two pods at a time: OpenCV's matchers leave some of the cores idle, which the other
             # pod's NumPy work (reprojection, normals, colour) takes up. Results stay in pod order.

@@ -253,7 +253,6 @@ class Rig(Node):
 
             def shoot(k: int) -> None:
                 cam = cams[k]
-                centre = cam.centre.astype(np.float32)
                 seed = int(np.random.default_rng([p["noise_seed"], frame, k]).integers(2**31))
                 if cam.role == "colour":
                     # the strobe sits at the camera: the albedo shaded by the cosine to it, per vertex
@@ -273,7 +272,7 @@ class Rig(Node):
                 value[seen] = dots
                 m = mono_index[cam.name]
                 mono[i, m] = self._sensor(value.reshape(h, w), p, seed)
-                axis = cam.R[2].astype(np.float32)
+                centre, axis = cam.centre.astype(np.float32), cam.R[2].astype(np.float32)
                 depth[i, m].flat[seen] = ((a[0] - centre[0]) * axis[0] + (a[1] - centre[1]) * axis[1]
                                           + (a[2] - centre[2]) * axis[2])
 
