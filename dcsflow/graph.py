@@ -22,7 +22,7 @@ from .node import Node, Spec, SpecError
 
 FORMAT_VERSION = 1
 DEFAULT_FRAME_CHUNK = 25
-_ID = re.compile(r"^[A-Za-z_][A-Za-z0-9_-]*$")
+_ID = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*")
 _TOP_KEYS = ("dcsflow", "extends", "plugins", "nodes", "override", "frame_chunk", "retries")
 DEFAULT_RETRIES = 1
 _NODE_KEYS = ("id", "type", "params", "inputs")
@@ -55,11 +55,26 @@ class GraphSource:
     retries: int = DEFAULT_RETRIES
 
 
+def _resolved(path: Path) -> Path:
+    """The absolute path, links followed where they can be (a symlink loop stays as written)."""
+    try:
+        return path.resolve()
+    except (OSError, RuntimeError):
+        return path.absolute()
+
+
 def _shown(path: Path) -> str:
     try:
-        return str(path.resolve().relative_to(Path.cwd().resolve()))
+        return str(_resolved(path).relative_to(Path.cwd().resolve()))
     except ValueError:
         return str(path)
+
+
+def _exists(path: Path) -> bool:
+    try:
+        return path.exists()
+    except (OSError, ValueError):  # a name too long, a NUL in it
+        return False
 
 
 def read(path: str | Path) -> GraphSource:
@@ -74,8 +89,8 @@ def read(path: str | Path) -> GraphSource:
 def _read_file(path: Path, errors: list[UserError], chain: tuple[Path, ...]) -> GraphSource:
     shown = _shown(path)
     empty = GraphSource(path, [], [], DEFAULT_FRAME_CHUNK)
-    if path.resolve() in chain:
-        names = " -> ".join(_shown(p) for p in chain + (path.resolve(),))
+    if _resolved(path) in chain:
+        names = " -> ".join(_shown(p) for p in chain + (_resolved(path),))
         errors.append(UserError(f"extends forms a cycle: {names}", Location(shown)))
         return empty
     try:
@@ -93,7 +108,7 @@ def _read_file(path: Path, errors: list[UserError], chain: tuple[Path, ...]) -> 
     version = doc.get("dcsflow")
     if version is None:
         errors.append(UserError(f"missing format header 'dcsflow: {FORMAT_VERSION}'", doc.at()))
-    elif version != FORMAT_VERSION:
+    elif isinstance(version, bool) or version != FORMAT_VERSION:
         errors.append(UserError(f"graph format version {version!r} is not supported (this dcsflow reads "
                                 f"version {FORMAT_VERSION})", doc.at("dcsflow")))
     base_dir = path.parent
@@ -105,11 +120,11 @@ def _read_file(path: Path, errors: list[UserError], chain: tuple[Path, ...]) -> 
             src, extends_failed = empty, True
         else:
             target = (base_dir / ext) if not Path(ext).is_absolute() else Path(ext)
-            if not target.exists():
+            if not _exists(target):
                 errors.append(UserError(f"extends a file that does not exist: {_shown(target)}", doc.at("extends")))
                 src, extends_failed = empty, True
             else:
-                src = _read_file(target, errors, chain + (path.resolve(),))
+                src = _read_file(target, errors, chain + (_resolved(path),))
     else:
         src = GraphSource(path, [], [], DEFAULT_FRAME_CHUNK)
     src.path = path
@@ -196,7 +211,7 @@ def _read_nodes(doc, base_dir: Path, src: GraphSource, errors) -> None:
                                     Location(doc.file, nodes.item_lines[i])))
             continue
         node_id = raw.get("id")
-        if not isinstance(node_id, str) or not _ID.match(node_id):
+        if not isinstance(node_id, str) or not _ID.fullmatch(node_id):
             errors.append(UserError(f"node id {node_id!r} must be a name of letters, digits, '_' or '-' "
                                     "(no dots: inputs are written 'node.port')", raw.at("id" if "id" in raw else None)))
             continue
@@ -287,11 +302,25 @@ class Graph:
 
 
 
+def _a_cycle(edges: nx.DiGraph) -> list[str]:
+    """One cycle of the graph, starting at its smallest node id, or []: naming one is enough to
+    act on, and a graph can have exponentially many."""
+    try:
+        ring = [u for u, _ in nx.find_cycle(edges)]
+    except nx.NetworkXNoCycle:
+        return []
+    i = ring.index(min(ring))
+    return ring[i:] + ring[:i]
+
+
 def _plugin_path(spec: str, base: Path) -> str:
     """A plugins: entry as workers must see it: paths made absolute, module names as they are."""
-    p = Path(spec).expanduser()
-    if spec.endswith(".py") or "/" in spec or "\\" in spec or (base / p).exists():
-        return str(p if p.is_absolute() else (base / p).resolve())
+    try:
+        p = Path(spec).expanduser()
+    except RuntimeError:  # ~nosuchuser: loading it says so
+        return spec
+    if spec.endswith(".py") or "/" in spec or "\\" in spec or _exists(base / p):
+        return str(p if p.is_absolute() else _resolved(base / p))
     return spec
 
 
@@ -384,13 +413,10 @@ def bind(src: GraphSource) -> Graph:
                 if p.name not in decl.inputs and not p.optional:
                     errors.append(UserError(f"input port '{p.name}' ({p.type}) is not connected", decl.loc))
 
-    cycles = list(nx.simple_cycles(edges))
-    for cycle in cycles:
-        first = min(cycle)
-        i = cycle.index(first)
-        ring = cycle[i:] + cycle[:i] + [first]
-        decl = next(d for d in src.nodes if d.id == first)
-        errors.append(UserError(f"the graph has a cycle: {' -> '.join(ring)}", decl.loc))
+    cycle = _a_cycle(edges)
+    if cycle:
+        decl = next(d for d in src.nodes if d.id == cycle[0])
+        errors.append(UserError(f"the graph has a cycle: {' -> '.join(cycle + [cycle[0]])}", decl.loc))
     if errors:
         raise GraphErrors(errors)
 

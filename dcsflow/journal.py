@@ -5,6 +5,11 @@ fsync before the command that made it returns; nothing in dcsflow ever rewrites 
 entry, so no rerun, upstream change or crash drops an edit. An unterminated last line (a crash
 while appending it) was never an entry: reading ignores it and the next append cuts it off.
 
+Writers in several processes at once (the mark-up page, ``dcsflow landmarks edit``, a script)
+take an exclusive ``flock`` on ``_dcsflow/journal.lock`` for each append, read what the others
+appended since, and number their entry after it: sequence numbers are unique and every entry a
+writer reports as saved is in the file. Readers take no lock.
+
 Entries::
 
     {"seq": 7, "time": "...", "user": "ana", "op": "set", "target": "landmarks",
@@ -20,9 +25,11 @@ cache keys, so an edit reruns exactly the work that reads that frame.
 from __future__ import annotations
 
 import datetime as _dt
+import fcntl
 import getpass
 import json
 import os
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -60,21 +67,28 @@ class Journal:
     def __init__(self, engine_dir: Path):
         self.path = engine_dir / "journal.jsonl"
         self.entries: list[Entry] = []
+        self._read_bytes = 0  # the whole lines read so far
+        self._read_lines = 0
         self._read()
 
     def _read(self) -> None:
-        if not self.path.exists():
+        """Read the entries appended since the last read (whole lines only)."""
+        try:
+            with open(self.path, "rb") as f:
+                f.seek(self._read_bytes)
+                data = f.read()
+        except FileNotFoundError:
             return
-        lines = self.path.read_text(encoding="utf-8").split("\n")
-        for i, line in enumerate(lines):
+        whole = data[:data.rfind(b"\n") + 1]  # an unterminated last line: a crash while appending it
+        for line in whole.split(b"\n")[:-1]:
+            self._read_lines += 1
             if not line.strip():
                 continue
             try:
                 self.entries.append(Entry(**json.loads(line)))
-            except (json.JSONDecodeError, TypeError):
-                if i == len(lines) - 1:
-                    continue  # an unterminated last line: a crash while appending it
-                raise JournalError(f"{self.path}:{i + 1}: damaged journal entry")
+            except (json.JSONDecodeError, UnicodeDecodeError, TypeError):
+                raise JournalError(f"{self.path}:{self._read_lines}: damaged journal entry")
+        self._read_bytes += len(whole)
 
     # -------------------------------------------------------------- state
 
@@ -117,16 +131,31 @@ class Journal:
 
     # -------------------------------------------------------------- appending
 
+    @contextmanager
+    def _writing(self):
+        """Hold the journal's write lock, with every entry other writers appended read in."""
+        try:
+            fd = os.open(self.path.with_suffix(".lock"), os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as e:
+            raise JournalError(f"{self.path}: cannot lock the journal for writing ({e.strerror or e})") from e
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            self._read()
+            yield
+        finally:
+            os.close(fd)  # closing releases the lock
+
     def _append(self, **fields) -> Entry:
+        """Append one entry; the caller holds the write lock."""
         seq = (self.entries[-1].seq + 1) if self.entries else 1
         now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")
         entry = Entry(seq=seq, time=now, user=_user(), **fields)
-        line = json.dumps(entry.to_json(), separators=(",", ":")) + "\n"
+        line = (json.dumps(entry.to_json(), separators=(",", ":"), allow_nan=False) + "\n").encode()
         try:
             _drop_torn_tail(self.path)
             fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
             try:
-                data = memoryview(line.encode())
+                data = memoryview(line)
                 while data:  # a nearly full disk takes part of a write and refuses the rest
                     data = data[os.write(fd, data):]
                 os.fsync(fd)
@@ -136,22 +165,27 @@ class Journal:
             raise JournalError(f"{self.path}: cannot write the edit ({e.strerror or e}); the journal holds "
                                "every edit made before it") from e
         self.entries.append(entry)
+        self._read_bytes += len(line)
+        self._read_lines += 1
         return entry
 
     def set(self, target: str, frame: int, key: str, new: Any, old: Any = None) -> Entry:
-        return self._append(op="set", target=target, frame=int(frame), key=str(key), old=old, new=new)
+        with self._writing():
+            return self._append(op="set", target=target, frame=int(frame), key=str(key), old=old, new=new)
 
     def undo(self) -> Entry:
-        active, _ = self._undo_candidates()
-        if not active:
-            raise JournalError("nothing to undo")
-        return self._append(op="undo", of=active[-1])
+        with self._writing():
+            active, _ = self._undo_candidates()
+            if not active:
+                raise JournalError("nothing to undo")
+            return self._append(op="undo", of=active[-1])
 
     def redo(self) -> Entry:
-        _, undone = self._undo_candidates()
-        if not undone:
-            raise JournalError("nothing to redo")
-        return self._append(op="redo", of=undone[-1])
+        with self._writing():
+            _, undone = self._undo_candidates()
+            if not undone:
+                raise JournalError("nothing to redo")
+            return self._append(op="redo", of=undone[-1])
 
     def entry(self, seq: int) -> Entry:
         return next(e for e in self.entries if e.seq == seq)

@@ -20,6 +20,9 @@ from .store import Store
 
 TARGET = "landmarks"
 
+#: how far from the centre of a frame's landmarks (the head) an edit may put one, mm
+PLAUSIBLE_MM = 500.0
+
 
 @dataclass(frozen=True)
 class LandmarkArrays:
@@ -75,13 +78,31 @@ def edit(store: Store, frame: int, landmark: str, xyz: list[float]) -> dict:
                          f"(it has {', '.join(found.labels[:8])}, ...)")
     if not all(np.isfinite(xyz)):
         raise StoreError(f"--xyz {xyz}: a position needs three finite numbers (mm)")
-    old = store.read_frames(found.node, "landmarks", range(frame, frame + 1))[0][found.labels.index(landmark)]
+    frame_xyz = store.read_frames(found.node, "landmarks", range(frame, frame + 1))[0]
+    _check_plausible(store, found, frame, frame_xyz, np.asarray(xyz, np.float64))
+    old = frame_xyz[found.labels.index(landmark)]
     old_list = [round(float(v), 4) for v in old] if np.all(np.isfinite(old)) else None
     try:
         entry = Journal(store.engine_dir).set(TARGET, frame, landmark, [float(v) for v in xyz], old=old_list)
     except JournalError as e:
         raise StoreError(str(e)) from None
     return {"seq": entry.seq, "frame": frame, "landmark": landmark, "old": old_list, "new": entry.new}
+
+
+def _check_plausible(store: Store, found: LandmarkArrays, frame: int, frame_xyz: np.ndarray, xyz: np.ndarray) -> None:
+    """Refuse a position further than PLAUSIBLE_MM from the head: the centre of the frame's
+    landmarks, or of the whole take's where this frame has none."""
+    points, what = frame_xyz, f"frame {frame}'s landmarks"
+    if not np.isfinite(points).all(axis=1).any():
+        points = store.read_frames(found.node, "landmarks", range(0, found.n_frames)).reshape(-1, 3)
+        what = "the take's landmarks"
+    points = points[np.isfinite(points).all(axis=1)]
+    if not len(points):
+        points, what = np.zeros((1, 3)), "the take's origin (it has no landmarks yet)"
+    off = float(np.linalg.norm(xyz - points.mean(axis=0)))
+    if not off <= PLAUSIBLE_MM:
+        raise StoreError(f"--xyz {' '.join(f'{v:g}' for v in xyz)}: {off:.4g} mm from the centre of {what}; "
+                         f"an edit must lie within {PLAUSIBLE_MM:g} mm of the head")
 
 
 def undo(store: Store) -> dict:

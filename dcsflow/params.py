@@ -3,11 +3,21 @@
 from __future__ import annotations
 
 import difflib
+import math
+import reprlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 _KINDS = ("int", "float", "bool", "str", "path", "list", "dict")
+
+_short = reprlib.Repr()
+_short.maxstring, _short.maxother, _short.maxlist, _short.maxdict, _short.maxlevel = 60, 60, 6, 6, 3
+
+
+def shown(value: Any) -> str:
+    """A value as an error message shows it: at most a line, however large the value."""
+    return _short.repr(value)
 
 
 @dataclass(frozen=True)
@@ -61,26 +71,40 @@ class Param:
         """The validated value, or ValueError with a message naming the param and what is allowed."""
         v = self._coerce(value)
         if self.kind in ("int", "float"):
+            if self.kind == "float" and not math.isfinite(v):
+                raise ValueError(f"param '{self.name}' = {shown(value)} is not a finite number: allowed {self.allowed()}")
             if self.min is not None and v < self.min or self.max is not None and v > self.max:
-                raise ValueError(f"param '{self.name}' = {value!r} is out of range: allowed {self.allowed()}")
+                raise ValueError(f"param '{self.name}' = {shown(value)} is out of range: allowed {self.allowed()}")
         if self.kind == "list" and self.item_kind is not None:
             item = Param(self.name + "[]", self.item_kind, min=self.min, max=self.max, choices=self.choices)
             v = [item.check(x, base_dir) for x in v]
         elif self.choices is not None and v not in self.choices:
             close = difflib.get_close_matches(str(v), [str(c) for c in self.choices], n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
-            raise ValueError(f"param '{self.name}' = {value!r} is not allowed: {self.allowed()}{hint}")
+            raise ValueError(f"param '{self.name}' = {shown(value)} is not allowed: {self.allowed()}{hint}")
         if self.kind == "path" and v is not None:
-            p = Path(v).expanduser()
-            if not p.is_absolute() and base_dir is not None:
-                p = base_dir / p
-            if self.must_exist and not p.exists():
-                raise ValueError(f"param '{self.name}': file not found: {p}")
-            v = str(p)
+            v = str(self._path(v, base_dir))
         return v
 
+    def _path(self, value: str, base_dir: Path | None) -> Path:
+        try:
+            p = Path(value).expanduser()
+        except RuntimeError as e:  # ~nosuchuser/...
+            raise ValueError(f"param '{self.name}' = {shown(value)}: {e}") from None
+        if not p.is_absolute() and base_dir is not None:
+            p = base_dir / p
+        if "\0" in value:
+            raise ValueError(f"param '{self.name}' = {shown(value)}: a path cannot hold a NUL character")
+        try:
+            found = p.exists()
+        except OSError as e:  # a name too long, a symlink loop
+            raise ValueError(f"param '{self.name}' = {shown(value)}: cannot use this path: {e.strerror or e}") from None
+        if self.must_exist and not found:
+            raise ValueError(f"param '{self.name}': file not found: {shown(str(p))}")
+        return p
+
     def _coerce(self, value: Any) -> Any:
-        bad = ValueError(f"param '{self.name}' = {value!r} has the wrong type: expected {self.allowed()}")
+        bad = ValueError(f"param '{self.name}' = {shown(value)} has the wrong type: expected {self.allowed()}")
         if value is None:
             if self.default is None:
                 return None

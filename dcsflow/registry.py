@@ -87,8 +87,8 @@ class Registry:
             source = f"{ep.name} = {ep.value}"
             try:
                 module = ep.load()
-            except Exception as e:
-                self._fail(source, f"cannot import {ep.value}: {type(e).__name__}: {e}")
+            except BaseException as e:  # noqa: B036 - a plugin's import that exits or is interrupted fails alone
+                self._fail(source, f"cannot import {ep.value}: {_why(e)}")
                 continue
             self.load_module(module, source)
 
@@ -96,15 +96,28 @@ class Registry:
         """Load one entry of a graph's ``plugins:`` list: a module name or a path."""
         try:
             module = import_plugin(spec, base_dir)
-        except Exception as e:
-            return self._fail(spec, f"{type(e).__name__}: {e}")
+        except BaseException as e:  # noqa: B036
+            return self._fail(spec, _why(e))
         return self.load_module(module, spec)
+
+
+def _why(e: BaseException) -> str:
+    """A failed import in words; a plugin that calls sys.exit() or raises KeyboardInterrupt while
+    it is imported is a broken plugin, not the end of dcsflow."""
+    if isinstance(e, SystemExit):
+        return f"its import called sys.exit({e.code!r})"
+    if isinstance(e, KeyboardInterrupt):
+        return "its import raised KeyboardInterrupt"
+    return f"{type(e).__name__}: {e}"
 
 
 def import_plugin(spec: str, base_dir: Path | None):
     """A module from a name (``studio_nodes``) or a path (``plugins/studio.py``, a package folder)."""
     looks_like_path = spec.endswith(".py") or "/" in spec or "\\" in spec
-    path = Path(spec).expanduser()
+    try:
+        path = Path(spec).expanduser()
+    except RuntimeError as e:
+        raise FileNotFoundError(f"{spec}: {e}") from None
     if not path.is_absolute() and base_dir is not None:
         path = base_dir / path
     if looks_like_path or path.exists():
@@ -115,6 +128,8 @@ def import_plugin(spec: str, base_dir: Path | None):
             if not init.exists():
                 raise FileNotFoundError(f"{path} is a folder without __init__.py")
             name, file = path.name, init
+        elif path.suffix != ".py":
+            raise ImportError(f"{path} is not a Python file (.py) nor a package folder")
         else:
             name, file = path.stem, path
         # A name unique to the file keeps two plugins called "nodes.py" apart.

@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import json
 import re
+import socket
+import sys
 import threading
 import traceback
 from http import HTTPStatus
@@ -44,7 +46,8 @@ STATIC = {
     "/markup.css": ("markup.css", "text/css; charset=utf-8"),
 }
 
-_FRAME_ROUTE = re.compile(r"^/api/frames/(\d{1,9})/(model|generic|landmarks|projected)$")
+_FRAME_ROUTE = re.compile(r"^/api/frames/([0-9]{1,9})/(model|generic|landmarks|projected)$")
+_FRAME_NUMBER = re.compile(r"^[0-9]{1,9}$")
 
 HEADERS = {
     "Cache-Control": "no-store",
@@ -65,9 +68,14 @@ class MarkupServer(ThreadingHTTPServer):
         self._prefetch_lock = threading.Lock()
         super().__init__((host, port), Handler)
         bound_host, bound_port = self.server_address[:2]
-        names = {bound_host, "127.0.0.1", "localhost"} if bound_host in ("127.0.0.1", "localhost") else {bound_host}
-        self.hosts = {f"{n}:{bound_port}" for n in names}
+        self.hosts = {f"{n}:{bound_port}" for n in host_names(bound_host)}
         self.origins = {f"http://{h}" for h in self.hosts}
+
+    def handle_error(self, request, client_address):
+        """A client that went away mid-answer is no fault to report; anything else is."""
+        if isinstance(sys.exc_info()[1], ConnectionError):
+            return
+        super().handle_error(request, client_address)
 
     @property
     def url(self) -> str:
@@ -96,6 +104,27 @@ class MarkupServer(ThreadingHTTPServer):
                     self._prefetching.discard(frame)
 
         threading.Thread(target=work, daemon=True).start()
+
+
+LOOPBACK = ("127.0.0.1", "localhost")
+ANY_ADDRESS = ("0.0.0.0", "::", "")
+
+
+def host_names(bound: str) -> set[str]:
+    """The names a request's Host may give for a server bound to ``bound``: loopback's names for
+    loopback; for every interface (0.0.0.0) also this machine's name, its full name and its
+    addresses; otherwise the bound address itself."""
+    if bound in LOOPBACK:
+        return set(LOOPBACK)
+    if bound not in ANY_ADDRESS:
+        return {bound}
+    names = set(LOOPBACK) | {socket.gethostname(), socket.getfqdn()}
+    for name in list(names - set(LOOPBACK)):
+        try:
+            names |= {info[4][0] for info in socket.getaddrinfo(name, None, socket.AF_INET)}
+        except OSError:
+            pass  # a name the resolver does not know: the name itself still works
+    return names
 
 
 class Handler(BaseHTTPRequestHandler):
@@ -161,6 +190,8 @@ class Handler(BaseHTTPRequestHandler):
                 self._error(404, f"{url.path}: no such page")
         except MarkupError as e:
             self._error(e.status, str(e))
+        except ConnectionError:  # the client went away: nobody to answer
+            self.close_connection = True
         except Exception as e:  # a fault of ours: the page gets an answer, the terminal the traceback
             self._failed(e)
 
@@ -182,7 +213,7 @@ class Handler(BaseHTTPRequestHandler):
             self._json(200, take.landmarks(frame))
         else:
             source = query.get("from", [""])[0]
-            if not source.isdigit():
+            if not _FRAME_NUMBER.match(source):
                 raise MarkupError(400, "projected needs ?from=FRAME, the frame whose landmarks to carry")
             self._json(200, take.projected(frame, int(source)))
 
@@ -205,6 +236,8 @@ class Handler(BaseHTTPRequestHandler):
                 raise MarkupError(404, f"{path}: no such action")
         except MarkupError as e:
             self._error(e.status, str(e))
+        except ConnectionError:
+            self.close_connection = True
         except Exception as e:
             self._failed(e)
 
@@ -220,8 +253,10 @@ class Handler(BaseHTTPRequestHandler):
         raw = self.rfile.read(length)
         try:
             body = json.loads(raw or b"{}")
-        except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        except ValueError as e:  # not JSON, not UTF-8, or an integer of thousands of digits
             raise MarkupError(400, f"malformed JSON: {e}") from None
+        except RecursionError:
+            raise MarkupError(400, "the JSON is nested too deep (an edit is two levels deep)") from None
         if not isinstance(body, dict):
             raise MarkupError(400, "the request body must be a JSON object")
         return body

@@ -250,10 +250,8 @@ class MarkupTake:
             if not isinstance(c, dict) or set(c) != {"landmark", "xyz"}:
                 raise MarkupError(400, "each edit is an object with exactly 'landmark' and 'xyz'")
             i = self.check_landmark(c["landmark"])
-            xyz = c["xyz"]
-            if (not isinstance(xyz, list) or len(xyz) != 3
-                    or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in xyz)
-                    or not np.all(np.isfinite(xyz))):
+            xyz = _finite_xyz(c["xyz"])
+            if xyz is None:
                 raise MarkupError(400, f"landmark {c['landmark']}: 'xyz' must be three finite numbers (mm)")
             if surface.empty:
                 raise MarkupError(422, f"frame {frame}: the scan is empty, no landmark can be placed on it")
@@ -290,6 +288,19 @@ class MarkupTake:
                 "generic": self.generic_node, "frames": self.n_frames,
                 "landmarks": [{"id": lid, "name": name} for lid, name in zip(self.labels, self.names)],
                 "low_confidence": self.low_confidence, "on_surface_mm": ON_SURFACE_MM}
+
+
+def _finite_xyz(value) -> list[float] | None:
+    """Three finite numbers as floats, or None (a bool, a string, an integer too big for a float)."""
+    if not isinstance(value, list) or len(value) != 3:
+        return None
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        return None
+    try:
+        xyz = [float(v) for v in value]
+    except OverflowError:
+        return None
+    return xyz if all(np.isfinite(xyz)) else None
 
 
 def _xyz(p) -> list[float] | None:

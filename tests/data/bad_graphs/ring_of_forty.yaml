@@ -1,0 +1,44 @@
+# expect: the graph has a cycle: n00 -> 
+# line: 5
+dcsflow: 1
+nodes:
+  - {id: n00, type: debug.add, inputs: {a: n39.y, b: n38.y}}
+  - {id: n01, type: debug.add, inputs: {a: n00.y, b: n39.y}}
+  - {id: n02, type: debug.add, inputs: {a: n01.y, b: n00.y}}
+  - {id: n03, type: debug.add, inputs: {a: n02.y, b: n01.y}}
+  - {id: n04, type: debug.add, inputs: {a: n03.y, b: n02.y}}
+  - {id: n05, type: debug.add, inputs: {a: n04.y, b: n03.y}}
+  - {id: n06, type: debug.add, inputs: {a: n05.y, b: n04.y}}
+  - {id: n07, type: debug.add, inputs: {a: n06.y, b: n05.y}}
+  - {id: n08, type: debug.add, inputs: {a: n07.y, b: n06.y}}
+  - {id: n09, type: debug.add, inputs: {a: n08.y, b: n07.y}}
+  - {id: n10, type: debug.add, inputs: {a: n09.y, b: n08.y}}
+  - {id: n11, type: debug.add, inputs: {a: n10.y, b: n09.y}}
+  - {id: n12, type: debug.add, inputs: {a: n11.y, b: n10.y}}
+  - {id: n13, type: debug.add, inputs: {a: n12.y, b: n11.y}}
+  - {id: n14, type: debug.add, inputs: {a: n13.y, b: n12.y}}
+  - {id: n15, type: debug.add, inputs: {a: n14.y, b: n13.y}}
+  - {id: n16, type: debug.add, inputs: {a: n15.y, b: n14.y}}
+  - {id: n17, type: debug.add, inputs: {a: n16.y, b: n15.y}}
+  - {id: n18, type: debug.add, inputs: {a: n17.y, b: n16.y}}
+  - {id: n19, type: debug.add, inputs: {a: n18.y, b: n17.y}}
+  - {id: n20, type: debug.add, inputs: {a: n19.y, b: n18.y}}
+  - {id: n21, type: debug.add, inputs: {a: n20.y, b: n19.y}}
+  - {id: n22, type: debug.add, inputs: {a: n21.y, b: n20.y}}
+  - {id: n23, type: debug.add, inputs: {a: n22.y, b: n21.y}}
+  - {id: n24, type: debug.add, inputs: {a: n23.y, b: n22.y}}
+  - {id: n25, type: debug.add, inputs: {a: n24.y, b: n23.y}}
+  - {id: n26, type: debug.add, inputs: {a: n25.y, b: n24.y}}
+  - {id: n27, type: debug.add, inputs: {a: n26.y, b: n25.y}}
+  - {id: n28, type: debug.add, inputs: {a: n27.y, b: n26.y}}
+  - {id: n29, type: debug.add, inputs: {a: n28.y, b: n27.y}}
+  - {id: n30, type: debug.add, inputs: {a: n29.y, b: n28.y}}
+  - {id: n31, type: debug.add, inputs: {a: n30.y, b: n29.y}}
+  - {id: n32, type: debug.add, inputs: {a: n31.y, b: n30.y}}
+  - {id: n33, type: debug.add, inputs: {a: n32.y, b: n31.y}}
+  - {id: n34, type: debug.add, inputs: {a: n33.y, b: n32.y}}
+  - {id: n35, type: debug.add, inputs: {a: n34.y, b: n33.y}}
+  - {id: n36, type: debug.add, inputs: {a: n35.y, b: n34.y}}
+  - {id: n37, type: debug.add, inputs: {a: n36.y, b: n35.y}}
+  - {id: n38, type: debug.add, inputs: {a: n37.y, b: n36.y}}
+  - {id: n39, type: debug.add, inputs: {a: n38.y, b: n37.y}}
