@@ -112,6 +112,27 @@ class CalibrationError(ValueError):
     pass
 
 
+def check_camera(cam: Camera, where: str) -> None:
+    """CalibrationError naming the file and camera unless the camera can project: a positive
+    image size, finite K with positive focal lengths, finite distortion and translation, and a
+    rotation (orthonormal, determinant 1)."""
+    def bad(what: str) -> CalibrationError:
+        return CalibrationError(f"{where}: camera '{cam.name}': {what}")
+    if cam.width <= 0 or cam.height <= 0:
+        raise bad(f"image size {cam.width}x{cam.height} is not positive")
+    for name, m, shape in (("K", cam.K, (3, 3)), ("R", cam.R, (3, 3)), ("t", cam.t, (3,))):
+        if m.shape != shape:
+            raise bad(f"{name} has shape {m.shape}, not {shape}")
+        if not np.isfinite(m).all():
+            raise bad(f"{name} holds a value that is not a finite number")
+    if not np.isfinite(cam.dist).all():
+        raise bad("the distortion coefficients hold a value that is not a finite number")
+    if not (cam.K[0, 0] > 0 and cam.K[1, 1] > 0):
+        raise bad(f"the focal lengths fx {cam.K[0, 0]:g}, fy {cam.K[1, 1]:g} must be positive (pixels)")
+    if np.abs(cam.R @ cam.R.T - np.eye(3)).max() > 1e-4 or np.linalg.det(cam.R) < 0:
+        raise bad("R is not a rotation (orthonormal with determinant 1)")
+
+
 def _role(name: str) -> str:
     for role in ("left", "right", "colour"):
         if name.endswith("." + role) or name.endswith("_" + role):
@@ -173,7 +194,7 @@ def read_calibration(path) -> dict:
             fs.release()
         if not cams:
             raise CalibrationError(f"{path}: no camera files (*.yaml, *.xml) in this folder")
-        return calibration_json(cams)
+        return _checked(cams, path)
     if not path.exists():
         raise CalibrationError(f"{path}: calibration file not found")
     if path.suffix == ".json":
@@ -184,10 +205,11 @@ def read_calibration(path) -> dict:
         if isinstance(data, dict) and isinstance(data.get("cameras"), list) and data["cameras"] \
                 and "K" in data["cameras"][0]:
             try:
-                return calibration_json([Camera.from_json(c) for c in data["cameras"]],
-                                        [Camera.from_json(c) for c in data.get("projectors", [])])
+                cams = [Camera.from_json(c) for c in data["cameras"]]
+                projectors = [Camera.from_json(c) for c in data.get("projectors", [])]
             except (KeyError, ValueError, TypeError) as e:
                 raise CalibrationError(f"{path}: a camera entry lacks or mangles a field: {e}")
+            return _checked(cams, path, projectors)
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
     except cv2.error as e:
@@ -208,4 +230,10 @@ def read_calibration(path) -> dict:
     fs.release()
     if not cams:
         raise CalibrationError(f"{path}: no cameras found")
-    return calibration_json(cams)
+    return _checked(cams, path)
+
+
+def _checked(cams: list[Camera], path, projectors: list[Camera] = ()) -> dict:
+    for cam in [*cams, *projectors]:
+        check_camera(cam, str(path))
+    return calibration_json(cams, projectors)

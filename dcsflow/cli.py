@@ -70,6 +70,9 @@ def cmd_run(args) -> int:
     for name, node_id in [("--until", args.until)] + [("--force", f) for f in args.force]:
         if node_id is not None and node_id not in g.nodes:
             return _bad(f"{name} {node_id}: the graph has no node '{node_id}' (nodes: {', '.join(g.nodes)})")
+    if args.frames is not None:
+        from . import plan
+        plan.check_frames(g, args.frames)
     store, out = _defaults(args.graph, args.store, args.out)
 
     def say(line: str) -> None:
@@ -214,8 +217,8 @@ def cmd_markup(args) -> int:
 
 def cmd_preview(args) -> int:
     from .face import fapfile, preview
-    if args.fps is not None and args.fps <= 0:
-        return _bad("--fps must be positive")
+    if args.fps is not None and not 0 < args.fps <= fapfile.MAX_FPS:
+        return _bad(f"--fps {args.fps:g}: a frame rate above 0 and at most {fapfile.MAX_FPS:g}")
     try:
         out = preview.render_file(args.fapfile, args.output, fps=args.fps)
     except fapfile.FapFileError as e:

@@ -14,7 +14,7 @@ from . import executors as executors_mod
 from . import plan as plan_mod
 from . import repair as repair_mod
 from . import runrecord, workitem
-from .errors import RunError
+from .errors import RunError, StoreError
 from .graph import Graph
 from .journal import Journal
 from .lock import StoreLock
@@ -89,21 +89,37 @@ def task_for(plan: plan_mod.Plan, item: plan_mod.PlannedItem, out_dir: str) -> w
         edits={f: np_.journal[f] for f in item.journal_frames}, out_dir=out_dir)
 
 
-def prepare(plan: plan_mod.Plan, store: Store, manifest: Manifest) -> None:
-    """Create or reshape the arrays of every node in the plan (the driver's job, before any item)."""
+def prepare(plan: plan_mod.Plan, store: Store, manifest: Manifest, repair: bool = False, warn=None) -> list[str]:
+    """Create or reshape the arrays of every node in the plan (the driver's job, before any item).
+    An output whose metadata is damaged is an error naming it, or with ``repair`` is made anew
+    (the repaired ones are returned, in words)."""
+    repaired = []
     for node_id, np_ in plan.nodes.items():
         if not np_.items:
             continue
         b = np_.node
         remade = False
+        for mended in store.mend_groups(node_id) if repair else ():
+            repaired.append(f"{node_id}: {mended} was damaged, written anew")
         for p in b.cls.outputs:
             spec = b.specs[p.name]
+            damage = store.damaged_metadata(node_id, p.name)
+            if damage and not repair:
+                raise StoreError(f"{store.location}: node '{node_id}' output '{p.name}': {damage}; "
+                                 "`dcsflow run GRAPH --repair` recomputes it")
+            if damage:
+                repaired.append(f"{node_id} output '{p.name}': {damage}")
+                if warn is not None:
+                    warn(f"repair: {repaired[-1]}: recomputing it")
+                store.drop_output(node_id, p.name)
+                remade = True
             if isinstance(spec, FrameSpec):
                 remade |= store.ensure_frames(node_id, p.name, spec)
             elif isinstance(spec, RaggedSpec):
                 remade |= store.ensure_ragged(node_id, p.name)
         if remade and manifest.node(node_id).items:
             manifest.reset(node_id)
+    return repaired
 
 
 class Progress:
@@ -154,7 +170,7 @@ def _run(graph, store_location, out_dir, ex, frames, until, force, keep_going, e
         journal = Journal(store.engine_dir)
         manifest = Manifest(store.engine_dir)
         plan = plan_mod.build(graph, journal, frames, until)
-        prepare(plan, store, manifest)
+        remade = prepare(plan, store, manifest, repair, warn)
         for node_id, np_ in plan.nodes.items():
             manifest.set_node(node_id, np_.sig.hex(), np_.node.cls.type, np_.node.cls.version, np_.sig_params,
                               dict(np_.node.decl.inputs))
@@ -169,7 +185,7 @@ def _run(graph, store_location, out_dir, ex, frames, until, force, keep_going, e
             bars.close()
             manifest.compact()
         if damaged is not None:
-            summary.repaired = [d.label() for d in damaged]
+            summary.repaired = remade + [d.label() for d in damaged]
     summary.seconds = time.perf_counter() - t0
     return summary
 

@@ -80,14 +80,19 @@ class Journal:
         except FileNotFoundError:
             return
         whole = data[:data.rfind(b"\n") + 1]  # an unterminated last line: a crash while appending it
-        for line in whole.split(b"\n")[:-1]:
-            self._read_lines += 1
-            if not line.strip():
-                continue
-            try:
-                self.entries.append(Entry(**json.loads(line)))
-            except (json.JSONDecodeError, UnicodeDecodeError, TypeError):
-                raise JournalError(f"{self.path}:{self._read_lines}: damaged journal entry")
+        lines = whole.split(b"\n")[:-1]
+        try:  # one parse of all the new lines; line by line only to name a damaged one
+            records = json.loads(b"[" + b",".join(line for line in lines if line.strip()) + b"]")
+            self.entries.extend(Entry(**r) for r in records)
+        except (ValueError, TypeError):
+            for i, line in enumerate(lines, self._read_lines + 1):
+                try:
+                    if line.strip():
+                        Entry(**json.loads(line))
+                except (ValueError, TypeError):
+                    raise JournalError(f"{self.path}:{i}: damaged journal entry") from None
+            raise JournalError(f"{self.path}: damaged journal") from None
+        self._read_lines += len(lines)
         self._read_bytes += len(whole)
 
     # -------------------------------------------------------------- state

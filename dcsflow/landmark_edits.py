@@ -99,10 +99,10 @@ def _check_plausible(store: Store, found: LandmarkArrays, frame: int, frame_xyz:
     points = points[np.isfinite(points).all(axis=1)]
     if not len(points):
         points, what = np.zeros((1, 3)), "the take's origin (it has no landmarks yet)"
-    off = float(np.linalg.norm(xyz - points.mean(axis=0)))
-    if not off <= PLAUSIBLE_MM:
-        raise StoreError(f"--xyz {' '.join(f'{v:g}' for v in xyz)}: {off:.4g} mm from the centre of {what}; "
-                         f"an edit must lie within {PLAUSIBLE_MM:g} mm of the head")
+    d = xyz - points.mean(axis=0)
+    if np.abs(d).max() > PLAUSIBLE_MM or np.linalg.norm(d) > PLAUSIBLE_MM:  # the first keeps 1e300 from overflowing
+        raise StoreError(f"--xyz {' '.join(f'{v:g}' for v in xyz)}: more than {PLAUSIBLE_MM:g} mm from the centre "
+                         f"of {what}; an edit must lie within {PLAUSIBLE_MM:g} mm of the head")
 
 
 def undo(store: Store) -> dict:

@@ -18,11 +18,10 @@ Records (one JSON object a line):
 from __future__ import annotations
 
 import json
-import os
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from . import atomicfile
 from .digest import SIZE
 
 STATIC = -1  # the chunk number of a node's static item
@@ -184,7 +183,7 @@ class Manifest:
         self._seq += 1
         text = "".join(json.dumps(r, separators=(",", ":")) + "\n" for r in self._pending)
         path = self.dir / f"seg-{self._seq:08d}.jsonl"
-        _write_atomic(path, text)
+        atomicfile.write_text(path, text)
         self._segments.append(path)
         self._pending.clear()
 
@@ -214,23 +213,12 @@ class Manifest:
         old = list(self._segments)
         self._seq += 1
         path = self.dir / f"seg-{self._seq:08d}.jsonl"
-        _write_atomic(path, "".join(json.dumps(r, separators=(",", ":")) + "\n" for r in records))
+        atomicfile.write_text(path, "".join(json.dumps(r, separators=(",", ":")) + "\n" for r in records))
         # Once the compacted segment is in place the old ones are redundant; a crash between the
         # two steps leaves both, and replaying old then new gives the same state.
         self._segments = [path]
         for seg in old:
             seg.unlink(missing_ok=True)
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_suffix(f".{os.getpid()}.{time.monotonic_ns()}.tmp")
-    try:
-        with open(tmp, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except OSError:
-        tmp.unlink(missing_ok=True)  # a full disk leaves no half segment behind
-        raise
 
 
 def node_records(engine_dir: Path) -> dict[str, dict]:

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from . import digest
+from .errors import UserError
 from .footprint import Segmented
 from .graph import BoundNode, Graph
 from .manifest import STATIC, Manifest
@@ -121,6 +122,16 @@ def _n_frames(b: BoundNode) -> int:
     if not counts:
         return 0
     return max(counts)
+
+
+def check_frames(graph: Graph, frames: tuple[int, int]) -> None:
+    """A UserError unless ``frames`` [A, B) overlaps the take (the longest node output)."""
+    n = max((_n_frames(b) for b in graph.nodes.values()), default=0)
+    lo, hi = frames
+    if lo >= n:
+        shown = f"{lo}:{hi}" if hi < 1 << 62 else f"{lo}:"
+        raise UserError(f"--frames {shown}: the take has frames 0 to {n - 1}" if n else
+                        f"--frames {shown}: the graph makes no per-frame output")
 
 
 def _covering(nodeplan: NodePlan, r: range, fc: int) -> list[ItemId]:

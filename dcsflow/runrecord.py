@@ -7,9 +7,10 @@ page) read this record to say what an edit will rerun and to rerun it.
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
+
+from . import atomicfile
 
 NAME = "last_run.json"
 
@@ -21,10 +22,8 @@ class RunRecord:
 
 
 def write(engine_dir: Path, graph: Path, out: Path) -> None:
-    path = engine_dir / NAME
-    tmp = path.with_suffix(f".{os.getpid()}.tmp")
-    tmp.write_text(json.dumps({"graph": str(Path(graph).resolve()), "out": str(Path(out).resolve())}))
-    os.replace(tmp, path)
+    atomicfile.write_text(engine_dir / NAME, json.dumps({"graph": str(Path(graph).resolve()),
+                                                          "out": str(Path(out).resolve())}))
 
 
 def read(engine_dir: Path) -> RunRecord | None:

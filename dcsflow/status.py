@@ -36,12 +36,15 @@ def status(graph: Graph, store_location: str, out_dir: str, frames=None, until=N
         journal, manifest = None, None
     plan = plan_mod.build(graph, journal, frames, until)
     out: dict[str, NodeStatus] = {n: NodeStatus() for n, np_ in plan.nodes.items() if np_.items}
+    damaged = _damaged(plan, store) if manifest is not None else {}
     stale: set = set()
     for it in plan.order():
         ns = out[it.node]
         up = [d for d in it.deps if d in stale]
         if manifest is None:
             reason = "never run (no store yet)"
+        elif it.node in damaged:
+            reason = f"{damaged[it.node]}: `dcsflow run --repair` recomputes it"
         elif up:
             names = sorted({d[0] for d in up})
             reason = f"after upstream {', '.join(names)} (may stay fresh if its output does not change)"
@@ -58,4 +61,16 @@ def status(graph: Graph, store_location: str, out_dir: str, frames=None, until=N
         stale.add(it.id)
         ns.stale += 1
         ns.reasons.append(f"{it.label()}: {reason}")
+    return out
+
+
+def _damaged(plan: plan_mod.Plan, store: Store) -> dict[str, str]:
+    """node -> why one of its outputs' metadata is damaged, for the nodes that have such."""
+    out = {}
+    for node_id, np_ in plan.nodes.items():
+        for p in np_.node.cls.outputs:
+            why = store.damaged_metadata(node_id, p.name) if np_.items else None
+            if why:
+                out[node_id] = f"output '{p.name}': {why}"
+                break
     return out

@@ -16,7 +16,9 @@ Every chunk is zstd-compressed and carries a CRC32C checksum, so a damaged chunk
 
 from __future__ import annotations
 
+import json
 import os
+import shutil
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -24,8 +26,10 @@ from typing import Any
 import numpy as np
 import zarr
 import zarr.codecs as zc
+from zarr.core.group import GroupMetadata
+from zarr.core.metadata.v3 import ArrayV3Metadata
 
-from . import digest
+from . import atomicfile, digest
 from .errors import StoreError
 from .node import FrameSpec
 
@@ -140,6 +144,44 @@ class Store:
     @staticmethod
     def key(node: str, port: str) -> str:
         return f"nodes/{node}/{port}"
+
+    # -------------------------------------------------------------- metadata
+
+    def _groups_above(self, node: str) -> list[Path]:
+        """The metadata files of the plain groups an output sits in: nodes/ and nodes/<node>/."""
+        return [self.path / "nodes" / "zarr.json", self.path / "nodes" / node / "zarr.json"]
+
+    def damaged_metadata(self, node: str, port: str) -> str | None:
+        """Why an output's Zarr metadata cannot be trusted (a zarr.json, its own or of the groups
+        it sits in, that is not UTF-8 JSON of a Zarr v3 node, or that Zarr refuses), or None; a
+        missing output is not damaged."""
+        folder = self.path / self.key(node, port)
+        if not folder.exists():
+            return None
+        for meta in self._groups_above(node) + sorted(folder.rglob("zarr.json")):
+            why = _metadata_problem(meta)
+            if why:
+                return f"{meta.relative_to(self.path)} {why}"
+        try:
+            self.root[self.key(node, port)]
+        except Exception as e:  # noqa: BLE001 - whatever Zarr finds wrong in its own metadata
+            return f"{self.key(node, port)}/zarr.json is refused by Zarr ({type(e).__name__}: {e})"
+        return None
+
+    def mend_groups(self, node: str) -> list[str]:
+        """Write anew the damaged metadata of the plain groups above a node's outputs (they hold
+        nothing but "this is a group"); the files mended."""
+        mended = []
+        for meta in self._groups_above(node):
+            if meta.exists() and _metadata_problem(meta):
+                atomicfile.write_text(meta, json.dumps({"attributes": {}, "zarr_format": 3, "node_type": "group"}, indent=2))
+                mended.append(str(meta.relative_to(self.path)))
+        return mended
+
+    def drop_output(self, node: str, port: str) -> None:
+        """Delete an output whole (its metadata is damaged): the driver makes it anew."""
+        shutil.rmtree(self.path / self.key(node, port), ignore_errors=True)
+        self._arrays = {k: v for k, v in self._arrays.items() if not k.startswith(self.key(node, port))}
 
     # -------------------------------------------------------------- dense per-frame arrays
 
@@ -268,12 +310,28 @@ class Store:
         return obj.attrs["value"]
 
 
+def _metadata_problem(meta: Path) -> str | None:
+    try:
+        doc = json.loads(meta.read_bytes().decode("utf-8"))
+    except FileNotFoundError:
+        return "is missing"
+    except (OSError, ValueError) as e:
+        return f"is damaged ({type(e).__name__}: {e})"
+    if not (isinstance(doc, dict) and doc.get("zarr_format") == 3 and doc.get("node_type") in ("array", "group")):
+        return "is not the metadata of a Zarr v3 array or group"
+    try:  # Zarr's own reading of it
+        (ArrayV3Metadata if doc["node_type"] == "array" else GroupMetadata).from_dict(doc)
+    except Exception as e:  # noqa: BLE001 - whatever Zarr finds wrong in its own metadata
+        return f"is refused by Zarr ({type(e).__name__}: {e})"
+    return None
+
+
 @contextmanager
 def _reading(store: Store, node: str, port: str, frames: range | None):
     """A chunk that fails its checksum or does not decode: a StoreError naming what is damaged."""
     try:
         yield
-    except (ValueError, RuntimeError, OSError) as e:
+    except (ValueError, TypeError, RuntimeError, OSError) as e:
         where = "its static value" if frames is None else f"frames {frames.start}-{frames.stop - 1}"
         raise StoreError(f"{store.location}: node '{node}' output '{port}', {where}: damaged in the store "
                          f"({type(e).__name__}: {e}); `dcsflow run GRAPH --repair` recomputes it") from e

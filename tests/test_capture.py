@@ -234,3 +234,34 @@ def test_damaged_images_fuzzed(take, tmp_path, capsys, edits, cut):
     finally:
         path.write_bytes(good)
         shutil.rmtree(store, ignore_errors=True)
+
+
+@pytest.mark.parametrize("change, said", [
+    (lambda c: c["K"][0].__setitem__(0, float("nan")), "camera 'pod0.right': K holds a value that is not a finite"),
+    (lambda c: c["K"][1].__setitem__(1, -800.0), "camera 'pod0.right': the focal lengths fx"),
+    (lambda c: c.__setitem__("R", [[1, 0, 0], [0, 1, 0], [0, 0, 2]]), "camera 'pod0.right': R is not a rotation"),
+    (lambda c: c.__setitem__("dist", [0, float("inf"), 0, 0, 0]), "camera 'pod0.right': the distortion"),
+], ids=["nan_in_K", "negative_focal", "not_a_rotation", "inf_distortion"])
+def test_a_calibration_that_cannot_project_is_refused_naming_the_camera(take, tmp_path, capsys, change, said):
+    calib = json.loads((take / "calibration.json").read_text())
+    change(next(c for c in calib["cameras"] if c["name"] == "pod0.right"))
+    (take / "calibration.json").write_text(json.dumps(calib))
+    code, err = run(tmp_path, graph(tmp_path, "capture.images", take), capsys)
+    assert code == 2 and said in err and "calibration.json" in err and "Traceback" not in err, err
+    assert not (tmp_path / "t.dcs").exists()
+
+
+def test_a_pod_without_its_right_camera_is_warned_about(take, tmp_path, capsys):
+    calib = json.loads((take / "calibration.json").read_text())
+    calib["cameras"] = [c for c in calib["cameras"] if c["name"] != "pod1.right"]
+    (take / "calibration.json").write_text(json.dumps(calib))
+    shutil.rmtree(take / "pod1.right")
+    g = write_graph(tmp_path, f"""\
+dcsflow: 1
+frame_chunk: 3
+nodes:
+  - {{id: src, type: capture.images, params: {{folder: {take}}}}}
+  - {{id: stereo, type: stereo.sgbm, inputs: {{mono: src.mono, calibration: src.calibration}}}}
+""")
+    code, err = run(tmp_path, g, capsys)
+    assert code == 0 and "pod 1 has a left camera and no right one in the calibration: no stereo from that pod" in err

@@ -186,6 +186,12 @@ def test_fap_file_dialects():
     ("2.1 x 25 1\n" + "0 0 " + "2 " * 66 + "\n0\n", 2, "other values"),
     ("2.1 x 25 1\n" + "0 0 1" + " 0" * 65 + "\n0 abc\n", 3, "not a number"),
     ("2.1 x 25 1\n" + "0 0 1" + " 0" * 65 + "\n", 2, "without its value line"),
+    ("2.1 x 25 1\n" + "0 0 1" + " 0" * 65 + "\n0 inf\n", 3, "'inf' is not a finite number"),
+    ("2.1 x 25 1\n" + "0 0 1" + " 0" * 65 + "\n0 1e20\n", 3, "value 1e20 is out of range"),
+    ("2.1 x 25 1\n" + "0 0 1" + " 0" * 65 + "\n-3 12\n", 3, "the frame number -3 is negative"),
+    ("2.1 x nan 1\n" + "0 0 1" + " 0" * 65 + "\n0 12\n", 1, "the frame rate nan must be above 0"),
+    ("2.1 x -25 1\n" + "0 0 1" + " 0" * 65 + "\n0 12\n", 1, "the frame rate -25 must be above 0"),
+    ("2.1 x 25 -4\n" + "0 0 1" + " 0" * 65 + "\n0 12\n", 1, "the frame count -4 is negative"),
 ])
 def test_a_bad_fap_file_names_its_line(tmp_path, text, line, words):
     p = tmp_path / "bad.fap"
@@ -323,8 +329,19 @@ def test_preview_writes_mp4_and_gif_and_moves(tmp_path):
     assert np.abs(first.astype(int) - middle.astype(int)).sum() > 0  # the face moves
 
 
-def test_preview_of_a_bad_file_is_exit_2(tmp_path, capsys):
+@pytest.mark.parametrize("text, line", [("2.1 x 25 1\n1 1 1\n0 1\n", 2),
+                                        ("2.1 x nan 1\n" + "0 0 1" + " 0" * 65 + "\n0 12\n", 1),
+                                        ("2.1 x 25 1\n" + "0 0 1" + " 0" * 65 + "\n0 1e20\n", 3)])
+def test_preview_of_a_bad_file_is_exit_2(tmp_path, capsys, text, line):
     bad = tmp_path / "bad.fap"
-    bad.write_text("2.1 x 25 1\n1 1 1\n0 1\n")
+    bad.write_text(text)
     assert cli.main(["preview", str(bad), "-o", str(tmp_path / "x.gif")]) == 2
-    assert "bad.fap:2" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert f"bad.fap:{line}" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("fps", ["nan", "-25", "0"])
+def test_preview_refuses_a_frame_rate_that_is_not_one(tmp_path, capsys, fps):
+    path = shared("data", "fap-files", "xface_joy.fap")
+    assert cli.main(["preview", str(path), "-o", str(tmp_path / "x.gif"), "--fps", fps]) == 2
+    assert "--fps" in capsys.readouterr().err

@@ -69,7 +69,8 @@ def test_bad_graph_as_a_process(name):
 
 def test_bad_cli_arguments(capsys, tmp_path):
     g = DATA / "graphs" / "small.yaml"
-    for args in (["run", str(g), "--frames", "9:3"], ["run", str(g), "--until", "nosuch"],
+    for args in (["run", str(g), "--frames", "9:3"], ["run", str(g), "--frames", "100:200"],
+                 ["run", str(g), "--frames", "45:"], ["run", str(g), "--until", "nosuch"],
                  ["run", str(g), "--force", "nosuch"], ["run", str(g), "--workers", "0"],
                  ["run", str(g), "--executor", "cluster"], ["validate", str(tmp_path / "missing.yaml")]):
         with pytest.raises(SystemExit) as e:

@@ -8,6 +8,7 @@ import json
 import os
 import shutil
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -117,19 +118,57 @@ def test_refuses_and_writes_nothing_on_bad_requests(served):
         status, answer = call(server, "POST", path, body, headers)
         assert status == expected, (headers, body, answer)
         assert "error" in answer
+    deep = b'{"frame": %d, "edits": ' % EDIT_FRAME + b"[" * 30_000 + b"]" * 30_000 + b"}"
+    huge = json.dumps({"frame": EDIT_FRAME, "edits": [{"landmark": "5.1", "xyz": [0, 0, 0]}]}).replace(
+        "[0, 0, 0]", "[" + "9" * 400 + ", 0, 0]").encode()
     raw = [({"Content-Type": "application/json"}, b"{not json", 400),
+           ({"Content-Type": "application/json"}, deep, 400),                   # nested 30,000 deep
+           ({"Content-Type": "application/json"}, huge, 400),                   # an integer of 400 digits
+           ({"Content-Type": "application/json"}, huge.replace(b"9" * 400, b"9" * 5000), 400),
            ({"Content-Type": "text/plain"}, json.dumps(good).encode(), 415),
            ({"Content-Type": "application/json"}, b" " * 70_000, 413)]
     for headers, data, expected in raw:
         status, _ = call(server, "POST", "/api/edit", headers=headers, raw=data)
         assert status == expected
     for path, expected in [("/api/frames/40/model", 404), ("/api/frames/1/projected", 400),
-                           ("/api/frames/1/projected?from=x", 400), ("/../../etc/passwd", 404),
+                           ("/api/frames/1/projected?from=x", 400), ("/api/frames/1/projected?from=%C2%B2", 400),
+                           ("/api/frames/%D9%A3/landmarks", 404), ("/../../etc/passwd", 404),
                            ("/static/index.html", 404), ("/api/frames/1/landmarks/../../take", 404)]:
         assert call(server, "GET", path)[0] == expected, path
     assert call(server, "GET", "/api/take", headers={"Host": "localhost.evil:1"})[0] == 403
     assert call(server, "PUT", "/api/edit", good)[0] == 405
     assert journal_lines(store) == before
+
+
+def test_on_every_interface_it_answers_to_this_machine_s_names(served, capsys):
+    import socket
+    _, store = served
+    server = MarkupServer(MarkupTake(str(store)), host="0.0.0.0", port=0)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        port = server.server_address[1]
+        for name in ("127.0.0.1", "localhost", socket.gethostname()):
+            conn = http.client.HTTPConnection("127.0.0.1", port, timeout=30)
+            conn.request("GET", "/api/take", headers={"Host": f"{name}:{port}"})
+            assert conn.getresponse().status == 200, name
+            conn.close()
+        conn = http.client.HTTPConnection("127.0.0.1", port, timeout=30)
+        conn.request("GET", "/api/take", headers={"Host": f"evil.example:{port}"})
+        assert conn.getresponse().status == 403
+        conn.close()
+        for _ in range(5):  # clients that go away before the answer: no traceback in the terminal
+            with socket.create_connection(("127.0.0.1", port)) as s:
+                s.sendall(f"GET /api/frames/3/model HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n\r\n".encode())
+                s.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, b"\x01\x00\x00\x00\x00\x00\x00\x00")
+        time.sleep(3)  # the answers meet closed connections
+        conn = http.client.HTTPConnection("127.0.0.1", port, timeout=60)
+        conn.request("GET", "/api/take", headers={"Host": f"127.0.0.1:{port}"})
+        assert conn.getresponse().status == 200  # still serving
+        conn.close()
+    finally:
+        server.shutdown()
+        server.server_close()
+    assert "Traceback" not in capsys.readouterr().err
 
 
 @pytest.mark.skipif(browser.chromium() is None and not os.environ.get("CI"),

@@ -18,6 +18,7 @@ frame numbers, integers, and never FAPs 1 and 2.
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,6 +28,11 @@ import numpy as np
 from .mpeg4 import N_FAPS
 
 VISEME_FIELDS = (4, 1)      # the standard's form, Greta's single integer
+#: the largest FAP value read: the head rotations are in 1e-5 rad, so ten radians; the others in
+#: FAPU (about a thousandth of a face measure), so a thousand faces
+MAX_FAP_VALUE = 1_000_000
+#: the highest frame rate a FAP file may declare
+MAX_FPS = 1000.0
 EXPRESSION_FIELDS = (6, 1)
 
 
@@ -67,14 +73,20 @@ def _lines(path: Path):
                 yield no, text.split()
 
 
-def _int(token: str, path: Path, no: int) -> int:
+def _int(token: str, path: Path, no: int, what: str = "value") -> int:
     try:
-        return int(token)
+        value = int(token)
     except ValueError:
         try:
-            return int(round(float(token)))  # Xface reads values with atof
+            value = float(token)  # Xface reads values with atof
         except ValueError:
-            raise FapFileError(f"{path}:{no}: '{token}' is not a number") from None
+            raise FapFileError(f"{path}:{no}: {what} '{token}' is not a number") from None
+        if not math.isfinite(value):
+            raise FapFileError(f"{path}:{no}: {what} '{token}' is not a finite number") from None
+        value = int(round(value))
+    if abs(value) > MAX_FAP_VALUE:
+        raise FapFileError(f"{path}:{no}: {what} {token} is out of range: at most {MAX_FAP_VALUE:,} either way")
+    return value
 
 
 def read(path: str | os.PathLike) -> FapStream:
@@ -88,11 +100,15 @@ def read(path: str | os.PathLike) -> FapStream:
         raise FapFileError(f"{path}: empty FAP file (no header)") from None
     if len(header) < 3:
         raise FapFileError(f"{path}:{no}: the header needs 'version name fps frames', got {' '.join(header)!r}")
-    version, declared = header[0], _int(header[-1], path, no)
+    version, declared = header[0], _int(header[-1], path, no, "the frame count")
+    if declared < 0:
+        raise FapFileError(f"{path}:{no}: the frame count {declared} is negative")
     try:
         fps = float(header[-2])
     except ValueError:
         raise FapFileError(f"{path}:{no}: the frame rate '{header[-2]}' is not a number") from None
+    if not 0 < fps <= MAX_FPS:
+        raise FapFileError(f"{path}:{no}: the frame rate {header[-2]} must be above 0 and at most {MAX_FPS:g} fps")
     name = " ".join(header[1:-2])
 
     faps, masks, numbers, high = [], [], [], {}
@@ -113,7 +129,9 @@ def read(path: str | os.PathLike) -> FapStream:
                                f"(expected the frame number, then one value per FAP"
                                f"{', plus the viseme fields' if mask[0] else ''}"
                                f"{', plus the expression fields' if mask[1] else ''})")
-        ints = [_int(t, path, vno) for t in values]
+        ints = [_int(values[0], path, vno, "the frame number")] + [_int(t, path, vno) for t in values[1:]]
+        if ints[0] < 0:
+            raise FapFileError(f"{path}:{vno}: the frame number {ints[0]} is negative")
         frame = np.zeros(N_FAPS, np.int32)
         k = 1
         for fap_index, n_fields in ((0, fields[0]), (1, fields[1])):

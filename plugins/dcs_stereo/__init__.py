@@ -11,7 +11,7 @@ import numpy as np
 from dcsflow import FrameSpec, Node, Param, Port, RaggedSpec, hookimpl
 
 from .matching import empty_points, match_pod
-from .pair import pair, pods
+from .pair import pair, pods, unpaired
 
 _POOL = ThreadPoolExecutor(2, thread_name_prefix="stereo")
 
@@ -59,6 +59,8 @@ class _Stereo(Node, abc.ABC):
         names = [c["name"] for c in calib["cameras"] if c["role"] in ("left", "right")]
         colour_names = [c["name"] for c in calib["cameras"] if c["role"] == "colour"]
         pod_list = pods(calib)
+        for lone in unpaired(calib):
+            ctx.warn(f"{lone} in the calibration: no stereo from that pod")
         depth = np.zeros((len(ctx.frames), len(pod_list), mono.shape[2], mono.shape[3]), np.float32)
         clouds = []
 

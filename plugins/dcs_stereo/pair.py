@@ -83,6 +83,18 @@ def pair(left: Camera, right: Camera) -> Pair:
     return _cached(json.dumps(left.to_json(), sort_keys=True), json.dumps(right.to_json(), sort_keys=True))
 
 
+def unpaired(calibration: dict) -> list[str]:
+    """The pods that have one mono camera without its partner, in words."""
+    cams = [Camera.from_json(c) for c in calibration["cameras"]]
+    out = []
+    for p in sorted({c.pod for c in cams}):
+        roles = {c.role for c in cams if c.pod == p} & {"left", "right"}
+        if len(roles) == 1:
+            have = roles.pop()
+            out.append(f"pod {p} has a {have} camera and no {'right' if have == 'left' else 'left'} one")
+    return out
+
+
 def pods(calibration: dict) -> list[tuple[int, Camera, Camera, Camera | None]]:
     """(pod, left, right, colour or None) for every pod with a stereo pair, in pod order."""
     cams = [Camera.from_json(c) for c in calibration["cameras"]]
