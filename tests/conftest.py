@@ -68,7 +68,7 @@ TAKE_FRAMES = 40
 
 
 @pytest.fixture(scope="session")
-def take(tmp_path_factory):
+def tracked_take(tmp_path_factory):
     from dcs_landmarks.bench import take_graph
     text = take_graph(TAKE_FRAMES, frame_chunk=10, expression_seed=4, overlap_scan=True) + """\
   - id: table
@@ -85,3 +85,14 @@ def take(tmp_path_factory):
     g = write_graph(tmp, text)
     assert run(g, tmp / "t.dcs", tmp / "out") == 0
     return tmp, g
+
+
+def pytest_collection_modifyitems(items):
+    """The tests that need the tracked take are slow (it takes about three minutes to build). For
+    ``-n 2`` (pytest-xdist, ``--dist loadgroup``) they run on one worker, so it is built once;
+    every other file's tests stay together, so a module's own fixture is built once too."""
+    for item in items:
+        fixtures = getattr(item, "fixturenames", ())
+        if "tracked_take" in fixtures:
+            item.add_marker(pytest.mark.slow)
+        item.add_marker(pytest.mark.xdist_group("tracked_take" if "tracked_take" in fixtures else item.module.__name__))

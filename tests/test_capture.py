@@ -43,7 +43,7 @@ def camera_names(calib, role=None):
 
 
 @pytest.fixture
-def take(rig, tmp_path):
+def take_folder(rig, tmp_path):
     """The rig's frames written out as a real rig's take folder."""
     folder = tmp_path / "take"
     folder.mkdir()
@@ -75,8 +75,8 @@ def run(tmp_path, g, capsys):
     return code, capsys.readouterr().err
 
 
-def test_images_read_back_exactly(rig, take, tmp_path, capsys):
-    code, err = run(tmp_path, graph(tmp_path, "capture.images", take), capsys)
+def test_images_read_back_exactly(rig, take_folder, tmp_path, capsys):
+    code, err = run(tmp_path, graph(tmp_path, "capture.images", take_folder), capsys)
     assert code == 0, err
     root = zarr.open_group(str(tmp_path / "t.dcs"), mode="r")
     assert np.array_equal(root["nodes/src/mono"][...], rig["mono"])
@@ -86,9 +86,9 @@ def test_images_read_back_exactly(rig, take, tmp_path, capsys):
     assert np.allclose(got[0]["K"], rig["calibration"]["cameras"][0]["K"])
 
 
-def test_opencv_yaml_calibration(rig, take, tmp_path, capsys):
-    (take / "calibration.json").unlink()
-    fs = cv2.FileStorage(str(take / "calibration.yaml"), cv2.FILE_STORAGE_WRITE)
+def test_opencv_yaml_calibration(rig, take_folder, tmp_path, capsys):
+    (take_folder / "calibration.json").unlink()
+    fs = cv2.FileStorage(str(take_folder / "calibration.yaml"), cv2.FILE_STORAGE_WRITE)
     fs.startWriteStruct("cameras", cv2.FileNode_SEQ)
     for c in rig["calibration"]["cameras"]:
         cam = Camera.from_json(c)
@@ -103,24 +103,24 @@ def test_opencv_yaml_calibration(rig, take, tmp_path, capsys):
         fs.endWriteStruct()
     fs.endWriteStruct()
     fs.release()
-    calib = read_calibration(take / "calibration.yaml")
+    calib = read_calibration(take_folder / "calibration.yaml")
     for a, b in zip(calib["cameras"], rig["calibration"]["cameras"]):
         assert a["name"] == b["name"] and a["role"] == b["role"] and a["pod"] == b["pod"]
         for k in ("K", "R", "t", "dist"):
             assert np.allclose(a[k], b[k], atol=1e-9), k
-    assert run(tmp_path, graph(tmp_path, "capture.images", take), capsys)[0] == 0
+    assert run(tmp_path, graph(tmp_path, "capture.images", take_folder), capsys)[0] == 0
 
 
-def test_missing_image_names_the_camera(take, tmp_path, capsys):
-    (take / "pod1.right" / "000001.png").unlink()
-    code, err = run(tmp_path, graph(tmp_path, "capture.images", take), capsys)
+def test_missing_image_names_the_camera(take_folder, tmp_path, capsys):
+    (take_folder / "pod1.right" / "000001.png").unlink()
+    code, err = run(tmp_path, graph(tmp_path, "capture.images", take_folder), capsys)
     assert code == 2 and "cameras have different frame counts: {'pod1.right': 2} against 3" in err
     assert not (tmp_path / "t.dcs").exists()
 
 
-def test_unreadable_image_names_camera_and_frame_and_marks_nothing(take, tmp_path, capsys):
-    (take / "pod0.left" / "000001.png").write_bytes(b"not a png")
-    g = graph(tmp_path, "capture.images", take)
+def test_unreadable_image_names_camera_and_frame_and_marks_nothing(take_folder, tmp_path, capsys):
+    (take_folder / "pod0.left" / "000001.png").write_bytes(b"not a png")
+    g = graph(tmp_path, "capture.images", take_folder)
     code, err = run(tmp_path, g, capsys)
     assert code == 1 and "camera pod0.left frame 1: cannot read" in err and "Traceback" not in err
     assert cli.main(["status", str(g), "--store", str(tmp_path / "t.dcs"), "--json"]) == 0
@@ -128,26 +128,26 @@ def test_unreadable_image_names_camera_and_frame_and_marks_nothing(take, tmp_pat
     assert s["src"]["stale"] == 1  # the chunk that failed is not complete (the static item is)
 
 
-def test_wrong_image_size(take, tmp_path, capsys):
-    cv2.imwrite(str(take / "pod1.colour" / "000002.png"), np.zeros((240, 320, 3), np.uint8))
-    code, err = run(tmp_path, graph(tmp_path, "capture.images", take), capsys)
+def test_wrong_image_size(take_folder, tmp_path, capsys):
+    cv2.imwrite(str(take_folder / "pod1.colour" / "000002.png"), np.zeros((240, 320, 3), np.uint8))
+    code, err = run(tmp_path, graph(tmp_path, "capture.images", take_folder), capsys)
     assert code == 1 and "camera pod1.colour frame 2:" in err and "is 320x240, the calibration says 640x480" in err
 
 
-def test_calibration_without_a_camera_the_layout_has(take, tmp_path, capsys):
-    calib = json.loads((take / "calibration.json").read_text())
+def test_calibration_without_a_camera_the_layout_has(take_folder, tmp_path, capsys):
+    calib = json.loads((take_folder / "calibration.json").read_text())
     calib["cameras"] = [c for c in calib["cameras"] if c["name"] != "pod1.colour"]
-    (take / "calibration.json").write_text(json.dumps(calib))
-    code, err = run(tmp_path, graph(tmp_path, "capture.images", take), capsys)
+    (take_folder / "calibration.json").write_text(json.dumps(calib))
+    code, err = run(tmp_path, graph(tmp_path, "capture.images", take_folder), capsys)
     assert code == 2 and "folders ['pod1.colour'] have no camera in the calibration" in err
 
 
-def test_video_take(rig, take, tmp_path, capsys):
+def test_video_take(rig, take_folder, tmp_path, capsys):
     folder = tmp_path / "video"
     folder.mkdir()
-    shutil.copy(take / "calibration.json", folder)
+    shutil.copy(take_folder / "calibration.json", folder)
     for name in camera_names(rig["calibration"]):
-        frames = sorted((take / name).glob("*.png"))
+        frames = sorted((take_folder / name).glob("*.png"))
         first = cv2.imread(str(frames[0]))
         w = cv2.VideoWriter(str(folder / f"{name}.avi"), cv2.VideoWriter_fourcc(*"FFV1"), 25,
                             (first.shape[1], first.shape[0]))
@@ -212,10 +212,10 @@ def test_vrml_without_geometry(tmp_path, capsys):
 @settings(max_examples=12, deadline=None, suppress_health_check=list(HealthCheck))
 @given(edits=st.lists(st.tuples(st.integers(0, 1 << 20), st.integers(0, 255)), min_size=1, max_size=10),
        cut=st.one_of(st.none(), st.integers(0, 20000)))
-def test_damaged_images_fuzzed(take, tmp_path, capsys, edits, cut):
+def test_damaged_images_fuzzed(take_folder, tmp_path, capsys, edits, cut):
     """Any damage to one image: the frame reads (PNG's checksums may pass) or fails, naming the
     camera and frame; never a traceback, and the store stays consistent."""
-    path = take / "pod1.colour" / "000002.png"
+    path = take_folder / "pod1.colour" / "000002.png"
     good = path.read_bytes()
     data = bytearray(good)
     for pos, value in edits:
@@ -223,7 +223,7 @@ def test_damaged_images_fuzzed(take, tmp_path, capsys, edits, cut):
     path.write_bytes(bytes(data[:cut] if cut is not None else data))
     store = tmp_path / "t.dcs"
     try:
-        g = graph(tmp_path, "capture.images", take)
+        g = graph(tmp_path, "capture.images", take_folder)
         code, err = run(tmp_path, g, capsys)
         assert code in (0, 1) and "Traceback" not in err, err
         if code == 1:
@@ -242,25 +242,25 @@ def test_damaged_images_fuzzed(take, tmp_path, capsys, edits, cut):
     (lambda c: c.__setitem__("R", [[1, 0, 0], [0, 1, 0], [0, 0, 2]]), "camera 'pod0.right': R is not a rotation"),
     (lambda c: c.__setitem__("dist", [0, float("inf"), 0, 0, 0]), "camera 'pod0.right': the distortion"),
 ], ids=["nan_in_K", "negative_focal", "not_a_rotation", "inf_distortion"])
-def test_a_calibration_that_cannot_project_is_refused_naming_the_camera(take, tmp_path, capsys, change, said):
-    calib = json.loads((take / "calibration.json").read_text())
+def test_a_calibration_that_cannot_project_is_refused_naming_the_camera(take_folder, tmp_path, capsys, change, said):
+    calib = json.loads((take_folder / "calibration.json").read_text())
     change(next(c for c in calib["cameras"] if c["name"] == "pod0.right"))
-    (take / "calibration.json").write_text(json.dumps(calib))
-    code, err = run(tmp_path, graph(tmp_path, "capture.images", take), capsys)
+    (take_folder / "calibration.json").write_text(json.dumps(calib))
+    code, err = run(tmp_path, graph(tmp_path, "capture.images", take_folder), capsys)
     assert code == 2 and said in err and "calibration.json" in err and "Traceback" not in err, err
     assert not (tmp_path / "t.dcs").exists()
 
 
-def test_a_pod_without_its_right_camera_is_warned_about(take, tmp_path, capsys):
-    calib = json.loads((take / "calibration.json").read_text())
+def test_a_pod_without_its_right_camera_is_warned_about(take_folder, tmp_path, capsys):
+    calib = json.loads((take_folder / "calibration.json").read_text())
     calib["cameras"] = [c for c in calib["cameras"] if c["name"] != "pod1.right"]
-    (take / "calibration.json").write_text(json.dumps(calib))
-    shutil.rmtree(take / "pod1.right")
+    (take_folder / "calibration.json").write_text(json.dumps(calib))
+    shutil.rmtree(take_folder / "pod1.right")
     g = write_graph(tmp_path, f"""\
 dcsflow: 1
 frame_chunk: 3
 nodes:
-  - {{id: src, type: capture.images, params: {{folder: {take}}}}}
+  - {{id: src, type: capture.images, params: {{folder: {take_folder}}}}}
   - {{id: stereo, type: stereo.sgbm, inputs: {{mono: src.mono, calibration: src.calibration}}}}
 """)
     code, err = run(tmp_path, g, capsys)

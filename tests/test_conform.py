@@ -24,9 +24,9 @@ def _scans(store, frames):
     return [Surface(s["vertices"], s["faces"]) for s in scans]
 
 
-def test_conformed_mesh_meets_the_truth_on_the_synthetic_rig(take):
+def test_conformed_mesh_meets_the_truth_on_the_synthetic_rig(tracked_take):
     """Generic = the ICT neutral head, subject = identity seed 3; tracked landmarks and stereo scans."""
-    tmp, _ = take
+    tmp, _ = tracked_take
     root = zarr.open_group(str(tmp / "t.dcs"), mode="r")
     frames = range(0, 40, 3)
     got = root["nodes/conform/mesh"][frames.start:frames.stop:frames.step]
@@ -40,8 +40,8 @@ def test_conformed_mesh_meets_the_truth_on_the_synthetic_rig(take):
     assert topo["faces"].shape == (22288, 3) and topo["uv"].shape[1] == 2 and topo["faces_uv"].shape == (22288, 3)
 
 
-def test_the_mesh_moves_with_the_face(take):
-    root = zarr.open_group(str(take[0] / "t.dcs"), mode="r")
+def test_the_mesh_moves_with_the_face(tracked_take):
+    root = zarr.open_group(str(tracked_take[0] / "t.dcs"), mode="r")
     mesh = root["nodes/conform/mesh"]
     truth = root["nodes/performance/mesh"]
     moved = np.linalg.norm(mesh[39] - mesh[0], axis=1)[FACE].mean()
@@ -209,16 +209,16 @@ def test_bad_generic_meshes_are_refused_before_running(tmp_path, capsys):
     assert code == 2 and "non-manifold" in err, err
 
 
-def test_plot_trajectory(take, tmp_path, capsys):
+def test_plot_trajectory(tracked_take, tmp_path, capsys):
     import cv2
     out = tmp_path / "v.png"
     capsys.readouterr()
-    assert cli.main(["plot", "trajectory", str(take[0] / "t.dcs"), "--node", "smooth", "--vertex", "5523",
+    assert cli.main(["plot", "trajectory", str(tracked_take[0] / "t.dcs"), "--node", "smooth", "--vertex", "5523",
                      "-o", str(out)]) == 0
     img = cv2.imread(str(out))
     assert img is not None and img.shape[0] >= 400 and img.shape[1] >= 600
     assert len(np.unique(img.reshape(-1, 3), axis=0)) > 8  # lines drawn in colours, not a blank page
-    assert cli.main(["plot", "trajectory", str(take[0] / "t.dcs"), "--node", "smooth", "--vertex", "99999"]) == 2
+    assert cli.main(["plot", "trajectory", str(tracked_take[0] / "t.dcs"), "--node", "smooth", "--vertex", "99999"]) == 2
     assert "99999" in capsys.readouterr().err
 
 

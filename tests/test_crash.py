@@ -62,7 +62,7 @@ def reference(tmp_path_factory):
     return graph, outputs(tmp / "ref.dcs", tmp / "out")
 
 
-@pytest.mark.parametrize("trial", range(10))
+@pytest.mark.parametrize("trial", [*range(3), *(pytest.param(t, marks=pytest.mark.slow) for t in range(3, 10))])
 def test_sigkill_then_rerun(trial, reference, tmp_path):
     graph, want = reference
     rng = random.Random(trial)

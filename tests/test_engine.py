@@ -38,13 +38,13 @@ def run_json(capsys, *args) -> dict:
 
 
 @pytest.fixture
-def take(tmp_path):
+def chain(tmp_path):
     g = write_graph(tmp_path, CHAIN)
     return g, tmp_path / "take.dcs", tmp_path / "out"
 
 
-def test_json_summary_shape_and_noop_rerun(take, capsys):
-    g, store, out = take
+def test_json_summary_shape_and_noop_rerun(chain, capsys):
+    g, store, out = chain
     first = run_json(capsys, g, "--store", store, "--out", out)
     assert set(first) == {"ran", "cached", "failed", "seconds", "nodes", "code", "stderr"}
     assert first["code"] == 0 and first["failed"] == 0 and first["cached"] == 0
@@ -66,8 +66,8 @@ def test_default_store_and_out_are_named_after_the_graph(tmp_path, capsys, monke
     assert f"store: {tmp_path / 'studio_take.dcs'}" in err and f"outputs: {tmp_path / 'studio_take-out'}" in err
 
 
-def test_ragged_and_static_round_trip(take, capsys):
-    g, store, out = take
+def test_ragged_and_static_round_trip(chain, capsys):
+    g, store, out = chain
     assert cli.main(["run", str(g), "--store", str(store), "--out", str(out)]) == 0
     st = Store.open(str(store))
     from dcsflow.registry import load
@@ -87,8 +87,8 @@ def test_ragged_and_static_round_trip(take, capsys):
     assert np.array_equal(chunk["xyz"][off[3]:off[4]], pts[13 - 3]["xyz"])
 
 
-def test_param_change_reruns_that_node_and_downstream_only(take, capsys):
-    g, store, out = take
+def test_param_change_reruns_that_node_and_downstream_only(chain, capsys):
+    g, store, out = chain
     run_json(capsys, g, "--store", store, "--out", out)
     g.write_text(CHAIN.replace("{radius: 3}", "{radius: 1}"))
     r = run_json(capsys, g, "--store", store, "--out", out)
@@ -96,8 +96,8 @@ def test_param_change_reruns_that_node_and_downstream_only(take, capsys):
     assert r["nodes"]["smooth"]["ran"] == 5 and r["nodes"]["acc"]["ran"] == 5
 
 
-def test_early_cutoff_when_an_upstream_rerun_gives_the_same_output(take, capsys):
-    g, store, out = take
+def test_early_cutoff_when_an_upstream_rerun_gives_the_same_output(chain, capsys):
+    g, store, out = chain
     run_json(capsys, g, "--store", store, "--out", out)
     # cost_ms does not affect output; --force reruns src, whose digests are unchanged
     r = run_json(capsys, g, "--store", store, "--out", out, "--force", "src")
@@ -105,8 +105,8 @@ def test_early_cutoff_when_an_upstream_rerun_gives_the_same_output(take, capsys)
     assert all(r["nodes"][n]["ran"] == 0 for n in ("scaled", "smooth", "acc", "csv"))
 
 
-def test_overlay_swapping_a_type_reruns_exactly_its_subgraph(take, capsys):
-    g, store, out = take
+def test_overlay_swapping_a_type_reruns_exactly_its_subgraph(chain, capsys):
+    g, store, out = chain
     base = run_json(capsys, g, "--store", store, "--out", out)
     overlay = g.parent / "production.yaml"
     overlay.write_text(f"dcsflow: 1\nextends: {g.name}\noverride:\n  scaled: {{type: debug.square}}\n")
@@ -118,8 +118,8 @@ def test_overlay_swapping_a_type_reruns_exactly_its_subgraph(take, capsys):
     assert graph.load(overlay).nodes["scaled"].cls.type == "debug.square"
 
 
-def test_frames_and_until(take, capsys):
-    g, store, out = take
+def test_frames_and_until(chain, capsys):
+    g, store, out = chain
     r = run_json(capsys, g, "--store", store, "--out", out, "--frames", "12:18")
     # acc's chunk 10-19 carries state from its chunk 0-9 (one segment from keyframe 0), so both
     # run, and so smooth's chunks 0 and 1; smooth's halo of 3 reaches scaled's chunks 0, 1 and 2
@@ -193,8 +193,8 @@ nodes:
     assert "--keep-going runs the rest" in r["stderr"]
 
 
-def test_processes_executor_gives_the_same_store(take, tmp_path, capsys):
-    g, store, out = take
+def test_processes_executor_gives_the_same_store(chain, tmp_path, capsys):
+    g, store, out = chain
     assert run_json(capsys, g, "--store", store, "--out", out)["code"] == 0
     par = tmp_path / "par.dcs"
     r = run_json(capsys, g, "--store", par, "--out", tmp_path / "par-out", "--executor", "processes", "--workers", "2")
@@ -205,8 +205,8 @@ def test_processes_executor_gives_the_same_store(take, tmp_path, capsys):
     assert (out / "csv.csv").read_bytes() == (tmp_path / "par-out" / "csv.csv").read_bytes()
 
 
-def test_dask_executor_gives_the_same_store(take, tmp_path, capsys):
-    g, store, out = take
+def test_dask_executor_gives_the_same_store(chain, tmp_path, capsys):
+    g, store, out = chain
     assert run_json(capsys, g, "--store", store, "--out", out)["code"] == 0
     farm = tmp_path / "farm.dcs"
     r = run_json(capsys, g, "--store", farm, "--out", tmp_path / "farm-out", "--executor", "dask", "--workers", "2")
@@ -216,16 +216,16 @@ def test_dask_executor_gives_the_same_store(take, tmp_path, capsys):
     assert (out / "csv.csv").read_bytes() == (tmp_path / "farm-out" / "csv.csv").read_bytes()
 
 
-def test_an_unreachable_scheduler_is_bad_input(take, capsys):
-    g, store, out = take
+def test_an_unreachable_scheduler_is_bad_input(chain, capsys):
+    g, store, out = chain
     code = cli.main(["run", str(g), "--store", str(store), "--executor", "dask", "--scheduler", "tcp://127.0.0.1:9"])
     err = capsys.readouterr().err
     assert code == 2 and "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in err and "Traceback" not in err
     assert not store.exists()
 
 
-def test_status_reports_reasons(take, capsys):
-    g, store, out = take
+def test_status_reports_reasons(chain, capsys):
+    g, store, out = chain
     assert cli.main(["status", str(g), "--store", str(store), "--json"]) == 0
     s = json.loads(capsys.readouterr().out)
     assert s["src"]["stale"] == 5 and "never run" in s["src"]["reasons"][0]
@@ -244,16 +244,16 @@ def test_status_reports_reasons(take, capsys):
     assert s["csv"]["reasons"] == ["csv frames 0-44: an output file is missing or was changed"]
 
 
-def test_explain_names_changed_params(take, capsys):
-    g, store, out = take
+def test_explain_names_changed_params(chain, capsys):
+    g, store, out = chain
     run_json(capsys, g, "--store", store, "--out", out)
     g.write_text(CHAIN.replace("{radius: 3}", "{radius: 2}"))
     assert cli.main(["run", str(g), "--store", str(store), "--out", str(out), "--explain"]) == 0
     assert "explain: smooth frames 0-9: params changed: radius 3 -> 2" in capsys.readouterr().err
 
 
-def test_undo_restores_outputs_byte_for_byte(take, capsys):
-    g, store, out = take
+def test_undo_restores_outputs_byte_for_byte(chain, capsys):
+    g, store, out = chain
     run_json(capsys, g, "--store", store, "--out", out)
     before = store_arrays(store)
     journal = Journal(store / "_dcsflow")
@@ -271,8 +271,8 @@ def test_undo_restores_outputs_byte_for_byte(take, capsys):
     assert all(np.array_equal(store_arrays(store)[k], changed[k]) for k in changed)
 
 
-def test_damaged_chunk_is_detected_on_read(take, capsys):
-    g, store, out = take
+def test_damaged_chunk_is_detected_on_read(chain, capsys):
+    g, store, out = chain
     run_json(capsys, g, "--store", store, "--out", out)
     chunk = next((store / "nodes" / "acc" / "y" / "c").rglob("*"))
     while chunk.is_dir():
@@ -291,8 +291,8 @@ def _flip_a_byte(path):
     path.write_bytes(bytes(data))
 
 
-def test_repair_recomputes_damaged_chunks_and_files(take, capsys):
-    g, store, out = take
+def test_repair_recomputes_damaged_chunks_and_files(chain, capsys):
+    g, store, out = chain
     run_json(capsys, g, "--store", store, "--out", out)
     before = store_arrays(store)
     csv_before = (out / "csv.csv").read_bytes()
@@ -321,8 +321,8 @@ def test_repair_recomputes_damaged_chunks_and_files(take, capsys):
     assert r["repaired"] == [] and r["ran"] == 0
 
 
-def test_a_second_driver_is_refused(take, capsys):
-    g, store, out = take
+def test_a_second_driver_is_refused(chain, capsys):
+    g, store, out = chain
     run_json(capsys, g, "--store", store, "--out", out)
     with StoreLock(store / "_dcsflow"):
         assert cli.main(["run", str(g), "--store", str(store)]) == 2
@@ -332,8 +332,8 @@ def test_a_second_driver_is_refused(take, capsys):
     assert cli.main(["run", str(g), "--store", str(store)]) == 0
 
 
-def test_refuses_to_write_into_a_folder_that_is_not_a_store(take, capsys):
-    g, store, out = take
+def test_refuses_to_write_into_a_folder_that_is_not_a_store(chain, capsys):
+    g, store, out = chain
     store.mkdir()
     (store / "precious.txt").write_text("keep me")
     assert cli.main(["run", str(g), "--store", str(store)]) == 2
@@ -341,8 +341,8 @@ def test_refuses_to_write_into_a_folder_that_is_not_a_store(take, capsys):
     assert (store / "precious.txt").read_text() == "keep me"
 
 
-def test_take_that_grows_and_shrinks(take, capsys):
-    g, store, out = take
+def test_take_that_grows_and_shrinks(chain, capsys):
+    g, store, out = chain
     run_json(capsys, g, "--store", store, "--out", out)
     for frames in (52, 31):
         g.write_text(CHAIN.replace("frames: 45", f"frames: {frames}"))

@@ -35,7 +35,7 @@ nodes:
 
 
 @pytest.fixture(scope="module")
-def take(tmp_path_factory):
+def fap_take(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("fap")
     g = write_graph(tmp, TAKE.format(frames=250))
     assert cli.main(["run", str(g), "--store", str(tmp / "t.dcs"), "--out", str(tmp / "out")]) == 0
@@ -48,8 +48,8 @@ def translational(mask):
     return m
 
 
-def test_true_landmarks_give_the_reference_faps(take):
-    _, root = take
+def test_true_landmarks_give_the_reference_faps(fap_take):
+    _, root = fap_take
     mask = np.array(root["nodes/encode/fapu"].attrs["value"]["mask"], bool)
     got, ref = root["nodes/encode/faps"][...], root["nodes/a/faps"][...]
     m = translational(mask)
@@ -63,8 +63,8 @@ def test_true_landmarks_give_the_reference_faps(take):
     assert np.abs(root["nodes/encode/pose"][...] - root["nodes/a/pose"][...]).max() < 1e-3
 
 
-def test_the_mask_is_what_the_landmark_set_supports(take):
-    _, root = take
+def test_the_mask_is_what_the_landmark_set_supports(fap_take):
+    _, root = fap_take
     numbers = root["nodes/encode/fapu"].attrs["value"]["fap_numbers"]
     assert set(numbers) == set(range(3, 23)) | set(range(31, 39)) | {48, 49, 50} | set(range(51, 69))
     faps = root["nodes/encode/faps"][...]
@@ -73,16 +73,16 @@ def test_the_mask_is_what_the_landmark_set_supports(take):
     assert not faps[:, off].any()  # masked-off FAPs are never filled
 
 
-def test_fapu_are_measured_on_the_neutral_frame(take):
-    _, root = take
+def test_fapu_are_measured_on_the_neutral_frame(fap_take):
+    _, root = fap_take
     units = root["nodes/encode/fapu"].attrs["value"]["fapu"]
     # plausible adult face, mm / 1024
     assert 20 < units["MW"] * 1024 < 70 and 50 < units["ES"] * 1024 < 75 and 12 < units["MNS"] * 1024 < 30
     assert 30 < units["ENS"] * 1024 < 60 and 5 < units["IRISD"] * 1024 < 15 and units["AU"] == 1e-5
 
 
-def test_export_fap_reads_back_identically(take):
-    tmp, root = take
+def test_export_fap_reads_back_identically(fap_take):
+    tmp, root = fap_take
     stream = fapfile.read(tmp / "out" / "fapfile.fap")
     assert len(stream) == 250 and stream.fps == 25.0
     assert np.array_equal(stream.faps, root["nodes/encode/faps"][...])
@@ -98,8 +98,8 @@ def _local(root, node, pose_node):
     return (back - np.array(face["pivot"])) @ np.array(face["axes"]).T, face
 
 
-def test_decoding_onto_the_same_face_gives_its_motion_back(take):
-    _, root = take
+def test_decoding_onto_the_same_face_gives_its_motion_back(fap_take):
+    _, root = fap_take
     truth, face = _local(root, "a", "a")
     decoded, _ = _local(root, "on_a", "a")
     lmset = landmarks.LandmarkSet.from_ids(face["labels"])
@@ -117,8 +117,8 @@ def test_decoding_onto_the_same_face_gives_its_motion_back(take):
     assert checked == 46
 
 
-def test_decoding_onto_another_face_scales_by_its_units(take):
-    _, root = take
+def test_decoding_onto_another_face_scales_by_its_units(fap_take):
+    _, root = fap_take
     a_local, a_face = _local(root, "a", "a")
     b_local, b_face = _local(root, "on_b", "b")
     assert not np.allclose(a_face["fapu"]["MW"], b_face["fapu"]["MW"], rtol=0.02)  # a different face

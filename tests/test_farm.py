@@ -9,11 +9,13 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from dcsflow import cli
 from conftest import ROOT, store_arrays, tree_state, write_graph
 
 
+@pytest.mark.slow
 def test_demo_graph_on_dask_is_byte_identical_to_serial(tmp_path, capsys):
     g = write_graph(tmp_path, f"""\
 dcsflow: 1

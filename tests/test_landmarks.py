@@ -12,8 +12,8 @@ from dcs_landmarks import accuracy
 from conftest import TAKE_FRAMES as FRAMES, run, shared, store_arrays, write_graph
 
 
-def _root(take):
-    return zarr.open_group(str(take[0] / "t.dcs"), mode="r")
+def _root(tracked_take):
+    return zarr.open_group(str(tracked_take[0] / "t.dcs"), mode="r")
 
 
 def test_the_default_set_is_on_the_ict_head():
@@ -26,16 +26,16 @@ def test_the_default_set_is_on_the_ict_head():
     assert {i for i in lmset.ids if i[0].isdigit()} <= table
 
 
-def test_placed_landmarks_are_close_to_the_truth(take):
-    root = _root(take)
+def test_placed_landmarks_are_close_to_the_truth(tracked_take):
+    root = _root(tracked_take)
     placed = np.array(root["nodes/place/keyframe"].attrs["value"]["xyz"])
     truth = root["nodes/performance/landmarks"][0]
     err = np.linalg.norm(placed - truth, axis=1)
     assert np.sqrt((err ** 2).mean()) <= 1.2, err
 
 
-def test_tracked_landmarks_meet_the_truth_and_beat_projection(take):
-    root = _root(take)
+def test_tracked_landmarks_meet_the_truth_and_beat_projection(tracked_take):
+    root = _root(tracked_take)
     lmset = landmarks.load_set()
     truth = root["nodes/performance/landmarks"][...]
     got = {node: accuracy.measure(truth, root[f"nodes/{node}/landmarks"][...], root[f"nodes/{node}/confidence"][...],
@@ -49,16 +49,16 @@ def test_tracked_landmarks_meet_the_truth_and_beat_projection(take):
     assert track.rmse < project.rmse, (track, project)
 
 
-def test_landmarks_move_with_the_face(take):
+def test_landmarks_move_with_the_face(tracked_take):
     """The truth moves by millimetres over the take: an estimate that stood still would fail above."""
-    root = _root(take)
+    root = _root(tracked_take)
     truth = root["nodes/performance/landmarks"][...]
     assert np.linalg.norm(truth[-1] - truth[0], axis=1).mean() > 3.0
 
 
-def test_export_landmarks_csv_and_json(take):
-    tmp, _ = take
-    root = _root(take)
+def test_export_landmarks_csv_and_json(tracked_take):
+    tmp, _ = tracked_take
+    root = _root(tracked_take)
     lm = root["nodes/edited/landmarks"][...]
     rows = list(csv.DictReader(open(tmp / "out" / "table.csv")))
     assert len(rows) == FRAMES * lm.shape[1]
@@ -69,8 +69,8 @@ def test_export_landmarks_csv_and_json(take):
     assert doc["labels"][i] == "8.3" and np.allclose(doc["frames"][7][i], lm[7, i], atol=1e-3)
 
 
-def test_an_edit_reruns_only_what_it_touches_and_undo_restores(take, capsys):
-    tmp, g = take
+def test_an_edit_reruns_only_what_it_touches_and_undo_restores(tracked_take, capsys):
+    tmp, g = tracked_take
     store = tmp / "t.dcs"
     before = store_arrays(store)
     capsys.readouterr()
@@ -107,8 +107,8 @@ def test_an_edit_reruns_only_what_it_touches_and_undo_restores(take, capsys):
         assert np.array_equal(restored[key], value, equal_nan=True), key
 
 
-def test_cli_errors_name_what_is_wrong(take, capsys):
-    tmp, _ = take
+def test_cli_errors_name_what_is_wrong(tracked_take, capsys):
+    tmp, _ = tracked_take
     store = str(tmp / "t.dcs")
     assert cli.main(["landmarks", "edit", store, "--frame", "3", "--landmark", "99.9", "--xyz", "0", "0", "0"]) == 2
     assert "99.9" in capsys.readouterr().err
@@ -184,8 +184,8 @@ nodes:
     assert conf[3].mean() > 0.5 and not np.array_equal(lm[3], lm[2])  # and on again after the gap
 
 
-def test_faps_of_tracked_landmarks_meet_the_reference(take):
-    root = _root(take)
+def test_faps_of_tracked_landmarks_meet_the_reference(tracked_take):
+    root = _root(tracked_take)
     got, ref = root["nodes/faps/faps"][...], root["nodes/performance/faps"][...]
     mask = np.array(root["nodes/faps/fapu"].attrs["value"]["mask"], bool)
     assert np.abs(ref[:, accuracy.lip_jaw_columns(mask)]).max() > 100  # the lips and jaw move in this take

@@ -24,9 +24,9 @@ EDIT_FRAME = 29  # in the last chunk of the 40-frame take (frame_chunk 10): a sh
 
 
 @pytest.fixture(scope="module")
-def served(take, tmp_path_factory):
+def served(tracked_take, tmp_path_factory):
     """A copy of the shared take (its own out folder, so a rerun touches nothing shared), served."""
-    src, graph = take
+    src, graph = tracked_take
     tmp = tmp_path_factory.mktemp("markup")
     shutil.copytree(src / "t.dcs", tmp / "t.dcs")
     shutil.copytree(src / "out", tmp / "out")

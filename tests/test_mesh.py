@@ -32,7 +32,7 @@ nodes:
 
 
 @pytest.fixture(scope="module")
-def take(tmp_path_factory):
+def mesh_store(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("mesh")
     g = write_graph(tmp, GRAPH)
     assert cli.main(["run", str(g), "--store", str(tmp / "m.dcs"), "--out", str(tmp / "out")]) == 0
@@ -74,18 +74,20 @@ def figures(store, node):
 # issue 4 asks: median <= 0.3 mm, 95th percentile <= 1.5 mm, 98 % of the seen face within 2 mm.
 # Measured here: poisson 0.30 / 1.10 / 96.1 %, screened 0.30 / 1.10 / 96.2 %, tsdf 0.32 / 1.25 / 96.4 %,
 # tsdf keeping only what two pods see 0.27 / 0.89 / 80.8 %.
+@pytest.mark.slow  # Poisson meshing of the module's take: about a minute
 @pytest.mark.parametrize("node,limits", [("poisson", (0.31, 1.5, 0.95)), ("screened", (0.31, 1.5, 0.95)),
                                          ("tsdf", (0.34, 1.5, 0.95)), ("tsdf2", (0.28, 1.0, 0.79))])
-def test_mesh_against_the_true_surface(take, node, limits):
-    median, p95, covered, scan = figures(take, node)
+def test_mesh_against_the_true_surface(mesh_store, node, limits):
+    median, p95, covered, scan = figures(mesh_store, node)
     assert median <= limits[0] and p95 <= limits[1] and covered >= limits[2]
     assert len(scan["faces"]) > 50_000 and scan["rgb"].mean() > 60
 
 
-def test_tsdf_min_views_counts_depth_maps(take):
+@pytest.mark.slow
+def test_tsdf_min_views_counts_depth_maps(mesh_store):
     """One pod's depth map alone gives a surface with min_views 1, and a clear error with 2."""
     from dcs_mesh import surface
-    root = zarr.open_group(str(take), mode="r")
+    root = zarr.open_group(str(mesh_store), mode="r")
     depth = root["nodes/stereo/depth"][0].copy()
     depth[1:] = 0
     calib = root["nodes/rig/calibration"].attrs["value"]
@@ -94,13 +96,14 @@ def test_tsdf_min_views_counts_depth_maps(take):
         surface.tsdf(depth, calib, 1.0, 4.0, 2, 3)
 
 
-def test_vrml_export_reads_back_identically(take, tmp_path):
-    folder = take.parent / "out" / "vrml"
+@pytest.mark.slow
+def test_vrml_export_reads_back_identically(mesh_store, tmp_path):
+    folder = mesh_store.parent / "out" / "vrml"
     assert sorted(p.name for p in folder.iterdir()) == ["000000.wrl"]
     g = write_graph(tmp_path, f"dcsflow: 1\nnodes:\n  - {{id: back, type: capture.models, params: {{folder: {folder}}}}}\n")
     assert cli.main(["run", str(g), "--store", str(tmp_path / "b.dcs"), "--out", str(tmp_path / "o")]) == 0
     fields = load().types.get("scan").fields
-    a = Store.open(str(take)).read_ragged("tsdf", "scan", range(0, 1), fields)[0]
+    a = Store.open(str(mesh_store)).read_ragged("tsdf", "scan", range(0, 1), fields)[0]
     b = Store.open(str(tmp_path / "b.dcs")).read_ragged("back", "scan", range(0, 1), fields)[0]
     for k in ("vertices", "faces", "rgb"):
         assert np.array_equal(a[k], b[k]), k

@@ -27,7 +27,7 @@ nodes:
 
 
 @pytest.fixture(scope="module")
-def take(tmp_path_factory):
+def stereo_take(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("stereo")
     g = write_graph(tmp, GRAPH)
     assert cli.main(["run", str(g), "--store", str(tmp / "s.dcs"), "--out", str(tmp / "out")]) == 0
@@ -83,8 +83,8 @@ def write_take(root, folder, black):
     return folder
 
 
-def test_depth_accuracy_at_default_noise(take):
-    tmp, g, root = take
+def test_depth_accuracy_at_default_noise(stereo_take):
+    tmp, g, root = stereo_take
     # issue 4 asks, on the face: median <= 0.5 mm, RMSE <= 1.0 mm and 90 % valid (0.43, 0.84, 91.1 % here)
     err, valid = depth_errors(root)
     assert np.median(np.abs(err)) <= 0.5
@@ -95,8 +95,8 @@ def test_depth_accuracy_at_default_noise(take):
     assert np.median(np.abs(err)) <= 0.5 and np.sqrt(np.mean(err ** 2)) <= 1.0 and valid >= 0.87
 
 
-def test_points_are_on_the_true_surface_and_coloured(take):
-    tmp, g, root = take
+def test_points_are_on_the_true_surface_and_coloured(stereo_take):
+    tmp, g, root = stereo_take
     from dcsflow.registry import load
     from dcsflow.store import Store
     import open3d as o3d
@@ -111,8 +111,8 @@ def test_points_are_on_the_true_surface_and_coloured(take):
     assert pts["rgb"].mean() > 60 and np.all((pts["confidence"] >= 0) & (pts["confidence"] <= 1))
 
 
-def test_bm_swaps_in_by_overlay(take, capsys):
-    tmp, g, root = take
+def test_bm_swaps_in_by_overlay(stereo_take, capsys):
+    tmp, g, root = stereo_take
     overlay = tmp / "bm.yaml"
     overlay.write_text(f"dcsflow: 1\nextends: {g.name}\noverride:\n  stereo: {{type: stereo.bm}}\n")
     assert cli.main(["run", str(overlay), "--store", str(tmp / "bm.dcs"), "--out", str(tmp / "out"), "--json"]) == 0
@@ -122,8 +122,8 @@ def test_bm_swaps_in_by_overlay(take, capsys):
     assert np.median(np.abs(err)) <= 0.5 and valid >= 0.6
 
 
-def test_a_pod_without_texture_gives_an_empty_cloud_and_a_warning(take, tmp_path, capsys):
-    tmp, g, root = take
+def test_a_pod_without_texture_gives_an_empty_cloud_and_a_warning(stereo_take, tmp_path, capsys):
+    tmp, g, root = stereo_take
     folder = write_take(root, tmp_path / "take", lambda name, f: name.startswith("pod2."))  # pod 2 black
     g2 = write_graph(tmp_path, f"""\
 dcsflow: 1
@@ -139,10 +139,10 @@ nodes:
     assert np.all(depth[:, 2] == 0) and (depth[:, 1] > 0).mean() > 0.2
 
 
-def test_a_frame_without_points_fails_alone_and_keep_going_runs_the_rest(take, tmp_path, capsys):
+def test_a_frame_without_points_fails_alone_and_keep_going_runs_the_rest(stereo_take, tmp_path, capsys):
     """Frame 1 black in every camera: stereo warns and gives no points, TSDF fails that frame
     with a message naming it, and --keep-going finishes frame 0."""
-    tmp, g, root = take
+    tmp, g, root = stereo_take
     folder = write_take(root, tmp_path / "take", lambda name, f: f == 1)
     g2 = write_graph(tmp_path, f"""\
 dcsflow: 1
