@@ -1,15 +1,40 @@
 """dcsflow: 3D facial performance capture to animation data, as a plugin dataflow engine.
 
-The plugin API is what this module exports; everything else is the engine's own.
+This module is the engine's public API, the one plugins import (the import-contract test keeps
+it so): the node API, the hooks, the command and benchmark types, the store and its journal, and
+running a graph. ``dcsflow.face`` is the face and geometry library plugins build on. Everything
+under ``dcsflow.engine`` that is not named here is the engine's own.
 """
 
-__version__ = "0.1.0"
+from .engine.version import __version__
+from .engine.bench import Benchmark, Figure, at_least, at_most, run_graph, run_measured
+from .engine.command import Command
+from .engine.errors import GraphErrors, StoreError, UserError
+from .engine.footprint import Local, Reference, Segmented, Whole, Window
+from .engine.hookspecs import hookimpl
+from .engine.journal import Journal, JournalError
+from .engine.manifest import node_records
+from .engine.node import FileSpec, FrameSpec, Node, Port, RaggedSpec, SpecError, StaticSpec, common_frame_count
+from .engine.params import Param
+from .engine.store import Store
+from .engine.types import Field, PortType
 
-from .footprint import Local, Reference, Segmented, Whole, Window  # noqa: E402
-from .hookspecs import hookimpl  # noqa: E402
-from .node import FileSpec, FrameSpec, Node, Port, RaggedSpec, SpecError, StaticSpec, common_frame_count  # noqa: E402
-from .params import Param  # noqa: E402
-from .types import Field, PortType  # noqa: E402
+#: run the engine from a plugin or a script: imported when first used (the driver brings the
+#: executors, the CLI every command)
+_LAZY = {"load_graph": ("graph", "load"), "run": ("driver", "run"), "main": ("cli", "main"),
+         "status": ("status", "status"), "last_run": ("runrecord", "read")}
 
-__all__ = ["Node", "Port", "Param", "PortType", "Field", "FrameSpec", "RaggedSpec", "StaticSpec", "FileSpec",
-           "SpecError", "common_frame_count", "Local", "Window", "Reference", "Segmented", "Whole", "hookimpl"]
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+        module, attr = _LAZY[name]
+        return getattr(importlib.import_module(f".engine.{module}", __name__), attr)
+    raise AttributeError(f"module 'dcsflow' has no attribute {name!r}")
+
+
+__all__ = ["__version__", "Node", "Port", "Param", "PortType", "Field", "FrameSpec", "RaggedSpec", "StaticSpec",
+           "FileSpec", "SpecError", "common_frame_count", "Local", "Window", "Reference", "Segmented", "Whole",
+           "hookimpl", "Command", "Benchmark", "Figure", "at_least", "at_most", "run_graph", "run_measured",
+           "UserError", "StoreError", "GraphErrors", "Store", "Journal", "JournalError", "node_records",
+           *_LAZY]

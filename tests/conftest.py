@@ -58,7 +58,7 @@ def shared(*parts: str) -> Path:
 
 
 def run(graph, store, out, *extra) -> int:
-    from dcsflow import cli
+    from dcsflow.engine import cli
     return cli.main(["run", str(graph), "--store", str(store), "--out", str(out), *extra])
 
 

@@ -11,8 +11,8 @@ import pytest
 import zarr
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from dcsflow import cli
-from dcsflow.camera import Camera, read_calibration
+from dcsflow.engine import cli
+from dcsflow.face.camera import Camera, read_calibration
 from conftest import write_graph
 
 RIG = """\
@@ -191,8 +191,8 @@ def test_models_obj_and_vrml(rig, tmp_path, capsys):
     write_vrml(folder / "f002.wrl", v[2] / 10.0, f, rgb)
     code, err = run(tmp_path, graph(tmp_path, "capture.models", folder, ", units: cm"), capsys)
     assert code == 0, err
-    from dcsflow.store import Store
-    from dcsflow.registry import load
+    from dcsflow.engine.store import Store
+    from dcsflow.engine.registry import load
     scans = Store.open(str(tmp_path / "t.dcs")).read_ragged("src", "scan", range(0, 3), load().types.get("scan").fields)
     for i, s in enumerate(scans):
         assert len(s["vertices"]) == v.shape[1] and len(s["faces"]) == len(f)

@@ -4,17 +4,19 @@ import numpy as np
 import pytest
 import zarr
 
-from dcsflow import cli, conform, meshio
+from dcsflow.engine import cli
+from dcsflow.face import conform
+from dcsflow.face import meshio
 from dcsflow.face import ict, landmarks, ljson
-from dcsflow.store import Store
-from dcsflow.surface import Surface
-from dcsflow.types import BUILTIN_TYPES
+from dcsflow.engine.store import Store
+from dcsflow.face.surface import Surface
+from dcsflow.face.porttypes import named
 from dcs_conform import accuracy, generic
 from dcs_filter.gaussian import smooth
 from dcs_landmarks.bench import take_graph
 from conftest import run, shared, write_graph
 
-SCAN_FIELDS = next(t for t in BUILTIN_TYPES if t.name == "scan").fields
+SCAN_FIELDS = named("scan").fields
 FACE = np.arange(11248) < ict.FACE_VERTICES
 
 

@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from dcsflow.journal import Journal, JournalError
+from dcsflow.engine.journal import Journal, JournalError
 from conftest import store_arrays, write_graph
 
 GRAPH = """\
@@ -29,7 +29,7 @@ nodes:
 
 
 def dcsflow(*args, **kw):
-    return subprocess.Popen([sys.executable, "-m", "dcsflow.cli", *args], stdout=subprocess.DEVNULL,
+    return subprocess.Popen([sys.executable, "-m", "dcsflow", *args], stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, start_new_session=True, **kw)
 
 
@@ -113,7 +113,7 @@ def small_disk(tmp_path):
 
 
 def test_a_full_disk_mid_run_loses_nothing(small_disk, tmp_path):
-    from dcsflow.store import Store
+    from dcsflow.engine.store import Store
     mnt, grow = small_disk
     graph = write_graph(tmp_path, FULL_DISK_GRAPH)
     store = mnt / "take.dcs"
@@ -129,7 +129,7 @@ def test_a_full_disk_mid_run_loses_nothing(small_disk, tmp_path):
     assert "No space left on device" in err and "free space" in err
     assert Store.open(str(store), "r")  # still opens
     assert Journal(store / "_dcsflow").edits("debug") == edits  # every edit intact
-    status = subprocess.run([sys.executable, "-m", "dcsflow.cli", "status", str(graph), "--store", str(store),
+    status = subprocess.run([sys.executable, "-m", "dcsflow", "status", str(graph), "--store", str(store),
                              "--out", str(mnt / "out")], capture_output=True, text=True)
     assert status.returncode == 0 and "stale" in status.stdout
     assert not list((store / "_dcsflow" / "manifest").glob("*.tmp"))

@@ -7,11 +7,12 @@ import numpy as np
 import pytest
 import zarr
 
-from dcsflow import cli, graph
-from dcsflow.errors import StoreError
-from dcsflow.journal import Journal
-from dcsflow.lock import StoreLock
-from dcsflow.store import Store
+from dcsflow.engine import cli
+from dcsflow.engine import graph
+from dcsflow.engine.errors import StoreError
+from dcsflow.engine.journal import Journal
+from dcsflow.engine.lock import StoreLock
+from dcsflow.engine.store import Store
 from conftest import DATA, store_arrays, write_graph
 
 CHAIN = """\
@@ -70,7 +71,7 @@ def test_ragged_and_static_round_trip(chain, capsys):
     g, store, out = chain
     assert cli.main(["run", str(g), "--store", str(store), "--out", str(out)]) == 0
     st = Store.open(str(store))
-    from dcsflow.registry import load
+    from dcsflow.engine.registry import load
     fields = load().types.get("pointcloud").fields
     acc = st.read_frames("acc", "y", range(0, 45))
     pts = st.read_ragged("pts", "points", range(3, 24), fields)
@@ -375,7 +376,8 @@ def test_plugins_listing_and_schema(capsys):
 def test_schema_accepts_the_shipped_graphs():
     jsonschema = pytest.importorskip("jsonschema")
     import yaml
-    from dcsflow import registry, schema
+    from dcsflow.engine import registry
+    from dcsflow.engine import schema
     s = schema.graph_schema(registry.load())
     for path in [DATA / "graphs" / "small.yaml"]:
         jsonschema.validate(yaml.safe_load(path.read_text()), s)

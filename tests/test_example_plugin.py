@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import zarr
 
-from dcsflow import cli
+from dcsflow.engine import cli
 from conftest import ROOT, write_graph
 
 EXAMPLE = ROOT / "docs" / "examples" / "studio_nodes"
@@ -20,13 +20,13 @@ def test_installed_package_is_found_by_its_entry_point(tmp_path):
     subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
                     "--target", str(target), str(EXAMPLE)], check=True, capture_output=True)
     env = dict(os.environ, PYTHONPATH=str(target) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    listing = subprocess.run([sys.executable, "-m", "dcsflow.cli", "plugins", "--json"], env=env,
+    listing = subprocess.run([sys.executable, "-m", "dcsflow", "plugins", "--json"], env=env,
                              capture_output=True, text=True, check=True)
     nodes = {n["type"]: n for n in json.loads(listing.stdout)["nodes"]}
     assert nodes["studio.deadband"]["plugin"] == "studio = studio_nodes"
     assert nodes["studio.deadband"]["params"][0]["allowed"] == "float in [0.0, 1000000000.0]"
     store = tmp_path / "take.dcs"
-    run = subprocess.run([sys.executable, "-m", "dcsflow.cli", "run", str(EXAMPLE / "take.yaml"), "--store",
+    run = subprocess.run([sys.executable, "-m", "dcsflow", "run", str(EXAMPLE / "take.yaml"), "--store",
                           str(store), "--out", str(tmp_path / "out"), "--json"], env=env, capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     assert json.loads(run.stdout)["nodes"]["gated"]["ran"] == 3

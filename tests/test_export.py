@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 import zarr
 
-from dcsflow import cli, pointcache
+from dcsflow.engine import cli
+from dcsflow.face import pointcache
 from dcsflow.face import headpose, landmarks
 from dcs_export import readback, rigs
 from conftest import DATA, ROOT, run, write_graph

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import zarr
 
-from dcsflow import cli
+from dcsflow.engine import cli
 from dcsflow.face import fap, fapfile, landmarks, mpeg4
 from conftest import shared, write_graph
 

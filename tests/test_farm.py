@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dcsflow import cli
+from dcsflow.engine import cli
 from conftest import ROOT, store_arrays, tree_state, write_graph
 
 
@@ -82,7 +82,7 @@ def test_a_dask_worker_killed_mid_item_loses_nothing(tmp_path):
     g = write_graph(tmp_path, KILL_GRAPH)
     assert cli.main(["run", str(g), "--store", str(tmp_path / "ref.dcs"), "--out", str(tmp_path / "ref")]) == 0
     store = tmp_path / "farm.dcs"
-    p = subprocess.Popen([sys.executable, "-m", "dcsflow.cli", "run", str(g), "--store", str(store),
+    p = subprocess.Popen([sys.executable, "-m", "dcsflow", "run", str(g), "--store", str(store),
                           "--out", str(tmp_path / "farm"), "--executor", "dask", "--workers", "2", "--json"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
     deadline = time.time() + 120

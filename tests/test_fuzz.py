@@ -13,10 +13,10 @@ import numpy as np
 import yaml
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from dcsflow import cli
+from dcsflow.engine import cli
 from dcsflow.face import fapfile
-from dcsflow.meshio import MeshReadError, read as read_mesh, write_vrml
-from dcsflow.store import Store
+from dcsflow.face.meshio import MeshReadError, read as read_mesh, write_vrml
+from dcsflow.engine.store import Store
 from conftest import ROOT
 
 FAP_FILES = sorted((ROOT.parent / "shared" / "data" / "fap-files").glob("*.fap"))

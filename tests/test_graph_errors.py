@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from dcsflow import cli
+from dcsflow.engine import cli
 from conftest import DATA, tree_state
 
 BAD = sorted((DATA / "bad_graphs").glob("*.yaml"))
@@ -61,7 +61,7 @@ def test_bad_graph(path, capsys, good_store, tmp_path):
 def test_bad_graph_as_a_process(name):
     """The real command: exit status 2 and no traceback on stderr."""
     path = DATA / "bad_graphs" / f"{name}.yaml"
-    p = subprocess.run([sys.executable, "-m", "dcsflow.cli", "validate", str(path)], capture_output=True, text=True)
+    p = subprocess.run([sys.executable, "-m", "dcsflow", "validate", str(path)], capture_output=True, text=True)
     assert p.returncode == 2
     assert p.stderr.startswith("error: ") and "Traceback" not in p.stderr
     assert expectation(path)[0] in p.stderr

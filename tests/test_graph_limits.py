@@ -13,7 +13,8 @@ from pathlib import Path
 import yaml
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from dcsflow import cli, yamlsource
+from dcsflow.engine import cli
+from dcsflow.engine import yamlsource
 from conftest import DATA, write_graph
 
 LIMIT_S = 2.0
@@ -98,7 +99,7 @@ nodes:
       <<: *base
       width: 5
 """)
-    from dcsflow import graph
+    from dcsflow.engine import graph
     g = graph.load(path)
     assert g.nodes["other"].params["frames"] == 30 and g.nodes["other"].params["width"] == 5
 

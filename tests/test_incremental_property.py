@@ -17,9 +17,10 @@ import yaml
 import zarr
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from dcsflow import driver, graph
-from dcsflow.journal import Journal
-from dcsflow.store import Store
+from dcsflow.engine import driver
+from dcsflow.engine import graph
+from dcsflow.engine.journal import Journal
+from dcsflow.engine.store import Store
 
 ONE_INPUT = ("debug.scale", "debug.square", "debug.moving_average", "debug.relative", "debug.cumulative", "debug.mean")
 

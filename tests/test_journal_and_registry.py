@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from dcsflow.journal import Journal, JournalError
+from dcsflow.engine.journal import Journal, JournalError
 from conftest import write_graph
 
 
@@ -74,7 +74,7 @@ def _broken_dist(tmp_path):
 
 def test_a_broken_entry_point_is_listed_with_its_reason(tmp_path):
     env = _broken_dist(tmp_path)
-    p = subprocess.run([sys.executable, "-m", "dcsflow.cli", "plugins", "--json"], env=env, capture_output=True,
+    p = subprocess.run([sys.executable, "-m", "dcsflow", "plugins", "--json"], env=env, capture_output=True,
                        text=True)
     assert p.returncode == 0
     failures = json.loads(p.stdout)["failures"]
@@ -86,7 +86,7 @@ def test_a_broken_entry_point_is_listed_with_its_reason(tmp_path):
 def test_a_graph_using_a_type_from_a_broken_plugin_says_so(tmp_path):
     env = _broken_dist(tmp_path)
     g = write_graph(tmp_path, "dcsflow: 1\nnodes:\n  - {id: fx, type: broken.glow}\n")
-    p = subprocess.run([sys.executable, "-m", "dcsflow.cli", "validate", str(g)], env=env, capture_output=True,
+    p = subprocess.run([sys.executable, "-m", "dcsflow", "validate", str(g)], env=env, capture_output=True,
                        text=True)
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert "unknown node type 'broken.glow'" in p.stderr

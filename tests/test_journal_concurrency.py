@@ -15,10 +15,10 @@ import time
 import numpy as np
 import pytest
 
-from dcsflow import landmark_edits
-from dcsflow.journal import Journal
-from dcsflow.node import FrameSpec
-from dcsflow.store import Store
+from dcs_landmarks import corrections as landmark_edits
+from dcsflow.engine.journal import Journal
+from dcsflow.engine.node import FrameSpec
+from dcsflow.engine.store import Store
 
 EDITS_EACH = 1000
 LABELS = ("2.1", "8.3", "8.4")
@@ -82,7 +82,7 @@ def test_concurrent_writers_lose_nothing(tmp_path, kinds):
 
 _APPEND_FOREVER = """
 import sys
-from dcsflow.journal import Journal
+from dcsflow.engine.journal import Journal
 from pathlib import Path
 j = Journal(Path(sys.argv[1]))
 i = 0

@@ -9,10 +9,11 @@ import sys
 import numpy as np
 import pytest
 
-from dcsflow import cli, landmark_edits
-from dcsflow.journal import Journal
-from dcsflow.node import FrameSpec
-from dcsflow.store import Store
+from dcsflow.engine import cli
+from dcs_landmarks import corrections as landmark_edits
+from dcsflow.engine.journal import Journal
+from dcsflow.engine.node import FrameSpec
+from dcsflow.engine.store import Store
 
 LABELS = ("2.1", "8.3", "8.4")
 
@@ -45,7 +46,7 @@ def test_negative_numbers_with_an_exponent_are_values(store, capsys):
 
 
 def test_the_real_command_refuses_in_well_under_two_seconds(store):
-    p = subprocess.run([sys.executable, "-m", "dcsflow.cli", "landmarks", "edit", str(store), "--frame", "1",
+    p = subprocess.run([sys.executable, "-m", "dcsflow", "landmarks", "edit", str(store), "--frame", "1",
                         "--landmark", "2.1", "--xyz", "1e300", "1e300", "1e300"], capture_output=True, text=True,
                        timeout=20)
     assert p.returncode == 2 and p.stderr.startswith("error: --xyz 1e+300 1e+300 1e+300:"), p.stderr

@@ -6,7 +6,7 @@ import json
 import numpy as np
 import zarr
 
-from dcsflow import cli
+from dcsflow.engine import cli
 from dcsflow.face import landmarks
 from dcs_landmarks import accuracy
 from conftest import TAKE_FRAMES as FRAMES, run, shared, store_arrays, write_graph
@@ -137,7 +137,7 @@ nodes:
 
 def test_a_base_model_without_some_landmarks_is_refused(tmp_path, capsys):
     from dcsflow.face import ict
-    from dcsflow.meshio import write_vrml
+    from dcsflow.face.meshio import write_vrml
     model = ict.load()
     write_vrml(tmp_path / "base.wrl", model.neutral, model.faces)
     placement = landmarks.load_placement()

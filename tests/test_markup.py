@@ -13,12 +13,14 @@ import time
 import numpy as np
 import pytest
 
-from dcsflow import runrecord
-from dcsflow.journal import Journal
-from dcsflow.markup import MarkupServer, MarkupTake, browser
-from dcsflow.markup.take import SCAN
-from dcsflow.store import Store
-from dcsflow.surface import Surface
+from dcsflow.engine import runrecord
+from dcsflow.engine.journal import Journal
+from dcs_markup import browser
+from dcs_markup.server import MarkupServer
+from dcs_markup.take import MarkupTake
+from dcs_markup.take import SCAN
+from dcsflow.engine.store import Store
+from dcsflow.face.surface import Surface
 
 EDIT_FRAME = 29  # in the last chunk of the 40-frame take (frame_chunk 10): a short rerun
 
@@ -243,7 +245,7 @@ def test_shows_and_reruns_what_an_edit_invalidates(served):
 
 
 def test_cli_refuses_what_it_cannot_serve(tmp_path, capsys):
-    from dcsflow import cli
+    from dcsflow.engine import cli
     assert cli.main(["markup", str(tmp_path / "none.dcs")]) == 2
     assert "none.dcs is not a dcsflow store" in capsys.readouterr().err
     assert cli.main(["markup", str(tmp_path), "--port", "70000"]) == 2

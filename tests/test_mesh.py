@@ -5,10 +5,10 @@ import open3d as o3d
 import pytest
 import zarr
 
-from dcsflow import cli
-from dcsflow.camera import Camera
-from dcsflow.registry import load
-from dcsflow.store import Store
+from dcsflow.engine import cli
+from dcsflow.face.camera import Camera
+from dcsflow.engine.registry import load
+from dcsflow.engine.store import Store
 from conftest import write_graph
 
 GRAPH = """\

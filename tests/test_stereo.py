@@ -7,8 +7,8 @@ import pytest
 import zarr
 from scipy.spatial import cKDTree
 
-from dcsflow import cli
-from dcsflow.camera import Camera
+from dcsflow.engine import cli
+from dcsflow.face.camera import Camera
 from dcsflow.face import ict
 from conftest import write_graph
 
@@ -97,8 +97,8 @@ def test_depth_accuracy_at_default_noise(stereo_take):
 
 def test_points_are_on_the_true_surface_and_coloured(stereo_take):
     tmp, g, root = stereo_take
-    from dcsflow.registry import load
-    from dcsflow.store import Store
+    from dcsflow.engine.registry import load
+    from dcsflow.engine.store import Store
     import open3d as o3d
     pts = Store.open(str(tmp / "s.dcs")).read_ragged("stereo", "points", range(0, 1), load().types.get("pointcloud").fields)[0]
     assert len(pts["xyz"]) > 200_000 and set(np.unique(pts["pod"])) == {0, 1, 2, 3}

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from dcsflow import cli
+from dcsflow.engine import cli
 from conftest import store_arrays, write_graph
 from test_engine import CHAIN
 

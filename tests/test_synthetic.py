@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 import zarr
 
-from dcsflow import cli
-from dcsflow.camera import Camera, cameras_of
+from dcsflow.engine import cli
+from dcsflow.face.camera import Camera, cameras_of
 from dcsflow.face import ict, landmarks
 from conftest import write_graph
 

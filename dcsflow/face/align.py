@@ -17,8 +17,8 @@ from dataclasses import replace
 import numpy as np
 from scipy.interpolate import RBFInterpolator
 
-from ..camera import Camera
-from ..surface import Surface
+from .camera import Camera
+from .surface import Surface
 from .fit import FitState, HeadFitter
 
 

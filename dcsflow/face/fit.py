@@ -18,8 +18,8 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 
-from ..camera import Camera
-from ..surface import Surface, vertex_normals
+from .camera import Camera
+from .surface import Surface, vertex_normals
 from .ict import HeadModel
 
 

@@ -67,7 +67,7 @@ def snap_mask(rim_rings: int = 2) -> np.ndarray:
     """[V] bool: the vertices the conformer may draw onto a scan: the face with the ears, less
     ``rim_rings`` rings of vertices around the eye and mouth openings (the scan bridges them or
     sees into them) and the head and neck behind (no pod sees them)."""
-    from ..conform import border_loops, rings
+    from .conform import border_loops, rings
     model = load()
     openings = [loop for loop in border_loops(model.faces) if loop.max() < FACE_VERTICES]
     mask = np.arange(len(model.neutral)) < FACE_VERTICES

@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 
 from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
-from dcsflow.camera import CalibrationError, Camera, cameras_of, read_calibration
+from dcsflow.face.camera import CalibrationError, Camera, cameras_of, read_calibration
 
 CALIBRATION_NAMES = ("calibration.json", "calibration.yaml", "calibration.yml", "calibration.xml", "calibration")
 

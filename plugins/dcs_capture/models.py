@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from dcsflow import Node, Param, Port, RaggedSpec, SpecError
-from dcsflow.meshio import SUFFIXES, MeshReadError, read
+from dcsflow.face.meshio import SUFFIXES, MeshReadError, read
 
 UNITS = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dcsflow.surface import Surface
+from dcsflow.face.surface import Surface
 
 SEEN_MM = 2.0  # a true vertex within this of the scan is one the pods saw
 

@@ -10,15 +10,15 @@ from pathlib import Path
 import numpy as np
 import zarr
 
-from dcsflow.bench import Benchmark, Figure, at_least, at_most, run_graph
+from dcsflow import Benchmark, Figure, at_least, at_most, run_graph
 from dcsflow.face import ict
-from dcsflow.store import Store
-from dcsflow.surface import Surface
-from dcsflow.types import BUILTIN_TYPES
+from dcsflow import Store
+from dcsflow.face.surface import Surface
+from dcsflow.face.porttypes import named
 
 from . import accuracy, generic
 
-SCAN_FIELDS = next(t for t in BUILTIN_TYPES if t.name == "scan").fields
+SCAN_FIELDS = named("scan").fields
 
 
 def _graph(frames: int) -> str:

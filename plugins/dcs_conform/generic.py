@@ -6,8 +6,10 @@ import functools
 from dataclasses import dataclass
 import numpy as np
 
-from dcsflow import SpecError, meshio, vertexmap
-from dcsflow.conform import ConformError, check_mesh
+from dcsflow import SpecError
+from dcsflow.face import meshio
+from dcsflow.face import vertexmap
+from dcsflow.face.conform import ConformError, check_mesh
 from dcsflow.face import ict, landmarks
 
 

@@ -7,8 +7,8 @@ import functools
 import numpy as np
 
 from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
-from dcsflow.conform import MIN_LANDMARKS, ConformError, Conformer, schedule
-from dcsflow.surface import Surface
+from dcsflow.face.conform import MIN_LANDMARKS, ConformError, Conformer, schedule
+from dcsflow.face.surface import Surface
 
 from . import generic
 

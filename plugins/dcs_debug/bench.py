@@ -7,10 +7,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from dcsflow import driver, graph
-from dcsflow.bench import Benchmark, Figure, at_least, at_most, run_measured
-from dcsflow.journal import Journal
-from dcsflow.store import Store
+import dcsflow
+from dcsflow import Benchmark, Figure, at_least, at_most, run_measured
+from dcsflow import Journal
+from dcsflow import Store
 
 SIX_NODES = """\
 dcsflow: 1
@@ -24,15 +24,15 @@ nodes:
 """
 
 
-def _graph(tmp: Path, frames: int) -> graph.Graph:
+def _graph(tmp: Path, frames: int):
     path = tmp / "bench.yaml"
     # keyframes every 2 s, as a tracker segmented by a person's mark-up cadence would have
     path.write_text(SIX_NODES.format(frames=frames, keyframes=list(range(0, frames, 50))))
-    return graph.load(path)
+    return dcsflow.load_graph(path)
 
 
 def _run(g, tmp: Path):
-    return driver.run(g, str(tmp / "bench.dcs"), str(tmp / "out"), progress=False)
+    return dcsflow.run(g, str(tmp / "bench.dcs"), str(tmp / "out"), progress=False)
 
 
 def noop_rerun(quick: bool):
@@ -137,7 +137,7 @@ def dask_speedup(quick: bool):
     import numpy as np
     import zarr
 
-    from dcsflow.bench import run_graph
+    from dcsflow import run_graph
     frames, chunk = (8, 2) if quick else (40, 5)
     with tempfile.TemporaryDirectory() as d:
         graph_path = Path(d) / "stereo.yaml"

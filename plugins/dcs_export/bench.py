@@ -6,7 +6,7 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
-from dcsflow.bench import Benchmark, Figure, at_most, run_measured
+from dcsflow import Benchmark, Figure, at_most, run_measured
 
 EXPORTERS = {
     "fbx_skin": ("export.fbx", "{mesh: performance.mesh, topology: performance.topology, "
@@ -69,7 +69,7 @@ def _round_trip(store: Path, frames: int) -> Figure:
     """The exact-motion files read back by independent readers at the first, middle and last frames."""
     import numpy as np
     import zarr
-    from dcsflow import pointcache
+    from dcsflow.face import pointcache
     from . import readback
     out = store.parent / "out"
     pick = [0, frames // 2, frames - 1]

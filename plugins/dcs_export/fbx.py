@@ -24,9 +24,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from dcsflow import Param, Port, SpecError, fbxbinary as fb, pointcache
+from dcsflow import Param, Port, SpecError
+from dcs_export import fbxbinary as fb
+from dcsflow.face import pointcache
 from dcsflow.face import align, fap, headpose, landmarks
-from dcsflow.surface import vertex_normals
+from dcsflow.face.surface import vertex_normals
 
 from . import rigs
 from .meshseq import MeshSequenceExporter

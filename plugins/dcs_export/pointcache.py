@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dcsflow import pointcache
+from dcsflow.face import pointcache
 
 from .meshseq import MeshSequenceExporter
 

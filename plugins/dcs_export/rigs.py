@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dcsflow.conform import SurfaceSpline
+from dcsflow.face.conform import SurfaceSpline
 from dcsflow.face import fap, headpose, landmarks
 
 SIGMA_MM = 20.0   # reach of a joint's weights

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dcsflow import FileSpec, Node, Param, Port, SpecError
-from dcsflow.meshio import write_vrml
+from dcsflow.face.meshio import write_vrml
 
 from .meshseq import MeshSequenceExporter
 

@@ -17,3 +17,9 @@ def dcsflow_node_types():
 def dcsflow_benchmarks():
     from . import bench
     return bench.BENCHMARKS
+
+
+@hookimpl
+def dcsflow_commands():
+    from .commands import PREVIEW
+    return [PREVIEW]

@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-from dcsflow.bench import Benchmark, Figure, at_least
+from dcsflow import Benchmark, Figure, at_least
 from dcsflow.face import fap, headpose, ict, landmarks
 
 

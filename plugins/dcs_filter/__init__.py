@@ -8,3 +8,9 @@ from .gaussian import Gaussian, GaussianLandmarks
 @hookimpl
 def dcsflow_node_types():
     return [Gaussian, GaussianLandmarks]
+
+
+@hookimpl
+def dcsflow_commands():
+    from .commands import PLOT
+    return [PLOT]

@@ -15,7 +15,8 @@ import os
 
 import numpy as np
 
-from dcsflow import FrameSpec, Node, Param, Port, SpecError, Window, vertexmap
+from dcsflow import FrameSpec, Node, Param, Port, SpecError, Window
+from dcsflow.face import vertexmap
 from dcsflow.face import headpose
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import zarr
 
-from dcsflow.bench import Benchmark, Figure, at_least, at_most, run_graph
+from dcsflow import Benchmark, Figure, at_least, at_most, run_graph
 from dcsflow.face import landmarks
 
 from . import accuracy
@@ -131,18 +131,18 @@ def _faps(root) -> list[Figure]:
 
 
 def _edit_at_120(graph: Path, store: Path, frames: int) -> list[Figure]:
-    from dcsflow import cli
+    import dcsflow
     before = _arrays(store)
     root = zarr.open_group(str(store), mode="r")
     i = list(root["nodes/edited/landmarks"].attrs["labels"]).index("2.1")
     xyz = root["nodes/edited/landmarks"][120, i] + np.array([1.0, -1.0, 0.5])
     with redirect_stdout(io.StringIO()):
-        cli.main(["landmarks", "edit", str(store), "--frame", "120", "--landmark", "2.1", "--xyz", *map(str, xyz)])
+        dcsflow.main(["landmarks", "edit", str(store), "--frame", "120", "--landmark", "2.1", "--xyz", *map(str, xyz)])
     after = run_graph(graph, store)
     changed = [f for f in range(frames) if not np.array_equal(_arrays(store)["track/landmarks"][f],
                                                               before["track/landmarks"][f])]
     with redirect_stdout(io.StringIO()):
-        cli.main(["landmarks", "undo", str(store)])
+        dcsflow.main(["landmarks", "undo", str(store)])
     run_graph(graph, store)
     restored = all(np.array_equal(v, before[k]) for k, v in _arrays(store).items())
     track = after["nodes"]["track"]
@@ -166,7 +166,9 @@ def markup(quick: bool):
     import threading
     import time
 
-    from dcsflow.markup import MarkupServer, MarkupTake, browser
+    from dcs_markup import browser
+    from dcs_markup.server import MarkupServer
+    from dcs_markup.take import MarkupTake
     frames = 50  # the demo's take
     _, store, _ = _take(frames)
     server = MarkupServer(MarkupTake(str(store)), port=0)

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from dcsflow import Node, Param, Port, SpecError, StaticSpec
-from dcsflow import meshio
-from dcsflow.camera import cameras_of
+from dcsflow.face import meshio
+from dcsflow.face.camera import cameras_of
 from dcsflow.face import align, landmarks
-from dcsflow.surface import Surface
+from dcsflow.face.surface import Surface
 
 from .common import SET_PARAMS, fitter, landmark_set
 

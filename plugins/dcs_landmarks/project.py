@@ -13,7 +13,7 @@ import numpy as np
 
 from dcsflow import FrameSpec, Param, Port
 from dcsflow.face import align
-from dcsflow.surface import Surface
+from dcsflow.face.surface import Surface
 
 from .common import SET_PARAMS, SegmentedTracker, frame_edits, landmark_set
 

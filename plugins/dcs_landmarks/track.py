@@ -28,10 +28,10 @@ import cv2
 import numpy as np
 
 from dcsflow import FrameSpec, Param, Port, Segmented, SpecError, StaticSpec
-from dcsflow.camera import Camera, cameras_of
+from dcsflow.face.camera import Camera, cameras_of
 from dcsflow.face import align
 from dcsflow.face.fit import FitState, Observation
-from dcsflow.surface import Surface, vertex_normals
+from dcsflow.face.surface import Surface, vertex_normals
 
 from .common import SET_PARAMS, SegmentedTracker, fitter, frame_edits, landmark_set
 

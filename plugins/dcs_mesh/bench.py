@@ -5,13 +5,13 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
-from dcsflow.bench import Benchmark, Figure, at_most
+from dcsflow import Benchmark, Figure, at_most
 
 MESHERS = {"poisson": "mesh.poisson", "screened": "mesh.screened_poisson", "tsdf": "mesh.tsdf"}
 
 
 def _run(tmp: Path, frames: int, meshers: dict) -> dict:
-    from dcsflow import driver, graph
+    import dcsflow
     nodes = "\n".join(
         f"  - {{id: {nid}, type: {t}, inputs: {{points: stereo.points"
         + (", depth: stereo.depth, calibration: rig.calibration" if t == "mesh.tsdf" else "") + "}}"
@@ -25,7 +25,7 @@ nodes:
   - {{id: stereo, type: stereo.sgbm, inputs: {{mono: rig.mono, colour: rig.colour, calibration: rig.calibration}}}}
 {nodes}
 """)
-    summary = driver.run(graph.load(tmp / "m.yaml"), str(tmp / f"m{frames}.dcs"), str(tmp / "out"), progress=False)
+    summary = dcsflow.run(dcsflow.load_graph(tmp / "m.yaml"), str(tmp / f"m{frames}.dcs"), str(tmp / "out"), progress=False)
     return {nid: summary.nodes[nid].seconds / frames for nid in meshers}
 
 

@@ -9,8 +9,8 @@ import cv2
 import numpy as np
 import open3d as o3d
 
-from dcsflow.camera import Camera
-from dcsflow.meshio import Mesh as Surface
+from dcsflow.face.camera import Camera
+from dcsflow.face.meshio import Mesh as Surface
 
 
 def _cloud(points: dict) -> o3d.geometry.PointCloud:

@@ -9,7 +9,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from dcsflow.bench import Benchmark, Figure, at_most
+from dcsflow import Benchmark, Figure, at_most
 
 from . import SGBM
 from .matching import match_rectified
@@ -51,8 +51,8 @@ def middlebury(quick: bool):
 
 def speed(quick: bool):
     """Stereo for the 4 pods of one synthetic frame, against OpenCV's matcher calls alone."""
-    from dcsflow import driver, graph
-    from dcsflow.store import Store
+    import dcsflow
+    from dcsflow import Store
     frames = 2 if quick else 4
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
@@ -64,14 +64,14 @@ nodes:
   - {{id: rig, type: synthetic.rig, inputs: {{mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}}}
   - {{id: stereo, type: stereo.sgbm, inputs: {{mono: rig.mono, colour: rig.colour, calibration: rig.calibration}}}}
 """)
-        g = graph.load(tmp / "s.yaml")
-        driver.run(g, str(tmp / "s.dcs"), str(tmp / "out"), until="rig", progress=False)
+        g = dcsflow.load_graph(tmp / "s.yaml")
+        dcsflow.run(g, str(tmp / "s.dcs"), str(tmp / "out"), until="rig", progress=False)
         st = Store.open(str(tmp / "s.dcs"))
         mono = st.read_frames("rig", "mono", range(0, frames))
         calib = st.read_static("rig", "calibration")
         p = _defaults()
         pairs = [pair(left, right) for _, left, right, _ in pods(calib)]  # rectification maps, once
-        summary = driver.run(g, str(tmp / "s.dcs"), str(tmp / "out"), progress=False)
+        summary = dcsflow.run(g, str(tmp / "s.dcs"), str(tmp / "out"), progress=False)
         ours = summary.nodes["stereo"].seconds / frames
         raw = 0.0
         for f in range(frames):

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from dcsflow.camera import Camera
+from dcsflow.face.camera import Camera
 
 
 @dataclass(frozen=True)

@@ -7,8 +7,8 @@ import time
 import numpy as np
 import open3d as o3d
 
-from dcsflow.bench import Benchmark, Figure, at_most
-from dcsflow.camera import calibration_json
+from dcsflow import Benchmark, Figure, at_most
+from dcsflow.face.camera import calibration_json
 from dcsflow.face import ict
 
 from . import rig

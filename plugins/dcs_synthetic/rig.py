@@ -28,8 +28,8 @@ import numpy as np  # noqa: E402
 import open3d as o3d  # noqa: E402
 
 from dcsflow import FrameSpec, Node, Param, Port, StaticSpec
-from dcsflow.camera import Camera, calibration_json, cameras_of, intrinsics, look_at
-from dcsflow.surface import vertex_normals
+from dcsflow.face.camera import Camera, calibration_json, cameras_of, intrinsics, look_at
+from dcsflow.face.surface import vertex_normals
 
 TARGET = np.array([0.0, 10.0, 60.0])  # the point of the head the pods aim at (mm, head frame)
 _POOL = ThreadPoolExecutor(2, thread_name_prefix="rig")

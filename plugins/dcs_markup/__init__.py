@@ -1,7 +1,10 @@
 """The mark-up page (``dcsflow markup STORE``): landmarks corrected on each frame's model in a
 browser, straight into the store's edits journal. docs/markup.md shows it."""
 
-from .server import MarkupServer, serve
-from .take import MarkupError, MarkupTake
+from dcsflow import hookimpl
 
-__all__ = ["MarkupError", "MarkupServer", "MarkupTake", "serve"]
+
+@hookimpl
+def dcsflow_commands():
+    from .command import MARKUP
+    return [MARKUP]

@@ -15,17 +15,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import landmark_edits
-from ..conform import edges_of
-from ..errors import StoreError
-from ..face import align, landmarks
-from ..journal import Journal, JournalError
-from ..manifest import node_records
-from ..store import Store
-from ..surface import Surface, vertex_normals
-from ..types import BUILTIN_TYPES
+from dcs_landmarks import corrections as landmark_edits
+from dcsflow.face.conform import edges_of
+from dcsflow import StoreError
+from dcsflow.face import align, landmarks
+from dcsflow import Journal, JournalError
+from dcsflow import node_records
+from dcsflow import Store
+from dcsflow.face.surface import Surface, vertex_normals
+from dcsflow.face.porttypes import named
 
-SCAN = next(t for t in BUILTIN_TYPES if t.name == "scan")
+SCAN = named("scan")
 
 #: a dragged landmark must lie this close to the frame's model (mm)
 ON_SURFACE_MM = 0.5

@@ -24,3 +24,10 @@ def dcsflow_port_types():
 @hookspec
 def dcsflow_benchmarks():
     """Return a list of Benchmark this plugin contributes to ``dcsflow bench``."""
+
+
+@hookspec
+def dcsflow_commands():
+    """Return a list of Command: subcommands this plugin adds to ``dcsflow`` (as datasette and
+    pytest plugins add theirs). Import heavy libraries inside ``Command.run``, not at module level:
+    every ``dcsflow`` invocation lists the commands."""

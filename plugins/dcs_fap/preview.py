@@ -13,7 +13,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from . import fap, fapfile, headpose, ict, landmarks
+from dcsflow.face import fap, fapfile, headpose, ict, landmarks
 
 PANEL = 360
 VIEWS = (("front", 0.0), ("three-quarter", np.deg2rad(-35.0)))

@@ -82,7 +82,7 @@ def run_graph(graph: Path, store: Path, *extra: str) -> dict:
 _MEASURED = """
 import io, json, resource, sys
 from contextlib import redirect_stdout
-from dcsflow import cli
+from . import cli
 buf = io.StringIO()
 with redirect_stdout(buf):
     code = cli.main(["run", *sys.argv[1:], "--json"])

@@ -8,9 +8,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .errors import StoreError
-from .manifest import node_records
-from .store import Store
+from dcsflow import StoreError
+from dcsflow import node_records
+from dcsflow import Store
 
 WIDTH, PANEL, MARGIN_L, MARGIN_R, TOP = 1000, 230, 90, 30, 60
 BEFORE, AFTER, INK, GRID = (170, 150, 120), (40, 40, 220), (40, 40, 40), (225, 225, 225)

@@ -8,9 +8,8 @@ import sys
 import threading
 from pathlib import Path
 
-from .. import runrecord, status
-from ..errors import GraphErrors, StoreError, UserError
-from ..graph import load
+import dcsflow
+from dcsflow import GraphErrors, StoreError, UserError
 
 LOG = "markup-rerun.log"
 
@@ -26,7 +25,7 @@ class Rerun:
         self._lock = threading.Lock()
 
     def _load(self):
-        record = runrecord.read(self.engine_dir)
+        record = dcsflow.last_run(self.engine_dir)
         if record is None:
             raise StoreError("no graph has run on this store yet: run it with `dcsflow run GRAPH --store STORE`")
         try:
@@ -34,7 +33,7 @@ class Rerun:
         except OSError:
             raise StoreError(f"{record.graph}: the graph that last ran on this store is gone") from None
         if stamp != self._graph_stamp:
-            self._graph, self._graph_stamp = load(record.graph), stamp
+            self._graph, self._graph_stamp = dcsflow.load_graph(record.graph), stamp
         return record, self._graph
 
     def pending(self) -> dict:
@@ -43,7 +42,7 @@ class Rerun:
             running = self._proc is not None and self._proc.poll() is None
             try:
                 record, graph = self._load()
-                result = status.status(graph, self.location, str(record.out))
+                result = dcsflow.status(graph, self.location, str(record.out))
             except GraphErrors as e:
                 return {"known": False, "why": "; ".join(str(x) for x in e.errors), "running": running}
             except (StoreError, UserError, OSError) as e:
@@ -59,7 +58,7 @@ class Rerun:
             record, _ = self._load()
             log = open(self.log, "w")
             self._proc = subprocess.Popen(
-                [sys.executable, "-m", "dcsflow.cli", "run", str(record.graph), "--store", self.location,
+                [sys.executable, "-m", "dcsflow", "run", str(record.graph), "--store", self.location,
                  "--out", str(record.out)], stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
             log.close()
             return self._state()

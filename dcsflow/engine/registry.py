@@ -21,6 +21,7 @@ from pathlib import Path
 import pluggy
 
 from . import hookspecs
+from .command import Command
 from .node import Node
 from .types import PortType, TypeTable
 
@@ -42,6 +43,8 @@ class Registry:
     failures: list[PluginFailure] = field(default_factory=list)
     plugins: list[str] = field(default_factory=list)
     benchmarks: list = field(default_factory=list)
+    commands: dict[str, Command] = field(default_factory=dict)
+    command_plugin: dict[str, str] = field(default_factory=dict)
 
     def node_class(self, type_name: str) -> type[Node] | None:
         return self.nodes.get(type_name)
@@ -68,6 +71,14 @@ class Registry:
                 self.node_plugin[cls.type] = source
         for benches in pm.hook.dcsflow_benchmarks():
             self.benchmarks.extend(benches or ())
+        for commands in pm.hook.dcsflow_commands():
+            for cmd in commands or ():
+                if not isinstance(cmd, Command):
+                    raise TypeError(f"dcsflow_commands returned {cmd!r}, not a Command")
+                if cmd.name in self.commands:
+                    raise ValueError(f"command '{cmd.name}' is already provided by {self.command_plugin[cmd.name]}")
+                self.commands[cmd.name] = cmd
+                self.command_plugin[cmd.name] = source
         self.plugins.append(source)
 
     def load_module(self, module, source: str) -> PluginFailure | None:

@@ -11,7 +11,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import __version__
+from .version import __version__
 from .errors import GraphErrors, RunError, StoreError, UserError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -166,76 +166,6 @@ def cmd_bench(args) -> int:
     return EXIT_OK if all_ok else EXIT_FAILED
 
 
-def cmd_landmarks(args) -> int:
-    from . import landmark_edits
-    from .store import Store
-    store = Store.open(args.store, "r" if args.action == "show" else "r+")
-    if args.action == "show":
-        shown = landmark_edits.show(store, args.frame)
-        if args.json:
-            print(json.dumps(shown, indent=2))
-            return EXIT_OK
-        print(f"frame {shown['frame']} of node '{shown['node']}' in {shown['store']}:")
-        for row in shown["landmarks"]:
-            xyz = "  ".join("     nan" if v is None else f"{v:8.2f}" for v in row["xyz"])
-            conf = f"  confidence {row['confidence']:.2f}" if "confidence" in row else ""
-            mark = "  (edited)" if "edited" in row else ""
-            print(f"  {row['id']:>12}  {xyz}{conf}{mark}")
-        return EXIT_OK
-    if args.action == "edit":
-        done = landmark_edits.edit(store, args.frame, args.landmark, args.xyz)
-        print(f"edit {done['seq']}: frame {done['frame']}, landmark {done['landmark']}: {done['old']} -> {done['new']} "
-              f"(journaled; `dcsflow run` reruns what it touches)")
-    else:
-        done = landmark_edits.undo(store)
-        print(f"undid edit {done['undid']}: frame {done['frame']}, landmark {done['landmark']} back to {done['restored']}")
-    if args.json:
-        print(json.dumps(done))
-    return EXIT_OK
-
-
-def cmd_markup(args) -> int:
-    from . import markup
-    if not 0 <= args.port <= 65535:
-        return _bad(f"--port {args.port}: a port is 0 to 65535 (0: any free port)")
-
-    def ready(server) -> None:
-        print(f"mark-up page for {server.take.store.location}: {server.url}", flush=True)
-        if server.server_address[0] not in ("127.0.0.1", "localhost"):
-            print(f"warning: listening on {server.server_address[0]}: anyone who reaches it can edit this take",
-                  file=sys.stderr)
-        print("Ctrl-C stops it; every edit is already in the store's journal", file=sys.stderr, flush=True)
-
-    try:
-        markup.serve(args.store, args.port, args.host, ready)
-    except OSError as e:
-        return _bad(f"cannot listen on {args.host}:{args.port}: {e.strerror or e}")
-    except KeyboardInterrupt:
-        print("stopped", file=sys.stderr)
-    return EXIT_OK
-
-
-def cmd_preview(args) -> int:
-    from .face import fapfile, preview
-    if args.fps is not None and not 0 < args.fps <= fapfile.MAX_FPS:
-        return _bad(f"--fps {args.fps:g}: a frame rate above 0 and at most {fapfile.MAX_FPS:g}")
-    try:
-        out = preview.render_file(args.fapfile, args.output, fps=args.fps)
-    except fapfile.FapFileError as e:
-        return _bad(str(e))
-    except OSError as e:
-        return _bad(str(e))
-    print(f"wrote {out}")
-    return EXIT_OK
-
-
-def cmd_plot(args) -> int:
-    from . import plot
-    out = plot.trajectory(args.store, args.node, args.vertex, args.output)
-    print(f"wrote {out}")
-    return EXIT_OK
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="dcsflow", description="3D facial performance capture to animation data.")
     p.add_argument("--version", action="version", version=f"dcsflow {__version__}")
@@ -274,53 +204,33 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true")
     s.set_defaults(fn=cmd_status)
 
-    lm = sub.add_parser("landmarks", help="show, edit (journaled) and undo landmarks in a store")
-    lm.add_argument("action", choices=("show", "edit", "undo"))
-    lm.add_argument("store")
-    lm.add_argument("--frame", type=int)
-    lm.add_argument("--landmark", metavar="ID", help="a landmark id of the set, e.g. 8.3 or forehead_c")
-    lm.add_argument("--xyz", type=float, nargs=3, metavar=("X", "Y", "Z"), help="the corrected position, mm")
-    lm.add_argument("--json", action="store_true")
-    lm.set_defaults(fn=cmd_landmarks)
-
-    mk = sub.add_parser("markup", help="the mark-up web page: correct landmarks on each frame's model in a browser")
-    mk.add_argument("store")
-    mk.add_argument("--port", type=int, default=8765, help="port to listen on (default 8765; 0: any free port)")
-    mk.add_argument("--host", default="127.0.0.1",
-                    help="address to listen on (default 127.0.0.1, this machine only)")
-    mk.set_defaults(fn=cmd_markup)
-
-    pv = sub.add_parser("preview", help="the FAP pre-visualisation: FAPs on a set of landmarks, drawn as outlines")
-    pv.add_argument("fapfile")
-    pv.add_argument("-o", "--output", help="an .mp4, .gif or a folder for PNG frames (default: FAPFILE.mp4)")
-    pv.add_argument("--fps", type=float, help="frame rate (default: the file's)")
-    pv.set_defaults(fn=cmd_preview)
-
-    pt = sub.add_parser("plot", help="pictures of what is in a store")
-    pt.add_argument("what", choices=["trajectory"], help="trajectory: one vertex before and after a filter")
-    pt.add_argument("store")
-    pt.add_argument("--node", required=True, help="the filter node")
-    pt.add_argument("--vertex", type=int, required=True, help="the vertex (or landmark) index")
-    pt.add_argument("-o", "--output", help="the PNG to write (default: NODE_vertexV.png)")
-    pt.set_defaults(fn=cmd_plot)
-
     b = sub.add_parser("bench", help="run the benchmark suite")
     b.add_argument("--quick", action="store_true", help="smaller sizes, for CI")
     b.add_argument("--json", action="store_true")
     b.add_argument("--only", action="append", default=[], help="benchmarks whose name contains this")
     b.set_defaults(fn=cmd_bench)
+    _plugin_commands(sub)
     return p
+
+
+def _plugin_commands(sub) -> None:
+    """The subcommands plugins add (the ``dcsflow_commands`` hook), after the engine's own."""
+    from . import registry
+    reg = registry.load()
+    for name, cmd in sorted(reg.commands.items()):
+        if name in sub.choices:
+            print(f"warning: plugin {reg.command_plugin[name]} adds a command '{name}', which dcsflow has: "
+                  "the plugin's is not used", file=sys.stderr)
+            continue
+        parser = sub.add_parser(name, help=cmd.help)
+        cmd.arguments(parser)
+        parser.set_defaults(fn=cmd.run)
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if getattr(args, "workers", None) is not None and args.workers < 1:
         return _bad("--workers must be at least 1")
-    if args.command == "landmarks":
-        needed = {"show": ["frame"], "edit": ["frame", "landmark", "xyz"], "undo": []}[args.action]
-        missing = [f"--{n}" for n in needed if getattr(args, n) is None]
-        if missing:
-            return _bad(f"landmarks {args.action} needs {' '.join(missing)}")
     try:
         return args.fn(args)
     except GraphErrors as e:

@@ -1,4 +1,5 @@
-"""Looking at a store's landmarks and correcting them: ``dcsflow landmarks show|edit|undo``.
+"""Looking at a store's landmarks and correcting them: the ``dcsflow landmarks show|edit|undo``
+command.
 
 Corrections go to the store's journal (target "landmarks"); they are source data, and the next
 ``dcsflow run`` reruns exactly what reads the edited frames (the trackers restart there, the
@@ -9,14 +10,12 @@ landmarks.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import StoreError
-from .journal import Journal, JournalError
-from .manifest import node_types
-from .store import Store
+from dcsflow import Command, Journal, JournalError, Store, StoreError, UserError, node_records
 
 TARGET = "landmarks"
 
@@ -32,7 +31,7 @@ class LandmarkArrays:
 
 
 def find(store: Store) -> LandmarkArrays:
-    types = node_types(store.engine_dir)
+    types = {n: r.get("type") for n, r in node_records(store.engine_dir).items()}
     candidates = []
     if "nodes" in store.root:
         for node_id, group in sorted(store.root["nodes"].groups()):
@@ -114,3 +113,50 @@ def undo(store: Store) -> dict:
     undone = journal.entry(entry.of)
     return {"seq": entry.seq, "undid": undone.seq, "frame": undone.frame, "landmark": undone.key,
             "restored": undone.old, "was": undone.new}
+
+
+# ----------------------------------------------------------------------------- the command
+
+
+def _arguments(parser) -> None:
+    parser.add_argument("action", choices=("show", "edit", "undo"))
+    parser.add_argument("store")
+    parser.add_argument("--frame", type=int)
+    parser.add_argument("--landmark", metavar="ID", help="a landmark id of the set, e.g. 8.3 or forehead_c")
+    parser.add_argument("--xyz", type=float, nargs=3, metavar=("X", "Y", "Z"), help="the corrected position, mm")
+    parser.add_argument("--json", action="store_true")
+
+
+_NEEDS = {"show": ["frame"], "edit": ["frame", "landmark", "xyz"], "undo": []}
+
+
+def _run(args) -> int:
+    missing = [f"--{n}" for n in _NEEDS[args.action] if getattr(args, n) is None]
+    if missing:
+        raise UserError(f"landmarks {args.action} needs {' '.join(missing)}")
+    store = Store.open(args.store, "r" if args.action == "show" else "r+")
+    if args.action == "show":
+        shown = show(store, args.frame)
+        if args.json:
+            print(json.dumps(shown, indent=2))
+            return 0
+        print(f"frame {shown['frame']} of node '{shown['node']}' in {shown['store']}:")
+        for row in shown["landmarks"]:
+            xyz = "  ".join("     nan" if v is None else f"{v:8.2f}" for v in row["xyz"])
+            conf = f"  confidence {row['confidence']:.2f}" if "confidence" in row else ""
+            mark = "  (edited)" if "edited" in row else ""
+            print(f"  {row['id']:>12}  {xyz}{conf}{mark}")
+        return 0
+    if args.action == "edit":
+        done = edit(store, args.frame, args.landmark, args.xyz)
+        print(f"edit {done['seq']}: frame {done['frame']}, landmark {done['landmark']}: {done['old']} -> {done['new']} "
+              f"(journaled; `dcsflow run` reruns what it touches)")
+    else:
+        done = undo(store)
+        print(f"undid edit {done['undid']}: frame {done['frame']}, landmark {done['landmark']} back to {done['restored']}")
+    if args.json:
+        print(json.dumps(done))
+    return 0
+
+
+COMMAND = Command("landmarks", "show, edit (journaled) and undo landmarks in a store", _arguments, _run)

@@ -1,0 +1,7 @@
+"""``python -m dcsflow``: the ``dcsflow`` command."""
+
+import sys
+
+from .engine.cli import main
+
+sys.exit(main())

@@ -1,0 +1,41 @@
+"""The port types of capture and faces: images, depth, calibrations, point clouds, scans,
+meshes, landmarks, FAPs and the rest the built-in plugins pass between them. The ``dcs_types``
+plugin registers them; a production's plugin may use them as they are."""
+
+from __future__ import annotations
+
+from dcsflow import Field, PortType
+
+PORT_TYPES: tuple[PortType, ...] = (
+    PortType("table", "static", "a generic JSON value for the whole take"),
+    PortType("files", "file", "files written into the run's output folder"),
+    PortType("mesh.sequence", "frames", "vertex positions of a fixed-topology mesh per frame",
+             "float32", ("V", 3), units="mm"),
+    PortType("mesh.topology", "static", "faces (and UVs) of a fixed-topology mesh: a dict of arrays"),
+    PortType("mesh.shapes", "static", "blend shapes of a fixed-topology mesh: {deltas: [S, V, 3] float32 mm} (their "
+             "names are the labels of the weights that drive them)"),
+    PortType("mesh.colours", "static", "an RGB colour per vertex of a fixed-topology mesh: [V, 3] uint8"),
+    PortType("landmarks", "frames", "3D landmark positions per frame (NaN where unknown)",
+             "float32", ("L", 3), units="mm"),
+    PortType("landmarks.frame", "static", "the landmarks of one frame: JSON {frame, labels, xyz [L][3] mm}"),
+    PortType("landmarks.confidence", "frames", "confidence in [0, 1] of each landmark per frame",
+             "float32", ("L",)),
+    PortType("pose", "frames", "rigid head pose per frame: 4x4 matrix, head to rig", "float64", (4, 4), units="mm"),
+    PortType("faps", "frames", "MPEG-4 facial animation parameter values per frame (68)", "int32", (68,)),
+    PortType("fapu", "static", "the neutral face FAPs are measured against: FAP units (mm), pivot, head axes "
+             "and the mask of FAPs given (JSON)"),
+    PortType("images.mono", "frames", "monochrome camera images per frame [cameras, H, W]", "uint8", ("C", "H", "W")),
+    PortType("images.colour", "frames", "colour camera images per frame [cameras, H, W, 3]", "uint8", ("C", "H", "W", 3)),
+    PortType("depth", "frames", "depth maps per frame [cameras, H, W], 0 where unknown", "float32", ("C", "H", "W"), units="mm"),
+    PortType("calibration", "static", "camera intrinsics, distortion and extrinsics (docs/sources.md)"),
+    PortType("pointcloud", "ragged", "points per frame with colour, normal and confidence", fields=(
+        Field("xyz", "float32", (3,)), Field("rgb", "uint8", (3,)),
+        Field("normal", "float32", (3,)), Field("confidence", "float32"), Field("pod", "uint8"))),
+    PortType("scan", "ragged", "a triangle mesh per frame with vertex colours", fields=(
+        Field("vertices", "float32", (3,)), Field("faces", "int32", (3,)), Field("rgb", "uint8", (3,)))),
+)
+
+
+def named(name: str) -> PortType:
+    """The port type of that name."""
+    return next(t for t in PORT_TYPES if t.name == name)

@@ -1,0 +1,6 @@
+# The demo graph on 6 frames: every node of it runs and every exporter writes, in about a minute.
+# tests/test_golden_exports.py checks its exports against tests/data/golden/demo_short.json.
+dcsflow: 1
+extends: ../../../graphs/demo.yaml
+override:
+  performance: {params: {frames: 6}}
