@@ -79,7 +79,7 @@ class ScreenedPoisson(_Mesher):
 
 class TSDF(_Mesher):
     type = "mesh.tsdf"
-    version = 2
+    version = 3
     doc = "TSDF fusion (Open3D voxel block grid) of each pod's depth map, then marching cubes."
     colour_from_points = True
     inputs = (Port("points", "pointcloud", "the pods' points (for trimming and colour)"),

@@ -7,10 +7,12 @@ import json
 
 import cv2
 import numpy as np
-import open3d as o3d
 
+from dcsflow import lazy_import
 from dcsflow.face.camera import Camera
 from dcsflow.face.meshio import Mesh as Surface
+
+o3d = lazy_import("open3d")
 
 
 def _cloud(points: dict) -> o3d.geometry.PointCloud:
@@ -101,19 +103,20 @@ def tsdf(depth: np.ndarray, calibration: dict, voxel: float, truncation_voxels: 
 
 
 def canonical(s: Surface) -> Surface:
-    """The same mesh in an order that depends on its geometry alone: vertices sorted by position,
-    each face rotated to start at its smallest index (orientation kept), faces sorted.
+    """The same mesh in an order that depends on its geometry alone: vertices at one position
+    merged into one (a face left with two corners at one vertex dropped), vertices sorted by
+    position, each face rotated to start at its smallest index (orientation kept), faces sorted.
 
     The voxel block grid's hash map yields its surface in an order that varies from run to run
-    (threads insert blocks), and the store must not."""
-    order = np.lexsort((s.vertices[:, 2], s.vertices[:, 1], s.vertices[:, 0]))
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    f = rank[s.faces]
+    (threads insert blocks), and the store must not: sorting alone leaves two vertices at one
+    position in either order."""
+    vertices, first, inverse = np.unique(s.vertices, axis=0, return_index=True, return_inverse=True)
+    f = inverse.reshape(-1)[s.faces]
+    f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])]
     shift = np.argmin(f, axis=1)
     f = np.stack([f[np.arange(len(f)), (shift + k) % 3] for k in range(3)], axis=1)
     f = f[np.lexsort((f[:, 2], f[:, 1], f[:, 0]))]
-    return Surface(s.vertices[order], f.astype(np.int32), s.rgb[order])
+    return Surface(vertices, f.astype(np.int32), s.rgb[first])
 
 
 def trim(s: Surface, points: dict, max_mm: float, colour: bool = False) -> Surface:
