@@ -13,16 +13,17 @@ from .engine.errors import GraphErrors, StoreError, UserError
 from .engine.footprint import Local, Reference, Segmented, Whole, Window
 from .engine.hookspecs import hookimpl
 from .engine.journal import Journal, JournalError
+from .engine.lazy import lazy_import
 from .engine.manifest import node_records
 from .engine.node import FileSpec, FrameSpec, Node, Port, RaggedSpec, SpecError, StaticSpec, common_frame_count
 from .engine.params import Param
-from .engine.store import Store
 from .engine.types import Field, PortType
 
 #: run the engine from a plugin or a script: imported when first used (the driver brings the
 #: executors, the CLI every command)
 _LAZY = {"load_graph": ("graph", "load"), "run": ("driver", "run"), "main": ("cli", "main"),
-         "status": ("status", "status"), "last_run": ("runrecord", "read")}
+         "status": ("status", "status"), "last_run": ("runrecord", "read"),
+         "Store": ("store", "Store")}
 
 
 def __getattr__(name: str):
@@ -36,5 +37,5 @@ def __getattr__(name: str):
 __all__ = ["__version__", "Node", "Port", "Param", "PortType", "Field", "FrameSpec", "RaggedSpec", "StaticSpec",
            "FileSpec", "SpecError", "common_frame_count", "Local", "Window", "Reference", "Segmented", "Whole",
            "hookimpl", "Command", "Benchmark", "Figure", "at_least", "at_most", "run_graph", "run_measured",
-           "UserError", "StoreError", "GraphErrors", "Store", "Journal", "JournalError", "node_records",
+           "UserError", "StoreError", "GraphErrors", "lazy_import", "Journal", "JournalError", "node_records",
            *_LAZY]

@@ -4,6 +4,7 @@ store that is not touched."""
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -37,7 +38,9 @@ def good_store(tmp_path_factory):
 @pytest.mark.parametrize("path", BAD, ids=[p.stem for p in BAD])
 def test_bad_graph(path, capsys, good_store, tmp_path):
     expect, line = expectation(path)
+    t0 = time.perf_counter()
     assert cli.main(["validate", str(path)]) == 2
+    assert time.perf_counter() - t0 < 2.0  # the plugins are loaded already: this is the graph's reading
     err = capsys.readouterr().err
     assert "Traceback" not in err
     first = err.splitlines()[0]

@@ -50,3 +50,23 @@ def test_the_real_command_refuses_in_well_under_two_seconds(store):
                         "--landmark", "2.1", "--xyz", "1e300", "1e300", "1e300"], capture_output=True, text=True,
                        timeout=20)
     assert p.returncode == 2 and p.stderr.startswith("error: --xyz 1e+300 1e+300 1e+300:"), p.stderr
+
+
+def test_a_journal_edit_no_position_can_be_fails_its_frame_by_name(tmp_path, capsys):
+    """A journal written by a tool that checked nothing (1e300 once overflowed the tracker into
+    NaN without a word): the node that reads it fails that frame, naming the edit."""
+    from conftest import write_graph
+    g = write_graph(tmp_path, """\
+dcsflow: 1
+frame_chunk: 3
+nodes:
+  - {id: performance, type: synthetic.performance, params: {frames: 3}}
+  - {id: edited, type: landmarks.edits, inputs: {landmarks: performance.landmarks}}
+""")
+    store = tmp_path / "t.dcs"
+    assert cli.main(["run", str(g), "--store", str(store), "--out", str(tmp_path / "out")]) == 0
+    Journal(store / "_dcsflow").set(landmark_edits.TARGET, 1, "2.1", [1e300, 1e300, 1e300])
+    capsys.readouterr()
+    assert cli.main(["run", str(g), "--store", str(store), "--out", str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err
+    assert "frame 1: the journal's edit of landmark '2.1'" in err and "dcsflow landmarks undo" in err, err

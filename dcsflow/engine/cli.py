@@ -150,7 +150,7 @@ def cmd_plugins(args) -> int:
 def cmd_bench(args) -> int:
     from . import bench, registry
     reg = registry.load()
-    chosen = [b for b in reg.benchmarks if not args.only or any(o in b.name for o in args.only)]
+    chosen = [b for b in reg.benchmarks() if not args.only or any(o in b.name for o in args.only)]
     results, all_ok = [], True
     for b in chosen:
         print(f"bench {b.name}: {b.doc}", file=sys.stderr)

@@ -7,12 +7,12 @@ reported together, each with ``file:line`` and the node (see :mod:`dcsflow.error
 from __future__ import annotations
 
 import difflib
+import graphlib
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import networkx as nx
 
 from . import registry as registry_mod
 from . import yamlsource
@@ -291,26 +291,33 @@ class Graph:
     source: GraphSource
     registry: registry_mod.Registry
     nodes: dict[str, BoundNode]  # in topological order
-    edges: nx.DiGraph
+    needs: dict[str, set[str]]  # node -> the nodes it reads from
 
     @property
     def plugin_specs(self) -> tuple[str, ...]:
         return tuple(str(_plugin_path(spec, base)) for spec, base, _ in self.source.plugins)
 
     def upstream(self, node_id: str) -> set[str]:
-        return nx.ancestors(self.edges, node_id) | {node_id}
+        """The node and every node it depends on."""
+        seen, todo = {node_id}, [node_id]
+        while todo:
+            for up in self.needs[todo.pop()] - seen:
+                seen.add(up)
+                todo.append(up)
+        return seen
 
 
 
-def _a_cycle(edges: nx.DiGraph) -> list[str]:
-    """One cycle of the graph, starting at its smallest node id, or []: naming one is enough to
-    act on, and a graph can have exponentially many."""
+def _a_cycle(needs: dict[str, set[str]]) -> list[str]:
+    """One cycle of the graph in the direction data flows, starting at its smallest node id, or
+    []: naming one is enough to act on, and a graph can have exponentially many."""
     try:
-        ring = [u for u, _ in nx.find_cycle(edges)]
-    except nx.NetworkXNoCycle:
-        return []
-    i = ring.index(min(ring))
-    return ring[i:] + ring[:i]
+        graphlib.TopologicalSorter(needs).prepare()
+    except graphlib.CycleError as e:
+        ring = e.args[1][:-1]  # each node feeds the next; the last repeats the first
+        i = ring.index(min(ring))
+        return ring[i:] + ring[:i]
+    return []
 
 
 def _plugin_path(spec: str, base: Path) -> str:
@@ -378,8 +385,7 @@ def bind(src: GraphSource) -> Graph:
             continue
         bound[decl.id] = BoundNode(decl, cls, node, values, fp)
 
-    edges = nx.DiGraph()
-    edges.add_nodes_from(d.id for d in src.nodes)
+    needs: dict[str, set[str]] = {d.id: set() for d in src.nodes}
     all_ids = {d.id for d in src.nodes}
     for decl in src.nodes:
         b = bound.get(decl.id)
@@ -389,7 +395,7 @@ def bind(src: GraphSource) -> Graph:
             if up_id not in all_ids:
                 errors.append(UserError(f"input '{port}' refers to unknown node '{up_id}'{_hint(up_id, all_ids)}", loc))
                 continue
-            edges.add_edge(up_id, decl.id)
+            needs[decl.id].add(up_id)
             if b is None:
                 continue
             in_ports = {p.name: p for p in b.cls.inputs}
@@ -413,16 +419,16 @@ def bind(src: GraphSource) -> Graph:
                 if p.name not in decl.inputs and not p.optional:
                     errors.append(UserError(f"input port '{p.name}' ({p.type}) is not connected", decl.loc))
 
-    cycle = _a_cycle(edges)
+    cycle = _a_cycle(needs)
     if cycle:
         decl = next(d for d in src.nodes if d.id == cycle[0])
         errors.append(UserError(f"the graph has a cycle: {' -> '.join(cycle + [cycle[0]])}", decl.loc))
     if errors:
         raise GraphErrors(errors)
 
-    order = list(nx.topological_sort(edges))
+    order = list(graphlib.TopologicalSorter(needs).static_order())
     nodes = {i: bound[i] for i in order}
-    graph = Graph(src, reg, nodes, edges)
+    graph = Graph(src, reg, nodes, needs)
     for b in nodes.values():
         inputs = {port: nodes[ref.split(".")[0]].specs.get(ref.split(".")[1]) for port, ref in b.decl.inputs.items()}
         try:

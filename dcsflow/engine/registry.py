@@ -42,7 +42,7 @@ class Registry:
     types: TypeTable = field(default_factory=TypeTable)
     failures: list[PluginFailure] = field(default_factory=list)
     plugins: list[str] = field(default_factory=list)
-    benchmarks: list = field(default_factory=list)
+    managers: list[pluggy.PluginManager] = field(default_factory=list)  # one per plugin loaded
     commands: dict[str, Command] = field(default_factory=dict)
     command_plugin: dict[str, str] = field(default_factory=dict)
 
@@ -51,6 +51,11 @@ class Registry:
 
     def closest(self, type_name: str) -> list[str]:
         return difflib.get_close_matches(type_name, list(self.nodes), n=3, cutoff=0.5)
+
+    def benchmarks(self) -> list:
+        """Every plugin's benchmarks, asked for only by ``dcsflow bench``: benchmark modules import
+        what they measure against (trimesh, scikit-image), which no other command needs."""
+        return [b for pm in self.managers for benches in pm.hook.dcsflow_benchmarks() for b in benches or ()]
 
     def _take(self, module, source: str) -> None:
         pm = pluggy.PluginManager("dcsflow")
@@ -69,8 +74,6 @@ class Registry:
                     raise ValueError(f"node type '{cls.type}' is already provided by {self.node_plugin[cls.type]}")
                 self.nodes[cls.type] = cls
                 self.node_plugin[cls.type] = source
-        for benches in pm.hook.dcsflow_benchmarks():
-            self.benchmarks.extend(benches or ())
         for commands in pm.hook.dcsflow_commands():
             for cmd in commands or ():
                 if not isinstance(cmd, Command):
@@ -80,6 +83,7 @@ class Registry:
                 self.commands[cmd.name] = cmd
                 self.command_plugin[cmd.name] = source
         self.plugins.append(source)
+        self.managers.append(pm)
 
     def load_module(self, module, source: str) -> PluginFailure | None:
         try:

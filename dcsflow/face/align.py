@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-from scipy.interpolate import RBFInterpolator
+from dcsflow import lazy_import
 
 from .camera import Camera
 from .surface import Surface
@@ -127,7 +127,7 @@ def place_mesh(surface: Surface, base_vertices: np.ndarray, base_landmarks: np.n
         if ok.sum() < 20:
             break
         rms = float(np.sqrt(np.mean(d[ok] ** 2)))
-        warp = RBFInterpolator(ctrl[ok], s[ok] - ctrl[ok], kernel="thin_plate_spline", smoothing=smoothing)
+        warp = lazy_import("scipy.interpolate").RBFInterpolator(ctrl[ok], s[ok] - ctrl[ok], kernel="thin_plate_spline", smoothing=smoothing)
         verts = verts + warp(verts)
         marks = marks + warp(marks)
     points, _ = snap(surface, marks)

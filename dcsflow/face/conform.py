@@ -38,9 +38,10 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.interpolate import RBFInterpolator
-from scipy.sparse.linalg import splu
+from dcsflow import lazy_import
+
+sp = lazy_import("scipy.sparse")
+interpolate = lazy_import("scipy.interpolate")
 
 from .surface import Surface, vertex_normals
 
@@ -166,7 +167,7 @@ def cotangent_laplacian(vertices: np.ndarray, faces: np.ndarray) -> tuple[sp.csr
 
 def factorise(A: sp.spmatrix):
     """A sparse LU of a symmetric positive definite matrix (SuperLU in its symmetric mode)."""
-    return splu(A.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+    return lazy_import("scipy.sparse.linalg").splu(A.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
 
 
 def affine_fit(source: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -178,7 +179,7 @@ def affine_fit(source: np.ndarray, target: np.ndarray) -> np.ndarray:
 def space_spline(source: np.ndarray, target: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Points moved by the thin-plate spline through space with an affine part (r^2 log r) that
     takes source landmarks [L, 3] to target landmarks [L, 3] exactly."""
-    warp = RBFInterpolator(source, target - source, kernel="thin_plate_spline", degree=1)
+    warp = interpolate.RBFInterpolator(source, target - source, kernel="thin_plate_spline", degree=1)
     return points + warp(points)
 
 

@@ -7,7 +7,10 @@ import os
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # see dcs_synthetic.rig: Open3D's threads must not spin
 
 import numpy as np  # noqa: E402
-import open3d as o3d  # noqa: E402
+
+from dcsflow import lazy_import  # noqa: E402
+
+o3d = lazy_import("open3d")  # half a second to import: only when a surface is built
 
 
 def vertex_normals(verts: np.ndarray, faces: np.ndarray) -> np.ndarray:

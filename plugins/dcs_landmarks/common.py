@@ -52,6 +52,11 @@ def fitter(step: int = 4, weight_sigma: float = 0.05) -> HeadFitter:
     return HeadFitter(model, np.arange(0, ict.FACE_VERTICES, step), weight_sigma=weight_sigma)
 
 
+#: no edit the journal holds is further from the rig's origin than this (a journal written by a
+#: tool that checked nothing): 100 m
+EDIT_BOUND_MM = 1e5
+
+
 def frame_edits(ctx, lmset: landmarks.LandmarkSet, frame: int) -> dict[int, np.ndarray]:
     """The journal's edits of a frame as landmark index -> xyz; unknown ids warned about and skipped."""
     out = {}
@@ -59,5 +64,9 @@ def frame_edits(ctx, lmset: landmarks.LandmarkSet, frame: int) -> dict[int, np.n
         if not lmset.has(key):
             ctx.warn(f"edit of landmark '{key}', which the set '{lmset.name}' does not have: ignored", frame)
             continue
-        out[lmset.index(key)] = np.asarray(xyz, float)
+        p = np.asarray(xyz, float)
+        if p.shape != (3,) or not np.isfinite(p).all() or np.abs(p).max() > EDIT_BOUND_MM:
+            raise ValueError(f"frame {frame}: the journal's edit of landmark '{key}' is {xyz}, not a position "
+                             f"within {EDIT_BOUND_MM:g} mm of the rig: undo it (dcsflow landmarks undo)")
+        out[lmset.index(key)] = p
     return out

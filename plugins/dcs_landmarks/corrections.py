@@ -15,7 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dcsflow import Command, Journal, JournalError, Store, StoreError, UserError, node_records
+import dcsflow
+from dcsflow import Command, Journal, JournalError, StoreError, UserError, node_records
 
 TARGET = "landmarks"
 
@@ -30,7 +31,7 @@ class LandmarkArrays:
     n_frames: int
 
 
-def find(store: Store) -> LandmarkArrays:
+def find(store: dcsflow.Store) -> LandmarkArrays:
     types = {n: r.get("type") for n, r in node_records(store.engine_dir).items()}
     candidates = []
     if "nodes" in store.root:
@@ -50,7 +51,7 @@ def _check_frame(found: LandmarkArrays, frame: int) -> None:
         raise StoreError(f"--frame {frame}: the take has frames 0 to {found.n_frames - 1}")
 
 
-def show(store: Store, frame: int) -> dict:
+def show(store: dcsflow.Store, frame: int) -> dict:
     found = find(store)
     _check_frame(found, frame)
     xyz = store.read_frames(found.node, "landmarks", range(frame, frame + 1))[0]
@@ -69,7 +70,7 @@ def show(store: Store, frame: int) -> dict:
     return {"store": store.location, "node": found.node, "frame": frame, "landmarks": rows}
 
 
-def edit(store: Store, frame: int, landmark: str, xyz: list[float]) -> dict:
+def edit(store: dcsflow.Store, frame: int, landmark: str, xyz: list[float]) -> dict:
     found = find(store)
     _check_frame(found, frame)
     if landmark not in found.labels:
@@ -88,7 +89,7 @@ def edit(store: Store, frame: int, landmark: str, xyz: list[float]) -> dict:
     return {"seq": entry.seq, "frame": frame, "landmark": landmark, "old": old_list, "new": entry.new}
 
 
-def _check_plausible(store: Store, found: LandmarkArrays, frame: int, frame_xyz: np.ndarray, xyz: np.ndarray) -> None:
+def _check_plausible(store: dcsflow.Store, found: LandmarkArrays, frame: int, frame_xyz: np.ndarray, xyz: np.ndarray) -> None:
     """Refuse a position further than PLAUSIBLE_MM from the head: the centre of the frame's
     landmarks, or of the whole take's where this frame has none."""
     points, what = frame_xyz, f"frame {frame}'s landmarks"
@@ -104,7 +105,7 @@ def _check_plausible(store: Store, found: LandmarkArrays, frame: int, frame_xyz:
                          f"of {what}; an edit must lie within {PLAUSIBLE_MM:g} mm of the head")
 
 
-def undo(store: Store) -> dict:
+def undo(store: dcsflow.Store) -> dict:
     journal = Journal(store.engine_dir)
     try:
         entry = journal.undo()
@@ -134,7 +135,7 @@ def _run(args) -> int:
     missing = [f"--{n}" for n in _NEEDS[args.action] if getattr(args, n) is None]
     if missing:
         raise UserError(f"landmarks {args.action} needs {' '.join(missing)}")
-    store = Store.open(args.store, "r" if args.action == "show" else "r+")
+    store = dcsflow.Store.open(args.store, "r" if args.action == "show" else "r+")
     if args.action == "show":
         shown = show(store, args.frame)
         if args.json:

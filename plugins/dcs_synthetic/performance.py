@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy import sparse
 
-from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
+from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec, lazy_import
 from dcsflow.face import anchored, fap, headpose, ict, landmarks
+
+sparse = lazy_import("scipy.sparse")
 
 from . import script
 

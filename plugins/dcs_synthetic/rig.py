@@ -25,11 +25,12 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
-import open3d as o3d  # noqa: E402
 
-from dcsflow import FrameSpec, Node, Param, Port, StaticSpec
+from dcsflow import FrameSpec, Node, Param, Port, StaticSpec, lazy_import
 from dcsflow.face.camera import Camera, calibration_json, cameras_of, intrinsics, look_at
 from dcsflow.face.surface import vertex_normals
+
+o3d = lazy_import("open3d")
 
 TARGET = np.array([0.0, 10.0, 60.0])  # the point of the head the pods aim at (mm, head frame)
 _POOL = ThreadPoolExecutor(2, thread_name_prefix="rig")
