@@ -58,9 +58,12 @@ class LandmarkSet:
         return landmark_id in self.ids
 
 
+_SAFE = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml where PyYAML has it: ten times faster
+
+
 def _read_yaml(path: Path) -> dict:
     try:
-        doc = yaml.safe_load(Path(path).read_text())
+        doc = yaml.load(Path(path).read_text(), Loader=_SAFE)
     except FileNotFoundError:
         raise LandmarkFileError(f"{path}: no such landmark file") from None
     except yaml.YAMLError as e:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import Callable
+
 import numpy as np
 
 from dcsflow import SpecError
@@ -20,7 +22,13 @@ class Generic:
     uv: np.ndarray              # [U, 2] float32 (empty when the mesh has none)
     faces_uv: np.ndarray        # [T, 3] int32 (empty when the mesh has none)
     placement: landmarks.Placement
-    snap: np.ndarray            # [V] bool
+    snap_of: Callable[[], np.ndarray]  # the snap mask [V] bool, made when first needed
+
+    @functools.cached_property
+    def snap(self) -> np.ndarray:
+        """The vertices the local stage may snap onto a scan (the ICT head's mask costs a third
+        of a second to make: not at validation)."""
+        return self.snap_of()
 
     def topology(self) -> dict[str, np.ndarray]:
         out = {"faces": self.faces}
@@ -48,7 +56,7 @@ def load(mesh_path: str | None, scale: float, landmark_path: str | None, snap_pa
     if mesh_path is None:
         model = ict.load()
         vertices, faces, uv, faces_uv = model.neutral.astype(np.float64), model.faces, model.uv, model.faces_uv
-        default_snap = ict.snap_mask()
+        default_snap = ict.snap_mask
         source = "the built-in ICT head"
     else:
         try:
@@ -59,7 +67,7 @@ def load(mesh_path: str | None, scale: float, landmark_path: str | None, snap_pa
             raise SpecError("param 'generic_landmarks' is required with 'generic': the mesh's landmark file")
         vertices, faces = mesh.vertices.astype(np.float64), mesh.faces
         uv, faces_uv = mesh.uv_per_corner()
-        default_snap = np.ones(len(vertices), bool)
+        default_snap = functools.partial(np.ones, len(vertices), bool)
         source = mesh_path
     try:
         check_mesh(vertices, faces, source)
@@ -67,7 +75,12 @@ def load(mesh_path: str | None, scale: float, landmark_path: str | None, snap_pa
     except (ConformError, landmarks.LandmarkFileError) as e:
         raise SpecError(str(e)) from None
     try:
-        snap = default_snap if snap_path is None else vertexmap.flags(snap_path, len(vertices), "snap_mask")
+        snap = default_snap if snap_path is None else _given(vertexmap.flags(snap_path, len(vertices), "snap_mask"))
     except vertexmap.VertexMapError as e:
         raise SpecError(str(e)) from None
     return Generic(vertices, faces, uv, faces_uv, placement, snap)
+
+
+def _given(mask: np.ndarray) -> Callable[[], np.ndarray]:
+    """A snap mask read (and checked) at once, as the Generic holds it."""
+    return lambda: mask
