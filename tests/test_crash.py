@@ -73,7 +73,7 @@ def test_sigkill_then_rerun(trial, reference, tmp_path):
         run_to_end(graph, store, out)
         edit(store)
     p = dcsflow("run", str(graph), "--store", str(store), "--out", str(out), *executor)
-    time.sleep(rng.uniform(0.5, 3.0 if not incremental else 1.6))
+    time.sleep(rng.uniform(0.5, 3.0) if not incremental else rng.uniform(0.3, 1.0))  # a rerun takes about 1.5 s
     os.killpg(p.pid, signal.SIGKILL)
     assert p.wait() == -signal.SIGKILL, "the run ended before the kill: make the graph slower"
     if not incremental:

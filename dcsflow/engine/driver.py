@@ -179,8 +179,8 @@ def _run(graph, store_location, out_dir, ex, frames, until, force, keep_going, e
         damaged = _repair(plan, store, manifest, out_path, warn) if repair else None
         bars = Progress(plan, progress)
         try:
-            summary = _loop(plan, store, manifest, ex, str(out_path), set(force), keep_going, explain, bars, warn,
-                            graph.source.retries)
+            summary = Loop(plan, store, manifest, ex, str(out_path), set(force), keep_going, explain, bars, warn,
+                           graph.source.retries).run()
         finally:
             bars.close()
             manifest.compact()
@@ -206,102 +206,146 @@ def _log_failure(store: Store, item, res) -> None:
         f.write(f"--- {time.strftime('%Y-%m-%dT%H:%M:%S')} {item.label()}\n{res.error}\n{res.detail}\n")
 
 
-def _loop(plan, store, manifest, ex, out_dir, force, keep_going, explain, bars, warn, retries: int) -> RunSummary:
-    summary = RunSummary({n: NodeSummary() for n, np_ in plan.nodes.items() if np_.items})
-    items = plan.items
-    waiting = {i: sum(1 for d in it.deps if d in items) for i, it in items.items()}
-    dependents: dict = {i: [] for i in items}
-    for i, it in items.items():
-        for d in it.deps:
-            if d in items:
-                dependents[d].append(i)
-    ready = deque(i for i, n in waiting.items() if n == 0)
-    inflight: dict = {}
-    keys: dict = {}
-    attempts: dict = {}
-    stop = False
-    blocked: set = set()
-    last_flush = time.monotonic()
-    limit = max(1, getattr(ex, "workers", 1) * 2)
+@dataclass
+class Queue:
+    """Which planned items may start: an item is ready once every item it needs has finished;
+    the items downstream of a failed one never become ready."""
 
-    def finish(i):
-        bars.step(i[0])
-        for j in dependents[i]:
-            waiting[j] -= 1
-            if waiting[j] == 0 and j not in blocked:
-                ready.append(j)
+    waiting: dict  # item -> how many of its dependencies have not finished
+    dependents: dict  # item -> the items that need it
+    ready: deque
+    blocked: set = field(default_factory=set)
 
-    def block(i):
-        stack = list(dependents[i])
+    @classmethod
+    def of(cls, items: dict) -> "Queue":
+        waiting = {i: sum(1 for d in it.deps if d in items) for i, it in items.items()}
+        dependents: dict = {i: [] for i in items}
+        for i, it in items.items():
+            for d in it.deps:
+                if d in items:
+                    dependents[d].append(i)
+        return cls(waiting, dependents, deque(i for i, n in waiting.items() if n == 0))
+
+    def finished(self, i) -> None:
+        for j in self.dependents[i]:
+            self.waiting[j] -= 1
+            if self.waiting[j] == 0 and j not in self.blocked:
+                self.ready.append(j)
+
+    def failed(self, i) -> None:
+        stack = list(self.dependents[i])
         while stack:
             j = stack.pop()
-            if j not in blocked:
-                blocked.add(j)
-                stack.extend(dependents[j])
+            if j not in self.blocked:
+                self.blocked.add(j)
+                stack.extend(self.dependents[j])
 
-    while ready or inflight:
-        while ready and len(inflight) < limit and not stop:
-            i = ready.popleft()
-            it = items[i]
-            key, reads = plan_mod.item_key(plan, it, manifest)
-            rec = manifest.node(it.node).items.get(it.chunk)
-            if it.node not in force and rec is not None and rec.key == key and rec.files_intact(Path(out_dir)):
-                summary.nodes[it.node].cached += 1
-                finish(i)
-                continue
-            if explain is not None:
-                reason = "forced (--force)" if it.node in force else (
-                    "an output file is missing or was changed" if rec is not None and rec.key == key
-                    else plan_mod.why_stale(plan, it, manifest, reads))
-                explain(f"{it.label()}: {reason}")
-            manifest.invalidate([i])
-            keys[i] = (key, reads)
-            attempts[i] = 1
-            inflight[ex.submit(workitem.run, task_for(plan, it, out_dir), store.location)] = i
-        if stop and not inflight:
-            break
-        if not inflight:
-            break
-        for fut in ex.wait(list(inflight)):
-            i = inflight.pop(fut)
-            it = items[i]
-            ns = summary.nodes[it.node]
-            try:
-                res = fut.result()
-            except Exception as e:  # the executor lost the item (a worker died)
-                res = workitem.Result(it.node, it.chunk, ok=False, error=f"worker lost: {type(e).__name__}: {e}")
-            ns.seconds += res.seconds
-            summary.compute_seconds += res.compute_seconds
-            for w in res.warnings:
-                msg = f"{it.label()}: {w}"
-                summary.warnings.append(msg)
-                if warn is not None:
-                    warn(msg)
-            if res.ok:
-                key, reads = keys.pop(i)
-                manifest.done(it.node, it.chunk, key, it.frames, res.digests, reads, res.files)
-                ns.ran += 1
-                summary.ran_items.append(i)
-                finish(i)
-            elif attempts[i] <= retries and not stop:
-                _log_failure(store, it, res)
-                msg = f"{it.label()}: attempt {attempts[i]} failed ({res.error}): running it again"
-                summary.warnings.append(msg)
-                if warn is not None:
-                    warn(msg)
-                attempts[i] += 1
-                inflight[ex.submit(workitem.run, task_for(plan, it, out_dir), store.location)] = i
-            else:
-                ns.failed += 1
-                tries = f" (after {attempts[i]} attempts)" if attempts[i] > 1 else ""
-                summary.failures.append(f"{it.label()}: {res.error}{tries}")
-                _log_failure(store, it, res)
-                block(i)
-                if not keep_going:
-                    stop = True
-        if time.monotonic() - last_flush > _FLUSH_SECONDS:
-            manifest.flush()
-            last_flush = time.monotonic()
-    manifest.flush()
-    summary.not_run = len(items) - sum(n.ran + n.cached + n.failed for n in summary.nodes.values())
-    return summary
+
+@dataclass
+class Loop:
+    """One run's items through an executor: cached ones skipped, the rest submitted a few more
+    than there are workers at a time, each result recorded (or retried, or its dependents
+    blocked) as it comes back."""
+
+    plan: plan_mod.Plan
+    store: Store
+    manifest: Manifest
+    ex: object  # what executors.make gives: submit(fn, *args) and wait(futures)
+    out_dir: str
+    force: set
+    keep_going: bool
+    explain: Callable[[str], None] | None
+    bars: "Progress"
+    warn: Callable[[str], None] | None
+    retries: int
+    summary: RunSummary = None
+    queue: Queue = None
+    inflight: dict = field(default_factory=dict)  # future -> item
+    keys: dict = field(default_factory=dict)  # item -> (cache key, what it read)
+    attempts: dict = field(default_factory=dict)
+    stop: bool = False
+
+    def __post_init__(self):
+        self.summary = RunSummary({n: NodeSummary() for n, np_ in self.plan.nodes.items() if np_.items})
+        self.queue = Queue.of(self.plan.items)
+
+    def run(self) -> RunSummary:
+        limit = max(1, getattr(self.ex, "workers", 1) * 2)
+        last_flush = time.monotonic()
+        while self.queue.ready or self.inflight:
+            while self.queue.ready and len(self.inflight) < limit and not self.stop:
+                self.start(self.queue.ready.popleft())
+            if not self.inflight:
+                break
+            for fut in self.ex.wait(list(self.inflight)):
+                self.settle(self.inflight.pop(fut), fut)
+            if time.monotonic() - last_flush > _FLUSH_SECONDS:
+                self.manifest.flush()
+                last_flush = time.monotonic()
+        self.manifest.flush()
+        nodes = self.summary.nodes.values()
+        self.summary.not_run = len(self.plan.items) - sum(n.ran + n.cached + n.failed for n in nodes)
+        return self.summary
+
+    def start(self, i) -> None:
+        """Count the item as cached if it is fresh; else forget its old record and submit it."""
+        it = self.plan.items[i]
+        key, reads = plan_mod.item_key(self.plan, it, self.manifest)
+        rec = self.manifest.node(it.node).items.get(it.chunk)
+        fresh_key = rec is not None and rec.key == key
+        if it.node not in self.force and fresh_key and rec.files_intact(Path(self.out_dir)):
+            self.summary.nodes[it.node].cached += 1
+            self.finished(i)
+            return
+        if self.explain is not None:
+            self.explain(f"{it.label()}: " + ("forced (--force)" if it.node in self.force else
+                                              "an output file is missing or was changed" if fresh_key else
+                                              plan_mod.why_stale(self.plan, it, self.manifest, reads)))
+        self.manifest.invalidate([i])
+        self.keys[i] = (key, reads)
+        self.attempts[i] = 1
+        self.submit(i)
+
+    def submit(self, i) -> None:
+        task = task_for(self.plan, self.plan.items[i], self.out_dir)
+        self.inflight[self.ex.submit(workitem.run, task, self.store.location)] = i
+
+    def finished(self, i) -> None:
+        self.bars.step(i[0])
+        self.queue.finished(i)
+
+    def settle(self, i, fut) -> None:
+        """Record what came back: done, run again (a retry), or failed."""
+        it = self.plan.items[i]
+        ns = self.summary.nodes[it.node]
+        try:
+            res = fut.result()
+        except Exception as e:  # the executor lost the item (a worker died)
+            res = workitem.Result(it.node, it.chunk, ok=False, error=f"worker lost: {type(e).__name__}: {e}")
+        ns.seconds += res.seconds
+        self.summary.compute_seconds += res.compute_seconds
+        for w in res.warnings:
+            self.say(f"{it.label()}: {w}")
+        if res.ok:
+            key, reads = self.keys.pop(i)
+            self.manifest.done(it.node, it.chunk, key, it.frames, res.digests, reads, res.files)
+            ns.ran += 1
+            self.summary.ran_items.append(i)
+            self.finished(i)
+        elif self.attempts[i] <= self.retries and not self.stop:
+            _log_failure(self.store, it, res)
+            self.say(f"{it.label()}: attempt {self.attempts[i]} failed ({res.error}): running it again")
+            self.attempts[i] += 1
+            self.submit(i)
+        else:
+            ns.failed += 1
+            tries = f" (after {self.attempts[i]} attempts)" if self.attempts[i] > 1 else ""
+            self.summary.failures.append(f"{it.label()}: {res.error}{tries}")
+            _log_failure(self.store, it, res)
+            self.queue.failed(i)
+            self.stop = self.stop or not self.keep_going
+
+    def say(self, message: str) -> None:
+        self.summary.warnings.append(message)
+        if self.warn is not None:
+            self.warn(message)

@@ -338,111 +338,135 @@ def load(path: str | Path) -> Graph:
 
 
 def bind(src: GraphSource) -> Graph:
+    """The graph's nodes bound to their plugins' types, params checked, connections checked and
+    ordered, and each node's output specs: every problem found is raised together (GraphErrors),
+    but specs are only asked of a graph that is otherwise sound."""
     errors: list[UserError] = []
-    base_dir = src.path.parent
-    plugin_specs = tuple(_plugin_path(spec, base) for spec, base, _ in src.plugins)
-    reg = registry_mod.load(plugin_specs, None)
-    failed = {f.plugin: f for f in reg.failures}
-    for (spec, base, loc), abs_spec in zip(src.plugins, plugin_specs):
-        if abs_spec in failed:
-            errors.append(UserError(f"cannot load plugin '{spec}': {failed[abs_spec].reason}", loc))
-    entry_failures = [f for f in reg.failures if f.plugin not in plugin_specs]
-
-    bound: dict[str, BoundNode] = {}
-    for decl in src.nodes:
-        cls = reg.node_class(decl.type)
-        if cls is None:
-            close = reg.closest(decl.type)
-            msg = f"unknown node type '{decl.type}'"
-            msg += f" (closest: {', '.join(close)})" if close else " (see 'dcsflow plugins')"
-            for f in entry_failures:
-                msg += f"; note: plugin '{f.plugin}' failed to load: {f.reason}"
-            errors.append(UserError(msg, decl.type_loc))
-            continue
-        values, bad = {}, False
-        by_name = {p.name: p for p in cls.params}
-        for name, value in decl.params.items():
-            if name not in by_name:
-                errors.append(UserError(f"unknown param '{name}'{_hint(name, by_name)}; known params: "
-                                        f"{', '.join(sorted(by_name)) or 'none'}", decl.param_locs[name]))
-                bad = True
-        for p in cls.params:
-            if p.name in decl.params:
-                try:
-                    values[p.name] = p.check(decl.params[p.name], decl.param_dirs[p.name])
-                except ValueError as e:
-                    errors.append(UserError(str(e), decl.param_locs[p.name]))
-                    bad = True
-            else:
-                values[p.name] = p.check(p.default, base_dir) if p.default is not None else None
-        if bad:
-            continue
-        node = cls()
-        try:
-            fp = node.footprint(values)
-        except (ValueError, TypeError) as e:
-            errors.append(UserError(f"bad params: {e}", decl.loc))
-            continue
-        bound[decl.id] = BoundNode(decl, cls, node, values, fp)
-
-    needs: dict[str, set[str]] = {d.id: set() for d in src.nodes}
-    all_ids = {d.id for d in src.nodes}
-    for decl in src.nodes:
-        b = bound.get(decl.id)
-        for port, ref in decl.inputs.items():
-            loc = decl.input_locs[port]
-            up_id, up_port = ref.split(".")
-            if up_id not in all_ids:
-                errors.append(UserError(f"input '{port}' refers to unknown node '{up_id}'{_hint(up_id, all_ids)}", loc))
-                continue
-            needs[decl.id].add(up_id)
-            if b is None:
-                continue
-            in_ports = {p.name: p for p in b.cls.inputs}
-            if port not in in_ports:
-                errors.append(UserError(f"'{decl.type}' has no input port '{port}'{_hint(port, in_ports)}; inputs: "
-                                        f"{', '.join(in_ports) or 'none'}", loc))
-                continue
-            up = bound.get(up_id)
-            if up is None:
-                continue
-            out_ports = {p.name: p for p in up.cls.outputs}
-            if up_port not in out_ports:
-                errors.append(UserError(f"node '{up_id}' ({up.decl.type}) has no output port '{up_port}'"
-                                        f"{_hint(up_port, out_ports)}; outputs: {', '.join(out_ports) or 'none'}", loc))
-                continue
-            if not in_ports[port].takes(out_ports[up_port].type):
-                errors.append(UserError(f"input '{port}' takes type '{in_ports[port].type}' but '{ref}' gives "
-                                        f"'{out_ports[up_port].type}'", loc))
-        if b is not None:
-            for p in b.cls.inputs:
-                if p.name not in decl.inputs and not p.optional:
-                    errors.append(UserError(f"input port '{p.name}' ({p.type}) is not connected", decl.loc))
-
+    reg = _registry(src, errors)
+    bound = {b.id: b for b in (_bind_node(decl, reg, src.path.parent, errors) for decl in src.nodes) if b}
+    needs = _connect(src.nodes, bound, errors)
     cycle = _a_cycle(needs)
     if cycle:
         decl = next(d for d in src.nodes if d.id == cycle[0])
         errors.append(UserError(f"the graph has a cycle: {' -> '.join(cycle + [cycle[0]])}", decl.loc))
     if errors:
         raise GraphErrors(errors)
-
-    order = list(graphlib.TopologicalSorter(needs).static_order())
-    nodes = {i: bound[i] for i in order}
-    graph = Graph(src, reg, nodes, needs)
+    nodes = {i: bound[i] for i in graphlib.TopologicalSorter(needs).static_order()}
     for b in nodes.values():
-        inputs = {port: nodes[ref.split(".")[0]].specs.get(ref.split(".")[1]) for port, ref in b.decl.inputs.items()}
+        b.specs = _specs(b, nodes, reg)
+    return Graph(src, reg, nodes, needs)
+
+
+def _registry(src: GraphSource, errors: list[UserError]) -> registry_mod.Registry:
+    """The installed plugins and the graph's own; a graph plugin that fails to load is an error."""
+    plugin_specs = tuple(_plugin_path(spec, base) for spec, base, _ in src.plugins)
+    reg = registry_mod.load(plugin_specs, None)
+    failed = {f.plugin: f for f in reg.failures}
+    for (spec, _, loc), abs_spec in zip(src.plugins, plugin_specs):
+        if abs_spec in failed:
+            errors.append(UserError(f"cannot load plugin '{spec}': {failed[abs_spec].reason}", loc))
+    return reg
+
+
+def _bind_node(decl: NodeDecl, reg: registry_mod.Registry, base_dir: Path, errors: list[UserError]) -> BoundNode | None:
+    """One node bound to its type with its params checked, or None (the errors said why)."""
+    cls = reg.node_class(decl.type)
+    if cls is None:
+        errors.append(UserError(_unknown_type(decl.type, reg), decl.type_loc))
+        return None
+    values = _check_params(decl, cls, base_dir, errors)
+    if values is None:
+        return None
+    node = cls()
+    try:
+        fp = node.footprint(values)
+    except (ValueError, TypeError) as e:
+        errors.append(UserError(f"bad params: {e}", decl.loc))
+        return None
+    return BoundNode(decl, cls, node, values, fp)
+
+
+def _unknown_type(name: str, reg: registry_mod.Registry) -> str:
+    close = reg.closest(name)
+    msg = f"unknown node type '{name}'" + (f" (closest: {', '.join(close)})" if close else " (see 'dcsflow plugins')")
+    for f in reg.failures:
+        msg += f"; note: plugin '{f.plugin}' failed to load: {f.reason}"
+    return msg
+
+
+def _check_params(decl: NodeDecl, cls: type[Node], base_dir: Path, errors: list[UserError]) -> dict | None:
+    """Every param of the node's type, as given or its default, checked; None if any is wrong."""
+    by_name = {p.name: p for p in cls.params}
+    bad = False
+    for name in decl.params:
+        if name not in by_name:
+            errors.append(UserError(f"unknown param '{name}'{_hint(name, by_name)}; known params: "
+                                    f"{', '.join(sorted(by_name)) or 'none'}", decl.param_locs[name]))
+            bad = True
+    values = {}
+    for p in cls.params:
+        if p.name not in decl.params:
+            values[p.name] = p.check(p.default, base_dir) if p.default is not None else None
+            continue
         try:
-            specs = b.node.specs(b.params, inputs, reg.types)
-        except SpecError as e:
-            errors.append(UserError(str(e), b.decl.loc))
-            raise GraphErrors(errors)
-        except Exception as e:  # a plugin's bug must still come out as one clear line
-            errors.append(UserError(f"node type '{b.decl.type}' ({reg.node_plugin[b.decl.type]}) failed to say "
-                                    f"what it outputs: {type(e).__name__}: {e}", b.decl.loc))
-            raise GraphErrors(errors)
-        missing = [p.name for p in b.cls.outputs if p.name not in specs]
-        if missing:
-            errors.append(UserError(f"node type '{b.decl.type}' gave no spec for outputs {missing} (a plugin bug)", b.decl.loc))
-            raise GraphErrors(errors)
-        b.specs = specs
-    return graph
+            values[p.name] = p.check(decl.params[p.name], decl.param_dirs[p.name])
+        except ValueError as e:
+            errors.append(UserError(str(e), decl.param_locs[p.name]))
+            bad = True
+    return None if bad else values
+
+
+def _connect(decls: list[NodeDecl], bound: dict[str, BoundNode], errors: list[UserError]) -> dict[str, set[str]]:
+    """Node -> the nodes it reads from, with every connection checked (the nodes exist, the ports
+    exist and their types agree, no required input is left open)."""
+    needs: dict[str, set[str]] = {d.id: set() for d in decls}
+    for decl in decls:
+        for port, ref in decl.inputs.items():
+            up_id, up_port = ref.split(".")
+            if up_id not in needs:
+                errors.append(UserError(f"input '{port}' refers to unknown node '{up_id}'{_hint(up_id, needs)}",
+                                        decl.input_locs[port]))
+                continue
+            needs[decl.id].add(up_id)
+            if decl.id in bound and up_id in bound:
+                why = _port_mismatch(bound[decl.id], port, bound[up_id], up_port)
+                if why:
+                    errors.append(UserError(why, decl.input_locs[port]))
+        if decl.id in bound:
+            for p in bound[decl.id].cls.inputs:
+                if p.name not in decl.inputs and not p.optional:
+                    errors.append(UserError(f"input port '{p.name}' ({p.type}) is not connected", decl.loc))
+    return needs
+
+
+def _port_mismatch(b: BoundNode, port: str, up: BoundNode, up_port: str) -> str | None:
+    """Why input ``port`` of ``b`` cannot read output ``up_port`` of ``up``, or None."""
+    in_ports = {p.name: p for p in b.cls.inputs}
+    if port not in in_ports:
+        return (f"'{b.decl.type}' has no input port '{port}'{_hint(port, in_ports)}; inputs: "
+                f"{', '.join(in_ports) or 'none'}")
+    out_ports = {p.name: p for p in up.cls.outputs}
+    if up_port not in out_ports:
+        return (f"node '{up.id}' ({up.decl.type}) has no output port '{up_port}'{_hint(up_port, out_ports)}; "
+                f"outputs: {', '.join(out_ports) or 'none'}")
+    if not in_ports[port].takes(out_ports[up_port].type):
+        return f"input '{port}' takes type '{in_ports[port].type}' but '{up.id}.{up_port}' gives '{out_ports[up_port].type}'"
+    return None
+
+
+def _specs(b: BoundNode, nodes: dict[str, BoundNode], reg: registry_mod.Registry) -> dict:
+    """A node's output specs from its upstream's (which come first in ``nodes``); GraphErrors with
+    one clear line for a plugin that cannot say what it outputs."""
+    inputs = {port: nodes[ref.split(".")[0]].specs.get(ref.split(".")[1]) for port, ref in b.decl.inputs.items()}
+    try:
+        specs = b.node.specs(b.params, inputs, reg.types)
+    except SpecError as e:
+        raise GraphErrors([UserError(str(e), b.decl.loc)]) from None
+    except Exception as e:  # a plugin's bug must still come out as one clear line
+        raise GraphErrors([UserError(f"node type '{b.decl.type}' ({reg.node_plugin[b.decl.type]}) failed to say "
+                                     f"what it outputs: {type(e).__name__}: {e}", b.decl.loc)]) from None
+    missing = [p.name for p in b.cls.outputs if p.name not in specs]
+    if missing:
+        raise GraphErrors([UserError(f"node type '{b.decl.type}' gave no spec for outputs {missing} (a plugin bug)",
+                                     b.decl.loc)])
+    return specs
