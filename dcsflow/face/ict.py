@@ -48,6 +48,14 @@ class HeadModel:
 
 
 @functools.lru_cache(maxsize=1)
+def outline() -> tuple[int, tuple[str, ...]]:
+    """(vertex count, expression names) of the head, read without the shapes (what a node's specs
+    need, at a tenth of the cost of load())."""
+    with np.load(DATA) as d:
+        return len(d["neutral"]), tuple(str(n) for n in d["expression_names"])
+
+
+@functools.lru_cache(maxsize=1)
 def load() -> HeadModel:
     with np.load(DATA) as d:
         return HeadModel(

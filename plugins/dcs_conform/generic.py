@@ -70,7 +70,8 @@ def load(mesh_path: str | None, scale: float, landmark_path: str | None, snap_pa
         default_snap = functools.partial(np.ones, len(vertices), bool)
         source = mesh_path
     try:
-        check_mesh(vertices, faces, source)
+        if mesh_path is not None:  # the built-in head is checked by the tests, not at every validation
+            check_mesh(vertices, faces, source)
         placement = landmarks.load_placement(landmark_path or landmarks.ICT_PLACEMENT, len(vertices))
     except (ConformError, landmarks.LandmarkFileError) as e:
         raise SpecError(str(e)) from None

@@ -21,7 +21,7 @@ def landmark_set(params) -> tuple[landmarks.LandmarkSet, np.ndarray]:
     """The set and the ICT vertex of each of its landmarks; SpecError naming the file otherwise."""
     try:
         return landmarks.set_on_model(params["landmark_set"] or landmarks.DEFAULT_SET,
-                                      params["ict_landmarks"] or landmarks.ICT_PLACEMENT, len(ict.load().neutral))
+                                      params["ict_landmarks"] or landmarks.ICT_PLACEMENT, ict.outline()[0])
     except landmarks.LandmarkFileError as e:
         raise SpecError(str(e)) from None
 

@@ -74,7 +74,7 @@ def _landmarks(params) -> tuple[landmarks.LandmarkSet, np.ndarray]:
     try:
         lmset, ids = landmarks.set_on_model(params["landmark_set"] or landmarks.DEFAULT_SET,
                                             params["landmark_placement"] or landmarks.ICT_PLACEMENT,
-                                            len(ict.load().neutral))
+                                            ict.outline()[0])
     except landmarks.LandmarkFileError as e:
         raise SpecError(str(e)) from None
     missing = [i for i in fap.EARS_LEFT + fap.EARS_RIGHT if not lmset.has(i)]
@@ -120,14 +120,14 @@ class Performance(Node):
     )
 
     def specs(self, params, inputs, types):
-        model = ict.load()
+        v, expression_names = ict.outline()
         lmset, _ = _landmarks(params)
-        n, v = params["frames"], len(model.neutral)
+        n = params["frames"]
         return {"mesh": FrameSpec(n, (v, 3), "float32"), "topology": StaticSpec(n), "albedo": StaticSpec(n),
                 "shapes": StaticSpec(n),
                 "landmarks": FrameSpec(n, (len(lmset.ids), 3), "float32", labels=lmset.ids),
                 "pose": FrameSpec(n, (4, 4), "float64"),
-                "weights": FrameSpec(n, (len(model.expression_names),), "float32", labels=model.expression_names),
+                "weights": FrameSpec(n, (len(expression_names),), "float32", labels=expression_names),
                 "faps": FrameSpec(n, (68,), "int32"), "fapu": StaticSpec(n, labels=lmset.ids)}
 
     def _neutral(self, params) -> tuple[landmarks.LandmarkSet, np.ndarray, np.ndarray, fap.NeutralFace]:
