@@ -13,8 +13,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-import pytest
-
 HERE = Path(__file__).parent
 GRAPH = HERE / "data" / "graphs" / "demo_short.yaml"
 GOLDEN = HERE / "data" / "golden" / "demo_short.json"
@@ -29,8 +27,8 @@ def exported_digests(tmp: Path) -> dict[str, str]:
             for p in sorted(out.rglob("*")) if p.is_file()}
 
 
-@pytest.mark.slow
 def test_the_demo_exports_the_same_bytes(tmp_path):
+    """In the fast tier: it runs every node of the demo graph (about 40 s)."""
     want = json.loads(GOLDEN.read_text())
     got = exported_digests(tmp_path)
     assert sorted(got) == sorted(want)
