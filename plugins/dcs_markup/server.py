@@ -118,13 +118,17 @@ def host_names(bound: str) -> set[str]:
         return set(LOOPBACK)
     if bound not in ANY_ADDRESS:
         return {bound}
-    names = set(LOOPBACK) | {socket.gethostname(), socket.getfqdn()}
-    for name in list(names - set(LOOPBACK)):
-        try:
-            names |= {info[4][0] for info in socket.getaddrinfo(name, None, socket.AF_INET)}
-        except OSError:
-            pass  # a name the resolver does not know: the name itself still works
-    return names
+    names = {socket.gethostname(), socket.getfqdn()}
+    return set(LOOPBACK) | names | {address for name in names for address in _addresses(name)}
+
+
+def _addresses(name: str) -> set[str]:
+    """The IPv4 addresses a name resolves to; none for a name the resolver does not know (the name
+    itself still works)."""
+    try:
+        return {info[4][0] for info in socket.getaddrinfo(name, None, socket.AF_INET)}
+    except OSError:
+        return set()
 
 
 class Handler(BaseHTTPRequestHandler):
