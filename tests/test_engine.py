@@ -381,3 +381,18 @@ def test_schema_accepts_the_shipped_graphs():
     s = schema.graph_schema(registry.load())
     for path in [DATA / "graphs" / "small.yaml"]:
         jsonschema.validate(yaml.safe_load(path.read_text()), s)
+
+
+def test_the_graph_and_the_plan_print_as_data(chain):
+    from dcsflow.engine import plan
+    g, _, _ = chain
+    graph_ = graph.load(g)
+    as_json = json.loads(json.dumps(graph_.to_json()))
+    assert list(as_json["nodes"]) == list(graph_.nodes) and as_json["nodes"]["smooth"]["params"]["radius"] == 3
+    assert as_json["nodes"]["smooth"]["inputs"] == {"x": "scaled.y"}
+    p = json.loads(json.dumps(plan.build(graph_).to_json()))
+    smooth = p["nodes"]["smooth"]["items"]
+    assert [it["frames"] for it in smooth] == [[0, 10], [10, 20], [20, 30], [30, 40], [40, 45]]
+    # a window of radius 3: frames 10-19 read 7-22 of 'scaled', so they wait for its chunks 0, 1 and 2
+    assert smooth[1]["reads"] == [{"port": "x", "from": "scaled.y", "frames": [[7, 23]]}]
+    assert smooth[1]["needs"] == ["scaled:0", "scaled:1", "scaled:2"]

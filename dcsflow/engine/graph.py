@@ -297,6 +297,13 @@ class Graph:
     def plugin_specs(self) -> tuple[str, ...]:
         return tuple(str(_plugin_path(spec, base)) for spec, base, _ in self.source.plugins)
 
+    def to_json(self) -> dict:
+        """The graph as plain data, overlays resolved: its nodes in the order they run, each with
+        its type, version, params (defaults filled in) and inputs."""
+        return {"file": str(self.source.path), "frame_chunk": self.source.frame_chunk, "retries": self.source.retries,
+                "nodes": {i: {"type": b.cls.type, "version": b.cls.version, "params": b.params,
+                              "inputs": dict(b.decl.inputs)} for i, b in self.nodes.items()}}
+
     def upstream(self, node_id: str) -> set[str]:
         """The node and every node it depends on."""
         seen, todo = {node_id}, [node_id]

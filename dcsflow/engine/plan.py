@@ -15,6 +15,7 @@ upstream items reported, so an upstream rerun that reproduces its old output sto
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -82,19 +83,31 @@ class Plan:
     def order(self) -> list[PlannedItem]:
         return list(self.items.values())
 
+    def to_json(self) -> dict:
+        """The plan as plain data: per node its items, each with its frames, what it reads and the
+        items it waits for (as "node:chunk", the static item's chunk being -1)."""
+        return {"frame_chunk": self.frame_chunk, "nodes": {
+            node_id: {"type": np_.node.cls.type, "version": np_.node.cls.version, "frames": np_.n_frames,
+                      "items": [{"chunk": it.chunk, "frames": list(it.frames),
+                                 "reads": [{"port": r.port, "from": f"{r.node}.{r.out_port}",
+                                            "frames": [list(x) for x in r.ranges]} for r in it.reads],
+                                 "needs": [f"{n}:{c}" for n, c in it.deps]} for it in np_.items]}
+            for node_id, np_ in self.nodes.items()}}
+
 
 # ------------------------------------------------------------------------- signatures
 
-_file_digests: dict[tuple, bytes] = {}
-
-
 def _path_digest(path: str) -> str:
+    """The digest of a file's content (a folder's listing and contents), read again only when its
+    size or time changes."""
     p = Path(path)
     st = p.stat()
-    key = (str(p.resolve()), st.st_size, st.st_mtime_ns, p.is_dir())
-    if key not in _file_digests:
-        _file_digests[key] = digest.of_tree(p) if p.is_dir() else digest.of_file(p)
-    return _file_digests[key].hex()
+    return _content_digest(str(p.resolve()), st.st_size, st.st_mtime_ns, p.is_dir())
+
+
+@functools.lru_cache(maxsize=1024)
+def _content_digest(path: str, size: int, mtime_ns: int, is_dir: bool) -> str:
+    return (digest.of_tree(Path(path)) if is_dir else digest.of_file(Path(path))).hex()
 
 
 def signature(b: BoundNode) -> tuple[bytes, dict]:
@@ -147,96 +160,112 @@ def build(graph: Graph, journal=None, frames: tuple[int, int] | None = None, unt
     """Every work item of the graph (or of ``until`` and its upstream, or of ``frames``)."""
     fc = graph.source.frame_chunk
     nodes: dict[str, NodePlan] = {}
-    items: dict[ItemId, PlannedItem] = {}
-    for node_id, b in graph.nodes.items():
-        sig, sig_params = signature(b)
-        n = _n_frames(b)
-        kinds = {p.name: graph.registry.types.get(p.type).kind for p in b.cls.outputs}
-        has_static = "static" in kinds.values()
-        has_chunks = any(k != "static" for k in kinds.values())
-        j_edits = journal.edits(b.cls.journal) if (journal is not None and b.cls.journal) else {}
-        j_edits = {f: kv for f, kv in j_edits.items() if 0 <= f < n}
-        keyframes = sorted({k for k in b.node.keyframes(b.params) if 0 <= k < n} | set(j_edits))
-        np_ = NodePlan(b, sig, sig_params, n, [], j_edits, {f: digest.of_json(kv) for f, kv in j_edits.items()})
-        nodes[node_id] = np_
-
-        per_frame_inputs, static_inputs = [], []
-        for port, ref in b.decl.inputs.items():
-            up, up_port = ref.split(".")
-            k = _kind(graph, up, up_port)
-            (static_inputs if k == "static" else per_frame_inputs).append((port, up, up_port, k))
-
-        def make(chunk: int, a: int, bb: int, ranges_of) -> PlannedItem:
-            # An item sees only the keyframes that shape its own frames: the start of the
-            # segment holding its first frame and those inside it. Others stay out of its key.
-            start = Segmented.segment_start(a, keyframes)
-            own_keys = tuple(sorted({start} | {k for k in keyframes if a <= k < bb})) if keyframes else ()
-            if chunk == STATIC:  # static outputs are once per take: keyframes do not shape them
-                own_keys = ()
-            item = PlannedItem(node_id, chunk, (a, bb), keyframes=own_keys)
-            reads, deps = [], []
-            all_frames: set[int] = set()
-            for port, up, up_port, k in per_frame_inputs:
-                rs = ranges_of(nodes[up].n_frames)
-                reads.append(InputRead(port, up, up_port, k, tuple((r.start, r.stop) for r in rs)))
-                for r in rs:
-                    deps.extend(_covering(nodes[up], r, fc))
-                    all_frames.update(r)
-            item.reads = tuple(reads)
-            item.static_inputs = tuple((port, up, up_port) for port, up, up_port, _ in static_inputs)
-            for _, up, _, _ in static_inputs:
-                deps.append((up, STATIC))
-            if chunk != STATIC and has_static:
-                item.own_statics = True
-                deps.append((node_id, STATIC))
-            if chunk != STATIC and b.footprint.carries_state(a, keyframes):
-                item.state = True
-                deps.append((node_id, chunk - 1))
-            if not per_frame_inputs and chunk != STATIC:
-                all_frames.update(range(a, bb))
-            item.journal_frames = tuple(sorted(f for f in all_frames if f in j_edits)) if b.cls.journal else ()
-            item.deps = list(dict.fromkeys(deps))
-            return item
-
-        if has_static:
-            sf = tuple(f for f in b.node.static_frames(b.params))
-            it = make(STATIC, 0, n, lambda m: [range(f, f + 1) for f in sf if 0 <= f < m])
-            np_.items.append(it)
-        if has_chunks:
-            if b.footprint.whole:
-                spans = [(0, 0, n)]
-            else:
-                spans = [(c, c * fc, min(n, (c + 1) * fc)) for c in range((n + fc - 1) // fc)]
-            for c, a, bb in spans:
-                it = make(c, a, bb, lambda m, a=a, bb=bb: b.footprint.reads(a, bb, m, keyframes))
-                np_.items.append(it)
-        for it in np_.items:
-            items[it.id] = it
-
-    selected = set(items)
-    if until is not None:
-        keep = graph.upstream(until)
-        selected = {i for i in selected if i[0] in keep}
-    if frames is not None:
-        lo, hi = frames
-        wanted = set()
-        for i in selected:
-            it = items[i]
-            whole = nodes[i[0]].node.footprint.whole
-            if i[1] == STATIC or (not whole and it.frames[0] < hi and it.frames[1] > lo) \
-                    or (whole and lo <= 0 and hi >= nodes[i[0]].n_frames):
-                wanted.add(i)
-        stack = list(wanted)
-        while stack:
-            for d in items[stack.pop()].deps:
-                if d not in wanted:
-                    wanted.add(d)
-                    stack.append(d)
-        selected &= wanted
+    for node_id, b in graph.nodes.items():  # in order: an item's upstream is planned before it
+        nodes[node_id] = _node_plan(graph, b, journal, nodes, fc)
+    items = {it.id: it for np_ in nodes.values() for it in np_.items}
+    selected = _selected(graph, nodes, items, frames, until)
     items = {i: it for i, it in items.items() if i in selected}
     for np_ in nodes.values():
         np_.items = [it for it in np_.items if it.id in items]
     return Plan(graph, fc, nodes, items)
+
+
+@dataclass(frozen=True)
+class _NodeInputs:
+    """What a node's items read, and what their keys and dependencies follow from."""
+
+    per_frame: tuple[tuple[str, str, str, str], ...]  # (port, upstream node, its port, kind)
+    static: tuple[tuple[str, str, str], ...]  # (port, upstream node, its port)
+    has_static: bool  # the node has static outputs (its per-frame items read them)
+    keyframes: tuple[int, ...]
+
+
+def _node_plan(graph: Graph, b: BoundNode, journal, nodes: dict[str, NodePlan], fc: int) -> NodePlan:
+    """A node's signature, journal edits and items: a static item where it has static outputs,
+    one per frame chunk (or one for the whole take) where it has per-frame outputs."""
+    sig, sig_params = signature(b)
+    n = _n_frames(b)
+    edits = journal.edits(b.cls.journal) if (journal is not None and b.cls.journal) else {}
+    edits = {f: kv for f, kv in edits.items() if 0 <= f < n}
+    np_ = NodePlan(b, sig, sig_params, n, [], edits, {f: digest.of_json(kv) for f, kv in edits.items()})
+    kinds = {graph.registry.types.get(p.type).kind for p in b.cls.outputs}
+    per_frame, static = [], []
+    for port, ref in b.decl.inputs.items():
+        up, up_port = ref.split(".")
+        k = _kind(graph, up, up_port)
+        if k == "static":
+            static.append((port, up, up_port))
+        else:
+            per_frame.append((port, up, up_port, k))
+    keyframes = tuple(sorted({k for k in b.node.keyframes(b.params) if 0 <= k < n} | set(edits)))
+    inputs = _NodeInputs(tuple(per_frame), tuple(static), "static" in kinds, keyframes)
+    if inputs.has_static:
+        static_frames = tuple(b.node.static_frames(b.params))
+        np_.items.append(_item(np_, inputs, nodes, fc, STATIC, 0, n,
+                               lambda m: [range(f, f + 1) for f in static_frames if 0 <= f < m]))
+    if kinds - {"static"}:
+        spans = [(0, 0, n)] if b.footprint.whole else \
+            [(c, c * fc, min(n, (c + 1) * fc)) for c in range((n + fc - 1) // fc)]
+        for c, a, bb in spans:
+            np_.items.append(_item(np_, inputs, nodes, fc, c, a, bb,
+                                   lambda m, a=a, bb=bb: b.footprint.reads(a, bb, m, keyframes)))
+    return np_
+
+
+def _item(np_: NodePlan, inputs: _NodeInputs, nodes: dict[str, NodePlan], fc: int, chunk: int, a: int, bb: int,
+          ranges_of) -> PlannedItem:
+    """One work item: output frames [a, bb) of ``chunk`` (or the static item), what it reads
+    (``ranges_of(n_frames of an input)`` gives the frame ranges) and the items it waits for."""
+    b, keyframes = np_.node, inputs.keyframes
+    # An item sees only the keyframes that shape its own frames: the start of the segment holding
+    # its first frame and those inside it; static outputs are once per take, shaped by none.
+    own_keys = () if chunk == STATIC or not keyframes else \
+        tuple(sorted({Segmented.segment_start(a, keyframes)} | {k for k in keyframes if a <= k < bb}))
+    reads, deps, frames_read = [], [], set()
+    for port, up, up_port, kind in inputs.per_frame:
+        ranges = ranges_of(nodes[up].n_frames)
+        reads.append(InputRead(port, up, up_port, kind, tuple((r.start, r.stop) for r in ranges)))
+        for r in ranges:
+            deps.extend(_covering(nodes[up], r, fc))
+            frames_read.update(r)
+    deps.extend((up, STATIC) for _, up, _ in inputs.static)
+    own_statics = chunk != STATIC and inputs.has_static
+    if own_statics:
+        deps.append((b.id, STATIC))
+    state = chunk != STATIC and b.footprint.carries_state(a, keyframes)
+    if state:
+        deps.append((b.id, chunk - 1))
+    if not inputs.per_frame and chunk != STATIC:
+        frames_read.update(range(a, bb))
+    journal_frames = tuple(sorted(f for f in frames_read if f in np_.journal)) if b.cls.journal else ()
+    return PlannedItem(b.id, chunk, (a, bb), tuple(reads), inputs.static, own_statics, state, own_keys,
+                       journal_frames, list(dict.fromkeys(deps)))
+
+
+def _selected(graph: Graph, nodes: dict[str, NodePlan], items: dict[ItemId, PlannedItem],
+              frames: tuple[int, int] | None, until: str | None) -> set[ItemId]:
+    """The items ``until`` (a node and its upstream) and ``frames`` ask for, with what they need."""
+    selected = set(items)
+    if until is not None:
+        keep = graph.upstream(until)
+        selected = {i for i in selected if i[0] in keep}
+    if frames is None:
+        return selected
+    lo, hi = frames
+    wanted = set()
+    for i in selected:
+        it = items[i]
+        whole = nodes[i[0]].node.footprint.whole
+        if i[1] == STATIC or (not whole and it.frames[0] < hi and it.frames[1] > lo) \
+                or (whole and lo <= 0 and hi >= nodes[i[0]].n_frames):
+            wanted.add(i)
+    stack = list(wanted)
+    while stack:
+        for d in items[stack.pop()].deps:
+            if d not in wanted:
+                wanted.add(d)
+                stack.append(d)
+    return selected & wanted
 
 
 # ------------------------------------------------------------------------- keys

@@ -1,0 +1,33 @@
+"""An exporter: the take's values as a CSV file."""
+
+from __future__ import annotations
+
+from dcsflow import Node, Param, Port, Whole
+
+from .common import COST, spend
+
+
+class Summary(Node):
+    type = "debug.summary"
+    version = 1
+    doc = "Whole: writes <node id>.csv with the sum of x per frame, streaming chunk by chunk."
+    inputs = (Port("x", "series"),)
+    outputs = (Port("csv", "files"),)
+    params = (Param("filename", "str", "", "output file name (default: <node id>.csv)"),
+              Param("separator", "str", ",", "column separator", choices=(",", ";", "\t")), COST)
+
+    def footprint(self, params):
+        return Whole()
+
+    def compute(self, ctx):
+        spend(ctx)
+        name = ctx.params["filename"] or f"{ctx.task.node}.csv"
+        step = ctx.task.frame_chunk
+        with open(ctx.output_file(name), "w") as f:
+            sep = ctx.params["separator"]
+            f.write(f"frame{sep}sum\n")
+            for a in range(0, ctx.n_frames, step):
+                x = ctx.read("x", range(a, min(ctx.n_frames, a + step)))
+                for i, s in enumerate(x.sum(axis=1)):
+                    f.write(f"{a + i}{sep}{float(s)!r}\n")
+        return {}
