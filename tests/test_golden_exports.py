@@ -13,6 +13,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+import pytest
+
 HERE = Path(__file__).parent
 GRAPH = HERE / "data" / "graphs" / "demo_short.yaml"
 GOLDEN = HERE / "data" / "golden" / "demo_short.json"
@@ -27,13 +29,30 @@ def exported_digests(tmp: Path) -> dict[str, str]:
             for p in sorted(out.rglob("*")) if p.is_file()}
 
 
-def test_the_demo_exports_the_same_bytes(tmp_path):
+@pytest.fixture(scope="module")
+def demo_run(tmp_path_factory) -> tuple[Path, dict[str, str]]:
+    tmp = tmp_path_factory.mktemp("demo")
+    return tmp, exported_digests(tmp)
+
+
+def test_the_demo_exports_the_same_bytes(demo_run):
     """In the fast tier: it runs every node of the demo graph (about 40 s)."""
     want = json.loads(GOLDEN.read_text())
-    got = exported_digests(tmp_path)
+    got = demo_run[1]
     assert sorted(got) == sorted(want)
     changed = [name for name in want if got[name] != want[name]]
     assert not changed, f"exports changed: {changed}"
+
+
+def test_plot_trajectory_of_the_demo(demo_run, capsys):
+    """`dcsflow plot trajectory` on the demo's filter: a PNG, and a clear error for a vertex it has not."""
+    from dcsflow import main
+    tmp, _ = demo_run
+    out = tmp / "lip.png"
+    assert main(["plot", "trajectory", str(tmp / "demo.dcs"), "--node", "smooth", "--vertex", "5523", "-o", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 5_000
+    assert main(["plot", "trajectory", str(tmp / "demo.dcs"), "--node", "smooth", "--vertex", "99999"]) == 2
+    assert "99999" in capsys.readouterr().err
 
 
 if __name__ == "__main__" and sys.argv[1:] == ["--write"]:

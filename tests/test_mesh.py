@@ -129,3 +129,24 @@ nodes:
     for f in range(4):
         assert np.array_equal(scans[f]["vertices"], mesh[f]) and np.array_equal(scans[f]["faces"], faces)
         assert np.array_equal(scans[f]["rgb"], albedo) and (grey[f]["rgb"] == 200).all()
+
+
+COARSE = GRAPH.replace("{id: poisson, type: mesh.poisson, inputs", "{id: poisson, type: mesh.poisson, params: {depth: 7}, inputs") \
+              .replace("{id: screened, type: mesh.screened_poisson, inputs",
+                       "{id: screened, type: mesh.screened_poisson, params: {depth: 7}, inputs")
+
+
+@pytest.mark.parametrize("node", ["poisson", "screened"])
+def test_poisson_meshers_at_a_coarse_depth(coarse_store, node):
+    """The fast tier's run of both Poisson meshers: octree depth 7 instead of 9, in seconds.
+    Measured: poisson 0.24 / 0.99 mm / 94.2 %, screened 0.23 / 0.99 mm / 92.5 %."""
+    median, p95, covered, scan = figures(coarse_store, node)
+    assert len(scan["faces"]) > 10_000 and median <= 0.35 and p95 <= 1.5 and covered >= 0.9, (median, p95, covered)
+
+
+@pytest.fixture(scope="module")
+def coarse_store(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("coarse")
+    g = write_graph(tmp, COARSE.split("  - {id: tsdf,")[0])
+    assert cli.main(["run", str(g), "--store", str(tmp / "c.dcs"), "--out", str(tmp / "out")]) == 0
+    return tmp / "c.dcs"
