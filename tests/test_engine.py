@@ -396,3 +396,12 @@ def test_the_graph_and_the_plan_print_as_data(chain):
     # a window of radius 3: frames 10-19 read 7-22 of 'scaled', so they wait for its chunks 0, 1 and 2
     assert smooth[1]["reads"] == [{"port": "x", "from": "scaled.y", "frames": [[7, 23]]}]
     assert smooth[1]["needs"] == ["scaled:0", "scaled:1", "scaled:2"]
+
+
+def test_bench_command_prints_its_figures_as_json(capsys):
+    """`dcsflow bench --quick --only NAME --json`: one benchmark, its figures and the machine."""
+    assert cli.main(["bench", "--quick", "--only", "engine.noop_rerun", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    (bench,) = out["benchmarks"]
+    assert bench["name"] == "engine.noop_rerun" and out["machine"]["cores"] >= 1 and out["quick"] is True
+    assert bench["figures"] and all(f["ok"] is True and f["target"] for f in bench["figures"])
