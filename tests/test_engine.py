@@ -405,3 +405,18 @@ def test_bench_command_prints_its_figures_as_json(capsys):
     (bench,) = out["benchmarks"]
     assert bench["name"] == "engine.noop_rerun" and out["machine"]["cores"] >= 1 and out["quick"] is True
     assert bench["figures"] and all(f["ok"] is True and f["target"] for f in bench["figures"])
+
+
+def test_bench_figures_of_numpy_values_are_plain_json():
+    """A benchmark that computes with NumPy gives a NumPy bool to compare with its target."""
+    import numpy as np
+    from dcsflow import at_least, at_most
+    for f in (at_most("x", np.float64(0.5), 1.0, "s"), at_least("y", np.float32(2.0), 3.0, "ratio")):
+        assert json.loads(json.dumps(f.to_json()))["ok"] in (True, False)
+
+
+def test_bench_without_json_reports_on_stdout(capsys):
+    assert cli.main(["bench", "--quick", "--only", "engine.noop_rerun"]) == 0
+    out = capsys.readouterr().out
+    assert "bench engine.noop_rerun" in out and "ok  no-op rerun" in out
+

@@ -27,7 +27,9 @@ class Figure:
     ok: bool
 
     def to_json(self) -> dict:
-        return {"name": self.name, "value": self.value, "unit": self.unit, "target": self.target, "ok": self.ok}
+        """Plain JSON types, whatever the benchmark computed with (a NumPy bool or float64)."""
+        return {"name": self.name, "value": float(self.value), "unit": self.unit, "target": self.target,
+                "ok": bool(self.ok)}
 
 
 def at_most(name: str, value: float, limit: float, unit: str) -> Figure:

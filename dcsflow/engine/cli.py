@@ -152,13 +152,14 @@ def cmd_bench(args) -> int:
     reg = registry.load()
     chosen = [b for b in reg.benchmarks() if not args.only or any(o in b.name for o in args.only)]
     results, all_ok = [], True
+    report = sys.stderr if args.json else sys.stdout  # with --json, stdout holds the JSON alone
     for b in chosen:
-        print(f"bench {b.name}: {b.doc}", file=sys.stderr)
+        print(f"bench {b.name}: {b.doc}", file=report, flush=True)
         t0 = time.perf_counter()
         figures = b.run(args.quick)
         for f in figures:
-            all_ok &= f.ok
-            print(f"  {'ok ' if f.ok else 'MISS'} {f.name}: {f.value} {f.unit} (target {f.target})", file=sys.stderr)
+            all_ok &= bool(f.ok)
+            print(f"  {'ok ' if f.ok else 'MISS'} {f.name}: {f.value} {f.unit} (target {f.target})", file=report)
         results.append({"name": b.name, "seconds": round(time.perf_counter() - t0, 2),
                         "figures": [f.to_json() for f in figures]})
     if args.json:
