@@ -3,9 +3,9 @@
 A node type is a class with declarative attributes (readable without running anything, for the
 validator, ``dcsflow plugins``, the JSON Schema and a farm) and two methods:
 
-- ``specs(params, inputs)``: the shape of every output at plan time, from the params and the
-  input specs (see :class:`FrameSpec` and friends). The default handles outputs whose type fixes
-  its shape and takes the frame count from the inputs.
+- ``specs(params, inputs, types)``: the shape of every output at plan time, from the params, the
+  input specs (see :class:`FrameSpec` and friends) and the table of port types. The default
+  handles outputs whose type fixes its shape and takes the frame count from the inputs.
 - ``compute(ctx)``: the work of one item, frames ``ctx.frames``; returns ``{port: data}`` for its
   per-frame outputs (or writes them with ``ctx.write``). ``compute_static(ctx)`` produces static
   outputs once per take, before any chunk.
@@ -20,7 +20,7 @@ Example::
         outputs = (Port("y", "series"),)
         params = (Param("factor", "float", 2.0, min=-1e6, max=1e6),)
 
-        def specs(self, params, inputs):
+        def specs(self, params, inputs, types):
             return {"y": inputs["x"]}
 
         def compute(self, ctx):

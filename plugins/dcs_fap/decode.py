@@ -21,8 +21,8 @@ class Decode(Node):
         n = inputs["faps"].n_frames
         labels = inputs["face"].labels
         if not labels:
-            raise SpecError("input 'face' does not name its landmarks (connect a fapu output of fap.encode, "
-                            "fap.neutral or synthetic.performance)")
+            raise SpecError("input 'face' does not name its landmarks (connect the fapu output of fap.encode "
+                            "or of synthetic.performance)")
         return {"landmarks": FrameSpec(n, (len(labels), 3), "float32", labels=labels),
                 "pose": FrameSpec(n, (4, 4), "float64")}
 
