@@ -420,3 +420,13 @@ def test_bench_without_json_reports_on_stdout(capsys):
     out = capsys.readouterr().out
     assert "bench engine.noop_rerun" in out and "ok  no-op rerun" in out
 
+
+
+def test_status_remembers_the_output_folder_of_the_last_run(chain, capsys, monkeypatch, tmp_path):
+    g, store, out = chain
+    monkeypatch.chdir(tmp_path)  # where <graph stem>-out would be
+    run_json(capsys, g, "--store", store, "--out", out)
+    assert cli.main(["status", str(g), "--store", str(store), "--json"]) == 0
+    assert all(s["stale"] == 0 for s in json.loads(capsys.readouterr().out).values())
+    assert cli.main(["status", str(g), "--store", str(store), "--out", str(tmp_path / "elsewhere"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["csv"]["stale"] == 1  # told otherwise: its file is not there

@@ -56,6 +56,16 @@ def _defaults(graph_path: str, store: str | None, out: str | None) -> tuple[str,
     return store or f"{stem}.dcs", out or f"{stem}-out"
 
 
+def _recorded_out(store: str, graph_path: str) -> str | None:
+    """The output folder the last run of this graph on this store wrote to, if it recorded one."""
+    from . import runrecord
+    from .store import local_path
+    record = runrecord.read(local_path(store) / "_dcsflow")
+    if record is None or record.graph != Path(graph_path).resolve():
+        return None
+    return str(record.out)
+
+
 def cmd_validate(args) -> int:
     g = _load_graph(args.graph)
     print(f"ok: {args.graph}: {len(g.nodes)} nodes, {sum(len(n.decl.inputs) for n in g.nodes.values())} connections")
@@ -105,6 +115,8 @@ def cmd_status(args) -> int:
     from . import status
     g = _load_graph(args.graph)
     store, out = _defaults(args.graph, args.store, args.out)
+    if args.out is None:
+        out = _recorded_out(store, args.graph) or out
     result = status.status(g, store, out)
     if args.json:
         print(json.dumps({n: s.to_json() for n, s in result.items()}))
@@ -201,7 +213,8 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("status", help="per node: items fresh and stale, and why")
     s.add_argument("graph")
     s.add_argument("--store")
-    s.add_argument("--out")
+    s.add_argument("--out", help="the run's output folder (default: the one the last run of this graph on the "
+                   "store wrote to, else <graph stem>-out)")
     s.add_argument("--json", action="store_true")
     s.set_defaults(fn=cmd_status)
 
