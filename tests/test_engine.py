@@ -430,3 +430,12 @@ def test_status_remembers_the_output_folder_of_the_last_run(chain, capsys, monke
     assert all(s["stale"] == 0 for s in json.loads(capsys.readouterr().out).values())
     assert cli.main(["status", str(g), "--store", str(store), "--out", str(tmp_path / "elsewhere"), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["csv"]["stale"] == 1  # told otherwise: its file is not there
+
+
+def test_frames_says_which_whole_take_nodes_it_skips(chain, capsys):
+    g, store, out = chain
+    r = run_json(capsys, g, "--store", store, "--out", out, "--frames", "10:20")
+    assert r["skipped"] == ["csv"] and "skipped: csv: they write files of the whole take" in r["stderr"]
+    assert not (out / "csv.csv").exists()
+    r = run_json(capsys, g, "--store", store, "--out", out)
+    assert "skipped" not in r and r["nodes"]["csv"]["ran"] == 1  # the DESIGN's summary when --frames is not given

@@ -96,6 +96,9 @@ def cmd_run(args) -> int:
     if args.repair:
         say(f"repair: {len(summary.repaired)} damaged items found and recomputed" if summary.repaired
             else "repair: every stored output matches what its item wrote")
+    if summary.skipped:
+        say(f"skipped: {', '.join(summary.skipped)}: they write files of the whole take, and --frames "
+            f"{args.frames[0]}:{args.frames[1] if args.frames[1] < 1 << 62 else ''} covers part of it")
     for f in summary.failures:
         say(f"failed: {f}")
     if summary.not_run:

@@ -46,6 +46,7 @@ class RunSummary:
     not_run: int = 0
     compute_seconds: float = 0.0
     repaired: list[str] | None = None  # with --repair: the items it found damaged
+    skipped: list[str] | None = None  # with --frames: the whole-take nodes it leaves out
 
     @property
     def ran(self) -> int:
@@ -64,6 +65,8 @@ class RunSummary:
                "nodes": {k: v.to_json() for k, v in self.nodes.items()}}
         if self.repaired is not None:  # the DESIGN's summary, plus what --repair found when asked
             out["repaired"] = self.repaired
+        if self.skipped is not None:  # and what --frames left out, when asked
+            out["skipped"] = self.skipped
         return out
 
 
@@ -186,6 +189,8 @@ def _run(graph, store_location, out_dir, ex, frames, until, force, keep_going, e
             manifest.compact()
         if damaged is not None:
             summary.repaired = remade + [d.label() for d in damaged]
+        if frames is not None:
+            summary.skipped = list(plan.skipped)
     summary.seconds = time.perf_counter() - t0
     return summary
 

@@ -79,6 +79,7 @@ class Plan:
     frame_chunk: int
     nodes: dict[str, NodePlan]
     items: dict[ItemId, PlannedItem]
+    skipped: tuple[str, ...] = ()  # whole-take nodes that --frames leaves out
 
     def order(self) -> list[PlannedItem]:
         return list(self.items.values())
@@ -164,10 +165,12 @@ def build(graph: Graph, journal=None, frames: tuple[int, int] | None = None, unt
         nodes[node_id] = _node_plan(graph, b, journal, nodes, fc)
     items = {it.id: it for np_ in nodes.values() for it in np_.items}
     selected = _selected(graph, nodes, items, frames, until)
+    unframed = _selected(graph, nodes, items, None, until)
+    skipped = tuple(sorted({i[0] for i in unframed - selected if nodes[i[0]].node.footprint.whole}))
     items = {i: it for i, it in items.items() if i in selected}
     for np_ in nodes.values():
         np_.items = [it for it in np_.items if it.id in items]
-    return Plan(graph, fc, nodes, items)
+    return Plan(graph, fc, nodes, items, skipped)
 
 
 @dataclass(frozen=True)
