@@ -349,8 +349,9 @@ def bind(src: GraphSource) -> Graph:
     ordered, and each node's output specs: every problem found is raised together (GraphErrors),
     but specs are only asked of a graph that is otherwise sound."""
     errors: list[UserError] = []
-    reg = _registry(src, errors)
-    bound = {b.id: b for b in (_bind_node(decl, reg, src.path.parent, errors) for decl in src.nodes) if b}
+    reg, graph_plugins = _registry(src, errors)
+    notes = [f for f in reg.failures if f.plugin not in graph_plugins]  # the graph's own are errors already
+    bound = {b.id: b for b in (_bind_node(decl, reg, notes, src.path.parent, errors) for decl in src.nodes) if b}
     needs = _connect(src.nodes, bound, errors)
     cycle = _a_cycle(needs)
     if cycle:
@@ -364,22 +365,25 @@ def bind(src: GraphSource) -> Graph:
     return Graph(src, reg, nodes, needs)
 
 
-def _registry(src: GraphSource, errors: list[UserError]) -> registry_mod.Registry:
-    """The installed plugins and the graph's own; a graph plugin that fails to load is an error."""
+def _registry(src: GraphSource, errors: list[UserError]) -> tuple[registry_mod.Registry, tuple[str, ...]]:
+    """The installed plugins and the graph's own (as the registry names them); a graph plugin
+    that fails to load is an error."""
     plugin_specs = tuple(_plugin_path(spec, base) for spec, base, _ in src.plugins)
     reg = registry_mod.load(plugin_specs, None)
     failed = {f.plugin: f for f in reg.failures}
     for (spec, _, loc), abs_spec in zip(src.plugins, plugin_specs):
         if abs_spec in failed:
             errors.append(UserError(f"cannot load plugin '{spec}': {failed[abs_spec].reason}", loc))
-    return reg
+    return reg, plugin_specs
 
 
-def _bind_node(decl: NodeDecl, reg: registry_mod.Registry, base_dir: Path, errors: list[UserError]) -> BoundNode | None:
-    """One node bound to its type with its params checked, or None (the errors said why)."""
+def _bind_node(decl: NodeDecl, reg: registry_mod.Registry, notes: list, base_dir: Path,
+               errors: list[UserError]) -> BoundNode | None:
+    """One node bound to its type with its params checked, or None (the errors said why);
+    ``notes``: the installed plugins that failed to load, named beside an unknown type."""
     cls = reg.node_class(decl.type)
     if cls is None:
-        errors.append(UserError(_unknown_type(decl.type, reg), decl.type_loc))
+        errors.append(UserError(_unknown_type(decl.type, reg, notes), decl.type_loc))
         return None
     values = _check_params(decl, cls, base_dir, errors)
     if values is None:
@@ -393,10 +397,10 @@ def _bind_node(decl: NodeDecl, reg: registry_mod.Registry, base_dir: Path, error
     return BoundNode(decl, cls, node, values, fp)
 
 
-def _unknown_type(name: str, reg: registry_mod.Registry) -> str:
+def _unknown_type(name: str, reg: registry_mod.Registry, notes: list) -> str:
     close = reg.closest(name)
     msg = f"unknown node type '{name}'" + (f" (closest: {', '.join(close)})" if close else " (see 'dcsflow plugins')")
-    for f in reg.failures:
+    for f in notes:
         msg += f"; note: plugin '{f.plugin}' failed to load: {f.reason}"
     return msg
 
