@@ -76,3 +76,19 @@ def to_head(points: np.ndarray, poses: np.ndarray) -> np.ndarray:
 def from_head(points: np.ndarray, poses: np.ndarray) -> np.ndarray:
     """Points [F, N, 3] in the head's frame put in the rig by each frame's pose [F, 4, 4]."""
     return np.einsum("fij,fnj->fni", poses[:, :3, :3], points) + poses[:, None, :3, 3]
+
+
+def fit_poses(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """Poses [F, 4, 4] taking points src to dst in the least-squares sense (Kabsch), per frame of
+    src [F, N, 3] (or one set [N, 3] for all) and dst [F, N, 3]."""
+    src = np.broadcast_to(src, dst.shape)
+    cs, cd = src.mean(1), dst.mean(1)
+    u, _, vt = np.linalg.svd(np.einsum("fni,fnj->fij", src - cs[:, None], dst - cd[:, None]))
+    d = np.sign(np.linalg.det(np.swapaxes(vt, 1, 2) @ np.swapaxes(u, 1, 2)))
+    fix = np.ones((len(dst), 3))
+    fix[:, 2] = d
+    rot = np.swapaxes(vt, 1, 2) @ (fix[:, :, None] * np.swapaxes(u, 1, 2))
+    pose = np.tile(np.eye(4), (len(dst), 1, 1))
+    pose[:, :3, :3] = rot
+    pose[:, :3, 3] = cd - np.einsum("fij,fj->fi", rot, cs)
+    return pose

@@ -1,31 +1,19 @@
 """Reading exported files back with independent readers (ufbx, pxr), for tests and benchmarks.
-
-ufbx 0.0.5's Python bindings can crash the process when objects of a scene outlive an evaluation
-of it, so each ufbx read runs in a child process of its own: a crash there is an error here."""
+Each ufbx read runs in a child process of its own (dcsflow.face.isolated)."""
 
 from __future__ import annotations
 
-import multiprocessing as mp
-from concurrent.futures import ProcessPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 import numpy as np
 
-
-def _in_child(fn, *args):
-    """``fn(*args)`` in a forked child; a crash of the child is a RuntimeError."""
-    with ProcessPoolExecutor(1, mp_context=mp.get_context("fork")) as pool:
-        try:
-            return pool.submit(fn, *args).result()
-        except BrokenProcessPool:
-            raise RuntimeError(f"reading {args[0]} with ufbx crashed its process") from None
+from dcsflow.face.isolated import in_child
 
 
 def ufbx_positions(path: Path, times: list[float]) -> tuple[dict, np.ndarray]:
     """What ufbx reads from an FBX in strict mode, and the first mesh's evaluated world positions
     [len(times), V, 3] (file units) at the given times (seconds)."""
-    return _in_child(_ufbx_positions, path, times)
+    return in_child(_ufbx_positions, path, times)
 
 
 def _ufbx_positions(path: Path, times: list[float]) -> tuple[dict, np.ndarray]:
@@ -59,7 +47,7 @@ def _ufbx_positions(path: Path, times: list[float]) -> tuple[dict, np.ndarray]:
 def ufbx_skin_weights(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Per joint of the first mesh's first skin: the vertices it binds and their weights, as ufbx
     reads them."""
-    return _in_child(_ufbx_skin_weights, path)
+    return in_child(_ufbx_skin_weights, path)
 
 
 def _ufbx_skin_weights(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:

@@ -1,0 +1,124 @@
+"""Bounded least squares for many frames at once: for each frame f,
+
+    minimise  1/2 |B w_f - x_f|^2 + l1 * sum(w_f)   subject to  0 <= w_f <= 1,
+
+(the first ``free`` columns of B unbounded and without the L1 term),
+
+given only the Gram matrix G = B^T B [S, S] and the projections b_f = B^T x_f [F, S] (so the cost
+per frame does not grow with the number of rows of B), optionally coupled through time by
+``smooth`` * sum_f |w_f - w_{f-1}|^2.
+
+The solve is accelerated projected gradient (FISTA, Beck and Teboulle 2009) on the problem scaled
+so that G has a unit diagonal, with gradient restarts (O'Donoghue and Candes 2015), vectorised
+over frames. Without time coupling each frame is then polished: the reduced system on the
+variables the iteration left strictly inside the box is solved exactly, and the result is kept
+where it satisfies the bounds and lowers the objective. The KKT residual (the largest projected
+gradient, in the scaled problem) says how close each frame is to the exact optimum.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Solution:
+    weights: np.ndarray     # [F, S] in [0, 1]
+    kkt: np.ndarray         # [F] largest projected gradient per frame (0 at the optimum)
+    iterations: int
+
+
+def _scaled(gram: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The Jacobi scaling d (w = d * v) and the scaled Gram matrix D G D."""
+    d = 1.0 / np.sqrt(np.maximum(np.diag(gram), 1e-12))
+    return d, gram * d[:, None] * d[None, :]
+
+
+def _gradient(v: np.ndarray, gs: np.ndarray, bs: np.ndarray, smooth_s: np.ndarray | None) -> np.ndarray:
+    g = v @ gs - bs
+    if smooth_s is not None:
+        lap = 2.0 * v
+        lap[0] -= v[0]
+        lap[-1] -= v[-1]
+        lap[1:] -= v[:-1]
+        lap[:-1] -= v[1:]
+        g += lap * smooth_s
+    return g
+
+
+def _kkt(v: np.ndarray, g: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """[F] the largest violation of the optimality conditions (a projected gradient step's size)."""
+    return np.abs(np.clip(v - g, lower, upper) - v).max(axis=1)
+
+
+def solve(gram: np.ndarray, b: np.ndarray, l1: float = 0.0, smooth: float = 0.0, tol: float = 1e-7,
+          max_iterations: int = 3000, free: int = 0) -> Solution:
+    """Weights [F, S] for the Gram matrix [S, S] and projections [F, S] (see the module)."""
+    gram = np.asarray(gram, np.float64)
+    d, gs = _scaled(gram)
+    bounded = np.arange(len(gram)) >= free
+    bs = (np.asarray(b, np.float64) - l1 * bounded) * d
+    upper = np.where(bounded, 1.0 / d, np.inf)
+    lower = np.where(bounded, 0.0, -np.inf)
+    smooth_s = smooth * d * d if smooth > 0 else None
+    step = 1.0 / (np.linalg.eigvalsh(gs)[-1] + (4.0 * smooth * (d * d).max() if smooth > 0 else 0.0))
+    v = np.clip(bs, lower, upper)
+    y, t = v.copy(), 1.0
+    it = 0
+    for it in range(1, max_iterations + 1):
+        g = _gradient(y, gs, bs, smooth_s)
+        v_new = np.clip(y - step * g, lower, upper)
+        # restart where the momentum points uphill
+        uphill = np.einsum("fs,fs->f", g, v_new - v) > 0
+        t_new = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t))
+        y = v_new + ((t - 1.0) / t_new) * (v_new - v)
+        y[uphill] = v_new[uphill]
+        v, t = v_new, t_new
+        if it % 25 == 0 and _kkt(v, _gradient(v, gs, bs, smooth_s), lower, upper).max() <= tol:
+            break
+    if smooth_s is None:
+        v = _polish(v, gs, bs, lower, upper)
+    kkt = _kkt(v, _gradient(v, gs, bs, smooth_s), lower, upper)
+    w = v * d
+    return Solution(np.where(bounded, np.clip(w, 0.0, 1.0), w), kkt, it)
+
+
+def _objective(v: np.ndarray, gs: np.ndarray, bs: np.ndarray) -> np.ndarray:
+    return 0.5 * np.einsum("fs,fs->f", v @ gs, v) - np.einsum("fs,fs->f", bs, v)
+
+
+def _face_optimum(free: np.ndarray, fixed: np.ndarray, gs: np.ndarray, bs: np.ndarray) -> np.ndarray:
+    """Per frame, the exact minimiser with the variables outside ``free`` held at ``fixed``."""
+    s = gs.shape[0]
+    a = np.where(free[:, :, None] & free[:, None, :], gs[None], 0.0)
+    a[:, np.arange(s), np.arange(s)] = np.where(free, np.diag(gs)[None], 1.0)
+    rhs = np.where(free, bs - fixed @ gs, fixed)
+    return np.where(free, np.linalg.solve(a, rhs[..., None])[..., 0], fixed)
+
+
+def _polish(v: np.ndarray, gs: np.ndarray, bs: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+            rounds: int = 6) -> np.ndarray:
+    """Each frame's exact optimum on the face of the box the iterate lies on: the reduced system
+    solved, variables that leave the box held at the bound they crossed, a few times over; kept
+    where it is feasible and no worse."""
+    eps = 1e-9
+    span = np.where(np.isfinite(upper), upper, 1.0)
+    free = (v > lower + eps * span) & (v < upper - eps * span)
+    fixed = np.where(v >= upper - eps * span, upper, np.where(np.isfinite(lower), lower, 0.0))
+    exact = v
+    for _ in range(rounds):
+        try:
+            exact = _face_optimum(free, fixed, gs, bs)
+        except np.linalg.LinAlgError:
+            return v
+        low, high = free & (exact < lower), free & (exact > upper)
+        if not (low | high).any():
+            break
+        free &= ~(low | high)
+        fixed = np.where(high, upper, np.where(low, lower, fixed))
+    ok = ((exact >= lower) & (exact <= upper)).all(1)
+    before = _objective(v, gs, bs)
+    better = ok & (_objective(exact, gs, bs) <= before + 1e-12 * np.abs(before))
+    return np.where(better[:, None], exact, v)

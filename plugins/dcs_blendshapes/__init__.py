@@ -1,0 +1,11 @@
+"""Blend-shape animation: weights of a shape set solved from the capture, and retargeted onto another
+face's shapes (the ICT expressions, ARKit-named rigs as OBJ folders or FBX shape keys)."""
+
+from dcsflow import hookimpl
+
+from .solve import Solve
+
+
+@hookimpl
+def dcsflow_node_types():
+    return [Solve]
