@@ -12,8 +12,9 @@ PORT_TYPES: tuple[PortType, ...] = (
     PortType("mesh.sequence", "frames", "vertex positions of a fixed-topology mesh per frame",
              "float32", ("V", 3), units="mm"),
     PortType("mesh.topology", "static", "faces (and UVs) of a fixed-topology mesh: a dict of arrays"),
-    PortType("mesh.shapes", "static", "blend shapes of a fixed-topology mesh: {deltas: [S, V, 3] float32 mm} (their "
-             "names are the labels of the weights that drive them)"),
+    PortType("mesh.shapes", "static", "blend shapes of a fixed-topology mesh: {deltas: [S, V, 3] float32 mm, and "
+             "optionally neutral: [V, 3], the mesh they apply to} (their names are the labels of the weights that "
+             "drive them)"),
     PortType("mesh.colours", "static", "an RGB colour per vertex of a fixed-topology mesh: [V, 3] uint8"),
     PortType("landmarks", "frames", "3D landmark positions per frame (NaN where unknown)",
              "float32", ("L", 3), units="mm"),

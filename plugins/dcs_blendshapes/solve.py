@@ -103,18 +103,20 @@ class Solve(Node):
         shapes = shape_set(ctx.params)
         rows = self._rows(ctx.params, shapes, source, ctx.labels(source))
         f = ctx.params["neutral_frame"]
-        neutral = self._points(ctx, source, range(f, f + 1))
+        read = ctx.read(source, range(f, f + 1)).astype(np.float64)
         if ctx.connected("pose"):
-            neutral = headpose.to_head(neutral, ctx.read("pose", range(f, f + 1)))
-        neutral = neutral[0]
+            read = headpose.to_head(read, ctx.read("pose", range(f, f + 1)))
+        read = read[0]
+        neutral = read[rows] if source == "mesh" else read
         if not np.isfinite(neutral).all():
             raise ValueError(f"frame {f} (param 'neutral_frame') has unknown points: the neutral must be complete")
         rot = blendfit.orientation(shapes, rows, neutral)
         deltas = (shapes.deltas.astype(np.float64) @ rot.T).astype(np.float32)
-        set_pose = headpose.fit_poses(shapes.neutral[rows] @ rot.T, neutral[None])[0]
-        whole = headpose.from_head((shapes.neutral @ rot.T)[None], set_pose[None])[0]
         if source == "mesh":
-            whole[rows] = neutral
+            whole = read
+        else:  # the set's own neutral, placed on the landmarks
+            set_pose = headpose.fit_poses(shapes.neutral[rows] @ rot.T, neutral[None])[0]
+            whole = headpose.from_head((shapes.neutral @ rot.T)[None], set_pose[None])[0]
         hidden = [n for n, d in zip(shapes.names, deltas[:, rows]) if np.linalg.norm(d, axis=1).max() <=
                   blendfit.VISIBLE_MM]
         if hidden:

@@ -8,12 +8,14 @@ from .fbx import FBX
 from .landmarks import LandmarksFile
 from .pointcache import MDD, PC2
 from .usd import USD
+from .usdskel import USDSkel
 from .vrml import VRML
+from .weights import LiveLink, WeightsFile
 
 
 @hookimpl
 def dcsflow_node_types():
-    return [VRML, FapFile, LandmarksFile, PC2, MDD, USD, FBX, CreaToon]
+    return [VRML, FapFile, LandmarksFile, PC2, MDD, USD, FBX, CreaToon, WeightsFile, LiveLink, USDSkel]
 
 
 @hookimpl

@@ -49,8 +49,8 @@ class FBX(MeshSequenceExporter):
         Port("faps", "faps", "FAPs per frame, for rig blendshapes", optional=True),
         Port("fapu", "fapu", "the FAP encoder's neutral face (its mask and landmark ids), for rig blendshapes",
              optional=True),
-        Port("shapes", "mesh.shapes", "blend shapes of the mesh (deltas in the head's frame), for rig blendshapes",
-             optional=True),
+        Port("shapes", "mesh.shapes", "blend shapes of the mesh (deltas in the head's frame, and the neutral they "
+             "apply to, else the first frame), for rig blendshapes", optional=True),
         Port("weights", "series", "each shape's weight per frame (0 to 1), named by its labels, with input shapes",
              optional=True),
     )
@@ -88,8 +88,11 @@ class FBX(MeshSequenceExporter):
         root_id, root = model(ids, f"{node}_head", "Null")
         scene.add(root)
         scene.oo(root_id, 0)
-        # the mesh rests in the head's frame (its pose at frame 0 undone); the root carries the pose
+        # the mesh rests in the head's frame (its pose at frame 0 undone, or the shapes' own neutral);
+        # the root carries the pose
         rest = headpose.to_head(rest_mm[None], poses[:1])[0]
+        if ctx.params["rig"] == "blendshapes" and ctx.connected("shapes") and "neutral" in ctx.static("shapes"):
+            rest = np.asarray(ctx.static("shapes")["neutral"], np.float64)
         mesh_id, mesh_model = model(ids, node, "Mesh")
         geom_id, geom = geometry(ids, node, rest * scale, topo)
         scene.add(mesh_model)

@@ -34,6 +34,35 @@ def _samples(block: np.ndarray, before: np.ndarray | None, after: np.ndarray | N
     return out
 
 
+def new_stage(frames: range, fps: float, scale: float):
+    """An in-memory stage: Y up, metersPerUnit from the scale (file units a mm), the take's time
+    range at fps, and the default prim /dcsflow."""
+    from pxr import Sdf, Usd, UsdGeom
+    stage = Usd.Stage.Open(Sdf.Layer.CreateAnonymous("root.usdc"))
+    stage.SetMetadata("metersPerUnit", 0.001 / scale)
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+    stage.SetStartTimeCode(frames.start)
+    stage.SetEndTimeCode(frames.stop - 1)
+    stage.SetTimeCodesPerSecond(fps)
+    stage.SetFramesPerSecond(fps)
+    stage.SetDefaultPrim(UsdGeom.Xform.Define(stage, "/dcsflow").GetPrim())
+    return stage
+
+
+def write_topology(mesh, topo: dict) -> None:
+    """A UsdGeomMesh's triangles and, where the topology has them, its UVs (primvars:st)."""
+    from pxr import Sdf, UsdGeom, Vt
+    faces = np.asarray(topo["faces"])
+    mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+    mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(faces), 3, np.int32)))
+    mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(faces.astype(np.int32).ravel()))
+    if "uv" in topo:
+        st = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray,
+                                                     UsdGeom.Tokens.faceVarying)
+        st.Set(Vt.Vec2fArray.FromNumpy(np.asarray(topo["uv"], np.float32)))
+        st.SetIndices(Vt.IntArray.FromNumpy(np.asarray(topo["faces_uv"], np.int32).ravel()))
+
+
 class USD(MeshSequenceExporter):
     type = "export.usd"
     version = 1
@@ -50,17 +79,9 @@ class USD(MeshSequenceExporter):
         (frames,) = ctx.allowed("mesh")
         n, fps, clip = len(frames), ctx.params["fps"], ctx.params["clip_frames"]
         name = ctx.params["file"] or f"{ctx.task.node}{self.extension}"
-        stage = Usd.Stage.Open(Sdf.Layer.CreateAnonymous("root.usdc"))
-        stage.SetMetadata("metersPerUnit", 0.001 / self.scale(ctx))
-        UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
-        stage.SetStartTimeCode(frames.start)
-        stage.SetEndTimeCode(frames.stop - 1)
-        stage.SetTimeCodesPerSecond(fps)
-        stage.SetFramesPerSecond(fps)
-        stage.SetDefaultPrim(UsdGeom.Xform.Define(stage, "/dcsflow").GetPrim())
+        stage = new_stage(frames, fps, self.scale(ctx))
         prim_path = f"/dcsflow/{Tf.MakeValidIdentifier(ctx.task.node)}"
         mesh = UsdGeom.Mesh.Define(stage, prim_path)
-        mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
         clipped = n > clip
         starts = list(range(frames.start, frames.stop, clip))
         keep = {frames.start, frames.stop - 1}
@@ -110,19 +131,11 @@ class USD(MeshSequenceExporter):
     def _rest(self, ctx, mesh, first: np.ndarray, clipped: bool) -> None:
         """Topology, UVs and, in one file, the first frame's points as the rest pose (with clips a
         default in the root layer would hide the clips' samples)."""
-        from pxr import Sdf, UsdGeom, Vt
-        topo = self.topology(ctx, len(first))
-        faces = np.asarray(topo["faces"])
-        mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(faces), 3, np.int32)))
-        mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(faces.astype(np.int32).ravel()))
+        from pxr import Vt
+        write_topology(mesh, self.topology(ctx, len(first)))
         points = mesh.CreatePointsAttr()
         if not clipped:
             points.Set(Vt.Vec3fArray.FromNumpy(first.astype(np.float32)))
         mesh.CreateExtentAttr()
-        if "uv" in topo:
-            st = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray,
-                                                         UsdGeom.Tokens.faceVarying)
-            st.Set(Vt.Vec2fArray.FromNumpy(np.asarray(topo["uv"], np.float32)))
-            st.SetIndices(Vt.IntArray.FromNumpy(np.asarray(topo["faces_uv"], np.int32).ravel()))
 
 
