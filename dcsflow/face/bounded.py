@@ -10,10 +10,12 @@ per frame does not grow with the number of rows of B), optionally coupled throug
 
 The solve is accelerated projected gradient (FISTA, Beck and Teboulle 2009) on the problem scaled
 so that G has a unit diagonal, with gradient restarts (O'Donoghue and Candes 2015), vectorised
-over frames. Without time coupling each frame is then polished: the reduced system on the
-variables the iteration left strictly inside the box is solved exactly, and the result is kept
-where it satisfies the bounds and lowers the objective. The KKT residual (the largest projected
-gradient, in the scaled problem) says how close each frame is to the exact optimum.
+over frames and started from the unconstrained optimum put in the box. Without time coupling each
+frame is polished after every stage of iterations: the reduced system on the variables the
+iteration left strictly inside the box is solved exactly, and the result is kept where it
+satisfies the bounds and lowers the objective; a frame whose polished weights are optimal stops.
+The KKT residual (the largest projected gradient, in the scaled problem) says how close each frame
+is to the exact optimum.
 """
 
 from __future__ import annotations
@@ -53,9 +55,31 @@ def _kkt(v: np.ndarray, g: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> 
     return np.abs(np.clip(v - g, lower, upper) - v).max(axis=1)
 
 
+def _fista(v: np.ndarray, gs: np.ndarray, bs: np.ndarray, lower: np.ndarray, upper: np.ndarray, step: float,
+           smooth_s: np.ndarray | None, iterations: int) -> np.ndarray:
+    """``iterations`` steps of accelerated projected gradient from v, restarting the momentum of a
+    frame where it points uphill."""
+    y, t = v.copy(), 1.0
+    for _ in range(iterations):
+        g = _gradient(y, gs, bs, smooth_s)
+        v_new = np.clip(y - step * g, lower, upper)
+        uphill = np.einsum("fs,fs->f", g, v_new - v) > 0
+        t_new = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t))
+        y = v_new + ((t - 1.0) / t_new) * (v_new - v)
+        y[uphill] = v_new[uphill]
+        v, t = v_new, t_new
+    return v
+
+
+STAGES = (10, 20, 40, 80, 160, 320, 640, 1280)  # iterations between checks: a frame leaves once it is exact
+
+
 def solve(gram: np.ndarray, b: np.ndarray, l1: float = 0.0, smooth: float = 0.0, tol: float = 1e-7,
-          max_iterations: int = 3000, free: int = 0) -> Solution:
-    """Weights [F, S] for the Gram matrix [S, S] and projections [F, S] (see the module)."""
+          free: int = 0) -> Solution:
+    """Weights [F, S] for the Gram matrix [S, S] and projections [F, S] (see the module).
+
+    The iteration runs in stages; after each, without time coupling, every frame still running is
+    polished, and those the polish makes optimal (KKT residual at most ``tol``) stop there."""
     gram = np.asarray(gram, np.float64)
     d, gs = _scaled(gram)
     bounded = np.arange(len(gram)) >= free
@@ -64,25 +88,26 @@ def solve(gram: np.ndarray, b: np.ndarray, l1: float = 0.0, smooth: float = 0.0,
     lower = np.where(bounded, 0.0, -np.inf)
     smooth_s = smooth * d * d if smooth > 0 else None
     step = 1.0 / (np.linalg.eigvalsh(gs)[-1] + (4.0 * smooth * (d * d).max() if smooth > 0 else 0.0))
-    v = np.clip(bs, lower, upper)
-    y, t = v.copy(), 1.0
-    it = 0
-    for it in range(1, max_iterations + 1):
-        g = _gradient(y, gs, bs, smooth_s)
-        v_new = np.clip(y - step * g, lower, upper)
-        # restart where the momentum points uphill
-        uphill = np.einsum("fs,fs->f", g, v_new - v) > 0
-        t_new = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t))
-        y = v_new + ((t - 1.0) / t_new) * (v_new - v)
-        y[uphill] = v_new[uphill]
-        v, t = v_new, t_new
-        if it % 25 == 0 and _kkt(v, _gradient(v, gs, bs, smooth_s), lower, upper).max() <= tol:
+    # start from the unconstrained optimum put in the box
+    v = np.clip(np.linalg.solve(gs + 1e-9 * np.eye(len(gs)), bs.T).T, lower, upper)
+    todo = np.arange(len(v))
+    iterations = 0
+    for stage in STAGES:
+        v[todo] = _fista(v[todo], gs, bs[todo], lower, upper, step, smooth_s, stage)
+        iterations += stage
+        if smooth_s is not None:
+            if _kkt(v, _gradient(v, gs, bs, smooth_s), lower, upper).max() <= tol:
+                break
+            continue
+        polished = _polish(v[todo], gs, bs[todo], lower, upper)
+        exact = _kkt(polished, _gradient(polished, gs, bs[todo], None), lower, upper) <= tol
+        v[todo[exact]] = polished[exact]
+        todo = todo[~exact]
+        if not len(todo):
             break
-    if smooth_s is None:
-        v = _polish(v, gs, bs, lower, upper)
     kkt = _kkt(v, _gradient(v, gs, bs, smooth_s), lower, upper)
     w = v * d
-    return Solution(np.where(bounded, np.clip(w, 0.0, 1.0), w), kkt, it)
+    return Solution(np.where(bounded, np.clip(w, 0.0, 1.0), w), kkt, iterations)
 
 
 def _objective(v: np.ndarray, gs: np.ndarray, bs: np.ndarray) -> np.ndarray:

@@ -12,3 +12,9 @@ from .solve import Solve
 @hookimpl
 def dcsflow_node_types():
     return [Solve, ReadWeights, Retarget]
+
+
+@hookimpl
+def dcsflow_benchmarks():
+    from . import bench
+    return bench.BENCHMARKS

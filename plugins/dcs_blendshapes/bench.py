@@ -1,0 +1,139 @@
+"""Benchmarks of the blend-shape solve (issue 22): the weights solved from a synthetic take's
+conformed and smoothed mesh (and from its tracked landmarks alone) against the performance's true
+weights, the face re-made from them against the mesh they were solved from, and the solve's
+speed against scipy's lsq_linear run per frame as its documentation shows."""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import zarr
+
+from dcsflow import Benchmark, Figure, at_least, at_most, run_graph
+from dcsflow.face import bounded, ict, shapeset
+
+SPEED_FRAMES = 400   # frames our solver does at once
+PEER_FRAMES = 8      # frames lsq_linear does, one at a time
+
+
+def _graph(frames: int) -> str:
+    from dcs_landmarks.bench import take_graph
+    return take_graph(frames, overlap_scan=True) + """\
+  - id: conform
+    type: conform.rbf
+    inputs: {scan: overlap.scan, landmarks: edited.landmarks}
+  - id: smooth
+    type: filter.gaussian
+    inputs: {input: conform.mesh, pose: faps.pose}
+  - id: solve
+    type: blendshapes.solve
+    inputs: {mesh: smooth.output, pose: faps.pose}
+  - id: solve_landmarks
+    type: blendshapes.solve
+    inputs: {landmarks: edited.landmarks, pose: faps.pose}
+"""
+
+
+def _remade(root, node: str) -> np.ndarray:
+    """The face the stored weights, shapes and pose make, [F, V, 3] in the rig (mm): written out here
+    from the stored arrays, not by the solver's code."""
+    shapes = root[f"nodes/{node}/shapes"]
+    deltas, neutral = shapes["deltas"][...].astype(np.float64), shapes["neutral"][...].astype(np.float64)
+    w = root[f"nodes/{node}/weights"][...].astype(np.float64)
+    pose = root[f"nodes/{node}/pose"][...]
+    local = neutral[None] + np.tensordot(w, deltas, axes=1)
+    return np.einsum("fij,fvj->fvi", pose[:, :3, :3], local) + pose[:, None, :3, 3]
+
+
+def _weight_figures(label: str, got: np.ndarray, truth: np.ndarray, names, seen: np.ndarray,
+                    gate: bool) -> list[Figure]:
+    err = np.abs(got[:, seen] - truth[:, seen])
+    moved = truth[:, seen].max(0) > 0.05
+    per_shape = ", ".join(f"{n} {e:.3f}" for n, e in sorted(zip(np.array(names)[seen], err.mean(0)),
+                                                               key=lambda t: -t[1])[:8])
+    mean, p95 = float(err.mean()), float(np.percentile(err, 95))
+    figures = [Figure(f"{label}: mean absolute weight error over the shapes the take moves ({moved.sum()})",
+                      round(float(err[:, moved].mean()), 4), "", "reported", True),
+               Figure(f"{label}: worst shapes' mean absolute error: {per_shape}", round(float(err.mean(0).max()), 4),
+                      "", "reported", True)]
+    if gate:
+        return [at_most(f"{label}: mean absolute weight error ({seen.sum()} visible shapes x {len(got)} frames)",
+                        mean, 0.03, ""),
+                at_most(f"{label}: 95th percentile of the absolute weight error", p95, 0.08, "")] + figures
+    return [Figure(f"{label}: mean absolute weight error ({seen.sum()} visible shapes)", round(mean, 4), "",
+                   "reported", True),
+            Figure(f"{label}: 95th percentile of the absolute weight error", round(p95, 4), "", "reported",
+                   True)] + figures
+
+
+def accuracy(quick: bool) -> list[Figure]:
+    frames = 15 if quick else 100
+    face = np.arange(ict.outline()[0]) < ict.FACE_VERTICES
+    with tempfile.TemporaryDirectory() as tmp:
+        graph = Path(tmp) / "take.yaml"
+        graph.write_text(_graph(frames))
+        summary = run_graph(graph, Path(tmp) / "take.dcs")
+        root = zarr.open_group(str(Path(tmp) / "take.dcs"), mode="r")
+        truth = root["nodes/performance/weights"][...].astype(np.float64)
+        names = tuple(root["nodes/solve/weights"].attrs["labels"])
+        seen = np.linalg.norm(shapeset.ict_set().deltas[:, face], axis=2).max(1) > 0.2
+        remade = _remade(root, "solve")
+        smoothed = root["nodes/smooth/output"][...].astype(np.float64)
+        rmse = float(np.sqrt(np.mean(np.sum((remade[:, face] - smoothed[:, face]) ** 2, axis=-1))))
+        seconds = summary["nodes"]["solve"]["seconds"]
+        figures = _weight_figures(f"from the conformed, smoothed mesh ({frames} frames)",
+                                  root["nodes/solve/weights"][...], truth, names, seen, True)
+        figures.append(at_most("the face re-made from the weights against the conformed, smoothed mesh, RMSE over "
+                               "the face region", rmse, 0.3, "mm"))
+        figures += _weight_figures("from the tracked landmarks alone", root["nodes/solve_landmarks/weights"][...],
+                                   truth, names, seen, False)
+        figures.append(Figure("blendshapes.solve in the graph: seconds a frame (pose refinement included)",
+                              round(seconds / frames, 4), "s", "reported", True))
+    return figures
+
+
+def _head_frames(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """n frames of the ICT head (all 11,248 vertices) in seeded expressions, and the shape matrix."""
+    s = shapeset.ict_set()
+    rng = np.random.default_rng(5)
+    w = np.clip(rng.uniform(-0.8, 0.8, (n, len(s.names))), 0.0, 1.0)
+    flat = s.deltas.reshape(len(s.names), -1).astype(np.float64)
+    x = w @ flat + rng.normal(0.0, 0.2, (n, flat.shape[1]))  # a fifth of a mm of noise per coordinate
+    return x, flat
+
+
+def speed(quick: bool) -> list[Figure]:
+    from scipy.optimize import lsq_linear
+    n = 100 if quick else SPEED_FRAMES
+    x, flat = _head_frames(n)
+    gram = flat @ flat.T
+    t0 = time.perf_counter()
+    ours = bounded.solve(gram, x @ flat.T).weights
+    ours_fps = n / (time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    peer = np.array([lsq_linear(flat.T, x[f], bounds=(0.0, 1.0)).x for f in range(PEER_FRAMES)])
+    peer_fps = PEER_FRAMES / (time.perf_counter() - t0)
+
+    def cost(w, f):
+        r = flat.T @ w - x[f]
+        return 0.5 * r @ r
+
+    worse = max((cost(ours[f], f) - cost(peer[f], f)) / cost(peer[f], f) for f in range(PEER_FRAMES))
+    return [at_least(f"solve of {flat.shape[0]} shapes on {flat.shape[1] // 3} vertices: frames a second "
+                     f"({n} frames at once, projection included)", ours_fps, 2000.0, "frames/s"),
+            at_least("the same against scipy.optimize.lsq_linear(bounds=(0, 1)) per frame: times faster",
+                     ours_fps / peer_fps, 20.0, "x"),
+            at_most("its cost above lsq_linear's, relative, worst of the frames both solve (equal error)", worse,
+                    1e-6, ""),
+            Figure("the largest weight difference from lsq_linear's", round(float(np.abs(ours[:PEER_FRAMES] - peer)
+                                                                              .max()), 6), "", "reported", True)]
+
+
+BENCHMARKS = [
+    Benchmark("blendshapes.accuracy", "blend-shape weights solved from a synthetic take's conformed mesh and its "
+              "landmarks, against the true weights", accuracy),
+    Benchmark("blendshapes.speed", "the bounded solve of 57 shapes on the ICT head against lsq_linear", speed),
+]
