@@ -55,10 +55,11 @@ def _weight_figures(label: str, got: np.ndarray, truth: np.ndarray, names, seen:
     per_shape = ", ".join(f"{n} {e:.3f}" for n, e in sorted(zip(np.array(names)[seen], err.mean(0)),
                                                                key=lambda t: -t[1])[:8])
     mean, p95 = float(err.mean()), float(np.percentile(err, 95))
-    figures = [Figure(f"{label}: mean absolute weight error over the shapes the take moves ({moved.sum()})",
-                      round(float(err[:, moved].mean()), 4), "", "reported", True),
-               Figure(f"{label}: worst shapes' mean absolute error: {per_shape}", round(float(err.mean(0).max()), 4),
+    figures = [Figure(f"{label}: worst shapes' mean absolute error: {per_shape}", round(float(err.mean(0).max()), 4),
                       "", "reported", True)]
+    if moved.any():
+        figures.append(Figure(f"{label}: mean absolute weight error over the {moved.sum()} shapes the take moves",
+                              round(float(err[:, moved].mean()), 4), "", "reported", True))
     if gate:
         return [at_most(f"{label}: mean absolute weight error ({seen.sum()} visible shapes x {len(got)} frames)",
                         mean, 0.03, ""),
