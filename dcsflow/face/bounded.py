@@ -6,7 +6,7 @@
 
 given only the Gram matrix G = B^T B [S, S] and the projections b_f = B^T x_f [F, S] (so the cost
 per frame does not grow with the number of rows of B), optionally coupled through time by
-``smooth`` * sum_f |w_f - w_{f-1}|^2.
+``smooth`` / 2 * sum_f |w_f - w_{f-1}|^2.
 
 The solve is accelerated projected gradient (FISTA, Beck and Teboulle 2009) on the problem scaled
 so that G has a unit diagonal, with gradient restarts (O'Donoghue and Candes 2015), vectorised

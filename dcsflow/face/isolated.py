@@ -1,5 +1,7 @@
-"""Running a call in a forked child process, so that a library that can crash takes only the child
-down: a crash there is a RuntimeError here, naming what was being read.
+"""Running a call in a child process of its own, so that a library that can crash takes only the
+child down: a crash there is a RuntimeError here, naming what was being read. The child is
+spawned, not forked: a fork of a process with threads running (zarr's event loop, BLAS) can
+inherit a lock another thread held.
 
 ufbx 0.0.5's Python bindings crash when a wrapper outlives the one it came from, and when the
 cyclic garbage collector visits their objects; the child runs with the collector off (it lives for
@@ -19,8 +21,8 @@ def _without_collector(fn, path, args):
 
 
 def in_child(fn, path, *args):
-    """``fn(path, *args)`` in a forked child; a crash of the child is a RuntimeError naming path."""
-    with ProcessPoolExecutor(1, mp_context=mp.get_context("fork")) as pool:
+    """``fn(path, *args)`` in a spawned child; a crash of the child is a RuntimeError naming path."""
+    with ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as pool:
         try:
             return pool.submit(_without_collector, fn, path, args).result()
         except BrokenProcessPool:

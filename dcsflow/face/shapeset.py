@@ -82,8 +82,12 @@ def obj_folder(folder: Path, units: str = "mm") -> ShapeSet:
         raise ShapeSetError(f"{folder}: no neutral.obj (a shape folder holds neutral.obj and one OBJ per shape)")
     try:
         neutral, faces = objfile.read(neutral_file)
-        names, deltas = [], []
+        names, deltas, files = [], [], {}
         for path in sorted(p for p in folder.iterdir() if p.suffix.lower() == ".obj" and p.name != "neutral.obj"):
+            if arkit.key(path.stem) in files:
+                raise ShapeSetError(f"{path} and {files[arkit.key(path.stem)].name} name the same shape (names match "
+                                    f"ignoring case, separators and _L/Left): keep one")
+            files[arkit.key(path.stem)] = path
             target, _ = objfile.read(path)
             if target.shape != neutral.shape:
                 raise ShapeSetError(f"{path}: {len(target)} vertices, but neutral.obj has {len(neutral)}: a target "

@@ -50,6 +50,12 @@ def check(entry: dict) -> dict:
            "modifiers": [m.type for m in mesh.modifiers], "action_ranges": ranges,
            "scene_range": [scene.frame_start, scene.frame_end], "fps": scene.render.fps / scene.render.fps_base}
     np.save(entry["path"] + ".blender.npy", np.stack([evaluated(mesh, f) for f in entry["frames"]]))
+    if entry.get("shape_values") and keys:
+        out["shape_key_names"] = [k.name for k in keys.key_blocks[1:]]
+        out["shape_values"] = []
+        for f in entry["frames"]:
+            scene.frame_set(f)
+            out["shape_values"].append([k.value for k in keys.key_blocks[1:]])
     return out
 
 
