@@ -6,7 +6,9 @@
 # manual edits from the store's journal (dcsflow landmarks edit), then MPEG-4 FAPs as a .fap
 # file; and the ICT head's mesh conformed to every scan through those landmarks, smoothed per
 # vertex through time, and written for 3D packages (FBX with a skinned rig, USD, a PC2 point
-# cache) and, with the FAPs, as a channel table for CreaToon.
+# cache) and, with the FAPs, as a channel table for CreaToon; and the ICT expressions' weights solved
+# from the smoothed mesh per frame, written as a Live Link Face CSV (ARKit's 52) and as blend-shape
+# rigs in USD (UsdSkel) and FBX.
 dcsflow: 1
 nodes:
   - id: performance
@@ -65,3 +67,17 @@ nodes:
   - id: creatoon
     type: export.creatoon
     inputs: {faps: faps.faps, fapu: faps.fapu}
+  - id: solve
+    type: blendshapes.solve
+    inputs: {mesh: smooth.output, pose: faps.pose}
+  - id: live_link
+    type: export.livelink
+    inputs: {weights: solve.weights, pose: solve.pose}
+  - id: rig_usd
+    type: export.usdskel
+    inputs: {shapes: solve.shapes, weights: solve.weights, topology: conform.topology, pose: solve.pose}
+  - id: rig_fbx
+    type: export.fbx
+    inputs: {mesh: smooth.output, topology: conform.topology, shapes: solve.shapes, weights: solve.weights,
+             pose: solve.pose}
+    params: {rig: blendshapes}

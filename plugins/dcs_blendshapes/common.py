@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from dcsflow import Param, SpecError
-from dcsflow.face import shapeset
+from dcsflow.face import ict, shapeset
 
 SHAPE_PARAMS = (
     Param("shapes", "str", "ict", "the blend-shape set: 'ict' (the ICT head's 57 expressions), a folder of OBJ "
@@ -32,6 +32,15 @@ def _stamp(spec: str) -> tuple:
 @functools.lru_cache(maxsize=4)
 def _cached(spec: str, units: str, identity: tuple[float, ...], stamp: tuple) -> shapeset.ShapeSet:
     return shapeset.load(spec, units, np.array(identity, np.float32) if identity else None)
+
+
+def outline(params) -> tuple[tuple[str, ...], int]:
+    """(shape names, vertex count) of the set, for specs: the ICT set's without loading its shapes."""
+    if params["shapes"] == "ict":
+        n, names = ict.outline()
+        return names, n
+    s = shape_set(params)
+    return s.names, len(s.neutral)
 
 
 def shape_set(params, identity: tuple[float, ...] = ()) -> shapeset.ShapeSet:

@@ -9,7 +9,7 @@ import numpy as np
 from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
 from dcsflow.face import arkit, headpose
 
-from .common import SHAPE_PARAMS, shape_set
+from .common import SHAPE_PARAMS, outline, shape_set
 
 
 class Retarget(Node):
@@ -41,15 +41,15 @@ class Retarget(Node):
         spec = inputs["weights"]
         if len(spec.frame_shape) != 1 or not spec.labels:
             raise SpecError("input 'weights' must be one value per shape a frame, named by the shapes")
-        target = self._target(params)
-        mapping, unmatched = arkit.matrix(spec.labels, target.names)
+        names, n_vertices = outline(params)
+        mapping, unmatched = arkit.matrix(spec.labels, names)
         if not mapping.any():
             raise SpecError(f"no shape of input 'weights' ({', '.join(spec.labels[:4])}, ...) matches a shape of "
-                            f"{target.source} ({', '.join(target.names[:4])}, ...) by name")
+                            f"{params['shapes']} ({', '.join(names[:4])}, ...) by name")
         n = spec.n_frames
-        return {"mesh": FrameSpec(n, (len(target.neutral), 3), "float32"), "topology": StaticSpec(n),
-                "shapes": StaticSpec(n, labels=target.names),
-                "weights": FrameSpec(n, (len(target.names),), "float32", labels=target.names)}
+        return {"mesh": FrameSpec(n, (n_vertices, 3), "float32"), "topology": StaticSpec(n),
+                "shapes": StaticSpec(n, labels=names),
+                "weights": FrameSpec(n, (len(names),), "float32", labels=names)}
 
     def compute_static(self, ctx):
         target = self._target(ctx.params)

@@ -9,7 +9,7 @@ import numpy as np
 from dcsflow import FrameSpec, Local, Node, Param, Port, SpecError, StaticSpec, Window
 from dcsflow.face import blendfit, headpose, landmarks, vertexmap
 
-from .common import SHAPE_PARAMS, shape_set
+from .common import SHAPE_PARAMS, outline, shape_set
 
 SMOOTH_HALO = 12  # frames read either side of an item when weights are coupled through time
 
@@ -64,44 +64,44 @@ class Solve(Node):
             raise SpecError("connect exactly one of inputs 'mesh' (a conformed mesh) and 'landmarks'")
         return given[0]
 
-    def _rows(self, params, shapes, source: str, labels) -> np.ndarray:
-        """The set's vertices the solve fits: the region, or each landmark's vertex."""
-        n = len(shapes.neutral)
+    def _rows(self, params, n_vertices: int, source: str, labels, default_region=None) -> np.ndarray:
+        """The set's vertices the solve fits: the region (param, else ``default_region``), or each
+        landmark's vertex; SpecError naming the file."""
         try:
             if source == "landmarks":
-                placement = landmarks.load_placement(params["landmark_placement"] or landmarks.ICT_PLACEMENT, n)
+                placement = landmarks.load_placement(params["landmark_placement"] or landmarks.ICT_PLACEMENT,
+                                                     n_vertices)
                 return placement.vertex_ids(landmarks.LandmarkSet.from_ids(labels))
-            region = vertexmap.flags(params["region"], n, "region") if params["region"] else shapes.region
+            if params["region"]:
+                return np.flatnonzero(vertexmap.flags(params["region"], n_vertices, "region"))
         except (landmarks.LandmarkFileError, vertexmap.VertexMapError, KeyError) as e:
             raise SpecError(str(e)) from None
-        return np.flatnonzero(region)
+        return np.flatnonzero(default_region) if default_region is not None else np.arange(0)
+
+    def _set_rows(self, ctx, source: str) -> tuple:
+        shapes = shape_set(ctx.params)
+        return shapes, self._rows(ctx.params, len(shapes.neutral), source, ctx.labels(source), shapes.region)
 
     def specs(self, params, inputs, types):
         source = self._source(inputs)
         spec = inputs[source]
-        shapes = shape_set(params)
-        if source == "mesh" and spec.frame_shape != (len(shapes.neutral), 3):
+        names, n_vertices = outline(params)
+        if source == "mesh" and spec.frame_shape != (n_vertices, 3):
             raise SpecError(f"input 'mesh' has {spec.frame_shape[0]} vertices a frame, the shape set "
-                            f"{shapes.source} {len(shapes.neutral)}: the mesh must be on the set's topology")
+                            f"{params['shapes']} {n_vertices}: the mesh must be on the set's topology")
         if source == "landmarks" and not spec.labels:
             raise SpecError("input 'landmarks' does not name its landmarks")
-        self._rows(params, shapes, source, spec.labels)
+        self._rows(params, n_vertices, source, spec.labels)
         n = spec.n_frames
         if params["neutral_frame"] >= n:
             raise SpecError(f"param 'neutral_frame' = {params['neutral_frame']}, but the take has {n} frames")
-        return {"weights": FrameSpec(n, (len(shapes.names),), "float32", labels=shapes.names),
+        return {"weights": FrameSpec(n, (len(names),), "float32", labels=names),
                 "fit_mm": FrameSpec(n, (), "float32"), "pose": FrameSpec(n, (4, 4), "float64"),
-                "shapes": StaticSpec(n, labels=shapes.names)}
-
-    def _points(self, ctx, source: str, frames: range | None = None) -> np.ndarray:
-        """The fitted rows per frame in the rig [F, R, 3]: the mesh's region or the landmarks."""
-        data = ctx.read(source, frames).astype(np.float64)
-        return data[:, self._rows(ctx.params, shape_set(ctx.params), source, ())] if source == "mesh" else data
+                "shapes": StaticSpec(n, labels=names)}
 
     def compute_static(self, ctx):
         source = "mesh" if ctx.connected("mesh") else "landmarks"
-        shapes = shape_set(ctx.params)
-        rows = self._rows(ctx.params, shapes, source, ctx.labels(source))
+        shapes, rows = self._set_rows(ctx, source)
         f = ctx.params["neutral_frame"]
         read = ctx.read(source, range(f, f + 1)).astype(np.float64)
         if ctx.connected("pose"):
@@ -129,10 +129,11 @@ class Solve(Node):
         source = "mesh" if ctx.connected("mesh") else "landmarks"
         p = ctx.params
         (window,) = ctx.allowed(source)
-        rows = self._rows(p, shape_set(p), source, ctx.labels(source))
+        _, rows = self._set_rows(ctx, source)
         static = ctx.static("shapes")
         basis = blendfit.from_rotated(np.asarray(static["deltas"])[:, rows], np.asarray(static["fitted_neutral"]))
-        points = self._points(ctx, source)
+        points = ctx.read(source).astype(np.float64)
+        points = points[:, rows] if source == "mesh" else points
         poses = ctx.read("pose").astype(np.float64) if ctx.connected("pose") else None
         weights, poses, rms = blendfit.fit(basis, points, poses, p["l1"], p["smooth"], p["pose_rounds"])
         keep = slice(ctx.frames.start - window.start, ctx.frames.stop - window.start)

@@ -16,7 +16,7 @@ from dcsflow import Node, Port, SpecError, Whole
 from .meshseq import UNITS, MeshSequenceExporter
 from .usd import new_stage, write_topology
 
-MOVED = 1e-6  # mm: a shape's offsets are written for the points it moves further than this
+MOVED = 1e-7  # file units: a shape's offsets are written for the points it moves further than this
 
 
 class USDSkel(Node):
@@ -42,56 +42,81 @@ class USDSkel(Node):
         return super().specs(params, inputs, types)
 
     def compute(self, ctx):
-        from pxr import Gf, Sdf, Tf, UsdGeom, UsdSkel, Vt
+        from pxr import Tf
+        deltas, neutral, names = self._shapes(ctx)
+        weights = np.nan_to_num(ctx.read("weights").astype(np.float64))
+        (frames,) = ctx.allowed("weights")
+        scale = UNITS[ctx.params["units"]]
+        stage = new_stage(frames, ctx.params["fps"], scale)
+        root = f"/dcsflow/{Tf.MakeValidIdentifier(ctx.task.node)}"
+        tokens = [Tf.MakeValidIdentifier(n) for n in names]
+        skel = _skeleton(stage, root)
+        _mesh(stage, root, skel, ctx.static("topology"), neutral * scale, deltas * scale, tokens)
+        poses = ctx.read("pose") if ctx.connected("pose") else np.tile(np.eye(4), (len(weights), 1, 1))
+        _animation(stage, root, skel, tokens, frames, weights, poses, scale)
+        stage.GetRootLayer().Export(str(ctx.output_file(ctx.params["file"] or f"{ctx.task.node}.usdc")))
+        return {}
+
+    @staticmethod
+    def _shapes(ctx) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
         shapes = ctx.static("shapes")
         if "neutral" not in shapes:
             raise ValueError("input 'shapes' has no neutral mesh: connect blendshapes.solve's or "
                              "blendshapes.retarget's shapes")
         deltas, neutral = np.asarray(shapes["deltas"], np.float64), np.asarray(shapes["neutral"], np.float64)
         names = ctx.labels("weights")
-        weights = np.nan_to_num(ctx.read("weights").astype(np.float64))
         if len(deltas) != len(names) or deltas.shape[1:] != neutral.shape:
             raise ValueError(f"input 'shapes' holds {len(deltas)} shapes of {deltas.shape[1]} points, input "
                              f"'weights' names {len(names)}")
-        (frames,) = ctx.allowed("weights")
-        scale = UNITS[ctx.params["units"]]
-        stage = new_stage(frames, ctx.params["fps"], scale)
-        root_path = f"/dcsflow/{Tf.MakeValidIdentifier(ctx.task.node)}"
-        UsdSkel.Root.Define(stage, root_path)
-        skel = UsdSkel.Skeleton.Define(stage, f"{root_path}/skeleton")
-        skel.CreateJointsAttr(Vt.TokenArray(["head"]))
-        skel.CreateBindTransformsAttr(Vt.Matrix4dArray([Gf.Matrix4d(1.0)]))
-        skel.CreateRestTransformsAttr(Vt.Matrix4dArray([Gf.Matrix4d(1.0)]))
-        tokens = [Tf.MakeValidIdentifier(n) for n in names]
-        mesh = UsdGeom.Mesh.Define(stage, f"{root_path}/mesh")
-        write_topology(mesh, ctx.static("topology"))
-        mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy((neutral * scale).astype(np.float32)))
-        binding = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
-        binding.CreateSkeletonRel().SetTargets([skel.GetPath()])
-        binding.CreateJointIndicesPrimvar(True, 1).Set(Vt.IntArray([0]))
-        binding.CreateJointWeightsPrimvar(True, 1).Set(Vt.FloatArray([1.0]))
-        binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1.0))
-        binding.CreateBlendShapesAttr(Vt.TokenArray(tokens))
-        targets = []
-        for token, delta in zip(tokens, deltas * scale):
-            moved = np.flatnonzero(np.abs(delta).max(1) > MOVED * scale)
-            shape = UsdSkel.BlendShape.Define(stage, mesh.GetPath().AppendChild(token))
-            shape.CreateOffsetsAttr(Vt.Vec3fArray.FromNumpy(delta[moved].astype(np.float32)))
-            shape.CreatePointIndicesAttr(Vt.IntArray.FromNumpy(moved.astype(np.int32)))
-            targets.append(shape.GetPath())
-        binding.CreateBlendShapeTargetsRel().SetTargets(targets)
-        anim = UsdSkel.Animation.Define(stage, f"{root_path}/animation")
-        anim.CreateJointsAttr(Vt.TokenArray(["head"]))
-        anim.CreateBlendShapesAttr(Vt.TokenArray(tokens))
-        UsdSkel.BindingAPI.Apply(skel.GetPrim()).CreateAnimationSourceRel().SetTargets([anim.GetPath()])
-        poses = ctx.read("pose") if ctx.connected("pose") else np.tile(np.eye(4), (len(weights), 1, 1))
-        anim.CreateScalesAttr().Set(Vt.Vec3hArray([Gf.Vec3h(1, 1, 1)]))
-        translations, rotations, values = anim.CreateTranslationsAttr(), anim.CreateRotationsAttr(), \
-            anim.CreateBlendShapeWeightsAttr()
-        for k, frame in enumerate(frames):
-            rot = Gf.Matrix3d(*poses[k, :3, :3].T.ravel().tolist())  # Gf matrices act on row vectors
-            translations.Set(Vt.Vec3fArray([Gf.Vec3f(*(poses[k, :3, 3] * scale).tolist())]), float(frame))
-            rotations.Set(Vt.QuatfArray([Gf.Quatf(rot.ExtractRotation().GetQuat())]), float(frame))
-            values.Set(Vt.FloatArray.FromNumpy(weights[k].astype(np.float32)), float(frame))
-        stage.GetRootLayer().Export(str(ctx.output_file(ctx.params["file"] or f"{ctx.task.node}.usdc")))
-        return {}
+        return deltas, neutral, names
+
+
+def _skeleton(stage, root: str):
+    """The SkelRoot and its one-joint Skeleton (the head), bound and resting at the identity."""
+    from pxr import Gf, UsdSkel, Vt
+    UsdSkel.Root.Define(stage, root)
+    skel = UsdSkel.Skeleton.Define(stage, f"{root}/skeleton")
+    skel.CreateJointsAttr(Vt.TokenArray(["head"]))
+    skel.CreateBindTransformsAttr(Vt.Matrix4dArray([Gf.Matrix4d(1.0)]))
+    skel.CreateRestTransformsAttr(Vt.Matrix4dArray([Gf.Matrix4d(1.0)]))
+    return skel
+
+
+def _mesh(stage, root: str, skel, topology: dict, neutral: np.ndarray, deltas: np.ndarray, tokens: list[str]) -> None:
+    """The neutral mesh, bound rigidly to the head joint, with one BlendShape per shape (file units)."""
+    from pxr import Gf, UsdGeom, UsdSkel, Vt
+    mesh = UsdGeom.Mesh.Define(stage, f"{root}/mesh")
+    write_topology(mesh, topology)
+    mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(neutral.astype(np.float32)))
+    binding = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
+    binding.CreateSkeletonRel().SetTargets([skel.GetPath()])
+    binding.CreateJointIndicesPrimvar(True, 1).Set(Vt.IntArray([0]))
+    binding.CreateJointWeightsPrimvar(True, 1).Set(Vt.FloatArray([1.0]))
+    binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1.0))
+    binding.CreateBlendShapesAttr(Vt.TokenArray(tokens))
+    targets = []
+    for token, delta in zip(tokens, deltas):
+        moved = np.flatnonzero(np.abs(delta).max(1) > MOVED)
+        shape = UsdSkel.BlendShape.Define(stage, mesh.GetPath().AppendChild(token))
+        shape.CreateOffsetsAttr(Vt.Vec3fArray.FromNumpy(delta[moved].astype(np.float32)))
+        shape.CreatePointIndicesAttr(Vt.IntArray.FromNumpy(moved.astype(np.int32)))
+        targets.append(shape.GetPath())
+    binding.CreateBlendShapeTargetsRel().SetTargets(targets)
+
+
+def _animation(stage, root: str, skel, tokens: list[str], frames: range, weights: np.ndarray, poses: np.ndarray,
+               scale: float) -> None:
+    """The SkelAnimation: the weights per frame and the head pose as the joint's transform."""
+    from pxr import Gf, UsdSkel, Vt
+    anim = UsdSkel.Animation.Define(stage, f"{root}/animation")
+    anim.CreateJointsAttr(Vt.TokenArray(["head"]))
+    anim.CreateBlendShapesAttr(Vt.TokenArray(tokens))
+    UsdSkel.BindingAPI.Apply(skel.GetPrim()).CreateAnimationSourceRel().SetTargets([anim.GetPath()])
+    anim.CreateScalesAttr().Set(Vt.Vec3hArray([Gf.Vec3h(1, 1, 1)]))
+    translations, rotations = anim.CreateTranslationsAttr(), anim.CreateRotationsAttr()
+    values = anim.CreateBlendShapeWeightsAttr()
+    for k, frame in enumerate(frames):
+        rot = Gf.Matrix3d(*poses[k, :3, :3].T.ravel().tolist())  # Gf matrices act on row vectors
+        translations.Set(Vt.Vec3fArray([Gf.Vec3f(*(poses[k, :3, 3] * scale).tolist())]), float(frame))
+        rotations.Set(Vt.QuatfArray([Gf.Quatf(rot.ExtractRotation().GetQuat())]), float(frame))
+        values.Set(Vt.FloatArray.FromNumpy(weights[k].astype(np.float32)), float(frame))
