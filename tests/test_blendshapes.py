@@ -161,6 +161,44 @@ def test_time_coupling_solves_the_coupled_problem():
     assert np.abs(np.diff(smooth, axis=0)).mean() < np.abs(np.diff(plain, axis=0)).mean()
 
 
+def test_per_frame_gram_matrices_with_free_columns_equal_lsq_linear():
+    rng = np.random.default_rng(11)
+    a = rng.normal(size=(5, 80, 10)) * np.geomspace(1, 50, 10)
+    x = rng.normal(size=(5, 80)) * 3
+    w = bounded.solve(np.einsum("fri,frj->fij", a, a), np.einsum("fri,fr->fi", a, x), free=1).weights
+    lower, upper = np.r_[-np.inf, np.zeros(9)], np.r_[np.inf, np.ones(9)]
+    ref = [lsq_linear(a[f], x[f], bounds=(lower, upper), tol=1e-12).x for f in range(5)]
+    assert np.abs(w - np.array(ref)).max() < 1e-6
+
+
+def test_a_surface_fit_ignores_sliding_that_a_point_fit_takes_for_expression(solved):
+    """The true mesh with each vertex slid along the surface (smoothly, up to 2 mm): the fit along
+    the normals, with the landmark vertices in 3D, keeps the weights; a fit of every vertex in 3D
+    does not."""
+    from dcsflow.face import blendfit, headpose, landmarks
+    from dcsflow.face.surface import vertex_normals
+    _, root = solved
+    mesh = root["nodes/performance/mesh"][...].astype(np.float64)
+    truth = root["nodes/performance/weights"][...]
+    s = shapeset.ict_set()
+    rows = np.flatnonzero(s.region)
+    normals = vertex_normals(mesh, s.faces)
+    rng = np.random.default_rng(2)
+    wave = np.sin(s.neutral[None, :, :1] / 9.0 + rng.uniform(0, 6, (len(mesh), 1, 3)))  # smooth in space
+    slide = wave - np.einsum("fvc,fvc->fv", wave, normals)[..., None] * normals
+    slid = mesh + 2.0 * slide * (np.arange(len(mesh)) > 0)[:, None, None]
+    marks_ids = landmarks.set_on_model(landmarks.DEFAULT_SET, landmarks.ICT_PLACEMENT, len(s.neutral))[1]
+    slid[:, marks_ids] = mesh[:, marks_ids]  # the landmarks were tracked where they are
+    basis = blendfit.make_basis(s, rows, slid[0, rows])
+    rot = blendfit.orientation(s, rows, slid[0, rows])
+    marks = blendfit.Marks(blendfit.from_rotated(s.deltas[:, marks_ids] @ rot.T, slid[0, marks_ids], like=basis),
+                           slid[:, marks_ids], 15.0)
+    point, _, _ = blendfit.fit(basis, slid[:, rows])
+    along, _, _ = blendfit.fit_surface(basis, slid[:, rows], normals[:, rows], marks)
+    assert np.abs(along - truth).mean() < 0.4 * np.abs(point - truth).mean(), (np.abs(along - truth).mean(),
+                                                                              np.abs(point - truth).mean())
+
+
 # ---------------------------------------------------------------- names
 
 def test_arkit_names_match_the_ict_expressions():

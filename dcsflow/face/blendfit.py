@@ -27,6 +27,7 @@ class Basis:
     active: np.ndarray      # [S] bool: the targets fitted (the rest stay 0)
     neutral: np.ndarray     # [R, 3] the subject's neutral rows, in the head's frame, mm
     deltas: np.ndarray      # [A, R, 3] the active targets at the rows, in the head's frame
+    centre: np.ndarray      # [3] what the small rotation turns about
     columns: np.ndarray     # [6 + A, R * 3]: a small rotation and shift of the neutral, then the targets
     gram: np.ndarray        # [6 + A, 6 + A]
 
@@ -35,13 +36,14 @@ class Basis:
         return _basis(self.active, self.neutral[keep], self.deltas[:, keep])
 
 
-def _basis(active: np.ndarray, neutral: np.ndarray, deltas: np.ndarray) -> Basis:
-    centred = neutral - neutral.mean(0)
+def _basis(active: np.ndarray, neutral: np.ndarray, deltas: np.ndarray, centre: np.ndarray | None = None) -> Basis:
+    centre = neutral.mean(0) if centre is None else np.asarray(centre, np.float64)
+    centred = neutral - centre
     axes = np.eye(3)
     turn = np.stack([np.cross(axes[k], centred) for k in range(3)])
     shift = np.broadcast_to(axes[:, None, :], (3, len(neutral), 3))
     columns = np.concatenate([turn, shift, deltas]).reshape(6 + len(deltas), -1)
-    return Basis(active, neutral, deltas, columns, columns @ columns.T)
+    return Basis(active, neutral, deltas, centre, columns, columns @ columns.T)
 
 
 def orientation(shapes: ShapeSet, rows: np.ndarray, neutral: np.ndarray, rounds: int = 5) -> np.ndarray:
@@ -68,11 +70,12 @@ def make_basis(shapes: ShapeSet, rows: np.ndarray, neutral: np.ndarray) -> Basis
     return from_rotated(shapes.deltas[:, rows].astype(np.float64) @ rot.T, neutral)
 
 
-def from_rotated(deltas: np.ndarray, neutral: np.ndarray) -> Basis:
-    """The basis of targets already in the subject's frame [S, R, 3] and its neutral rows [R, 3]."""
+def from_rotated(deltas: np.ndarray, neutral: np.ndarray, like: Basis | None = None) -> Basis:
+    """The basis of targets already in the subject's frame [S, R, 3] and its neutral rows [R, 3];
+    ``like``: a basis whose shapes and pose centre this one shares (marks beside a surface)."""
     deltas = np.asarray(deltas, np.float64)
-    active = np.linalg.norm(deltas, axis=2).max(1) > VISIBLE_MM
-    return _basis(active, np.asarray(neutral, np.float64), deltas[active])
+    active = np.linalg.norm(deltas, axis=2).max(1) > VISIBLE_MM if like is None else like.active
+    return _basis(active, np.asarray(neutral, np.float64), deltas[active], None if like is None else like.centre)
 
 
 def _small_motion(step: np.ndarray, centre: np.ndarray) -> np.ndarray:
@@ -89,30 +92,88 @@ def _small_motion(step: np.ndarray, centre: np.ndarray) -> np.ndarray:
     return out
 
 
-def _solve(basis: Basis, head: np.ndarray, l1: float, smooth: float, pose_free: bool):
-    """(weights [F, A], the residual small motion [F, 6] or None, RMS residuals [F] mm) for points in
-    the head's frame [F, R, 3]."""
+@dataclass(frozen=True)
+class Marks:
+    """Rows fitted in 3D beside a surface fit (the landmark vertices of a conformed mesh), each
+    counting ``weight`` squared times a surface row."""
+    basis: Basis
+    points: np.ndarray     # [F, R, 3] in the rig
+    weight: float
+
+
+def _columns(basis: Basis, pose_free: bool) -> tuple[np.ndarray, np.ndarray]:
+    return (basis.columns, basis.gram) if pose_free else (basis.columns[6:], basis.gram[6:, 6:])
+
+
+def _point_system(basis: Basis, head: np.ndarray, pose_free: bool):
+    """(Gram [K, K], projections [F, K], |x|^2 [F]) of rows fitted in 3D."""
     x = (head - basis.neutral[None]).reshape(len(head), -1)
-    columns, gram = (basis.columns, basis.gram) if pose_free else (basis.columns[6:], basis.gram[6:, 6:])
-    b = x @ columns.T
-    u = bounded.solve(gram, b, l1=l1, smooth=smooth, free=6 if pose_free else 0).weights
-    sq = np.einsum("fk,fk->f", x, x) - 2 * np.einsum("fa,fa->f", u, b) + np.einsum("fa,ab,fb->f", u, gram, u)
+    columns, gram = _columns(basis, pose_free)
+    return gram, x @ columns.T, np.einsum("fk,fk->f", x, x)
+
+
+def _normal_system(basis: Basis, head: np.ndarray, normals: np.ndarray, pose_free: bool, pose_blind: bool):
+    """(Gram [F, K, K], projections [F, K], |x|^2 [F]) of rows fitted along their normals [F, R, 3]
+    only: their distance from the surface, not where on it they lie. ``pose_blind``: the rows say
+    nothing of the pose (a surface that slides would drag it along)."""
+    x = np.einsum("frc,frc->fr", head - basis.neutral[None], normals)
+    columns, _ = _columns(basis, pose_free)
+    along = np.einsum("krc,frc->fkr", columns.reshape(len(columns), -1, 3), normals)
+    if pose_free and pose_blind:
+        along[:, :6] = 0.0
+    return along @ np.swapaxes(along, 1, 2), np.einsum("fkr,fr->fk", along, x), np.einsum("fr,fr->f", x, x)
+
+
+def _solve(basis: Basis, head: np.ndarray, l1: float, smooth: float, pose_free: bool,
+           normals: np.ndarray | None = None, marks: tuple[Basis, np.ndarray, float] | None = None):
+    """(weights [F, A], the residual small motion [F, 6] or None, RMS residual [F] mm of the
+    basis's rows) for points in the head's frame [F, R, 3], in 3D or along normals [F, R, 3]
+    (head frame), with marks (basis, head-frame points, weight) beside them."""
+    gram, b, xx = (_point_system(basis, head, pose_free) if normals is None
+                   else _normal_system(basis, head, normals, pose_free, marks is not None))
+    total_gram, total_b = gram, b
+    if marks is not None:
+        m_gram, m_b, _ = _point_system(marks[0], marks[1], pose_free)
+        total_gram, total_b = gram + marks[2] ** 2 * m_gram, b + marks[2] ** 2 * m_b
+    u = bounded.solve(total_gram, total_b, l1=l1, smooth=smooth, free=6 if pose_free else 0).weights
+    gu = u @ gram if gram.ndim == 2 else np.einsum("fa,fab->fb", u, gram)
+    sq = xx - 2 * np.einsum("fa,fa->f", u, b) + np.einsum("fa,fa->f", gu, u)
     rms = np.sqrt(np.maximum(sq, 0.0) / basis.neutral.shape[0])
     return (u[:, 6:], u[:, :6], rms) if pose_free else (u, None, rms)
 
 
 def _fit_known(basis: Basis, points: np.ndarray, poses: np.ndarray | None, l1: float, smooth: float,
-               rounds: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+               rounds: int, normals: np.ndarray | None = None, marks: Marks | None = None):
     """Gauss-Newton on pose and weights together: the pose's small correction is solved with the
     weights (six unbounded columns), applied, and the solve repeated."""
     if poses is None:
         poses = headpose.fit_poses(basis.neutral, points)
-    centre = basis.neutral.mean(0)
     for r in range(rounds + 1):
-        w, motion, rms = _solve(basis, headpose.to_head(points, poses), l1, smooth, rounds > 0)
+        turned = None if normals is None else np.einsum("fji,frj->fri", poses[:, :3, :3], normals)
+        beside = None if marks is None else (marks.basis, headpose.to_head(marks.points, poses), marks.weight)
+        w, motion, rms = _solve(basis, headpose.to_head(points, poses), l1, smooth, rounds > 0, turned, beside)
         if motion is not None and r < rounds:
-            poses = poses @ _small_motion(motion, centre)
+            poses = poses @ _small_motion(motion, basis.centre)
     return w, poses, rms
+
+
+def fit_surface(basis: Basis, points: np.ndarray, normals: np.ndarray, marks: Marks | None = None,
+                poses: np.ndarray | None = None, l1: float = 0.0, smooth: float = 0.0,
+                rounds: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """As ``fit``, for points on a surface [F, R, 3] whose place along it is not to be trusted (a
+    conformed mesh slides): fitted along their normals [F, R, 3] (rig) only, with marks in 3D;
+    where there are marks, the pose is refined on them alone. The RMS residual is the surface's
+    distance from the re-made face. Every point must be known."""
+    points = np.asarray(points, np.float64)
+    if not (np.isfinite(points).all() and np.isfinite(normals).all()):
+        raise ValueError("a surface fit needs every point and normal known")
+    if marks is not None and not np.isfinite(marks.points).all():
+        raise ValueError("a surface fit needs every mark known")
+    given = None if poses is None else np.asarray(poses, np.float64)
+    w, poses, rms = _fit_known(basis, points, given, l1, smooth, rounds, np.asarray(normals, np.float64), marks)
+    weights = np.zeros((len(points), len(basis.active)))
+    weights[:, basis.active] = w
+    return weights, poses, rms
 
 
 def fit(basis: Basis, points: np.ndarray, poses: np.ndarray | None = None, l1: float = 0.0, smooth: float = 0.0,

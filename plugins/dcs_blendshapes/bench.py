@@ -83,12 +83,24 @@ def accuracy(quick: bool) -> list[Figure]:
         seen = np.linalg.norm(shapeset.ict_set().deltas[:, face], axis=2).max(1) > 0.2
         remade = _remade(root, "solve")
         smoothed = root["nodes/smooth/output"][...].astype(np.float64)
-        rmse = float(np.sqrt(np.mean(np.sum((remade[:, face] - smoothed[:, face]) ** 2, axis=-1))))
+        true_mesh = root["nodes/performance/mesh"][...].astype(np.float64)
+
+        def rmse(a, b):
+            return float(np.sqrt(np.mean(np.sum((a[:, face] - b[:, face]) ** 2, axis=-1))))
+
         seconds = summary["nodes"]["solve"]["seconds"]
         figures = _weight_figures(f"from the conformed, smoothed mesh ({frames} frames)",
                                   root["nodes/solve/weights"][...], truth, names, seen, True)
-        figures.append(at_most("the face re-made from the weights against the conformed, smoothed mesh, RMSE over "
-                               "the face region", rmse, 0.3, "mm"))
+        figures += [
+            at_most("the face re-made from the weights against the conformed, smoothed mesh, vertex RMSE over the "
+                    "face region", rmse(remade, smoothed), 0.3, "mm"),
+            Figure("the conformed, smoothed surface's distance from the re-made face along its normals, RMS over the "
+                   "face region (the solve's fit_mm)", round(float(np.sqrt(np.mean(
+                       root["nodes/solve/fit_mm"][...] ** 2))), 4), "mm", "reported", True),
+            Figure("the re-made face against the true mesh, vertex RMSE over the face region", round(rmse(
+                remade, true_mesh), 4), "mm", "reported", True),
+            Figure("the conformed, smoothed mesh against the true mesh, vertex RMSE over the face region", round(rmse(
+                smoothed, true_mesh), 4), "mm", "reported", True)]
         figures += _weight_figures("from the tracked landmarks alone", root["nodes/solve_landmarks/weights"][...],
                                    truth, names, seen, False)
         figures.append(Figure("blendshapes.solve in the graph: seconds a frame (pose refinement included)",

@@ -1,13 +1,14 @@
 """``blendshapes.solve``: per-frame weights of a blend-shape set from a conformed mesh sequence (every
-vertex of the set's region) or from landmarks alone (the set's landmark vertices), the head pose
-solved with them (dcsflow.face.blendfit, dcsflow.face.bounded)."""
+vertex of the set's region, along its normal, and the landmark vertices in 3D) or from landmarks
+alone (the set's landmark vertices), the head pose solved with them (dcsflow.face.blendfit,
+dcsflow.face.bounded)."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from dcsflow import FrameSpec, Local, Node, Param, Port, SpecError, StaticSpec, Window
-from dcsflow.face import blendfit, headpose, landmarks, vertexmap
+from dcsflow.face import blendfit, headpose, landmarks, surface, vertexmap
 
 from .common import SHAPE_PARAMS, outline, shape_set
 
@@ -47,7 +48,11 @@ class Solve(Node):
         Param("region", "path", None, "the vertices fitted (.npy flags or ids, or a text file of ids); default: the "
               "set's region (the ICT face with the ears, or every vertex a target moves)"),
         Param("landmark_placement", "path", None, "each landmark's vertex on the set's mesh, for input landmarks "
-              "(default: the built-in ICT placement)"),
+              "and landmark_weight (default: the built-in ICT placement)"),
+        Param("landmark_weight", "float", 15.0, "input mesh: how much each landmark vertex, fitted in 3D, counts "
+              "against a region vertex, fitted along its normal only (the conformer's vertices lie on the "
+              "surface but slide along it; its landmark vertices are where the landmarks were tracked); 0: the "
+              "surface alone", min=0.0, max=1000.0),
         Param("max_fit_mm", "float", 1.0, "a frame fitted worse than this (RMS, mm) gets a warning", min=0.0,
               max=1000.0, units="mm"),
     )
@@ -78,6 +83,15 @@ class Solve(Node):
             raise SpecError(str(e)) from None
         return np.flatnonzero(default_region) if default_region is not None else np.arange(0)
 
+    @staticmethod
+    def _mark_rows(params, n_vertices: int) -> np.ndarray:
+        """The landmark vertices of the set's mesh (the built-in set at param landmark_placement)."""
+        try:
+            return landmarks.set_on_model(landmarks.DEFAULT_SET, params["landmark_placement"] or
+                                          landmarks.ICT_PLACEMENT, n_vertices)[1]
+        except landmarks.LandmarkFileError as e:
+            raise SpecError(f"param 'landmark_placement' (for landmark_weight > 0): {e}") from None
+
     def _set_rows(self, ctx, source: str) -> tuple:
         shapes = shape_set(ctx.params)
         return shapes, self._rows(ctx.params, len(shapes.neutral), source, ctx.labels(source), shapes.region)
@@ -92,6 +106,8 @@ class Solve(Node):
         if source == "landmarks" and not spec.labels:
             raise SpecError("input 'landmarks' does not name its landmarks")
         self._rows(params, n_vertices, source, spec.labels)
+        if source == "mesh" and params["landmark_weight"] > 0:
+            self._mark_rows(params, n_vertices)
         n = spec.n_frames
         if params["neutral_frame"] >= n:
             raise SpecError(f"param 'neutral_frame' = {params['neutral_frame']}, but the take has {n} frames")
@@ -133,9 +149,20 @@ class Solve(Node):
         static = ctx.static("shapes")
         basis = blendfit.from_rotated(np.asarray(static["deltas"])[:, rows], np.asarray(static["fitted_neutral"]))
         points = ctx.read(source).astype(np.float64)
-        points = points[:, rows] if source == "mesh" else points
         poses = ctx.read("pose").astype(np.float64) if ctx.connected("pose") else None
-        weights, poses, rms = blendfit.fit(basis, points, poses, p["l1"], p["smooth"], p["pose_rounds"])
+        if source == "landmarks":
+            weights, poses, rms = blendfit.fit(basis, points, poses, p["l1"], p["smooth"], p["pose_rounds"])
+        else:
+            shapes = shape_set(p)
+            marks = None
+            if p["landmark_weight"] > 0:
+                ids = self._mark_rows(p, len(shapes.neutral))
+                marks = blendfit.Marks(blendfit.from_rotated(np.asarray(static["deltas"])[:, ids],
+                                                             np.asarray(static["neutral"])[ids], like=basis),
+                                       points[:, ids], p["landmark_weight"])
+            normals = surface.vertex_normals(points, shapes.faces)[:, rows]
+            weights, poses, rms = blendfit.fit_surface(basis, points[:, rows], normals, marks, poses, p["l1"],
+                                                       p["smooth"], p["pose_rounds"])
         keep = slice(ctx.frames.start - window.start, ctx.frames.stop - window.start)
         weights, poses, rms = weights[keep], poses[keep], rms[keep]
         for k in np.flatnonzero(~(rms <= p["max_fit_mm"])):
