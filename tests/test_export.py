@@ -1,6 +1,7 @@
 """Exporters, each checked by an independent reader: ufbx (strict) for FBX, pxr for USD, our own
 readers for the point caches, and Blender (the bpy package, in its own environment) for all."""
 
+import csv
 import json
 import os
 import subprocess
@@ -56,9 +57,20 @@ nodes:
   - id: pc2
     type: export.pc2
     inputs: {{mesh: performance.mesh, topology: performance.topology}}
+    params: {{units: cm}}
   - id: mdd
     type: export.mdd
     inputs: {{mesh: performance.mesh, topology: performance.topology}}
+    params: {{units: cm}}
+  - id: pc2_mm
+    type: export.pc2
+    inputs: {{mesh: performance.mesh, topology: performance.topology}}
+  - id: head
+    type: export.pose
+    inputs: {{pose: faps.pose}}
+  - id: usd_head
+    type: export.usd
+    inputs: {{mesh: performance.mesh, topology: performance.topology, pose: faps.pose}}
   - id: frames
     type: export.vrml
     inputs: {{mesh: performance.mesh, topology: performance.topology}}
@@ -163,6 +175,37 @@ def test_point_caches_have_exact_headers_and_values(exported):
     assert np.frombuffer((out / "mdd.mdd").read_bytes()[:4], ">i4")[0] == FRAMES
     assert np.allclose(times, np.arange(FRAMES) / 25.0) and np.abs(mdd - truth * 0.1).max() <= 1e-5
     assert len(list((out / "frames").glob("*.wrl"))) == FRAMES
+    # with no unit param, a point cache is in mm, as the store (the format records no unit)
+    mm, _, _ = pointcache.read_pc2(out / "pc2_mm.pc2")
+    assert np.abs(mm - truth).max() <= 1e-4
+
+
+def _quaternion_matrix(x, y, z, w):
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def test_head_pose_as_csv_json_and_usd_transform(exported):
+    from pxr import Usd, UsdGeom
+    from scipy.spatial.transform import Rotation
+    out, root = exported
+    pose = root["nodes/faps/pose"][...]
+    with open(out / "head.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    doc = json.loads((out / "head.json").read_text())
+    assert len(rows) == len(doc["frames"]) == FRAMES and "Rz(roll) Ry(yaw) Rx(pitch)" in doc["euler_order"]
+    for f in CHECK:
+        r = {k: float(v) for k, v in rows[f].items()}
+        assert [r["tx_mm"], r["ty_mm"], r["tz_mm"]] == pytest.approx(pose[f, :3, 3], abs=1e-5)
+        assert np.abs(_quaternion_matrix(r["qx"], r["qy"], r["qz"], r["qw"]) - pose[f, :3, :3]).max() < 1e-5
+        euler = Rotation.from_euler("ZYX", [r["roll_z_deg"], r["yaw_y_deg"], r["pitch_x_deg"]], degrees=True)
+        assert np.abs(euler.as_matrix() - pose[f, :3, :3]).max() < 1e-5
+    head = UsdGeom.Xformable(Usd.Stage.Open(str(out / "usd_head.usdc")).GetPrimAtPath("/dcsflow/usd_head_head"))
+    for f in CHECK:
+        m = np.array(head.ComputeLocalToWorldTransform(f))  # row vectors: the transpose of ours
+        assert np.abs(m[:3, :3].T - pose[f, :3, :3]).max() < 1e-9
+        assert np.abs(m[3, :3] - pose[f, :3, 3] * 0.1).max() < 1e-9  # cm
 
 
 def test_creatoon_channel_table(exported):

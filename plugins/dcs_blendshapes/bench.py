@@ -48,6 +48,18 @@ def _remade(root, node: str) -> np.ndarray:
     return np.einsum("fij,fvj->fvi", pose[:, :3, :3], local) + pose[:, None, :3, 3]
 
 
+def _expression_error(root, mesh: np.ndarray, pose: np.ndarray, face: np.ndarray) -> float:
+    """RMSE of a mesh sequence's motion from its first (neutral) frame, in its head's frame, against
+    the truth's in the true head's frame: how well the expression is carried, whatever the
+    neutral frame's own error."""
+    from dcsflow.face import headpose
+    true_pose = root["nodes/performance/pose"][...]
+    truth = headpose.to_head(root["nodes/performance/mesh"][...].astype(np.float64), true_pose)
+    local = headpose.to_head(mesh, pose)
+    err = (local - local[:1]) - (truth - truth[:1])
+    return float(np.sqrt(np.mean(np.sum(err[:, face] ** 2, axis=-1))))
+
+
 def _weight_figures(label: str, got: np.ndarray, truth: np.ndarray, names, seen: np.ndarray,
                     gate: bool) -> list[Figure]:
     err = np.abs(got[:, seen] - truth[:, seen])
@@ -83,7 +95,6 @@ def accuracy(quick: bool) -> list[Figure]:
         seen = np.linalg.norm(shapeset.ict_set().deltas[:, face], axis=2).max(1) > 0.2
         remade = _remade(root, "solve")
         smoothed = root["nodes/smooth/output"][...].astype(np.float64)
-        true_mesh = root["nodes/performance/mesh"][...].astype(np.float64)
 
         def rmse(a, b):
             return float(np.sqrt(np.mean(np.sum((a[:, face] - b[:, face]) ** 2, axis=-1))))
@@ -97,10 +108,11 @@ def accuracy(quick: bool) -> list[Figure]:
             Figure("the conformed, smoothed surface's distance from the re-made face along its normals, RMS over the "
                    "face region (the solve's fit_mm)", round(float(np.sqrt(np.mean(
                        root["nodes/solve/fit_mm"][...] ** 2))), 4), "mm", "reported", True),
-            Figure("the re-made face against the true mesh, vertex RMSE over the face region", round(rmse(
-                remade, true_mesh), 4), "mm", "reported", True),
-            Figure("the conformed, smoothed mesh against the true mesh, vertex RMSE over the face region", round(rmse(
-                smoothed, true_mesh), 4), "mm", "reported", True)]
+            Figure("the expression re-made (each frame's displacement from the neutral frame, head pose out) "
+                   "against the true one, vertex RMSE over the face region", round(_expression_error(
+                       root, remade, root["nodes/solve/pose"][...], face), 4), "mm", "reported", True),
+            Figure("the conformed, smoothed mesh's expression against the true one, likewise", round(_expression_error(
+                root, smoothed, root["nodes/faps/pose"][...], face), 4), "mm", "reported", True)]
         figures += _weight_figures("from the tracked landmarks alone", root["nodes/solve_landmarks/weights"][...],
                                    truth, names, seen, False)
         figures.append(Figure("blendshapes.solve in the graph: seconds a frame (pose refinement included)",

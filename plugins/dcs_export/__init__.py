@@ -7,6 +7,7 @@ from .fap import FapFile
 from .fbx import FBX
 from .landmarks import LandmarksFile
 from .pointcache import MDD, PC2
+from .pose import PoseFile
 from .usd import USD
 from .usdskel import USDSkel
 from .vrml import VRML
@@ -15,7 +16,7 @@ from .weights import LiveLink, WeightsFile
 
 @hookimpl
 def dcsflow_node_types():
-    return [VRML, FapFile, LandmarksFile, PC2, MDD, USD, FBX, CreaToon, WeightsFile, LiveLink, USDSkel]
+    return [VRML, FapFile, LandmarksFile, PC2, MDD, USD, FBX, CreaToon, WeightsFile, LiveLink, USDSkel, PoseFile]
 
 
 @hookimpl

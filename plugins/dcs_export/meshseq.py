@@ -23,6 +23,9 @@ class MeshSequenceExporter(Node):
                                                 "format's extension)"),
                      Param("fps", "float", 25.0, "frame rate", min=0.1, max=1000.0, units="Hz"),
                      Param("units", "str", "cm", "the file's length unit (the store is in mm)", choices=tuple(UNITS)))
+    #: the same for formats that carry no unit of their own (point caches): mm, as the store
+    unitless_params = common_params[:2] + (Param("units", "str", "mm", "the file's length unit (the format "
+                                                  "records none; the store is in mm)", choices=tuple(UNITS)),)
 
     def footprint(self, params):
         return Whole()

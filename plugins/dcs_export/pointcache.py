@@ -9,11 +9,11 @@ from .meshseq import MeshSequenceExporter
 
 class PC2(MeshSequenceExporter):
     type = "export.pc2"
-    version = 1
+    version = 2
     doc = ("Writes the mesh sequence as a 3ds Max point cache 2 (.pc2: little-endian, one sample a frame), which "
            "Max's Point Cache modifier, Maya, Houdini and Blender's Mesh Cache modifier read.")
     extension = ".pc2"
-    params = MeshSequenceExporter.common_params
+    params = MeshSequenceExporter.unitless_params
 
     def compute(self, ctx):
         return _write(ctx, self, lambda path, v, f: pointcache.PC2Writer(path, v, f))
@@ -21,11 +21,11 @@ class PC2(MeshSequenceExporter):
 
 class MDD(MeshSequenceExporter):
     type = "export.mdd"
-    version = 1
+    version = 2
     doc = ("Writes the mesh sequence as an MDD point cache (big-endian, with each frame's time), which LightWave, "
            "Blender's Mesh Cache modifier, Max and Houdini read.")
     extension = ".mdd"
-    params = MeshSequenceExporter.common_params
+    params = MeshSequenceExporter.unitless_params
 
     def compute(self, ctx):
         return _write(ctx, self, lambda path, v, f: pointcache.MDDWriter(path, v, f, ctx.params["fps"]))

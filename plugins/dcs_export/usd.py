@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dcsflow import Param
+from dcsflow import Param, Port
 
 from .meshseq import MeshSequenceExporter
 
@@ -63,12 +63,27 @@ def write_topology(mesh, topo: dict) -> None:
         st.SetIndices(Vt.IntArray.FromNumpy(np.asarray(topo["faces_uv"], np.int32).ravel()))
 
 
+def write_pose(stage, path: str, poses: np.ndarray, frames: range, scale: float) -> None:
+    """An Xform whose transform is the head pose (head to rig) per frame, in file units: what a
+    package parents a helmet, a camera or a head bone to."""
+    from pxr import Gf, UsdGeom
+    op = UsdGeom.Xform.Define(stage, path).AddTransformOp()
+    for pose, frame in zip(poses, frames):
+        m = np.array(pose, np.float64)
+        m[:3, 3] *= scale
+        op.Set(Gf.Matrix4d(m.T.tolist()), float(frame))  # Gf matrices act on row vectors
+
+
 class USD(MeshSequenceExporter):
     type = "export.usd"
     version = 1
     doc = ("Writes the mesh sequence as USD (usd-core): a UsdGeomMesh with its UVs (primvars:st), points sampled "
-           "in time where they change, the frame rate and metersPerUnit; long takes in value clips.")
+           "in time where they change, the frame rate and metersPerUnit; long takes in value clips; the head pose, "
+           "where given, as a time-sampled Xform.")
     extension = ".usdc"
+    inputs = MeshSequenceExporter.inputs + (
+        Port("pose", "pose", "the head pose per frame: written as the time-sampled transform of an Xform "
+             "<node>_head", optional=True),)
     params = MeshSequenceExporter.common_params + (
         Param("clip_frames", "int", 500, "frames per value clip; a take no longer than this is one file",
               min=10, max=1_000_000),
@@ -125,6 +140,8 @@ class USD(MeshSequenceExporter):
             clips.SetClipPrimPath(prim_path)
             clips.SetClipActive(active)
             clips.SetClipTimes(times)
+        if ctx.connected("pose"):
+            write_pose(stage, f"{prim_path}_head", ctx.read("pose"), frames, self.scale(ctx))
         stage.GetRootLayer().Export(str(ctx.output_file(name)))
         return {}
 
