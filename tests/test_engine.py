@@ -2,6 +2,7 @@
 ragged and static data, store integrity and locking."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -430,6 +431,15 @@ def test_status_remembers_the_output_folder_of_the_last_run(chain, capsys, monke
     assert all(s["stale"] == 0 for s in json.loads(capsys.readouterr().out).values())
     assert cli.main(["status", str(g), "--store", str(store), "--out", str(tmp_path / "elsewhere"), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["csv"]["stale"] == 1  # told otherwise: its file is not there
+
+
+def test_a_run_and_its_explain_remember_the_output_folder(chain, capsys, monkeypatch, tmp_path):
+    g, store, out = chain
+    monkeypatch.chdir(tmp_path)
+    run_json(capsys, g, "--store", store, "--out", out)
+    again = run_json(capsys, g, "--store", store, "--explain")  # no --out: the last run's folder
+    assert again["ran"] == 0 and str(out.resolve()) in again["stderr"]
+    assert not (tmp_path / f"{Path(g).stem}-out").exists()
 
 
 def test_frames_says_which_whole_take_nodes_it_skips(chain, capsys):

@@ -201,7 +201,8 @@ def test_head_pose_as_csv_json_and_usd_transform(exported):
         assert np.abs(_quaternion_matrix(r["qx"], r["qy"], r["qz"], r["qw"]) - pose[f, :3, :3]).max() < 1e-5
         euler = Rotation.from_euler("ZYX", [r["roll_z_deg"], r["yaw_y_deg"], r["pitch_x_deg"]], degrees=True)
         assert np.abs(euler.as_matrix() - pose[f, :3, :3]).max() < 1e-5
-    head = UsdGeom.Xformable(Usd.Stage.Open(str(out / "usd_head.usdc")).GetPrimAtPath("/dcsflow/usd_head_head"))
+    stage = Usd.Stage.Open(str(out / "usd_head.usdc"))
+    head = UsdGeom.Xformable(stage.GetPrimAtPath("/dcsflow/usd_head_head"))
     for f in CHECK:
         m = np.array(head.ComputeLocalToWorldTransform(f))  # row vectors: the transpose of ours
         assert np.abs(m[:3, :3].T - pose[f, :3, :3]).max() < 1e-9

@@ -56,6 +56,15 @@ def _defaults(graph_path: str, store: str | None, out: str | None) -> tuple[str,
     return store or f"{stem}.dcs", out or f"{stem}-out"
 
 
+def _store_and_out(args) -> tuple[str, str]:
+    """The store and output folder a command works on: as given, else the folder the last run of
+    this graph on this store wrote to, else the defaults."""
+    store, out = _defaults(args.graph, args.store, args.out)
+    if args.out is None:
+        out = _recorded_out(store, args.graph) or out
+    return store, out
+
+
 def _recorded_out(store: str, graph_path: str) -> str | None:
     """The output folder the last run of this graph on this store wrote to, if it recorded one."""
     from . import runrecord
@@ -83,7 +92,7 @@ def cmd_run(args) -> int:
     if args.frames is not None:
         from . import plan
         plan.check_frames(g, args.frames)
-    store, out = _defaults(args.graph, args.store, args.out)
+    store, out = _store_and_out(args)
 
     def say(line: str) -> None:
         print(line, file=sys.stderr)
@@ -117,9 +126,7 @@ def cmd_run(args) -> int:
 def cmd_status(args) -> int:
     from . import status
     g = _load_graph(args.graph)
-    store, out = _defaults(args.graph, args.store, args.out)
-    if args.out is None:
-        out = _recorded_out(store, args.graph) or out
+    store, out = _store_and_out(args)
     result = status.status(g, store, out)
     if args.json:
         print(json.dumps({n: s.to_json() for n, s in result.items()}))
@@ -190,7 +197,8 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="run a graph, recomputing only what is stale")
     r.add_argument("graph")
     r.add_argument("--store", help="the take store (default: <graph stem>.dcs)")
-    r.add_argument("--out", help="folder for exported files (default: <graph stem>-out)")
+    r.add_argument("--out", help="folder for exported files (default: the one the last run of this graph on the "
+                   "store wrote to, else <graph stem>-out)")
     r.add_argument("--frames", type=_frames, help="only frames A:B (and what they need)")
     r.add_argument("--executor", choices=("serial", "processes", "dask"), default="serial")
     r.add_argument("--workers", type=int, help="worker processes (processes executor, or a Dask LocalCluster)")

@@ -11,19 +11,18 @@ import numpy as np  # noqa: E402
 from dcsflow import lazy_import  # noqa: E402
 
 o3d = lazy_import("open3d")  # half a second to import: only when a surface is built
-sparse = lazy_import("scipy.sparse")
 
 
 def vertex_normals(verts: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Area-weighted unit normals [..., V, 3] of a triangle mesh, of one frame [V, 3] or many
+    """Area-weighted unit normals of a triangle mesh, of one frame [V, 3] or of each of many
     [F, V, 3] (0 for unused vertices)."""
-    fn = np.cross(verts[..., faces[:, 1], :] - verts[..., faces[:, 0], :],
-                  verts[..., faces[:, 2], :] - verts[..., faces[:, 0], :])
-    t, v = len(faces), verts.shape[-2]
-    incidence = sparse.csr_matrix((np.ones(3 * t), (faces.T.ravel(), np.tile(np.arange(t), 3))), shape=(v, t))
-    frames = np.moveaxis(fn, -2, 0).reshape(t, -1)          # [T, ... * 3]
-    n = np.moveaxis((incidence @ frames).reshape(v, *fn.shape[:-2], 3), 0, -2)
-    return n / np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-12)
+    if verts.ndim == 3:
+        return np.stack([vertex_normals(v, faces) for v in verts])
+    fn = np.cross(verts[faces[:, 1]] - verts[faces[:, 0]], verts[faces[:, 2]] - verts[faces[:, 0]])
+    n = np.zeros_like(verts)
+    for k in range(3):
+        np.add.at(n, faces[:, k], fn)
+    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
 
 
 class Surface:

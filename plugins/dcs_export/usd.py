@@ -50,12 +50,17 @@ def new_stage(frames: range, fps: float, scale: float):
 
 
 def write_topology(mesh, topo: dict) -> None:
-    """A UsdGeomMesh's triangles and, where the topology has them, its UVs (primvars:st)."""
-    from pxr import Sdf, UsdGeom, Vt
+    """A UsdGeomMesh's triangles, no subdivision."""
+    from pxr import UsdGeom, Vt
     faces = np.asarray(topo["faces"])
     mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
     mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(faces), 3, np.int32)))
     mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(faces.astype(np.int32).ravel()))
+
+
+def write_uv(mesh, topo: dict) -> None:
+    """The topology's UVs, where it has them, as primvars:st (face-varying, indexed)."""
+    from pxr import Sdf, UsdGeom, Vt
     if "uv" in topo:
         st = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray,
                                                      UsdGeom.Tokens.faceVarying)
@@ -149,10 +154,12 @@ class USD(MeshSequenceExporter):
         """Topology, UVs and, in one file, the first frame's points as the rest pose (with clips a
         default in the root layer would hide the clips' samples)."""
         from pxr import Vt
-        write_topology(mesh, self.topology(ctx, len(first)))
+        topo = self.topology(ctx, len(first))
+        write_topology(mesh, topo)
         points = mesh.CreatePointsAttr()
         if not clipped:
             points.Set(Vt.Vec3fArray.FromNumpy(first.astype(np.float32)))
         mesh.CreateExtentAttr()
+        write_uv(mesh, topo)
 
 

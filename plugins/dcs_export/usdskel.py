@@ -14,7 +14,7 @@ import numpy as np
 from dcsflow import Node, Port, SpecError, Whole
 
 from .meshseq import UNITS, MeshSequenceExporter
-from .usd import new_stage, write_topology
+from .usd import new_stage, write_topology, write_uv
 
 MOVED = 1e-7  # file units: a shape's offsets are written for the points it moves further than this
 
@@ -88,6 +88,7 @@ def _mesh(stage, root: str, skel, topology: dict, neutral: np.ndarray, deltas: n
     mesh = UsdGeom.Mesh.Define(stage, f"{root}/mesh")
     write_topology(mesh, topology)
     mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(neutral.astype(np.float32)))
+    write_uv(mesh, topology)
     binding = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
     binding.CreateSkeletonRel().SetTargets([skel.GetPath()])
     binding.CreateJointIndicesPrimvar(True, 1).Set(Vt.IntArray([0]))

@@ -1,7 +1,8 @@
-"""studio_nodes: one production's own dcsflow node, shipped as its own package.
+"""studio_nodes: studio's own dcsflow node, shipped as its own package.
 
 ``studio.deadband`` is a noise gate for animation channels: values whose magnitude stays under a
-threshold are set to zero, so a channel that should rest does rest. It works on any ``series``.
+threshold are set to zero, so a channel that should rest does rest. It works on any ``series``
+and keeps its channels' names (blend-shape weights stay named for the exporters).
 """
 
 import numpy as np
@@ -19,7 +20,7 @@ class Deadband(Node):
 
     def specs(self, params, inputs, types):
         x = inputs["x"]
-        return {"y": FrameSpec(x.n_frames, x.frame_shape, x.dtype)}
+        return {"y": FrameSpec(x.n_frames, x.frame_shape, x.dtype, labels=x.labels)}
 
     def compute(self, ctx):
         x = ctx.read("x")
