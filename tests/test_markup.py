@@ -173,6 +173,13 @@ def test_on_every_interface_it_answers_to_this_machine_s_names(served, capsys):
     assert "Traceback" not in capsys.readouterr().err
 
 
+@pytest.mark.skipif(shutil.which("dot") is None and not os.environ.get("CI"), reason="no Graphviz (apt install graphviz)")
+def test_the_page_serves_the_graph_drawn(served):
+    server, _ = served
+    status, body = call(server, "GET", "/graph")
+    assert status == 200 and b"<svg" in body and b"<title>track</title>" in body
+
+
 @pytest.mark.skipif(browser.chromium() is None and not os.environ.get("CI"),
                     reason="no Chromium here (apt install chromium); CI installs it")
 def test_drag_project_undo_in_chromium(served):

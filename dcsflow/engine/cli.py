@@ -142,6 +142,21 @@ def cmd_status(args) -> int:
     return EXIT_OK
 
 
+def cmd_graph(args) -> int:
+    from . import drawing, status
+    g = _load_graph(args.graph)
+    output = Path(args.output or f"{Path(args.graph).stem}.svg")
+    if output.suffix not in (".svg", ".html"):
+        return _bad(f"-o {output}: write .svg or .html")
+    statuses = None
+    if args.store is not None:
+        store, out = _store_and_out(args)
+        statuses = status.status(g, store, out)
+    output.write_text(drawing.draw(g, statuses, args.graph if output.suffix == ".html" else None))
+    print(f"wrote {output}")
+    return EXIT_OK
+
+
 def cmd_plugins(args) -> int:
     from . import registry, schema
     reg = registry.load()
@@ -228,6 +243,13 @@ def build_parser() -> argparse.ArgumentParser:
                    "store wrote to, else <graph stem>-out)")
     s.add_argument("--json", action="store_true")
     s.set_defaults(fn=cmd_status)
+
+    gr = sub.add_parser("graph", help="draw a graph (Graphviz), coloured by what a run would do with --store")
+    gr.add_argument("graph")
+    gr.add_argument("--store", help="colour each node by its items' freshness in this store")
+    gr.add_argument("--out", help="the run's output folder, with --store (default: the last run's)")
+    gr.add_argument("-o", "--output", help="the drawing: .svg or .html (default: <graph stem>.svg)")
+    gr.set_defaults(fn=cmd_graph)
 
     b = sub.add_parser("bench", help="run the benchmark suite")
     b.add_argument("--quick", action="store_true", help="smaller sizes, for CI")

@@ -11,6 +11,8 @@ from pathlib import Path
 import dcsflow
 from dcsflow import GraphErrors, StoreError, UserError
 
+from .take import MarkupError
+
 LOG = "markup-rerun.log"
 
 
@@ -50,6 +52,19 @@ class Rerun:
         nodes = {n: {"stale": s.stale, "fresh": s.fresh, "reasons": s.reasons[:3]} for n, s in result.items()
                  if s.stale}
         return {"known": True, "graph": str(record.graph), "nodes": nodes, "running": running}
+
+    def drawing(self) -> str:
+        """The graph that last ran, drawn as an HTML page, coloured by what a run would redo now;
+        MarkupError (409) when there is none to draw."""
+        with self._lock:
+            try:
+                record, graph = self._load()
+                statuses = dcsflow.status(graph, self.location, str(record.out))
+                return dcsflow.draw_graph(graph, statuses, str(record.graph))
+            except GraphErrors as e:
+                raise MarkupError(409, "; ".join(str(x) for x in e.errors)) from None
+            except (StoreError, UserError, OSError) as e:
+                raise MarkupError(409, str(e)) from None
 
     def start(self) -> dict:
         with self._lock:

@@ -15,6 +15,7 @@ API (all JSON unless said)::
     GET  /api/frames/F/projected?from=G landmarks of frame G carried onto frame F's model
     GET  /api/low                       frames with low-confidence landmarks, worst first
     GET  /api/rerun                     what the edits will rerun, and the rerun's progress
+    GET  /graph                         the graph that last ran, drawn (HTML), coloured by freshness
     POST /api/edit      {frame, edits: [{landmark, xyz}]}
     POST /api/undo      {}              POST /api/redo {}
     POST /api/rerun     {}              start `dcsflow run` of the graph that last ran
@@ -188,6 +189,8 @@ class Handler(BaseHTTPRequestHandler):
                 self._json(200, self.server.take.low_confidence_frames())
             elif url.path == "/api/rerun":
                 self._json(200, self.server.rerun.pending() | {"progress": self.server.rerun.state()})
+            elif url.path == "/graph":
+                self._send(200, self.server.rerun.drawing().encode(), "text/html; charset=utf-8")
             elif m := _FRAME_ROUTE.match(url.path):
                 self._frame(int(m.group(1)), m.group(2), parse_qs(url.query, keep_blank_values=True))
             else:
