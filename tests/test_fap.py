@@ -329,6 +329,27 @@ def test_preview_writes_mp4_and_gif_and_moves(tmp_path):
     assert np.abs(first.astype(int) - middle.astype(int)).sum() > 0  # the face moves
 
 
+@pytest.mark.parametrize("turn", [(49, 1.2), (49, -1.2), (48, 0.6), (50, 0.9)])
+def test_preview_keeps_a_turning_head_in_every_view(tmp_path, turn):
+    """The head turns from rest to a large yaw (either way), pitch or roll over 20 frames: in every
+    frame both views show the whole face, inside the panel, at the take's one scale."""
+    import cv2
+    from dcs_fap import preview
+    number, radians = turn
+    faps = np.zeros((20, 68))
+    faps[:, number - 1] = np.linspace(0.0, radians, 20) / 1e-5  # head rotation FAPs are in 1e-5 rad
+    lmset, neutral = preview.ict_face()
+    neutral.mask[number - 1] = True
+    out = preview.render(faps, tmp_path / "frames", face=(lmset, neutral))
+    for f in (0, 10, 19):
+        img = cv2.imread(str(out / f"{f:06d}.png"))
+        for k in range(2):
+            panel = img[30:330, k * 360:(k + 1) * 360]  # caption and view label aside
+            ys, xs = np.nonzero(panel.max(axis=2) > 100)
+            assert len(xs) > 300, (turn, f, k)
+            assert xs.min() > 4 and xs.max() < 355 and ys.min() > 2 and ys.max() < 297, (turn, f, k)
+
+
 @pytest.mark.parametrize("text, line", [("2.1 x 25 1\n1 1 1\n0 1\n", 2),
                                         ("2.1 x nan 1\n" + "0 0 1" + " 0" * 65 + "\n0 12\n", 1),
                                         ("2.1 x 25 1\n" + "0 0 1" + " 0" * 65 + "\n0 1e20\n", 3)])

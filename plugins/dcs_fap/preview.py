@@ -32,21 +32,32 @@ def _colour(outline: str) -> tuple[int, int, int]:
 
 
 class Drawer:
-    """Draws landmark frames of one face with a fixed scale, so the face's motion shows."""
+    """Draws landmark frames of one face, each view centred on the face in every frame (so a
+    turning head stays in the picture) at one scale for the whole take (so the face's motion
+    shows): the scale fits the largest extent any frame has in any view."""
 
-    def __init__(self, lmset: landmarks.LandmarkSet, neutral: fap.NeutralFace):
+    def __init__(self, lmset: landmarks.LandmarkSet, neutral: fap.NeutralFace, frames: np.ndarray):
         self.lmset = lmset
         self.neutral = neutral
-        local = neutral.local
-        span = np.nanmax(np.abs(local[:, :2]), axis=0)
-        self.scale = 0.42 * PANEL / max(span.max(), 1e-6)
-        self.centre_y = float(np.nanmean(local[:, 1]))
+        extent = max(self._extent(points, yaw) for points in frames for _, yaw in VIEWS)
+        self.scale = 0.8 * PANEL / max(extent, 1e-6)
 
-    def _project(self, points: np.ndarray, yaw: float) -> np.ndarray:
+    def _view(self, points: np.ndarray, yaw: float) -> np.ndarray:
+        """The points in a view's image plane, mm: x right, y up, about the face's own centre."""
         local = (points - self.neutral.pivot) @ self.neutral.axes.T
         rot = headpose.from_euler_xyz(np.array([[0.0, yaw, 0.0]]))[0]
-        v = local @ rot.T
-        return np.stack([PANEL / 2 + v[:, 0] * self.scale, PANEL / 2 - (v[:, 1] - self.centre_y) * self.scale], 1)
+        v = (local @ rot.T)[:, :2]
+        known = v[np.isfinite(v).all(1)]
+        centre = (known.min(0) + known.max(0)) / 2 if len(known) else np.zeros(2)
+        return v - centre
+
+    def _extent(self, points: np.ndarray, yaw: float) -> float:
+        v = self._view(points, yaw)
+        return float(np.nanmax(np.abs(v))) * 2 if np.isfinite(v).any() else 0.0
+
+    def _project(self, points: np.ndarray, yaw: float) -> np.ndarray:
+        v = self._view(points, yaw)
+        return np.stack([PANEL / 2 + v[:, 0] * self.scale, PANEL / 2 - v[:, 1] * self.scale], 1)
 
     def frame(self, points: np.ndarray, caption: str) -> np.ndarray:
         panels = []
@@ -73,7 +84,7 @@ def render(faps: np.ndarray, output: str | os.PathLike, fps: float = 25.0, title
     """Draw FAP frames [F, 68] on a face (the ICT head by default) to an MP4, a GIF or PNG frames."""
     lmset, neutral = face or ict_face()
     points, _ = fap.decode(faps, neutral.mask, neutral, lmset)
-    drawer = Drawer(lmset, neutral)
+    drawer = Drawer(lmset, neutral, points)
     out = Path(output)
     images = (drawer.frame(p, f"{title}  frame {f}/{len(points) - 1}") for f, p in enumerate(points))
     suffix = out.suffix.lower()
