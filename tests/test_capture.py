@@ -84,6 +84,9 @@ def test_images_read_back_exactly(rig, take_folder, tmp_path, capsys):
     got = root["nodes/src/calibration"].attrs["value"]["cameras"]
     assert [c["name"] for c in got] == camera_names(rig["calibration"])
     assert np.allclose(got[0]["K"], rig["calibration"]["cameras"][0]["K"])
+    assert root["nodes/src/mono"].attrs["fps"] == 25.0  # an image folder records no rate: the seed's 25
+    code, err = run(tmp_path, graph(tmp_path, "capture.images", take_folder, ", fps: 50"), capsys)
+    assert code == 0 and zarr.open_group(str(tmp_path / "t.dcs"), mode="r")["nodes/src/mono"].attrs["fps"] == 50.0
 
 
 def test_opencv_yaml_calibration(rig, take_folder, tmp_path, capsys):
@@ -149,7 +152,7 @@ def test_video_take(rig, take_folder, tmp_path, capsys):
     for name in camera_names(rig["calibration"]):
         frames = sorted((take_folder / name).glob("*.png"))
         first = cv2.imread(str(frames[0]))
-        w = cv2.VideoWriter(str(folder / f"{name}.avi"), cv2.VideoWriter_fourcc(*"FFV1"), 25,
+        w = cv2.VideoWriter(str(folder / f"{name}.avi"), cv2.VideoWriter_fourcc(*"FFV1"), 30,
                             (first.shape[1], first.shape[0]))
         for f in frames:
             w.write(cv2.imread(str(f)))
@@ -159,6 +162,7 @@ def test_video_take(rig, take_folder, tmp_path, capsys):
     root = zarr.open_group(str(tmp_path / "t.dcs"), mode="r")
     assert np.array_equal(root["nodes/src/mono"][...], rig["mono"])  # FFV1 is lossless
     assert np.array_equal(root["nodes/src/colour"][...], rig["colour"])
+    assert root["nodes/src/colour"].attrs["fps"] == 30.0  # the videos' own rate
     # one camera's video two frames short
     w = cv2.VideoWriter(str(folder / "pod0.right.avi"), cv2.VideoWriter_fourcc(*"FFV1"), 25, (640, 480))
     w.write(np.zeros((480, 640, 3), np.uint8))

@@ -324,3 +324,29 @@ nodes:
     assert code != 0 and "pc2" in err, err
     assert blocked.read_text().startswith("a file")
 
+
+
+def test_exporters_write_the_rate_the_source_gives(tmp_path):
+    """A performance at 30 fps: USD, MDD, FBX and the Live Link CSV are at 30 fps with no fps param;
+    a param still says otherwise."""
+    from pxr import Usd
+    g = write_graph(tmp_path, """\
+dcsflow: 1
+nodes:
+  - {id: performance, type: synthetic.performance, params: {frames: 8, fps: 30}}
+  - {id: usd, type: export.usd, inputs: {mesh: performance.mesh, topology: performance.topology}}
+  - {id: mdd, type: export.mdd, inputs: {mesh: performance.mesh, topology: performance.topology}}
+  - {id: fbx, type: export.fbx, inputs: {mesh: performance.mesh, topology: performance.topology}, params: {rig: cache}}
+  - {id: live, type: export.livelink, inputs: {weights: performance.weights}}
+  - {id: usd24, type: export.usd, inputs: {mesh: performance.mesh, topology: performance.topology}, params: {fps: 24}}
+""")
+    assert run(g, tmp_path / "r.dcs", tmp_path / "out") == 0
+    out = tmp_path / "out"
+    assert Usd.Stage.Open(str(out / "usd.usdc")).GetFramesPerSecond() == 30.0
+    assert Usd.Stage.Open(str(out / "usd24.usdc")).GetFramesPerSecond() == 24.0
+    _, times = pointcache.read_mdd(out / "mdd.mdd")
+    assert np.allclose(times, np.arange(8) / 30.0)
+    info, _ = readback.ufbx_positions(out / "fbx.fbx", [0.0])
+    assert info["fps"] == 30.0
+    rows = (out / "live.csv").read_text().splitlines()
+    assert rows[1].startswith("00:00:00:00.000") and rows[8].startswith("00:00:00:07.000")

@@ -258,6 +258,35 @@ nodes:
     assert "ear points" in capsys.readouterr().err
 
 
+# ------------------------------------------------------------------------------ rate and mask kept
+
+def test_a_files_rate_and_mask_reach_every_exporter(tmp_path):
+    """A 5 fps file with 66 FAPs: written again directly, and decoded onto a face and encoded
+    again, both files keep 5 fps and the 66 FAPs; the landmarks' JSON says 5 fps; param fps still
+    overrides."""
+    src = shared("data", "fap-files", "vreng_jag.fap")
+    g = write_graph(tmp_path, f"""\
+dcsflow: 1
+nodes:
+  - {{id: read, type: fap.read, params: {{path: {src}}}}}
+  - {{id: face, type: synthetic.performance, params: {{frames: 2}}}}
+  - {{id: again, type: export.fap, inputs: {{faps: read.faps, mask: read.mask}}}}
+  - {{id: decoded, type: fap.decode, inputs: {{faps: read.faps, face: face.fapu}}}}
+  - {{id: table, type: export.landmarks, inputs: {{landmarks: decoded.landmarks}}}}
+  - {{id: encoded, type: fap.encode, inputs: {{landmarks: decoded.landmarks}}}}
+  - {{id: round_trip, type: export.fap, inputs: {{faps: encoded.faps, fapu: encoded.fapu, mask: read.mask}}}}
+  - {{id: at_ten, type: export.fap, inputs: {{faps: read.faps}}, params: {{fps: 10}}}}
+""")
+    assert cli.main(["run", str(g), "--store", str(tmp_path / "r.dcs"), "--out", str(tmp_path / "o")]) == 0
+    original = fapfile.read(src)
+    for name in ("again", "round_trip"):
+        got = fapfile.read(tmp_path / "o" / f"{name}.fap")
+        assert got.fps == 5.0 and got.mask.any(axis=0).sum() == 66, name
+        assert np.array_equal(got.mask.any(axis=0), original.mask.any(axis=0)), name
+    assert json.loads((tmp_path / "o" / "table.json").read_text())["fps"] == 5.0
+    assert fapfile.read(tmp_path / "o" / "at_ten.fap").fps == 10.0
+
+
 # ------------------------------------------------------------------------------ editing FAPs
 
 EDIT = """\

@@ -73,6 +73,11 @@ class Context:
         r = self._reads.get(port)
         return self._store.labels(r.node, r.out_port) if r is not None else ()
 
+    def rate(self, port: str) -> float | None:
+        """The frame rate of a dense input, where its source gave one (FrameSpec.fps), else None."""
+        r = self._reads.get(port)
+        return self._store.rate(r.node, r.out_port) if r is not None and r.kind != "ragged" else None
+
     def static(self, port: str):
         """A static input, or one of this node's own static outputs (in chunk items)."""
         if port in self._statics:

@@ -6,6 +6,7 @@ reported together, each with ``file:line`` and the node (see :mod:`dcsflow.error
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import graphlib
 import re
@@ -18,7 +19,7 @@ from . import registry as registry_mod
 from . import yamlsource
 from .errors import GraphErrors, Location, UserError
 from .footprint import Footprint
-from .node import Node, Spec, SpecError
+from .node import FrameSpec, Node, RaggedSpec, Spec, SpecError
 
 FORMAT_VERSION = 1
 DEFAULT_FRAME_CHUNK = 25
@@ -280,6 +281,7 @@ class BoundNode:
     params: dict[str, Any]
     footprint: Footprint
     specs: dict[str, Spec] = field(default_factory=dict)
+    input_rates: dict[str, float] = field(default_factory=dict)  # frame rate of each per-frame input that has one
 
     @property
     def id(self) -> str:
@@ -480,4 +482,14 @@ def _specs(b: BoundNode, nodes: dict[str, BoundNode], reg: registry_mod.Registry
     if missing:
         raise GraphErrors([UserError(f"node type '{b.decl.type}' gave no spec for outputs {missing} (a plugin bug)",
                                      b.decl.loc)])
-    return specs
+    b.input_rates = {port: s.fps for port, s in inputs.items() if isinstance(s, (FrameSpec, RaggedSpec)) and s.fps}
+    return _with_rate(specs, set(b.input_rates.values()))
+
+
+def _with_rate(specs: dict, rates: set[float]) -> dict:
+    """Per-frame outputs that say no frame rate take their inputs' one, where they agree on one."""
+    if len(rates) != 1:
+        return specs
+    (fps,) = rates
+    return {port: dataclasses.replace(s, fps=fps) if isinstance(s, (FrameSpec, RaggedSpec)) and not s.fps else s
+            for port, s in specs.items()}

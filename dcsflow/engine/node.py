@@ -51,12 +51,15 @@ class Port:
 @dataclass(frozen=True)
 class FrameSpec:
     """A dense per-frame output: ``n_frames`` frames of ``frame_shape`` and ``dtype``. ``labels``
-    name the entries of the first frame dimension where they have names (landmark ids)."""
+    name the entries of the first frame dimension where they have names (landmark ids). ``fps``:
+    the frame rate, which a source sets and the engine gives every output of the nodes downstream
+    that do not set their own (where their per-frame inputs agree on one)."""
 
     n_frames: int
     frame_shape: tuple[int, ...]
     dtype: str
     labels: tuple[str, ...] = ()
+    fps: float | None = None  # frames a second, where the take's source says (the engine passes it on)
 
     def __post_init__(self):
         if self.labels and len(self.labels) != self.frame_shape[0]:
@@ -66,6 +69,8 @@ class FrameSpec:
         out = {"kind": "frames", "n_frames": self.n_frames, "frame_shape": list(self.frame_shape), "dtype": self.dtype}
         if self.labels:
             out["labels"] = list(self.labels)
+        if self.fps:
+            out["fps"] = self.fps
         return out
 
 
@@ -74,9 +79,13 @@ class RaggedSpec:
     """A ragged per-frame output: fields from its port type."""
 
     n_frames: int
+    fps: float | None = None
 
     def to_json(self):
-        return {"kind": "ragged", "n_frames": self.n_frames}
+        out = {"kind": "ragged", "n_frames": self.n_frames}
+        if self.fps:
+            out["fps"] = self.fps
+        return out
 
 
 @dataclass(frozen=True)

@@ -70,6 +70,8 @@ class Param:
     def check(self, value: Any, base_dir: Path | None) -> Any:
         """The validated value, or ValueError with a message naming the param and what is allowed."""
         v = self._coerce(value)
+        if v is None:  # a param whose default is None, left unset
+            return v
         if self.kind in ("int", "float"):
             if self.kind == "float" and not math.isfinite(v):
                 raise ValueError(f"param '{self.name}' = {shown(value)} is not a finite number: allowed {self.allowed()}")

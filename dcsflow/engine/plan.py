@@ -119,6 +119,8 @@ def signature(b: BoundNode) -> tuple[bytes, dict]:
             continue
         v = b.params.get(p.name)
         keyed[p.name] = {"content": _path_digest(v)} if p.kind == "path" and v is not None and Path(v).exists() else v
+    if b.input_rates:  # an exporter writes the rate its inputs come at
+        keyed["input fps"] = dict(sorted(b.input_rates.items()))
     return digest.of_json([b.cls.type, b.cls.version, keyed]), keyed
 
 

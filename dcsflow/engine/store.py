@@ -80,6 +80,11 @@ def static_digest(value: Any) -> bytes:
     return digest.of_json(value)
 
 
+def _frame_attributes(spec: FrameSpec) -> dict:
+    """What a dense array's attributes say of it: its labels and, where known, its frame rate."""
+    return {"labels": list(spec.labels)} | ({"fps": spec.fps} if spec.fps else {})
+
+
 class Store:
     """A take store opened for reading and writing node outputs."""
 
@@ -199,18 +204,25 @@ class Store:
                 and arr.chunks == chunks:
             if arr.shape != shape:
                 arr.resize(shape)
-            if arr.attrs.get("labels", []) != list(spec.labels):
-                arr.attrs["labels"] = list(spec.labels)
+            attributes = _frame_attributes(spec)
+            if {k: arr.attrs.get(k) for k in ("labels", "fps")} != {k: attributes.get(k) for k in ("labels", "fps")}:
+                arr.attrs.update(attributes)
+                if spec.fps is None:
+                    arr.attrs.pop("fps", None)
             return False
         if arr is not None:
             del self.root[key]
         self.root.create_array(key, shape=shape, chunks=chunks, dtype=spec.dtype, compressors=_codecs(),
-                               fill_value=0, overwrite=True, attributes={"labels": list(spec.labels)})
+                               fill_value=0, overwrite=True, attributes=_frame_attributes(spec))
         return True
 
     def labels(self, node: str, port: str) -> tuple[str, ...]:
         """The names of the first frame dimension of a dense output (landmark ids), or ()."""
         return tuple(self._array(self.key(node, port)).attrs.get("labels", ()))
+
+    def rate(self, node: str, port: str) -> float | None:
+        """The frame rate of a dense output, where its source gave one."""
+        return self._array(self.key(node, port)).attrs.get("fps")
 
     def write_frames(self, node: str, port: str, start: int, data: np.ndarray) -> None:
         self._array(self.key(node, port))[start:start + len(data)] = data

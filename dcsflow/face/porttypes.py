@@ -23,6 +23,7 @@ PORT_TYPES: tuple[PortType, ...] = (
              "float32", ("L",)),
     PortType("pose", "frames", "rigid head pose per frame: 4x4 matrix, head to rig", "float64", (4, 4), units="mm"),
     PortType("faps", "frames", "MPEG-4 facial animation parameter values per frame (68)", "int32", (68,)),
+    PortType("fap.mask", "static", "which of the 68 MPEG-4 FAPs a stream gives: a list of 68 booleans"),
     PortType("fapu", "static", "the neutral face FAPs are measured against: FAP units (mm), pivot, head axes "
              "and the mask of FAPs given (JSON)"),
     PortType("images.mono", "frames", "monochrome camera images per frame [cameras, H, W]", "uint8", ("C", "H", "W")),

@@ -71,7 +71,13 @@ class CameraSource(Node, abc.ABC):
     params = (Param("folder", "path", None, "the take folder"),
               Param("calibration", "path", None, "calibration file or folder (default: found in the take folder)"),
               Param("first", "int", 0, "first frame to take", min=0, max=10_000_000),
-              Param("frames", "int", 0, "frames to take (0: all from 'first')", min=0, max=10_000_000))
+              Param("frames", "int", 0, "frames to take (0: all from 'first')", min=0, max=10_000_000),
+              Param("fps", "float", None, "the take's frame rate (default: what the files say, else 25, the "
+                    "seed's rig)", min=0.1, max=1000.0, units="Hz"))
+
+    def recorded_fps(self, folder: Path, cams: list[Camera]) -> float | None:
+        """The frame rate the take's files record, where they record one."""
+        return None
 
     @abc.abstractmethod
     def frame_counts(self, folder: Path, cams: list[Camera]) -> dict[str, int]:
@@ -100,8 +106,9 @@ class CameraSource(Node, abc.ABC):
     def specs(self, params, inputs, types):
         folder, calib, mono, colour, n = self.layout(params)
         h, w = mono[0].height, mono[0].width
-        return {"mono": FrameSpec(n, (len(mono), h, w), "uint8"),
-                "colour": FrameSpec(n, (len(colour), h, w, 3), "uint8"), "calibration": StaticSpec(n)}
+        fps = params["fps"] or self.recorded_fps(folder, mono + colour) or 25.0
+        return {"mono": FrameSpec(n, (len(mono), h, w), "uint8", fps=fps),
+                "colour": FrameSpec(n, (len(colour), h, w, 3), "uint8", fps=fps), "calibration": StaticSpec(n)}
 
     def compute_static(self, ctx):
         return {"calibration": self.layout(ctx.params)[1]}

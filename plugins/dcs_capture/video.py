@@ -37,6 +37,13 @@ class Video(CameraSource):
                 raise SpecError(f"camera {cam.name}: cannot read video {path}")
         return counts
 
+    def recorded_fps(self, folder, cams):
+        """The first camera's video's frame rate (the rig films in step)."""
+        cap = cv2.VideoCapture(str(video_of(folder, cams[0].name)))
+        fps = cap.get(cv2.CAP_PROP_FPS) if cap.isOpened() else 0.0
+        cap.release()
+        return fps if 0.0 < fps <= 1000.0 else None
+
     def images(self, folder, cam, start, count):
         path = video_of(folder, cam.name)
         cap = cv2.VideoCapture(str(path))

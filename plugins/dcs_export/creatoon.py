@@ -22,28 +22,32 @@ import numpy as np
 from dcsflow import Node, Param, Port, Whole
 from dcsflow.face import mpeg4
 
+from .rate import FPS_PARAM, MASK_INPUT, fap_mask, fps
+
 BLOCK = 1000
 
 
 class CreaToon(Node):
     type = "export.creatoon"
-    version = 1
+    version = 2
     doc = ("Writes the FAPs of the mask and the head rotation as a channel table (<name>.channels.csv): a JSON "
            "header line with the frame rate, the FAP units in mm and each channel's unit and range, then one "
            "row a frame. For an importer into CreaToon, whose own formats are unpublished (docs/exports.md).")
-    inputs = (Port("faps", "faps"), Port("fapu", "fapu", "the encoder's neutral face: its mask and FAP units"))
+    inputs = (Port("faps", "faps"), Port("fapu", "fapu", "the encoder's neutral face: its mask and FAP units"),
+              MASK_INPUT)
     outputs = (Port("files", "files", "the channel table"),)
     params = (Param("name", "str", "", "file name without suffix (default: the node id)"),
-              Param("fps", "float", 25.0, "frame rate", min=0.1, max=1000.0, units="Hz"))
+              FPS_PARAM)
 
     def footprint(self, params):
         return Whole()
 
     def compute(self, ctx):
         fapu = ctx.static("fapu")
-        if not isinstance(fapu, dict) or "mask" not in fapu or "fapu" not in fapu:
-            raise ValueError("input 'fapu' has no FAP mask or units: connect the FAP encoder's fapu output")
-        mask = np.array(fapu["mask"], bool)
+        if not isinstance(fapu, dict) or "fapu" not in fapu:
+            raise ValueError("input 'fapu' has no FAP units: connect the FAP encoder's fapu output")
+        mask = fap_mask(ctx)
+        rate = fps(ctx, "faps")
         numbers = [int(k) + 1 for k in np.flatnonzero(mask)]
         table = {f.number: f for f in mpeg4.faps()}
         (frames,) = ctx.allowed("faps")
@@ -57,7 +61,7 @@ class CreaToon(Node):
         channels += [{"name": f"{table[n].name}_deg", "fap": n, "unit": "deg",
                       "min": float(np.rad2deg(lo[n - 1] * mpeg4.ANGLE_UNIT)),
                       "max": float(np.rad2deg(hi[n - 1] * mpeg4.ANGLE_UNIT))} for n in rotation]
-        header = {"fps": ctx.params["fps"], "frames": len(frames), "first_frame": frames.start,
+        header = {"fps": rate, "frames": len(frames), "first_frame": frames.start,
                   "fapu_mm": fapu["fapu"], "channels": channels}
         name = ctx.params["name"] or ctx.task.node
         with open(ctx.output_file(f"{name}.channels.csv"), "w", encoding="utf-8") as f:
@@ -68,7 +72,7 @@ class CreaToon(Node):
                 block = ctx.read("faps", range(a, min(frames.stop, a + BLOCK)))
                 deg = np.rad2deg(block[:, [n - 1 for n in rotation]] * mpeg4.ANGLE_UNIT)
                 for i, row in enumerate(block):
-                    f.write(f"{a + i},{(a + i) / ctx.params['fps']:.6f},"
+                    f.write(f"{a + i},{(a + i) / rate:.6f},"
                             + ",".join(str(int(v)) for v in row[cols])
                             + "".join(f",{d:.5f}" for d in deg[i]) + "\n")
         return {}

@@ -33,6 +33,7 @@ from .fbx_shapes import add_blendshapes
 from .fbx_skin import add_skin
 from .fbxscene import Scene, geometry, model
 from .meshseq import MeshSequenceExporter
+from .rate import MASK_INPUT
 
 class FBX(MeshSequenceExporter):
     type = "export.fbx"
@@ -53,6 +54,7 @@ class FBX(MeshSequenceExporter):
              "apply to, else the first frame), for rig blendshapes", optional=True),
         Port("weights", "series", "each shape's weight per frame (0 to 1), named by its labels, with input shapes",
              optional=True),
+        MASK_INPUT,
     )
     params = MeshSequenceExporter.common_params + (
         Param("rig", "str", "skin", "how the animation is carried: skin, blendshapes or cache",
@@ -82,7 +84,7 @@ class FBX(MeshSequenceExporter):
         rest_mm = ctx.read("mesh", range(first, first + 1))[0].astype(np.float64)
         topo = self.topology(ctx, len(rest_mm))
         poses = self._poses(ctx, rest_mm)
-        scene = Scene(ctx.params["fps"], n, first)
+        scene = Scene(self.fps(ctx), n, first)
         ids = scene.ids
         node = ctx.task.node
         root_id, root = model(ids, f"{node}_head", "Null")

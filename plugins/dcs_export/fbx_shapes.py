@@ -9,6 +9,7 @@ from dcsflow.face import fap, landmarks
 
 from . import fbxbinary as fb
 from . import rigs
+from .rate import fap_mask
 from .fbxscene import Scene, name_of, p70
 
 def add_blendshapes(ctx, scene: Scene, geom_id: int, rest: np.ndarray, topo: dict, scale: float) -> None:
@@ -55,8 +56,6 @@ def fap_channels(ctx, rest: np.ndarray, topo: dict) -> list:
     """One channel per FAP of the encoder's mask: its shape on the neutral mesh and its percent
     per frame."""
     fapu = ctx.static("fapu")
-    if fapu is None or "mask" not in fapu:
-        raise ValueError("input 'fapu' has no FAP mask: connect the FAP encoder's fapu output")
     try:
         _, lmset = fap.NeutralFace.from_json(fapu)
         placement = landmarks.load_placement(ctx.params["mesh_landmarks"] or landmarks.ICT_PLACEMENT,
@@ -65,6 +64,6 @@ def fap_channels(ctx, rest: np.ndarray, topo: dict) -> list:
     except (landmarks.LandmarkFileError, KeyError, fap.FapError) as e:
         raise ValueError(f"the mesh's landmarks for the FAP shapes: {e}") from None
     amount = ctx.params["shape_units"]
-    shapes = rigs.fap_shapes(rest, np.asarray(topo["faces"]), lmset, vids, np.array(fapu["mask"], bool), amount)
+    shapes = rigs.fap_shapes(rest, np.asarray(topo["faces"]), lmset, vids, fap_mask(ctx), amount)
     faps = ctx.read("faps").astype(np.float64)
     return [(f"fap{number:02d}", delta, 100.0 * faps[:, number - 1] / amount) for number, delta in shapes.items()]

@@ -9,6 +9,8 @@ import numpy as np
 
 from dcsflow import Node, Param, Port, SpecError, Whole
 
+from .rate import FPS_PARAM, fps
+
 
 class LandmarksFile(Node):
     type = "export.landmarks"
@@ -19,7 +21,7 @@ class LandmarksFile(Node):
     inputs = (Port("landmarks", "landmarks"), Port("confidence", "landmarks.confidence", optional=True))
     outputs = (Port("files", "files", "the CSV and JSON files"),)
     params = (Param("name", "str", "", "file name without suffix (default: the node id)"),
-              Param("fps", "float", 25.0, "frame rate written in the JSON", min=0.1, max=1000.0, units="Hz"))
+              FPS_PARAM)
 
     def footprint(self, params):
         return Whole()
@@ -42,7 +44,7 @@ class LandmarksFile(Node):
                     p = xyz[frame, i]
                     cells = [f"{v:.4f}" for v in p] if np.isfinite(p).all() else ["", "", ""]
                     w.writerow([frame, lid, *cells, f"{float(conf[frame, i]):.4f}"])
-        doc = {"labels": list(labels), "units": "mm", "fps": ctx.params["fps"],
+        doc = {"labels": list(labels), "units": "mm", "fps": fps(ctx, "landmarks"),
                "frames": [[[round(float(v), 4) for v in p] if np.isfinite(p).all() else None for p in fr] for fr in xyz],
                "confidence": np.round(np.asarray(conf, float), 4).tolist()}
         with open(ctx.output_file(f"{name}.json"), "w") as f:

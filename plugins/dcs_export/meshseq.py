@@ -7,6 +7,8 @@ import numpy as np
 
 from dcsflow import Node, Param, Port, SpecError, Whole
 
+from .rate import FPS_PARAM, fps
+
 #: scene units per millimetre
 UNITS = {"mm": 1.0, "cm": 0.1, "m": 0.001, "in": 1 / 25.4}
 BLOCK = 100  # frames read at a time
@@ -21,7 +23,7 @@ class MeshSequenceExporter(Node):
     extension = ""
     common_params = (Param("file", "str", "", "file name in the output folder (default: <node id> and the "
                                                 "format's extension)"),
-                     Param("fps", "float", 25.0, "frame rate", min=0.1, max=1000.0, units="Hz"),
+                     FPS_PARAM,
                      Param("units", "str", "cm", "the file's length unit (the store is in mm)", choices=tuple(UNITS)))
     #: the same for formats that carry no unit of their own (point caches): mm, as the store
     unitless_params = common_params[:2] + (Param("units", "str", "mm", "the file's length unit (the format "
@@ -37,6 +39,11 @@ class MeshSequenceExporter(Node):
 
     def path(self, ctx):
         return ctx.output_file(ctx.params["file"] or f"{ctx.task.node}{self.extension}")
+
+    @staticmethod
+    def fps(ctx) -> float:
+        """The frame rate to write: the param, else the mesh's source's, else 25."""
+        return fps(ctx, "mesh")
 
     @staticmethod
     def scale(ctx) -> float:

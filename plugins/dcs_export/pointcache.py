@@ -28,7 +28,7 @@ class MDD(MeshSequenceExporter):
     params = MeshSequenceExporter.unitless_params
 
     def compute(self, ctx):
-        return _write(ctx, self, lambda path, v, f: pointcache.MDDWriter(path, v, f, ctx.params["fps"]))
+        return _write(ctx, self, lambda path, v, f: pointcache.MDDWriter(path, v, f, self.fps(ctx)))
 
 
 def _write(ctx, node: MeshSequenceExporter, open_writer) -> dict:

@@ -10,6 +10,8 @@ import numpy as np
 from dcsflow import Node, Param, Port, Whole, lazy_import
 from dcsflow.face import headpose
 
+from .rate import FPS_PARAM, fps
+
 transform = lazy_import("scipy.spatial.transform")
 
 EULER_ORDER = "R = Rz(roll) Ry(yaw) Rx(pitch): pitch about x, then yaw about y, then roll about z, fixed axes"
@@ -33,7 +35,7 @@ class PoseFile(Node):
     inputs = (Port("pose", "pose", "the head pose per frame (fap.encode's, blendshapes.solve's)"),)
     outputs = (Port("files", "files", "the CSV and JSON files"),)
     params = (Param("name", "str", "", "file name without suffix (default: the node id)"),
-              Param("fps", "float", 25.0, "the take's frame rate", min=0.1, max=1000.0, units="Hz"))
+              FPS_PARAM)
 
     def footprint(self, params):
         return Whole()
@@ -41,13 +43,13 @@ class PoseFile(Node):
     def compute(self, ctx):
         (frames,) = ctx.allowed("pose")
         table = pose_table(ctx.read("pose").astype(np.float64))
-        name, fps = ctx.params["name"] or ctx.task.node, ctx.params["fps"]
+        name, rate = ctx.params["name"] or ctx.task.node, fps(ctx, "pose")
         with open(ctx.output_file(f"{name}.csv"), "w", newline="") as f:
             w = csv.writer(f, lineterminator="\n")
             w.writerow(COLUMNS)
             for frame, row in zip(frames, table):
-                w.writerow([frame, f"{frame / fps:.6f}", *(f"{v:.6f}" for v in row)])
-        doc = {"fps": fps, "first_frame": frames.start, "units": "mm", "pose": "head to rig",
+                w.writerow([frame, f"{frame / rate:.6f}", *(f"{v:.6f}" for v in row)])
+        doc = {"fps": rate, "first_frame": frames.start, "units": "mm", "pose": "head to rig",
                "euler_order": EULER_ORDER, "columns": list(COLUMNS[2:]), "frames": np.round(table, 6).tolist()}
         with open(ctx.output_file(f"{name}.json"), "w") as f:
             json.dump(doc, f)

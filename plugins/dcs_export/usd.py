@@ -97,7 +97,7 @@ class USD(MeshSequenceExporter):
     def compute(self, ctx):
         from pxr import Sdf, Tf, Usd, UsdGeom, Vt
         (frames,) = ctx.allowed("mesh")
-        n, fps, clip = len(frames), ctx.params["fps"], ctx.params["clip_frames"]
+        n, fps, clip = len(frames), self.fps(ctx), ctx.params["clip_frames"]
         name = ctx.params["file"] or f"{ctx.task.node}{self.extension}"
         stage = new_stage(frames, fps, self.scale(ctx))
         prim_path = f"/dcsflow/{Tf.MakeValidIdentifier(ctx.task.node)}"

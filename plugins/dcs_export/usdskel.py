@@ -14,6 +14,7 @@ import numpy as np
 from dcsflow import Node, Port, SpecError, Whole
 
 from .meshseq import UNITS, MeshSequenceExporter
+from .rate import fps
 from .usd import new_stage, write_topology, write_uv
 
 MOVED = 1e-7  # file units: a shape's offsets are written for the points it moves further than this
@@ -47,7 +48,7 @@ class USDSkel(Node):
         weights = np.nan_to_num(ctx.read("weights").astype(np.float64))
         (frames,) = ctx.allowed("weights")
         scale = UNITS[ctx.params["units"]]
-        stage = new_stage(frames, ctx.params["fps"], scale)
+        stage = new_stage(frames, fps(ctx, "weights"), scale)
         root = f"/dcsflow/{Tf.MakeValidIdentifier(ctx.task.node)}"
         tokens = [Tf.MakeValidIdentifier(n) for n in names]
         skel = _skeleton(stage, root)

@@ -9,12 +9,14 @@ import numpy as np
 from dcsflow import Node, Param, Port, SpecError, Whole
 from dcsflow.face import arkit, headpose, weightsfile
 
+from .rate import DEFAULT_FPS, FPS_PARAM, fps
+
 
 class _WeightsExporter(Node):
     inputs = (Port("weights", "series", "each shape's weight per frame (blendshapes.solve, blendshapes.retarget)"),)
     outputs = (Port("files", "files", "the exported files"),)
     params = (Param("name", "str", "", "file name without suffix (default: the node id)"),
-              Param("fps", "float", 25.0, "the take's frame rate", min=0.1, max=1000.0, units="Hz"))
+              FPS_PARAM)
 
     def footprint(self, params):
         return Whole()
@@ -42,10 +44,10 @@ class WeightsFile(_WeightsExporter):
 
     def compute(self, ctx):
         names, w = self._weights(ctx)
-        name, fps = ctx.params["name"] or ctx.task.node, ctx.params["fps"]
+        name, rate = ctx.params["name"] or ctx.task.node, fps(ctx, "weights")
         first = ctx.allowed("weights")[0].start
-        weightsfile.write_csv(ctx.output_file(f"{name}.csv"), names, w, fps, first)
-        weightsfile.write_json(ctx.output_file(f"{name}.json"), names, w, fps, first)
+        weightsfile.write_csv(ctx.output_file(f"{name}.csv"), names, w, rate, first)
+        weightsfile.write_json(ctx.output_file(f"{name}.json"), names, w, rate, first)
         return {}
 
 
@@ -63,7 +65,7 @@ class LiveLink(_WeightsExporter):
 
     def specs(self, params, inputs, types):
         try:
-            weightsfile.parse_timecode(params["timecode"], params["fps"])
+            weightsfile.parse_timecode(params["timecode"], params["fps"] or DEFAULT_FPS)
         except ValueError:
             raise SpecError(f"param 'timecode' = {params['timecode']!r}: expected HH:MM:SS:FF") from None
         return super().specs(params, inputs, types)
@@ -79,5 +81,5 @@ class LiveLink(_WeightsExporter):
             ypr = pitch_yaw_roll[:, [1, 0, 2]]
         name = ctx.params["name"] or ctx.task.node
         weightsfile.write_live_link(ctx.output_file(f"{name}.csv"), np.clip(w @ mapping, 0.0, 1.0), ypr,
-                                    ctx.params["fps"], ctx.params["timecode"])
+                                    fps(ctx, "weights"), ctx.params["timecode"])
         return {}

@@ -122,13 +122,13 @@ class Performance(Node):
     def specs(self, params, inputs, types):
         v, expression_names = ict.outline()
         lmset, _ = _landmarks(params)
-        n = params["frames"]
-        return {"mesh": FrameSpec(n, (v, 3), "float32"), "topology": StaticSpec(n), "albedo": StaticSpec(n),
+        n, fps = params["frames"], params["fps"]
+        return {"mesh": FrameSpec(n, (v, 3), "float32", fps=fps), "topology": StaticSpec(n), "albedo": StaticSpec(n),
                 "shapes": StaticSpec(n),
-                "landmarks": FrameSpec(n, (len(lmset.ids), 3), "float32", labels=lmset.ids),
-                "pose": FrameSpec(n, (4, 4), "float64"),
-                "weights": FrameSpec(n, (len(expression_names),), "float32", labels=expression_names),
-                "faps": FrameSpec(n, (68,), "int32"), "fapu": StaticSpec(n, labels=lmset.ids)}
+                "landmarks": FrameSpec(n, (len(lmset.ids), 3), "float32", labels=lmset.ids, fps=fps),
+                "pose": FrameSpec(n, (4, 4), "float64", fps=fps),
+                "weights": FrameSpec(n, (len(expression_names),), "float32", labels=expression_names, fps=fps),
+                "faps": FrameSpec(n, (68,), "int32", fps=fps), "fapu": StaticSpec(n, labels=lmset.ids)}
 
     def _neutral(self, params) -> tuple[landmarks.LandmarkSet, np.ndarray, np.ndarray, fap.NeutralFace]:
         model = ict.load()
