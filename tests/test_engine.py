@@ -447,5 +447,8 @@ def test_frames_says_which_whole_take_nodes_it_skips(chain, capsys):
     r = run_json(capsys, g, "--store", store, "--out", out, "--frames", "10:20")
     assert r["skipped"] == ["csv"] and "skipped: csv: they write files of the whole take" in r["stderr"]
     assert not (out / "csv.csv").exists()
+    assert cli.main(["status", str(g), "--store", str(store), "--out", str(out), "--json"]) == 0
+    csv_status = json.loads(capsys.readouterr().out)["csv"]
+    assert csv_status["stale"] == 1 and "a run with --frames leaves out" in csv_status["reasons"][0]
     r = run_json(capsys, g, "--store", store, "--out", out)
     assert "skipped" not in r and r["nodes"]["csv"]["ran"] == 1  # the DESIGN's summary when --frames is not given

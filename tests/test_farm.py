@@ -32,9 +32,9 @@ override:
         assert np.array_equal(a[k], b[k]), k
     files_a = {k: v[2] for k, v in tree_state(tmp_path / "serial").items()}
     files_b = {k: v[2] for k, v in tree_state(tmp_path / "dask").items()}
-    # one .wrl a frame, the landmark table (CSV, JSON), the .fap file, the channel table, FBX, USD and
-    # PC2: the same bytes
-    assert files_a == files_b and len(files_a) == 11, sorted(files_a)
+    # one .wrl a frame, the landmark table (CSV, JSON), the .fap file, the channel table, FBX, USD,
+    # PC2, the Live Link CSV and the blend-shape rigs (USD, FBX): the same bytes
+    assert files_a == files_b and len(files_a) == 14, sorted(files_a)
 
 
 KILL_GRAPH = """\

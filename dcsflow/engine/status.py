@@ -45,6 +45,10 @@ def status(graph: Graph, store_location: str, out_dir: str, frames=None, until=N
             reason = "never run (no store yet)"
         elif it.node in damaged:
             reason = f"{damaged[it.node]}: `dcsflow run --repair` recomputes it"
+        elif manifest.node(it.node).items.get(it.chunk) is None:
+            whole = plan.nodes[it.node].node.footprint.whole
+            reason = "never run (or its output was lost)" + ("; it writes the whole take, which a run with --frames "
+                                                             "leaves out" if whole else "")
         elif up:
             names = sorted({d[0] for d in up})
             reason = f"after upstream {', '.join(names)} (may stay fresh if its output does not change)"
