@@ -141,6 +141,28 @@ class Solve(Node):
         return {"shapes": {"deltas": deltas, "neutral": whole.astype(np.float32),
                            "fitted_neutral": neutral.astype(np.float32)}}
 
+    def _fit_mesh(self, p, basis, static, points: np.ndarray, rows: np.ndarray, poses: np.ndarray | None):
+        """The surface fit of the frames whose mesh is known; NaN for the others (the warning names them)."""
+        shapes = shape_set(p)
+        known = np.isfinite(points).all(axis=(1, 2))
+        n = len(points)
+        weights, rms = np.full((n, len(shapes.names)), np.nan), np.full(n, np.nan)
+        out_poses = np.full((n, 4, 4), np.nan) if poses is None else poses.copy()
+        if not known.any():
+            return weights, out_poses, rms
+        good = points[known]
+        marks = None
+        if p["landmark_weight"] > 0:
+            ids = self._mark_rows(p, len(shapes.neutral))
+            marks = blendfit.Marks(blendfit.from_rotated(np.asarray(static["deltas"])[:, ids],
+                                                         np.asarray(static["neutral"])[ids], like=basis),
+                                   good[:, ids], p["landmark_weight"])
+        normals = surface.vertex_normals(good, shapes.faces)[:, rows]
+        weights[known], out_poses[known], rms[known] = blendfit.fit_surface(
+            basis, good[:, rows], normals, marks, None if poses is None else poses[known], p["l1"], p["smooth"],
+            p["pose_rounds"])
+        return weights, out_poses, rms
+
     def compute(self, ctx):
         source = "mesh" if ctx.connected("mesh") else "landmarks"
         p = ctx.params
@@ -153,16 +175,7 @@ class Solve(Node):
         if source == "landmarks":
             weights, poses, rms = blendfit.fit(basis, points, poses, p["l1"], p["smooth"], p["pose_rounds"])
         else:
-            shapes = shape_set(p)
-            marks = None
-            if p["landmark_weight"] > 0:
-                ids = self._mark_rows(p, len(shapes.neutral))
-                marks = blendfit.Marks(blendfit.from_rotated(np.asarray(static["deltas"])[:, ids],
-                                                             np.asarray(static["neutral"])[ids], like=basis),
-                                       points[:, ids], p["landmark_weight"])
-            normals = surface.vertex_normals(points, shapes.faces)[:, rows]
-            weights, poses, rms = blendfit.fit_surface(basis, points[:, rows], normals, marks, poses, p["l1"],
-                                                       p["smooth"], p["pose_rounds"])
+            weights, poses, rms = self._fit_mesh(p, basis, static, points, rows, poses)
         keep = slice(ctx.frames.start - window.start, ctx.frames.stop - window.start)
         weights, poses, rms = weights[keep], poses[keep], rms[keep]
         for k in np.flatnonzero(~(rms <= p["max_fit_mm"])):

@@ -78,7 +78,7 @@ class LiveLink(_WeightsExporter):
         ypr = np.zeros((len(w), 3))
         if ctx.connected("pose"):
             pitch_yaw_roll = headpose.euler_xyz(ctx.read("pose")[:, :3, :3])
-            ypr = pitch_yaw_roll[:, [1, 0, 2]]
+            ypr = np.nan_to_num(pitch_yaw_roll[:, [1, 0, 2]])  # a frame the solve could not fit: 0
         name = ctx.params["name"] or ctx.task.node
         weightsfile.write_live_link(ctx.output_file(f"{name}.csv"), np.clip(w @ mapping, 0.0, 1.0), ypr,
                                     fps(ctx, "weights"), ctx.params["timecode"])
