@@ -10,9 +10,6 @@ one call, so nothing accumulates)."""
 from __future__ import annotations
 
 import gc
-import multiprocessing as mp
-from concurrent.futures import ProcessPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
 
 
 def _without_collector(fn, path, args):
@@ -22,6 +19,9 @@ def _without_collector(fn, path, args):
 
 def in_child(fn, path, *args):
     """``fn(path, *args)`` in a spawned child; a crash of the child is a RuntimeError naming path."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
     with ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as pool:
         try:
             return pool.submit(_without_collector, fn, path, args).result()

@@ -21,8 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import anchored, arkit, ict, objfile
-from .isolated import in_child
+from . import arkit, ict, objfile
 
 UNITS_MM = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4}
 MOVES_MM = 0.01  # a shape moves a vertex when it moves it further than this
@@ -63,6 +62,7 @@ def _checked(names: list[str], neutral, deltas, faces, region, source, **extra) 
 
 
 def ict_set(identity: np.ndarray | None = None) -> ShapeSet:
+    from . import anchored  # the landmark files it reads: only when the set is made
     model = ict.load()
     neutral = model.neutral if identity is None else model.shape(identity)
     region = np.arange(len(model.neutral)) < ict.FACE_VERTICES
@@ -154,6 +154,7 @@ def _fbx_shapes(path: str) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarra
 
 
 def fbx_file(path: Path) -> ShapeSet:
+    from .isolated import in_child
     try:
         names, neutral, deltas, faces = in_child(_fbx_shapes, str(path))
     except RuntimeError as e:

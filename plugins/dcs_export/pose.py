@@ -7,12 +7,10 @@ import json
 
 import numpy as np
 
-from dcsflow import Node, Param, Port, Whole, lazy_import
+from dcsflow import Node, Param, Port, Whole
 from dcsflow.face import headpose
 
 from .rate import FPS_PARAM, fps
-
-transform = lazy_import("scipy.spatial.transform")
 
 EULER_ORDER = "R = Rz(roll) Ry(yaw) Rx(pitch): pitch about x, then yaw about y, then roll about z, fixed axes"
 COLUMNS = ("frame", "time_s", "tx_mm", "ty_mm", "tz_mm", "qx", "qy", "qz", "qw", "pitch_x_deg", "yaw_y_deg",
@@ -22,7 +20,8 @@ COLUMNS = ("frame", "time_s", "tx_mm", "ty_mm", "tz_mm", "qx", "qy", "qz", "qw",
 def pose_table(poses: np.ndarray) -> np.ndarray:
     """[F, 10]: translation (mm), the rotation as a unit quaternion (x, y, z, w; w >= 0) and as
     Euler angles (degrees, EULER_ORDER)."""
-    quat = transform.Rotation.from_matrix(poses[:, :3, :3]).as_quat()
+    from scipy.spatial.transform import Rotation  # a quarter of a second to import: only when writing
+    quat = Rotation.from_matrix(poses[:, :3, :3]).as_quat()
     quat *= np.where(quat[:, 3:] < 0, -1.0, 1.0)
     return np.c_[poses[:, :3, 3], quat, np.rad2deg(headpose.euler_xyz(poses[:, :3, :3]))]
 
