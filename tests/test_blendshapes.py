@@ -64,6 +64,9 @@ nodes:
     type: blendshapes.retarget
     inputs: {{weights: solve.weights, pose: solve.pose}}
     params: {{identity_weights: [1.0, -1.0, 0.5]}}
+  - id: other_usd
+    type: export.usdskel
+    inputs: {{shapes: other.shapes, weights: other.weights, topology: other.topology, pose: solve.pose}}
   - id: arkit_rig
     type: blendshapes.retarget
     inputs: {{weights: solve.weights}}
@@ -317,7 +320,7 @@ def test_usdskel_reads_back_in_pxr(solved):
 
 
 def test_retarget_plays_the_weights_on_other_shapes(solved):
-    _, root = solved
+    tmp, root = solved
     w = root["nodes/solve/weights"][...].astype(np.float64)
     names = ict.outline()[1]
     # a second ICT identity: the same shapes on another neutral, in the solved pose
@@ -326,6 +329,8 @@ def test_retarget_plays_the_weights_on_other_shapes(solved):
     local = s.neutral[None] + np.tensordot(w, s.deltas.astype(np.float64), axes=1)
     expect = np.einsum("fij,fvj->fvi", pose[:, :3, :3], local) + pose[:, None, :3, 3]
     assert np.abs(root["nodes/other/mesh"][...] - expect).max() < 1e-3
+    got, names, _, _ = _usd_points(tmp / "out" / "other_usd.usdc", CHECK)  # exported the same ways
+    assert names == list(ict.outline()[1]) and np.abs(got - expect[list(CHECK)] * 0.1).max() <= 1e-4
     # an ARKit-named OBJ rig: names matched, halves averaged, a shape no source drives stays 0
     got = root["nodes/arkit_rig/weights"]
     labels = list(got.attrs["labels"])
