@@ -9,6 +9,7 @@ nodes:
   - id: faps
     type: fap.encode
     inputs: {landmarks: performance.landmarks}
+    truth: [landmarks]   # the true landmarks, on purpose: the encoder alone, its best case
   - id: fap_file
     type: export.fap
     inputs: {faps: faps.faps, fapu: faps.fapu}

@@ -42,9 +42,11 @@ nodes:
   - id: solve
     type: blendshapes.solve
     inputs: {{mesh: performance.mesh}}
+    truth: [mesh]   # the true mesh, on purpose: the solve's best case, exact
   - id: from_landmarks
     type: blendshapes.solve
     inputs: {{landmarks: performance.landmarks}}
+    truth: [landmarks]
   - id: fbx
     type: export.fbx
     inputs: {{mesh: performance.mesh, topology: performance.topology, shapes: solve.shapes, weights: solve.weights,
@@ -387,6 +389,7 @@ def test_bad_shape_sets_and_weights_files_exit_2_naming_the_file(tmp_path, capsy
         extra = f"""  - id: solve
     type: blendshapes.solve
     inputs: {{mesh: performance.mesh}}
+    truth: [mesh]
     params: {{shapes: {folder}}}"""
     elif case == "duplicate_names":
         bad = folder / "JawOpen.obj"
@@ -394,6 +397,7 @@ def test_bad_shape_sets_and_weights_files_exit_2_naming_the_file(tmp_path, capsy
         extra = f"""  - id: solve
     type: blendshapes.solve
     inputs: {{mesh: performance.mesh}}
+    truth: [mesh]
     params: {{shapes: {folder}}}"""
     else:
         bad = tmp_path / "weights.csv"
@@ -419,6 +423,7 @@ def test_a_mesh_not_on_the_sets_topology_is_an_error(tmp_path, capsys):
     g = write_graph(tmp_path, _base(tmp_path, f"""  - id: solve
     type: blendshapes.solve
     inputs: {{mesh: performance.mesh}}
+    truth: [mesh]
     params: {{shapes: {folder}}}"""))
     assert cli.main(["validate", str(g)]) == 2
     assert "11248 vertices" in capsys.readouterr().err

@@ -110,18 +110,22 @@ nodes:
   - id: smooth
     type: filter.gaussian
     inputs: {{input: performance.mesh}}
+    truth: [input]
     params: {{sigma: 1.5}}
   - id: masked
     type: filter.gaussian
     inputs: {{input: performance.mesh}}
+    truth: [input]
     params: {{mask: {tmp_path / 'mouth.npy'}}}
   - id: mapped
     type: filter.gaussian
     inputs: {{input: performance.mesh}}
+    truth: [input]
     params: {{sigma_map: {tmp_path / 'sigmas.txt'}}}
   - id: smooth_landmarks
     type: filter.gaussian_landmarks
     inputs: {{input: performance.landmarks, pose: performance.pose}}
+    truth: [input, pose]
 """)
     assert run(g, tmp_path / "s.dcs", tmp_path / "out") == 0
     root = zarr.open_group(str(tmp_path / "s.dcs"), mode="r")

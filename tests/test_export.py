@@ -29,6 +29,7 @@ nodes:
   - id: faps
     type: fap.encode
     inputs: {{landmarks: performance.landmarks}}
+    truth: [landmarks]
   - id: skin
     type: export.fbx
     inputs: {{mesh: performance.mesh, topology: performance.topology, landmarks: performance.landmarks,
@@ -285,6 +286,7 @@ def test_bad_input_is_a_clear_error_and_leaves_no_file(tmp_path, capsys, case):
   - id: faps
     type: fap.encode
     inputs: {landmarks: performance.landmarks}
+    truth: [landmarks]
   - id: export
     type: export.creatoon
     inputs: {faps: faps.faps, fapu: bad.fapu}

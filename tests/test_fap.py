@@ -22,6 +22,7 @@ nodes:
   - id: encode
     type: fap.encode
     inputs: {{landmarks: a.landmarks}}
+    truth: [landmarks]
   - id: fapfile
     type: export.fap
     inputs: {{faps: encode.faps, fapu: encode.fapu}}

@@ -74,7 +74,7 @@ def take(tmp_path_factory):
 dcsflow: 1
 nodes:
   - {id: a, type: synthetic.performance, params: {frames: 200, identity_seed: 7, expression_seed: 5}}
-  - {id: encode, type: fap.encode, inputs: {landmarks: a.landmarks}}
+  - {id: encode, type: fap.encode, inputs: {landmarks: a.landmarks}, truth: [landmarks]}
 """)
     assert cli.main(["run", str(g), "--store", str(tmp / "t.dcs"), "--out", str(tmp / "out")]) == 0
     return zarr.open_group(str(tmp / "t.dcs"), mode="r")

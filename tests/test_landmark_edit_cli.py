@@ -61,7 +61,7 @@ dcsflow: 1
 frame_chunk: 3
 nodes:
   - {id: performance, type: synthetic.performance, params: {frames: 3}}
-  - {id: edited, type: landmarks.edits, inputs: {landmarks: performance.landmarks}}
+  - {id: edited, type: landmarks.edits, inputs: {landmarks: performance.landmarks}, truth: [landmarks]}
 """)
     store = tmp_path / "t.dcs"
     assert cli.main(["run", str(g), "--store", str(store), "--out", str(tmp_path / "out")]) == 0

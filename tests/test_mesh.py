@@ -115,8 +115,9 @@ dcsflow: 1
 nodes:
   - {id: performance, type: synthetic.performance, params: {frames: 4}}
   - {id: scan, type: mesh.from_sequence, inputs: {mesh: performance.mesh, topology: performance.topology,
-     colours: performance.albedo}}
-  - {id: grey, type: mesh.from_sequence, inputs: {mesh: performance.mesh, topology: performance.topology}}
+     colours: performance.albedo}, truth: [mesh]}
+  - {id: grey, type: mesh.from_sequence, inputs: {mesh: performance.mesh, topology: performance.topology},
+     truth: [mesh]}
 """)
     assert cli.main(["run", str(g), "--store", str(tmp_path / "s.dcs"), "--out", str(tmp_path / "out")]) == 0
     store = Store.open(str(tmp_path / "s.dcs"), "r")

@@ -26,8 +26,8 @@ DEFAULT_FRAME_CHUNK = 25
 _ID = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*")
 _TOP_KEYS = ("dcsflow", "extends", "plugins", "nodes", "override", "frame_chunk", "retries")
 DEFAULT_RETRIES = 1
-_NODE_KEYS = ("id", "type", "params", "inputs")
-_OVERRIDE_KEYS = ("type", "params", "inputs")
+_NODE_KEYS = ("id", "type", "params", "inputs", "truth")
+_OVERRIDE_KEYS = ("type", "params", "inputs", "truth")
 
 
 @dataclass
@@ -43,6 +43,8 @@ class NodeDecl:
     param_dirs: dict[str, Path] = field(default_factory=dict)
     inputs: dict[str, str] = field(default_factory=dict)
     input_locs: dict[str, Location] = field(default_factory=dict)
+    truth: tuple[str, ...] = ()  # inputs the graph feeds the synthetic truth on purpose
+    truth_loc: Location | None = None
 
 
 @dataclass
@@ -231,8 +233,21 @@ def _read_nodes(doc, base_dir: Path, src: GraphSource, errors) -> None:
         decl = NodeDecl(node_id, ntype, raw.at(None, node_id), raw.at("type", node_id))
         _read_params(raw.get("params"), raw, "params", node_id, base_dir, decl, errors)
         decl.inputs, decl.input_locs = _read_inputs(raw.get("inputs"), raw, "inputs", node_id, errors)
+        _read_truth(raw, node_id, decl, errors)
         src.nodes.append(decl)
         seen[node_id] = decl
+
+
+def _read_truth(raw, node_id: str, decl: NodeDecl, errors) -> None:
+    """``truth: [input, ...]``: the inputs a graph feeds the synthetic truth on purpose."""
+    if "truth" not in raw:
+        return
+    value = raw["truth"]
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        errors.append(UserError("'truth' must list input names (the inputs fed the synthetic truth on purpose)",
+                                raw.at("truth", node_id)))
+        return
+    decl.truth, decl.truth_loc = tuple(value), raw.at("truth", node_id)
 
 
 def _read_overrides(doc, base_dir: Path, src: GraphSource, errors) -> None:
@@ -268,6 +283,7 @@ def _read_overrides(doc, base_dir: Path, src: GraphSource, errors) -> None:
         inputs, locs = _read_inputs(change.get("inputs"), change, "inputs", node_id, errors)
         decl.inputs.update(inputs)
         decl.input_locs.update(locs)
+        _read_truth(change, node_id, decl, errors)
 
 
 # ----------------------------------------------------------------------------------- binding
@@ -355,6 +371,7 @@ def bind(src: GraphSource) -> Graph:
     notes = [f for f in reg.failures if f.plugin not in graph_plugins]  # the graph's own are errors already
     bound = {b.id: b for b in (_bind_node(decl, reg, notes, src.path.parent, errors) for decl in src.nodes) if b}
     needs = _connect(src.nodes, bound, errors)
+    errors += _truth_errors(src.nodes, bound)
     cycle = _a_cycle(needs)
     if cycle:
         decl = next(d for d in src.nodes if d.id == cycle[0])
@@ -450,6 +467,35 @@ def _connect(decls: list[NodeDecl], bound: dict[str, BoundNode], errors: list[Us
                 if p.name not in decl.inputs and not p.optional:
                     errors.append(UserError(f"input port '{p.name}' ({p.type}) is not connected", decl.loc))
     return needs
+
+
+def _takes_truth(cls) -> bool:
+    return cls.takes_truth or (bool(cls.outputs) and all(p.type == "files" for p in cls.outputs))
+
+
+def _truth_errors(decls: list[NodeDecl], bound: dict[str, BoundNode]) -> list[UserError]:
+    """A truth output may flow only into exporters, evaluators and simulators, or into an input the
+    graph names under the node's ``truth:``; a name there must be one of the node's inputs."""
+    errors = []
+    for decl in decls:
+        b = bound.get(decl.id)
+        if b is None:
+            continue
+        for name in decl.truth:
+            if name not in decl.inputs:
+                errors.append(UserError(f"'truth' names '{name}', which is not a connected input of this node",
+                                        decl.truth_loc))
+        if _takes_truth(b.cls):
+            continue
+        for port, ref in decl.inputs.items():
+            up_id, up_port = ref.split(".")
+            up = bound.get(up_id)
+            out = next((p for p in up.cls.outputs if p.name == up_port), None) if up else None
+            if out is not None and out.truth and port not in decl.truth:
+                errors.append(UserError(
+                    f"input '{port}' reads {ref}, the synthetic truth: a measuring node must not see it. If this is "
+                    f"on purpose (a best case, a test), say so with  truth: [{port}]", decl.input_locs[port]))
+    return errors
 
 
 def _port_mismatch(b: BoundNode, port: str, up: BoundNode, up_port: str) -> str | None:

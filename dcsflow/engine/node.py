@@ -43,6 +43,7 @@ class Port:
     doc: str = ""
     optional: bool = False
     accepts: tuple[str, ...] = ()  # other type names an input port takes
+    truth: bool = False            # an output that is the synthetic truth: only exporters and evaluators read it
 
     def takes(self, type_name: str) -> bool:
         return type_name == self.type or type_name in self.accepts
@@ -129,6 +130,9 @@ class Node:
     params: ClassVar[tuple[Param, ...]] = ()
     #: the store's edits-journal target this node reads (e.g. "landmarks"), or None
     journal: ClassVar[str | None] = None
+    #: True for a node that may read the synthetic truth (a simulator filming it, an evaluator);
+    #: a node whose outputs are all files (an exporter) may too
+    takes_truth: ClassVar[bool] = False
 
     def footprint(self, params: dict) -> Footprint:
         """The temporal footprint for these params (override when it depends on them)."""
@@ -179,7 +183,8 @@ class Node:
             "footprint": fp.describe(), "journal": cls.journal,
             "inputs": [{"name": p.name, "type": p.type, "optional": p.optional, "doc": p.doc,
                         **({"accepts": list(p.accepts)} if p.accepts else {})} for p in cls.inputs],
-            "outputs": [{"name": p.name, "type": p.type, "doc": p.doc} for p in cls.outputs],
+            "outputs": [{"name": p.name, "type": p.type, "doc": p.doc, **({"truth": True} if p.truth else {})}
+                        for p in cls.outputs],
             "params": [p.describe() for p in cls.params],
         }
 

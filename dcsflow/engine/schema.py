@@ -8,6 +8,10 @@ _JSON_TYPES = {"int": "integer", "float": "number", "bool": "boolean", "str": "s
                "list": "array", "dict": "object"}
 
 
+_TRUTH = {"type": "array", "items": {"type": "string"},
+          "description": "inputs this graph feeds the synthetic truth on purpose (a best case, a test)"}
+
+
 def _param_schema(p) -> dict:
     s: dict = {"type": _JSON_TYPES[p.kind], "description": p.doc}
     if p.default is not None:
@@ -39,12 +43,14 @@ def graph_schema(reg: Registry) -> dict:
                 "inputs": {"type": "object", "additionalProperties": False,
                            "properties": {p.name: {"type": "string", "pattern": r"^[^.]+\.[^.]+$",
                                                    "description": f"{p.type}: {p.doc}"} for p in cls.inputs}},
+                "truth": _TRUTH,
             },
             "required": ["id", "type"],
             "additionalProperties": False,
         })
     override = {"type": "object", "properties": {"type": {"enum": sorted(reg.nodes)}, "params": {"type": "object"},
-                                                 "inputs": {"type": "object"}}, "additionalProperties": False}
+                                                 "inputs": {"type": "object"}, "truth": _TRUTH},
+                "additionalProperties": False}
     return {
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "title": "dcsflow graph",

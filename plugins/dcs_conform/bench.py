@@ -129,6 +129,7 @@ nodes:
   - id: smooth
     type: filter.gaussian
     inputs: {{input: performance.mesh}}
+    truth: [input]
 """)
         summary = run_graph(graph, Path(tmp) / "f.dcs")
         rate = frames / summary["nodes"]["smooth"]["seconds"]

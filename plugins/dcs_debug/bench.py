@@ -82,7 +82,7 @@ dcsflow: 1
 nodes:
   - {{id: performance, type: synthetic.performance, params: {{frames: {frames}}}}}
   - {{id: scan, type: mesh.from_sequence, inputs: {{mesh: performance.mesh, topology: performance.topology,
-     colours: performance.albedo}}}}
+     colours: performance.albedo}}, truth: [mesh]}}
   - {{id: place, type: landmarks.place, inputs: {{scan: scan.scan}}}}
   - {{id: track, type: landmarks.project, inputs: {{scan: scan.scan, start: place.keyframe}}}}
   - {{id: landmarks, type: landmarks.edits, inputs: {{landmarks: track.landmarks, confidence: track.confidence}}}}

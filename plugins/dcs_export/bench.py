@@ -32,6 +32,7 @@ nodes:
   - id: faps
     type: fap.encode
     inputs: {{landmarks: performance.landmarks}}
+    truth: [landmarks]
 """
     for node, (kind, inputs, params) in EXPORTERS.items():
         text += f"  - id: {node}\n    type: {kind}\n    inputs: {inputs}\n    params: {params}\n"

@@ -91,14 +91,15 @@ class Performance(Node):
            "with its truth: meshes, landmarks, head pose, expression weights and reference FAPs per frame. "
            "Frame 0 is neutral and faces forward (+z).")
     outputs = (
-        Port("mesh", "mesh.sequence", "true vertex positions, mm"),
+        Port("mesh", "mesh.sequence", "true vertex positions, mm", truth=True),
         Port("topology", "mesh.topology", "faces of the mesh"),
         Port("albedo", "mesh.colours", "skin colour per vertex"),
-        Port("landmarks", "landmarks", "true positions of the landmark set, mm"),
-        Port("pose", "pose", "true rigid head pose: neutral head to this frame"),
-        Port("weights", "series", "true expression weights [57] in [0, 1], in the head model's order"),
-        Port("shapes", "mesh.shapes", "the expression blendshapes the performance is made of (deltas, mm)"),
-        Port("faps", "faps", "reference MPEG-4 FAPs: the true landmarks with the true head pose removed"),
+        Port("landmarks", "landmarks", "true positions of the landmark set, mm", truth=True),
+        Port("pose", "pose", "true rigid head pose: neutral head to this frame", truth=True),
+        Port("weights", "series", "true expression weights [57] in [0, 1], in the head model's order", truth=True),
+        Port("shapes", "mesh.shapes", "the expression blendshapes the performance is made of (deltas, mm)",
+             truth=True),
+        Port("faps", "faps", "reference MPEG-4 FAPs: the true landmarks with the true head pose removed", truth=True),
         Port("fapu", "fapu", "the neutral face the reference FAPs are measured against (frame 0)"),
     )
     params = (

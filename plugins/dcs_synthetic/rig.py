@@ -185,12 +185,13 @@ class Rig(Node):
     version = 2
     doc = ("The seed's 3D Dynamic Capture System, rendered: pods of two mono cameras and a colour camera "
            "with random-dot projectors, real intrinsics, distortion, blur and sensor noise; with true depth.")
+    takes_truth = True  # it films the true subject: that is what a simulator is for
     inputs = (Port("mesh", "mesh.sequence", "the subject per frame, mm"),
               Port("topology", "mesh.topology", "its faces"),
               Port("albedo", "mesh.colours", "its colour per vertex", optional=True))
     outputs = (Port("mono", "images.mono", "mono cameras, pod-major (pod0.left, pod0.right, pod1.left, ...)"),
                Port("colour", "images.colour", "colour cameras, one per pod"),
-               Port("depth", "depth", "true depth per mono camera (mm along the optical axis, 0 unseen)"),
+               Port("depth", "depth", "true depth per mono camera (mm along the optical axis, 0 unseen)", truth=True),
                Port("calibration", "calibration", "cameras and projectors (docs/sources.md)"))
     params = (
         Param("pods", "int", 4, "pods of 2 mono + 1 colour camera", min=2, max=8),
