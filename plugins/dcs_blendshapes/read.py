@@ -33,7 +33,8 @@ class ReadWeights(Node):
     version = 1
     doc = ("Reads blend-shape weights per frame from a dcsflow weights CSV or JSON or a Live Link Face CSV, "
            "for blendshapes.retarget and the exporters.")
-    outputs = (Port("weights", "series", "each shape's weight per frame, named as in the file"),)
+    outputs = (Port("weights", "series", "each shape's weight per frame, named as in the file, at its frame rate "
+                    "where it says one (the JSON)"),)
     params = (
         Param("file", "path", None, "the weights file (.csv or .json)"),
         Param("frames", "int", 0, "frames in the take (0: as many as the file has); a file with fewer is an error",
@@ -48,7 +49,7 @@ class ReadWeights(Node):
         if len(got.values) < n or n == 0:
             raise SpecError(f"param 'file': {params['file']} has {len(got.values)} frames of weights, the take "
                             f"{n} (param 'frames')")
-        return {"weights": FrameSpec(n, (len(got.names),), "float32", labels=got.names)}
+        return {"weights": FrameSpec(n, (len(got.names),), "float32", labels=got.names, fps=got.fps)}
 
     def compute(self, ctx):
         got = read(str(ctx.params["file"]))
