@@ -79,9 +79,7 @@ def test_true_scans_and_true_landmarks_give_a_tenth_of_a_millimetre(truth):
 
 def test_the_ict_head_conformed_to_a_real_scan():
     """menpo3d's 'james' scan with its 68 landmarks (the jaw contour left out: annotators put it elsewhere)."""
-    folder = shared("data", "menpo3d-james")
-    scan = meshio.read(folder / "james.obj")
-    points = ljson.read_ibug68(folder / "james.ljson")
+    scan, points = _james()
     ids = landmarks.load_set(landmarks.DATA / "ibug68_landmarks.yaml").ids[17:]
     g = generic.load(None, 1.0, str(landmarks.DATA / "ict_ibug68.yaml"), None)
     xyz, vid = g.landmarks_for(ids)
@@ -91,6 +89,66 @@ def test_the_ict_head_conformed_to_a_real_scan():
     covered = g.snap & ~conform.border_triangles(surface)[tri]
     d = np.linalg.norm(closest - result.vertices, axis=1)[covered]
     assert covered.sum() > 5000 and np.median(d) <= 0.5, (covered.sum(), np.median(d))
+
+
+def _james():
+    folder = shared("data", "menpo3d-james")
+    scan = meshio.read(folder / "james.obj")
+    return scan, ljson.read_ibug68(folder / "james.ljson")
+
+
+def _both_ways(vertices, faces, scan):
+    """Distances (mm) from the face region's vertices to the scan where the scan has surface
+    (closest point off its border), and from the scan's vertices to the face region where the face
+    has surface (closest point off the region's border): written here, apart from the conformer."""
+    scan_surface = Surface(scan.vertices, scan.faces)
+    closest, _, tri = scan_surface.closest_triangles(vertices[FACE])
+    scan_border = np.zeros(len(scan.vertices), bool)
+    scan_border[conform.boundary_edges(scan.faces).ravel()] = True
+    inside = ~scan_border[scan.faces[tri]].any(1)
+    to_scan = np.linalg.norm(closest - vertices[FACE], axis=1)[inside]
+    region = faces[FACE[faces].all(1)]
+    edge = np.zeros(len(vertices), bool)
+    edge[conform.boundary_edges(region).ravel()] = True
+    face_surface = Surface(vertices, region)
+    closest, _, tri = face_surface.closest_triangles(scan.vertices)
+    inside = ~edge[region[tri]].any(1)
+    return to_scan, np.linalg.norm(closest - scan.vertices, axis=1)[inside]
+
+
+def test_nicp_covers_the_real_scan_both_ways_where_the_spline_stage_does_not():
+    """conform.nicp (spline, then non-rigid ICP both ways) and conform.rbf on james, through the
+    iBUG landmarks 17-67: the whole face region, not only what snapped."""
+    from dcs_conform.nicp import NICP
+    from dcs_conform.rbf import RBF
+    scan, points = _james()
+    ids = landmarks.load_set(landmarks.DATA / "ibug68_landmarks.yaml").ids[17:]
+    surface = Surface(scan.vertices, scan.faces)
+    got = {}
+    for node in (NICP(), RBF()):
+        p = {q.name: q.default for q in node.params} | {"generic_landmarks": str(landmarks.DATA / "ict_ibug68.yaml")}
+        got[node.type] = _both_ways(node.conformer(p, ids).conform(points[17:], surface).vertices,
+                                    ict.load().faces, scan)
+    to_scan, to_face = got["conform.nicp"]
+    assert np.median(to_scan) <= 0.3 and np.percentile(to_scan, 90) <= 2.0, np.percentile(to_scan, [50, 90, 95])
+    assert np.median(to_face) <= 0.3 and np.percentile(to_face, 95) <= 2.0, np.percentile(to_face, [50, 95])
+    rbf_scan, rbf_face = got["conform.rbf"]
+    assert np.percentile(rbf_scan, 90) > 3 * np.percentile(to_scan, 90)
+    assert np.percentile(rbf_face, 95) > 3 * np.percentile(to_face, 95)
+
+
+def test_nicp_from_the_tracked_head_meets_the_truth(tracked_take):
+    """conform.nicp started from landmarks.track's fitted head: closer to the true vertices than
+    conform.rbf, and on the true surface."""
+    tmp, _ = tracked_take
+    root = zarr.open_group(str(tmp / "t.dcs"), mode="r")
+    frames = range(0, 40, 3)
+    truth = root["nodes/performance/mesh"][frames.start:frames.stop:frames.step]
+    scans = _scans(tmp / "t.dcs", frames)
+    got = {n: accuracy.measure(root[f"nodes/{n}/mesh"][frames.start:frames.stop:frames.step], truth,
+                               ict.load().faces, scans, FACE) for n in ("nicp", "conform")}
+    assert got["nicp"].median <= 0.3 and got["nicp"].p95 <= 1.0, got
+    assert got["nicp"].vertex_rmse <= 0.8 * got["conform"].vertex_rmse, got
 
 
 def test_filter_chunks_equal_the_whole_take_and_smooth_jitter(tmp_path):

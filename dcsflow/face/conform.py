@@ -282,14 +282,20 @@ class Conformer:
         self.landmark_weight = float(landmark_weight)
         self.K = laplacian(len(self.vertices), self.faces)
 
+    def used(self, frame_landmarks: np.ndarray) -> np.ndarray:
+        """[L] bool: the landmarks known on both the generic mesh and the frame; ConformError when
+        there are too few for the spline."""
+        used = np.isfinite(frame_landmarks).all(1) & np.isfinite(self.landmarks).all(1)
+        if used.sum() < MIN_LANDMARKS:
+            raise ConformError(f"only {int(used.sum())} landmarks known on both the generic mesh and the frame: "
+                               f"the spline needs at least {MIN_LANDMARKS}")
+        return used
+
     def global_map(self, frame_landmarks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Stage 1: the generic mesh mapped by the spline through the landmarks both have; returns
         the vertices and which landmarks were used [L] bool."""
         target = np.asarray(frame_landmarks, np.float64)
-        used = np.isfinite(target).all(1) & np.isfinite(self.landmarks).all(1)
-        if used.sum() < MIN_LANDMARKS:
-            raise ConformError(f"only {int(used.sum())} landmarks known on both the generic mesh and the frame: "
-                               f"the spline needs at least {MIN_LANDMARKS}")
+        used = self.used(target)
         if self.spline is not None:
             return self.spline.map(target, used), used
         return space_spline(self.landmarks[used], target[used], self.vertices), used
@@ -325,9 +331,12 @@ class Conformer:
             rms = float(np.sqrt(np.mean(dist[ok] ** 2))) if ok.any() else float("nan")
         return Result(current, matched, rms)
 
+    def anchors(self, frame_landmarks: np.ndarray, used: np.ndarray) -> dict[int, np.ndarray]:
+        """The used landmarks' targets [3] keyed by the generic vertex each holds."""
+        target = np.asarray(frame_landmarks, np.float64)
+        return {int(self.landmark_vertices[i]): target[i] for i in np.flatnonzero(used)}
+
     def conform(self, frame_landmarks: np.ndarray, surface: Surface) -> Result:
         """Both stages for one frame."""
         mapped, used = self.global_map(frame_landmarks)
-        target = np.asarray(frame_landmarks, np.float64)
-        anchors = {int(self.landmark_vertices[i]): target[i] for i in np.flatnonzero(used)}
-        return self.local(mapped, surface, anchors)
+        return self.local(mapped, surface, self.anchors(frame_landmarks, used))

@@ -70,13 +70,14 @@ def load() -> HeadModel:
         )
 
 
-@functools.lru_cache(maxsize=1)
-def snap_mask(rim_rings: int = 2) -> np.ndarray:
-    """[V] bool: the vertices the conformer may draw onto a scan: the face with the ears, less
+@functools.lru_cache(maxsize=4)
+def snap_mask(rim_rings: int = 2, head: bool = False) -> np.ndarray:
+    """[V] bool: the vertices a conformer may draw onto a scan: the face with the ears, less
     ``rim_rings`` rings of vertices around the eye and mouth openings (the scan bridges them or
-    sees into them) and the head and neck behind (no pod sees them)."""
+    sees into them); with ``head``, the head and neck behind too (a full-head scan has them; a
+    rig's pods in front do not see them)."""
     from .conform import border_loops, rings
     model = load()
     openings = [loop for loop in border_loops(model.faces) if loop.max() < FACE_VERTICES]
-    mask = np.arange(len(model.neutral)) < FACE_VERTICES
+    mask = np.ones(len(model.neutral), bool) if head else np.arange(len(model.neutral)) < FACE_VERTICES
     return mask & ~rings(model.faces, len(model.neutral), np.concatenate(openings), rim_rings)

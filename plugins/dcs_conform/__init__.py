@@ -2,12 +2,13 @@
 
 from dcsflow import hookimpl
 
+from .nicp import NICP
 from .rbf import RBF
 
 
 @hookimpl
 def dcsflow_node_types():
-    return [RBF]
+    return [RBF, NICP]
 
 
 @hookimpl

@@ -45,13 +45,13 @@ def _amberg(g: generic.Generic, scan: dict, marks: np.ndarray, ids: tuple[str, .
 def _dense_scan(scan: dict, marks: np.ndarray, ids: tuple[str, ...]) -> list[Figure]:
     """The conformer's own time on one scan subdivided (midpoint) to well over 100,000 vertices."""
     import open3d as o3d
-    from .rbf import RBF, _conformer
+    from .rbf import RBF
     mesh = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(scan["vertices"].astype(np.float64)),
                                      o3d.utility.Vector3iVector(scan["faces"].astype(np.int32)))
     mesh = mesh.subdivide_midpoint(1)
     dense = Surface(np.asarray(mesh.vertices), np.asarray(mesh.triangles))
     defaults = {p.name: p.default for p in RBF.params}
-    conformer = _conformer(tuple(sorted(defaults.items())), ids)
+    conformer = RBF().conformer(defaults, ids)
     conformer.conform(marks, dense)  # the spline's factorisation is made once per worker: leave it out
     t0 = time.perf_counter()
     conformer.conform(marks, dense)

@@ -51,12 +51,14 @@ class Generic:
 
 
 @functools.lru_cache(maxsize=4)
-def load(mesh_path: str | None, scale: float, landmark_path: str | None, snap_path: str | None) -> Generic:
-    """The generic mesh from params; SpecError naming the file and what is wrong."""
+def load(mesh_path: str | None, scale: float, landmark_path: str | None, snap_path: str | None,
+         whole_head: bool = False) -> Generic:
+    """The generic mesh from params; SpecError naming the file and what is wrong. ``whole_head``:
+    the ICT head's default snap mask takes in its head and neck."""
     if mesh_path is None:
         model = ict.load()
         vertices, faces, uv, faces_uv = model.neutral.astype(np.float64), model.faces, model.uv, model.faces_uv
-        default_snap = ict.snap_mask
+        default_snap = functools.partial(ict.snap_mask, head=whole_head)
         source = "the built-in ICT head"
     else:
         try:
