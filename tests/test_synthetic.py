@@ -230,3 +230,59 @@ def test_calibration_has_every_camera_of_the_layout(rig_take):
     assert cam.width == 640 and cam.height == 480 and abs(cam.K[0, 0] - 12 / 0.0074) < 1e-6
     left, right = (Camera.from_json(c) for c in calib["cameras"][:2])
     assert abs(np.linalg.norm(left.centre - right.centre) - 120.0) < 1e-6
+
+
+def test_subjects_outside_the_fitted_basis(tmp_path):
+    """An identity over all 100 of ICT-FaceKit's shapes, relief and bent expressions: each puts the
+    subject outside what the fitters (30 identities, 57 expressions) can represent, by a measured
+    amount; frame 0 stays neutral."""
+    from conftest import shared
+    from dcs_synthetic import subject
+    model = shared("data", "ict-facekit", "ict_face_model.npz")
+    head = ict.load()
+    root = run(tmp_path, f"""\
+dcsflow: 1
+nodes:
+  - id: inside
+    type: synthetic.performance
+    params: {{frames: 30, identity_seed: 7, identity_sigma: 1.0}}
+  - id: outside
+    type: synthetic.performance
+    params: {{frames: 30, identity_seed: 7, identity_sigma: 1.0, identity_model: {model}}}
+  - id: relief
+    type: synthetic.performance
+    params: {{frames: 30, identity_seed: 7, identity_sigma: 1.0, detail_mm: 1.0}}
+  - id: bent
+    type: synthetic.performance
+    params: {{frames: 30, identity_seed: 7, identity_sigma: 1.0, expression_warp: 0.3}}
+""")
+    neutral = {n: root[f"nodes/{n}/mesh"][0] for n in ("inside", "outside", "relief", "bent")}
+    residual = {n: subject.basis_residual(m, head.identities, head.neutral) for n, m in neutral.items()}
+    assert residual["inside"] < 0.01 and residual["bent"] < 0.01, residual
+    assert 0.5 < residual["outside"] < 3.0, residual
+    # the relief: 1 mm RMS over the face, along the normals, most of it outside the identity span
+    relief = np.linalg.norm(neutral["relief"] - neutral["inside"], axis=1)[:ict.FACE_VERTICES]
+    assert abs(np.sqrt(np.mean(relief ** 2)) - 1.0) < 0.01 and residual["relief"] > 0.8, residual
+    # bent expressions: the same weights, other deltas, no longer in the span of the model's expressions
+    assert np.array_equal(root["nodes/bent/weights"][...], root["nodes/inside/weights"][...])
+    from dcsflow.engine.store import Store
+    store = Store.open(str(tmp_path / "g.dcs"), "r")
+    fitted = store.read_static("inside", "shapes")["deltas"].reshape(57, -1).astype(np.float64)
+    bent = store.read_static("bent", "shapes")["deltas"].reshape(57, -1).astype(np.float64)
+    coef, *_ = np.linalg.lstsq(fitted.T, bent.T, rcond=None)
+    outside_span = np.linalg.norm(bent.T - fitted.T @ coef, axis=0) / np.maximum(np.linalg.norm(bent, axis=1), 1e-9)
+    assert np.median(outside_span) > 0.15, np.median(outside_span)
+
+
+def test_a_bad_identity_model_is_refused_naming_the_file(tmp_path, capsys):
+    np.savez(tmp_path / "not_ict.npz", neutral=np.zeros((10, 3)), identities=np.zeros((2, 10, 3)))
+    g = write_graph(tmp_path, f"""\
+dcsflow: 1
+nodes:
+  - id: performance
+    type: synthetic.performance
+    params: {{identity_model: {tmp_path / 'not_ict.npz'}}}
+""")
+    assert cli.main(["validate", str(g)]) == 2
+    err = capsys.readouterr().err
+    assert "not_ict.npz" in err and "identity_model" in err, err

@@ -9,12 +9,11 @@ from dcsflow.face import anchored, fap, headpose, ict, landmarks
 
 sparse = lazy_import("scipy.sparse")
 
-from . import script
+from . import script, subject
 
 
 def _identity(params) -> np.ndarray:
-    model = ict.load()
-    n = len(model.identities)
+    n = len(subject.identity_shapes(params["identity_model"]))
     if params["identity_weights"]:
         w = np.zeros(n, np.float32)
         given = np.asarray(params["identity_weights"], np.float32)[:n]
@@ -107,8 +106,16 @@ class Performance(Node):
         Param("fps", "float", 25.0, "frame rate", min=1.0, max=1000.0, units="Hz"),
         Param("identity_seed", "int", 3, "seed of the identity weights", min=0, max=2**31),
         Param("identity_sigma", "float", 0.6, "spread of the seeded identity weights", min=0.0, max=3.0),
-        Param("identity_weights", "list", [], "explicit identity weights (first ones of 30); overrides the seed",
+        Param("identity_weights", "list", [], "explicit identity weights (the first ones); overrides the seed",
               item_kind="float", min=-5.0, max=5.0),
+        Param("identity_model", "path", None, "an ICT-FaceKit model file whose identity shapes the subject is "
+              "drawn from (ict_face_model.npz has 100: the 70 past the shipped 30 lie outside what the fitters "
+              "fit); default: the shipped 30"),
+        Param("detail_mm", "float", 0.0, "RMS of seeded surface relief over the face (wavelengths 5 to 30 mm), "
+              "which no basis shape has", min=0.0, max=20.0, units="mm"),
+        Param("expression_warp", "float", 0.0, "bend each expression by a seeded smooth field of this fraction "
+              "of its size, out of the fitted expressions' span", min=0.0, max=2.0),
+        Param("subject_seed", "int", 0, "seed of the relief and the expression bends", min=0, max=2**31),
         Param("expression_seed", "int", 0, "seed of the performance", min=0, max=2**31),
         Param("speech", "bool", True, "perform speech-like jaw and lip motion"),
         Param("max_rotation_deg", "float", 15.0, "bound of head rotation about each axis", min=0.0, max=45.0,
@@ -123,6 +130,8 @@ class Performance(Node):
     def specs(self, params, inputs, types):
         v, expression_names = ict.outline()
         lmset, _ = _landmarks(params)
+        if params["identity_model"]:
+            subject.identity_shapes(params["identity_model"])  # a bad file fails at validation
         n, fps = params["frames"], params["fps"]
         return {"mesh": FrameSpec(n, (v, 3), "float32", fps=fps), "topology": StaticSpec(n), "albedo": StaticSpec(n),
                 "shapes": StaticSpec(n),
@@ -134,14 +143,20 @@ class Performance(Node):
     def _neutral(self, params) -> tuple[landmarks.LandmarkSet, np.ndarray, np.ndarray, fap.NeutralFace]:
         model = ict.load()
         lmset, ids = _landmarks(params)
-        base = model.shape(_identity(params))
-        return lmset, ids, base, fap.neutral_face(base[ids], lmset)
+        base = (model.neutral + np.tensordot(_identity(params), subject.identity_shapes(params["identity_model"]), 1)
+                + subject.surface_detail(model.neutral, model.faces, params["detail_mm"], params["subject_seed"]))
+        return lmset, ids, base.astype(np.float32), fap.neutral_face(base[ids], lmset)
+
+    @staticmethod
+    def _expressions(params) -> np.ndarray:
+        deltas = anchored.expressions(str(params["landmark_set"] or landmarks.DEFAULT_SET),
+                                      str(params["landmark_placement"] or landmarks.ICT_PLACEMENT))
+        return subject.warp_expressions(deltas, params["expression_warp"], params["subject_seed"] + 1)
 
     def compute_static(self, ctx):
         model = ict.load()
         lmset, *_, neutral = self._neutral(ctx.params)
-        shapes = anchored.expressions(str(ctx.params["landmark_set"] or landmarks.DEFAULT_SET),
-                                      str(ctx.params["landmark_placement"] or landmarks.ICT_PLACEMENT))
+        shapes = self._expressions(ctx.params)
         return {"topology": {"faces": model.faces, "uv": model.uv, "faces_uv": model.faces_uv},
                 "shapes": {"deltas": np.asarray(shapes, np.float32)},
                 "albedo": albedo(model.neutral, model.faces, model.landmarks68),
@@ -155,8 +170,7 @@ class Performance(Node):
                               p["max_translation_mm"], p["speech"])
         t = np.arange(ctx.frames.start, ctx.frames.stop) / p["fps"]
         weights = perf.weights(model.expression_names, t).astype(np.float32)
-        local = model.pose(base, weights, anchored.expressions(str(p["landmark_set"] or landmarks.DEFAULT_SET),
-                                                               str(p["landmark_placement"] or landmarks.ICT_PLACEMENT)))
+        local = model.pose(base, weights, self._expressions(p))
         angles, shift = perf.motion(t)
         rot = headpose.from_euler_xyz(angles)
         c = pivot(base, lmset, ids)

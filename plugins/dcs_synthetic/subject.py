@@ -1,0 +1,106 @@
+"""Subjects the face fitters cannot represent exactly: identity shapes beyond the shipped basis,
+seeded surface detail, and expressions bent out of the basis's span.
+
+dcsflow's fitters (``landmarks.place``, ``landmarks.track``) fit the ICT head's first 30 identity
+shapes and its 57 expressions. A subject made of those alone is their best case; these make the
+synthetic subject lie outside that span by a known, seeded amount.
+"""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import numpy as np
+
+from dcsflow import SpecError
+from dcsflow.face import ict
+from dcsflow.face.surface import vertex_normals
+
+#: ../shared/data beside the repository: ICT-FaceKit's 100 identities and the james scan
+SHARED_DATA = Path(__file__).resolve().parents[3] / "shared" / "data"
+CM_TO_MM = 10.0  # ICT-FaceKit's files are in centimetres (ict_face_model.npz, SOURCE.txt)
+DETAIL_WAVELENGTHS_MM = (5.0, 30.0)
+DETAIL_WAVES = 64
+
+
+def shared_data(*parts: str) -> Path:
+    """A file of the shared data (for benchmarks); FileNotFoundError saying where it was looked for."""
+    p = SHARED_DATA.joinpath(*parts)
+    if not p.exists():
+        raise FileNotFoundError(f"the benchmark needs {p} (the shared data beside the repository)")
+    return p
+
+
+def out_of_basis(seed: int = 9137) -> str:
+    """synthetic.performance params (YAML flow mapping entries) of a subject outside the fitters'
+    basis: an identity over all 100 of ICT-FaceKit's shapes (sigma 1.0), 0.5 mm RMS of relief and
+    expressions bent by 15 %."""
+    model = shared_data("ict-facekit", "ict_face_model.npz")
+    return (f"identity_model: {model}, identity_seed: {seed}, identity_sigma: 1.0, detail_mm: 0.5, "
+            f"expression_warp: 0.15, subject_seed: {seed}")
+
+
+@functools.lru_cache(maxsize=2)
+def identity_shapes(path: str | None) -> np.ndarray:
+    """The identity shape deltas [I, V, 3] (mm) on the shipped head's skin: the shipped 30, or
+    every identity of an ICT-FaceKit model file (``ict_face_model.npz``: neutral, identities in cm,
+    the skin its first vertices)."""
+    model = ict.load()
+    if path is None:
+        return model.identities
+    try:
+        with np.load(path) as d:
+            neutral, shapes = d["neutral"], d["identities"]
+    except (OSError, ValueError, KeyError) as e:
+        raise SpecError(f"param 'identity_model': {path} is not an ICT-FaceKit model file with 'neutral' and "
+                        f"'identities' ({e})") from None
+    v = len(model.neutral)
+    if shapes.ndim != 3 or shapes.shape[1] < v or shapes.shape[2] != 3 or len(neutral) < v:
+        raise SpecError(f"param 'identity_model': {path} holds identities of shape {shapes.shape}, not "
+                        f"[I, >= {v}, 3] over the head's skin")
+    if np.abs(neutral[:v] * CM_TO_MM - model.neutral).max() > 0.01:
+        raise SpecError(f"param 'identity_model': {path}'s neutral head is not the shipped ICT head (in cm)")
+    return (shapes[:, :v].astype(np.float32) * CM_TO_MM).astype(np.float32)
+
+
+def surface_detail(neutral: np.ndarray, faces: np.ndarray, rms_mm: float, seed: int) -> np.ndarray:
+    """Seeded relief [V, 3] along the surface normals: a sum of plane waves through space with
+    wavelengths spread evenly over DETAIL_WAVELENGTHS_MM, scaled to ``rms_mm`` over the face."""
+    if rms_mm <= 0:
+        return np.zeros_like(neutral)
+    rng = np.random.default_rng(seed)
+    direction = rng.normal(size=(DETAIL_WAVES, 3))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    wavelength = rng.uniform(*DETAIL_WAVELENGTHS_MM, DETAIL_WAVES)
+    phase = rng.uniform(0, 2 * np.pi, DETAIL_WAVES)
+    x = neutral.astype(np.float64)
+    height = np.sin(x @ (direction.T * (2 * np.pi / wavelength)) + phase).sum(1)
+    height *= rms_mm / np.sqrt(np.mean(height[:ict.FACE_VERTICES] ** 2))
+    return (height[:, None] * vertex_normals(x, faces)).astype(np.float32)
+
+
+def warp_expressions(deltas: np.ndarray, amount: float, seed: int) -> np.ndarray:
+    """The expression deltas [E, V, 3] each bent by a seeded smooth field: delta + amount * |delta|
+    * u_e(x), u_e a unit-scale random vector field varying over 20-60 mm. ``amount`` 0 leaves them."""
+    if amount <= 0:
+        return deltas
+    rng = np.random.default_rng(seed)
+    x = ict.load().neutral.astype(np.float64)
+    out = np.empty_like(deltas)
+    for e, d in enumerate(deltas):
+        k = rng.normal(size=(3, 4, 3)) * (2 * np.pi / rng.uniform(20.0, 60.0, (3, 4, 1)))
+        phase = rng.uniform(0, 2 * np.pi, (3, 4))
+        field = np.stack([np.sin(x @ k[c].T + phase[c]).sum(1) for c in range(3)], axis=1) / 2.0
+        out[e] = d + amount * np.linalg.norm(d, axis=1, keepdims=True) * field
+    return out.astype(np.float32)
+
+
+def basis_residual(subject: np.ndarray, basis: np.ndarray, neutral: np.ndarray) -> float:
+    """RMS distance (mm) over the face from a subject's neutral [V, 3] to its best fit in
+    neutral + span(basis [I, V, 3]) (least squares): how far it lies outside the basis."""
+    f = ict.FACE_VERTICES
+    B = basis[:, :f].reshape(len(basis), -1).T.astype(np.float64)
+    y = (subject[:f] - neutral[:f]).ravel().astype(np.float64)
+    c, *_ = np.linalg.lstsq(B, y, rcond=None)
+    return float(np.sqrt(np.mean(np.sum((y - B @ c).reshape(-1, 3) ** 2, axis=1))))
