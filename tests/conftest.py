@@ -77,6 +77,9 @@ def tracked_take(tmp_path_factory):
   - id: conform
     type: conform.rbf
     inputs: {scan: overlap.scan, landmarks: edited.landmarks}
+  - id: nicp
+    type: conform.nicp
+    inputs: {scan: overlap.scan, landmarks: edited.landmarks, start: track.head}
   - id: smooth
     type: filter.gaussian
     inputs: {input: conform.mesh}

@@ -97,6 +97,15 @@ def rigid_start(surface: Surface, fitter: HeadFitter, cameras: list[Camera],
     return replace(state, rotation=R, translation=t)
 
 
+def landmark_start(fitter: HeadFitter, landmark_vertices: np.ndarray, points: np.ndarray) -> FitState:
+    """The neutral head posed rigidly onto placed landmarks [L, 3] (NaN rows skipped): the start
+    of a fit that follows an earlier placement."""
+    ok = np.isfinite(points).all(1)
+    state = fitter.neutral_state(np.eye(3), np.zeros(3))
+    R, t = kabsch(fitter.local(state, np.asarray(landmark_vertices)[ok]), np.asarray(points, np.float64)[ok])
+    return replace(state, rotation=R, translation=t)
+
+
 def place_ict(surface: Surface, fitter: HeadFitter, landmark_vertices: np.ndarray,
               cameras: list[Camera]) -> tuple[np.ndarray, FitState, float]:
     """The ICT head fitted in pose and identity to a neutral scan: its landmarks [L, 3], the fit, and

@@ -25,9 +25,11 @@ from dcsflow.face import landmarks
 from . import accuracy
 
 
-def take_graph(frames: int, frame_chunk: int = 25, expression_seed: int = 0, overlap_scan: bool = False) -> str:
+def take_graph(frames: int, frame_chunk: int = 25, expression_seed: int = 0, overlap_scan: bool = False,
+               subject: str = "identity_seed: 3") -> str:
     """A graph of a synthetic take up to both trackers, the edits node and FAPs of the edited landmarks;
-    with ``overlap_scan``, also node 'overlap': the scans of what two pods see, for a conformer."""
+    with ``overlap_scan``, also node 'overlap': the scans of what two pods see, for a conformer.
+    ``subject``: the performance's params that make the face (YAML flow mapping entries)."""
     overlap = """\
   - id: overlap
     type: mesh.tsdf
@@ -40,7 +42,7 @@ frame_chunk: {frame_chunk}
 nodes:
   - id: performance
     type: synthetic.performance
-    params: {{frames: {frames}, identity_seed: 3, expression_seed: {expression_seed}}}
+    params: {{frames: {frames}, {subject}, expression_seed: {expression_seed}}}
   - id: rig
     type: synthetic.rig
     inputs: {{mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from dcsflow import Node, Param, Port, SpecError, StaticSpec
 from dcsflow.face import meshio
 from dcsflow.face.camera import cameras_of
-from dcsflow.face import align, landmarks
+from dcsflow.face import align, landmarks, placement
 from dcsflow.face.surface import Surface
 
 from .common import SET_PARAMS, fitter, landmark_set
@@ -32,12 +34,24 @@ def _base(params, lmset: landmarks.LandmarkSet):
     return mesh.vertices.astype(np.float64), placement.positions(lmset, mesh.vertices.astype(np.float64))
 
 
+UNIT_SCALES = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
+
+
+def _scale(units: str, vertices: np.ndarray) -> tuple[float, str]:
+    """(millimetres per scan unit, the unit's name) from param 'units'."""
+    if units == "auto":
+        return placement.units_of(vertices)
+    return UNIT_SCALES[units], units
+
+
 class Place(Node):
     type = "landmarks.place"
-    version = 1
+    version = 2
     doc = ("Places the landmark set on one frame's scan (a neutral face, frame 0 by default) from a base model "
-           "with landmarks: the ICT head by default, fitted in pose, identity and expression; or any mesh with its "
-           "landmark file, aligned rigidly then warped by radial basis functions. The landmarks end on the scan.")
+           "with landmarks: the ICT head by default, found in any pose from 72 starts and fitted in pose and "
+           "identity; or any mesh with its landmark file, aligned rigidly then warped by radial basis functions. "
+           "The placement checks itself (the face's front on the scan, the fit's residual, landmarks on the "
+           "scan): one that fails is warned about, naming the frame and the check, with confidence 0.")
     inputs = (Port("scan", "scan", "the take's scan meshes"),
               Port("calibration", "calibration", "cameras: the face is taken to look at them", optional=True))
     outputs = (Port("keyframe", "landmarks.frame", "the landmarks of that frame"),)
@@ -46,6 +60,8 @@ class Place(Node):
         Param("base_model", "path", None, "a base mesh (OBJ, PLY, VRML) instead of the ICT head"),
         Param("base_scale", "float", 1.0, "millimetres per unit of the base mesh file", min=1e-6, max=1e6),
         Param("base_landmarks", "path", None, "the base mesh's landmark file (vertex ids or positions)"),
+        Param("units", "str", "auto", "the scan's units: 'auto' reads them from its size (a head is 150 to 450 "
+              "mm across)", choices=("auto", "mm", "cm", "m")),
     ) + SET_PARAMS
 
     def static_frames(self, params):
@@ -67,15 +83,24 @@ class Place(Node):
         if not len(scan["faces"]):
             raise ValueError(f"frame {f}: the scan is empty: no surface to place the landmarks on "
                              f"(choose another frame with param 'frame')")
-        surface = Surface(scan["vertices"], scan["faces"])
+        scale, unit = _scale(ctx.params["units"], scan["vertices"])
+        if ctx.params["units"] == "auto" and unit != "mm":
+            ctx.warn(f"the scan is {np.ptp(scan['vertices'], axis=0).max():.3g} across: read as {unit} (param "
+                     f"'units' says otherwise); the landmarks are given in the scan's units", f)
+        surface = Surface(scan["vertices"] * scale, scan["faces"])
         calib = ctx.static("calibration")
-        cams = cameras_of(calib) if calib is not None else []
+        cams = [replace(c, t=c.t * scale) for c in cameras_of(calib)] if calib is not None else []
         if ctx.params["base_model"] is None:
-            points, _, rms = align.place_ict(surface, fitter(), vertex_ids, cams)
+            points, _, checks = placement.place(surface, fitter(), vertex_ids, cams)
         else:
             base, marks = _base(ctx.params, lmset)
             points, rms = align.place_mesh(surface, base, marks, cams)
-        if rms > 2.0:
-            ctx.warn(f"the base fits the scan to {rms:.1f} mm RMS only: check the landmarks", f)
-        return {"keyframe": {"frame": f, "labels": list(lmset.ids), "xyz": np.round(points, 4).tolist(),
-                             "fit_rms_mm": round(rms, 3)}}
+            checks = placement.Checks(1.0, rms, float((placement.meet(surface, points) <= placement.ON_SCAN_MM).mean()))
+        failed = checks.failed()
+        if failed:
+            ctx.warn("the placement cannot be trusted (confidence 0): " + "; ".join(failed), f)
+        return {"keyframe": {"frame": f, "labels": list(lmset.ids), "xyz": np.round(points / scale, 6).tolist(),
+                             "fit_rms_mm": round(checks.rms_mm, 3), "confidence": round(checks.confidence, 3),
+                             "checks": {"face_on_scan": round(checks.coverage, 3),
+                                        "landmarks_on_scan": round(checks.landmarks_on_scan, 3),
+                                        "identity_rms": round(checks.identity_rms, 3), "failed": failed}}}

@@ -29,7 +29,7 @@ import numpy as np
 
 from dcsflow import FrameSpec, Param, Port, Segmented, SpecError, StaticSpec
 from dcsflow.face.camera import Camera, cameras_of
-from dcsflow.face import align
+from dcsflow.face import align, ict
 from dcsflow.face.fit import FitState, Observation
 from dcsflow.face.surface import Surface, vertex_normals
 
@@ -78,25 +78,21 @@ class Keyframe:
 class Tracker:
     """The state of one work item: the keyframe's images and landmarks, and the fitting."""
 
-    def __init__(self, params, cams: list[Camera], vertex_ids: np.ndarray, identity: np.ndarray):
+    def __init__(self, params, cams: list[Camera], vertex_ids: np.ndarray):
         self.p = params
         self.cams = cams
         self.vid = vertex_ids
         self.fit = fitter(weight_sigma=params["expression_sigma"])
-        self.identity = identity
         neutral = self.fit.model.neutral
         self.neighbours = [np.flatnonzero(np.linalg.norm(neutral[self.fit.samples] - neutral[v], axis=1) < 8.0)
                            for v in vertex_ids]
 
     # ------------------------------------------------------------------ keyframes
 
-    def keyframe(self, surface: Surface, targets: dict[int, np.ndarray], start: FitState | None,
-                 sigma: float) -> FitState:
-        """The fit at a keyframe: from the take's start pose (or a fresh rough pose) onto the scan,
-        meeting the targets (landmark index -> xyz) there."""
+    def keyframe(self, surface: Surface, targets: dict[int, np.ndarray], start: FitState, sigma: float) -> FitState:
+        """The fit at a keyframe: from the take's start (the fit at frame 0) onto the scan, meeting
+        the targets (landmark index -> xyz) there."""
         f = self.fit
-        if start is None:
-            start = align.rigid_start(surface, f, self.cams, self.identity)
         tgt = self._targets(targets, sigma)
         state, _ = f.fit(surface, start, expression=False, iterations=6, max_distance=8.0, targets=tgt)
         state, _ = f.fit(surface, state, expression=True, iterations=12, max_distance=4.0, targets=tgt)
@@ -184,7 +180,7 @@ class Tracker:
 
 class Track(SegmentedTracker):
     type = "landmarks.track"
-    version = 1
+    version = 2
     doc = ("Tracks the landmark set through a take: optical flow in the colour cameras from the keyframe to each "
            "frame (chained flow where that fails), lifted to 3D by fitting the generic head to the frame's scan and "
            "to every track at once, then onto the scan. A confidence per landmark and frame. Restarts at every "
@@ -196,7 +192,9 @@ class Track(SegmentedTracker):
     outputs = (Port("landmarks", "landmarks", "landmarks per frame, mm"),
                Port("confidence", "landmarks.confidence", "per landmark and frame"),
                Port("fit", "series", "the generic head's fit per frame: rotation, translation, identity, weights"),
-               Port("subject", "table", "the subject's identity weights, fitted once on the first frame"))
+               Port("subject", "table", "the subject's identity weights, fitted once on the first frame"),
+               Port("head", "mesh.sequence", "the fitted generic head (ICT topology) per frame, mm: a conformer's "
+                    "first guess (conform.nicp's input 'start')"))
     params = (
         Param("keyframes", "list", [], "extra frames to restart at (frame 0 and edited frames always are)",
               item_kind="int", min=0, max=10_000_000),
@@ -228,7 +226,8 @@ class Track(SegmentedTracker):
         size = FitState.size(fitter().model)
         return {"landmarks": FrameSpec(n, (len(lmset.ids), 3), "float32", labels=lmset.ids),
                 "confidence": FrameSpec(n, (len(lmset.ids),), "float32", labels=lmset.ids),
-                "fit": FrameSpec(n, (size,), "float64"), "subject": StaticSpec(n)}
+                "fit": FrameSpec(n, (size,), "float64"), "subject": StaticSpec(n),
+                "head": FrameSpec(n, (ict.outline()[0], 3), "float32")}
 
     def compute_static(self, ctx):
         """The subject's identity: the generic head fitted to the first frame's scan through the
@@ -243,10 +242,9 @@ class Track(SegmentedTracker):
             raise ValueError("frame 0: the scan is empty: the tracker cannot start")
         surface = Surface(scan["vertices"], scan["faces"])
         fit = fitter()
-        cams = cameras_of(ctx.static("calibration"), "colour")
         placed = np.array(start["xyz"], float)
         ok = np.isfinite(placed).all(1)
-        state, _ = fit.fit(surface, align.rigid_start(surface, fit, cams), identity=True, expression=False,
+        state, _ = fit.fit(surface, align.landmark_start(fit, vertex_ids, placed), identity=True, expression=False,
                            iterations=15, max_distance=5.0, targets=(vertex_ids[ok], placed[ok], 1.0))
         return {"subject": {"identity": state.identity.tolist(), "start": state.vector().tolist()}}
 
@@ -256,7 +254,7 @@ class Track(SegmentedTracker):
         subject = ctx.static("subject")
         fit = fitter(weight_sigma=p["expression_sigma"])
         n_id = len(fit.model.identities)
-        tracker = Tracker(p, cameras_of(ctx.static("calibration"), "colour"), vertex_ids, np.array(subject["identity"]))
+        tracker = Tracker(p, cameras_of(ctx.static("calibration"), "colour"), vertex_ids)
         placed = np.array(ctx.static("start")["xyz"], float)
         keys = set(ctx.keyframes)
 
@@ -278,8 +276,8 @@ class Track(SegmentedTracker):
                 targets = {i: placed[i] for i in range(len(placed)) if np.isfinite(placed[i]).all()}
                 state = tracker.keyframe(surface, targets, FitState.from_vector(subject["start"], n_id), 1.0)
             else:
-                start = FitState.from_vector(subject["start"], n_id) if k == 0 else None
-                state = tracker.keyframe(surface, edits, start, p["edit_sigma_mm"])
+                state = tracker.keyframe(surface, edits, FitState.from_vector(subject["start"], n_id),
+                                         p["edit_sigma_mm"])
             points = fit.world(state, vertex_ids)
             for i, xyz in edits.items():
                 points[i] = xyz
@@ -307,4 +305,5 @@ class Track(SegmentedTracker):
                     points, conf, state = tracker.track(key, prev_imgs, prev_points, imgs, surface, prev_state)
             out_lm[i], out_conf[i], out_fit[i] = points, conf, state.vector()
             prev_points, prev_state, prev_imgs = np.asarray(points, np.float64), state, imgs
-        return {"landmarks": out_lm, "confidence": out_conf, "fit": out_fit}
+        head = np.stack([fit.world(FitState.from_vector(v, n_id)) for v in out_fit]).astype(np.float32)
+        return {"landmarks": out_lm, "confidence": out_conf, "fit": out_fit, "head": head}
