@@ -1,13 +1,10 @@
 """Aligning a base head with landmarks to a frame's scan (seed section 3), and snapping points onto it.
 
-Two routes, both starting from a rough pose that has the face look at the cameras:
-- the ICT head (the default base): rigid fit, then its identity shape and expression weights
-  fitted to the scan (``fit.HeadFitter``), so the base becomes close to the subject;
-- any other mesh with its landmarks: rigid ICP, then a radial-basis-function warp of the base
-  towards the scan (thin-plate spline through matched control points), refined a few times.
-The fitted head's own landmark vertices are the ICT route's answer (on the synthetic rig they are
-closer to the truth than the nearest scan points, which slide at the scan's edges, the ears above
-all); the warped mesh's landmarks are projected onto the scan.
+The rigid steps every placement shares (Kabsch, rigid ICP, the frame that faces the cameras, a
+start from placed landmarks), and the route for any base mesh other than the ICT head: rigid ICP,
+then a radial-basis-function warp of the base towards the scan (thin-plate spline through matched
+control points), refined a few times, its landmarks projected onto the scan. The ICT head's own
+route, from many starts with its checks, is ``placement``.
 """
 
 from __future__ import annotations
@@ -85,18 +82,6 @@ def snap(surface: Surface, points: np.ndarray, max_distance: float = 3.0) -> tup
     return out, np.where(near, d, np.inf)
 
 
-def rigid_start(surface: Surface, fitter: HeadFitter, cameras: list[Camera],
-                identity: np.ndarray | None = None) -> FitState:
-    """The head on a scan before any fitting: the rough pose (facing the cameras) of the generic
-    head, refined by rigid ICP of the head with this identity (0 by default); no expression."""
-    state = fitter.neutral_state(np.eye(3), np.zeros(3))
-    R, t = rough_pose(surface.vertices, fitter.local(state, fitter.samples), cameras)
-    if identity is not None:
-        state = replace(state, identity=np.asarray(identity, np.float64))
-    R, t, _ = rigid_icp(surface, fitter.local(state, fitter.samples), R, t)
-    return replace(state, rotation=R, translation=t)
-
-
 def landmark_start(fitter: HeadFitter, landmark_vertices: np.ndarray, points: np.ndarray) -> FitState:
     """The neutral head posed rigidly onto placed landmarks [L, 3] (NaN rows skipped): the start
     of a fit that follows an earlier placement."""
@@ -104,17 +89,6 @@ def landmark_start(fitter: HeadFitter, landmark_vertices: np.ndarray, points: np
     state = fitter.neutral_state(np.eye(3), np.zeros(3))
     R, t = kabsch(fitter.local(state, np.asarray(landmark_vertices)[ok]), np.asarray(points, np.float64)[ok])
     return replace(state, rotation=R, translation=t)
-
-
-def place_ict(surface: Surface, fitter: HeadFitter, landmark_vertices: np.ndarray,
-              cameras: list[Camera]) -> tuple[np.ndarray, FitState, float]:
-    """The ICT head fitted in pose and identity to a neutral scan: its landmarks [L, 3], the fit, and
-    the fit's RMS point-to-plane distance (mm). Expressions stay 0: freed, they slide the surface
-    along itself (2.3 mm landmark RMSE instead of 0.8 on the synthetic rig)."""
-    state = rigid_start(surface, fitter, cameras)
-    state, _ = fitter.fit(surface, state, expression=False, iterations=6, max_distance=8.0)
-    state, rms = fitter.fit(surface, state, identity=True, expression=False, iterations=15, max_distance=5.0)
-    return fitter.world(state, landmark_vertices), state, rms
 
 
 def place_mesh(surface: Surface, base_vertices: np.ndarray, base_landmarks: np.ndarray, cameras: list[Camera],
