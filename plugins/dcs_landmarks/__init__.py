@@ -5,18 +5,19 @@ from dcsflow import hookimpl
 from .edits import Edits
 from .place import Place
 from .project import Project
+from .read import Read
 from .track import Track
 
 
 @hookimpl
 def dcsflow_node_types():
-    return [Place, Track, Project, Edits]
+    return [Place, Track, Project, Edits, Read]
 
 
 @hookimpl
 def dcsflow_benchmarks():
-    from . import bench
-    return bench.BENCHMARKS
+    from . import bench, placebench
+    return bench.BENCHMARKS + placebench.BENCHMARKS
 
 
 @hookimpl

@@ -1,0 +1,118 @@
+"""``landmarks.read``: landmarks another tool gave (MeshLab, menpo, an iBUG-68 array, a CSV) as a
+take's landmarks (dcsflow.face.landmarkfile)."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
+from dcsflow.face import landmarkfile, landmarks
+from dcsflow.face.surface import Surface
+
+UNIT_SCALES = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
+
+
+@functools.lru_cache(maxsize=4)
+def _given(path: str, set_path: str | None, mm_per_unit: float, first_point: int) -> landmarkfile.Given:
+    try:
+        lmset = None
+        if set_path is not None:
+            lmset = landmarks.load_set(set_path)
+        elif not path.lower().endswith((".csv", ".json", ".ljson")):
+            lmset = landmarks.load_set()
+        return landmarkfile.read(path, lmset, mm_per_unit, first_point)
+    except landmarks.LandmarkFileError as e:
+        raise SpecError(str(e)) from None
+
+
+def given(p) -> landmarkfile.Given:
+    if p["path"] is None:
+        raise SpecError("param 'path' is required: the landmark file to read")
+    return _given(str(p["path"]), p["landmark_set"] and str(p["landmark_set"]), UNIT_SCALES[p["units"]],
+                  p["first_point"])
+
+
+class Read(Node):
+    type = "landmarks.read"
+    version = 1
+    doc = ("Reads landmarks given in a file for one or more frames: the CSV or JSON of export.landmarks, a .npy "
+           "array of a named set ([L, 3] or [F, L, 3]; a part of the set from param 'first_point'), menpo LJSON "
+           "(iBUG 68) or MeshLab picked points (.pp). Frames and points the file leaves out are unknown (NaN, "
+           "confidence 0). With scans connected, a point further than max_off_scan_mm from its frame's scan is "
+           "warned about, naming the frame and point, and gets confidence 0.")
+    inputs = (Port("scan", "scan", "the take's scans: how many frames, and the surface each point is checked "
+                   "against", optional=True),)
+    outputs = (Port("landmarks", "landmarks", "the given landmarks per frame, mm (NaN where not given)"),
+               Port("confidence", "landmarks.confidence", "1 where given (and on the scan), else 0"),
+               Port("keyframe", "landmarks.frame", "the first given frame's landmarks: a tracker's start in place "
+                    "of landmarks.place"))
+    params = (
+        Param("path", "path", None, "the landmark file (.csv, .json, .npy, .ljson, .pp)"),
+        Param("landmark_set", "path", None, "the set the file's points are of (default: the ids of a CSV or "
+              "JSON file, iBUG 68 for LJSON, else the built-in MPEG-4 set)"),
+        Param("first_point", "int", 0, "the set's point the first row (.npy) or the name '0' (.pp) is: 17 for "
+              "iBUG 17-67", min=0, max=100_000),
+        Param("units", "str", "mm", "the file's units", choices=tuple(UNIT_SCALES)),
+        Param("frame", "int", 0, "the take's frame the file's frame 0 is", min=0, max=10_000_000),
+        Param("frames", "int", 0, "frames of the take when no scan is connected (0: up to the file's last)", min=0,
+              max=10_000_000),
+        Param("max_off_scan_mm", "float", 10.0, "a given point further than this from its frame's scan is off it",
+              min=0.0, max=1e5, units="mm"),
+    )
+
+    def _frames(self, params) -> dict[int, np.ndarray]:
+        return {params["frame"] + f: xyz for f, xyz in given(params).frames.items()}
+
+    def specs(self, params, inputs, types):
+        g = given(params)
+        frames = self._frames(params)
+        scan = inputs.get("scan")
+        n = scan.n_frames if scan is not None else (params["frames"] or max(frames) + 1)
+        beyond = [f for f in frames if f >= n]
+        if beyond:
+            raise SpecError(f"param 'path': {params['path']} gives frame {beyond[0]} (param 'frame' "
+                            f"{params['frame']} added), but the take has {n} frames")
+        return {"landmarks": FrameSpec(n, (len(g.labels), 3), "float32", labels=g.labels),
+                "confidence": FrameSpec(n, (len(g.labels),), "float32", labels=g.labels),
+                "keyframe": StaticSpec(n, labels=g.labels)}
+
+    def compute_static(self, ctx):
+        g = given(ctx.params)
+        first = min(self._frames(ctx.params))
+        xyz = self._frames(ctx.params)[first]
+        return {"keyframe": {"frame": first, "labels": list(g.labels),
+                             "xyz": [[round(float(v), 6) for v in p] if np.isfinite(p).all() else [None] * 3
+                                     for p in xyz]}}
+
+    def compute(self, ctx):
+        p = ctx.params
+        g, frames = given(p), self._frames(p)
+        out = np.full((len(ctx.frames), len(g.labels), 3), np.nan, np.float32)
+        for i, f in enumerate(ctx.frames):
+            if f in frames:
+                out[i] = frames[f]
+        conf = np.isfinite(out).all(-1).astype(np.float32)
+        if ctx.connected("scan"):
+            for i, (f, scan) in enumerate(zip(ctx.frames, ctx.read("scan"))):
+                self._check_on_scan(ctx, f, scan, out[i], conf[i], g.labels)
+        return {"landmarks": out, "confidence": conf}
+
+    @staticmethod
+    def _check_on_scan(ctx, frame: int, scan: dict, xyz: np.ndarray, conf: np.ndarray, labels) -> None:
+        """Confidence 0, and a warning naming the frame and points, for given points off the scan."""
+        known = np.flatnonzero(conf > 0)
+        if not len(known):
+            return
+        surface = Surface(scan["vertices"], scan["faces"])
+        if surface.empty:
+            ctx.warn(f"the scan is empty: the {len(known)} given landmarks cannot be checked against it", frame)
+            return
+        closest, _ = surface.closest(xyz[known])
+        off = known[np.linalg.norm(closest - xyz[known], axis=1) > ctx.params["max_off_scan_mm"]]
+        if len(off):
+            conf[off] = 0.0
+            names = ", ".join(f"'{labels[i]}'" for i in off[:8]) + (" ..." if len(off) > 8 else "")
+            ctx.warn(f"{len(off)} given landmarks lie more than {ctx.params['max_off_scan_mm']:g} mm from the scan "
+                     f"(confidence 0): {names}", frame)
