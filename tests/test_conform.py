@@ -97,25 +97,6 @@ def _james():
     return scan, ljson.read_ibug68(folder / "james.ljson")
 
 
-def _both_ways(vertices, faces, scan):
-    """Distances (mm) from the face region's vertices to the scan where the scan has surface
-    (closest point off its border), and from the scan's vertices to the face region where the face
-    has surface (closest point off the region's border): written here, apart from the conformer."""
-    scan_surface = Surface(scan.vertices, scan.faces)
-    closest, _, tri = scan_surface.closest_triangles(vertices[FACE])
-    scan_border = np.zeros(len(scan.vertices), bool)
-    scan_border[conform.boundary_edges(scan.faces).ravel()] = True
-    inside = ~scan_border[scan.faces[tri]].any(1)
-    to_scan = np.linalg.norm(closest - vertices[FACE], axis=1)[inside]
-    region = faces[FACE[faces].all(1)]
-    edge = np.zeros(len(vertices), bool)
-    edge[conform.boundary_edges(region).ravel()] = True
-    face_surface = Surface(vertices, region)
-    closest, _, tri = face_surface.closest_triangles(scan.vertices)
-    inside = ~edge[region[tri]].any(1)
-    return to_scan, np.linalg.norm(closest - scan.vertices, axis=1)[inside]
-
-
 def test_nicp_covers_the_real_scan_both_ways_where_the_spline_stage_does_not():
     """conform.nicp (spline, then non-rigid ICP both ways) and conform.rbf on james, through the
     iBUG landmarks 17-67: the whole face region, not only what snapped."""
@@ -127,8 +108,8 @@ def test_nicp_covers_the_real_scan_both_ways_where_the_spline_stage_does_not():
     got = {}
     for node in (NICP(), RBF()):
         p = {q.name: q.default for q in node.params} | {"generic_landmarks": str(landmarks.DATA / "ict_ibug68.yaml")}
-        got[node.type] = _both_ways(node.conformer(p, ids).conform(points[17:], surface).vertices,
-                                    ict.load().faces, scan)
+        got[node.type] = accuracy.both_ways(node.conformer(p, ids).conform(points[17:], surface).vertices,
+                                            ict.load().faces, FACE, scan.vertices, scan.faces)
     to_scan, to_face = got["conform.nicp"]
     assert np.median(to_scan) <= 0.3 and np.percentile(to_scan, 90) <= 2.0, np.percentile(to_scan, [50, 90, 95])
     assert np.median(to_face) <= 0.3 and np.percentile(to_face, 95) <= 2.0, np.percentile(to_face, [50, 95])

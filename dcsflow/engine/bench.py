@@ -21,15 +21,15 @@ from typing import Callable
 @dataclass
 class Figure:
     name: str
-    value: float
+    value: float | str  # a number, or several in one line of text ("0.40 / 2.00 / 6.32")
     unit: str
     target: str  # e.g. "<= 2.0"
     ok: bool
 
     def to_json(self) -> dict:
         """Plain JSON types, whatever the benchmark computed with (a NumPy bool or float64)."""
-        return {"name": self.name, "value": float(self.value), "unit": self.unit, "target": self.target,
-                "ok": bool(self.ok)}
+        value = self.value if isinstance(self.value, str) else float(self.value)
+        return {"name": self.name, "value": value, "unit": self.unit, "target": self.target, "ok": bool(self.ok)}
 
 
 def at_most(name: str, value: float, limit: float, unit: str) -> Figure:

@@ -1,5 +1,6 @@
-"""Benchmarks of the conformer and the filter (issue 7): accuracy against the synthetic truth, a
-peer (trimesh's Amberg non-rigid ICP) on the same frames, and speed."""
+"""Benchmarks of the conformers and the filter (issues 7 and 17): accuracy against the synthetic
+truth on a subject outside the fitters' basis (and, as the best case, on one inside it), on the
+real james scan both ways beside trimesh's two non-rigid ICPs, and speed."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import numpy as np
 import zarr
 
 from dcsflow import Benchmark, Figure, at_least, at_most, run_graph
-from dcsflow.face import ict
+from dcsflow.face import ict, landmarks
 from dcsflow import Store
 from dcsflow.face.surface import Surface
 from dcsflow.face.porttypes import named
@@ -21,29 +22,38 @@ from . import accuracy, generic
 SCAN_FIELDS = named("scan").fields
 
 
-def _graph(frames: int) -> str:
+def _graph(frames: int, subject: str) -> str:
     from dcs_landmarks.bench import take_graph
-    return take_graph(frames, overlap_scan=True) + """\
-  - id: conform
+    return take_graph(frames, overlap_scan=True, subject=subject) + """\
+  - id: rbf
     type: conform.rbf
     inputs: {scan: overlap.scan, landmarks: edited.landmarks}
+  - id: nicp
+    type: conform.nicp
+    inputs: {scan: overlap.scan, landmarks: edited.landmarks, start: track.head}
+  - id: smooth
+    type: filter.gaussian
+    inputs: {input: nicp.mesh, pose: faps.pose}
 """
 
 
-def _amberg(g: generic.Generic, scan: dict, marks: np.ndarray, ids: tuple[str, ...]) -> tuple[np.ndarray, float]:
+def _peer(name: str, g: generic.Generic, scan: dict, marks: np.ndarray, ids: tuple[str, ...]):
+    """trimesh's nricp_amberg or nricp_sumner from the same landmarks onto the same scan: its
+    vertices and seconds. Its defaults, but for the match distance (0.1 by default, in the mesh's
+    units: a tenth of a millimetre here) set to 5 mm."""
     import trimesh
     xyz, vid = g.landmarks_for(ids)
     ok = (vid >= 0) & np.isfinite(marks).all(1)
     src = trimesh.Trimesh(g.vertices, g.faces, process=False)
     tgt = trimesh.Trimesh(scan["vertices"], scan["faces"], process=False)
     t0 = time.perf_counter()
-    out = trimesh.registration.nricp_amberg(src, tgt, source_landmarks=vid[ok], target_positions=marks[ok],
-                                            distance_threshold=5.0)
+    out = getattr(trimesh.registration, name)(src, tgt, source_landmarks=vid[ok], target_positions=marks[ok],
+                                              distance_threshold=5.0)
     return np.asarray(out), time.perf_counter() - t0
 
 
 def _dense_scan(scan: dict, marks: np.ndarray, ids: tuple[str, ...]) -> list[Figure]:
-    """The conformer's own time on one scan subdivided (midpoint) to well over 100,000 vertices."""
+    """conform.rbf's own time on one scan subdivided (midpoint) to well over 100,000 vertices."""
     import open3d as o3d
     from .rbf import RBF
     mesh = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(scan["vertices"].astype(np.float64)),
@@ -59,59 +69,113 @@ def _dense_scan(scan: dict, marks: np.ndarray, ids: tuple[str, ...]) -> list[Fig
                     f"ICT skin, {len(conformer.vertices)} vertices)", time.perf_counter() - t0, 0.5, "s")]
 
 
-def conformer(quick: bool):
-    frames, peer_frames = (15, (10,)) if quick else (100, (30, 60, 90))
+def _triple(a: accuracy.Accuracy) -> str:
+    return f"{a.median:.3f} / {a.p95:.3f} / {a.vertex_rmse:.3f} / {a.whole_rmse:.3f}"
+
+
+def _take(frames: int, subject: str, label: str, targets: bool) -> list[Figure]:
+    """A synthetic take through the trackers and both conformers, against the truth."""
+    from dcs_landmarks import accuracy as landmark_accuracy
     face = np.arange(len(ict.load().neutral)) < ict.FACE_VERTICES
     faces = ict.load().faces
     with tempfile.TemporaryDirectory() as tmp:
         graph = Path(tmp) / "take.yaml"
-        graph.write_text(_graph(frames))
+        graph.write_text(_graph(frames, subject))
         store = Path(tmp) / "take.dcs"
         summary = run_graph(graph, store)
         root = zarr.open_group(str(store), mode="r")
-        st = Store.open(str(store), "r")
-        scans = st.read_ragged("overlap", "scan", range(frames), SCAN_FIELDS)
+        scans = Store.open(str(store), "r").read_ragged("overlap", "scan", range(frames), SCAN_FIELDS)
         surfaces = [Surface(s["vertices"], s["faces"]) for s in scans]
-        got, truth = root["nodes/conform/mesh"][...], root["nodes/performance/mesh"][...]
-        ours = accuracy.measure(got, truth, faces, surfaces, face)
-        per_frame = summary["nodes"]["conform"]["seconds"] / frames
+        truth = root["nodes/performance/mesh"][...]
+        got = {n: accuracy.measure(root[f"nodes/{n}/{p}"][...], truth, faces, surfaces, face)
+               for n, p in (("nicp", "mesh"), ("smooth", "output"), ("rbf", "mesh"), ("track", "head"))}
+        marks = landmark_accuracy.measure(root["nodes/performance/landmarks"][...], root["nodes/edited/landmarks"][...],
+                                          root["nodes/edited/confidence"][...], landmarks.load_set())
+        per_frame = summary["nodes"]["nicp"]["seconds"] / frames
+        nicp, smooth = got["nicp"], got["smooth"]
+        check = at_most if targets else (lambda name, value, limit, unit: Figure(name, round(value, 4), unit,
+                                                                                  "(for information)", True))
         figures = [
-            at_most(f"conform.rbf: conformed to the true surface, median ({frames} frames, seen face)", ours.median,
-                    0.3, "mm"),
-            at_most("conform.rbf: the same, 95th percentile", ours.p95, 1.0, "mm"),
-            at_most("conform.rbf: each vertex against its own true vertex, RMSE", ours.vertex_rmse, 2.0, "mm"),
-            Figure("share of the face's vertices the pods see", round(100 * ours.seen, 1), "%", "(for information)",
-                   True),
-            at_most("conform.rbf: seconds a frame (engine items, reading the scan included)", per_frame, 0.5, "s"),
-            Figure("scan vertices a frame, mean", int(np.mean([len(s["vertices"]) for s in scans])), "vertices",
+            check(f"{label}: conform.nicp from the tracked head, vertex to its own true vertex, RMSE over the seen "
+                  f"face ({frames} frames)", nicp.vertex_rmse, 1.5, "mm"),
+            Figure(f"{label}: the same, the part along the surface", round(nicp.along_rmse, 3), "mm",
                    "(for information)", True),
+            check(f"{label}: the same over the whole face region", nicp.whole_rmse, 2.5, "mm"),
+            check(f"{label}: conform.nicp to the true surface, median (seen face)", nicp.median, 0.3, "mm"),
+            check(f"{label}: the same, 95th percentile", nicp.p95, 1.0, "mm"),
+            check(f"{label}: smoothed (filter.gaussian, sigma 1, head pose), to the true surface, median",
+                  smooth.median, 0.3, "mm"),
+            check(f"{label}: smoothed, 95th percentile", smooth.p95, 1.0, "mm"),
+            Figure(f"{label}: smoothed, vertex RMSE seen / whole face", f"{smooth.vertex_rmse:.3f} / "
+                   f"{smooth.whole_rmse:.3f}", "mm", "(for information)", True),
+            Figure(f"{label}: conform.rbf (spline from the generic): median / p95 / vertex RMSE seen / whole",
+                   _triple(got["rbf"]), "mm", "(the seed's method)", True),
+            Figure(f"{label}: landmarks.track's fitted head (the start): median / p95 / vertex RMSE seen / whole",
+                   _triple(got["track"]), "mm", "(for information)", True),
+            Figure(f"{label}: share of the face's vertices the pods see", round(100 * nicp.seen, 1), "%",
+                   "(for information)", True),
+            at_most(f"{label}: conform.nicp seconds a frame (engine items)", per_frame, 1.0, "s"),
+            check(f"{label}: tracked landmarks, RMSE", marks.rmse, 1.0, "mm"),
+            check(f"{label}: tracked landmarks, 95th percentile", marks.p95, 2.0, "mm"),
+            check(f"{label}: tracked landmarks, drift (RMSE last 50 frames / first 50)", marks.drift, 1.3, "ratio"),
+            check(f"{label}: tracked landmark-frames off by more than 2 mm", 100 * marks.off, 2.0, "%"),
+            Figure(f"{label}: of those, flagged by the confidence", round(100 * marks.flagged, 1), "%",
+                   ">= 80.0" if targets else "(for information)", marks.flagged >= 0.8 or not targets),
         ]
-        figures += _dense_scan(scans[frames // 2], root["nodes/edited/landmarks"][frames // 2],
-                               tuple(root["nodes/edited/landmarks"].attrs["labels"]))
-        # the peer on a few frames, from the same landmarks onto the same scans
-        g = generic.load(None, 1.0, None, None)
-        ids = tuple(root["nodes/edited/landmarks"].attrs["labels"])
-        marks = root["nodes/edited/landmarks"]
-        peer, peer_s = [], 0.0
-        for f in peer_frames:
-            out, s = _amberg(g, scans[f], marks[f].astype(np.float64), ids)
-            peer.append(out)
-            peer_s += s
-        pick = list(peer_frames)
-        theirs = accuracy.measure(np.stack(peer), truth[pick], faces, [surfaces[f] for f in pick], face)
-        same = accuracy.measure(got[pick], truth[pick], faces, [surfaces[f] for f in pick], face)
-        figures += [
-            Figure(f"trimesh nricp_amberg on frames {pick}: median / 95th pct / vertex RMSE",
-                   f"{theirs.median:.3f} / {theirs.p95:.3f} / {theirs.vertex_rmse:.3f}", "mm", "(peer)", True),
-            Figure("conform.rbf on the same frames: median / 95th pct / vertex RMSE",
-                   f"{same.median:.3f} / {same.p95:.3f} / {same.vertex_rmse:.3f}", "mm", "(ours)", True),
-            at_least("nricp_amberg's seconds a frame / conform.rbf's", peer_s / len(pick) / per_frame, 3.0, "ratio"),
-            Figure("ours no worse than the peer (median, 95th pct and vertex RMSE)",
-                   int(same.median <= theirs.median and same.p95 <= theirs.p95
-                       and same.vertex_rmse <= theirs.vertex_rmse), "bool", "== 1",
-                   same.median <= theirs.median and same.p95 <= theirs.p95 and same.vertex_rmse <= theirs.vertex_rmse),
-        ]
+        if targets:
+            figures += _dense_scan(scans[frames // 2], root["nodes/edited/landmarks"][frames // 2],
+                                   tuple(root["nodes/edited/landmarks"].attrs["labels"]))
     return figures
+
+
+def _james(peers: bool) -> list[Figure]:
+    """The ICT head onto the real james scan through its iBUG landmarks 17-67, over the face region both
+    ways: conform.nicp, conform.rbf and (``peers``) trimesh's two non-rigid ICPs with the same landmarks."""
+    from dcs_synthetic.subject import shared_data
+    from dcsflow.face import ljson, meshio
+    from .nicp import NICP
+    from .rbf import RBF
+    folder = shared_data("menpo3d-james")
+    scan = meshio.read(folder / "james.obj")
+    points = ljson.read_ibug68(folder / "james.ljson")[17:]
+    ids = landmarks.load_set(landmarks.DATA / "ibug68_landmarks.yaml").ids[17:]
+    placement = str(landmarks.DATA / "ict_ibug68.yaml")
+    face = np.arange(len(ict.load().neutral)) < ict.FACE_VERTICES
+    surface = Surface(scan.vertices, scan.faces)
+    runs = {}
+    for node in (NICP(), RBF()):
+        conformer = node.conformer({p.name: p.default for p in node.params} | {"generic_landmarks": placement}, ids)
+        conformer.conform(points, surface)  # the spline's factorisation, made once per worker
+        t0 = time.perf_counter()
+        runs[node.type] = conformer.conform(points, surface).vertices, time.perf_counter() - t0
+    if peers:
+        g = generic.load(None, 1.0, placement, None)
+        for name in ("nricp_amberg", "nricp_sumner"):
+            runs[f"trimesh {name}"] = _peer(name, g, {"vertices": scan.vertices, "faces": scan.faces}, points, ids)
+    figures = []
+    for name, (vertices, seconds) in runs.items():
+        to_scan, to_face = accuracy.both_ways(vertices, ict.load().faces, face, scan.vertices, scan.faces)
+        line = (f"{np.median(to_scan):.3f} / {np.percentile(to_scan, 95):.2f} / {np.median(to_face):.3f} / "
+                f"{np.percentile(to_face, 95):.2f}")
+        if name == "conform.nicp":
+            figures += [at_most("james: conform.nicp, face region to the scan where it has surface, median",
+                                float(np.median(to_scan)), 0.3, "mm"),
+                        at_most("james: the same, 95th percentile", float(np.percentile(to_scan, 95)), 2.0, "mm"),
+                        at_most("james: the scan to the face region where it has surface, median",
+                                float(np.median(to_face)), 0.3, "mm"),
+                        at_most("james: the same, 95th percentile", float(np.percentile(to_face, 95)), 2.0, "mm"),
+                        at_most("james: conform.nicp seconds", seconds, 1.0, "s")]
+        figures.append(Figure(f"james: {name}: face to scan median / p95, scan to face median / p95 "
+                              f"({seconds:.1f} s)", line, "mm", "(peer)" if "trimesh" in name else "(ours)", True))
+    return figures
+
+
+def conformer(quick: bool):
+    from dcs_synthetic.subject import out_of_basis
+    frames = 15 if quick else 100
+    figures = _take(frames, out_of_basis(), "out-of-basis subject", True)
+    figures += _take(15 if quick else 50, "identity_seed: 3", "best case, a subject of the fitted basis", False)
+    return figures + _james(peers=not quick)
 
 
 def gaussian(quick: bool):
