@@ -4,8 +4,9 @@
 # two pods see, the cleaner surface the conformer snaps onto), written out as VRML 2.0 as the
 # 3D-DCS did; the MPEG-4 landmark set placed on the first scan, tracked through the take, with any
 # manual edits from the store's journal (dcsflow landmarks edit), then MPEG-4 FAPs as a .fap
-# file; and the ICT head's mesh conformed to every scan through those landmarks, smoothed per
-# vertex through time, and written for 3D packages (FBX with a skinned rig, USD, a PC2 point
+# file; and the ICT head's mesh conformed to every scan (from the tracker's fitted head, held to the
+# landmarks, drawn onto the scan by non-rigid ICP), smoothed per vertex through time in the head's
+# frame, and written for 3D packages (FBX with a skinned rig, USD, a PC2 point
 # cache) and, with the FAPs, as a channel table for CreaToon; and the ICT expressions' weights solved
 # from the smoothed mesh per frame, written as a Live Link Face CSV (ARKit's 52) and as blend-shape
 # rigs in USD (UsdSkel) and FBX.
@@ -49,11 +50,11 @@ nodes:
     type: export.fap
     inputs: {faps: faps.faps, fapu: faps.fapu}
   - id: conform
-    type: conform.rbf
-    inputs: {scan: overlap.scan, landmarks: landmarks.landmarks}
+    type: conform.nicp
+    inputs: {scan: overlap.scan, landmarks: landmarks.landmarks, start: track.head}
   - id: smooth
     type: filter.gaussian
-    inputs: {input: conform.mesh}
+    inputs: {input: conform.mesh, pose: faps.pose}
     params: {sigma: 1.0}
   - id: fbx
     type: export.fbx
