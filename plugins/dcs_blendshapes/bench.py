@@ -23,8 +23,8 @@ def _graph(frames: int) -> str:
     from dcs_landmarks.bench import take_graph
     return take_graph(frames, overlap_scan=True) + """\
   - id: conform
-    type: conform.rbf
-    inputs: {scan: overlap.scan, landmarks: edited.landmarks}
+    type: conform.nicp
+    inputs: {scan: overlap.scan, landmarks: edited.landmarks, start: track.head}
   - id: smooth
     type: filter.gaussian
     inputs: {input: conform.mesh, pose: faps.pose}
