@@ -261,7 +261,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _plugin_commands(sub) -> None:
-    """The subcommands plugins add (the ``dcsflow_commands`` hook), after the engine's own."""
+    """The subcommands plugins add (the ``dcsflow_commands`` hook), after the engine's own, and
+    ``plot`` with the kinds of picture they add (``dcsflow_plots``)."""
     from . import registry
     reg = registry.load()
     for name, cmd in sorted(reg.commands.items()):
@@ -272,6 +273,13 @@ def _plugin_commands(sub) -> None:
         parser = sub.add_parser(name, help=cmd.help)
         cmd.arguments(parser)
         parser.set_defaults(fn=cmd.run)
+    if reg.plots and "plot" not in sub.choices:
+        plot = sub.add_parser("plot", help="pictures of what is in a store")
+        kinds = plot.add_subparsers(dest="what", required=True, metavar="KIND")
+        for name, cmd in sorted(reg.plots.items()):
+            parser = kinds.add_parser(name, help=cmd.help)
+            cmd.arguments(parser)
+            parser.set_defaults(fn=cmd.run)
 
 
 def main(argv: list[str] | None = None) -> int:

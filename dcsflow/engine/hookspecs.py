@@ -31,3 +31,10 @@ def dcsflow_commands():
     """Return a list of Command: subcommands this plugin adds to ``dcsflow`` (as datasette and
     pytest plugins add theirs). Import heavy libraries inside ``Command.run``, not at module level:
     every ``dcsflow`` invocation lists the commands."""
+
+
+@hookspec
+def dcsflow_plots():
+    """Return a list of Command: the pictures this plugin adds to ``dcsflow plot`` (``dcsflow plot
+    NAME ...``, one Command a kind of picture, its name the kind's). Import heavy libraries inside
+    ``Command.run``."""

@@ -45,6 +45,8 @@ class Registry:
     managers: list[pluggy.PluginManager] = field(default_factory=list)  # one per plugin loaded
     commands: dict[str, Command] = field(default_factory=dict)
     command_plugin: dict[str, str] = field(default_factory=dict)
+    plots: dict[str, Command] = field(default_factory=dict)
+    plot_plugin: dict[str, str] = field(default_factory=dict)
 
     def node_class(self, type_name: str) -> type[Node] | None:
         return self.nodes.get(type_name)
@@ -82,6 +84,14 @@ class Registry:
                     raise ValueError(f"command '{cmd.name}' is already provided by {self.command_plugin[cmd.name]}")
                 self.commands[cmd.name] = cmd
                 self.command_plugin[cmd.name] = source
+        for plots in pm.hook.dcsflow_plots():
+            for plot in plots or ():
+                if not isinstance(plot, Command):
+                    raise TypeError(f"dcsflow_plots returned {plot!r}, not a Command")
+                if plot.name in self.plots:
+                    raise ValueError(f"plot '{plot.name}' is already provided by {self.plot_plugin[plot.name]}")
+                self.plots[plot.name] = plot
+                self.plot_plugin[plot.name] = source
         self.plugins.append(source)
         self.managers.append(pm)
 

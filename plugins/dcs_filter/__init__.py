@@ -11,6 +11,6 @@ def dcsflow_node_types():
 
 
 @hookimpl
-def dcsflow_commands():
-    from .commands import PLOT
-    return [PLOT]
+def dcsflow_plots():
+    from .commands import TRAJECTORY
+    return [TRAJECTORY]

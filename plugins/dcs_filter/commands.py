@@ -6,7 +6,6 @@ from dcsflow import Command
 
 
 def _arguments(parser) -> None:
-    parser.add_argument("what", choices=["trajectory"], help="trajectory: one vertex before and after a filter")
     parser.add_argument("store")
     parser.add_argument("--node", required=True, help="the filter node")
     parser.add_argument("--vertex", type=int, required=True, help="the vertex (or landmark) index")
@@ -19,4 +18,4 @@ def _run(args) -> int:
     return 0
 
 
-PLOT = Command("plot", "pictures of what is in a store", _arguments, _run)
+TRAJECTORY = Command("trajectory", "one vertex before and after a filter", _arguments, _run)
