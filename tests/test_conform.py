@@ -293,3 +293,26 @@ def test_a_generic_mesh_from_a_file_conforms_as_the_built_in_one(tmp_path, truth
     d = np.linalg.norm(got[0] - got[1], axis=1)
     # the file's 6 decimals tip a few matches either side of a rejection threshold
     assert np.percentile(d, 99) < 1e-3 and d.max() < 0.5, (np.percentile(d, 99), d.max())
+
+
+def test_plot_fit_draws_the_james_example_both_ways(tmp_path, capsys):
+    """docs/examples/james.yaml (the ICT head onto james through its iBUG 17-67), then `dcsflow
+    plot fit`: six panels, coloured by distance where there is surface to measure to."""
+    import cv2
+    from conftest import ROOT
+    shared("data", "menpo3d-james")
+    assert run(ROOT / "docs" / "examples" / "james.yaml", tmp_path / "j.dcs", tmp_path / "out") == 0
+    root = zarr.open_group(str(tmp_path / "j.dcs"), mode="r")
+    given = root["nodes/landmarks/landmarks"][0]
+    assert np.isnan(given[:17]).all() and np.isfinite(given[17:]).all()  # the jaw contour dropped
+    out = tmp_path / "fit.png"
+    capsys.readouterr()
+    assert cli.main(["plot", "fit", str(tmp_path / "j.dcs"), "--node", "conform", "-o", str(out)]) == 0
+    img = cv2.imread(str(out))
+    assert img.shape[0] > 800 and img.shape[1] >= 1200
+    hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
+    blue = (np.abs(hsv[..., 0].astype(int) - 120) < 8) & (hsv[..., 1] > 150)
+    red = ((hsv[..., 0] < 6) | (hsv[..., 0] > 174)) & (hsv[..., 1] > 150)
+    assert blue.mean() > 10 * red.mean() > 0  # mostly on the scan, and what is not, shown
+    assert cli.main(["plot", "fit", str(tmp_path / "j.dcs"), "--node", "scan"]) == 2
+    assert "conformers: conform" in capsys.readouterr().err

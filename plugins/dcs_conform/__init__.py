@@ -15,3 +15,9 @@ def dcsflow_node_types():
 def dcsflow_benchmarks():
     from . import bench
     return bench.BENCHMARKS
+
+
+@hookimpl
+def dcsflow_plots():
+    from .commands import FIT
+    return [FIT]

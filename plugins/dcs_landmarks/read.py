@@ -58,15 +58,27 @@ class Read(Node):
         Param("frame", "int", 0, "the take's frame the file's frame 0 is", min=0, max=10_000_000),
         Param("frames", "int", 0, "frames of the take when no scan is connected (0: up to the file's last)", min=0,
               max=10_000_000),
+        Param("drop", "list", [], "points of the file to leave unknown (iBUG's jaw contour, ibug_00 to ibug_16, "
+              "which annotators trace where the face's outline is in a picture)", item_kind="str"),
         Param("max_off_scan_mm", "float", 10.0, "a given point further than this from its frame's scan is off it",
               min=0.0, max=1e5, units="mm"),
     )
 
     def _frames(self, params) -> dict[int, np.ndarray]:
-        return {params["frame"] + f: xyz for f, xyz in given(params).frames.items()}
+        g = given(params)
+        dropped = [i for i, pid in enumerate(g.labels) if pid in set(params["drop"])]
+        out = {}
+        for f, xyz in g.frames.items():
+            out[params["frame"] + f] = xyz.copy()
+            out[params["frame"] + f][dropped] = np.nan
+        return out
 
     def specs(self, params, inputs, types):
         g = given(params)
+        unknown = [pid for pid in params["drop"] if pid not in g.labels]
+        if unknown:
+            raise SpecError(f"param 'drop' names {unknown}, which {params['path']} does not hold (it holds "
+                            f"{', '.join(g.labels[:4])}, ...)")
         frames = self._frames(params)
         scan = inputs.get("scan")
         n = scan.n_frames if scan is not None else (params["frames"] or max(frames) + 1)
