@@ -286,3 +286,41 @@ nodes:
     assert cli.main(["validate", str(g)]) == 2
     err = capsys.readouterr().err
     assert "not_ict.npz" in err and "identity_model" in err, err
+
+
+def test_a_real_scan_conformed_to_the_head_is_a_subject(tmp_path):
+    """identity_mesh: the ICT head conformed to james (docs/examples/james.yaml), turned and moved
+    off the head, as the subject's neutral face: put back onto the head rigidly, far outside the
+    fitted identities; a mesh of another topology is refused naming the file."""
+    from conftest import ROOT, shared
+    from dcs_synthetic import subject
+    from conftest import run as run_graph
+    shared("data", "menpo3d-james")
+    assert run_graph(ROOT / "docs" / "examples" / "james.yaml", tmp_path / "j.dcs", tmp_path / "out") == 0
+    james = zarr.open_group(str(tmp_path / "j.dcs"), mode="r")["nodes/conform/mesh"][0].astype(np.float64)
+    a = np.deg2rad(20)
+    turn = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
+    np.save(tmp_path / "james.npy", james @ turn.T + [40.0, -10.0, 5.0])
+    root = run(tmp_path, f"""\
+dcsflow: 1
+nodes:
+  - id: performance
+    type: synthetic.performance
+    params: {{frames: 2, identity_mesh: {tmp_path / 'james.npy'}}}
+""", "p.yaml")
+    head = ict.load()
+    neutral = root["nodes/performance/mesh"][0]
+    assert subject.basis_residual(neutral, head.identities, head.neutral) > 3.0
+    # the same shape as james, up to the rigid move
+    from dcsflow.face.align import kabsch
+    R, t = kabsch(james, neutral.astype(np.float64))
+    assert np.abs(james @ R.T + t - neutral).max() < 0.01
+    np.save(tmp_path / "small.npy", np.zeros((100, 3)))
+    g = write_graph(tmp_path, f"""\
+dcsflow: 1
+nodes:
+  - id: performance
+    type: synthetic.performance
+    params: {{identity_mesh: {tmp_path / 'small.npy'}}}
+""", "bad.yaml")
+    assert cli.main(["validate", str(g)]) == 2

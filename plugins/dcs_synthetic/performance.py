@@ -111,6 +111,9 @@ class Performance(Node):
         Param("identity_model", "path", None, "an ICT-FaceKit model file whose identity shapes the subject is "
               "drawn from (ict_face_model.npz has 100: the 70 past the shipped 30 lie outside what the fitters "
               "fit); default: the shipped 30"),
+        Param("identity_mesh", "path", None, "a neutral face in the head's topology (OBJ, PLY, VRML or .npy of its "
+              "11,248 vertices, mm; the head conformed to a real scan) as the subject's identity, in place of the "
+              "identity weights"),
         Param("detail_mm", "float", 0.0, "RMS of seeded surface relief over the face (wavelengths 5 to 30 mm), "
               "which no basis shape has", min=0.0, max=20.0, units="mm"),
         Param("expression_warp", "float", 0.0, "bend each expression by a seeded smooth field of this fraction "
@@ -132,6 +135,8 @@ class Performance(Node):
         lmset, _ = _landmarks(params)
         if params["identity_model"]:
             subject.identity_shapes(params["identity_model"])  # a bad file fails at validation
+        if params["identity_mesh"]:
+            subject.identity_mesh(str(params["identity_mesh"]))
         n, fps = params["frames"], params["fps"]
         return {"mesh": FrameSpec(n, (v, 3), "float32", fps=fps), "topology": StaticSpec(n), "albedo": StaticSpec(n),
                 "shapes": StaticSpec(n),
@@ -143,8 +148,9 @@ class Performance(Node):
     def _neutral(self, params) -> tuple[landmarks.LandmarkSet, np.ndarray, np.ndarray, fap.NeutralFace]:
         model = ict.load()
         lmset, ids = _landmarks(params)
-        base = (model.neutral + np.tensordot(_identity(params), subject.identity_shapes(params["identity_model"]), 1)
-                + subject.surface_detail(model.neutral, model.faces, params["detail_mm"], params["subject_seed"]))
+        identity = (subject.identity_mesh(str(params["identity_mesh"])) if params["identity_mesh"] else
+                    model.neutral + np.tensordot(_identity(params), subject.identity_shapes(params["identity_model"]), 1))
+        base = identity + subject.surface_detail(model.neutral, model.faces, params["detail_mm"], params["subject_seed"])
         return lmset, ids, base.astype(np.float32), fap.neutral_face(base[ids], lmset)
 
     @staticmethod

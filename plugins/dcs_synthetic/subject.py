@@ -64,6 +64,28 @@ def identity_shapes(path: str | None) -> np.ndarray:
     return (shapes[:, :v].astype(np.float32) * CM_TO_MM).astype(np.float32)
 
 
+@functools.lru_cache(maxsize=2)
+def identity_mesh(path: str) -> np.ndarray:
+    """A neutral face given as a mesh in the shipped head's topology (an OBJ, PLY or VRML of its
+    11,248 vertices, or a .npy [V, 3]; mm), e.g. the head conformed to a real scan, moved rigidly
+    onto the head (Kabsch over the face): [V, 3] float32."""
+    from dcsflow.face import meshio
+    from dcsflow.face.align import kabsch
+    head = ict.load()
+    try:
+        vertices = (np.load(path, allow_pickle=False) if path.lower().endswith(".npy")
+                    else meshio.read(path).vertices)
+    except (OSError, ValueError, meshio.MeshReadError) as e:
+        raise SpecError(f"param 'identity_mesh': {path}: cannot read it ({e})") from None
+    vertices = np.asarray(vertices, np.float64)
+    if vertices.shape != head.neutral.shape:
+        raise SpecError(f"param 'identity_mesh': {path} has {len(vertices)} vertices ({vertices.shape}), not the head's "
+                        f"{len(head.neutral)}: give a mesh in its topology (a conformer's output)")
+    f = ict.FACE_VERTICES
+    R, t = kabsch(vertices[:f], head.neutral[:f].astype(np.float64))
+    return (vertices @ R.T + t).astype(np.float32)
+
+
 def surface_detail(neutral: np.ndarray, faces: np.ndarray, rms_mm: float, seed: int) -> np.ndarray:
     """Seeded relief [V, 3] along the surface normals: a sum of plane waves through space with
     wavelengths spread evenly over DETAIL_WAVELENGTHS_MM, scaled to ``rms_mm`` over the face."""
@@ -96,11 +118,18 @@ def warp_expressions(deltas: np.ndarray, amount: float, seed: int) -> np.ndarray
     return out.astype(np.float32)
 
 
-def basis_residual(subject: np.ndarray, basis: np.ndarray, neutral: np.ndarray) -> float:
-    """RMS distance (mm) over the face from a subject's neutral [V, 3] to its best fit in
-    neutral + span(basis [I, V, 3]) (least squares): how far it lies outside the basis."""
+def best_fit(subject: np.ndarray, basis: np.ndarray, neutral: np.ndarray) -> np.ndarray:
+    """The subject's neutral [V, 3] as closely as neutral + span(basis [I, V, 3]) holds it (least
+    squares over the face), [V, 3]: what a fit of the basis could at best find, vertex for vertex."""
     f = ict.FACE_VERTICES
     B = basis[:, :f].reshape(len(basis), -1).T.astype(np.float64)
-    y = (subject[:f] - neutral[:f]).ravel().astype(np.float64)
-    c, *_ = np.linalg.lstsq(B, y, rcond=None)
-    return float(np.sqrt(np.mean(np.sum((y - B @ c).reshape(-1, 3) ** 2, axis=1))))
+    c, *_ = np.linalg.lstsq(B, (subject[:f] - neutral[:f]).ravel().astype(np.float64), rcond=None)
+    return neutral.astype(np.float64) + np.tensordot(c, basis.astype(np.float64), 1)
+
+
+def basis_residual(subject: np.ndarray, basis: np.ndarray, neutral: np.ndarray) -> float:
+    """RMS distance (mm) over the face from a subject's neutral [V, 3] to its best fit in the
+    basis: how far it lies outside it."""
+    f = ict.FACE_VERTICES
+    off = best_fit(subject, basis, neutral)[:f] - subject[:f]
+    return float(np.sqrt(np.mean(np.sum(off ** 2, axis=1))))
