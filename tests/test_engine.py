@@ -379,8 +379,11 @@ def test_schema_accepts_the_shipped_graphs():
     import yaml
     from dcsflow.engine import registry
     from dcsflow.engine import schema
+    from conftest import ROOT
     s = schema.graph_schema(registry.load())
-    for path in [DATA / "graphs" / "small.yaml"]:
+    shipped = sorted((ROOT / "graphs").glob("*.yaml")) + sorted((ROOT / "docs" / "examples").glob("*.yaml"))
+    assert len(shipped) >= 3, shipped
+    for path in shipped + sorted((DATA / "graphs").glob("*.yaml")):
         jsonschema.validate(yaml.safe_load(path.read_text()), s)
 
 

@@ -18,6 +18,7 @@ class FootprintViolation(RuntimeError):
 class Context:
     def __init__(self, task, store, types):
         self.task = task
+        self.node: str = task.node
         self._store = store
         self._types = types
         self.params: dict[str, Any] = task.params

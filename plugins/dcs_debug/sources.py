@@ -80,7 +80,7 @@ class Fail(Node):
         spend(ctx)
         bad = sorted(set(ctx.params["fail_at"]) & set(ctx.frames))
         flaky = ctx.params["flaky"]
-        mark = f"{ctx.task.node} {ctx.frames.start}\n"
+        mark = f"{ctx.node} {ctx.frames.start}\n"
         if bad and flaky and os.path.exists(flaky) and mark in open(flaky).read():
             bad = []
         if bad:

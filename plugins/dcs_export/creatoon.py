@@ -63,7 +63,7 @@ class CreaToon(Node):
                       "max": float(np.rad2deg(hi[n - 1] * mpeg4.ANGLE_UNIT))} for n in rotation]
         header = {"fps": rate, "frames": len(frames), "first_frame": frames.start,
                   "fapu_mm": fapu["fapu"], "channels": channels}
-        name = ctx.params["name"] or ctx.task.node
+        name = ctx.params["name"] or ctx.node
         with open(ctx.output_file(f"{name}.channels.csv"), "w", encoding="utf-8") as f:
             f.write("# dcsflow channel table 1\n# " + json.dumps(header) + "\n")
             f.write(",".join(["frame", "time_s"] + [c["name"] for c in channels]) + "\n")

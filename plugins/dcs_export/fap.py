@@ -30,7 +30,7 @@ class FapFile(Node):
     def compute(self, ctx):
         faps = ctx.read("faps")
         mask = fap_mask(ctx, faps)
-        name = ctx.params["name"] or ctx.task.node
-        path = ctx.output_file(ctx.params["file"] or f"{ctx.task.node}.fap")
+        name = ctx.params["name"] or ctx.node
+        path = ctx.output_file(ctx.params["file"] or f"{ctx.node}.fap")
         fapfile.write(path, fapfile.FapStream(np.where(mask, faps, 0), mask, fps(ctx, "faps"), name))
         return {}

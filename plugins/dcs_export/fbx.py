@@ -86,7 +86,7 @@ class FBX(MeshSequenceExporter):
         poses = self._poses(ctx, rest_mm)
         scene = Scene(self.fps(ctx), n, first)
         ids = scene.ids
-        node = ctx.task.node
+        node = ctx.node
         root_id, root = model(ids, f"{node}_head", "Null")
         scene.add(root)
         scene.oo(root_id, 0)

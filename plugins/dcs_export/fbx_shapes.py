@@ -26,7 +26,7 @@ def add_blendshapes(ctx, scene: Scene, geom_id: int, rest: np.ndarray, topo: dic
     if ctx.connected("faps"):
         channels += fap_channels(ctx, rest, topo)
     blend_id = scene.ids()
-    blend = fb.Record("Deformer", [fb.i64(blend_id), name_of(f"{ctx.task.node}_shapes", "Deformer"),
+    blend = fb.Record("Deformer", [fb.i64(blend_id), name_of(f"{ctx.node}_shapes", "Deformer"),
                                    fb.string("BlendShape")])
     blend.add("Version", fb.i32(100))
     scene.add(blend)

@@ -28,19 +28,19 @@ def add_skin(ctx, scene: Scene, root_id: int, geom_id: int, rest: np.ndarray, po
     for a, block in head_space:
         deltas[a - start:a - start + len(block)] = skin.deltas(block)
     skin_id = ids()
-    record = fb.Record("Deformer", [fb.i64(skin_id), name_of(f"{ctx.task.node}_skin", "Deformer"), fb.string("Skin")])
+    record = fb.Record("Deformer", [fb.i64(skin_id), name_of(f"{ctx.node}_skin", "Deformer"), fb.string("Skin")])
     record.add("Version", fb.i32(101))
     record.add("Link_DeformAcuracy", fb.f64(50.0))
     scene.add(record)
     scene.oo(skin_id, geom_id)
     pose_id = ids()
-    bind = fb.Record("Pose", [fb.i64(pose_id), name_of(f"{ctx.task.node}_bind", "Pose"), fb.string("BindPose")])
+    bind = fb.Record("Pose", [fb.i64(pose_id), name_of(f"{ctx.node}_bind", "Pose"), fb.string("BindPose")])
     bind.add("Type", fb.string("BindPose"))
     bind.add("Version", fb.i32(100))
     bind.add("NbPoseNodes", fb.i32(len(joints) + 2))
     bind.add("PoseNode").children = [fb.Record("Node", [fb.i64(root_id)]),
                                      fb.Record("Matrix", [fb.array("d", np.eye(4))])]
-    names = [f"{ctx.task.node}_{lab}" for lab in labels] + [f"{ctx.task.node}_headjoint"]
+    names = [f"{ctx.node}_{lab}" for lab in labels] + [f"{ctx.node}_headjoint"]
     positions = np.vstack([joints, np.zeros((1, 3))]) * scale
     for j, (name, pos) in enumerate(zip(names, positions)):
         jid, joint = model(ids, name, "LimbNode", pos)

@@ -35,7 +35,7 @@ class LandmarksFile(Node):
         labels = ctx.labels("landmarks")
         xyz = ctx.read("landmarks").astype(np.float64)
         conf = ctx.read("confidence") if ctx.connected("confidence") else np.where(np.isfinite(xyz).all(-1), 1.0, 0.0)
-        name = ctx.params["name"] or ctx.task.node
+        name = ctx.params["name"] or ctx.node
         with open(ctx.output_file(f"{name}.csv"), "w", newline="") as f:
             w = csv.writer(f, lineterminator="\n")
             w.writerow(["frame", "landmark", "x_mm", "y_mm", "z_mm", "confidence"])

@@ -38,7 +38,7 @@ class MeshSequenceExporter(Node):
         return super().specs(params, inputs, types)
 
     def path(self, ctx):
-        return ctx.output_file(ctx.params["file"] or f"{ctx.task.node}{self.extension}")
+        return ctx.output_file(ctx.params["file"] or f"{ctx.node}{self.extension}")
 
     @staticmethod
     def fps(ctx) -> float:

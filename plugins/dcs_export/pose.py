@@ -42,7 +42,7 @@ class PoseFile(Node):
     def compute(self, ctx):
         (frames,) = ctx.allowed("pose")
         table = pose_table(ctx.read("pose").astype(np.float64))
-        name, rate = ctx.params["name"] or ctx.task.node, fps(ctx, "pose")
+        name, rate = ctx.params["name"] or ctx.node, fps(ctx, "pose")
         with open(ctx.output_file(f"{name}.csv"), "w", newline="") as f:
             w = csv.writer(f, lineterminator="\n")
             w.writerow(COLUMNS)

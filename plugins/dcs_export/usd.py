@@ -98,9 +98,9 @@ class USD(MeshSequenceExporter):
         from pxr import Sdf, Tf, Usd, UsdGeom, Vt
         (frames,) = ctx.allowed("mesh")
         n, fps, clip = len(frames), self.fps(ctx), ctx.params["clip_frames"]
-        name = ctx.params["file"] or f"{ctx.task.node}{self.extension}"
+        name = ctx.params["file"] or f"{ctx.node}{self.extension}"
         stage = new_stage(frames, fps, self.scale(ctx))
-        prim_path = f"/dcsflow/{Tf.MakeValidIdentifier(ctx.task.node)}"
+        prim_path = f"/dcsflow/{Tf.MakeValidIdentifier(ctx.node)}"
         mesh = UsdGeom.Mesh.Define(stage, prim_path)
         clipped = n > clip
         starts = list(range(frames.start, frames.stop, clip))

@@ -49,13 +49,13 @@ class USDSkel(Node):
         (frames,) = ctx.allowed("weights")
         scale = UNITS[ctx.params["units"]]
         stage = new_stage(frames, fps(ctx, "weights"), scale)
-        root = f"/dcsflow/{Tf.MakeValidIdentifier(ctx.task.node)}"
+        root = f"/dcsflow/{Tf.MakeValidIdentifier(ctx.node)}"
         tokens = [Tf.MakeValidIdentifier(n) for n in names]
         skel = _skeleton(stage, root)
         _mesh(stage, root, skel, ctx.static("topology"), neutral * scale, deltas * scale, tokens)
         poses = ctx.read("pose") if ctx.connected("pose") else np.tile(np.eye(4), (len(weights), 1, 1))
         _animation(stage, root, skel, tokens, frames, weights, poses, scale)
-        stage.GetRootLayer().Export(str(ctx.output_file(ctx.params["file"] or f"{ctx.task.node}.usdc")))
+        stage.GetRootLayer().Export(str(ctx.output_file(ctx.params["file"] or f"{ctx.node}.usdc")))
         return {}
 
     @staticmethod

@@ -28,7 +28,7 @@ class VRML(Node):
         return {"files": FileSpec(inputs["scan" if scans else "mesh"].n_frames)}
 
     def compute(self, ctx):
-        folder = ctx.params["folder"] or ctx.task.node
+        folder = ctx.params["folder"] or ctx.node
         if ctx.connected("mesh"):
             meshes = ctx.read("mesh")
             faces = MeshSequenceExporter.topology(ctx, meshes.shape[1])["faces"]

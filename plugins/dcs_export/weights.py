@@ -44,7 +44,7 @@ class WeightsFile(_WeightsExporter):
 
     def compute(self, ctx):
         names, w = self._weights(ctx)
-        name, rate = ctx.params["name"] or ctx.task.node, fps(ctx, "weights")
+        name, rate = ctx.params["name"] or ctx.node, fps(ctx, "weights")
         first = ctx.allowed("weights")[0].start
         weightsfile.write_csv(ctx.output_file(f"{name}.csv"), names, w, rate, first)
         weightsfile.write_json(ctx.output_file(f"{name}.json"), names, w, rate, first)
@@ -79,7 +79,7 @@ class LiveLink(_WeightsExporter):
         if ctx.connected("pose"):
             pitch_yaw_roll = headpose.euler_xyz(ctx.read("pose")[:, :3, :3])
             ypr = np.nan_to_num(pitch_yaw_roll[:, [1, 0, 2]])  # a frame the solve could not fit: 0
-        name = ctx.params["name"] or ctx.task.node
+        name = ctx.params["name"] or ctx.node
         weightsfile.write_live_link(ctx.output_file(f"{name}.csv"), np.clip(w @ mapping, 0.0, 1.0), ypr,
                                     fps(ctx, "weights"), ctx.params["timecode"])
         return {}
