@@ -47,12 +47,14 @@ def _rmse(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.sum((a - b) ** 2, axis=1))))
 
 
-def _identities(count: int) -> tuple[list[float], list[float], int]:
-    """Per seeded identity: landmark RMSE (mm) and how far its neutral lies outside the fitted
+def _identities(count: int) -> tuple[list[float], list[float], list[float], int]:
+    """Per seeded identity: landmark RMSE (mm), the landmark RMSE of the basis's best fit to the
+    true neutral (the floor of a fit of the basis), and how far the neutral lies outside the fitted
     basis (mm); and how many placements over OFF_MM were silent."""
     model = subject.shared_data("ict-facekit", "ict_face_model.npz")
     head = ict.load()
-    errors, outside, silent = [], [], 0
+    _, vertex_ids = landmark_set({"landmark_set": None, "ict_landmarks": None})
+    errors, floors, outside, silent = [], [], [], 0
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(count):
             seed = 1000 + k
@@ -64,9 +66,11 @@ def _identities(count: int) -> tuple[list[float], list[float], int]:
             key = root["nodes/place/keyframe"].attrs["value"]
             err = _rmse(np.array(key["xyz"]), root["nodes/performance/landmarks"][0])
             errors.append(err)
-            outside.append(subject.basis_residual(root["nodes/performance/mesh"][0], head.identities, head.neutral))
+            true = root["nodes/performance/mesh"][0]
+            floors.append(_rmse(subject.best_fit(true, head.identities, head.neutral)[vertex_ids], true[vertex_ids]))
+            outside.append(subject.basis_residual(true, head.identities, head.neutral))
             silent += int(err > OFF_MM and key["confidence"] > 0)
-    return errors, outside, silent
+    return errors, floors, outside, silent
 
 
 def _turn(axis: int, degrees: float) -> np.ndarray:
@@ -100,11 +104,14 @@ def _james() -> list[tuple[str, float, float, bool]]:
 
 def place(quick: bool):
     count = 4 if quick else 20
-    errors, outside, silent = _identities(count)
+    errors, floors, outside, silent = _identities(count)
     figures = [
         at_most(f"place: landmark RMSE on {count} seeded identities over ICT's 100 (sigma 1.0), worst",
                 max(errors), 1.5, "mm"),
         at_most("place: the same, median", float(np.median(errors)), 1.0, "mm"),
+        Figure("the basis's best fit to each true neutral face (least squares, truth known): its landmark RMSE, "
+               "median / worst", f"{np.median(floors):.2f} / {max(floors):.2f}", "mm", "(the floor of a fit of "
+               "the basis)", True),
         Figure("the identities' distance outside the fitted basis (RMS of the best fit, mm): min / median / max",
                f"{min(outside):.2f} / {np.median(outside):.2f} / {max(outside):.2f}", "mm", "(for information)",
                True),
