@@ -76,6 +76,14 @@ def _arrays(store: Path) -> dict:
             for p in ("landmarks", "confidence")}
 
 
+#: the tracker without optical flow: the head fitted to each frame's scan alone
+FIT_ONLY = """\
+  - id: fit_only
+    type: landmarks.track
+    params: {flow: false}
+    inputs: {colour: rig.colour, calibration: rig.calibration, scan: scan.scan, start: place.keyframe}
+"""
+
 _TAKES: dict[int, tuple[Path, Path, dict]] = {}
 _TMP: list[tempfile.TemporaryDirectory] = []
 
@@ -85,7 +93,7 @@ def _take(frames: int) -> tuple[Path, Path, dict]:
     if frames not in _TAKES:
         _TMP.append(tempfile.TemporaryDirectory())
         graph = Path(_TMP[-1].name) / "take.yaml"
-        graph.write_text(take_graph(frames))
+        graph.write_text(take_graph(frames) + FIT_ONLY)
         store = Path(_TMP[-1].name) / "take.dcs"
         _TAKES[frames] = graph, store, run_graph(graph, store)
     return _TAKES[frames]
@@ -98,8 +106,8 @@ def trackers(quick: bool):
     root = zarr.open_group(str(store), mode="r")
     truth = root["nodes/performance/landmarks"][...]
     got = {node: accuracy.measure(truth, root[f"nodes/{node}/landmarks"][...],
-                                  root[f"nodes/{node}/confidence"][...], lmset) for node in ("track", "project")}
-    t, p = got["track"], got["project"]
+                                  root[f"nodes/{node}/confidence"][...], lmset) for node in ("track", "project", "fit_only")}
+    t, p, fit_only = got["track"], got["project"], got["fit_only"]
     per_frame = summary["nodes"]["track"]["seconds"] / frames
     figures = [
         at_most(f"track: RMSE over {frames} frames", t.rmse, 1.0, "mm"),
@@ -110,7 +118,11 @@ def trackers(quick: bool):
         at_least("track: of those, flagged by the confidence", 100 * t.flagged, 80.0, "%"),
         Figure("track: good landmark-frames flagged too", round(100 * t.false_flags, 1), "%", "(for information)",
                True),
-        at_most("track: RMSE / project's RMSE (the baseline)", t.rmse / p.rmse, 1.0, "ratio"),
+        at_most("track: RMSE / the fit-only tracker's (flow off: the head fitted to each scan alone)",
+                t.rmse / fit_only.rmse, 1.0, "ratio"),
+        Figure("fit only: RMSE / 95th percentile / drift", f"{fit_only.rmse:.3f} / {fit_only.p95:.3f} / "
+               f"{fit_only.drift:.3f}", "mm", "(baseline)", True),
+        at_most("track: RMSE / project's RMSE (the geometric tracker)", t.rmse / p.rmse, 1.0, "ratio"),
         Figure("project: RMSE", round(p.rmse, 3), "mm", "(baseline)", True),
         Figure("project: 95th percentile", round(p.p95, 3), "mm", "(baseline)", True),
         Figure("project: RMSE of the rigid set", round(p.rigid_rmse, 3), "mm", "(baseline)", True),

@@ -131,7 +131,7 @@ class Tracker:
         L = len(self.vid)
         obs: list[Observation] = []
         views = []  # (camera index, landmark indices, pixels, fb, ncc)
-        for c, cam in enumerate(self.cams):
+        for c, cam in enumerate(self.cams if p["flow"] else ()):
             idx = np.flatnonzero(seen[c])
             if not len(idx):
                 continue
@@ -210,6 +210,8 @@ class Track(SegmentedTracker):
         Param("residual_scale_mm", "float", 0.55, "confidence is 0.5 where the head meets the scan around a "
               "landmark to this mean distance", min=0.01, max=20.0, units="mm"),
         Param("iterations", "int", 6, "fitting iterations per frame", min=1, max=100),
+        Param("flow", "bool", True, "track the landmarks by optical flow in the colour cameras; off, the head is "
+              "fitted to each frame's scan alone (the baseline the flow is measured against)"),
         Param("expression_sigma", "float", 0.05, "prior spread of the head's expression weights: smaller keeps "
               "the fit from explaining scan noise with expressions", min=0.01, max=10.0),
     ) + SET_PARAMS
