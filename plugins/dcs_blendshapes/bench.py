@@ -19,9 +19,9 @@ SPEED_FRAMES = 400   # frames our solver does at once
 PEER_FRAMES = 8      # frames lsq_linear does, one at a time
 
 
-def _graph(frames: int) -> str:
+def _graph(frames: int, subject: str) -> str:
     from dcs_landmarks.bench import take_graph
-    return take_graph(frames, overlap_scan=True) + """\
+    return take_graph(frames, overlap_scan=True, subject=subject) + """\
   - id: conform
     type: conform.nicp
     inputs: {scan: overlap.scan, landmarks: edited.landmarks, start: track.head}
@@ -83,11 +83,18 @@ def _weight_figures(label: str, got: np.ndarray, truth: np.ndarray, names, seen:
 
 
 def accuracy(quick: bool) -> list[Figure]:
-    frames = 15 if quick else 100
+    """On a subject outside the fitters' basis (its expressions bent out of the solved set's span),
+    then on one made of it, the best case."""
+    from dcs_synthetic.subject import out_of_basis
+    return (_accuracy(15 if quick else 100, out_of_basis(), "out-of-basis subject", True)
+            + _accuracy(15 if quick else 50, "identity_seed: 3", "best case, a subject of the solved basis", False))
+
+
+def _accuracy(frames: int, subject: str, label: str, gated: bool) -> list[Figure]:
     face = np.arange(ict.outline()[0]) < ict.FACE_VERTICES
     with tempfile.TemporaryDirectory() as tmp:
         graph = Path(tmp) / "take.yaml"
-        graph.write_text(_graph(frames))
+        graph.write_text(_graph(frames, subject))
         summary = run_graph(graph, Path(tmp) / "take.dcs")
         root = zarr.open_group(str(Path(tmp) / "take.dcs"), mode="r")
         truth = root["nodes/performance/weights"][...].astype(np.float64)
@@ -100,22 +107,26 @@ def accuracy(quick: bool) -> list[Figure]:
             return float(np.sqrt(np.mean(np.sum((a[:, face] - b[:, face]) ** 2, axis=-1))))
 
         seconds = summary["nodes"]["solve"]["seconds"]
-        figures = _weight_figures(f"from the conformed, smoothed mesh ({frames} frames)",
-                                  root["nodes/solve/weights"][...], truth, names, seen, True)
+        remade_rmse = rmse(remade, smoothed)
+        figures = _weight_figures(f"{label}: from the conformed, smoothed mesh ({frames} frames)",
+                                  root["nodes/solve/weights"][...], truth, names, seen, gated)
         figures += [
-            at_most("the face re-made from the weights against the conformed, smoothed mesh, vertex RMSE over the "
-                    "face region", rmse(remade, smoothed), 0.3, "mm"),
-            Figure("the conformed, smoothed surface's distance from the re-made face along its normals, RMS over the "
-                   "face region (the solve's fit_mm)", round(float(np.sqrt(np.mean(
+            at_most(f"{label}: the face re-made from the weights against the conformed, smoothed mesh, vertex RMSE "
+                    "over the face region", remade_rmse, 0.3, "mm") if gated else
+            Figure(f"{label}: the face re-made against the conformed, smoothed mesh, vertex RMSE",
+                   round(remade_rmse, 4), "mm", "reported", True),
+            Figure(f"{label}: the conformed, smoothed surface's distance from the re-made face along its normals, "
+                   "RMS over the face region (the solve's fit_mm)", round(float(np.sqrt(np.mean(
                        root["nodes/solve/fit_mm"][...] ** 2))), 4), "mm", "reported", True),
-            Figure("the expression re-made (each frame's displacement from the neutral frame, head pose out) "
-                   "against the true one, vertex RMSE over the face region", round(_expression_error(
+            Figure(f"{label}: the expression re-made (each frame's displacement from the neutral frame, head pose "
+                   "out) against the true one, vertex RMSE over the face region", round(_expression_error(
                        root, remade, root["nodes/solve/pose"][...], face), 4), "mm", "reported", True),
-            Figure("the conformed, smoothed mesh's expression against the true one, likewise", round(_expression_error(
-                root, smoothed, root["nodes/faps/pose"][...], face), 4), "mm", "reported", True)]
-        figures += _weight_figures("from the tracked landmarks alone", root["nodes/solve_landmarks/weights"][...],
-                                   truth, names, seen, False)
-        figures.append(Figure("blendshapes.solve in the graph: seconds a frame (pose refinement included)",
+            Figure(f"{label}: the conformed, smoothed mesh's expression against the true one, likewise",
+                   round(_expression_error(root, smoothed, root["nodes/faps/pose"][...], face), 4), "mm",
+                   "reported", True)]
+        figures += _weight_figures(f"{label}: from the tracked landmarks alone",
+                                   root["nodes/solve_landmarks/weights"][...], truth, names, seen, False)
+        figures.append(Figure(f"{label}: blendshapes.solve in the graph: seconds a frame (pose refinement included)",
                               round(seconds / frames, 4), "s", "reported", True))
     return figures
 
