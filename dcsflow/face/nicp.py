@@ -21,7 +21,8 @@ Where this differs from the paper, and why:
 - Pairs are kept only when their normals agree within ``max_normal_angle``, when the scan point
   is not on the scan's border (closest points slide to it) and when the mesh point is not on the
   snappable region's border. The match distance stays generous through the stiff stages and
-  narrows as the field is allowed to bend.
+  narrows as the field is allowed to bend; a last polishing stage at the final distance accepts
+  any pair whose surfaces face the same side (``anneal``'s ``polish_angle``).
 
 Vertices with no match follow the smooth field of their neighbours.
 """
@@ -42,21 +43,30 @@ sp = lazy_import("scipy.sparse")
 
 @dataclass(frozen=True)
 class Stage:
-    """One stage: the membrane stiffness, the farthest accepted pair (mm) and how often it re-pairs."""
+    """One stage: the membrane stiffness, the farthest accepted pair (mm), how often it re-pairs,
+    and the largest angle between a pair's normals (degrees; None: the ICP's own)."""
 
     stiffness: float
     max_distance: float
     iterations: int
+    max_normal_angle: float | None = None
 
 
 def anneal(stiffness: float = 0.1, max_distance: float = 2.0, first_distance: float = 40.0,
-           stages: int = 7, iterations: int = 2) -> tuple[Stage, ...]:
+           stages: int = 7, iterations: int = 2, polish_angle: float | None = 90.0) -> tuple[Stage, ...]:
     """Stages from 1000 times ``stiffness`` down to it (evenly on a log scale), with match
     distances falling geometrically from ``first_distance`` to ``max_distance`` (mm), each
-    re-pairing ``iterations`` times."""
+    re-pairing ``iterations`` times but the first, which pairs once (it moves the mesh nearly as a
+    whole: a second pairing there changed no figure); then, with ``polish_angle``, one more at the last stiffness and
+    distance accepting pairs whose normals differ up to that angle (90: any surface on the same
+    side). Within the last distance such pairs are the folds a stricter angle leaves off the scan
+    (nostrils, lip and ear creases); from further away they could be the wrong surface."""
     s = stiffness * 1000.0 ** np.linspace(1.0, 0.0, stages)
     d = max_distance * (first_distance / max_distance) ** np.linspace(1.0, 0.0, stages)
-    return tuple(Stage(float(a), float(b), iterations) for a, b in zip(s, d))
+    out = tuple(Stage(float(a), float(b), iterations if k else 1) for k, (a, b) in enumerate(zip(s, d)))
+    if polish_angle is not None:
+        out += (Stage(float(stiffness), float(max_distance), iterations, float(polish_angle)),)
+    return out
 
 
 def barycentric(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -106,23 +116,26 @@ class NonRigidICP:
             used = used[np.linspace(0, len(used) - 1, self.scan_points).astype(np.int64)]
         return v[used], normals[used]
 
-    def _mesh_to_scan(self, current, normals, surface, on_border, max_distance):
+    def _cos(self, stage: Stage) -> float:
+        return self.cos_limit if stage.max_normal_angle is None else float(np.cos(np.deg2rad(stage.max_normal_angle)))
+
+    def _mesh_to_scan(self, current, normals, surface, on_border, stage: Stage):
         """Snappable vertices paired with their closest scan points: (vertex ids, points)."""
         ids = self.snap_ids
         closest, scan_normals, tri = surface.closest_triangles(current[ids])
         dist = np.linalg.norm(closest - current[ids], axis=1)
-        ok = (np.isfinite(dist) & (dist <= max_distance) & ~on_border[tri]
-              & (np.einsum("ij,ij->i", normals[ids], scan_normals) >= self.cos_limit))
+        ok = (np.isfinite(dist) & (dist <= stage.max_distance) & ~on_border[tri]
+              & (np.einsum("ij,ij->i", normals[ids], scan_normals) >= self._cos(stage)))
         return ids[ok], closest[ok]
 
-    def _scan_to_mesh(self, current, points, point_normals, max_distance):
+    def _scan_to_mesh(self, current, points, point_normals, stage: Stage):
         """Scan points paired with the barycentric points of their closest snappable triangles:
         (matrix B [m, V] of barycentric weights, the scan points [m, 3])."""
         mesh = Surface(current, self.snap_faces)
         closest, mesh_normals, tri = mesh.closest_triangles(points)
         dist = np.linalg.norm(closest - points, axis=1)
-        ok = ((dist <= max_distance) & ~self.snap_face_on_border[tri]
-              & (np.einsum("ij,ij->i", point_normals, mesh_normals) >= self.cos_limit))
+        ok = ((dist <= stage.max_distance) & ~self.snap_face_on_border[tri]
+              & (np.einsum("ij,ij->i", point_normals, mesh_normals) >= self._cos(stage)))
         j = np.flatnonzero(ok)
         corners = self.snap_faces[tri[j]]
         b = barycentric(closest[j], current[corners[:, 0]], current[corners[:, 1]], current[corners[:, 2]])
@@ -143,7 +156,7 @@ class NonRigidICP:
         for stage in self.stages:
             for _ in range(stage.iterations):
                 normals = vertex_normals(current, self.faces)
-                ids, closest = self._mesh_to_scan(current, normals, surface, on_border, stage.max_distance)
+                ids, closest = self._mesh_to_scan(current, normals, surface, on_border, stage)
                 w = np.zeros(self.n)
                 target = np.zeros((self.n, 3))
                 w[ids], target[ids] = 1.0, closest
@@ -151,7 +164,7 @@ class NonRigidICP:
                 A = sp.diags(w + 1e-9) + stage.stiffness * self.K
                 rhs = w[:, None] * (target - start)
                 if self.scan_weight > 0:
-                    B, pulled = self._scan_to_mesh(current, points, point_normals, stage.max_distance)
+                    B, pulled = self._scan_to_mesh(current, points, point_normals, stage)
                     A = A + self.scan_weight * (B.T @ B)
                     rhs = rhs + self.scan_weight * (B.T @ (pulled - B @ start))
                 current = start + factorise(A).solve(rhs)

@@ -36,11 +36,13 @@ class SplineThenICP:
         return self.from_start.fit(start, surface, self.spline.anchors(frame_landmarks, used))
 
 
-#: the default schedules (first match distance mm, stages): the spline leaves parts of the head tens
-#: of millimetres short of a real scan (james: cheeks, jaw and neck); a fitted head starts within a few
-#: millimetres, where far matches would only be wrong ones (ears, neck)
-FROM_SPLINE = (40.0, 6)
-FROM_START = (4.0, 3)  # 4 times max_distance_mm
+#: the default schedules (first match distance mm, stages, final stiffness): the spline leaves parts of
+#: the head tens of millimetres short of a real scan (james: cheeks, jaw and neck); a fitted head starts
+#: within a few millimetres, where far matches would only be wrong ones (ears, neck), and it needs only
+#: the shape its basis cannot make: stiffer, it takes less of the scan's noise (on the synthetic rig,
+#: 20 frames: 95th percentile to the true surface 0.75 mm at 1.0, 0.89 at 0.1)
+FROM_SPLINE = (40.0, 6, 0.1)
+FROM_START = (4.0, 3, 1.0)  # 4 times max_distance_mm
 
 
 class NICP(Conform):
@@ -64,10 +66,14 @@ class NICP(Conform):
         Param("first_distance_mm", "float", None, "farthest match accepted in the first, stiffest stage (the "
               "stages between fall geometrically); default: 40 mm from the spline, 4 times max_distance_mm from "
               "a given start", min=0.05, max=500.0, units="mm"),
-        Param("stiffness", "float", 0.1, "membrane stiffness of the displacements in the last stage (the first "
-              "is 1000 times stiffer)", min=1e-4, max=1e4),
+        Param("stiffness", "float", None, "membrane stiffness of the displacements in the last stage (the first "
+              "is 1000 times stiffer); default: 0.1 from the spline, 1.0 from a given start (a fitted head needs "
+              "only the shape it cannot make, and takes less of the scan's noise)", min=1e-4, max=1e4),
         Param("stages", "int", None, "stages from stiff to supple, two pairings each; default: 6 from the "
               "spline, 3 from a given start", min=1, max=30),
+        Param("polish_angle_deg", "float", 90.0, "a last stage at the final distance and stiffness accepts pairs "
+              "whose normals differ up to this: the folds (nostrils, lip and ear creases) a stricter angle leaves "
+              "off the scan", min=1.0, max=180.0, units="deg"),
         Param("scan_weight", "float", 1.0, "pull of each scan point on the mesh against 1 for a vertex's match "
               "(0: the mesh-to-scan direction only)", min=0.0, max=1e3),
     )
@@ -77,9 +83,10 @@ class NICP(Conform):
         xyz, vid = g.landmarks_for(ids)
         spline = Conformer(g.vertices, g.faces, xyz, vid, g.snap, (), p["spline"], p["max_normal_angle_deg"],
                            p["landmark_weight"])
-        def icp(first_distance: float, stages: int) -> NonRigidICP:
-            schedule = anneal(p["stiffness"], p["max_distance_mm"], p["first_distance_mm"] or first_distance,
-                              p["stages"] or stages)
+        def icp(first_distance: float, stages: int, stiffness: float) -> NonRigidICP:
+            schedule = anneal(p["stiffness"] or stiffness, p["max_distance_mm"], p["first_distance_mm"] or first_distance,
+                              p["stages"] or stages, polish_angle=p["polish_angle_deg"])
             return NonRigidICP(g.faces, g.snap, schedule, p["max_normal_angle_deg"], p["landmark_weight"],
                                p["scan_weight"])
-        return SplineThenICP(spline, icp(*FROM_SPLINE), icp(FROM_START[0] * p["max_distance_mm"], FROM_START[1]))
+        distance, stages, stiffness = FROM_START
+        return SplineThenICP(spline, icp(*FROM_SPLINE), icp(distance * p["max_distance_mm"], stages, stiffness))
