@@ -207,5 +207,6 @@ nodes:
 ]
 
 
-BENCHMARKS = [Benchmark("conform", "the conformer against the truth and a peer, and its speed", conformer),
+BENCHMARKS = [Benchmark("conform", "the conformers against the truth on a subject outside the fitters' basis (and the "
+                        "best case), on james both ways beside trimesh's two non-rigid ICPs, and their speed", conformer),
               Benchmark("filter.gaussian", "the Gaussian filter's throughput", gaussian)]
