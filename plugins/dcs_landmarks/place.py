@@ -46,7 +46,7 @@ def _scale(units: str, vertices: np.ndarray) -> tuple[float, str]:
 
 class Place(Node):
     type = "landmarks.place"
-    version = 2
+    version = 3
     doc = ("Places the landmark set on one frame's scan (a neutral face, frame 0 by default) from a base model "
            "with landmarks: the ICT head by default, found in any pose from 72 starts and fitted in pose and "
            "identity; or any mesh with its landmark file, aligned rigidly then warped by radial basis functions. "
@@ -90,8 +90,9 @@ class Place(Node):
         surface = Surface(scan["vertices"] * scale, scan["faces"])
         calib = ctx.static("calibration")
         cams = [replace(c, t=c.t * scale) for c in cameras_of(calib)] if calib is not None else []
+        state = None
         if ctx.params["base_model"] is None:
-            points, _, checks = placement.place(surface, fitter(), vertex_ids, cams)
+            points, state, checks = placement.place(surface, fitter(), vertex_ids, cams)
         else:
             base, marks = _base(ctx.params, lmset)
             points, rms = align.place_mesh(surface, base, marks, cams)
@@ -99,8 +100,11 @@ class Place(Node):
         failed = checks.failed()
         if failed:
             ctx.warn("the placement cannot be trusted (confidence 0): " + "; ".join(failed), f)
-        return {"keyframe": {"frame": f, "labels": list(lmset.ids), "xyz": np.round(points / scale, 6).tolist(),
-                             "fit_rms_mm": round(checks.rms_mm, 3), "confidence": round(checks.confidence, 3),
-                             "checks": {"face_on_scan": round(checks.coverage, 3),
-                                        "landmarks_on_scan": round(checks.landmarks_on_scan, 3),
-                                        "identity_rms": round(checks.identity_rms, 3), "failed": failed}}}
+        keyframe = {"frame": f, "labels": list(lmset.ids), "xyz": np.round(points / scale, 6).tolist(),
+                    "fit_rms_mm": round(checks.rms_mm, 3), "confidence": round(checks.confidence, 3),
+                    "checks": {"face_on_scan": round(checks.coverage, 3),
+                               "landmarks_on_scan": round(checks.landmarks_on_scan, 3),
+                               "identity_rms": round(checks.identity_rms, 3), "failed": failed}}
+        if state is not None and scale == 1.0:
+            keyframe["fit"] = state.vector().tolist()  # the head as fitted: a tracker's start (fit.FitState)
+        return {"keyframe": keyframe}

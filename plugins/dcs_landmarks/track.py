@@ -180,7 +180,7 @@ class Tracker:
 
 class Track(SegmentedTracker):
     type = "landmarks.track"
-    version = 2
+    version = 3
     doc = ("Tracks the landmark set through a take: optical flow in the colour cameras from the keyframe to each "
            "frame (chained flow where that fails), lifted to 3D by fitting the generic head to the frame's scan and "
            "to every track at once, then onto the scan. A confidence per landmark and frame. Restarts at every "
@@ -232,8 +232,8 @@ class Track(SegmentedTracker):
                 "head": FrameSpec(n, (ict.outline()[0], 3), "float32")}
 
     def compute_static(self, ctx):
-        """The subject's identity: the generic head fitted to the first frame's scan through the
-        placed landmarks."""
+        """The subject's identity: landmarks.place's fit of the head where the start holds it, else the
+        head fitted to the first frame's scan through the given landmarks."""
         start = ctx.static("start")
         _, vertex_ids = landmark_set(ctx.params)
         f = int(start["frame"])
@@ -244,10 +244,16 @@ class Track(SegmentedTracker):
             raise ValueError("frame 0: the scan is empty: the tracker cannot start")
         surface = Surface(scan["vertices"], scan["faces"])
         fit = fitter()
-        placed = np.array(start["xyz"], float)
-        ok = np.isfinite(placed).all(1)
-        state, _ = fit.fit(surface, align.landmark_start(fit, vertex_ids, placed), identity=True, expression=False,
-                           iterations=15, max_distance=5.0, targets=(vertex_ids[ok], placed[ok], 1.0))
+        if len(start.get("fit", ())) == FitState.size(fit.model):
+            # landmarks.place's own fit of the head: refitting it through its own landmarks only moves it
+            # off (on the synthetic rig, frame 0: the forehead and temples 0.77 -> 1.17 mm)
+            state = FitState.from_vector(start["fit"], len(fit.model.identities))
+        else:
+            placed = np.array(start["xyz"], float)
+            ok = np.isfinite(placed).all(1)
+            state, _ = fit.fit(surface, align.landmark_start(fit, vertex_ids, placed), identity=True,
+                               expression=False, iterations=15, max_distance=5.0,
+                               targets=(vertex_ids[ok], placed[ok], 1.0))
         return {"subject": {"identity": state.identity.tolist(), "start": state.vector().tolist()}}
 
     def compute(self, ctx):
