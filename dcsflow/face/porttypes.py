@@ -18,7 +18,8 @@ PORT_TYPES: tuple[PortType, ...] = (
     PortType("mesh.colours", "static", "an RGB colour per vertex of a fixed-topology mesh: [V, 3] uint8"),
     PortType("landmarks", "frames", "3D landmark positions per frame (NaN where unknown)",
              "float32", ("L", 3), units="mm"),
-    PortType("landmarks.frame", "static", "the landmarks of one frame: JSON {frame, labels, xyz [L][3] mm}"),
+    PortType("landmarks.frame", "static", "the landmarks of one frame: JSON {frame, labels, xyz [L][3] mm}; from "
+             "landmarks.place also its confidence, checks and the head's fit (fit.FitState as a vector)"),
     PortType("landmarks.confidence", "frames", "confidence in [0, 1] of each landmark per frame",
              "float32", ("L",)),
     PortType("pose", "frames", "rigid head pose per frame: 4x4 matrix, head to rig", "float64", (4, 4), units="mm"),
