@@ -46,10 +46,6 @@ class Conform(Node):
     def generic_of(cls, p) -> generic.Generic:
         return generic.load(p["generic"], p["generic_scale"], p["generic_landmarks"], p["snap_mask"], cls.whole_head)
 
-    @staticmethod
-    def make(params: dict, g: generic.Generic, ids: tuple[str, ...]):
-        raise NotImplementedError
-
     @classmethod
     @functools.lru_cache(maxsize=4)
     def _cached(cls, key: tuple, ids: tuple[str, ...]):

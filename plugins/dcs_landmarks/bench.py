@@ -25,17 +25,11 @@ from dcsflow.face import landmarks
 from . import accuracy
 
 
-def take_graph(frames: int, frame_chunk: int = 25, expression_seed: int = 0, overlap_scan: bool = False,
-               subject: str = "identity_seed: 3") -> str:
-    """A graph of a synthetic take up to both trackers, the edits node and FAPs of the edited landmarks;
-    with ``overlap_scan``, also node 'overlap': the scans of what two pods see, for a conformer.
-    ``subject``: the performance's params that make the face (YAML flow mapping entries)."""
-    overlap = """\
-  - id: overlap
-    type: mesh.tsdf
-    params: {min_views: 2}
-    inputs: {points: stereo.points, depth: stereo.depth, calibration: rig.calibration}
-""" if overlap_scan else ""
+def placed_graph(frames: int, frame_chunk: int = 25, expression_seed: int = 0,
+                 subject: str = "identity_seed: 3") -> str:
+    """A graph of a synthetic take up to the landmark set placed on frame 0: performance, rig,
+    stereo, scans, place. ``subject``: the performance's params that make the face (YAML flow
+    mapping entries)."""
     return f"""\
 dcsflow: 1
 frame_chunk: {frame_chunk}
@@ -55,18 +49,32 @@ nodes:
   - id: place
     type: landmarks.place
     inputs: {{scan: scan.scan, calibration: rig.calibration}}
+"""
+
+
+def take_graph(frames: int, frame_chunk: int = 25, expression_seed: int = 0, overlap_scan: bool = False,
+               subject: str = "identity_seed: 3") -> str:
+    """``placed_graph``, then both trackers, the edits node and FAPs of the edited landmarks; with
+    ``overlap_scan``, also node 'overlap': the scans of what two pods see, for a conformer."""
+    overlap = """\
+  - id: overlap
+    type: mesh.tsdf
+    params: {min_views: 2}
+    inputs: {points: stereo.points, depth: stereo.depth, calibration: rig.calibration}
+""" if overlap_scan else ""
+    return placed_graph(frames, frame_chunk, expression_seed, subject) + """\
   - id: track
     type: landmarks.track
-    inputs: {{colour: rig.colour, calibration: rig.calibration, scan: scan.scan, start: place.keyframe}}
+    inputs: {colour: rig.colour, calibration: rig.calibration, scan: scan.scan, start: place.keyframe}
   - id: project
     type: landmarks.project
-    inputs: {{scan: scan.scan, start: place.keyframe}}
+    inputs: {scan: scan.scan, start: place.keyframe}
   - id: edited
     type: landmarks.edits
-    inputs: {{landmarks: track.landmarks, confidence: track.confidence}}
+    inputs: {landmarks: track.landmarks, confidence: track.confidence}
   - id: faps
     type: fap.encode
-    inputs: {{landmarks: edited.landmarks}}
+    inputs: {landmarks: edited.landmarks}
 """ + overlap
 
 

@@ -16,31 +16,10 @@ from dcsflow.face.surface import Surface
 
 from dcs_synthetic import subject
 
+from .bench import placed_graph
 from .common import fitter, landmark_set
 
 OFF_MM = 3.0  # a placement this far off (RMSE) must be reported
-
-
-def _identity_graph(seed: int, model: Path) -> str:
-    return f"""\
-dcsflow: 1
-nodes:
-  - id: performance
-    type: synthetic.performance
-    params: {{frames: 1, identity_seed: {seed}, identity_sigma: 1.0, identity_model: {model}}}
-  - id: rig
-    type: synthetic.rig
-    inputs: {{mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}
-  - id: stereo
-    type: stereo.sgbm
-    inputs: {{mono: rig.mono, colour: rig.colour, calibration: rig.calibration}}
-  - id: scan
-    type: mesh.tsdf
-    inputs: {{points: stereo.points, depth: stereo.depth, calibration: rig.calibration}}
-  - id: place
-    type: landmarks.place
-    inputs: {{scan: scan.scan, calibration: rig.calibration}}
-"""
 
 
 def _rmse(a: np.ndarray, b: np.ndarray) -> float:
@@ -59,7 +38,8 @@ def _identities(count: int) -> tuple[list[float], list[float], list[float], int]
         for k in range(count):
             seed = 1000 + k
             graph = Path(tmp) / f"id{seed}.yaml"
-            graph.write_text(_identity_graph(seed, model))
+            graph.write_text(placed_graph(1, subject=f"identity_seed: {seed}, identity_sigma: 1.0, "
+                                                    f"identity_model: {model}"))
             store = Path(tmp) / f"id{seed}.dcs"
             run_graph(graph, store)
             root = zarr.open_group(str(store), mode="r")
