@@ -76,24 +76,24 @@ class Registry:
                     raise ValueError(f"node type '{cls.type}' is already provided by {self.node_plugin[cls.type]}")
                 self.nodes[cls.type] = cls
                 self.node_plugin[cls.type] = source
-        for commands in pm.hook.dcsflow_commands():
-            for cmd in commands or ():
-                if not isinstance(cmd, Command):
-                    raise TypeError(f"dcsflow_commands returned {cmd!r}, not a Command")
-                if cmd.name in self.commands:
-                    raise ValueError(f"command '{cmd.name}' is already provided by {self.command_plugin[cmd.name]}")
-                self.commands[cmd.name] = cmd
-                self.command_plugin[cmd.name] = source
-        for plots in pm.hook.dcsflow_plots():
-            for plot in plots or ():
-                if not isinstance(plot, Command):
-                    raise TypeError(f"dcsflow_plots returned {plot!r}, not a Command")
-                if plot.name in self.plots:
-                    raise ValueError(f"plot '{plot.name}' is already provided by {self.plot_plugin[plot.name]}")
-                self.plots[plot.name] = plot
-                self.plot_plugin[plot.name] = source
+        self._named(pm.hook.dcsflow_commands(), "dcsflow_commands", "command", self.commands, self.command_plugin,
+                    source)
+        self._named(pm.hook.dcsflow_plots(), "dcsflow_plots", "plot", self.plots, self.plot_plugin, source)
         self.plugins.append(source)
         self.managers.append(pm)
+
+    @staticmethod
+    def _named(results, hook: str, kind: str, into: dict[str, Command], plugin_of: dict[str, str],
+               source: str) -> None:
+        """The Commands a hook returned, by name, into ``into``; the same name twice is an error."""
+        for commands in results:
+            for cmd in commands or ():
+                if not isinstance(cmd, Command):
+                    raise TypeError(f"{hook} returned {cmd!r}, not a Command")
+                if cmd.name in into:
+                    raise ValueError(f"{kind} '{cmd.name}' is already provided by {plugin_of[cmd.name]}")
+                into[cmd.name] = cmd
+                plugin_of[cmd.name] = source
 
     def load_module(self, module, source: str) -> PluginFailure | None:
         try:
