@@ -14,6 +14,8 @@ K @ distort(x_cam / z). The calibration a rig writes and ``capture.images`` read
 
 from __future__ import annotations
 
+import functools
+import json
 from dataclasses import dataclass, field
 
 import cv2
@@ -82,6 +84,23 @@ class Camera:
         """Centres of every pixel, row-major [H * W, 2] (x, y)."""
         ys, xs = np.mgrid[0:self.height, 0:self.width]
         return np.stack([xs.ravel(), ys.ravel()], axis=1).astype(np.float64)
+
+
+@functools.lru_cache(maxsize=64)
+def _pixel_rays(camera_json: str) -> np.ndarray:
+    cam = Camera.from_json(json.loads(camera_json))
+    d = cam.rays(cam.pixel_grid()).astype(np.float32)
+    o = np.broadcast_to(cam.centre.astype(np.float32), d.shape)
+    return np.ascontiguousarray(np.concatenate([o, d], axis=1))
+
+
+def pixel_rays(cam: Camera) -> np.ndarray:
+    """Every pixel's ray [H * W, 6] (origin, unit direction), row-major, float32, ready for a
+    ray cast. Undistorting 300k pixels takes OpenCV most of a second: done once per camera per
+    process (read-only: the cache shares it)."""
+    rays = _pixel_rays(json.dumps(cam.to_json(), sort_keys=True))
+    rays.setflags(write=False)
+    return rays
 
 
 def look_at(centre: np.ndarray, target: np.ndarray, up=(0.0, 1.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:

@@ -8,10 +8,10 @@ import numpy as np
 import open3d as o3d
 
 from dcsflow import Benchmark, Figure, at_most
-from dcsflow.face.camera import calibration_json
+from dcsflow.face.camera import calibration_json, pixel_rays
 from dcsflow.face import ict
 
-from . import optics, rig
+from . import rig
 from .performance import albedo
 
 
@@ -44,7 +44,7 @@ def render(quick: bool):
     # the baseline: Open3D's ray casting alone, every pixel of the 12 cameras
     scene = o3d.t.geometry.RaycastingScene()
     scene.add_triangles(o3d.core.Tensor(model.neutral), o3d.core.Tensor(model.faces.astype(np.uint32)))
-    tensors = [o3d.core.Tensor(optics.pixel_rays(c)) for c in cams]
+    tensors = [o3d.core.Tensor(pixel_rays(c)) for c in cams]
     t0 = time.perf_counter()
     for _ in range(frames):
         for rays in tensors:

@@ -11,9 +11,9 @@ import cv2
 import numpy as np
 
 from dcsflow.face.board import Board
-from dcsflow.face.camera import Camera
+from dcsflow.face.camera import Camera, pixel_rays
 
-from .optics import pixel_rays, sensor
+from .optics import sensor
 
 TEXELS_PER_MM = 10.0       # the printed board's resolution: a fifth of a pixel's footprint at 800 mm
 SUBSAMPLES = 4             # per pixel and axis: the board's edges are averaged over the pixel's area

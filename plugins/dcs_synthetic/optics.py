@@ -1,30 +1,9 @@
-"""The synthetic rig's optics: every pixel's ray through the lens, and the sensor that turns light
-into 8-bit pixels."""
+"""The synthetic rig's optics: the sensor that turns light into 8-bit pixels."""
 
 from __future__ import annotations
 
-import functools
-import json
-
 import cv2
 import numpy as np
-
-from dcsflow.face.camera import Camera
-
-
-@functools.lru_cache(maxsize=64)
-def _pixel_rays(camera_json: str) -> np.ndarray:
-    """Every pixel's ray [H * W, 6] (origin, unit direction), float32.
-
-    Undistorting 300k pixels takes OpenCV most of a second: done once per camera per process."""
-    cam = Camera.from_json(json.loads(camera_json))
-    d = cam.rays(cam.pixel_grid()).astype(np.float32)
-    o = np.broadcast_to(cam.centre.astype(np.float32), d.shape)
-    return np.ascontiguousarray(np.concatenate([o, d], axis=1))
-
-
-def pixel_rays(cam: Camera) -> np.ndarray:
-    return _pixel_rays(json.dumps(cam.to_json(), sort_keys=True))
 
 
 def sensor(value: np.ndarray, p, seed: int) -> np.ndarray:

@@ -27,11 +27,12 @@ import numpy as np  # noqa: E402
 
 from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec, lazy_import
 from dcsflow.face.board import Board
-from dcsflow.face.camera import Camera, calibration_json, cameras_of, intrinsics, look_at
+from dcsflow.face.camera import Camera, calibration_json, cameras_of, intrinsics, look_at, pixel_rays
+from dcsflow.face.sampling import sample
 from dcsflow.face.surface import vertex_normals
 
 from . import boardview
-from .optics import pixel_rays, sensor
+from .optics import sensor
 
 o3d = lazy_import("open3d")
 
@@ -93,18 +94,6 @@ def dot_slide(seed: int, size: int, density: float, dot_px: float) -> np.ndarray
     np.add.at(img, (yi.clip(0, size - 1), xi.clip(0, size - 1)), 1.0)
     img = cv2.GaussianBlur(img, (0, 0), dot_px * 0.6)
     return np.clip(img / img.max() * 2.5, 0, 1).astype(np.float32)
-
-
-def sample(img: np.ndarray, px: np.ndarray) -> np.ndarray:
-    """Bilinear samples of img at pixels px [n, 2]; 0 outside."""
-    n = len(px)
-    cols = 4096  # remap wants maps under 32767 rows: lay the samples out as an image
-    rows = max(1, -(-n // cols))
-    m = np.full((rows * cols, 2), -1.0, np.float32)
-    m[:n] = px
-    out = cv2.remap(img, m.reshape(rows, cols, 2), None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
-                    borderValue=0)
-    return out.ravel()[:n]
 
 
 def pinhole(cams: list[Camera], points: np.ndarray) -> np.ndarray:
