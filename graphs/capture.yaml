@@ -5,9 +5,10 @@
 # placed on the first scan, tracked through the take, with any manual edits from the store's
 # journal (dcsflow landmarks edit), then MPEG-4 FAPs as a .fap file; and the ICT head's mesh
 # conformed to every scan (from the tracker's fitted head, held to the landmarks, drawn onto the
-# scan by non-rigid ICP), smoothed per vertex through time in the head's frame, and written for 3D
-# packages (FBX with a skinned rig, USD, a PC2 point cache) and, with the FAPs, as a channel table
-# for CreaToon; and the ICT expressions' weights solved from the smoothed mesh per frame, written
+# scan by non-rigid ICP), textured from the colour cameras (a UDIM atlas per frame), smoothed per
+# vertex through time in the head's frame, and written for 3D packages (FBX with a skinned rig,
+# USD, a PC2 point cache) and, with the FAPs, as a channel table for CreaToon; and the ICT
+# expressions' weights solved from the smoothed mesh per frame, written
 # as a Live Link Face CSV (ARKit's 52) and as blend-shape rigs in USD (UsdSkel) and FBX.
 #
 # The take folder is the 'rig' node's param 'folder': give yours in an overlay (docs/sources.md,
@@ -56,6 +57,10 @@ nodes:
   - id: conform
     type: conform.nicp
     inputs: {scan: overlap.scan, landmarks: landmarks.landmarks, start: track.head}
+  - id: texture
+    type: texture.bake
+    inputs: {mesh: conform.mesh, topology: conform.topology, colour: rig.colour, calibration: rig.calibration}
+    params: {tiles: [1001, 1002]}
   - id: smooth
     type: filter.gaussian
     inputs: {input: conform.mesh, pose: faps.pose}

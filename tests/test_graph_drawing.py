@@ -64,8 +64,10 @@ def test_the_demo_and_an_overlay_draw_in_chromium(tmp_path, graph):
     if graph.endswith("demo_short.yaml"):
         assert blue == ["frames: 6"]  # the overlay's one change
     else:
-        # demo.yaml is capture.yaml with a synthetic source: the node it adds, the rig's type and inputs
-        assert blue == ["performance", "synthetic.rig", "mesh", "topology", "albedo"]
+        # demo.yaml is capture.yaml with a synthetic source: the node it adds, the rig's type and
+        # inputs, and the colour space of the rig's cameras for the texture
+        assert sorted(blue) == sorted(["performance", "synthetic.rig", "mesh", "topology", "albedo",
+                                       "colour_space: linear"])
 
 
 @needs_dot

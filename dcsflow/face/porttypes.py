@@ -30,6 +30,11 @@ PORT_TYPES: tuple[PortType, ...] = (
     PortType("images.mono", "frames", "monochrome camera images per frame [cameras, H, W]", "uint8", ("C", "H", "W")),
     PortType("images.colour", "frames", "colour camera images per frame [cameras, H, W, 3]", "uint8", ("C", "H", "W", 3)),
     PortType("depth", "frames", "depth maps per frame [cameras, H, W], 0 where unknown", "float32", ("C", "H", "W"), units="mm"),
+    PortType("texture", "frames", "a UV texture atlas per frame [tiles, S, S, 3] (UDIM tiles, rows from the top of "
+             "each tile, sRGB or linear as its node says); uint8, or uint16 for 16-bit", "uint8", ("T", "S", "S", 3)),
+    PortType("texture.source", "frames", "where each texel of a texture came from [tiles, S, S]: 0 filled from its "
+             "neighbours (or off the mesh), k the colour camera k - 1 with the largest weight", "uint8",
+             ("T", "S", "S")),
     PortType("calibration", "static", "camera intrinsics, distortion and extrinsics (docs/sources.md)"),
     PortType("calibration.board", "static", "a calibration board: kind, squares, sizes (dcsflow.face.board)"),
     PortType("board.pose", "frames", "a calibration board's pose per frame: 4x4, board frame to rig", "float64",

@@ -1,0 +1,17 @@
+"""Textures (issue 21): each frame's photographic skin from the colour cameras, as UV atlases of the
+conformed mesh and as colours of the scans."""
+
+from dcsflow import hookimpl
+
+from .node import Bake
+
+
+@hookimpl
+def dcsflow_node_types():
+    return [Bake]
+
+
+@hookimpl
+def dcsflow_benchmarks():
+    from . import bench
+    return bench.BENCHMARKS

@@ -1,0 +1,222 @@
+"""Benchmarks of the texture baker (issue 21) on the synthetic rig, against the subject's true
+albedo in the same UV layout: a take of a subject outside the fitters' basis through the capture
+pipeline to the conformed head, baked from the colour cameras; the same frames baked onto the
+true mesh (the best case); Open3D's ``project_images_to_albedo`` on the same mesh and images as its
+docs run it; and a still take filmed twice with different sensor noise, for flicker."""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from dcsflow import Benchmark, Figure, Store, at_least, at_most, run_graph, run_measured
+from dcsflow.face.camera import cameras_of
+
+from . import accuracy
+
+TILES = (1001, 1002)
+FACE_TILE = 0            # tile 1001 holds the ICT head's face, ears and front of the neck
+MIN_COS = 0.2            # a texel counts as seen when a camera sees it at least this square on
+STILL = "speech: false, max_rotation_deg: 0.0, max_translation_mm: 0.0"
+
+
+def _graph(frames: int, subject: str, still: bool) -> str:
+    from dcs_landmarks.bench import take_graph
+    bake = "{tiles: [1001, 1002], colour_space: linear}"
+    out = take_graph(frames, frame_chunk=frames, overlap_scan=True, subject=subject) + f"""\
+  - id: conform
+    type: conform.nicp
+    inputs: {{scan: overlap.scan, landmarks: edited.landmarks, start: track.head}}
+  - id: texture
+    type: texture.bake
+    params: {bake}
+    inputs: {{mesh: conform.mesh, topology: conform.topology, colour: rig.colour, calibration: rig.calibration}}
+"""
+    if still:  # the same frames filmed again with other sensor noise, baked onto the same meshes
+        return out + f"""\
+  - id: rig_again
+    type: synthetic.rig
+    params: {{noise_seed: 1}}
+    inputs: {{mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}
+  - id: texture_again
+    type: texture.bake
+    params: {bake}
+    inputs: {{mesh: conform.mesh, topology: conform.topology, colour: rig_again.colour, calibration: rig.calibration}}
+"""
+    return out + f"""\
+  - id: texture_true
+    type: texture.bake
+    params: {bake}
+    truth: [mesh]
+    inputs: {{mesh: performance.mesh, topology: performance.topology, colour: rig.colour, calibration: rig.calibration}}
+"""
+
+
+def _run(frames: int, subject: str, still: bool, tmp: Path) -> tuple[Store, dict]:
+    graph = tmp / ("still.yaml" if still else "take.yaml")
+    graph.write_text(_graph(frames, subject, still))
+    store = tmp / (graph.stem + ".dcs")
+    summary = run_graph(graph, store)
+    return Store.open(str(store), "r"), summary
+
+
+class _Truth:
+    """The take's truth in the atlas: the layout, the albedo at each texel, and what is seen."""
+
+    def __init__(self, store: Store, size: int):
+        topo = store.read_static("performance", "topology")
+        self.faces, self.uv, self.faces_uv = topo["faces"], topo["uv"], topo["faces_uv"]
+        self.layout = accuracy.layout(self.faces_uv, self.uv, size, TILES)
+        self.on = self.layout.on_mesh
+        self.albedo = accuracy.at_texels(self.layout, self.faces, store.read_static("performance", "albedo"))
+        self.cams = cameras_of(store.read_static("rig", "calibration"), "colour")
+        self.store = store
+
+    def seen(self, frame: int) -> np.ndarray:
+        verts = self.store.read_frames("performance", "mesh", range(frame, frame + 1))[0].astype(np.float64)
+        return accuracy.seen(self.layout, self.faces, verts, self.cams, MIN_COS)
+
+    def texels(self, image: np.ndarray) -> np.ndarray:
+        """An image [T, S, S, ...] at the texels on the mesh [n, ...]."""
+        return image[self.on]
+
+
+def _peer(store: Store, truth: _Truth, frame: int, node_mesh: str, port: str, size: int) -> tuple[np.ndarray, float]:
+    """Open3D's ``project_images_to_albedo`` on the face tile's triangles of the mesh, from the colour
+    images undistorted to its pinhole model: the albedo [S, S, 3] in the atlas's orientation, and
+    its seconds."""
+    import open3d as o3d
+    verts = store.read_frames(node_mesh, port, range(frame, frame + 1))[0]
+    images = store.read_frames("rig", "colour", range(frame, frame + 1))[0]
+    tile = np.flatnonzero((truth.uv[truth.faces_uv][..., 0].mean(1) < 1.0))
+    mesh = o3d.t.geometry.TriangleMesh()
+    mesh.vertex.positions = o3d.core.Tensor(verts.astype(np.float32))
+    mesh.triangle.indices = o3d.core.Tensor(truth.faces[tile].astype(np.int64))
+    mesh.triangle.texture_uvs = o3d.core.Tensor(truth.uv[truth.faces_uv[tile]].astype(np.float32))
+    ims, ks, ts = [], [], []
+    for cam, image in zip(truth.cams, images):
+        ims.append(o3d.t.geometry.Image(np.ascontiguousarray(cv2.undistort(image, cam.K, cam.dist))))
+        ks.append(o3d.core.Tensor(cam.K.astype(np.float64)))
+        ext = np.eye(4)
+        ext[:3, :3], ext[:3, 3] = cam.R, cam.t
+        ts.append(o3d.core.Tensor(ext))
+    t0 = time.perf_counter()
+    albedo = mesh.project_images_to_albedo(ims, ks, ts, size, False)
+    seconds = time.perf_counter() - t0
+    # Open3D's albedo puts v = 0 in its first row; the atlas's rows run down from v = 1
+    return np.asarray(albedo.as_tensor().numpy())[::-1, :, :3], seconds
+
+
+def _bake_figures(store: Store, truth: _Truth, frames: list[int], summary: dict, n_frames: int,
+                  quick: bool) -> list[Figure]:
+    size = truth.layout.triangle.shape[1]
+    psnr, psnr_true, coverage, views, islands = [], [], [], [], []
+    peer_psnr, peer_seconds, own_face_psnr = [], [], []
+    face = np.zeros(truth.on.shape, bool)
+    face[FACE_TILE] = True
+    face_on = face[truth.on]
+    for f in frames:
+        seen = truth.seen(f)
+        tex = truth.texels(store.read_frames("texture", "texture", range(f, f + 1))[0]).astype(np.float64)
+        best = truth.texels(store.read_frames("texture_true", "texture", range(f, f + 1))[0]).astype(np.float64)
+        source = store.read_frames("texture", "source", range(f, f + 1))[0]
+        psnr.append(accuracy.psnr(tex[seen], truth.albedo[seen]))
+        psnr_true.append(accuracy.psnr(best[seen], truth.albedo[seen]))
+        coverage.append(float((truth.texels(source)[seen & face_on] > 0).mean()))
+        residual = np.zeros((*truth.on.shape, 3))
+        residual[truth.on] = accuracy.gained(tex, truth.albedo) - truth.albedo
+        mask = np.zeros(truth.on.shape, bool)
+        mask[truth.on] = seen
+        views.append(accuracy.view_seams(residual, source, mask))
+        islands.append(accuracy.island_seams(residual, truth.faces, truth.faces_uv, truth.uv, mask, TILES))
+        peer, seconds = _peer(store, truth, f, "conform", "mesh", size)
+        peer_texels = peer[truth.layout.on_mesh[FACE_TILE]].astype(np.float64)
+        in_face = seen[face_on]
+        peer_psnr.append(accuracy.psnr(peer_texels[in_face], truth.albedo[face_on][in_face]))
+        own_face_psnr.append(accuracy.psnr(tex[face_on][in_face], truth.albedo[face_on][in_face]))
+        peer_seconds.append(seconds)
+    per_frame = summary["nodes"]["texture"]["seconds"] / n_frames
+    view_ratio = np.mean([a / b for a, b in views])
+    island_ratio = np.mean([a / b for a, b in islands])
+    return [
+        at_least("PSNR against the true albedo over the texels a colour camera sees, after one gain per channel "
+                 "(the conformed head, out-of-basis subject; mean of frames)", float(np.mean(psnr)), 30.0, "dB"),
+        Figure("the same baked onto the true mesh (best case)", round(float(np.mean(psnr_true)), 2), "dB", "", True),
+        Figure("the face tile: texture.bake / Open3D project_images_to_albedo (its docs' call, undistorted images)",
+               f"{np.mean(own_face_psnr):.2f} / {np.mean(peer_psnr):.2f}", "dB", "", True),
+        at_least("seen texels of the face tile filled from a camera (not from neighbours)",
+                 100 * float(np.mean(coverage)), 95.0, "%"),
+        at_most("seams: residual jump across view boundaries / across the rest of the skin", view_ratio, 1.0, "x"),
+        at_most("seams: residual jump across UV-island borders / across the other edges", island_ratio, 1.0, "x"),
+        at_most("texture.bake seconds a frame (1024 x 1024, 2 UDIM tiles, 4 pods)", per_frame, 0.5, "s"),
+        Figure("Open3D project_images_to_albedo seconds a frame (the face tile alone)",
+               round(float(np.mean(peer_seconds)), 3), "s", "", True),
+    ]
+
+
+def _flicker(store: Store, truth: _Truth, frames: int) -> list[Figure]:
+    """On skin whose true point moves less than 0.05 mm from frame to frame (the forehead of a still
+    take): the RMS texel difference from one frame to the next, against the RMS difference between
+    the same frame filmed twice with other sensor noise."""
+    verts = store.read_frames("performance", "mesh", range(0, frames)).astype(np.float64)
+    points = np.stack([accuracy.at_texels(truth.layout, truth.faces, v) for v in verts])   # [F, n, 3]
+    tex = truth.texels(np.moveaxis(store.read_frames("texture", "texture", range(0, frames)), 0, 3))
+    again = truth.texels(np.moveaxis(store.read_frames("texture_again", "texture", range(0, frames)), 0, 3))
+    tex, again = np.moveaxis(tex, 2, 0).astype(np.float64), np.moveaxis(again, 2, 0).astype(np.float64)
+    seen = truth.seen(0)
+    upper = points[0, :, 1] > np.percentile(points[0, seen, 1], 80)        # the top fifth of the seen face
+    steps, noise = [], []
+    for f in range(frames - 1):
+        still = seen & upper & (np.linalg.norm(points[f + 1] - points[f], axis=1) < 0.05)
+        if still.sum() < 1000:
+            continue
+        steps.append(np.sqrt(((tex[f + 1][still] - tex[f][still]) ** 2).mean()))
+        noise.append(np.sqrt(((again[f][still] - tex[f][still]) ** 2).mean()))
+    if not steps:
+        return [Figure("flicker: no still skin in the take", "none", "", "a still forehead", False)]
+    ratio = float(np.mean(steps) / np.mean(noise))
+    return [at_most(f"flicker on still skin: RMS frame-to-frame difference ({np.mean(steps):.2f} DN) / the sensor "
+                    f"noise's ({np.mean(noise):.2f} DN)", ratio, 2.0, "x")]
+
+
+def _memory(tmp: Path, quick: bool) -> list[Figure]:
+    """Peak memory of a bake of N and 4N frames (the true mesh, 4 frames an item)."""
+    peaks = []
+    for frames in ((4, 16) if quick else (8, 32)):
+        graph = tmp / f"memory{frames}.yaml"
+        graph.write_text(f"""\
+dcsflow: 1
+frame_chunk: 4
+nodes:
+  - {{id: performance, type: synthetic.performance, params: {{frames: {frames}}}}}
+  - {{id: rig, type: synthetic.rig, inputs: {{mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}}}
+  - {{id: texture, type: texture.bake, params: {{tiles: [1001, 1002], colour_space: linear}}, truth: [mesh],
+     inputs: {{mesh: performance.mesh, topology: performance.topology, colour: rig.colour, calibration: rig.calibration}}}}
+""")
+        peaks.append(run_measured(graph, tmp / f"memory{frames}.dcs")["peak_mb"])
+    return [at_most(f"peak memory, {4 * (1 if quick else 2) * 4} frames / {4 * (1 if quick else 2)} frames "
+                    f"({peaks[1]:.0f} / {peaks[0]:.0f} MB)", peaks[1] / peaks[0], 1.1, "x")]
+
+
+def texture(quick: bool) -> list[Figure]:
+    from dcs_synthetic.subject import out_of_basis
+    frames = 4 if quick else 10
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        store, summary = _run(frames, out_of_basis(), False, tmp)
+        truth = _Truth(store, 1024)
+        figures = _bake_figures(store, truth, [0, frames - 1] if quick else [0, frames // 2, frames - 1], summary,
+                                frames, quick)
+        still, _ = _run(frames, out_of_basis() + ", " + STILL, True, tmp)
+        figures += _flicker(still, _Truth(still, 1024), frames)
+        figures += _memory(tmp, quick)
+    return figures
+
+
+BENCHMARKS = [Benchmark("texture", "texture.bake against the true albedo on the synthetic rig (a subject outside the "
+                        "fitters' basis, the conformed head): PSNR, coverage, seams, flicker, speed and memory, beside "
+                        "Open3D's project_images_to_albedo", texture)]

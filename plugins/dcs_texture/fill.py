@@ -1,0 +1,35 @@
+"""Pull-push hole filling (Gortler et al., "The Lumigraph", SIGGRAPH 1996, section 3.3): the known
+texels averaged down a pyramid (pull), then each level's holes filled from the level above,
+blended by how much of each texel was known (push). Every texel of the image gets a colour that
+varies smoothly from the known texels around it, and the known ones keep theirs."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+
+def _pull(colour: np.ndarray, known: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The next level up: known-weighted averages of 2x2 blocks, and how known each block is."""
+    h, w = known.shape
+    size = (-(-w // 2), -(-h // 2))
+    k4 = cv2.resize(known, size, interpolation=cv2.INTER_AREA)
+    c4 = cv2.resize(colour * known[..., None], size, interpolation=cv2.INTER_AREA).reshape(size[1], size[0], -1)
+    return c4 / np.maximum(k4, 1e-12)[..., None], np.minimum(k4 * 4.0, 1.0)
+
+
+def pull_push(colour: np.ndarray, known: np.ndarray) -> np.ndarray:
+    """colour [H, W, C] float32 with its texels' knownness [H, W] in 0..1 (1 known, 0 a hole):
+    every hole filled. An image with no known texel comes back as it is."""
+    colour = colour.astype(np.float32)
+    known = known.astype(np.float32)
+    if not known.any():
+        return colour
+    levels = [(colour, known)]
+    while min(levels[-1][1].shape) > 1:
+        levels.append(_pull(*levels[-1]))
+    filled = levels[-1][0]
+    for c, k in reversed(levels[:-1]):
+        up = cv2.resize(filled, (k.shape[1], k.shape[0]), interpolation=cv2.INTER_LINEAR)
+        filled = c + (up.reshape(c.shape) - c) * (1.0 - k[..., None])
+    return filled

@@ -1,0 +1,128 @@
+"""``texture.bake``: every frame's texture atlas of a fixed-topology mesh, from the colour cameras.
+
+For each frame: the atlas's texels (``atlas``) placed on the frame's mesh, each texel's colour
+blended from the colour cameras that see it (``blend``), the texels no camera sees filled from
+their neighbours (``fill``), and where each texel came from (``texture.source``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dcsflow import FrameSpec, Node, Param, Port, SpecError
+from dcsflow.face.camera import cameras_of
+
+from .atlas import AtlasError, atlas_of
+from .blend import COLOUR_SPACES, LIGHTS, BlendParams, blend, from_linear
+from .fill import pull_push
+from .views import ViewParams
+
+BLANK_DN = 2  # an image no pixel of which is brighter than this holds nothing (a dropped frame)
+
+
+def stat_labels(n_cameras: int) -> list[str]:
+    """The per-frame figures of a bake: coverage, then each colour camera's share of the weight and
+    its gains (cameras by index among the calibration's colour cameras)."""
+    out = ["coverage"] + [f"colour{k}.share" for k in range(n_cameras)]
+    return out + [f"colour{k}.gain.{ch}" for k in range(n_cameras) for ch in "rgb"]
+
+
+def blend_params(p) -> BlendParams:
+    return BlendParams(ViewParams(p["min_cos"], p["angle_power"], p["depth_tol_mm"], p["feather_px"]),
+                       p["light"], p["colour_space"], p["even_out"])
+
+
+class Bake(Node):
+    type = "texture.bake"
+    version = 1
+    doc = ("Each frame's texture atlas of a fixed-topology mesh (the conformed head) from the colour cameras: texels "
+           "blended from the views that see them (depth-tested, weighted by angle and distance, feathered at depth "
+           "edges), the strobe's shading and the cameras' colour balance evened out, unseen texels filled from "
+           "their neighbours (pull-push) and marked in 'source'.")
+    inputs = (Port("mesh", "mesh.sequence", "the mesh per frame, mm, in the calibration's frame"),
+              Port("topology", "mesh.topology", "its faces and UV layout"),
+              Port("colour", "images.colour", "the colour cameras' images"),
+              Port("calibration", "calibration", "the rig's cameras"))
+    outputs = (Port("texture", "texture", "the texture atlas per frame"),
+               Port("source", "texture.source", "where each texel came from"),
+               Port("stats", "series", "coverage (the fraction of texels on the mesh a camera saw), each colour "
+                    "camera's share of the weight and its gains per channel"))
+    params = (
+        Param("size", "int", 1024, "texels along each tile's side", min=16, max=16384, units="px"),
+        Param("tiles", "list", [1001], "the UDIM tiles of the layout, in the texture's order (1001: u, v in 0..1; "
+              "1002: u in 1..2; the ICT head uses 1001 and 1002)", item_kind="int", min=1001, max=1999),
+        Param("bit_depth", "int", 8, "bits per channel of the texture: 8 or 16", choices=(8, 16)),
+        Param("colour_space", "str", "srgb", "how the colour cameras encode light, and the texture with it: 'srgb' "
+              "(cameras' usual output) or 'linear' (raw; synthetic.rig's)", choices=COLOUR_SPACES),
+        Param("light", "str", "camera", "the light the colour cameras see by: 'camera' (a strobe or ring flash at "
+              "each colour camera, as the seed's rig: its shading is divided out) or 'none' (taken as it is)",
+              choices=LIGHTS),
+        Param("even_out", "bool", True, "even out the colour cameras' gains per channel where they see the same skin"),
+        Param("min_cos", "float", 0.15, "views more grazing than this cosine to the surface do not count",
+              min=0.0, max=0.99),
+        Param("angle_power", "float", 2.0, "a view's weight grows as the cosine to the surface to this power",
+              min=0.0, max=16.0),
+        Param("depth_tol_mm", "float", 2.0, "a camera sees a texel when the texel's depth is within this of the "
+              "mesh's depth at its pixel (plus a pixel's slope)", min=0.01, max=100.0, units="mm"),
+        Param("feather_px", "float", 12.0, "a view's weight rises over this many pixels from the mesh's silhouette "
+              "and depth edges in its image", min=0.0, max=200.0, units="px"),
+        Param("gutter", "int", 2, "texels around each UV chart coloured from its border (for filtered lookups)",
+              min=0, max=64, units="px"),
+    )
+
+    def specs(self, params, inputs, types):
+        mesh, colour = inputs["mesh"], inputs["colour"]
+        if len(set(params["tiles"])) != len(params["tiles"]) or not params["tiles"]:
+            raise SpecError(f"param 'tiles' {params['tiles']} must list distinct UDIM tiles")
+        if any((t - 1001) % 10 == 9 for t in params["tiles"]):
+            raise SpecError(f"param 'tiles' {params['tiles']}: a UDIM tile's last digit is 1 to 9, then 0 "
+                            f"(1001 to 1010 along u)")
+        n = min(mesh.n_frames, colour.n_frames)
+        s, t = params["size"], len(params["tiles"])
+        dtype = "uint16" if params["bit_depth"] == 16 else "uint8"
+        cams = colour.frame_shape[0]
+        return {"texture": FrameSpec(n, (t, s, s, 3), dtype, fps=mesh.fps),
+                "source": FrameSpec(n, (t, s, s), "uint8", fps=mesh.fps),
+                "stats": FrameSpec(n, (len(stat_labels(cams)),), "float64", labels=stat_labels(cams), fps=mesh.fps)}
+
+    def compute(self, ctx):
+        p = ctx.params
+        cams = cameras_of(ctx.static("calibration"), "colour")
+        topology = ctx.static("topology")
+        meshes, images = ctx.read("mesh"), ctx.read("colour")
+        if images.shape[1] != len(cams):
+            raise ValueError(f"input 'colour' has {images.shape[1]} cameras, the calibration {len(cams)} colour "
+                             f"cameras ({[c.name for c in cams]})")
+        try:
+            atlas = atlas_of(topology, meshes.shape[1], p["size"], tuple(p["tiles"]), p["gutter"])
+        except AtlasError as e:
+            raise SpecError(f"input 'topology': {e}") from None
+        bp = blend_params(p)
+        top = 65535.0 if p["bit_depth"] == 16 else 255.0
+        n = len(ctx.frames)
+        texture = np.zeros((n, *atlas.shape, 3), np.uint16 if p["bit_depth"] == 16 else np.uint8)
+        source = np.zeros((n, *atlas.shape), np.uint8)
+        stats = np.zeros((n, len(stat_labels(len(cams)))), np.float64)
+        for i, frame in enumerate(ctx.frames):
+            live = [k for k in range(len(cams)) if images[i, k].max() > BLANK_DN]
+            for k in sorted(set(range(len(cams))) - set(live)):
+                ctx.warn(f"camera {cams[k].name}: the image is blank (a dropped frame?): textured from the other "
+                         f"cameras", frame=frame)
+            b = blend(meshes[i], topology["faces"], atlas.weights, [cams[k] for k in live], images[i, live], bp)
+            known = b.weight > 0
+            colour = atlas.image(from_linear(b.colour, p["colour_space"]))
+            weight = atlas.image(known.astype(np.float32))
+            for t in range(len(atlas.tiles)):
+                colour[t] = pull_push(colour[t], weight[t])
+            texture[i] = np.rint(np.clip(colour, 0.0, 1.0) * top)
+            best = np.where(known, np.asarray(live, np.int16)[np.maximum(b.best, 0)] + 1, 0)
+            source[i] = atlas.image(best.astype(np.uint8))
+            coverage = known[atlas.inside].mean() if atlas.inside.any() else 0.0
+            if coverage < 0.5:
+                ctx.warn(f"only {coverage:.0%} of the texture's texels were seen by a colour camera: is the mesh in "
+                         f"the calibration's frame and units?", frame=frame)
+            share = np.zeros(len(cams))
+            gains = np.ones((len(cams), 3))
+            share[live], gains[live] = b.share, b.gains
+            stats[i] = np.concatenate([[coverage], share, gains.ravel()])
+        return {"texture": texture, "source": source, "stats": stats}
