@@ -84,7 +84,7 @@ def run_graph(graph: Path, store: Path, *extra: str) -> dict:
 _MEASURED = """
 import io, json, resource, sys
 from contextlib import redirect_stdout
-from . import cli
+from dcsflow.engine import cli
 buf = io.StringIO()
 with redirect_stdout(buf):
     code = cli.main(["run", *sys.argv[1:], "--json"])
