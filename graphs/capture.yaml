@@ -67,10 +67,11 @@ nodes:
     params: {sigma: 1.0}
   - id: fbx
     type: export.fbx
-    inputs: {mesh: smooth.output, topology: conform.topology, landmarks: landmarks.landmarks, pose: faps.pose}
+    inputs: {mesh: smooth.output, topology: conform.topology, landmarks: landmarks.landmarks, pose: faps.pose,
+             texture: texture.texture, texture_info: texture.info}
   - id: usd
     type: export.usd
-    inputs: {mesh: smooth.output, topology: conform.topology}
+    inputs: {mesh: smooth.output, topology: conform.topology, texture: texture.texture, texture_info: texture.info}
   - id: point_cache
     type: export.pc2
     inputs: {mesh: smooth.output, topology: conform.topology}

@@ -7,7 +7,7 @@ override:
     type: synthetic.rig
     inputs: {mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}
   texture:
-    params: {colour_space: linear}   # synthetic.rig's colour cameras record linear light
+    params: {camera_colour_space: linear}   # synthetic.rig's colour cameras record linear light
 nodes:
   - id: performance
     type: synthetic.performance

@@ -67,7 +67,7 @@ def test_the_demo_and_an_overlay_draw_in_chromium(tmp_path, graph):
         # demo.yaml is capture.yaml with a synthetic source: the node it adds, the rig's type and
         # inputs, and the colour space of the rig's cameras for the texture
         assert sorted(blue) == sorted(["performance", "synthetic.rig", "mesh", "topology", "albedo",
-                                       "colour_space: linear"])
+                                       "camera_colour_space: linear"])
 
 
 @needs_dot

@@ -2,6 +2,12 @@
 synthetic take against the true albedo laid out by the benchmark's own rasterizer; a camera out of
 balance evened out; a dropped camera image and a mesh without UVs named."""
 
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import cv2
 import numpy as np
 import pytest
 
@@ -22,8 +28,13 @@ dcsflow: 1
 nodes:
   - {id: performance, type: synthetic.performance, params: {frames: 2}}
   - {id: rig, type: synthetic.rig, inputs: {mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}
-  - {id: bake, type: texture.bake, truth: [mesh], params: {size: %d, tiles: [1001, 1002], colour_space: linear},
+  - {id: bake, type: texture.bake, truth: [mesh], params: {size: %d, tiles: [1001, 1002], camera_colour_space: linear},
      inputs: {mesh: performance.mesh, topology: performance.topology, colour: rig.colour, calibration: rig.calibration}}
+  - {id: atlas, type: export.texture, inputs: {texture: bake.texture, info: bake.info, source: bake.source, stats: bake.stats}}
+  - {id: usd, type: export.usd, truth: [mesh],
+     inputs: {mesh: performance.mesh, topology: performance.topology, texture: bake.texture, texture_info: bake.info}}
+  - {id: fbx, type: export.fbx, truth: [mesh], params: {rig: cache},
+     inputs: {mesh: performance.mesh, topology: performance.topology, texture: bake.texture, texture_info: bake.info}}
 """ % SIZE
 
 
@@ -43,7 +54,7 @@ def baked(tmp_path_factory):
 def _truth(store: Store, frame: int):
     topo = store.read_static("performance", "topology")
     lay = accuracy.layout(topo["faces_uv"], topo["uv"], SIZE, TILES)
-    albedo = accuracy.at_texels(lay, topo["faces"], store.read_static("performance", "albedo"))
+    albedo = accuracy.srgb_codes(accuracy.at_texels(lay, topo["faces"], store.read_static("performance", "albedo")))
     verts = store.read_frames("performance", "mesh", range(frame, frame + 1))[0].astype(np.float64)
     seen = accuracy.seen(lay, topo["faces"], verts, cameras_of(store.read_static("rig", "calibration"), "colour"),
                          0.2)
@@ -75,9 +86,9 @@ def test_one_camera_out_of_balance_is_evened_out(baked, tmp_path):
     cams = cameras_of(store.read_static("rig", "calibration"), "colour")
     verts = store.read_frames("performance", "mesh", range(0, 1))[0]
     a = atlas_of(topo, len(verts), SIZE, TILES)
-    before = blend(verts, topo["faces"], a.weights, cams, images, BlendParams(colour_space="linear"))
+    before = blend(verts, topo["faces"], a.weights, cams, images, BlendParams(camera_space="linear"))
     images[1, ..., 0] = (images[1, ..., 0] * (2 / 3)).astype(np.uint8)
-    after = blend(verts, topo["faces"], a.weights, cams, images, BlendParams(colour_space="linear"))
+    after = blend(verts, topo["faces"], a.weights, cams, images, BlendParams(camera_space="linear"))
     ratio = after.gains[:, 0] / after.gains[:, 0].mean()
     assert abs(ratio[1] / np.delete(ratio, 1).mean() - 1.5) < 0.1
     # evened out, the red differs from before by one gain over the whole texture (which camera was
@@ -87,7 +98,7 @@ def test_one_camera_out_of_balance_is_evened_out(baked, tmp_path):
     def spread(b) -> float:
         ratio = b.colour[seen, 0] / before.colour[seen, 0]
         return float(np.std(ratio) / np.mean(ratio))
-    unbalanced = blend(verts, topo["faces"], a.weights, cams, images, BlendParams(colour_space="linear", even_out=False))
+    unbalanced = blend(verts, topo["faces"], a.weights, cams, images, BlendParams(camera_space="linear", even_out=False))
     assert spread(after) < 0.03 and spread(unbalanced) > 2 * spread(after)
 
 
@@ -99,7 +110,7 @@ class _Context:
         from dcs_texture.node import Bake
         self.store, self.blank, self.drop_uv = store, blank_camera, drop_uv
         self.params = {p.name: p.default for p in Bake.params} | {"size": 64, "tiles": [1001, 1002],
-                                                                 "colour_space": "linear"}
+                                                                 "camera_colour_space": "linear"}
         self.frames = range(0, 1)
         self.warnings = []
 
@@ -186,3 +197,85 @@ def test_pull_push_keeps_known_texels_and_fills_the_rest():
     ring = np.ones((32, 32), np.float32)
     ring[8:24, 8:24] = 0
     assert np.allclose(pull_push(flat, ring), 0.25, atol=1e-5)
+
+
+def test_export_texture_writes_png_sequences_masks_and_sidecars(baked):
+    tmp, store = baked
+    folder = tmp / "out" / "atlas"
+    texture = store.read_frames("bake", "texture", range(0, 2))
+    source = store.read_frames("bake", "source", range(0, 2))
+    for f in range(2):
+        for k, tile in enumerate(TILES):
+            png = cv2.imread(str(folder / f"texture.{tile}.{f:06d}.png"), cv2.IMREAD_UNCHANGED)[..., ::-1]
+            assert np.array_equal(png, texture[f, k])
+            mask = cv2.imread(str(folder / f"mask.{tile}.{f:06d}.png"), cv2.IMREAD_UNCHANGED)
+            assert np.array_equal(mask > 0, source[f, k] > 0) and set(np.unique(mask)) <= {0, 255}
+        side = json.loads((folder / f"texture.{f:06d}.json").read_text())
+        stats = store.read_frames("bake", "stats", range(f, f + 1))[0]
+        assert side["frame"] == f and side["coverage"] == pytest.approx(stats[0], abs=1e-6)
+        assert list(side["cameras"]) == [f"pod{k}.colour" for k in range(4)]
+        assert side["cameras"]["pod1.colour"]["share"] == pytest.approx(stats[2], abs=1e-6)
+    info = json.loads((folder / "texture.json").read_text())
+    assert info["tiles"] == list(TILES) and info["colour_space"] == "srgb" and info["size"] == SIZE
+
+
+def test_usd_and_fbx_carry_a_textured_material_per_tile(baked):
+    from pxr import Usd, UsdGeom, UsdShade
+    from dcs_export.readback import ufbx_materials
+    tmp, store = baked
+    out = tmp / "out"
+    topo = store.read_static("performance", "topology")
+    tile_of_face = np.floor(topo["uv"][topo["faces_uv"]].mean(1)[:, 0]).astype(int)
+    stage = Usd.Stage.Open(str(out / "usd.usdc"))
+    mesh = UsdGeom.Mesh(stage.GetPrimAtPath("/dcsflow/usd"))
+    subsets = UsdShade.MaterialBindingAPI(mesh).GetMaterialBindSubsets()
+    assert sorted(s.GetPrim().GetName() for s in subsets) == ["tile1001", "tile1002"]
+    for subset in subsets:
+        k = TILES.index(int(subset.GetPrim().GetName().removeprefix("tile")))
+        faces = np.array(subset.GetIndicesAttr().Get())
+        assert np.array_equal(np.sort(faces), np.flatnonzero(tile_of_face == k))
+        material = UsdShade.MaterialBindingAPI(subset.GetPrim()).ComputeBoundMaterial()[0]
+        image = UsdShade.Shader(stage.GetPrimAtPath(material.GetPath().AppendChild("texture")))
+        file_attr = image.GetInput("file").GetAttr()
+        assert file_attr.GetTimeSamples() == [0.0, 1.0]
+        for f in range(2):
+            path = out / file_attr.Get(f).path
+            png = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)[..., ::-1]
+            assert np.array_equal(png, store.read_frames("bake", "texture", range(f, f + 1))[0, k])
+        assert image.GetInput("wrapS").Get() == "repeat" and image.GetInput("sourceColorSpace").Get() == "sRGB"
+    materials = ufbx_materials(out / "fbx.fbx")
+    assert [m["name"] for m in materials] == ["fbx_tile1001", "fbx_tile1002"]
+    for k, m in enumerate(materials):
+        assert m["diffuse"] == f"fbx_textures/texture.{TILES[k]}.000000.png" and (out / m["diffuse"]).exists()
+        assert m["faces"] == (tile_of_face == k).sum()
+
+
+def _blender_python() -> Path | None:
+    root = Path(__file__).parent.parent
+    p = Path(os.environ.get("DCSFLOW_BLENDER_PYTHON", root / ".venv-blender" / "bin" / "python"))
+    return p if p.exists() else None
+
+
+CHEEK = 2217  # a vertex of the ICT head's right cheek (x -40, y -1, z 97 mm on the neutral), facing the front
+
+
+def test_blender_renders_the_texture_from_usd_and_fbx(baked, tmp_path):
+    py = _blender_python()
+    if py is None:
+        if os.environ.get("CI") == "true":
+            pytest.fail("no Blender environment: .ci/install makes .venv-blender")
+        pytest.skip("no .venv-blender (bash .ci/install makes it)")
+    out = baked[0] / "out"
+    job = [{"kind": kind, "path": str(out / name), "frame": 1, "png": str(tmp_path / f"{kind}.png"), "size": 160,
+            "vertex": CHEEK} for kind, name in (("usd", "usd.usdc"), ("fbx", "fbx.fbx"))]
+    (tmp_path / "job.json").write_text(json.dumps(job))
+    script = Path(__file__).parent / "blender" / "render_texture.py"
+    done = subprocess.run([str(py), str(script), str(tmp_path / "job.json"), str(tmp_path / "out.json")],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    for entry, res in zip(job, json.loads((tmp_path / "out.json").read_text())):
+        files = sorted(Path(i["file"]).name for i in res["images"] if i["base_color"])
+        assert files == ["texture.1001.000000.png", "texture.1002.000000.png"], (entry["kind"], res["images"])
+        r, g, b = res["probe_rgb"]
+        # skin: red over green over blue, well above the background; a grey default would have r = g = b
+        assert r > g > b and r - b > 0.05 and r > 3 * max(res["corner_rgb"]), (entry["kind"], res)

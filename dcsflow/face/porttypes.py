@@ -35,6 +35,8 @@ PORT_TYPES: tuple[PortType, ...] = (
     PortType("texture.source", "frames", "where each texel of a texture came from [tiles, S, S]: 0 filled from its "
              "neighbours (or off the mesh), k the colour camera k - 1 with the largest weight", "uint8",
              ("T", "S", "S")),
+    PortType("texture.info", "static", "what a texture atlas is: {tiles: its UDIM tiles in order, size, bit_depth, "
+             "colour_space: srgb | linear, cameras: the colour cameras its stats name}"),
     PortType("calibration", "static", "camera intrinsics, distortion and extrinsics (docs/sources.md)"),
     PortType("calibration.board", "static", "a calibration board: kind, squares, sizes (dcsflow.face.board)"),
     PortType("board.pose", "frames", "a calibration board's pose per frame: 4x4, board frame to rig", "float64",

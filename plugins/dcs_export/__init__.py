@@ -4,6 +4,7 @@ from dcsflow import hookimpl
 
 from .creatoon import CreaToon
 from .depthfiles import DepthFiles, PointFiles
+from .texturefiles import TextureFiles
 from .fap import FapFile
 from .fbx import FBX
 from .landmarks import LandmarksFile
@@ -19,7 +20,7 @@ from .weights import LiveLink, WeightsFile
 @hookimpl
 def dcsflow_node_types():
     return [VRML, FapFile, LandmarksFile, PC2, MDD, USD, FBX, CreaToon, WeightsFile, LiveLink, USDSkel, PoseFile,
-            TakeFolder, DepthFiles, PointFiles]
+            TakeFolder, DepthFiles, PointFiles, TextureFiles]
 
 
 @hookimpl

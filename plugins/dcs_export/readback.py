@@ -73,3 +73,21 @@ def usd_points(path: Path, prim: str, frames: list[int]) -> tuple[dict, np.ndarr
             "range": (stage.GetStartTimeCode(), stage.GetEndTimeCode()),
             "samples": list(mesh.GetPointsAttr().GetTimeSamples())}
     return info, np.stack([np.array(mesh.GetPointsAttr().Get(f)) for f in frames])
+
+
+def ufbx_materials(path: Path) -> list[dict]:
+    """What ufbx reads of the first mesh's materials: each one's name, the relative file name of
+    its diffuse colour texture (None without one) and how many faces it covers."""
+    return in_child(_ufbx_materials, path)
+
+
+def _ufbx_materials(path: Path) -> list[dict]:
+    import ufbx
+    scene = ufbx.load_file(str(path), strict=True)
+    mesh = scene.meshes[0]
+    counts = np.bincount(np.array(list(mesh.face_material), np.int64), minlength=len(mesh.materials))
+    out = []
+    for k, m in enumerate(mesh.materials):
+        diffuse = [t.texture.relative_filename for t in m.textures if t.material_prop == "DiffuseColor"]
+        out.append({"name": m.name, "diffuse": diffuse[0] if diffuse else None, "faces": int(counts[k])})
+    return out

@@ -14,6 +14,7 @@ import numpy as np
 from dcsflow import Param, Port
 
 from .meshseq import MeshSequenceExporter
+from .textures import TEXTURE_INPUTS, check_texture_inputs, faces_per_tile, write_beside
 
 
 def _samples(block: np.ndarray, before: np.ndarray | None, after: np.ndarray | None, a: int,
@@ -68,6 +69,42 @@ def write_uv(mesh, topo: dict) -> None:
         st.SetIndices(Vt.IntArray.FromNumpy(np.asarray(topo["faces_uv"], np.int32).ravel()))
 
 
+def write_materials(stage, mesh, prim_path: str, topology: dict, info: dict, files: dict[int, list[str]],
+                    frames: range) -> None:
+    """A UsdPreviewSurface material per UDIM tile, its diffuse colour a UsdUVTexture of the tile's
+    image (``files[tile]``: one path a frame, relative to the layer; time-sampled, the first also
+    the default) on primvars:st, wrapping; bound to a GeomSubset of the faces whose UVs lie in the
+    tile."""
+    from pxr import Sdf, UsdGeom, UsdShade
+    looks = f"{prim_path}_looks"
+    UsdGeom.Scope.Define(stage, looks)
+    UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim())
+    for tile, faces in faces_per_tile(topology, info["tiles"]).items():
+        material = UsdShade.Material.Define(stage, f"{looks}/tile{tile}")
+        surface = UsdShade.Shader.Define(stage, f"{looks}/tile{tile}/surface")
+        surface.CreateIdAttr("UsdPreviewSurface")
+        surface.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(0.6)
+        reader = UsdShade.Shader.Define(stage, f"{looks}/tile{tile}/st")
+        reader.CreateIdAttr("UsdPrimvarReader_float2")
+        reader.CreateInput("varname", Sdf.ValueTypeNames.Token).Set("st")
+        image = UsdShade.Shader.Define(stage, f"{looks}/tile{tile}/texture")
+        image.CreateIdAttr("UsdUVTexture")
+        file_input = image.CreateInput("file", Sdf.ValueTypeNames.Asset)
+        file_input.Set(Sdf.AssetPath(files[tile][0]))
+        for frame, path in zip(frames, files[tile]):
+            file_input.Set(Sdf.AssetPath(path), float(frame))
+        image.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(reader.ConnectableAPI(), "result")
+        for wrap in ("wrapS", "wrapT"):
+            image.CreateInput(wrap, Sdf.ValueTypeNames.Token).Set("repeat")
+        image.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set("sRGB")
+        rgb = image.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
+        surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(rgb)
+        material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
+        subset = UsdGeom.Subset.CreateGeomSubset(mesh, f"tile{tile}", UsdGeom.Tokens.face,
+                                                 faces.astype(int).tolist(), "materialBind")
+        UsdShade.MaterialBindingAPI.Apply(subset.GetPrim()).Bind(material)
+
+
 def write_pose(stage, path: str, poses: np.ndarray, frames: range, scale: float) -> None:
     """An Xform whose transform is the head pose (head to rig) per frame, in file units: what a
     package parents a helmet, a camera or a head bone to."""
@@ -84,11 +121,12 @@ class USD(MeshSequenceExporter):
     version = 1
     doc = ("Writes the mesh sequence as USD (usd-core): a UsdGeomMesh with its UVs (primvars:st), points sampled "
            "in time where they change, the frame rate and metersPerUnit; long takes in value clips; the head pose, "
-           "where given, as a time-sampled Xform.")
+           "where given, as a time-sampled Xform; a texture atlas, where given, as PNGs in <file stem>_textures/ "
+           "and a UsdPreviewSurface material per UDIM tile whose texture file is time-sampled per frame.")
     extension = ".usdc"
     inputs = MeshSequenceExporter.inputs + (
         Port("pose", "pose", "the head pose per frame: written as the time-sampled transform of an Xform "
-             "<node>_head", optional=True),)
+             "<node>_head", optional=True),) + TEXTURE_INPUTS
     params = MeshSequenceExporter.common_params + (
         Param("clip_frames", "int", 500, "frames per value clip; a take no longer than this is one file",
               min=10, max=1_000_000),
@@ -147,8 +185,15 @@ class USD(MeshSequenceExporter):
             clips.SetClipTimes(times)
         if ctx.connected("pose"):
             write_pose(stage, f"{prim_path}_head", ctx.read("pose"), frames, self.scale(ctx))
+        if ctx.connected("texture"):
+            write_materials(stage, mesh, prim_path, ctx.static("topology"), ctx.static("texture_info"),
+                            write_beside(ctx, name, frames), frames)
         stage.GetRootLayer().Export(str(ctx.output_file(name)))
         return {}
+
+    def specs(self, params, inputs, types):
+        check_texture_inputs(inputs)
+        return super().specs(params, inputs, types)
 
     def _rest(self, ctx, mesh, first: np.ndarray, clipped: bool) -> None:
         """Topology, UVs and, in one file, the first frame's points as the rest pose (with clips a

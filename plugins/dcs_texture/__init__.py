@@ -4,11 +4,12 @@ conformed mesh and as colours of the scans."""
 from dcsflow import hookimpl
 
 from .node import Bake
+from .scan import ScanColours
 
 
 @hookimpl
 def dcsflow_node_types():
-    return [Bake]
+    return [Bake, ScanColours]
 
 
 @hookimpl

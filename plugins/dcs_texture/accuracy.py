@@ -88,6 +88,13 @@ def seen(lay: Layout, faces: np.ndarray, verts: np.ndarray, cams, min_cos: float
     return out
 
 
+def srgb_codes(linear_codes: np.ndarray) -> np.ndarray:
+    """8-bit codes of linear light (a linear camera's, or synthetic.rig's albedo) as sRGB codes
+    (IEC 61966-2-1), the encoding texture.bake writes."""
+    x = np.clip(np.asarray(linear_codes, np.float64) / 255.0, 0.0, 1.0)
+    return 255.0 * np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
+
+
 def gained(texture: np.ndarray, truth: np.ndarray) -> np.ndarray:
     """The texture's texels [n, 3] times the one gain per channel that brings them closest (least
     squares) to the truth's."""

@@ -26,7 +26,7 @@ STILL = "speech: false, max_rotation_deg: 0.0, max_translation_mm: 0.0"
 
 def _graph(frames: int, subject: str, still: bool) -> str:
     from dcs_landmarks.bench import take_graph
-    bake = "{tiles: [1001, 1002], colour_space: linear}"
+    bake = "{tiles: [1001, 1002], camera_colour_space: linear}"
     out = take_graph(frames, frame_chunk=frames, overlap_scan=True, subject=subject) + f"""\
   - id: conform
     type: conform.nicp
@@ -72,7 +72,9 @@ class _Truth:
         self.faces, self.uv, self.faces_uv = topo["faces"], topo["uv"], topo["faces_uv"]
         self.layout = accuracy.layout(self.faces_uv, self.uv, size, TILES)
         self.on = self.layout.on_mesh
-        self.albedo = accuracy.at_texels(self.layout, self.faces, store.read_static("performance", "albedo"))
+        # the rig's colour cameras see the albedo as linear light; the texture is sRGB
+        self.albedo = accuracy.srgb_codes(accuracy.at_texels(self.layout, self.faces,
+                                                             store.read_static("performance", "albedo")))
         self.cams = cameras_of(store.read_static("rig", "calibration"), "colour")
         self.store = store
 
@@ -111,8 +113,7 @@ def _peer(store: Store, truth: _Truth, frame: int, node_mesh: str, port: str, si
     return np.asarray(albedo.as_tensor().numpy())[::-1, :, :3], seconds
 
 
-def _bake_figures(store: Store, truth: _Truth, frames: list[int], summary: dict, n_frames: int,
-                  quick: bool) -> list[Figure]:
+def _bake_figures(store: Store, truth: _Truth, frames: list[int], summary: dict, n_frames: int) -> list[Figure]:
     size = truth.layout.triangle.shape[1]
     psnr, psnr_true, coverage, views, islands = [], [], [], [], []
     peer_psnr, peer_seconds, own_face_psnr = [], [], []
@@ -163,19 +164,21 @@ def _flicker(store: Store, truth: _Truth, frames: int) -> list[Figure]:
     take): the RMS texel difference from one frame to the next, against the RMS difference between
     the same frame filmed twice with other sensor noise."""
     verts = store.read_frames("performance", "mesh", range(0, frames)).astype(np.float64)
-    points = np.stack([accuracy.at_texels(truth.layout, truth.faces, v) for v in verts])   # [F, n, 3]
-    tex = truth.texels(np.moveaxis(store.read_frames("texture", "texture", range(0, frames)), 0, 3))
-    again = truth.texels(np.moveaxis(store.read_frames("texture_again", "texture", range(0, frames)), 0, 3))
-    tex, again = np.moveaxis(tex, 2, 0).astype(np.float64), np.moveaxis(again, 2, 0).astype(np.float64)
+    points = [accuracy.at_texels(truth.layout, truth.faces, v) for v in verts]
+
+    def baked(node: str, frame: int) -> np.ndarray:
+        return truth.texels(store.read_frames(node, "texture", range(frame, frame + 1))[0]).astype(np.float64)
+
     seen = truth.seen(0)
-    upper = points[0, :, 1] > np.percentile(points[0, seen, 1], 80)        # the top fifth of the seen face
+    upper = points[0][:, 1] > np.percentile(points[0][seen, 1], 80)        # the top fifth of the seen face
     steps, noise = [], []
     for f in range(frames - 1):
         still = seen & upper & (np.linalg.norm(points[f + 1] - points[f], axis=1) < 0.05)
         if still.sum() < 1000:
             continue
-        steps.append(np.sqrt(((tex[f + 1][still] - tex[f][still]) ** 2).mean()))
-        noise.append(np.sqrt(((again[f][still] - tex[f][still]) ** 2).mean()))
+        now = baked("texture", f)
+        steps.append(np.sqrt(((baked("texture", f + 1)[still] - now[still]) ** 2).mean()))
+        noise.append(np.sqrt(((baked("texture_again", f)[still] - now[still]) ** 2).mean()))
     if not steps:
         return [Figure("flicker: no still skin in the take", "none", "", "a still forehead", False)]
     ratio = float(np.mean(steps) / np.mean(noise))
@@ -194,7 +197,7 @@ frame_chunk: 4
 nodes:
   - {{id: performance, type: synthetic.performance, params: {{frames: {frames}}}}}
   - {{id: rig, type: synthetic.rig, inputs: {{mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}}}
-  - {{id: texture, type: texture.bake, params: {{tiles: [1001, 1002], colour_space: linear}}, truth: [mesh],
+  - {{id: texture, type: texture.bake, params: {{tiles: [1001, 1002], camera_colour_space: linear}}, truth: [mesh],
      inputs: {{mesh: performance.mesh, topology: performance.topology, colour: rig.colour, calibration: rig.calibration}}}}
 """)
         peaks.append(run_measured(graph, tmp / f"memory{frames}.dcs")["peak_mb"])
@@ -202,19 +205,22 @@ nodes:
                     f"({peaks[1]:.0f} / {peaks[0]:.0f} MB)", peaks[1] / peaks[0], 1.1, "x")]
 
 
-def texture(quick: bool) -> list[Figure]:
+def figures_in(tmp: Path, quick: bool) -> list[Figure]:
+    """The benchmark's figures, its takes made in the folder ``tmp``."""
     from dcs_synthetic.subject import out_of_basis
     frames = 4 if quick else 10
+    store, summary = _run(frames, out_of_basis(), False, tmp)
+    truth = _Truth(store, 1024)
+    figures = _bake_figures(store, truth, [0, frames - 1] if quick else [0, frames // 2, frames - 1], summary,
+                            frames)
+    still, _ = _run(frames, out_of_basis() + ", " + STILL, True, tmp)
+    figures += _flicker(still, _Truth(still, 1024), frames)
+    return figures + _memory(tmp, quick)
+
+
+def texture(quick: bool) -> list[Figure]:
     with tempfile.TemporaryDirectory() as d:
-        tmp = Path(d)
-        store, summary = _run(frames, out_of_basis(), False, tmp)
-        truth = _Truth(store, 1024)
-        figures = _bake_figures(store, truth, [0, frames - 1] if quick else [0, frames // 2, frames - 1], summary,
-                                frames, quick)
-        still, _ = _run(frames, out_of_basis() + ", " + STILL, True, tmp)
-        figures += _flicker(still, _Truth(still, 1024), frames)
-        figures += _memory(tmp, quick)
-    return figures
+        return figures_in(Path(d), quick)
 
 
 BENCHMARKS = [Benchmark("texture", "texture.bake against the true albedo on the synthetic rig (a subject outside the "

@@ -2,7 +2,7 @@
 sample weighted by how well it sees the point (``views``), the light of a strobe at the camera
 taken out, the cameras' colour balance evened out, then blended.
 
-Colour is blended in linear light. With ``light='camera'`` (the seed's rig: a strobe at each
+Colour is blended in linear light (the cameras' codes decoded first when they are sRGB). With ``light='camera'`` (the seed's rig: a strobe at each
 colour camera, section 2) a camera sees albedo times the cosine between the normal and its ray,
 and the sample is divided by that cosine. The cameras' gains per channel are the least-squares
 solution of the median log ratios of the colours where two cameras see the same points, with
@@ -37,7 +37,7 @@ GAIN_STEP = 7        # every this many shared points enter the ratio's median
 class BlendParams:
     view: ViewParams = ViewParams()
     light: str = "camera"
-    colour_space: str = "srgb"
+    camera_space: str = "srgb"
     even_out: bool = True
 
 
@@ -58,11 +58,9 @@ def to_linear(values: np.ndarray, space: str) -> np.ndarray:
     return np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4).astype(np.float32)
 
 
-def from_linear(values: np.ndarray, space: str) -> np.ndarray:
-    """Linear light in 0..1 as code values in 0..1 of the colour space."""
+def to_srgb(values: np.ndarray) -> np.ndarray:
+    """Linear light in 0..1 as sRGB code values in 0..1."""
     x = np.clip(values, 0.0, 1.0)
-    if space == "linear":
-        return x
     return np.where(x <= 0.0031308, x * 12.92, 1.055 * x ** (1 / 2.4) - 0.055).astype(np.float32)
 
 
@@ -101,7 +99,7 @@ def _camera_samples(scene, per_vertex: np.ndarray, view: np.ndarray, cam: Camera
     colour times that weight [N, 3]."""
     depth = depth_map(scene, cam, image_rows(cam, per_vertex[:, :2]))
     idx, w, seen = texel_weights(cam, view, depth, feather(depth, p.view), p.view)
-    c = sample(to_linear(image, p.colour_space), seen[:, :2])
+    c = sample(to_linear(image, p.camera_space), seen[:, :2])
     if p.light == "camera":
         c /= seen[:, 3:4]
     c *= w[:, None]

@@ -9,15 +9,30 @@ from __future__ import annotations
 
 import numpy as np
 
-from dcsflow import FrameSpec, Node, Param, Port, SpecError
+from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
 from dcsflow.face.camera import cameras_of
 
 from .atlas import AtlasError, atlas_of
-from .blend import COLOUR_SPACES, LIGHTS, BlendParams, blend, from_linear
+from .blend import COLOUR_SPACES, LIGHTS, BlendParams, blend, to_srgb
 from .fill import pull_push
 from .views import ViewParams
 
 BLANK_DN = 2  # an image no pixel of which is brighter than this holds nothing (a dropped frame)
+
+
+def live_cameras(ctx, frame: int, cams, images: np.ndarray) -> list[int]:
+    """The cameras whose image of the frame holds something; a warning naming each blank one."""
+    live = [k for k in range(len(cams)) if images[k].max() > BLANK_DN]
+    for k in sorted(set(range(len(cams))) - set(live)):
+        ctx.warn(f"camera {cams[k].name}: the image is blank (a dropped frame?): coloured from the other cameras",
+                 frame=frame)
+    return live
+
+
+def check_cameras(cams, images: np.ndarray) -> None:
+    if images.shape[1] != len(cams):
+        raise ValueError(f"input 'colour' has {images.shape[1]} cameras, the calibration {len(cams)} colour "
+                         f"cameras ({[c.name for c in cams]})")
 
 
 def stat_labels(n_cameras: int) -> list[str]:
@@ -27,9 +42,28 @@ def stat_labels(n_cameras: int) -> list[str]:
     return out + [f"colour{k}.gain.{ch}" for k in range(n_cameras) for ch in "rgb"]
 
 
+#: how colour is taken from the cameras, for atlases and scans alike
+BLEND_PARAMS = (
+    Param("camera_colour_space", "str", "srgb", "how the colour cameras' images encode light: 'srgb' (cameras' "
+          "usual output) or 'linear' (raw; synthetic.rig's); what dcsflow writes is sRGB", choices=COLOUR_SPACES),
+    Param("light", "str", "camera", "the light the colour cameras see by: 'camera' (a strobe or ring flash at "
+          "each colour camera, as the seed's rig: its shading is divided out) or 'none' (taken as it is)",
+          choices=LIGHTS),
+    Param("even_out", "bool", True, "even out the colour cameras' gains per channel where they see the same skin"),
+    Param("min_cos", "float", 0.15, "views more grazing than this cosine to the surface do not count",
+          min=0.0, max=0.99),
+    Param("angle_power", "float", 2.0, "a view's weight grows as the cosine to the surface to this power",
+          min=0.0, max=16.0),
+    Param("depth_tol_mm", "float", 2.0, "a camera sees a texel when the texel's depth is within this of the "
+          "mesh's depth at its pixel (plus a pixel's slope)", min=0.01, max=100.0, units="mm"),
+    Param("feather_px", "float", 12.0, "a view's weight rises over this many pixels from the mesh's silhouette "
+          "and depth edges in its image", min=0.0, max=200.0, units="px"),
+)
+
+
 def blend_params(p) -> BlendParams:
     return BlendParams(ViewParams(p["min_cos"], p["angle_power"], p["depth_tol_mm"], p["feather_px"]),
-                       p["light"], p["colour_space"], p["even_out"])
+                       p["light"], p["camera_colour_space"], p["even_out"])
 
 
 class Bake(Node):
@@ -44,6 +78,7 @@ class Bake(Node):
               Port("colour", "images.colour", "the colour cameras' images"),
               Port("calibration", "calibration", "the rig's cameras"))
     outputs = (Port("texture", "texture", "the texture atlas per frame"),
+               Port("info", "texture.info", "its tiles, size, bit depth, colour space and colour cameras"),
                Port("source", "texture.source", "where each texel came from"),
                Port("stats", "series", "coverage (the fraction of texels on the mesh a camera saw), each colour "
                     "camera's share of the weight and its gains per channel"))
@@ -52,20 +87,7 @@ class Bake(Node):
         Param("tiles", "list", [1001], "the UDIM tiles of the layout, in the texture's order (1001: u, v in 0..1; "
               "1002: u in 1..2; the ICT head uses 1001 and 1002)", item_kind="int", min=1001, max=1999),
         Param("bit_depth", "int", 8, "bits per channel of the texture: 8 or 16", choices=(8, 16)),
-        Param("colour_space", "str", "srgb", "how the colour cameras encode light, and the texture with it: 'srgb' "
-              "(cameras' usual output) or 'linear' (raw; synthetic.rig's)", choices=COLOUR_SPACES),
-        Param("light", "str", "camera", "the light the colour cameras see by: 'camera' (a strobe or ring flash at "
-              "each colour camera, as the seed's rig: its shading is divided out) or 'none' (taken as it is)",
-              choices=LIGHTS),
-        Param("even_out", "bool", True, "even out the colour cameras' gains per channel where they see the same skin"),
-        Param("min_cos", "float", 0.15, "views more grazing than this cosine to the surface do not count",
-              min=0.0, max=0.99),
-        Param("angle_power", "float", 2.0, "a view's weight grows as the cosine to the surface to this power",
-              min=0.0, max=16.0),
-        Param("depth_tol_mm", "float", 2.0, "a camera sees a texel when the texel's depth is within this of the "
-              "mesh's depth at its pixel (plus a pixel's slope)", min=0.01, max=100.0, units="mm"),
-        Param("feather_px", "float", 12.0, "a view's weight rises over this many pixels from the mesh's silhouette "
-              "and depth edges in its image", min=0.0, max=200.0, units="px"),
+    ) + BLEND_PARAMS + (
         Param("gutter", "int", 2, "texels around each UV chart coloured from its border (for filtered lookups)",
               min=0, max=64, units="px"),
     )
@@ -74,25 +96,26 @@ class Bake(Node):
         mesh, colour = inputs["mesh"], inputs["colour"]
         if len(set(params["tiles"])) != len(params["tiles"]) or not params["tiles"]:
             raise SpecError(f"param 'tiles' {params['tiles']} must list distinct UDIM tiles")
-        if any((t - 1001) % 10 == 9 for t in params["tiles"]):
-            raise SpecError(f"param 'tiles' {params['tiles']}: a UDIM tile's last digit is 1 to 9, then 0 "
-                            f"(1001 to 1010 along u)")
         n = min(mesh.n_frames, colour.n_frames)
         s, t = params["size"], len(params["tiles"])
         dtype = "uint16" if params["bit_depth"] == 16 else "uint8"
         cams = colour.frame_shape[0]
         return {"texture": FrameSpec(n, (t, s, s, 3), dtype, fps=mesh.fps),
-                "source": FrameSpec(n, (t, s, s), "uint8", fps=mesh.fps),
+                "source": FrameSpec(n, (t, s, s), "uint8", fps=mesh.fps), "info": StaticSpec(n),
                 "stats": FrameSpec(n, (len(stat_labels(cams)),), "float64", labels=stat_labels(cams), fps=mesh.fps)}
+
+    def compute_static(self, ctx):
+        p = ctx.params
+        return {"info": {"tiles": list(p["tiles"]), "size": p["size"], "bit_depth": p["bit_depth"],
+                         "colour_space": "srgb",
+                         "cameras": [c.name for c in cameras_of(ctx.static("calibration"), "colour")]}}
 
     def compute(self, ctx):
         p = ctx.params
         cams = cameras_of(ctx.static("calibration"), "colour")
         topology = ctx.static("topology")
         meshes, images = ctx.read("mesh"), ctx.read("colour")
-        if images.shape[1] != len(cams):
-            raise ValueError(f"input 'colour' has {images.shape[1]} cameras, the calibration {len(cams)} colour "
-                             f"cameras ({[c.name for c in cams]})")
+        check_cameras(cams, images)
         try:
             atlas = atlas_of(topology, meshes.shape[1], p["size"], tuple(p["tiles"]), p["gutter"])
         except AtlasError as e:
@@ -104,13 +127,10 @@ class Bake(Node):
         source = np.zeros((n, *atlas.shape), np.uint8)
         stats = np.zeros((n, len(stat_labels(len(cams)))), np.float64)
         for i, frame in enumerate(ctx.frames):
-            live = [k for k in range(len(cams)) if images[i, k].max() > BLANK_DN]
-            for k in sorted(set(range(len(cams))) - set(live)):
-                ctx.warn(f"camera {cams[k].name}: the image is blank (a dropped frame?): textured from the other "
-                         f"cameras", frame=frame)
+            live = live_cameras(ctx, frame, cams, images[i])
             b = blend(meshes[i], topology["faces"], atlas.weights, [cams[k] for k in live], images[i, live], bp)
             known = b.weight > 0
-            colour = atlas.image(from_linear(b.colour, p["colour_space"]))
+            colour = atlas.image(to_srgb(b.colour))
             weight = atlas.image(known.astype(np.float32))
             for t in range(len(atlas.tiles)):
                 colour[t] = pull_push(colour[t], weight[t])

@@ -1,0 +1,79 @@
+"""Texture atlases out of the store, as the exporters share them: a PNG per UDIM tile per frame
+(``texture.<tile>.<frame>.png``, 8 or 16 bits, and ``mask.<tile>.<frame>.png``: 255 where a
+colour camera saw the texel), and which faces each tile's material covers.
+
+Each tile gets a material of its own on the faces whose UVs lie in it, its image wrapping
+(repeat): a package that knows nothing of UDIM reads u in 1..2 of tile 1002 as its image's 0..1,
+so the textures show in any package without help."""
+
+from __future__ import annotations
+
+from pathlib import PurePosixPath
+
+import cv2
+import numpy as np
+
+from dcsflow import Port, SpecError
+
+TEXTURE_INPUTS = (
+    Port("texture", "texture", "a texture atlas per frame (texture.bake), written beside the file with a "
+         "material per UDIM tile", optional=True),
+    Port("texture_info", "texture.info", "what the atlas is (texture.bake's info), with input texture",
+         optional=True),
+)
+
+
+def check_texture_inputs(inputs: dict) -> None:
+    """SpecError unless inputs texture and texture_info come together."""
+    have = {p for p in ("texture", "texture_info") if inputs.get(p) is not None}
+    if len(have) == 1:
+        raise SpecError("inputs 'texture' and 'texture_info' go together: connect both or neither")
+
+
+def file_name(kind: str, tile: int, frame: int, digits: int) -> str:
+    return f"{kind}.{tile}.{frame:0{digits}d}.png"
+
+
+def write_frame(ctx, folder: str, frame: int, info: dict, digits: int, masks: bool) -> None:
+    """One frame's tiles (and, with ``masks``, where a camera saw each texel) as PNGs in the output
+    folder's sub-folder ``folder``."""
+    texture = ctx.read("texture", range(frame, frame + 1))[0]
+    source = ctx.read("source", range(frame, frame + 1))[0] if masks else None
+    for k, tile in enumerate(info["tiles"]):
+        image = np.ascontiguousarray(texture[k][..., ::-1])  # OpenCV writes BGR
+        path = ctx.output_file(f"{folder}/{file_name('texture', tile, frame, digits)}")
+        path.write_bytes(cv2.imencode(".png", image)[1].tobytes())
+        if source is not None:
+            mask = np.where(source[k] > 0, 255, 0).astype(np.uint8)
+            ctx.output_file(f"{folder}/{file_name('mask', tile, frame, digits)}").write_bytes(
+                cv2.imencode(".png", mask)[1].tobytes())
+
+
+def faces_per_tile(topology: dict, tiles: list[int]) -> dict[int, np.ndarray]:
+    """The faces whose UVs lie in each tile (by their UV centre)."""
+    centre = np.asarray(topology["uv"], np.float64)[np.asarray(topology["faces_uv"])].mean(1)
+    tile = 1001 + np.floor(centre[:, 0]).astype(int) + 10 * np.floor(centre[:, 1]).astype(int)
+    return {t: np.flatnonzero(tile == t) for t in tiles}
+
+
+def check_topology(topology: dict, tiles: list[int]) -> None:
+    """ValueError unless the topology has UVs and every face lies in one of the tiles."""
+    if "uv" not in topology:
+        raise ValueError("input 'texture' is given, but the topology has no UVs to put it on")
+    per_tile = faces_per_tile(topology, tiles)
+    covered = sum(len(f) for f in per_tile.values())
+    if covered != len(topology["faces"]):
+        raise ValueError(f"{len(topology['faces']) - covered} faces have UVs outside the texture's tiles {tiles}")
+
+
+def write_beside(ctx, file: str, frames: range) -> dict[int, list[str]]:
+    """Input texture written frame by frame into <file stem>_textures/ beside an exported file (a
+    path in the output folder): each tile's PNG per frame, as paths relative to the file."""
+    info = ctx.static("texture_info")
+    check_topology(ctx.static("topology"), info["tiles"])
+    here = PurePosixPath(file)
+    folder = here.with_name(here.stem + "_textures")
+    digits = max(6, len(str(frames.stop - 1)))
+    for frame in frames:
+        write_frame(ctx, str(folder), frame, info, digits, masks=False)
+    return {tile: [f"./{folder.name}/{file_name('texture', tile, f, digits)}" for f in frames] for tile in info["tiles"]}
