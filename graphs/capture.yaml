@@ -1,15 +1,15 @@
 # A real rig's take, end to end: its take folder (one folder of images per camera and the rig's
 # calibration, docs/sources.md) through stereo from every pod, one scan mesh per frame (TSDF
 # fusion: everything a pod sees, for the landmarks, and only what two pods see, the cleaner surface
-# the conformer snaps onto), written out as VRML 2.0 as the 3D-DCS did; the MPEG-4 landmark set
-# placed on the first scan, tracked through the take, with any manual edits from the store's
-# journal (dcsflow landmarks edit), then MPEG-4 FAPs as a .fap file; and the ICT head's mesh
-# conformed to every scan (from the tracker's fitted head, held to the landmarks, drawn onto the
-# scan by non-rigid ICP), textured from the colour cameras (a UDIM atlas per frame), smoothed per
-# vertex through time in the head's frame, and written for 3D packages (FBX with a skinned rig,
-# USD, a PC2 point cache) and, with the FAPs, as a channel table for CreaToon; and the ICT
-# expressions' weights solved from the smoothed mesh per frame, written
-# as a Live Link Face CSV (ARKit's 52) and as blend-shape rigs in USD (UsdSkel) and FBX.
+# the conformer snaps onto), coloured from the colour cameras and written out as VRML 2.0 as the
+# 3D-DCS did; the MPEG-4 landmark set placed on the first scan, tracked through the take, with any
+# manual edits from the store's journal (dcsflow landmarks edit), then MPEG-4 FAPs as a .fap file;
+# and the ICT head's mesh conformed to every scan (from the tracker's fitted head, held to the
+# landmarks, drawn onto the scan by non-rigid ICP), textured from the colour cameras (a UDIM atlas
+# per frame), smoothed per vertex through time in the head's frame, and written for 3D packages
+# (FBX with a skinned rig, USD, both textured, a PC2 point cache) and, with the FAPs, as a channel
+# table for CreaToon; and the ICT expressions' weights solved from the smoothed mesh per frame,
+# written as a Live Link Face CSV (ARKit's 52) and as blend-shape rigs in USD (UsdSkel) and FBX.
 #
 # The take folder is the 'rig' node's param 'folder': give yours in an overlay (docs/sources.md,
 # "A studio's own rig, step by step"):
@@ -33,9 +33,12 @@ nodes:
     type: mesh.tsdf
     params: {min_views: 2}
     inputs: {points: stereo.points, depth: stereo.depth, calibration: rig.calibration}
+  - id: coloured
+    type: texture.scan
+    inputs: {scan: scan.scan, colour: rig.colour, calibration: rig.calibration}
   - id: models
     type: export.vrml
-    inputs: {scan: scan.scan}
+    inputs: {scan: coloured.scan}
   - id: place
     type: landmarks.place
     inputs: {scan: scan.scan, calibration: rig.calibration}

@@ -8,6 +8,8 @@ override:
     inputs: {mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}
   texture:
     params: {camera_colour_space: linear}   # synthetic.rig's colour cameras record linear light
+  coloured:
+    params: {camera_colour_space: linear}
 nodes:
   - id: performance
     type: synthetic.performance

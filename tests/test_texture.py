@@ -279,3 +279,29 @@ def test_blender_renders_the_texture_from_usd_and_fbx(baked, tmp_path):
         r, g, b = res["probe_rgb"]
         # skin: red over green over blue, well above the background; a grey default would have r = g = b
         assert r > g > b and r - b > 0.05 and r > 3 * max(res["corner_rgb"]), (entry["kind"], res)
+
+
+def test_the_seam_figure_sees_a_camera_out_of_balance(baked):
+    """The benchmark's view-boundary figure on one frame: a camera a third darker, not evened out,
+    makes the colour jump across its boundaries; evened out, it does not."""
+    from dcs_texture.blend import BlendParams, blend, to_srgb
+    _, store = baked
+    topo = store.read_static("performance", "topology")
+    verts = store.read_frames("performance", "mesh", range(0, 1))[0]
+    cams = cameras_of(store.read_static("rig", "calibration"), "colour")
+    a = atlas_of(topo, len(verts), SIZE, TILES)
+    lay, albedo, seen = _truth(store, 0)
+    mask = np.zeros(lay.triangle.shape, bool)
+    mask[lay.on_mesh] = seen
+    points = np.zeros((*lay.triangle.shape, 3))
+    points[lay.on_mesh] = accuracy.at_texels(lay, topo["faces"], verts)
+    images = store.read_frames("rig", "colour", range(0, 1))[0].copy()
+    images[1] = (images[1] * (2 / 3)).astype(np.uint8)
+
+    def jump_ratio(even_out: bool) -> float:
+        b = blend(verts, topo["faces"], a.weights, cams, images, BlendParams(camera_space="linear", even_out=even_out))
+        texture = a.image(np.rint(to_srgb(b.colour) * 255))
+        source = a.image(np.where(b.weight > 0, b.best + 1, 0).astype(np.uint8))
+        across, beside = accuracy.view_seams(texture.astype(np.float64), source, mask, points)
+        return across / beside
+    assert jump_ratio(False) > 1.5 * jump_ratio(True)

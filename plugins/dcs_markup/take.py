@@ -84,6 +84,7 @@ class MarkupTake:
         self.low_confidence = low_confidence
         records = node_records(self.store.engine_dir)
         self.scan_node = self._upstream_scan(records)
+        self.colour_node = self._colours_of_scan(records)
         self.generic_node = self._downstream_generic(records)
         self.names = _landmark_names(self.labels)
         self._chunks: OrderedDict[int, list] = OrderedDict()
@@ -108,6 +109,15 @@ class MarkupTake:
                     todo.append(up)
         raise StoreError(f"{self.store.location}: node '{self.node}' has no scan upstream of it: "
                          "the mark-up page needs the models the landmarks lie on")
+
+    def _colours_of_scan(self, records: dict) -> str | None:
+        """A node that coloured the same scans from the colour cameras (texture.scan), if the store
+        holds its output: the page shows its colours on the scan."""
+        for node, rec in records.items():
+            if rec.get("type") == "texture.scan" and rec.get("inputs", {}).get("scan") == self.scan_node \
+                    and self._is_scan(node, "scan"):
+                return f"{node}.scan"
+        return None
 
     def _is_scan(self, node: str, port: str) -> bool:
         try:
@@ -159,12 +169,25 @@ class MarkupTake:
             except Exception as e:  # a chunk being rewritten by a run, or damaged
                 raise MarkupError(503, f"frames {frames.start}-{frames.stop - 1} of '{self.scan_node}' cannot be "
                                        f"read now ({type(e).__name__}: {e}); try again after the run") from None
-            models = [FrameModel(f, r["vertices"], r["faces"], r["rgb"]) for f, r in zip(frames, rows)]
+            models = [FrameModel(f, r["vertices"], r["faces"], rgb) for f, r, rgb in zip(frames, rows,
+                                                                                       self._colours(frames, rows))]
             with self._lock:
                 self._chunks[chunk] = models
                 while len(self._chunks) > self._cached_chunks:
                     self._chunks.popitem(last=False)
         return models[frame - chunk * fc]
+
+    def _colours(self, frames: range, rows: list[dict]) -> list[np.ndarray]:
+        """Each frame's vertex colours: the colour node's where it has the frame's scan, else the scan's."""
+        out = [r["rgb"] for r in rows]
+        if self.colour_node is None:
+            return out
+        node, port = self.colour_node.split(".", 1)
+        try:
+            coloured = self.store.read_ragged(node, port, frames, SCAN.fields)
+        except (StoreError, KeyError, ValueError):  # not computed for these frames yet: the scan's own colours
+            return out
+        return [c["rgb"] if len(c["rgb"]) == len(r["vertices"]) else r["rgb"] for c, r in zip(coloured, rows)]
 
     def edits(self) -> dict[int, dict[str, list[float]]]:
         return Journal(self.store.engine_dir).edits(landmark_edits.TARGET)

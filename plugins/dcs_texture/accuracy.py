@@ -27,6 +27,17 @@ class Layout:
         return self.triangle >= 0
 
 
+def _barycentric(corners: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Barycentric coordinates [n, 3] of points p [n, 2] in triangles [n, 3, 2] (NaN if degenerate)."""
+    a, b, c = corners[:, 0], corners[:, 1], corners[:, 2]
+    v0, v1, v2 = b - a, c - a, p - a
+    den = v0[:, 0] * v1[:, 1] - v1[:, 0] * v0[:, 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = (v2[:, 0] * v1[:, 1] - v1[:, 0] * v2[:, 1]) / den
+        t = (v0[:, 0] * v2[:, 1] - v2[:, 0] * v0[:, 1]) / den
+    return np.stack([1 - s - t, s, t], axis=1)
+
+
 def layout(faces_uv: np.ndarray, uv: np.ndarray, size: int, tiles: tuple[int, ...]) -> Layout:
     """Each texel centre's triangle and barycentric coordinates, tile by tile."""
     corner = uv[faces_uv].astype(np.float64)                           # [F, 3, 2]
@@ -36,22 +47,18 @@ def layout(faces_uv: np.ndarray, uv: np.ndarray, size: int, tiles: tuple[int, ..
         du, dv = (tile - 1001) % 10, (tile - 1001) // 10
         xy = np.stack([(corner[..., 0] - du) * size - 0.5, (1.0 - (corner[..., 1] - dv)) * size - 0.5], axis=-1)
         mine = np.flatnonzero(((corner[..., 0].mean(1) // 1) == du) & ((corner[..., 1].mean(1) // 1) == dv))
-        ids = np.full((size, size), -1, np.int32)
-        for f in mine:  # later triangles over earlier ones on shared edges: the barycentrics decide below
-            cv2.fillConvexPoly(ids, np.round(xy[f] * 4).astype(np.int32), int(f), cv2.LINE_8, shift=2)
-        ys, xs = np.nonzero(ids >= 0)
-        f = ids[ys, xs]
-        a, b, c = xy[f, 0], xy[f, 1], xy[f, 2]
-        p = np.stack([xs, ys], axis=1).astype(np.float64)
-        v0, v1, v2 = b - a, c - a, p - a
-        den = v0[:, 0] * v1[:, 1] - v1[:, 0] * v0[:, 1]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            s = (v2[:, 0] * v1[:, 1] - v1[:, 0] * v2[:, 1]) / den
-            t = (v0[:, 0] * v2[:, 1] - v2[:, 0] * v0[:, 1]) / den
-        w = np.stack([1 - s - t, s, t], axis=1)
-        inside = np.isfinite(w).all(1) & (w >= -1e-6).all(1)
-        tri[k, ys[inside], xs[inside]] = f[inside]
-        bary[k, ys[inside], xs[inside]] = w[inside]
+        # each triangle drawn conservatively, in both orders: a texel on a shared edge is tried in
+        # both its triangles, and keeps the one its barycentric coordinates say it lies in
+        for order in (mine, mine[::-1]):
+            ids = np.full((size, size), -1, np.int32)
+            for f in order:
+                cv2.fillConvexPoly(ids, np.round(xy[f] * 4).astype(np.int32), int(f), cv2.LINE_8, shift=2)
+            ys, xs = np.nonzero((ids >= 0) & (tri[k] < 0))
+            f = ids[ys, xs]
+            w = _barycentric(xy[f], np.stack([xs, ys], axis=1).astype(np.float64))
+            inside = np.isfinite(w).all(1) & (w >= -1e-6).all(1)
+            tri[k, ys[inside], xs[inside]] = f[inside]
+            bary[k, ys[inside], xs[inside]] = w[inside]
     return Layout(tri, bary)
 
 
@@ -108,8 +115,18 @@ def psnr(texture: np.ndarray, truth: np.ndarray, peak: float = 255.0) -> float:
     return 10 * np.log10(peak ** 2 / max(mse, 1e-12))
 
 
+def trimmed_mean(values: np.ndarray, keep: float = 0.95) -> float:
+    """The mean of the values up to their ``keep`` quantile: robust to a few outliers, and finer
+    than a median of 8-bit differences, which moves in steps of a third of a level."""
+    values = np.asarray(values, np.float64)
+    if not len(values):
+        return 0.0
+    return float(values[values <= np.quantile(values, keep)].mean())
+
+
 def _pairs(mask: np.ndarray) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
-    """Index tuples of the horizontally and vertically neighbouring texel pairs both in the mask."""
+    """Index tuples of the horizontally and vertically neighbouring texel pairs both in the mask
+    (neighbours in the image: across a UV cut they may lie far apart on the surface)."""
     a, b = [], []
     for axis in (1, 2):
         lo = [slice(None)] * 3
@@ -125,21 +142,34 @@ def _pairs(mask: np.ndarray) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, 
             tuple(np.concatenate([x[k] for x in b]) for k in range(3)))
 
 
-def view_seams(residual: np.ndarray, source: np.ndarray, mask: np.ndarray) -> tuple[float, float]:
-    """The mean jump of the residual (texture minus truth, [T, S, S, 3]) between neighbouring texels
-    where their camera of largest weight differs, and where it does not, over the mask."""
+def view_seams(image: np.ndarray, source: np.ndarray, mask: np.ndarray, points: np.ndarray,
+               band: int = 6) -> tuple[float, float]:
+    """The (trimmed) mean colour jump of an image [T, S, S, 3] between neighbouring texels whose cameras of
+    largest weight differ, and between those within ``band`` texels of such a boundary that do not
+    cross it; over the mask, and only for texels neighbours on the surface too (their points
+    [T, S, S, 3] closer than twice the median neighbour distance: not across a UV cut). A seam, an
+    offset along a boundary, moves it; the few outliers where a boundary meets an eyelid or a
+    nostril do not. The truth's own jumps at the same texels say how much of it is the skin."""
     a, b = _pairs(mask & (source > 0))
-    jump = np.abs(residual[a] - residual[b]).mean(1)
+    gap = np.linalg.norm(points[a] - points[b], axis=1)
+    near = gap < 2 * np.median(gap)
+    a, b = tuple(i[near] for i in a), tuple(i[near] for i in b)
     change = source[a] != source[b]
-    return float(jump[change].mean()) if change.any() else 0.0, float(jump[~change].mean())
+    boundary = np.zeros(mask.shape, np.uint8)
+    boundary[tuple(i[change] for i in a)] = 1
+    beside = np.stack([cv2.distanceTransform(1 - t, cv2.DIST_L2, 3) <= band for t in boundary])
+    jump = np.abs(image[a] - image[b]).mean(1)
+    rest = ~change & beside[a] & beside[b]
+    return trimmed_mean(jump[change]), trimmed_mean(jump[rest])
 
 
-def island_seams(residual: np.ndarray, faces: np.ndarray, faces_uv: np.ndarray, uv: np.ndarray,
+def island_seams(image: np.ndarray, faces: np.ndarray, faces_uv: np.ndarray, uv: np.ndarray,
                  mask: np.ndarray, tiles: tuple[int, ...], inset: float = 1.5) -> tuple[float, float]:
-    """The mean jump of the residual across UV-island borders (the two sides of an edge the mesh
-    shares but its UV layout cuts), and across the other edges, sampled at three points along each
-    edge, ``inset`` texels inside each of its two triangles; only where both sides are in the mask."""
-    size = residual.shape[1]
+    """The (trimmed) mean colour jump of an image [T, S, S, 3] across UV-island borders (the two sides of an
+    edge the mesh shares but its UV layout cuts), and across the other edges, sampled at three
+    points along each edge, ``inset`` texels inside each of its two triangles; only where both
+    sides are in the mask."""
+    size = image.shape[1]
     edge_of = {}
     for f, (tri, tuv) in enumerate(zip(faces, faces_uv)):
         for k in range(3):
@@ -164,7 +194,7 @@ def island_seams(residual: np.ndarray, faces: np.ndarray, faces_uv: np.ndarray, 
         ok = k >= 0
         ok[ok] &= mask[k[ok], yi[ok], xi[ok]]
         out = np.zeros((len(x), 3))
-        out[ok] = residual[k[ok], yi[ok], xi[ok]]
+        out[ok] = image[k[ok], yi[ok], xi[ok]]
         return out, ok
 
     def jumps(edges) -> float:
@@ -182,6 +212,6 @@ def island_seams(residual: np.ndarray, faces: np.ndarray, faces_uv: np.ndarray, 
         ra, oka = lookup(np.array(sa))
         rb, okb = lookup(np.array(sb))
         ok = oka & okb
-        return float(np.abs(ra[ok] - rb[ok]).mean(1).mean()) if ok.any() else 0.0
+        return trimmed_mean(np.abs(ra[ok] - rb[ok]).mean(1))
 
     return jumps(cut), jumps(whole)

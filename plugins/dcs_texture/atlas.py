@@ -86,6 +86,23 @@ class Atlas:
     def shape(self) -> tuple[int, int, int]:
         return len(self.tiles), self.size, self.size
 
+    def soften(self, texels: np.ndarray, weight: np.ndarray, width: float) -> np.ndarray:
+        """Scales [n] for one camera's weights [n] of some of the atlas's texels (their indices
+        into ``texel``; the others it does not see): rising from 0 at the texels of the surface the
+        camera does not see (an occlusion, a grazing cut-off, the image's border) to 1 at ``width``
+        texels from them, so that no camera's share stops abruptly. Texels off the mesh count as
+        seen: a chart's border is not the camera's."""
+        if width <= 0:
+            return np.ones(len(weight), np.float32)
+        clear = np.ones(int(np.prod(self.shape)), np.uint8)
+        clear[self.texel] = 0
+        clear[self.texel[texels[weight > 0]]] = 1
+        clear = clear.reshape(self.shape)
+        dist = np.stack([cv2.distanceTransform(tile, cv2.DIST_L2, 3) for tile in clear])
+        flat = dist.reshape(-1)[self.texel[texels]]
+        flat *= 1.0 / width
+        return np.clip(flat, 0.0, 1.0, out=flat)
+
     def image(self, values: np.ndarray, fill=0) -> np.ndarray:
         """Values per texel [N, ...] laid out as images [tiles, size, size, ...]."""
         values = np.asarray(values)

@@ -66,22 +66,26 @@ def to_srgb(values: np.ndarray) -> np.ndarray:
 
 def camera_gains(weights: list[np.ndarray], weighted: list[np.ndarray]) -> np.ndarray:
     """[C, 3] gains that even out the cameras' colours where they see the same points (each camera's
-    weight per point [N], 0 where it does not see it, and its colour times that weight [N, 3])."""
+    weight per point [N], 0 where it does not see it, and its colour times that weight [N, 3]),
+    from every ``GAIN_STEP``-th point."""
     cams = len(weights)
+    seen = [w[::GAIN_STEP] > 0 for w in weights]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        logs = [np.log(wc[::GAIN_STEP] / w[::GAIN_STEP, None]) for w, wc in zip(weights, weighted)]
+    floor = np.float32(np.log(1e-3))
+    usable = [s & (lg[:, 0] > floor) & (lg[:, 1] > floor) & (lg[:, 2] > floor) for s, lg in zip(seen, logs)]
     rows, ratios, counts = [], [], []
     for a in range(cams):
         for b in range(a + 1, cams):
-            both = np.flatnonzero((weights[a][::GAIN_STEP] > 0) & (weights[b][::GAIN_STEP] > 0)) * GAIN_STEP
-            ca = weighted[a][both] / weights[a][both, None]
-            cb = weighted[b][both] / weights[b][both, None]
-            ok = (ca.min(1) > 1e-3) & (cb.min(1) > 1e-3)
-            if ok.sum() * GAIN_STEP < MIN_SHARED:
+            both = usable[a] & usable[b]
+            n = int(both.sum())
+            if n * GAIN_STEP < MIN_SHARED:
                 continue
             row = np.zeros(cams)
             row[a], row[b] = 1.0, -1.0
             rows.append(row)
-            ratios.append(np.median(np.log(cb[ok]) - np.log(ca[ok]), axis=0))
-            counts.append(np.sqrt(ok.sum()))
+            ratios.append(np.median(logs[b][both] - logs[a][both], axis=0))
+            counts.append(np.sqrt(n))
     if not rows:
         return np.ones((cams, 3), np.float32)
     # g_a - g_b = log(colour_b / colour_a) for each pair, weighted by its evidence, and sum g = 0
@@ -93,10 +97,10 @@ def camera_gains(weights: list[np.ndarray], weighted: list[np.ndarray]) -> np.nd
 
 
 def _camera_samples(scene, per_vertex: np.ndarray, view: np.ndarray, cam: Camera, image: np.ndarray,
-                    p: BlendParams) -> tuple[np.ndarray, np.ndarray]:
-    """What one camera gives, from its view of the vertices [V, 4] and of the N points [N, 4]
-    (``vertex_view``): each point's weight [N] (0 where the camera does not see it) and its linear
-    colour times that weight [N, 3]."""
+                    p: BlendParams, soften) -> tuple[np.ndarray, np.ndarray]:
+    """What one camera gives, from its view of the vertices [V, 4] and of the n points [n, 4]
+    (``vertex_view``): each point's weight [n] (0 where the camera does not see it) and its linear
+    colour times that weight [n, 3]."""
     depth = depth_map(scene, cam, image_rows(cam, per_vertex[:, :2]))
     idx, w, seen = texel_weights(cam, view, depth, feather(depth, p.view), p.view)
     c = sample(to_linear(image, p.camera_space), seen[:, :2])
@@ -107,43 +111,62 @@ def _camera_samples(scene, per_vertex: np.ndarray, view: np.ndarray, cam: Camera
     weighted = np.zeros((len(view), 3), np.float32)
     weight[idx] = w
     weighted[idx] = c
+    if soften is not None:
+        scale = soften(weight)
+        weight *= scale
+        weighted *= scale[:, None]
     return weight, weighted
 
 
 def _mean(weights: list[np.ndarray], weighted: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """The weighted mean colour [N, 3] and the summed weight [N]."""
-    total = np.sum(weights, axis=0)
-    colour = np.sum(weighted, axis=0)
+    """The weighted mean colour [n, 3] and the summed weight [n]."""
+    total, colour = weights[0].copy(), weighted[0].copy()
+    for w, wc in zip(weights[1:], weighted[1:]):
+        total += w
+        colour += wc
     colour /= np.maximum(total, 1e-12)[:, None]
     return colour, total
 
 
 def blend(verts: np.ndarray, faces: np.ndarray, interpolate, cams: list[Camera], images: np.ndarray,
-          p: BlendParams) -> Blended:
+          p: BlendParams, soften=None) -> Blended:
     """The colour of N surface points of a frame's mesh (verts [V, 3], faces [F, 3]) from its colour
-    images [C, H, W, 3]: ``interpolate`` maps per-vertex values [V, k] to the points [N, k] (the
-    atlas's barycentric matrix, or the identity for the vertices themselves)."""
+    images [C, H, W, 3]: ``interpolate`` (CSR) maps per-vertex values [V, k] to the points [N, k]
+    (the atlas's barycentric matrix, or the identity for the vertices themselves). Points none of
+    whose vertices faces a camera are left out from the start. ``soften(points, weights)``, if
+    given, scales a camera's weights of those points where they stop on the surface
+    (``Atlas.soften``)."""
     verts = np.ascontiguousarray(verts, np.float32)
     normals = vertex_normals(verts, faces)
     scene = o3d.t.geometry.RaycastingScene()
     scene.add_triangles(o3d.core.Tensor(verts), o3d.core.Tensor(np.ascontiguousarray(faces, np.uint32)))
     per_vertex = [vertex_view(c, verts, normals) for c in cams]
-    at = np.asarray(interpolate @ np.concatenate(per_vertex, axis=1), np.float32)
-    n = len(at)
+    facing = np.zeros(len(verts), np.float32)
+    for v in per_vertex:
+        facing[v[:, 3] > p.view.min_cos] = 1.0
+    live = np.flatnonzero(interpolate @ facing)
+    sub = interpolate[live]
+    # one product a camera (SciPy's holds the GIL; four narrow ones beat one wide one, whose result
+    # is four times the memory to fault in)
+    at = [np.asarray(sub @ v, np.float32) for v in per_vertex]
+    near = None if soften is None else (lambda w: soften(live, w))
     # two cameras at a time: the remaps, ray casts and array arithmetic release the GIL
-    views = list(_POOL.map(lambda k: _camera_samples(scene, per_vertex[k], at[:, 4 * k:4 * k + 4], cams[k], images[k],
-                                                     p), range(len(cams))))
+    views = list(_POOL.map(lambda k: _camera_samples(scene, per_vertex[k], at[k], cams[k], images[k], p, near),
+                           range(len(cams))))
     weights, weighted = [v[0] for v in views], [v[1] for v in views]
     gains = (camera_gains(weights, weighted) if p.even_out and len(cams) > 1
              else np.ones((len(cams), 3), np.float32))
     for wc, g in zip(weighted, gains):
         wc *= g
     colour, total = _mean(weights, weighted)
-    strongest = np.zeros(n, np.float32)
-    best = np.full(n, -1, np.int16)
+    strongest = np.zeros(len(live), np.float32)
+    best = np.full(len(live), -1, np.int16)
     for k, w in enumerate(weights):
         more = w > strongest
         np.maximum(strongest, w, out=strongest)
         best[more] = k
     summed = np.array([w.sum(dtype=np.float64) for w in weights])
-    return Blended(colour, total, best, gains, summed / max(summed.sum(), 1e-12))
+    n = interpolate.shape[0]
+    out_colour, out_total, out_best = np.zeros((n, 3), np.float32), np.zeros(n, np.float32), np.full(n, -1, np.int16)
+    out_colour[live], out_total[live], out_best[live] = colour, total, best
+    return Blended(out_colour, out_total, out_best, gains, summed / max(summed.sum(), 1e-12))

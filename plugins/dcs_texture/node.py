@@ -88,6 +88,9 @@ class Bake(Node):
               "1002: u in 1..2; the ICT head uses 1001 and 1002)", item_kind="int", min=1001, max=1999),
         Param("bit_depth", "int", 8, "bits per channel of the texture: 8 or 16", choices=(8, 16)),
     ) + BLEND_PARAMS + (
+        Param("feather_texels", "float", 8.0, "a view's weight also rises over this many texels from where it "
+              "stops on the surface (an occlusion by an eyelid or a nostril's rim, a grazing cut-off)", min=0.0,
+              max=256.0, units="px"),
         Param("gutter", "int", 2, "texels around each UV chart coloured from its border (for filtered lookups)",
               min=0, max=64, units="px"),
     )
@@ -128,7 +131,8 @@ class Bake(Node):
         stats = np.zeros((n, len(stat_labels(len(cams)))), np.float64)
         for i, frame in enumerate(ctx.frames):
             live = live_cameras(ctx, frame, cams, images[i])
-            b = blend(meshes[i], topology["faces"], atlas.weights, [cams[k] for k in live], images[i, live], bp)
+            b = blend(meshes[i], topology["faces"], atlas.weights, [cams[k] for k in live], images[i, live], bp,
+                      soften=lambda texels, w: atlas.soften(texels, w, p["feather_texels"]))
             known = b.weight > 0
             colour = atlas.image(to_srgb(b.colour))
             weight = atlas.image(known.astype(np.float32))

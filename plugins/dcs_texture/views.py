@@ -56,17 +56,15 @@ def depth_map(scene, cam: Camera, rows: tuple[int, int]) -> np.ndarray:
 
 
 def feather(depth: np.ndarray, p: ViewParams) -> np.ndarray:
-    """The depth map's shape, in [0, 1]: 0 on and beyond the mesh's silhouette and depth jumps,
-    rising to 1 at ``feather_px`` image pixels from them."""
+    """The depth map's shape, in [0, 1]: 0 on and beyond the mesh's silhouette and its folds (where
+    the depth's second difference between neighbouring samples exceeds ``jump_mm``: an occluding
+    edge, not a slope seen obliquely), rising to 1 at ``feather_px`` image pixels from them."""
     seen = depth < FAR
     d = np.where(seen, depth, 0.0).astype(np.float32)
-    jump = np.zeros(depth.shape, bool)
-    jump[:, 1:] |= np.abs(np.diff(d, axis=1)) > p.jump_mm
-    jump[:, :-1] |= jump[:, 1:].copy()
-    step = np.abs(np.diff(d, axis=0)) > p.jump_mm
-    jump[1:] |= step
-    jump[:-1] |= step
-    clear = (seen & ~jump).astype(np.uint8)
+    fold = np.zeros(depth.shape, bool)
+    fold[:, 1:-1] |= np.abs(d[:, 2:] - 2 * d[:, 1:-1] + d[:, :-2]) > p.jump_mm
+    fold[1:-1] |= np.abs(d[2:] - 2 * d[1:-1] + d[:-2]) > p.jump_mm
+    clear = (seen & ~fold).astype(np.uint8)
     dist = cv2.distanceTransform(clear, cv2.DIST_L2, 3)
     return np.clip(dist * (DEPTH_STEP / max(p.feather_px, 1e-6)), 0.0, 1.0).astype(np.float32)
 
@@ -96,17 +94,17 @@ def texel_weights(cam: Camera, view: np.ndarray, depth: np.ndarray, edges: np.nd
     feather at ``DEPTH_STEP`` pixels a sample."""
     idx = np.flatnonzero(view[:, 3] > p.min_cos)
     sub = view[idx]
-    x, y, z, c = sub.T
+    x, y = sub[:, 0], sub[:, 1]
     on = (x > -0.5) & (y > -0.5) & (x < cam.width - 0.5) & (y < cam.height - 0.5)
     idx, sub = idx[on], sub[on]
-    at = sub[:, :2] * (1.0 / DEPTH_STEP)
+    at = sub[:, :2] * np.float32(1.0 / DEPTH_STEP)
     z, c = sub[:, 2], sub[:, 3]
     tol = np.sqrt(np.maximum(1.0 - c * c, 0.0))
     tol /= c
     tol *= z
     tol *= DEPTH_STEP / float(cam.K[0, 0])   # a depth sample's footprint at the texel's slope, mm
     tol += p.depth_tol_mm
-    w = np.maximum(sample(edges, at), 0.01)
+    w = np.maximum(sample(edges, at), np.float32(0.01))
     w *= c ** p.angle_power
     w *= (1000.0 / z) ** 2
     w[np.abs(sample(depth, at) - z) >= tol] = 0.0
