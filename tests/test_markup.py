@@ -21,6 +21,7 @@ from dcs_markup.take import MarkupTake
 from dcs_markup.take import SCAN
 from dcsflow.engine.store import Store
 from dcsflow.face.surface import Surface
+from conftest import run, write_graph
 
 EDIT_FRAME = 29  # in the last chunk of the 40-frame take (frame_chunk 10): a short rerun
 
@@ -257,3 +258,28 @@ def test_cli_refuses_what_it_cannot_serve(tmp_path, capsys):
     assert "none.dcs is not a dcsflow store" in capsys.readouterr().err
     assert cli.main(["markup", str(tmp_path), "--port", "70000"]) == 2
     assert "--port 70000" in capsys.readouterr().err
+
+
+def test_the_page_shows_the_scans_coloured_from_the_colour_cameras(tracked_take, tmp_path):
+    """With texture.scan run over the same scans for frames 0-9, the page's model of frame 5 has its
+    colours; frame 25, which it has not coloured, the scan's own."""
+    src, graph = tracked_take
+    shutil.copytree(src / "t.dcs", tmp_path / "t.dcs")
+    overlay = write_graph(tmp_path, f"""\
+dcsflow: 1
+extends: {graph}
+nodes:
+  - id: coloured
+    type: texture.scan
+    params: {{camera_colour_space: linear}}
+    inputs: {{scan: scan.scan, colour: rig.colour, calibration: rig.calibration}}
+""", "coloured.yaml")
+    assert run(overlay, tmp_path / "t.dcs", tmp_path / "out", "--until", "coloured", "--frames", "0:10") == 0
+    take = MarkupTake(str(tmp_path / "t.dcs"))
+    assert take.colour_node == "coloured.scan"
+    store = Store.open(str(tmp_path / "t.dcs"), "r")
+    coloured = store.read_ragged("coloured", "scan", range(5, 6), SCAN.fields)[0]
+    own = store.read_ragged("scan", "scan", range(25, 26), SCAN.fields)[0]
+    assert np.array_equal(take.model(5).rgb, coloured["rgb"])
+    assert not np.array_equal(coloured["rgb"], store.read_ragged("scan", "scan", range(5, 6), SCAN.fields)[0]["rgb"])
+    assert np.array_equal(take.model(25).rgb, own["rgb"])

@@ -35,6 +35,8 @@ nodes:
      inputs: {mesh: performance.mesh, topology: performance.topology, texture: bake.texture, texture_info: bake.info}}
   - {id: fbx, type: export.fbx, truth: [mesh], params: {rig: cache},
      inputs: {mesh: performance.mesh, topology: performance.topology, texture: bake.texture, texture_info: bake.info}}
+  - {id: wrl, type: export.vrml, truth: [mesh],
+     inputs: {mesh: performance.mesh, topology: performance.topology, texture: bake.texture, texture_info: bake.info}}
 """ % SIZE
 
 
@@ -248,6 +250,24 @@ def test_usd_and_fbx_carry_a_textured_material_per_tile(baked):
     for k, m in enumerate(materials):
         assert m["diffuse"] == f"fbx_textures/texture.{TILES[k]}.000000.png" and (out / m["diffuse"]).exists()
         assert m["faces"] == (tile_of_face == k).sum()
+
+
+def test_vrml_of_the_conformed_sequence_carries_a_shape_per_tile_with_its_frame_image(baked):
+    """Read back with a parser of its own (shapes, ImageTexture urls, TextureCoordinate, indices)."""
+    import re
+    tmp, store = baked
+    topo = store.read_static("performance", "topology")
+    tile_of_face = np.floor(topo["uv"][topo["faces_uv"]].mean(1)[:, 0]).astype(int)
+    for f in range(2):
+        text = (tmp / "out" / "wrl" / f"{f:06d}.wrl").read_text()
+        urls = re.findall(r'ImageTexture \{ url "([^"]+)" \}', text)
+        assert urls == [f"textures/texture.{t}.{f:06d}.png" for t in TILES]
+        assert all((tmp / "out" / "wrl" / u).exists() for u in urls)
+        uv = re.search(r"TextureCoordinate \{ point \[\n(.*?)\] \}", text, re.S).group(1)
+        assert len(uv.strip().splitlines()) == len(topo["uv"])
+        for k, block in enumerate(re.findall(r"texCoordIndex \[\n(.*?)\]", text, re.S)):
+            ids = np.array([[int(v) for v in line.split(",")[:3]] for line in block.strip().splitlines()])
+            assert len(ids) == (tile_of_face == k).sum() and set(np.unique(ids)) <= set(np.unique(topo["faces_uv"]))
 
 
 def _blender_python() -> Path | None:

@@ -161,6 +161,34 @@ def write_vrml(path: Path, vertices: np.ndarray, faces: np.ndarray, rgb: np.ndar
         f.write("    ]\n  }\n}\n")
 
 
+def write_vrml_textured(path: Path, vertices: np.ndarray, parts: list[tuple[np.ndarray, np.ndarray, str]],
+                        uv: np.ndarray, comment: str = "") -> None:
+    """A VRML 2.0 file of one triangle mesh (mm) with image textures: a Shape per part, each
+    (faces [M, 3], their UV ids per corner [M, 3], the image's URL relative to the file), sharing
+    one Coordinate (DEF/USE) and the UVs [U, 2] as TextureCoordinate; images repeat, so a part
+    whose UVs lie in 1..2 reads its own image as 0..1 (a UDIM tile)."""
+    with open(path, "w", encoding="utf-8") as f:
+        f.write("#VRML V2.0 utf8\n")
+        if comment:
+            f.write(f"# {comment}\n")
+        for k, (faces, faces_uv, url) in enumerate(parts):
+            f.write(f'Shape {{\n  appearance Appearance {{ material Material {{ }} texture ImageTexture {{ url "{url}" }} }}\n')
+            f.write("  geometry IndexedFaceSet {\n    solid FALSE\n")
+            if k == 0:
+                f.write("    coord DEF points Coordinate { point [\n")
+                _rows(f, np.asarray(vertices, np.float32), "%.9g %.9g %.9g,\n")
+                f.write("    ] }\n    texCoord DEF uv TextureCoordinate { point [\n")
+                _rows(f, np.asarray(uv, np.float32), "%.9g %.9g,\n")
+                f.write("    ] }\n")
+            else:
+                f.write("    coord USE points\n    texCoord USE uv\n")
+            f.write("    coordIndex [\n")
+            _rows(f, np.asarray(faces, np.int64), "%d, %d, %d, -1,\n")
+            f.write("    ]\n    texCoordIndex [\n")
+            _rows(f, np.asarray(faces_uv, np.int64), "%d, %d, %d, -1,\n")
+            f.write("    ]\n  }\n}\n")
+
+
 def _rows(f, values: np.ndarray, row_format: str, batch: int = 20000) -> None:
     """Write rows with one format (a single % over many rows is several times faster than savetxt)."""
     for i in range(0, len(values), batch):

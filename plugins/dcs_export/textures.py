@@ -69,10 +69,15 @@ def check_topology(topology: dict, tiles: list[int]) -> None:
 def write_beside(ctx, file: str, frames: range) -> dict[int, list[str]]:
     """Input texture written frame by frame into <file stem>_textures/ beside an exported file (a
     path in the output folder): each tile's PNG per frame, as paths relative to the file."""
+    here = PurePosixPath(file)
+    return write_into(ctx, here.with_name(here.stem + "_textures"), frames)
+
+
+def write_into(ctx, folder: PurePosixPath, frames: range) -> dict[int, list[str]]:
+    """Input texture written frame by frame into a folder of the output folder: each tile's PNG per
+    frame, as paths relative to the folder's parent."""
     info = ctx.static("texture_info")
     check_topology(ctx.static("topology"), info["tiles"])
-    here = PurePosixPath(file)
-    folder = here.with_name(here.stem + "_textures")
     digits = max(6, len(str(frames.stop - 1)))
     for frame in frames:
         write_frame(ctx, str(folder), frame, info, digits, masks=False)

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
-from dcsflow import FileSpec, Node, Port, SpecError
-from dcsflow.face.meshio import write_vrml
+from pathlib import PurePosixPath
 
-from .naming import DIGITS, FOLDER
+from dcsflow import FileSpec, Node, Port, SpecError
+from dcsflow.face.meshio import write_vrml, write_vrml_textured
+
 from .meshseq import MeshSequenceExporter
+from .naming import DIGITS, FOLDER
+from .textures import TEXTURE_INPUTS, check_texture_inputs, faces_per_tile, write_into
 
 
 class VRML(Node):
@@ -14,10 +17,11 @@ class VRML(Node):
     version = 1
     doc = ("Writes each frame's mesh as <folder>/<frame>.wrl (VRML 2.0), as the 3D-DCS did: the scans (input "
            "scan, with their vertex colours) or a fixed-topology sequence such as the conformed mesh (inputs mesh "
-           "and topology, in mm); capture.models reads them back.")
+           "and topology, in mm; with inputs texture and texture_info, a Shape per UDIM tile with its frame's "
+           "ImageTexture, the PNGs in <folder>/textures/); capture.models reads them back.")
     inputs = (Port("scan", "scan", "a mesh per frame", optional=True),
               Port("mesh", "mesh.sequence", "vertex positions per frame (with topology), mm", optional=True),
-              Port("topology", "mesh.topology", "the faces of the mesh sequence", optional=True))
+              Port("topology", "mesh.topology", "the faces of the mesh sequence", optional=True)) + TEXTURE_INPUTS
     outputs = (Port("files", "files", "one .wrl a frame"),)
     params = (FOLDER, DIGITS)
 
@@ -25,16 +29,27 @@ class VRML(Node):
         scans, seq = inputs.get("scan") is not None, inputs.get("mesh") is not None
         if scans == seq or seq != (inputs.get("topology") is not None):
             raise SpecError("connect either input 'scan', or inputs 'mesh' and 'topology'")
+        check_texture_inputs(inputs)
+        if scans and inputs.get("texture") is not None:
+            raise SpecError("input 'texture' goes with inputs 'mesh' and 'topology' (a scan has no UVs: texture.scan "
+                            "colours its vertices)")
         return {"files": FileSpec(inputs["scan" if scans else "mesh"].n_frames)}
 
     def compute(self, ctx):
         folder = ctx.params["folder"] or ctx.node
         if ctx.connected("mesh"):
             meshes = ctx.read("mesh")
-            faces = MeshSequenceExporter.topology(ctx, meshes.shape[1])["faces"]
-            for f, verts in zip(ctx.frames, meshes):
+            topology = MeshSequenceExporter.topology(ctx, meshes.shape[1])
+            textured = ctx.connected("texture")
+            images = write_into(ctx, PurePosixPath(folder) / "textures", ctx.frames) if textured else None
+            for i, (f, verts) in enumerate(zip(ctx.frames, meshes)):
                 path = ctx.output_file(f"{folder}/{f:0{ctx.params['digits']}d}.wrl")
-                write_vrml(path, verts, faces, None, comment=f"dcsflow frame {f}")
+                if images is None:
+                    write_vrml(path, verts, topology["faces"], None, comment=f"dcsflow frame {f}")
+                    continue
+                parts = [(topology["faces"][faces], topology["faces_uv"][faces], images[tile][i].removeprefix("./"))
+                         for tile, faces in faces_per_tile(topology, ctx.static("texture_info")["tiles"]).items()]
+                write_vrml_textured(path, verts, parts, topology["uv"], comment=f"dcsflow frame {f}")
             return {}
         for f, scan in zip(ctx.frames, ctx.read("scan")):
             if not len(scan["faces"]):

@@ -2,6 +2,10 @@
 images and render the head with Cycles on the CPU. Usage:
 
     python render_texture.py JOB.json OUT.json
+    python render_texture.py --picture OUTPUT_FOLDER [PNG]
+
+The second draws docs/img/texture_in_blender.png (or PNG) from a run's output folder: the demo's
+USD (top row) and FBX (bottom row) at frames 0, 20 and 40.
 
 A job is a list of {"kind": "fbx" | "usd", "path": ..., "frame": F, "png": where to save the
 render, "size": pixels, "vertex": a vertex of the head to look at}. For each, the result holds every
@@ -90,6 +94,32 @@ def check(entry: dict) -> dict:
             "corner_rgb": pixels[2, 2, :3].tolist()}
 
 
+def picture(folder: str, png: str, frames=(0, 20, 40), size: int = 360) -> None:
+    """The demo's USD and FBX rendered at the frames, in one image: a row a file."""
+    import os
+    import tempfile
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for kind, name in (("usd", "usd.usdc"), ("fbx", "fbx.fbx")):
+            tiles = []
+            for f in frames:
+                out = os.path.join(tmp, f"{kind}{f}.png")
+                check({"kind": kind, "path": os.path.join(folder, name), "frame": f, "png": out, "size": size,
+                       "vertex": 0})
+                img = bpy.data.images.load(out)
+                tiles.append(np.array(img.pixels[:]).reshape(size, size, 4))
+            rows.append(np.concatenate(tiles, axis=1))
+    grid = np.concatenate(rows[::-1], axis=0)            # Blender's pixels run from the bottom row
+    image = bpy.data.images.new("picture", grid.shape[1], grid.shape[0])
+    image.pixels[:] = grid.ravel()
+    image.filepath_raw = png
+    image.file_format = "PNG"
+    image.save()
+
+
 if __name__ == "__main__":
-    job = json.loads(open(sys.argv[1]).read())
-    json.dump([check(e) for e in job], open(sys.argv[2], "w"))
+    if sys.argv[1] == "--picture":
+        picture(sys.argv[2], sys.argv[3] if len(sys.argv) > 3 else "docs/img/texture_in_blender.png")
+    else:
+        job = json.loads(open(sys.argv[1]).read())
+        json.dump([check(e) for e in job], open(sys.argv[2], "w"))
