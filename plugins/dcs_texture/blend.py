@@ -30,7 +30,7 @@ _POOL = ThreadPoolExecutor(2, thread_name_prefix="texture")
 LIGHTS = ("camera", "none")
 COLOUR_SPACES = ("srgb", "linear")
 MIN_SHARED = 200     # points two cameras must both see before their colour ratio is trusted
-GAIN_STEP = 7        # every this many shared points enter the ratio's median
+GAIN_STEP = 16       # every this many shared points enter the ratio's median
 
 
 @dataclass(frozen=True)
@@ -58,10 +58,19 @@ def to_linear(values: np.ndarray, space: str) -> np.ndarray:
     return np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4).astype(np.float32)
 
 
+def _srgb(x: np.ndarray) -> np.ndarray:
+    return np.where(x <= 0.0031308, x * 12.92, 1.055 * x ** (1 / 2.4) - 0.055)
+
+
+_SRGB_TABLE = _srgb(np.linspace(0.0, 1.0, 65536)).astype(np.float32)
+
+
 def to_srgb(values: np.ndarray) -> np.ndarray:
-    """Linear light in 0..1 as sRGB code values in 0..1."""
-    x = np.clip(values, 0.0, 1.0)
-    return np.where(x <= 0.0031308, x * 12.92, 1.055 * x ** (1 / 2.4) - 0.055).astype(np.float32)
+    """Linear light in 0..1 as sRGB code values in 0..1 (IEC 61966-2-1), by a table of 65,536
+    steps of linear light: within 1e-4 of the curve (a fortieth of an 8-bit level)."""
+    index = np.clip(values, 0.0, 1.0)
+    index *= 65535.0
+    return _SRGB_TABLE[np.rint(index, out=index).astype(np.uint16)]
 
 
 def camera_gains(weights: list[np.ndarray], weighted: list[np.ndarray]) -> np.ndarray:

@@ -1,7 +1,11 @@
 """Pull-push hole filling (Gortler et al., "The Lumigraph", SIGGRAPH 1996, section 3.3): the known
 texels averaged down a pyramid (pull), then each level's holes filled from the level above,
 blended by how much of each texel was known (push). Every texel of the image gets a colour that
-varies smoothly from the known texels around it, and the known ones keep theirs."""
+varies smoothly from the known texels around it, and the known ones keep theirs.
+
+The pyramid weighs each known texel by how sure its colour is: a hole bordered by texels only a
+grazing view saw (bright where the normal's error divides the shading out too far) takes the
+colour of the well-seen skin beyond them, not theirs."""
 
 from __future__ import annotations
 
@@ -33,3 +37,10 @@ def pull_push(colour: np.ndarray, known: np.ndarray) -> np.ndarray:
         up = cv2.resize(filled, (k.shape[1], k.shape[0]), interpolation=cv2.INTER_LINEAR)
         filled = c + (up.reshape(c.shape) - c) * (1.0 - k[..., None])
     return filled
+
+
+def fill_holes(colour: np.ndarray, known: np.ndarray, confidence: np.ndarray) -> np.ndarray:
+    """colour [H, W, C] with the holes (``known`` False) filled by pull-push over the known texels
+    weighted by ``confidence`` [H, W] in 0..1; the known texels keep their colour."""
+    filled = pull_push(colour, np.where(known, np.maximum(confidence, 1e-3), 0.0))
+    return np.where(known[..., None], colour, filled)

@@ -14,7 +14,7 @@ from dcsflow.face.camera import cameras_of
 
 from .atlas import AtlasError, atlas_of
 from .blend import COLOUR_SPACES, LIGHTS, BlendParams, blend, to_srgb
-from .fill import pull_push
+from .fill import fill_holes
 from .views import ViewParams
 
 BLANK_DN = 2  # an image no pixel of which is brighter than this holds nothing (a dropped frame)
@@ -135,9 +135,11 @@ class Bake(Node):
                       soften=lambda texels, w: atlas.soften(texels, w, p["feather_texels"]))
             known = b.weight > 0
             colour = atlas.image(to_srgb(b.colour))
-            weight = atlas.image(known.astype(np.float32))
+            sure = atlas.image(np.clip(b.weight / max(float(np.median(b.weight[known])), 1e-12), 0.0, 1.0)
+                               if known.any() else b.weight)
+            seen = atlas.image(known)
             for t in range(len(atlas.tiles)):
-                colour[t] = pull_push(colour[t], weight[t])
+                colour[t] = fill_holes(colour[t], seen[t], sure[t])
             texture[i] = np.rint(np.clip(colour, 0.0, 1.0) * top)
             best = np.where(known, np.asarray(live, np.int16)[np.maximum(b.best, 0)] + 1, 0)
             source[i] = atlas.image(best.astype(np.uint8))
