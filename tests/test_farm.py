@@ -22,6 +22,7 @@ dcsflow: 1
 extends: {ROOT / 'graphs' / 'demo.yaml'}
 override:
   performance: {{params: {{frames: 4}}}}
+  texture: {{params: {{size: 256}}}}
 """)
     assert cli.main(["run", str(g), "--store", str(tmp_path / "serial.dcs"), "--out", str(tmp_path / "serial")]) == 0
     assert cli.main(["run", str(g), "--store", str(tmp_path / "dask.dcs"), "--out", str(tmp_path / "dask"),
@@ -33,8 +34,9 @@ override:
     files_a = {k: v[2] for k, v in tree_state(tmp_path / "serial").items()}
     files_b = {k: v[2] for k, v in tree_state(tmp_path / "dask").items()}
     # one .wrl a frame, the landmark table (CSV, JSON), the .fap file, the channel table, FBX, USD,
-    # PC2, the Live Link CSV and the blend-shape rigs (USD, FBX): the same bytes
-    assert files_a == files_b and len(files_a) == 14, sorted(files_a)
+    # PC2, the Live Link CSV and the blend-shape rigs (USD, FBX), and the FBX's and the USD's
+    # texture (two tiles a frame each): the same bytes
+    assert files_a == files_b and len(files_a) == 14 + 2 * 2 * 4, sorted(files_a)
 
 
 KILL_GRAPH = """\

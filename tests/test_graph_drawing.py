@@ -62,12 +62,12 @@ def test_the_demo_and_an_overlay_draw_in_chromium(tmp_path, graph):
     svg = out.read_text()
     blue = re.findall(rf'fill="{drawing.OVERLAY}"[^>]*>([^<]*)<', svg)
     if graph.endswith("demo_short.yaml"):
-        assert blue == ["frames: 6"]  # the overlay's one change
+        assert blue == ["frames: 6", "size: 256"]  # the overlay's two changes
     else:
         # demo.yaml is capture.yaml with a synthetic source: the node it adds, the rig's type and
-        # inputs, and the colour space of the rig's cameras for the texture
-        assert sorted(blue) == sorted(["performance", "synthetic.rig", "mesh", "topology", "albedo",
-                                       "camera_colour_space: linear"])
+        # inputs, and the colour space of the rig's cameras for the texture and the scans' colours
+        assert sorted(blue) == sorted(["performance", "synthetic.rig", "mesh", "topology", "albedo"]
+                                      + ["camera_colour_space: linear"] * 2)
 
 
 @needs_dot

@@ -108,7 +108,7 @@ class _Context:
     """What texture.bake's compute reads, from the baked take's store: frame 0 at 64 texels a side,
     with a change to its inputs."""
 
-    def __init__(self, store: Store, blank_camera: int | None = None, drop_uv: bool = False):
+    def __init__(self, store: Store, blank_camera: int | slice | None = None, drop_uv: bool = False):
         from dcs_texture.node import Bake
         self.store, self.blank, self.drop_uv = store, blank_camera, drop_uv
         self.params = {p.name: p.default for p in Bake.params} | {"size": 64, "tiles": [1001, 1002],
@@ -140,6 +140,12 @@ def test_a_blank_camera_image_is_a_warning_naming_frame_and_camera(baked):
     out = Bake().compute(ctx)
     assert any(f == 0 and "pod2.colour" in m and "blank" in m for f, m in ctx.warnings)
     assert out["stats"][0, 1 + 2] == 0.0 and out["source"].max() <= 4 and 3 not in np.unique(out["source"])
+
+
+def test_a_frame_with_every_camera_blank_is_an_error_naming_it(baked):
+    from dcs_texture.node import Bake
+    with pytest.raises(ValueError, match="frame 0: every colour camera's image is blank"):
+        Bake().compute(_Context(baked[1], blank_camera=slice(None)))
 
 
 def test_a_mesh_without_uvs_is_an_error_naming_the_input(baked):

@@ -18,6 +18,7 @@ from .fill import fill_holes
 from .views import ViewParams
 
 BLANK_DN = 2  # an image no pixel of which is brighter than this holds nothing (a dropped frame)
+LOW_COVERAGE = 0.1  # a frame whose texels the cameras see less of than this is out of their view
 
 
 def live_cameras(ctx, frame: int, cams, images: np.ndarray) -> list[int]:
@@ -131,6 +132,8 @@ class Bake(Node):
         stats = np.zeros((n, len(stat_labels(len(cams)))), np.float64)
         for i, frame in enumerate(ctx.frames):
             live = live_cameras(ctx, frame, cams, images[i])
+            if not live:
+                raise ValueError(f"frame {frame}: every colour camera's image is blank: nothing to texture from")
             b = blend(meshes[i], topology["faces"], atlas.weights, [cams[k] for k in live], images[i, live], bp,
                       soften=lambda texels, w: atlas.soften(texels, w, p["feather_texels"]))
             known = b.weight > 0
@@ -144,7 +147,7 @@ class Bake(Node):
             best = np.where(known, np.asarray(live, np.int16)[np.maximum(b.best, 0)] + 1, 0)
             source[i] = atlas.image(best.astype(np.uint8))
             coverage = known[atlas.inside].mean() if atlas.inside.any() else 0.0
-            if coverage < 0.5:
+            if coverage < LOW_COVERAGE:
                 ctx.warn(f"only {coverage:.0%} of the texture's texels were seen by a colour camera: is the mesh in "
                          f"the calibration's frame and units?", frame=frame)
             share = np.zeros(len(cams))

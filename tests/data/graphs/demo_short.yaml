@@ -4,3 +4,4 @@ dcsflow: 1
 extends: ../../../graphs/demo.yaml
 override:
   performance: {params: {frames: 6}}
+  texture: {params: {size: 256}}    # the same code on a sixteenth of the texels
