@@ -94,7 +94,7 @@ def _peer(store: Store, truth: _Truth, frame: int, node_mesh: str, port: str, si
     import open3d as o3d
     verts = store.read_frames(node_mesh, port, range(frame, frame + 1))[0]
     images = store.read_frames("rig", "colour", range(frame, frame + 1))[0]
-    tile = np.flatnonzero((truth.uv[truth.faces_uv][..., 0].mean(1) < 1.0))
+    tile = np.flatnonzero(truth.uv[truth.faces_uv][..., 0].mean(1) < 1.0)
     mesh = o3d.t.geometry.TriangleMesh()
     mesh.vertex.positions = o3d.core.Tensor(verts.astype(np.float32))
     mesh.triangle.indices = o3d.core.Tensor(truth.faces[tile].astype(np.int64))
@@ -180,7 +180,7 @@ def _flicker(store: Store, truth: _Truth, frames: int) -> list[Figure]:
     """On skin whose true point moves less than 0.05 mm from frame to frame (the forehead of a still
     take): the RMS texel difference from one frame to the next, against the RMS difference between
     the same frame filmed twice with other sensor noise."""
-    verts = store.read_frames("performance", "mesh", range(0, frames)).astype(np.float64)
+    verts = store.read_frames("performance", "mesh", range(frames)).astype(np.float64)
     points = [accuracy.at_texels(truth.layout, truth.faces, v) for v in verts]
 
     def baked(node: str, frame: int) -> np.ndarray:

@@ -2,9 +2,9 @@
 sample weighted by how well it sees the point (``views``), the light of a strobe at the camera
 taken out, the cameras' colour balance evened out, then blended.
 
-Colour is blended in linear light (the cameras' codes decoded first when they are sRGB). With ``light='camera'`` (the seed's rig: a strobe at each
-colour camera, section 2) a camera sees albedo times the cosine between the normal and its ray,
-and the sample is divided by that cosine. The cameras' gains per channel are the least-squares
+Colour is blended in linear light (the cameras' codes decoded first when they are sRGB). With
+``light='camera'`` (the seed's rig: a strobe at each colour camera, section 2) a camera sees
+albedo times the cosine between the normal and its ray, and the sample is divided by that cosine. The cameras' gains per channel are the least-squares
 solution of the median log ratios of the colours where two cameras see the same points, with
 their mean log gain 0: one camera's exposure or white balance off does not show as a seam.
 """
@@ -21,7 +21,14 @@ from dcsflow.face.camera import Camera
 from dcsflow.face.sampling import sample
 from dcsflow.face.surface import vertex_normals
 
-from .views import ViewParams, depth_map, feather, image_rows, texel_weights, vertex_view
+from .views import (
+    ViewParams,
+    depth_map,
+    feather,
+    image_rows,
+    texel_weights,
+    vertex_view,
+)
 
 o3d = lazy_import("open3d")
 

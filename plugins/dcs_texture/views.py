@@ -3,9 +3,10 @@ its surface point (a depth test against the mesh's own depth map), and how much 
 
 A texel's weight in a camera is the cosine between the surface normal and the ray to the camera,
 raised to ``angle_power``, over the squared distance, times a feather that rises from the image
-positions where the mesh's depth jumps (silhouettes and occlusion borders, where a pixel mixes two
+positions where the mesh's depth folds (silhouettes and occluding edges, where a pixel mixes two
 surfaces and calibration errors show most) to 1 at ``feather_px`` pixels from them. Between views
-the weights fall smoothly to zero, so the blend has no seam where one camera's view ends.
+the weights fall smoothly to zero, so the blend has no seam where one camera's view ends (the
+atlas feathers them on the surface too: ``Atlas.soften``).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from dcsflow.face.sampling import sample
 o3d = lazy_import("open3d")
 
 DEPTH_STEP = 2  # the depth maps sample every second pixel of each row and column
+FOLD_MM = 8.0   # a second difference of the depth between neighbouring samples beyond this is a fold
 FAR = 1e7  # the depth of a pixel that sees no front face (finite, so that bilinear samples stay numbers)
 
 
@@ -31,7 +33,6 @@ class ViewParams:
     angle_power: float = 2.0     # weight ~ cos ** angle_power
     depth_tol_mm: float = 2.0    # a texel is seen when its depth is within this of the depth map's (plus a pixel's slope)
     feather_px: float = 12.0     # weight rises over this many pixels from a depth edge
-    jump_mm: float = 8.0         # a depth step between neighbouring pixels larger than this is an edge
 
 
 def depth_map(scene, cam: Camera, rows: tuple[int, int]) -> np.ndarray:
@@ -57,13 +58,13 @@ def depth_map(scene, cam: Camera, rows: tuple[int, int]) -> np.ndarray:
 
 def feather(depth: np.ndarray, p: ViewParams) -> np.ndarray:
     """The depth map's shape, in [0, 1]: 0 on and beyond the mesh's silhouette and its folds (where
-    the depth's second difference between neighbouring samples exceeds ``jump_mm``: an occluding
+    the depth's second difference between neighbouring samples exceeds ``FOLD_MM``: an occluding
     edge, not a slope seen obliquely), rising to 1 at ``feather_px`` image pixels from them."""
     seen = depth < FAR
     d = np.where(seen, depth, 0.0).astype(np.float32)
     fold = np.zeros(depth.shape, bool)
-    fold[:, 1:-1] |= np.abs(d[:, 2:] - 2 * d[:, 1:-1] + d[:, :-2]) > p.jump_mm
-    fold[1:-1] |= np.abs(d[2:] - 2 * d[1:-1] + d[:-2]) > p.jump_mm
+    fold[:, 1:-1] |= np.abs(d[:, 2:] - 2 * d[:, 1:-1] + d[:, :-2]) > FOLD_MM
+    fold[1:-1] |= np.abs(d[2:] - 2 * d[1:-1] + d[:-2]) > FOLD_MM
     clear = (seen & ~fold).astype(np.uint8)
     dist = cv2.distanceTransform(clear, cv2.DIST_L2, 3)
     return np.clip(dist * (DEPTH_STEP / max(p.feather_px, 1e-6)), 0.0, 1.0).astype(np.float32)
