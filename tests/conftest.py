@@ -57,6 +57,17 @@ def shared(*parts: str) -> Path:
     return p
 
 
+def blender_python() -> Path:
+    """The Python of the bpy environment .ci/install makes (or DCSFLOW_BLENDER_PYTHON): the test
+    fails without it on CI and is skipped elsewhere."""
+    p = Path(os.environ.get("DCSFLOW_BLENDER_PYTHON", ROOT / ".venv-blender" / "bin" / "python"))
+    if not p.exists():
+        if os.environ.get("CI") == "true":
+            pytest.fail("no Blender environment: .ci/install makes .venv-blender")
+        pytest.skip("no .venv-blender (bash .ci/install makes it)")
+    return p
+
+
 def run(graph, store, out, *extra) -> int:
     from dcsflow.engine import cli
     return cli.main(["run", str(graph), "--store", str(store), "--out", str(out), *extra])

@@ -3,9 +3,7 @@ readers for the point caches, and Blender (the bpy package, in its own environme
 
 import csv
 import json
-import os
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,7 +13,7 @@ from dcsflow.engine import cli
 from dcsflow.face import pointcache
 from dcsflow.face import headpose, landmarks
 from dcs_export import readback, rigs
-from conftest import DATA, ROOT, run, write_graph
+from conftest import DATA, ROOT, blender_python, run, write_graph
 
 FRAMES = 40
 CHECK = (0, 13, 27, 39)
@@ -224,17 +222,8 @@ def test_creatoon_channel_table(exported):
     assert {"MNS", "MW", "ENS", "ES", "IRISD"} <= set(header["fapu_mm"])
 
 
-def _blender_python() -> Path | None:
-    p = Path(os.environ.get("DCSFLOW_BLENDER_PYTHON", ROOT / ".venv-blender" / "bin" / "python"))
-    return p if p.exists() else None
-
-
 def test_blender_imports_every_file(exported, tmp_path):
-    py = _blender_python()
-    if py is None:
-        if os.environ.get("CI") == "true":
-            pytest.fail("no Blender environment: .ci/install makes .venv-blender")
-        pytest.skip("no .venv-blender (bash .ci/install makes it)")
+    py = blender_python()
     out, root = exported
     job = [{"kind": "fbx", "path": str(out / "skin.fbx"), "frames": list(CHECK)},
            {"kind": "fbx", "path": str(out / "shapes.fbx"), "frames": list(CHECK)},

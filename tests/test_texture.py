@@ -3,7 +3,6 @@ synthetic take against the true albedo laid out by the benchmark's own rasterize
 balance evened out; a dropped camera image and a mesh without UVs named."""
 
 import json
-import os
 import subprocess
 from pathlib import Path
 
@@ -18,7 +17,7 @@ from dcsflow.face.camera import cameras_of
 from dcs_texture import accuracy
 from dcs_texture.atlas import AtlasError, atlas_of, check_layout
 from dcs_texture.fill import pull_push
-from conftest import write_graph
+from conftest import blender_python, write_graph
 
 SIZE = 256
 TILES = (1001, 1002)
@@ -276,21 +275,11 @@ def test_vrml_of_the_conformed_sequence_carries_a_shape_per_tile_with_its_frame_
             assert len(ids) == (tile_of_face == k).sum() and set(np.unique(ids)) <= set(np.unique(topo["faces_uv"]))
 
 
-def _blender_python() -> Path | None:
-    root = Path(__file__).parent.parent
-    p = Path(os.environ.get("DCSFLOW_BLENDER_PYTHON", root / ".venv-blender" / "bin" / "python"))
-    return p if p.exists() else None
-
-
 CHEEK = 2217  # a vertex of the ICT head's right cheek (x -40, y -1, z 97 mm on the neutral), facing the front
 
 
 def test_blender_renders_the_texture_from_usd_and_fbx(baked, tmp_path):
-    py = _blender_python()
-    if py is None:
-        if os.environ.get("CI") == "true":
-            pytest.fail("no Blender environment: .ci/install makes .venv-blender")
-        pytest.skip("no .venv-blender (bash .ci/install makes it)")
+    py = blender_python()
     out = baked[0] / "out"
     job = [{"kind": kind, "path": str(out / name), "frame": 1, "png": str(tmp_path / f"{kind}.png"), "size": 160,
             "vertex": CHEEK} for kind, name in (("usd", "usd.usdc"), ("fbx", "fbx.fbx"))]
