@@ -79,7 +79,6 @@ class Atlas:
     tiles: tuple[int, ...]     # UDIM tile numbers, in the order of the texture's first axis
     texel: np.ndarray          # [N] flat index into [tiles, size, size] of each texel that shows the surface
     inside: np.ndarray         # [N] bool: inside a UV triangle (not the gutter around a chart)
-    triangle: np.ndarray       # [N] the triangle each texel shows
     weights: object            # scipy CSR [N, V]: barycentric weights, vertex values to texels
 
     @property
@@ -148,7 +147,7 @@ def rasterize(faces: np.ndarray, uv: np.ndarray, faces_uv: np.ndarray, n_vertice
     inside, triangle, bary = (np.concatenate([p[i] for p in parts]) for i in (1, 2, 3))
     rows = np.repeat(np.arange(len(texel)), 3)
     weights = sparse.csr_matrix((bary.ravel(), (rows, faces[triangle].ravel())), shape=(len(texel), n_vertices))
-    return Atlas(size, tuple(tiles), texel, inside, triangle, weights)
+    return Atlas(size, tuple(tiles), texel, inside, weights)
 
 
 def _key(topology: dict) -> str:

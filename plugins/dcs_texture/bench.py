@@ -87,12 +87,12 @@ class _Truth:
         return image[self.on]
 
 
-def _peer(store: Store, truth: _Truth, frame: int, node_mesh: str, port: str, size: int) -> tuple[np.ndarray, float]:
-    """Open3D's ``project_images_to_albedo`` on the face tile's triangles of the mesh, from the colour
-    images undistorted to its pinhole model: the albedo [S, S, 3] in the atlas's orientation, and
-    its seconds."""
+def _peer(store: Store, truth: _Truth, frame: int, size: int) -> tuple[np.ndarray, float]:
+    """Open3D's ``project_images_to_albedo`` on the face tile's triangles of the true mesh, from the
+    colour images undistorted to its pinhole model: the albedo [S, S, 3] in the atlas's
+    orientation, and its seconds."""
     import open3d as o3d
-    verts = store.read_frames(node_mesh, port, range(frame, frame + 1))[0]
+    verts = store.read_frames("performance", "mesh", range(frame, frame + 1))[0]
     images = store.read_frames("rig", "colour", range(frame, frame + 1))[0]
     tile = np.flatnonzero(truth.uv[truth.faces_uv][..., 0].mean(1) < 1.0)
     mesh = o3d.t.geometry.TriangleMesh()
@@ -152,7 +152,7 @@ def _bake_figures(store: Store, truth: _Truth, frames: list[int]) -> list[Figure
         psnr_true.append(accuracy.psnr(best[seen], truth.albedo[seen]))
         coverage.append(float((truth.texels(source)[seen & face_on] > 0).mean()))
         seams.append(_seams(truth, store, "texture_true", f, seen))
-        peer, seconds = _peer(store, truth, f, "performance", "mesh", truth.layout.triangle.shape[1])
+        peer, seconds = _peer(store, truth, f, truth.layout.triangle.shape[1])
         peer_texels = accuracy.srgb_codes(peer[truth.layout.on_mesh[FACE_TILE]])
         in_face = seen[face_on]
         peer_psnr.append(accuracy.psnr(peer_texels[in_face], truth.albedo[face_on][in_face]))
