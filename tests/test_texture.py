@@ -87,19 +87,19 @@ def test_one_camera_out_of_balance_is_evened_out(baked, tmp_path):
     cams = cameras_of(store.read_static("rig", "calibration"), "colour")
     verts = store.read_frames("performance", "mesh", range(0, 1))[0]
     a = atlas_of(topo, len(verts), SIZE, TILES)
-    before = blend(verts, topo["faces"], a.weights, cams, images, BlendParams(camera_space="linear"))
+    before = blend(verts, topo["faces"], a.points, cams, images, BlendParams(camera_space="linear"))
     images[1, ..., 0] = (images[1, ..., 0] * (2 / 3)).astype(np.uint8)
-    after = blend(verts, topo["faces"], a.weights, cams, images, BlendParams(camera_space="linear"))
+    after = blend(verts, topo["faces"], a.points, cams, images, BlendParams(camera_space="linear"))
     ratio = after.gains[:, 0] / after.gains[:, 0].mean()
     assert abs(ratio[1] / np.delete(ratio, 1).mean() - 1.5) < 0.1
     # evened out, the red differs from before by one gain over the whole texture (which camera was
     # right nobody knows: the cameras' mean gain stays 1); left as it is, by where pod 1 looks
-    seen = (before.weight > 0) & (before.colour[:, 0] > 0.05)
+    seen = (before.weight > 0) & (before.colour[0] > 0.05)
 
     def spread(b) -> float:
-        ratio = b.colour[seen, 0] / before.colour[seen, 0]
+        ratio = b.colour[0, seen] / before.colour[0, seen]
         return float(np.std(ratio) / np.mean(ratio))
-    unbalanced = blend(verts, topo["faces"], a.weights, cams, images, BlendParams(camera_space="linear", even_out=False))
+    unbalanced = blend(verts, topo["faces"], a.points, cams, images, BlendParams(camera_space="linear", even_out=False))
     assert spread(after) < 0.03 and spread(unbalanced) > 2 * spread(after)
 
 
@@ -299,7 +299,8 @@ def test_blender_renders_the_texture_from_usd_and_fbx(baked, tmp_path):
 def test_the_seam_figure_sees_a_camera_out_of_balance(baked):
     """The benchmark's view-boundary figure on one frame: a camera a third darker, not evened out,
     makes the colour jump across its boundaries; evened out, it does not."""
-    from dcs_texture.blend import BlendParams, blend, to_srgb
+    from dcs_texture.blend import BlendParams, blend
+    from dcs_texture.colour import srgb_codes
     _, store = baked
     topo = store.read_static("performance", "topology")
     verts = store.read_frames("performance", "mesh", range(0, 1))[0]
@@ -314,8 +315,8 @@ def test_the_seam_figure_sees_a_camera_out_of_balance(baked):
     images[1] = (images[1] * (2 / 3)).astype(np.uint8)
 
     def jump_ratio(even_out: bool) -> float:
-        b = blend(verts, topo["faces"], a.weights, cams, images, BlendParams(camera_space="linear", even_out=even_out))
-        texture = a.image(np.rint(to_srgb(b.colour) * 255))
+        b = blend(verts, topo["faces"], a.points, cams, images, BlendParams(camera_space="linear", even_out=even_out))
+        texture = a.image(srgb_codes(b.colour.T))
         source = a.image(np.where(b.weight > 0, b.best + 1, 0).astype(np.uint8))
         across, beside = accuracy.view_seams(texture.astype(np.float64), source, mask, points)
         return across / beside

@@ -16,14 +16,19 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass
+from functools import cached_property
 
 import cv2
 import numpy as np
 
 from dcsflow import lazy_import
 
+from .points import Runs, SurfacePoints, surface_points
+
 o3d = lazy_import("open3d")
 sparse = lazy_import("scipy.sparse")
+
+BLOCK_SIDE = 16  # texels along the side of a block of the texture (its texels are consecutive in the atlas)
 
 
 class AtlasError(ValueError):
@@ -79,31 +84,50 @@ class Atlas:
     tiles: tuple[int, ...]     # UDIM tile numbers, in the order of the texture's first axis
     texel: np.ndarray          # [N] flat index into [tiles, size, size] of each texel that shows the surface
     inside: np.ndarray         # [N] bool: inside a UV triangle (not the gutter around a chart)
-    weights: object            # scipy CSR [N, V]: barycentric weights, vertex values to texels
+    points: SurfacePoints      # the texels on the surface: barycentric weights from the vertices, in square blocks
+
+    @property
+    def weights(self):
+        """scipy CSR [N, V]: barycentric weights, vertex values to texels."""
+        return self.points.interpolate
 
     @property
     def shape(self) -> tuple[int, int, int]:
         return len(self.tiles), self.size, self.size
 
-    def soften(self, texels: np.ndarray, weight: np.ndarray, width: float) -> np.ndarray:
-        """Scales [n] for one camera's weights [n] of some of the atlas's texels (their indices
-        into ``texel``; the others it does not see): rising from 0 at the texels of the surface the
+    @cached_property
+    def off_mesh(self) -> np.ndarray:
+        """[tiles * size * size] uint8: 1 for the texels that show no surface, 0 for the others."""
+        out = np.ones(int(np.prod(self.shape)), np.uint8)
+        out[self.texel] = 0
+        return out
+
+    def soften(self, points: Runs, weight: np.ndarray, width: float) -> np.ndarray:
+        """Scales [n] for one camera's weights [n] of some of the texels (``points``; the others
+        it does not see): rising from 0 at the texels of the surface the
         camera does not see (an occlusion, a grazing cut-off, the image's border) to 1 at ``width``
-        texels from them, so that no camera's share stops abruptly. Texels off the mesh count as
-        seen: a chart's border is not the camera's."""
+        texels from them (city-block distance), so that no camera's share stops abruptly. Texels
+        off the mesh count as seen: a chart's border is not the camera's."""
         if width <= 0:
             return np.ones(len(weight), np.float32)
-        clear = np.ones(int(np.prod(self.shape)), np.uint8)
-        clear[self.texel] = 0
-        clear[self.texel[texels[weight > 0]]] = 1
-        clear = clear.reshape(self.shape)
-        dist = np.stack([cv2.distanceTransform(tile, cv2.DIST_L2, 3) for tile in clear])
-        flat = dist.reshape(-1)[self.texel[texels]]
-        flat *= 1.0 / width
-        return np.clip(flat, 0.0, 1.0, out=flat)
+        at = points.rows(self.texel)
+        clear = self.off_mesh.copy()
+        clear[at] = weight > 0
+        # city-block distances in whole texels, up to 255: twice as quick as Euclidean ones
+        dist = np.stack([cv2.distanceTransform(tile, cv2.DIST_L1, 3, dstType=cv2.CV_8U)
+                         for tile in clear.reshape(self.shape)])
+        return np.minimum(dist.reshape(-1)[at] * np.float32(1.0 / width), np.float32(1.0))
+
+    def planes(self, values: list[np.ndarray]) -> np.ndarray:
+        """Values per texel channels first (k arrays [N]) laid out as images [k, tiles, size,
+        size], 0 off the mesh."""
+        out = np.zeros((len(values), int(np.prod(self.shape))), values[0].dtype)
+        for row, v in zip(out, values):
+            row[self.texel] = v
+        return out.reshape(len(values), *self.shape)
 
     def image(self, values: np.ndarray, fill=0) -> np.ndarray:
-        """Values per texel [N, ...] laid out as images [tiles, size, size, ...]."""
+        """Values per texel [N, ...] laid out as images [tiles, size, size, ...], ``fill`` off the mesh."""
         values = np.asarray(values)
         out = np.full((int(np.prod(self.shape)), *values.shape[1:]), fill, values.dtype)
         out[self.texel] = values
@@ -145,9 +169,17 @@ def rasterize(faces: np.ndarray, uv: np.ndarray, faces_uv: np.ndarray, n_vertice
     parts = [_tile_texels(faces_uv, uv, t, size, gutter) for t in tiles]
     texel = np.concatenate([p[0] + k * size * size for k, p in enumerate(parts)])
     inside, triangle, bary = (np.concatenate([p[i] for p in parts]) for i in (1, 2, 3))
+    # texels in square blocks, so that a camera can skip the blocks it does not face
+    tile, rest = np.divmod(texel, size * size)
+    y, x = np.divmod(rest, size)
+    side = -(-size // BLOCK_SIDE)
+    block = (tile * side + y // BLOCK_SIDE) * side + x // BLOCK_SIDE
+    order = np.argsort(block, kind="stable")
+    texel, inside, triangle, bary, block = texel[order], inside[order], triangle[order], bary[order], block[order]
     rows = np.repeat(np.arange(len(texel)), 3)
     weights = sparse.csr_matrix((bary.ravel(), (rows, faces[triangle].ravel())), shape=(len(texel), n_vertices))
-    return Atlas(size, tuple(tiles), texel, inside, weights)
+    starts = np.flatnonzero(np.diff(block, prepend=-1))
+    return Atlas(size, tuple(tiles), texel, inside, surface_points(weights, starts))
 
 
 def _key(topology: dict) -> str:

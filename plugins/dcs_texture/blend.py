@@ -18,26 +18,27 @@ import numpy as np
 
 from dcsflow import lazy_import
 from dcsflow.face.camera import Camera
-from dcsflow.face.sampling import sample
 from dcsflow.face.surface import vertex_normals
 
+from .colour import linear_planes
+from .points import Runs, SurfacePoints, runs_touching
 from .views import (
     ViewParams,
+    camera_looks,
     depth_map,
     feather,
+    full_size,
     image_rows,
-    texel_weights,
     vertex_view,
 )
 
 o3d = lazy_import("open3d")
 
-_POOL = ThreadPoolExecutor(2, thread_name_prefix="texture")
+POOL = ThreadPoolExecutor(2, thread_name_prefix="texture")
 
 LIGHTS = ("camera", "none")
-COLOUR_SPACES = ("srgb", "linear")
 MIN_SHARED = 200     # points two cameras must both see before their colour ratio is trusted
-GAIN_STEP = 16       # every this many shared points enter the ratio's median
+GAIN_STEP = 16       # the gains are measured on every this many points
 
 
 @dataclass(frozen=True)
@@ -50,46 +51,22 @@ class BlendParams:
 
 @dataclass(frozen=True)
 class Blended:
-    colour: np.ndarray   # [N, 3] float32 linear light (0 where no camera sees the point)
+    colour: np.ndarray   # [3, N] float32 linear light, channels first (0 where no camera sees the point)
     weight: np.ndarray   # [N] float32: the cameras' summed weight (0: no camera sees it)
     best: np.ndarray     # [N] int16: the camera of the largest weight, -1 for none
     gains: np.ndarray    # [C, 3] the gain applied to each camera's colour
     share: np.ndarray    # [C] each camera's share of the weight over all points
 
 
-def to_linear(values: np.ndarray, space: str) -> np.ndarray:
-    """8-bit code values (any shape) as linear light in 0..1 (IEC 61966-2-1's sRGB curve)."""
-    x = np.asarray(values, np.float32) / 255.0
-    if space == "linear":
-        return x
-    return np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4).astype(np.float32)
-
-
-def _srgb(x: np.ndarray) -> np.ndarray:
-    return np.where(x <= 0.0031308, x * 12.92, 1.055 * x ** (1 / 2.4) - 0.055)
-
-
-_SRGB_TABLE = _srgb(np.linspace(0.0, 1.0, 65536)).astype(np.float32)
-
-
-def to_srgb(values: np.ndarray) -> np.ndarray:
-    """Linear light in 0..1 as sRGB code values in 0..1 (IEC 61966-2-1), by a table of 65,536
-    steps of linear light: within 1e-4 of the curve (a fortieth of an 8-bit level)."""
-    index = np.clip(values, 0.0, 1.0)
-    index *= 65535.0
-    return _SRGB_TABLE[np.rint(index, out=index).astype(np.uint16)]
-
-
 def camera_gains(weights: list[np.ndarray], weighted: list[np.ndarray]) -> np.ndarray:
-    """[C, 3] gains that even out the cameras' colours where they see the same points (each camera's
-    weight per point [N], 0 where it does not see it, and its colour times that weight [N, 3]),
-    from every ``GAIN_STEP``-th point."""
+    """[C, 3] gains that even out the cameras' colours where they see the same points, from each
+    camera's weight per point [n] (0 where it does not see it) and its colour there times that
+    weight [3, n]."""
     cams = len(weights)
-    seen = [w[::GAIN_STEP] > 0 for w in weights]
     with np.errstate(divide="ignore", invalid="ignore"):
-        logs = [np.log(wc[::GAIN_STEP] / w[::GAIN_STEP, None]) for w, wc in zip(weights, weighted)]
+        logs = [np.log(wc / w) for w, wc in zip(weights, weighted)]
     floor = np.float32(np.log(1e-3))
-    usable = [s & (lg[:, 0] > floor) & (lg[:, 1] > floor) & (lg[:, 2] > floor) for s, lg in zip(seen, logs)]
+    usable = [(w > 0) & (lg > floor).all(0) for w, lg in zip(weights, logs)]
     rows, ratios, counts = [], [], []
     for a in range(cams):
         for b in range(a + 1, cams):
@@ -100,7 +77,7 @@ def camera_gains(weights: list[np.ndarray], weighted: list[np.ndarray]) -> np.nd
             row = np.zeros(cams)
             row[a], row[b] = 1.0, -1.0
             rows.append(row)
-            ratios.append(np.median(logs[b][both] - logs[a][both], axis=0))
+            ratios.append(np.median(logs[b][:, both] - logs[a][:, both], axis=1))
             counts.append(np.sqrt(n))
     if not rows:
         return np.ones((cams, 3), np.float32)
@@ -112,77 +89,95 @@ def camera_gains(weights: list[np.ndarray], weighted: list[np.ndarray]) -> np.nd
     return np.exp(log_gain).astype(np.float32)
 
 
-def _camera_samples(scene, per_vertex: np.ndarray, view: np.ndarray, cam: Camera, image: np.ndarray,
-                    p: BlendParams, soften) -> tuple[np.ndarray, np.ndarray]:
-    """What one camera gives, from its view of the vertices [V, 4] and of the n points [n, 4]
-    (``vertex_view``): each point's weight [n] (0 where the camera does not see it) and its linear
-    colour times that weight [n, 3]."""
+@dataclass(frozen=True)
+class _Camera:
+    """One camera's view of a frame: its depth map and feather at every pixel, and its image's
+    channels in linear light."""
+    cam: Camera
+    depth: np.ndarray          # [H, W] float32 mm
+    edges: np.ndarray          # [H, W] float32 in 0..1
+    planes: list[np.ndarray]   # [H, W] float32 each: red, green, blue
+
+
+def _camera(scene, cam: Camera, per_vertex: np.ndarray, image: np.ndarray, p: BlendParams) -> _Camera:
     depth = depth_map(scene, cam, image_rows(cam, per_vertex[:, :2]))
-    idx, w, seen = texel_weights(cam, view, depth, feather(depth, p.view), p.view)
-    c = sample(to_linear(image, p.camera_space), seen[:, :2])
-    if p.light == "camera":
-        c /= seen[:, 3:4]
-    c *= w[:, None]
-    weight = np.zeros(len(view), np.float32)
-    weighted = np.zeros((len(view), 3), np.float32)
-    weight[idx] = w
-    weighted[idx] = c
+    return _Camera(cam, full_size(cam, depth), full_size(cam, feather(depth, p.view)),
+                   linear_planes(image, p.camera_space))
+
+
+def _looks(c: _Camera, view: np.ndarray, p: BlendParams, gain=None, soften=None) -> tuple[np.ndarray, np.ndarray]:
+    """One camera's weight of the points [n] (times ``soften(weight)`` if given) and their colour
+    in linear light times that weight [3, n]: the strobe's shading divided out (``light='camera'``),
+    times ``gain`` [3] if given."""
+    planes = c.planes if gain is None else [plane * g for plane, g in zip(c.planes, gain)]
+    weight, colour = camera_looks(c.cam, view, c.depth, c.edges, planes, p.view)
     if soften is not None:
-        scale = soften(weight)
-        weight *= scale
-        weighted *= scale[:, None]
-    return weight, weighted
+        weight *= soften(weight)
+    colour *= weight / np.maximum(view[:, 3], np.float32(p.view.min_cos)) if p.light == "camera" else weight
+    return weight, colour
 
 
-def _mean(weights: list[np.ndarray], weighted: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """The weighted mean colour [n, 3] and the summed weight [n]."""
-    total, colour = weights[0].copy(), weighted[0].copy()
-    for w, wc in zip(weights[1:], weighted[1:]):
-        total += w
-        colour += wc
-    colour /= np.maximum(total, 1e-12)[:, None]
-    return colour, total
+def _sum(points: SurfacePoints, runs: list[Runs], views: list[tuple[np.ndarray, np.ndarray]]):
+    """The weighted mean colour [3, N], the summed weight [N] and the camera of the largest weight
+    [N] (-1 for none), from each camera's weights and weighted colours over its runs of points."""
+    total = np.zeros(points.n, np.float32)
+    mean = np.zeros((3, points.n), np.float32)
+    strongest = np.zeros(points.n, np.float32)
+    best = np.full(points.n, -1, np.int16)
+    for k, (r, (weight, weighted)) in enumerate(zip(runs, views)):
+        for a, b, o in zip(r.begin, r.end, r.offset):
+            w = weight[o:o + b - a]
+            total[a:b] += w
+            mean[:, a:b] += weighted[:, o:o + b - a]
+            more = w > strongest[a:b]
+            strongest[a:b][more] = w[more]
+            best[a:b][more] = k
+    mean /= np.maximum(total, 1e-12)
+    return mean, total, best
 
 
-def blend(verts: np.ndarray, faces: np.ndarray, interpolate, cams: list[Camera], images: np.ndarray,
+def _gains(n: int, runs: list[Runs], seen: list[_Camera], at: list[np.ndarray], p: BlendParams) -> np.ndarray:
+    """The cameras' gains, from every ``GAIN_STEP``-th of the n points."""
+    m = -(-n // GAIN_STEP)
+    weights, weighted = [], []
+    every = [r.every(GAIN_STEP) for r in runs]
+    views = POOL.map(lambda k: _looks(seen[k], at[k][every[k][0]], p), range(len(runs)))
+    for (_, few), (w, wc) in zip(every, views):
+        weights.append(np.zeros(m, np.float32))
+        weighted.append(np.zeros((3, m), np.float32))
+        weights[-1][few], weighted[-1][:, few] = w, wc
+    return camera_gains(weights, weighted)
+
+
+def blend(verts: np.ndarray, faces: np.ndarray, points: SurfacePoints, cams: list[Camera], images: np.ndarray,
           p: BlendParams, soften=None) -> Blended:
     """The colour of N surface points of a frame's mesh (verts [V, 3], faces [F, 3]) from its colour
-    images [C, H, W, 3]: ``interpolate`` (CSR) maps per-vertex values [V, k] to the points [N, k]
-    (the atlas's barycentric matrix, or the identity for the vertices themselves). Points none of
-    whose vertices faces a camera are left out from the start. ``soften(points, weights)``, if
-    given, scales a camera's weights of those points where they stop on the surface
+    images [C, H, W, 3] (``points``: the atlas's texels, or the vertices themselves). Each camera
+    looks only at the blocks of points that draw on a vertex facing it. ``soften(runs, weights)``,
+    if given, scales a camera's weights of the points ``runs`` where they stop on the surface
     (``Atlas.soften``)."""
     verts = np.ascontiguousarray(verts, np.float32)
     normals = vertex_normals(verts, faces)
     scene = o3d.t.geometry.RaycastingScene()
     scene.add_triangles(o3d.core.Tensor(verts), o3d.core.Tensor(np.ascontiguousarray(faces, np.uint32)))
     per_vertex = [vertex_view(c, verts, normals) for c in cams]
-    facing = np.zeros(len(verts), np.float32)
-    for v in per_vertex:
-        facing[v[:, 3] > p.view.min_cos] = 1.0
-    live = np.flatnonzero(interpolate @ facing)
-    sub = interpolate[live]
-    # one product a camera (SciPy's holds the GIL; four narrow ones beat one wide one, whose result
-    # is four times the memory to fault in)
-    at = [np.asarray(sub @ v, np.float32) for v in per_vertex]
-    near = None if soften is None else (lambda w: soften(live, w))
+    runs = [runs_touching(points, v[:, 3] > p.view.min_cos) for v in per_vertex]
+    # one product for every camera (SciPy's holds the GIL; one wide one beats one a camera), each
+    # camera's points then copied out of it
+    both = np.asarray(points.interpolate @ np.hstack(per_vertex), np.float32)
+    # a camera's four values as one 16-byte item: copied out of the wide rows ten times quicker
+    items = both.view(np.complex128)
+    at = [r.rows(items[:, k]).view(np.float32).reshape(-1, 4) for k, r in enumerate(runs)]
+    del both, items
     # two cameras at a time: the remaps, ray casts and array arithmetic release the GIL
-    views = list(_POOL.map(lambda k: _camera_samples(scene, per_vertex[k], at[k], cams[k], images[k], p, near),
-                           range(len(cams))))
-    weights, weighted = [v[0] for v in views], [v[1] for v in views]
-    gains = (camera_gains(weights, weighted) if p.even_out and len(cams) > 1
+    seen = list(POOL.map(lambda k: _camera(scene, cams[k], per_vertex[k], images[k], p), range(len(cams))))
+    gains = (_gains(points.n, runs, seen, at, p) if p.even_out and len(cams) > 1
              else np.ones((len(cams), 3), np.float32))
-    for wc, g in zip(weighted, gains):
-        wc *= g
-    colour, total = _mean(weights, weighted)
-    strongest = np.zeros(len(live), np.float32)
-    best = np.full(len(live), -1, np.int16)
-    for k, w in enumerate(weights):
-        more = w > strongest
-        np.maximum(strongest, w, out=strongest)
-        best[more] = k
-    summed = np.array([w.sum(dtype=np.float64) for w in weights])
-    n = interpolate.shape[0]
-    out_colour, out_total, out_best = np.zeros((n, 3), np.float32), np.zeros(n, np.float32), np.full(n, -1, np.int16)
-    out_colour[live], out_total[live], out_best[live] = colour, total, best
-    return Blended(out_colour, out_total, out_best, gains, summed / max(summed.sum(), 1e-12))
+
+    def looks(k: int) -> tuple[np.ndarray, np.ndarray]:
+        near = None if soften is None else (lambda w: soften(runs[k], w))
+        return _looks(seen[k], at[k], p, gains[k], near)
+    views = list(POOL.map(looks, range(len(cams))))
+    colour, total, best = _sum(points, runs, views)
+    summed = np.array([v[0].sum(dtype=np.float64) for v in views])
+    return Blended(colour, total, best, gains, summed / max(summed.sum(), 1e-12))

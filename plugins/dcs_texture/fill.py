@@ -39,8 +39,19 @@ def pull_push(colour: np.ndarray, known: np.ndarray) -> np.ndarray:
     return filled
 
 
-def fill_holes(colour: np.ndarray, known: np.ndarray, confidence: np.ndarray) -> np.ndarray:
-    """colour [H, W, C] with the holes (``known`` False) filled by pull-push over the known texels
-    weighted by ``confidence`` [H, W] in 0..1; the known texels keep their colour."""
-    filled = pull_push(colour, np.where(known, np.maximum(confidence, 1e-3), 0.0))
-    return np.where(known[..., None], colour, filled)
+def fill_holes(planes: np.ndarray, known: np.ndarray, confidence: np.ndarray) -> np.ndarray:
+    """Channels [C, H, W] with the holes (``known`` False [H, W]) filled in place by pull-push over
+    the known texels weighted by ``confidence`` [H, W] in 0..1; the known texels keep their values.
+    (The first pull runs on the channels premultiplied by the weight, in one resize; pull-push's
+    last push at full size only matters for the holes, which take the level above as it is.)"""
+    h, w = known.shape
+    weight = np.where(known, np.maximum(confidence, 1e-3), 0.0).astype(np.float32)
+    premultiplied = cv2.merge([np.multiply(plane, weight, dtype=np.float32) for plane in planes] + [weight])
+    half = cv2.resize(premultiplied, (-(-w // 2), -(-h // 2)), interpolation=cv2.INTER_AREA)
+    above = half[..., -1]
+    coarse = pull_push(half[..., :-1] / np.maximum(above, 1e-12)[..., None], np.minimum(above * 4.0, 1.0))
+    up = cv2.resize(coarse, (w, h), interpolation=cv2.INTER_LINEAR).reshape(h, w, -1)
+    holes = ~known
+    for k, plane in enumerate(planes):
+        np.copyto(plane, up[..., k], where=holes)
+    return planes

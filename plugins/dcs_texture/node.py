@@ -7,18 +7,24 @@ their neighbours (``fill``), and where each texel came from (``texture.source``)
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
+import cv2
 import numpy as np
 
 from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
 from dcsflow.face.camera import cameras_of
 
 from .atlas import AtlasError, atlas_of
-from .blend import COLOUR_SPACES, LIGHTS, BlendParams, blend, to_srgb
+from .blend import LIGHTS, POOL, BlendParams, blend
+from .colour import COLOUR_SPACES, srgb_codes
 from .fill import fill_holes
 from .views import ViewParams
 
 BLANK_DN = 2  # an image no pixel of which is brighter than this holds nothing (a dropped frame)
 LOW_COVERAGE = 0.1  # a frame whose texels the cameras see less of than this is out of their view
+
+_LAYING = ThreadPoolExecutor(1, thread_name_prefix="texture-images")
 
 
 def live_cameras(ctx, frame: int, cams, images: np.ndarray) -> list[int]:
@@ -65,6 +71,20 @@ BLEND_PARAMS = (
 def blend_params(p) -> BlendParams:
     return BlendParams(ViewParams(p["min_cos"], p["angle_power"], p["depth_tol_mm"], p["feather_px"]),
                        p["light"], p["camera_colour_space"], p["even_out"])
+
+
+def _images(atlas, b, bits: int, cameras: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A frame's texture [tiles, S, S, 3] in sRGB codes of ``bits`` bits, its holes filled (in
+    linear light), and its source [tiles, S, S] (0 filled, k camera ``cameras[k - 1]``), from its
+    blend at the atlas's texels."""
+    known = b.weight > 0
+    sure = b.weight / max(float(np.median(b.weight[known])), 1e-12) if known.any() else b.weight
+    laid = atlas.planes([*b.colour, np.clip(sure, 0.0, 1.0)])
+
+    def tile(t: int) -> np.ndarray:
+        return cv2.merge(list(srgb_codes(fill_holes(laid[:3, t], laid[3, t] > 0, laid[3, t]), bits)))
+    source = atlas.image(np.where(known, cameras[np.maximum(b.best, 0)] + 1, 0).astype(np.uint8))
+    return np.stack(list(POOL.map(tile, range(len(atlas.tiles))))), source
 
 
 class Bake(Node):
@@ -125,27 +145,23 @@ class Bake(Node):
         except AtlasError as e:
             raise SpecError(f"input 'topology': {e}") from None
         bp = blend_params(p)
-        top = 65535.0 if p["bit_depth"] == 16 else 255.0
         n = len(ctx.frames)
         texture = np.zeros((n, *atlas.shape, 3), np.uint16 if p["bit_depth"] == 16 else np.uint8)
         source = np.zeros((n, *atlas.shape), np.uint8)
         stats = np.zeros((n, len(stat_labels(len(cams)))), np.float64)
+        def images_of(i: int, b, live: list[int]) -> None:
+            texture[i], source[i] = _images(atlas, b, p["bit_depth"], np.asarray(live, np.int16))
+        laying = None   # a frame's images are laid out while the next frame is blended
         for i, frame in enumerate(ctx.frames):
             live = live_cameras(ctx, frame, cams, images[i])
             if not live:
                 raise ValueError(f"frame {frame}: every colour camera's image is blank: nothing to texture from")
-            b = blend(meshes[i], topology["faces"], atlas.weights, [cams[k] for k in live], images[i, live], bp,
-                      soften=lambda texels, w: atlas.soften(texels, w, p["feather_texels"]))
+            b = blend(meshes[i], topology["faces"], atlas.points, [cams[k] for k in live], images[i, live], bp,
+                      soften=lambda points, w: atlas.soften(points, w, p["feather_texels"]))
+            if laying is not None:
+                laying.result()
+            laying = _LAYING.submit(images_of, i, b, live)
             known = b.weight > 0
-            colour = atlas.image(to_srgb(b.colour))
-            sure = atlas.image(np.clip(b.weight / max(float(np.median(b.weight[known])), 1e-12), 0.0, 1.0)
-                               if known.any() else b.weight)
-            seen = atlas.image(known)
-            for t in range(len(atlas.tiles)):
-                colour[t] = fill_holes(colour[t], seen[t], sure[t])
-            texture[i] = np.rint(np.clip(colour, 0.0, 1.0) * top)
-            best = np.where(known, np.asarray(live, np.int16)[np.maximum(b.best, 0)] + 1, 0)
-            source[i] = atlas.image(best.astype(np.uint8))
             coverage = known[atlas.inside].mean() if atlas.inside.any() else 0.0
             if coverage < LOW_COVERAGE:
                 ctx.warn(f"only {coverage:.0%} of the texture's texels were seen by a colour camera: is the mesh in "
@@ -154,4 +170,6 @@ class Bake(Node):
             gains = np.ones((len(cams), 3))
             share[live], gains[live] = b.share, b.gains
             stats[i] = np.concatenate([[coverage], share, gains.ravel()])
+        if laying is not None:
+            laying.result()
         return {"texture": texture, "source": source, "stats": stats}

@@ -9,8 +9,10 @@ import numpy as np
 from dcsflow import Node, Port, RaggedSpec, lazy_import
 from dcsflow.face.camera import cameras_of
 
-from .blend import blend, to_srgb
+from .blend import blend
+from .colour import srgb_codes
 from .node import BLEND_PARAMS, blend_params, check_cameras, live_cameras
+from .points import surface_points
 
 sparse = lazy_import("scipy.sparse")
 
@@ -42,9 +44,9 @@ class ScanColours(Node):
             live = live_cameras(ctx, frame, cams, images[i])
             if len(scan["faces"]) and live:
                 n = len(scan["vertices"])
-                b = blend(scan["vertices"], scan["faces"], sparse.identity(n, np.float32, format="csr"),
+                b = blend(scan["vertices"], scan["faces"], surface_points(sparse.identity(n, np.float32, format="csr")),
                           [cams[k] for k in live], images[i, live], bp)
                 seen = b.weight > 0
-                rgb[seen] = np.rint(to_srgb(b.colour[seen]) * 255)
+                rgb[seen] = srgb_codes(b.colour[:, seen].T)
             out.append({"vertices": scan["vertices"], "faces": scan["faces"], "rgb": rgb})
         return {"scan": out}

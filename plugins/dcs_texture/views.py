@@ -18,7 +18,7 @@ import numpy as np
 
 from dcsflow import lazy_import
 from dcsflow.face.camera import Camera, pixel_rays
-from dcsflow.face.sampling import sample
+from dcsflow.face.sampling import pixel_grid, sample, sample_planes
 
 o3d = lazy_import("open3d")
 
@@ -88,26 +88,32 @@ def image_rows(cam: Camera, px: np.ndarray) -> tuple[int, int]:
     return (int(np.clip(np.floor(y.min()) - 4, 0, cam.height)), int(np.clip(np.ceil(y.max()) + 5, 0, cam.height)))
 
 
-def texel_weights(cam: Camera, view: np.ndarray, depth: np.ndarray, edges: np.ndarray,
-                  p: ViewParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The texels one camera sees: their indices [n], weights [n] float32 and views [n, 4], from the
-    texels' interpolated view [N, 4] (pixel x, y, depth, cosine) and the camera's depth map and
-    feather at ``DEPTH_STEP`` pixels a sample."""
-    idx = np.flatnonzero(view[:, 3] > p.min_cos)
-    sub = view[idx]
-    x, y = sub[:, 0], sub[:, 1]
-    on = (x > -0.5) & (y > -0.5) & (x < cam.width - 0.5) & (y < cam.height - 0.5)
-    idx, sub = idx[on], sub[on]
-    at = sub[:, :2] * np.float32(1.0 / DEPTH_STEP)
-    z, c = sub[:, 2], sub[:, 3]
-    tol = np.sqrt(np.maximum(1.0 - c * c, 0.0))
-    tol /= c
+def full_size(cam: Camera, maps: np.ndarray) -> np.ndarray:
+    """A map at every ``DEPTH_STEP``-th pixel [h, w] (``depth_map``, ``feather``) as a map at
+    every pixel of the camera's image [H, W], bilinear (sample j of a row is pixel ``DEPTH_STEP`` j)."""
+    to = np.float32([[1.0 / DEPTH_STEP, 0.0, 0.0], [0.0, 1.0 / DEPTH_STEP, 0.0]])
+    return cv2.warpAffine(maps, to, (cam.width, cam.height), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                          borderMode=cv2.BORDER_REPLICATE)
+
+
+def camera_looks(cam: Camera, view: np.ndarray, depth: np.ndarray, edges: np.ndarray, planes: list[np.ndarray],
+                 p: ViewParams) -> tuple[np.ndarray, np.ndarray]:
+    """One camera's weight of each of n texels [n] float32 (0 where it does not see them) and its
+    image's values at them, channels first [k, n], from the texels' interpolated view [n, 4]
+    (pixel x, y, depth, cosine), the camera's depth map and feather at every pixel [H, W]
+    (``full_size``) and its image's k channels [H, W] each (float32). Dense over the texels: masking
+    costs less than gathering the seen ones, and arithmetic runs fastest along contiguous rows."""
+    at = pixel_grid(view[:, :2])
+    z, c = np.ascontiguousarray(view[:, 2]), np.ascontiguousarray(view[:, 3])
+    looks = sample_planes(planes, at)
+    cos = np.maximum(c, np.float32(p.min_cos))
+    tol = np.sqrt(np.maximum(1.0 - cos * cos, 0.0))
+    tol /= cos
     tol *= z
     tol *= DEPTH_STEP / float(cam.K[0, 0])   # a depth sample's footprint at the texel's slope, mm
     tol += p.depth_tol_mm
-    w = np.maximum(sample(edges, at), np.float32(0.01))
-    w *= c ** p.angle_power
-    w *= (1000.0 / z) ** 2
-    w[np.abs(sample(depth, at) - z) >= tol] = 0.0
-    seen = np.flatnonzero(w)
-    return idx[seen], w[seen], sub[seen]
+    w = np.clip(sample(edges, at), np.float32(0.01), np.float32(1.0))
+    w *= cos * cos if p.angle_power == 2.0 else cos ** np.float32(p.angle_power)
+    w *= (np.float32(1000.0) / z) ** 2
+    w[(c <= p.min_cos) | (np.abs(sample(depth, at, outside=FAR) - z) >= tol)] = 0.0
+    return w, looks
