@@ -204,29 +204,35 @@ def _flicker(store: Store, truth: _Truth, frames: int) -> list[Figure]:
 
 
 def _speed_and_memory(tmp: Path, quick: bool) -> list[Figure]:
-    """texture.bake alone on the true mesh for N and 4N frames, each in a fresh process: its seconds
-    a frame beyond the first N (what a long take costs a frame, the atlas's rasterization once per
-    process left out) and the peak memory's ratio."""
-    runs = {}
-    for frames in ((4, 16) if quick else (8, 32)):
-        graph = tmp / f"bake{frames}.yaml"
-        graph.write_text(f"""\
+    """texture.bake alone on the true mesh for one and three chunks of frames (the default 25
+    frames, as graphs/capture.yaml runs; 4 when quick), each in a fresh process, twice: its
+    seconds a frame beyond the first chunk (what a long take costs a frame, the atlas's rasterization
+    once per process left out), from each size's quicker run (this machine's speed wanders by a
+    quarter from one minute to the next), and the ratio of the peak memories (each size's larger)."""
+    chunk = 4 if quick else 25
+    sizes = (chunk, 3 * chunk)
+    seconds, peaks = {n: [] for n in sizes}, {n: [] for n in sizes}
+    for attempt in range(2):
+        for frames in sizes:
+            graph = tmp / f"bake{frames}.yaml"
+            graph.write_text(f"""\
 dcsflow: 1
-frame_chunk: 4
+frame_chunk: {chunk}
 nodes:
   - {{id: performance, type: synthetic.performance, params: {{frames: {frames}}}}}
   - {{id: rig, type: synthetic.rig, inputs: {{mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}}}
   - {{id: texture, type: texture.bake, params: {{tiles: [1001, 1002], camera_colour_space: linear}}, truth: [mesh],
      inputs: {{mesh: performance.mesh, topology: performance.topology, colour: rig.colour, calibration: rig.calibration}}}}
 """)
-        runs[frames] = run_measured(graph, tmp / f"bake{frames}.dcs")
-    (a, ra), (b, rb) = sorted(runs.items())
-    seconds = {n: r["summary"]["nodes"]["texture"]["seconds"] for n, r in runs.items()}
-    per_frame = (seconds[b] - seconds[a]) / (b - a)
-    return [at_most(f"texture.bake seconds a frame (1024 x 1024, 2 UDIM tiles, 4 pods; {a} to {b} frames, "
-                    f"{seconds[a]:.1f} and {seconds[b]:.1f} s)", per_frame, 0.5, "s"),
-            at_most(f"texture.bake peak memory, {b} frames / {a} frames ({rb['peak_mb']:.0f} / {ra['peak_mb']:.0f} MB)",
-                    rb["peak_mb"] / ra["peak_mb"], 1.1, "x")]
+            run = run_measured(graph, tmp / f"bake{frames}-{attempt}.dcs")
+            seconds[frames].append(run["summary"]["nodes"]["texture"]["seconds"])
+            peaks[frames].append(run["peak_mb"])
+    a, b = sizes
+    per_frame = (min(seconds[b]) - min(seconds[a])) / (b - a)
+    return [at_most(f"texture.bake seconds a frame (1024 x 1024, 2 UDIM tiles, 4 pods; {a} to {b} frames in chunks of {chunk}, "
+                    f"{min(seconds[a]):.1f} and {min(seconds[b]):.1f} s, the quicker of two runs each)", per_frame, 0.5, "s"),
+            at_most(f"texture.bake peak memory, {b} frames / {a} frames ({max(peaks[b]):.0f} / {max(peaks[a]):.0f} MB)",
+                    max(peaks[b]) / max(peaks[a]), 1.1, "x")]
 
 
 def figures_in(tmp: Path, quick: bool) -> list[Figure]:

@@ -129,9 +129,8 @@ def _sum(points: SurfacePoints, runs: list[Runs], views: list[tuple[np.ndarray, 
             w = weight[o:o + b - a]
             total[a:b] += w
             mean[:, a:b] += weighted[:, o:o + b - a]
-            more = w > strongest[a:b]
-            strongest[a:b][more] = w[more]
-            best[a:b][more] = k
+            best[a:b] = np.where(w > strongest[a:b], np.int16(k), best[a:b])
+            np.maximum(strongest[a:b], w, out=strongest[a:b])
     mean /= np.maximum(total, 1e-12)
     return mean, total, best
 

@@ -78,7 +78,8 @@ def _images(atlas, b, bits: int, cameras: np.ndarray) -> tuple[np.ndarray, np.nd
     linear light), and its source [tiles, S, S] (0 filled, k camera ``cameras[k - 1]``), from its
     blend at the atlas's texels."""
     known = b.weight > 0
-    sure = b.weight / max(float(np.median(b.weight[known])), 1e-12) if known.any() else b.weight
+    typical = float(np.median(b.weight[known][::16])) if known.any() else 1.0   # every 16th: as good a median
+    sure = b.weight / max(typical, 1e-12)
     laid = atlas.planes([*b.colour, np.clip(sure, 0.0, 1.0)])
 
     def tile(t: int) -> np.ndarray:
