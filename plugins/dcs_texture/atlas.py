@@ -104,10 +104,11 @@ class Atlas:
 
     def soften(self, points: Runs, weight: np.ndarray, width: float) -> np.ndarray:
         """Scales [n] for one camera's weights [n] of some of the texels (``points``; the others
-        it does not see): rising from 0 at the texels of the surface the
-        camera does not see (an occlusion, a grazing cut-off, the image's border) to 1 at ``width``
-        texels from them (city-block distance), so that no camera's share stops abruptly. Texels
-        off the mesh count as seen: a chart's border is not the camera's."""
+        it does not see): 0 on the seen texels next to those the camera does not see (an
+        occlusion, a grazing cut-off, the image's border: the seen texels there are the least
+        sure), rising to 1 at ``width`` texels beyond them (city-block distance), so that no
+        camera's share stops abruptly. Texels off the mesh count as seen: a chart's border is not
+        the camera's."""
         if width <= 0:
             return np.ones(len(weight), np.float32)
         at = points.rows(self.texel)
@@ -116,7 +117,7 @@ class Atlas:
         # city-block distances in whole texels, up to 255: twice as quick as Euclidean ones
         dist = np.stack([cv2.distanceTransform(tile, cv2.DIST_L1, 3, dstType=cv2.CV_8U)
                          for tile in clear.reshape(self.shape)])
-        return np.minimum(dist.reshape(-1)[at] * np.float32(1.0 / width), np.float32(1.0))
+        return np.clip((dist.reshape(-1)[at] - np.float32(1.0)) * np.float32(1.0 / width), 0.0, 1.0)
 
     def planes(self, values: list[np.ndarray]) -> np.ndarray:
         """Values per texel channels first (k arrays [N]) laid out as images [k, tiles, size,
