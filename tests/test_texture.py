@@ -190,6 +190,31 @@ def test_atlas_maps_each_texel_to_its_triangle():
     assert np.median(np.linalg.norm(pos_atlas[both] - pos_truth[both], axis=1)) < 0.05
 
 
+def test_a_camera_looks_at_exactly_the_blocks_that_touch_what_it_faces():
+    """Runs of blocks against a brute-force check: the points of every block with a point drawing
+    on a masked vertex, their rows as fancy indexing gives them, every 16th point's place."""
+    import scipy.sparse as sp
+    from dcs_texture.points import runs_touching, surface_points
+    rng = np.random.default_rng(3)
+    n, v = 5000, 300
+    corners = rng.integers(0, v, (n, 3))
+    interpolate = sp.csr_matrix((rng.uniform(0.1, 1, 3 * n), (np.repeat(np.arange(n), 3), corners.ravel())), (n, v))
+    starts = np.sort(rng.choice(np.arange(1, n), 120, replace=False))
+    points = surface_points(interpolate, np.concatenate([[0], starts]))
+    for share in (0.0, 0.02, 0.3, 1.0):
+        mask = rng.uniform(size=v) < share
+        runs = runs_touching(points, mask)
+        edges = np.concatenate([[0], starts, [n]])
+        want = np.concatenate([np.arange(a, b) for a, b in zip(edges[:-1], edges[1:]) if mask[corners[a:b]].any()]
+                              or [np.zeros(0, int)])
+        got = runs.rows(np.arange(n))
+        assert np.array_equal(got, want)
+        values = rng.normal(size=(n, 4))
+        assert np.array_equal(runs.rows(values), values[want])
+        places, every = runs.every(16)
+        assert np.array_equal(want[places], want[want % 16 == 0]) and np.array_equal(every, want[want % 16 == 0] // 16)
+
+
 def test_pull_push_keeps_known_texels_and_fills_the_rest():
     rng = np.random.default_rng(0)
     colour = rng.uniform(0, 1, (64, 48, 3)).astype(np.float32)

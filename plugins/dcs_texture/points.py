@@ -53,10 +53,6 @@ class Runs:
     end: np.ndarray
     offset: np.ndarray
 
-    @property
-    def n(self) -> int:
-        return int(self.end[-1] - self.begin[-1] + self.offset[-1]) if len(self.begin) else 0
-
     def rows(self, values: np.ndarray) -> np.ndarray:
         """An array's rows [n, ...] at these points (contiguous slices, no fancy indexing)."""
         if not len(self.begin):
