@@ -57,7 +57,8 @@ BLEND_PARAMS = (
           "each colour camera, as the seed's rig: its shading is divided out) or 'none' (taken as it is)",
           choices=LIGHTS),
     Param("even_out", "bool", True, "even out the colour cameras' gains per channel where they see the same skin"),
-    Param("min_cos", "float", 0.15, "views more grazing than this cosine to the surface do not count",
+    Param("min_cos", "float", 0.25, "views more grazing than this cosine to the surface do not count (0.25: 75 degrees; "
+          "grazing views blur the skin and their shading divides out worst, and where two of them meet they leave a seam)",
           min=0.0, max=0.99),
     Param("angle_power", "float", 2.0, "a view's weight grows as the cosine to the surface to this power",
           min=0.0, max=16.0),
@@ -90,7 +91,7 @@ def _images(atlas, b, bits: int, cameras: np.ndarray) -> tuple[np.ndarray, np.nd
 
 class Bake(Node):
     type = "texture.bake"
-    version = 1
+    version = 2
     doc = ("Each frame's texture atlas of a fixed-topology mesh (the conformed head) from the colour cameras: texels "
            "blended from the views that see them (depth-tested, weighted by angle and distance, feathered at depth "
            "edges), the strobe's shading and the cameras' colour balance evened out, unseen texels filled from "

@@ -19,7 +19,7 @@ sparse = lazy_import("scipy.sparse")
 
 class ScanColours(Node):
     type = "texture.scan"
-    version = 1
+    version = 2
     doc = ("Each scan's vertex colours from the colour cameras: blended from the views that see each vertex "
            "(depth-tested against the scan, weighted by angle and distance, feathered at depth edges), the strobe's "
            "shading and the cameras' colour balance evened out; a vertex no camera sees keeps its colour.")

@@ -29,7 +29,7 @@ FAR = 1e7  # the depth of a pixel that sees no front face (finite, so that bilin
 
 @dataclass(frozen=True)
 class ViewParams:
-    min_cos: float = 0.15        # views more grazing than this do not count
+    min_cos: float = 0.25        # views more grazing than this do not count
     angle_power: float = 2.0     # weight ~ cos ** angle_power
     depth_tol_mm: float = 2.0    # a texel is seen when its depth is within this of the depth map's (plus a pixel's slope)
     feather_px: float = 12.0     # weight rises over this many pixels from a depth edge
