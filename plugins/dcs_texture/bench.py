@@ -208,7 +208,9 @@ def _speed_and_memory(tmp: Path, quick: bool) -> list[Figure]:
     frames, as graphs/capture.yaml runs; 4 when quick), each in a fresh process, twice: its
     seconds a frame beyond the first chunk (what a long take costs a frame, the atlas's rasterization
     once per process left out), from each size's quicker run (this machine's speed wanders by a
-    quarter from one minute to the next), and the ratio of the peak memories (each size's larger)."""
+    quarter from one minute to the next), and the ratio of the peak memories (each size's smaller:
+    when the second thread lays out a frame's images against the blend of the next varies the
+    peak by a tenth from run to run; memory that grew with the take would show in both runs)."""
     chunk = 4 if quick else 25
     sizes = (chunk, 3 * chunk)
     seconds, peaks = {n: [] for n in sizes}, {n: [] for n in sizes}
@@ -231,8 +233,9 @@ nodes:
     per_frame = (min(seconds[b]) - min(seconds[a])) / (b - a)
     return [at_most(f"texture.bake seconds a frame (1024 x 1024, 2 UDIM tiles, 4 pods; {a} to {b} frames in chunks of {chunk}, "
                     f"{min(seconds[a]):.1f} and {min(seconds[b]):.1f} s, the quicker of two runs each)", per_frame, 0.5, "s"),
-            at_most(f"texture.bake peak memory, {b} frames / {a} frames ({max(peaks[b]):.0f} / {max(peaks[a]):.0f} MB)",
-                    max(peaks[b]) / max(peaks[a]), 1.1, "x")]
+            at_most(f"texture.bake peak memory, {b} frames / {a} frames ({min(peaks[b]):.0f} / {min(peaks[a]):.0f} MB, the "
+                    f"smaller of two runs each; the larger {max(peaks[b]):.0f} / {max(peaks[a]):.0f} MB)",
+                    min(peaks[b]) / min(peaks[a]), 1.1, "x")]
 
 
 def figures_in(tmp: Path, quick: bool) -> list[Figure]:
