@@ -209,8 +209,8 @@ def _speed_and_memory(tmp: Path, quick: bool) -> list[Figure]:
     seconds a frame beyond the first chunk (what a long take costs a frame, the atlas's rasterization
     once per process left out), from each size's quicker run (this machine's speed wanders by a
     quarter from one minute to the next), and the ratio of the peak memories (each size's smaller:
-    when the second thread lays out a frame's images against the blend of the next varies the
-    peak by a tenth from run to run; memory that grew with the take would show in both runs)."""
+    the peak of one size differs by several per cent from run to run, and memory that grew with
+    the take would show in both of its runs)."""
     chunk = 4 if quick else 25
     sizes = (chunk, 3 * chunk)
     seconds, peaks = {n: [] for n in sizes}, {n: [] for n in sizes}
