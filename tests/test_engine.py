@@ -230,12 +230,14 @@ def test_status_reports_reasons(chain, capsys):
     g, store, out = chain
     assert cli.main(["status", str(g), "--store", str(store), "--json"]) == 0
     s = json.loads(capsys.readouterr().out)
-    assert s["src"]["stale"] == 5 and "never run" in s["src"]["reasons"][0]
+    assert s["src"]["stale"] == 5 and "never run" in s["src"]["reasons"][0] and s["src"]["stored_bytes"] == 0
     run_json(capsys, g, "--store", store, "--out", out)
     Journal(store / "_dcsflow").set("debug", 23, "y", [9.0, 9.0, 9.0])
     assert cli.main(["status", str(g), "--store", str(store), "--out", str(out), "--json"]) == 0
     s = json.loads(capsys.readouterr().out)
-    assert s["src"] == {"fresh": 4, "stale": 1, "reasons": ["src frames 20-29: journal edits changed on frames 23"]}
+    on_disk = sum(f.stat().st_size for f in (store / "nodes" / "src").rglob("*") if f.is_file())
+    assert s["src"] == {"fresh": 4, "stale": 1, "reasons": ["src frames 20-29: journal edits changed on frames 23"],
+                        "frames": 45, "stored_bytes": on_disk} and on_disk > 0
     assert s["scaled"]["stale"] == 1 and "after upstream src" in s["scaled"]["reasons"][0]
     assert cli.main(["run", str(g), "--store", str(store), "--out", str(out), "--explain"]) == 0
     err = capsys.readouterr().err
@@ -244,6 +246,11 @@ def test_status_reports_reasons(chain, capsys):
     assert cli.main(["status", str(g), "--store", str(store), "--out", str(out), "--json"]) == 0
     s = json.loads(capsys.readouterr().out)
     assert s["csv"]["reasons"] == ["csv frames 0-44: an output file is missing or was changed"]
+    assert cli.main(["status", str(g), "--store", str(store), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    total = sum(n["stored_bytes"] for n in s.values())
+    assert f"{total / 1e6:9.1f} MB  ({total / 1e6 / 45:.2f} MB a frame)" in text.splitlines()[-1]
+    assert text.splitlines()[-1].startswith("(total)")
 
 
 def test_explain_names_changed_params(chain, capsys):

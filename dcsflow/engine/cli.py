@@ -131,15 +131,23 @@ def cmd_status(args) -> int:
     if args.json:
         print(json.dumps({n: s.to_json() for n, s in result.items()}))
         return EXIT_OK
-    width = max((len(n) for n in result), default=4)
+    width = max((len(n) for n in [*result, "(total)"]), default=7)
     for node_id, s in result.items():
         state = "fresh" if not s.stale else f"{s.stale} stale"
-        print(f"{node_id:<{width}}  {s.fresh + s.stale:5d} items  {state}")
+        print(f"{node_id:<{width}}  {s.fresh + s.stale:5d} items  {state:<10}  {_stored(s.stored_bytes, s.frames)}")
         for r in s.reasons[:20]:
             print(f"{'':<{width}}    {r}")
         if len(s.reasons) > 20:
             print(f"{'':<{width}}    ... and {len(s.reasons) - 20} more")
+    frames = max((s.frames for s in result.values()), default=0)
+    print(f"{'(total)':<{width}}  {_stored(sum(s.stored_bytes for s in result.values()), frames)}")
     return EXIT_OK
+
+
+def _stored(n_bytes: int, frames: int) -> str:
+    """Bytes in the store, in MB, and a frame's share of them."""
+    text = f"{n_bytes / 1e6:9.1f} MB"
+    return text + (f"  ({n_bytes / 1e6 / frames:.2f} MB a frame)" if frames and n_bytes else "")
 
 
 def cmd_graph(args) -> int:

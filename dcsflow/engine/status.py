@@ -17,9 +17,12 @@ class NodeStatus:
     fresh: int = 0
     stale: int = 0
     reasons: list[str] = field(default_factory=list)
+    frames: int = 0          # the take's frames the node's outputs span
+    stored_bytes: int = 0    # what its outputs take in the store now
 
     def to_json(self) -> dict:
-        return {"fresh": self.fresh, "stale": self.stale, "reasons": self.reasons}
+        return {"fresh": self.fresh, "stale": self.stale, "reasons": self.reasons, "frames": self.frames,
+                "stored_bytes": self.stored_bytes}
 
 
 def status(graph: Graph, store_location: str, out_dir: str, frames=None, until=None) -> dict[str, NodeStatus]:
@@ -35,7 +38,8 @@ def status(graph: Graph, store_location: str, out_dir: str, frames=None, until=N
     else:
         journal, manifest = None, None
     plan = plan_mod.build(graph, journal, frames, until)
-    out: dict[str, NodeStatus] = {n: NodeStatus() for n, np_ in plan.nodes.items() if np_.items}
+    out: dict[str, NodeStatus] = {n: NodeStatus(frames=np_.n_frames, stored_bytes=store.stored_bytes(n) if manifest else 0)
+                                  for n, np_ in plan.nodes.items() if np_.items}
     damaged = _damaged(plan, store) if manifest is not None else {}
     stale: set = set()
     for it in plan.order():

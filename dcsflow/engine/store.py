@@ -216,6 +216,14 @@ class Store:
                                fill_value=0, overwrite=True, attributes=_frame_attributes(spec))
         return True
 
+    def stored_bytes(self, node: str) -> int:
+        """The bytes a node's outputs take on disk: its arrays' chunks and metadata, dense, ragged
+        and static alike (0 for a node not in the store)."""
+        total = 0
+        for folder, _, files in os.walk(self.path / "nodes" / node):
+            total += sum(os.path.getsize(os.path.join(folder, f)) for f in files)
+        return total
+
     def labels(self, node: str, port: str) -> tuple[str, ...]:
         """The names of the first frame dimension of a dense output (landmark ids), or ()."""
         return tuple(self._array(self.key(node, port)).attrs.get("labels", ()))
