@@ -127,7 +127,7 @@ def cmd_status(args) -> int:
     from . import status
     g = _load_graph(args.graph)
     store, out = _store_and_out(args)
-    result = status.status(g, store, out)
+    result = status.status(g, store, out, sizes=True)
     if args.json:
         print(json.dumps({n: s.to_json() for n, s in result.items()}))
         return EXIT_OK

@@ -25,8 +25,10 @@ class NodeStatus:
                 "stored_bytes": self.stored_bytes}
 
 
-def status(graph: Graph, store_location: str, out_dir: str, frames=None, until=None) -> dict[str, NodeStatus]:
-    """Per node, the items that are fresh and those that would run, each with its reason.
+def status(graph: Graph, store_location: str, out_dir: str, frames=None, until=None,
+           sizes: bool = False) -> dict[str, NodeStatus]:
+    """Per node, the items that are fresh and those that would run, each with its reason; with
+    ``sizes``, what its outputs take in the store (a walk of its files).
 
     An item whose upstream would run is reported as waiting on it: it may still turn out fresh
     when the upstream reproduces its old output.
@@ -38,7 +40,8 @@ def status(graph: Graph, store_location: str, out_dir: str, frames=None, until=N
     else:
         journal, manifest = None, None
     plan = plan_mod.build(graph, journal, frames, until)
-    out: dict[str, NodeStatus] = {n: NodeStatus(frames=np_.n_frames, stored_bytes=store.stored_bytes(n) if manifest else 0)
+    out: dict[str, NodeStatus] = {n: NodeStatus(frames=np_.n_frames,
+                                                stored_bytes=store.stored_bytes(n) if sizes and manifest else 0)
                                   for n, np_ in plan.nodes.items() if np_.items}
     damaged = _damaged(plan, store) if manifest is not None else {}
     stale: set = set()
