@@ -184,7 +184,7 @@ def test_atlas_maps_each_texel_to_its_triangle():
     both = mine.reshape(lay.triangle.shape) & lay.on_mesh
     assert both.sum() > 0.97 * lay.on_mesh.sum()
     # positions on the neutral head agree where both say a texel lies
-    pos_atlas = a.image(np.asarray(a.weights @ m.neutral.astype(np.float64)))
+    pos_atlas = a.image(np.asarray(a.points.interpolate @ m.neutral.astype(np.float64)))
     pos_truth = np.zeros((*lay.triangle.shape, 3))
     pos_truth[lay.on_mesh] = accuracy.at_texels(lay, topo["faces"], m.neutral)
     assert np.median(np.linalg.norm(pos_atlas[both] - pos_truth[both], axis=1)) < 0.05

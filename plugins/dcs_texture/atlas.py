@@ -87,11 +87,6 @@ class Atlas:
     points: SurfacePoints      # the texels on the surface: barycentric weights from the vertices, in square blocks
 
     @property
-    def weights(self):
-        """scipy CSR [N, V]: barycentric weights, vertex values to texels."""
-        return self.points.interpolate
-
-    @property
     def shape(self) -> tuple[int, int, int]:
         return len(self.tiles), self.size, self.size
 

@@ -112,10 +112,10 @@ def _looks(c: _Camera, view: np.ndarray, p: BlendParams, gain=None, soften=None)
     in linear light times that weight [3, n]: the strobe's shading divided out (``light='camera'``),
     times ``gain`` [3] if given."""
     planes = c.planes if gain is None else [plane * g for plane, g in zip(c.planes, gain)]
-    weight, colour = camera_looks(c.cam, view, c.depth, c.edges, planes, p.view)
+    weight, colour, cos = camera_looks(c.cam, view, c.depth, c.edges, planes, p.view)
     if soften is not None:
         weight *= soften(weight)
-    colour *= weight / np.maximum(view[:, 3], np.float32(p.view.min_cos)) if p.light == "camera" else weight
+    colour *= weight / cos if p.light == "camera" else weight
     return weight, colour
 
 

@@ -97,12 +97,13 @@ def full_size(cam: Camera, maps: np.ndarray) -> np.ndarray:
 
 
 def camera_looks(cam: Camera, view: np.ndarray, depth: np.ndarray, edges: np.ndarray, planes: list[np.ndarray],
-                 p: ViewParams) -> tuple[np.ndarray, np.ndarray]:
-    """One camera's weight of each of n texels [n] float32 (0 where it does not see them) and its
-    image's values at them, channels first [k, n], from the texels' interpolated view [n, 4]
-    (pixel x, y, depth, cosine), the camera's depth map and feather at every pixel [H, W]
-    (``full_size``) and its image's k channels [H, W] each (float32). Dense over the texels: masking
-    costs less than gathering the seen ones, and arithmetic runs fastest along contiguous rows."""
+                 p: ViewParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One camera's weight of each of n texels [n] float32 (0 where it does not see them), its
+    image's values at them, channels first [k, n], and the cosine to it (at least ``min_cos``) [n],
+    from the texels' interpolated view [n, 4] (pixel x, y, depth, cosine), the camera's depth map
+    and feather at every pixel [H, W] (``full_size``) and its image's k channels [H, W] each
+    (float32). Dense over the texels: masking costs less than gathering the seen ones, and
+    arithmetic runs fastest along contiguous rows."""
     at = pixel_grid(view[:, :2])
     z, c = np.ascontiguousarray(view[:, 2]), np.ascontiguousarray(view[:, 3])
     looks = sample_planes(planes, at)
@@ -116,4 +117,4 @@ def camera_looks(cam: Camera, view: np.ndarray, depth: np.ndarray, edges: np.nda
     w *= cos * cos if p.angle_power == 2.0 else cos ** np.float32(p.angle_power)
     w *= (np.float32(1000.0) / z) ** 2
     w[(c <= p.min_cos) | (np.abs(sample(depth, at, outside=FAR) - z) >= tol)] = 0.0
-    return w, looks
+    return w, looks, cos
