@@ -213,11 +213,8 @@ def _speed_and_memory(tmp: Path, quick: bool) -> list[Figure]:
     the take would show in both of its runs)."""
     chunk = 4 if quick else 25
     sizes = (chunk, 3 * chunk)
-    seconds, peaks = {n: [] for n in sizes}, {n: [] for n in sizes}
-    for attempt in range(2):
-        for frames in sizes:
-            graph = tmp / f"bake{frames}.yaml"
-            graph.write_text(f"""\
+    for frames in sizes:
+        (tmp / f"bake{frames}.yaml").write_text(f"""\
 dcsflow: 1
 frame_chunk: {chunk}
 nodes:
@@ -226,7 +223,10 @@ nodes:
   - {{id: texture, type: texture.bake, params: {{tiles: [1001, 1002], camera_colour_space: linear}}, truth: [mesh],
      inputs: {{mesh: performance.mesh, topology: performance.topology, colour: rig.colour, calibration: rig.calibration}}}}
 """)
-            run = run_measured(graph, tmp / f"bake{frames}-{attempt}.dcs")
+    seconds, peaks = {n: [] for n in sizes}, {n: [] for n in sizes}
+    for attempt in range(2):
+        for frames in sizes:
+            run = run_measured(tmp / f"bake{frames}.yaml", tmp / f"bake{frames}-{attempt}.dcs")
             seconds[frames].append(run["summary"]["nodes"]["texture"]["seconds"])
             peaks[frames].append(run["peak_mb"])
     a, b = sizes
