@@ -198,10 +198,12 @@ def test_models_obj_and_vrml(rig, tmp_path, capsys):
     assert code == 0, err
     from dcsflow.engine.store import Store
     from dcsflow.engine.registry import load
-    scans = Store.open(str(tmp_path / "t.dcs")).read_ragged("src", "scan", range(0, 3), load().types.get("scan").fields)
+    fields = load().types.get("scan").fields
+    scans = Store.open(str(tmp_path / "t.dcs")).read_ragged("src", "scan", range(0, 3), fields)
+    step = next(f.step for f in fields if f.name == "vertices")  # what the store keeps of them
     for i, s in enumerate(scans):
         assert len(s["vertices"]) == v.shape[1] and len(s["faces"]) == len(f)
-        assert np.abs(s["vertices"] - v[i]).max() < 1e-3
+        assert np.abs(s["vertices"] - v[i]).max() < step / 2 + 1e-4
         assert np.array_equal(np.sort(s["faces"], axis=1), np.sort(f, axis=1))
     assert np.array_equal(scans[1]["rgb"][0], [10, 128, 250])
 

@@ -77,7 +77,12 @@ def test_ragged_and_static_round_trip(chain, capsys):
     acc = st.read_frames("acc", "y", range(0, 45))
     pts = st.read_ragged("pts", "points", range(3, 24), fields)
     assert [len(p["xyz"]) for p in pts] == [f % 7 for f in range(3, 24)]
-    assert np.allclose(pts[5]["xyz"][:, 0], np.arange(0, 3 * (8 % 7), 3) + np.float32(acc[8, 0]))
+    # the store keeps point positions to their type's step (half a step at most from what was written)
+    step = next(f.step for f in fields if f.name == "xyz")
+    assert np.allclose(pts[5]["xyz"][:, 0], np.arange(0, 3 * (8 % 7), 3) + np.float32(acc[8, 0]), rtol=0,
+                       atol=step / 2 + 1e-6)
+    assert not np.allclose(pts[5]["xyz"][:, 0], np.arange(0, 3 * (8 % 7), 3) + np.float32(acc[8, 0]), rtol=0,
+                           atol=1e-6)
     count = st.read_frames("count", "y", range(0, 45))
     assert count[:, 0].tolist() == [f % 7 for f in range(45)]
     mean = st.read_static("mean", "mean")

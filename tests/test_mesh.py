@@ -127,8 +127,10 @@ nodes:
     albedo = store.read_static("performance", "albedo")
     scans = store.read_ragged("scan", "scan", range(0, 4), types.get("scan").fields)
     grey = store.read_ragged("grey", "scan", range(0, 4), types.get("scan").fields)
-    for f in range(4):
-        assert np.array_equal(scans[f]["vertices"], mesh[f]) and np.array_equal(scans[f]["faces"], faces)
+    step = next(f.step for f in types.get("scan").fields if f.name == "vertices")
+    for f in range(4):  # the scan keeps the mesh's vertices to its step
+        assert np.abs(scans[f]["vertices"] - mesh[f]).max() <= step / 2 + 1e-4
+        assert np.array_equal(scans[f]["faces"], faces)
         assert np.array_equal(scans[f]["rgb"], albedo) and (grey[f]["rgb"] == 200).all()
 
 

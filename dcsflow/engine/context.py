@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from . import digest
+from .codecs import kept
 
 
 class FootprintViolation(RuntimeError):
@@ -112,7 +113,10 @@ class Context:
             shape = (n, *spec["frame_shape"])
             if arr.shape != shape:
                 raise ValueError(f"output '{port}' got shape {arr.shape}, expected {shape}")
-            arr = arr.astype(spec["dtype"], copy=False)
+            try:
+                arr = kept(arr.astype(spec["dtype"], copy=False), spec.get("step"))
+            except ValueError as e:
+                raise ValueError(f"output '{port}', frames {start}-{start + n - 1}: {e}") from None
             self._store.write_frames(self.task.node, port, start, arr)
             d = self.digests.setdefault(port, {})
             for i, frame in enumerate(arr):

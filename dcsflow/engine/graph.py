@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 
 from . import registry as registry_mod
 from . import yamlsource
@@ -529,7 +530,14 @@ def _specs(b: BoundNode, nodes: dict[str, BoundNode], reg: registry_mod.Registry
         raise GraphErrors([UserError(f"node type '{b.decl.type}' gave no spec for outputs {missing} (a plugin bug)",
                                      b.decl.loc)])
     b.input_rates = {port: s.fps for port, s in inputs.items() if isinstance(s, (FrameSpec, RaggedSpec)) and s.fps}
-    return _with_rate(specs, set(b.input_rates.values()))
+    return _with_steps(_with_rate(specs, set(b.input_rates.values())), b.cls.outputs, reg.types)
+
+
+def _with_steps(specs: dict, outputs, types) -> dict:
+    """Dense outputs of a float type with a precision take it (the store keeps them to it)."""
+    steps = {p.name: types.get(p.type).step for p in outputs}
+    return {port: dataclasses.replace(s, step=steps[port]) if isinstance(s, FrameSpec) and steps.get(port)
+            and np.dtype(s.dtype).kind == "f" else s for port, s in specs.items()}
 
 
 def _with_rate(specs: dict, rates: set[float]) -> dict:

@@ -61,6 +61,7 @@ class FrameSpec:
     dtype: str
     labels: tuple[str, ...] = ()
     fps: float | None = None  # frames a second, where the take's source says (the engine passes it on)
+    step: float | None = None  # the precision the store keeps, from the port type (the engine sets it)
 
     def __post_init__(self):
         if self.labels and len(self.labels) != self.frame_shape[0]:
@@ -72,6 +73,8 @@ class FrameSpec:
             out["labels"] = list(self.labels)
         if self.fps:
             out["fps"] = self.fps
+        if self.step:
+            out["step"] = self.step
         return out
 
 

@@ -11,7 +11,7 @@
                                      attrs hold a JSON value
       _dcsflow/                      engine files outside Zarr: manifest/, journal.jsonl, lock
 
-Every chunk is zstd-compressed and carries a CRC32C checksum, so a damaged chunk fails to read.
+How each array is encoded (compression, checksums, fixed-point precision): dcsflow.engine.codecs.
 """
 
 from __future__ import annotations
@@ -25,20 +25,16 @@ from typing import Any
 
 import numpy as np
 import zarr
-import zarr.codecs as zc
 from zarr.core.group import GroupMetadata
 from zarr.core.metadata.v3 import ArrayV3Metadata
 
 from . import atomicfile, digest
+from .codecs import compressors, filters
 from .errors import StoreError
 from .node import FrameSpec
 
 STORE_VERSION = 1
 _STORAGE_CHUNK_BYTES = 8 << 20
-
-
-def _codecs():
-    return [zc.ZstdCodec(level=1), zc.Crc32cCodec()]
 
 
 def local_path(location: str) -> Path:
@@ -212,8 +208,9 @@ class Store:
             return False
         if arr is not None:
             del self.root[key]
-        self.root.create_array(key, shape=shape, chunks=chunks, dtype=spec.dtype, compressors=_codecs(),
-                               fill_value=0, overwrite=True, attributes=_frame_attributes(spec))
+        self.root.create_array(key, shape=shape, chunks=chunks, dtype=spec.dtype, filters=filters(spec.dtype, spec.step),
+                               compressors=compressors(), fill_value=0, overwrite=True,
+                               attributes=_frame_attributes(spec))
         return True
 
     def stored_bytes(self, node: str) -> int:
@@ -269,11 +266,11 @@ class Store:
             offsets[i, 1:] = np.cumsum([len(p) for p in parts])
             flat = np.concatenate(parts) if parts else np.zeros((0, *f.shape), f.dtype)
             a = g.create_array(f.name, shape=flat.shape, chunks=(max(len(flat), 1), *f.shape), dtype=f.dtype,
-                               compressors=_codecs(), fill_value=0)
+                               filters=filters(f.dtype, f.step), compressors=compressors(), fill_value=0)
             if flat.size:
                 a[...] = flat
         o = g.create_array("offsets", shape=offsets.shape, chunks=offsets.shape, dtype="int64",
-                           compressors=_codecs(), fill_value=0)
+                           compressors=compressors(), fill_value=0)
         o[...] = offsets
 
     def read_ragged(self, node: str, port: str, frames: range, fields) -> list[dict[str, np.ndarray]]:
@@ -304,14 +301,14 @@ class Store:
         kind = static_kind(value)
         if kind == "array":
             a = self.root.create_array(key, shape=value.shape, chunks=value.shape or None, dtype=value.dtype,
-                                       compressors=_codecs(), fill_value=0, overwrite=True,
+                                       compressors=compressors(), fill_value=0, overwrite=True,
                                        attributes={"dcsflow_static": "array"})
             a[...] = value
         elif kind == "arrays":
             g = self.root.create_group(key, overwrite=True, attributes={"dcsflow_static": "arrays"})
             for name, arr in value.items():
                 a = g.create_array(name, shape=arr.shape, chunks=arr.shape or None, dtype=arr.dtype,
-                                   compressors=_codecs(), fill_value=0)
+                                   compressors=compressors(), fill_value=0)
                 a[...] = arr
         else:
             self.root.create_group(key, overwrite=True, attributes={"dcsflow_static": "json", "value": value})

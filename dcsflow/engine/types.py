@@ -24,11 +24,13 @@ Kind = Literal["frames", "ragged", "static", "file"]
 
 @dataclass(frozen=True)
 class Field:
-    """One field of a ragged type: each element has ``shape`` of ``dtype``."""
+    """One field of a ragged type: each element has ``shape`` of ``dtype``; a float field with a
+    ``step`` is kept to multiples of it in the store (dcsflow.engine.codecs)."""
 
     name: str
     dtype: str
     shape: tuple[int, ...] = ()
+    step: float | None = None
 
 
 @dataclass(frozen=True)
@@ -40,6 +42,7 @@ class PortType:
     frame_shape: tuple[int | str, ...] | None = None
     fields: tuple[Field, ...] = ()
     units: str | None = None
+    step: float | None = None  # a frames type's precision in the store, in its units (dcsflow.engine.codecs)
 
     def describe(self) -> dict:
         out: dict = {"name": self.name, "kind": self.kind, "doc": self.doc}
@@ -48,9 +51,12 @@ class PortType:
         if self.frame_shape is not None:
             out["frame_shape"] = list(self.frame_shape)
         if self.fields:
-            out["fields"] = {f.name: {"dtype": f.dtype, "shape": list(f.shape)} for f in self.fields}
+            out["fields"] = {f.name: {"dtype": f.dtype, "shape": list(f.shape)} | ({"step": f.step} if f.step else {})
+                             for f in self.fields}
         if self.units:
             out["units"] = self.units
+        if self.step:
+            out["step"] = self.step
         return out
 
 

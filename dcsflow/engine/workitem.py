@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from . import digest, registry
+from .codecs import kept
 from .context import Context
 from .manifest import STATIC
 from .plan import InputRead
@@ -134,8 +135,7 @@ def _write_frames(task: Task, store: Store, ctx: Context, out: dict, types, resu
                 if len(frames) != n:
                     raise ValueError(f"output '{port}' has {len(frames)} frames, the item covers {n}")
                 fields = types.get(spec["type"]).fields
-                records = [{f.name: np.asarray(fr[f.name], dtype=f.dtype).reshape((-1, *f.shape)) for f in fields}
-                           for fr in frames]
+                records = [_record(port, fields, a + i, fr) for i, fr in enumerate(frames)]
                 for c in range(a // fc, (b - 1) // fc + 1):
                     lo, hi = max(a, c * fc), min(b, (c + 1) * fc)
                     store.write_ragged(task.node, port, c, records[lo - a:hi - a], fields)
@@ -151,6 +151,18 @@ def _write_frames(task: Task, store: Store, ctx: Context, out: dict, types, resu
     unknown = [p for p in out if p not in task.outputs or task.outputs[p]["kind"] in ("static", "file")]
     if unknown:
         raise ValueError(f"compute returned unknown or non per-frame outputs {unknown}")
+
+
+def _record(port: str, fields, frame: int, data: dict) -> dict[str, np.ndarray]:
+    """One frame of a ragged output as the store keeps it: each field in its dtype and shape, and
+    to its step."""
+    out = {}
+    for f in fields:
+        try:
+            out[f.name] = kept(np.asarray(data[f.name], dtype=f.dtype).reshape((-1, *f.shape)), f.step)
+        except ValueError as e:
+            raise ValueError(f"output '{port}' field '{f.name}', frame {frame}: {e}") from None
+    return out
 
 
 def _finish_files(ctx: Context, result: Result) -> None:

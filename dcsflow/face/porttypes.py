@@ -6,6 +6,13 @@ from __future__ import annotations
 
 from dcsflow import Field, PortType
 
+#: the precision the store keeps of measured positions and depths: rounding moves one by at most
+#: 0.005 mm, far below stereo's error on a capture rig and a TSDF voxel (docs/store.md gives what
+#: it changes downstream); fitted meshes and landmarks are kept exact
+DEPTH_STEP_MM = 0.01
+#: the precision of unit vectors and confidences in [0, 1] (a normal turns by at most 0.06 degrees)
+UNIT_STEP = 0.001
+
 PORT_TYPES: tuple[PortType, ...] = (
     PortType("table", "static", "a generic JSON value for the whole take"),
     PortType("files", "file", "files written into the run's output folder"),
@@ -29,7 +36,8 @@ PORT_TYPES: tuple[PortType, ...] = (
              "and the mask of FAPs given (JSON)"),
     PortType("images.mono", "frames", "monochrome camera images per frame [cameras, H, W]", "uint8", ("C", "H", "W")),
     PortType("images.colour", "frames", "colour camera images per frame [cameras, H, W, 3]", "uint8", ("C", "H", "W", 3)),
-    PortType("depth", "frames", "depth maps per frame [cameras, H, W], 0 where unknown", "float32", ("C", "H", "W"), units="mm"),
+    PortType("depth", "frames", "depth maps per frame [cameras, H, W], 0 where unknown", "float32", ("C", "H", "W"),
+             units="mm", step=DEPTH_STEP_MM),
     PortType("texture", "frames", "a UV texture atlas per frame [tiles, S, S, 3] (UDIM tiles, rows from the top of "
              "each tile, sRGB or linear as its node says); uint8, or uint16 for 16-bit", "uint8", ("T", "S", "S", 3)),
     PortType("texture.source", "frames", "where each texel of a texture came from [tiles, S, S]: 0 filled from its "
@@ -44,10 +52,11 @@ PORT_TYPES: tuple[PortType, ...] = (
     PortType("calibration.report", "static", "how well a calibration fits its take: per camera the "
              "reprojection RMS, frames used, coverage and warnings (JSON)"),
     PortType("pointcloud", "ragged", "points per frame with colour, normal and confidence", fields=(
-        Field("xyz", "float32", (3,)), Field("rgb", "uint8", (3,)),
-        Field("normal", "float32", (3,)), Field("confidence", "float32"), Field("pod", "uint8"))),
+        Field("xyz", "float32", (3,), DEPTH_STEP_MM), Field("rgb", "uint8", (3,)),
+        Field("normal", "float32", (3,), UNIT_STEP), Field("confidence", "float32", (), UNIT_STEP),
+        Field("pod", "uint8"))),
     PortType("scan", "ragged", "a triangle mesh per frame with vertex colours", fields=(
-        Field("vertices", "float32", (3,)), Field("faces", "int32", (3,)), Field("rgb", "uint8", (3,)))),
+        Field("vertices", "float32", (3,), DEPTH_STEP_MM), Field("faces", "int32", (3,)), Field("rgb", "uint8", (3,)))),
 )
 
 
