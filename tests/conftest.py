@@ -73,6 +73,13 @@ def run(graph, store, out, *extra) -> int:
     return cli.main(["run", str(graph), "--store", str(store), "--out", str(out), *extra])
 
 
+#: the tracked take's costliest node, which the edit test leaves out of its reruns
+NICP_NODE = """\
+  - id: nicp
+    type: conform.nicp
+    inputs: {scan: overlap.scan, landmarks: edited.landmarks, start: track.head}
+"""
+
 #: a 40-frame synthetic take through the rig, stereo, meshing, both trackers, the edits node,
 #: FAPs, the conformer and the filter: shared by the landmark and conformer tests
 TAKE_FRAMES = 40
@@ -88,9 +95,7 @@ def tracked_take(tmp_path_factory):
   - id: conform
     type: conform.rbf
     inputs: {scan: overlap.scan, landmarks: edited.landmarks}
-  - id: nicp
-    type: conform.nicp
-    inputs: {scan: overlap.scan, landmarks: edited.landmarks, start: track.head}
+""" + NICP_NODE + """\
   - id: smooth
     type: filter.gaussian
     inputs: {input: conform.mesh}
