@@ -43,7 +43,9 @@ def _from_o3d(mesh: o3d.geometry.TriangleMesh) -> Surface:
 
 
 def poisson(points: dict, depth: int, density_quantile: float) -> Surface:
-    mesh, dens = o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(_cloud(points), depth=depth)
+    # one thread: with more, Open3D 0.19-0.20's Poisson segfaults now and then on the same points
+    # (isl-org/Open3D#6828, open; it took down a test worker here)
+    mesh, dens = o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(_cloud(points), depth=depth, n_threads=1)
     dens = np.asarray(dens)
     if density_quantile > 0:
         mesh.remove_vertices_by_mask(dens < np.quantile(dens, density_quantile))
