@@ -162,6 +162,41 @@ def dask_speedup(quick: bool):
     ]
 
 
+#: the README's demo, taken as it stands (a shorter take when quick)
+DEMO = Path(dcsflow.__file__).resolve().parents[1] / "graphs" / "demo.yaml"
+SHORTER_DEMO = """\
+dcsflow: 1
+extends: {demo}
+override:
+  performance:
+    params: {{frames: {frames}, identity_seed: 3, expression_seed: 0}}
+"""
+
+
+def demo(quick: bool):
+    """The README's demo from scratch in a fresh process: its seconds, peak memory, and the
+    bytes its store and exports take a frame (and which nodes take the most)."""
+    if not DEMO.exists():
+        raise RuntimeError(f"{DEMO}: the demo graph is not there (a source checkout has it)")
+    frames = 10 if quick else 50
+    with tempfile.TemporaryDirectory() as d:
+        graph = Path(d) / "demo.yaml"
+        graph.write_text(SHORTER_DEMO.format(demo=DEMO, frames=frames))
+        got = run_measured(graph, Path(d) / "demo.dcs")
+        store = Store.open(str(Path(d) / "demo.dcs"), "r")
+        per_node = {n.name: store.stored_bytes(n.name) / frames / 1e6 for n in (store.path / "nodes").iterdir()
+                    if n.is_dir()}
+        exports = sum(f.stat().st_size for f in (Path(d) / "out").rglob("*") if f.is_file()) / frames / 1e6
+    largest = sorted(per_node.items(), key=lambda kv: -kv[1])[:6]
+    return [
+        at_most(f"demo, {frames} frames from scratch", got["summary"]["seconds"], 120.0 * frames / 50, "s"),
+        at_most("its store a frame", sum(per_node.values()), 5.0, "MB"),
+        Figure("its exports a frame", round(exports, 2), "MB", "(for information)", True),
+        Figure("its peak resident memory", round(got["peak_mb"]), "MB", "(for information)", True),
+        *(Figure(f"store a frame: {n}", round(mb, 2), "MB", "(for information)", True) for n, mb in largest),
+    ]
+
+
 BENCHMARKS = [
     Benchmark("engine.noop_rerun", "a rerun with nothing changed plans and finishes quickly", noop_rerun),
     Benchmark("engine.overhead", "engine time per work item beyond the nodes' own compute", overhead),
@@ -169,4 +204,5 @@ BENCHMARKS = [
     Benchmark("engine.long_take", "memory of the post-capture graph on a ten-minute take", long_take),
     Benchmark("engine.dask_speedup", "the stereo-heavy part of the demo on 2 Dask workers against serial",
               dask_speedup),
+    Benchmark("engine.demo", "the README's demo from scratch: its time and what its store takes a frame", demo),
 ]
