@@ -73,12 +73,23 @@ def run(graph, store, out, *extra) -> int:
     return cli.main(["run", str(graph), "--store", str(store), "--out", str(out), *extra])
 
 
-#: the tracked take's costliest node, which the edit test leaves out of its reruns
+#: the tracked take's costliest node to rerun, which the tests that edit the take leave out
 NICP_NODE = """\
   - id: nicp
     type: conform.nicp
     inputs: {scan: overlap.scan, landmarks: edited.landmarks, start: track.head}
 """
+
+
+def without_nicp(graph: Path) -> Path:
+    """The tracked take's graph without conform.nicp, beside it: for the tests that edit the take
+    and rerun it (the conformer and the filter show how far an edit reaches; nicp's own test
+    reads the take as built)."""
+    path = graph.with_name("without_nicp.yaml")
+    text = graph.read_text()
+    assert NICP_NODE in text
+    path.write_text(text.replace(NICP_NODE, ""))
+    return path
 
 #: a 40-frame synthetic take through the rig, stereo, meshing, both trackers, the edits node,
 #: FAPs, the conformer and the filter: shared by the landmark and conformer tests

@@ -9,7 +9,7 @@ import zarr
 from dcsflow.engine import cli
 from dcsflow.face import landmarks
 from dcs_landmarks import accuracy
-from conftest import NICP_NODE, TAKE_FRAMES as FRAMES, run, shared, store_arrays, write_graph
+from conftest import TAKE_FRAMES as FRAMES, run, shared, store_arrays, without_nicp, write_graph
 
 
 def _root(tracked_take):
@@ -77,11 +77,7 @@ def test_export_landmarks_csv_and_json(tracked_take):
 def test_an_edit_reruns_only_what_it_touches_and_undo_restores(tracked_take, capsys):
     tmp, full = tracked_take
     store = tmp / "t.dcs"
-    # the reruns leave out conform.nicp (whose own test reads the take): the conformer and the
-    # filter show how far an edit reaches, at a small part of its cost
-    g = tmp / "without_nicp.yaml"
-    g.write_text(full.read_text().replace(NICP_NODE, ""))
-    assert "conform.nicp" in full.read_text() and "conform.nicp" not in g.read_text()
+    g = without_nicp(full)
     before = store_arrays(store)
     capsys.readouterr()
     assert cli.main(["landmarks", "show", str(store), "--frame", "25", "--json"]) == 0

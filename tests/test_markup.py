@@ -21,7 +21,7 @@ from dcs_markup.take import MarkupTake
 from dcs_markup.take import SCAN
 from dcsflow.engine.store import Store
 from dcsflow.face.surface import Surface
-from conftest import run, write_graph
+from conftest import run, without_nicp, write_graph
 
 EDIT_FRAME = 29  # in the last chunk of the 40-frame take (frame_chunk 10): a short rerun
 
@@ -33,7 +33,7 @@ def served(tracked_take, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("markup")
     shutil.copytree(src / "t.dcs", tmp / "t.dcs")
     shutil.copytree(src / "out", tmp / "out")
-    runrecord.write(tmp / "t.dcs" / "_dcsflow", graph, tmp / "out")
+    runrecord.write(tmp / "t.dcs" / "_dcsflow", without_nicp(graph), tmp / "out")
     server = MarkupServer(MarkupTake(str(tmp / "t.dcs")), port=0)
     thread = threading.Thread(target=server.serve_forever, daemon=True)
     thread.start()
