@@ -25,6 +25,7 @@ nodes:
     params: {folder: take}
   - id: stereo
     type: stereo.sgbm
+    keep: false   # its depth maps and points are only the meshers' input: dropped once the scans are made
     inputs: {mono: rig.mono, colour: rig.colour, calibration: rig.calibration}
   - id: scan
     type: mesh.tsdf

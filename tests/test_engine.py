@@ -242,7 +242,7 @@ def test_status_reports_reasons(chain, capsys):
     s = json.loads(capsys.readouterr().out)
     on_disk = sum(f.stat().st_size for f in (store / "nodes" / "src").rglob("*") if f.is_file())
     assert s["src"] == {"fresh": 4, "stale": 1, "reasons": ["src frames 20-29: journal edits changed on frames 23"],
-                        "frames": 45, "stored_bytes": on_disk} and on_disk > 0
+                        "frames": 45, "stored_bytes": on_disk, "dropped": 0} and on_disk > 0
     assert s["scaled"]["stale"] == 1 and "after upstream src" in s["scaled"]["reasons"][0]
     assert cli.main(["run", str(g), "--store", str(store), "--out", str(out), "--explain"]) == 0
     err = capsys.readouterr().err

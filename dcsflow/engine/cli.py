@@ -133,14 +133,37 @@ def cmd_status(args) -> int:
         return EXIT_OK
     width = max((len(n) for n in [*result, "(total)"]), default=7)
     for node_id, s in result.items():
-        state = "fresh" if not s.stale else f"{s.stale} stale"
-        print(f"{node_id:<{width}}  {s.fresh + s.stale:5d} items  {state:<10}  {_stored(s.stored_bytes, s.frames)}")
+        state = ("fresh" if not s.stale else f"{s.stale} stale") + (f", {s.dropped} dropped" if s.dropped else "")
+        print(f"{node_id:<{width}}  {s.fresh + s.stale:5d} items  {state:<18}  {_stored(s.stored_bytes, s.frames)}")
         for r in s.reasons[:20]:
             print(f"{'':<{width}}    {r}")
         if len(s.reasons) > 20:
             print(f"{'':<{width}}    ... and {len(s.reasons) - 20} more")
     frames = max((s.frames for s in result.values()), default=0)
     print(f"{'(total)':<{width}}  {_stored(sum(s.stored_bytes for s in result.values()), frames)}")
+    return EXIT_OK
+
+
+def cmd_gc(args) -> int:
+    from . import driver, runrecord
+    from .store import Store, local_path
+    engine_dir = local_path(args.store) / "_dcsflow"
+    if not engine_dir.is_dir():
+        return _bad(f"{args.store} is not a dcsflow store")
+    record = runrecord.read(engine_dir)
+    graph_path = args.graph or (str(record.graph) if record is not None else None)
+    if graph_path is None:
+        return _bad(f"{args.store}: no run recorded, so no graph to say what to keep: give --graph GRAPH")
+    g = _load_graph(graph_path)
+    before = Store.open(args.store, "r")
+    sizes = {n: before.stored_bytes(n) for n in g.nodes}
+    dropped = driver.collect(g, args.store)
+    after = Store.open(args.store, "r")
+    freed = {n: sizes[n] - after.stored_bytes(n) for n in sorted({n for n, _ in dropped})}
+    for node, n_bytes in freed.items():
+        print(f"{node}: {sum(1 for d, _ in dropped if d == node)} items dropped, {n_bytes / 1e6:.1f} MB freed")
+    print(f"gc: {len(dropped)} items dropped ({sum(freed.values()) / 1e6:.1f} MB) by {graph_path}'s keep: false"
+          if dropped else f"gc: nothing to drop ({graph_path} marks no node keep: false whose readers are all done)")
     return EXIT_OK
 
 
@@ -251,6 +274,12 @@ def build_parser() -> argparse.ArgumentParser:
                    "store wrote to, else <graph stem>-out)")
     s.add_argument("--json", action="store_true")
     s.set_defaults(fn=cmd_status)
+
+    gc = sub.add_parser("gc", help="drop now the per-frame outputs a graph marks keep: false, once what reads them "
+                        "is done")
+    gc.add_argument("store")
+    gc.add_argument("--graph", help="the graph that says what to keep (default: the store's last run's)")
+    gc.set_defaults(fn=cmd_gc)
 
     gr = sub.add_parser("graph", help="draw a graph (Graphviz), coloured by what a run would do with --store")
     gr.add_argument("graph")

@@ -13,7 +13,7 @@ from typing import Callable
 from . import executors as executors_mod
 from . import plan as plan_mod
 from . import repair as repair_mod
-from . import runrecord, workitem
+from . import retention, runrecord, workitem
 from .errors import RunError, StoreError
 from .graph import Graph
 from .journal import Journal
@@ -31,9 +31,12 @@ class NodeSummary:
     cached: int = 0
     failed: int = 0
     seconds: float = 0.0
+    recomputed: int = 0  # cached items computed again for what reads them (their outputs were dropped)
+    dropped: int = 0     # items whose per-frame outputs this run dropped (keep: false)
 
     def to_json(self) -> dict:
-        return {"ran": self.ran, "cached": self.cached, "failed": self.failed, "seconds": round(self.seconds, 3)}
+        out = {"ran": self.ran, "cached": self.cached, "failed": self.failed, "seconds": round(self.seconds, 3)}
+        return out | {k: v for k, v in (("recomputed", self.recomputed), ("dropped", self.dropped)) if v}
 
 
 @dataclass
@@ -184,6 +187,8 @@ def _run(graph, store_location, out_dir, ex, frames, until, force, keep_going, e
         try:
             summary = Loop(plan, store, manifest, ex, str(out_path), set(force), keep_going, explain, bars, warn,
                            graph.source.retries).run()
+            for node, _ in retention.drop(plan, manifest, store):
+                summary.nodes[node].dropped += 1
         finally:
             bars.close()
             manifest.compact()
@@ -193,6 +198,15 @@ def _run(graph, store_location, out_dir, ex, frames, until, force, keep_going, e
             summary.skipped = list(plan.skipped)
     summary.seconds = time.perf_counter() - t0
     return summary
+
+
+def collect(graph: Graph, store_location: str) -> list[tuple[str, int]]:
+    """``dcsflow gc``: drop now the per-frame outputs the graph's ``keep: false`` lets go (a run
+    does it when it ends; this is for a store run before the graph said so). The items dropped."""
+    store = Store.open(store_location)
+    with StoreLock(store.engine_dir):
+        plan = plan_mod.build(graph, Journal(store.engine_dir))
+        return retention.drop(plan, Manifest(store.engine_dir), store)
 
 
 def _repair(plan, store: Store, manifest: Manifest, out_dir: Path, warn) -> list:
@@ -268,6 +282,8 @@ class Loop:
     inflight: dict = field(default_factory=dict)  # future -> item
     keys: dict = field(default_factory=dict)  # item -> (cache key, what it read)
     attempts: dict = field(default_factory=dict)
+    held: dict = field(default_factory=dict)  # item -> the dropped items it waits on to be computed again
+    recomputing: dict = field(default_factory=dict)  # dropped item computed again -> the items waiting on it
     stop: bool = False
 
     def __post_init__(self):
@@ -309,7 +325,27 @@ class Loop:
         self.manifest.invalidate([i])
         self.keys[i] = (key, reads)
         self.attempts[i] = 1
-        self.submit(i)
+        self.submit_when_readable(i)
+
+    def submit_when_readable(self, i) -> None:
+        """Submit an item, or first the dropped items it reads (computed again, each once)."""
+        it = self.plan.items[i]
+        missing = [d for d in it.deps if d in self.plan.items and d not in self.recomputing
+                   and retention.is_dropped(self.store, self.plan, self.plan.items[d])]
+        waiting_on = missing + [d for d in it.deps if d in self.recomputing]
+        if not waiting_on:
+            self.submit(i)
+            return
+        self.held[i] = set(waiting_on)
+        for d in waiting_on:
+            self.recomputing.setdefault(d, []).append(i)
+        for d in missing:
+            if self.explain is not None:
+                self.explain(f"{self.plan.items[d].label()}: computed again for {it.label()} (its outputs were "
+                             "dropped: keep: false)")
+            self.keys[d] = plan_mod.item_key(self.plan, self.plan.items[d], self.manifest)
+            self.attempts[d] = 1
+            self.submit_when_readable(d)
 
     def submit(self, i) -> None:
         task = task_for(self.plan, self.plan.items[i], self.out_dir)
@@ -331,9 +367,21 @@ class Loop:
         self.summary.compute_seconds += res.compute_seconds
         for w in res.warnings:
             self.say(f"{it.label()}: {w}")
-        if res.ok:
+        if res.ok and i in self.recomputing:
+            key, reads = self.keys.pop(i)  # the same record, unless the node is not deterministic
+            self.manifest.done(it.node, it.chunk, key, it.frames, res.digests, reads, res.files)
+            retention.restored(self.store, self.plan, it)
+            ns.recomputed += 1
+            for j in self.recomputing.pop(i):
+                self.held[j].discard(i)
+                if not self.held[j]:
+                    del self.held[j]
+                    self.submit(j)
+        elif res.ok:
             key, reads = self.keys.pop(i)
             self.manifest.done(it.node, it.chunk, key, it.frames, res.digests, reads, res.files)
+            if retention.is_dropped(self.store, self.plan, it):
+                retention.restored(self.store, self.plan, it)
             ns.ran += 1
             self.summary.ran_items.append(i)
             self.finished(i)
@@ -343,11 +391,18 @@ class Loop:
             self.attempts[i] += 1
             self.submit(i)
         else:
-            ns.failed += 1
+            ns.failed += i not in self.recomputing  # a dropped item that failed to come back counted as cached
             tries = f" (after {self.attempts[i]} attempts)" if self.attempts[i] > 1 else ""
             self.summary.failures.append(f"{it.label()}: {res.error}{tries}")
             _log_failure(self.store, it, res)
             self.queue.failed(i)
+            for j in self.recomputing.pop(i, ()):  # what waited on a dropped item that failed to come back
+                if self.held.pop(j, None) is None:
+                    continue  # already failed for another of the items it waited on
+                self.summary.nodes[j[0]].failed += 1
+                self.summary.failures.append(f"{self.plan.items[j].label()}: reads {it.label()}, whose dropped "
+                                             "outputs could not be computed again")
+                self.queue.failed(j)
             self.stop = self.stop or not self.keep_going
 
     def say(self, message: str) -> None:

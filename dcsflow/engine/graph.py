@@ -27,8 +27,8 @@ DEFAULT_FRAME_CHUNK = 25
 _ID = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*")
 _TOP_KEYS = ("dcsflow", "extends", "plugins", "nodes", "override", "frame_chunk", "retries")
 DEFAULT_RETRIES = 1
-_NODE_KEYS = ("id", "type", "params", "inputs", "truth")
-_OVERRIDE_KEYS = ("type", "params", "inputs", "truth")
+_NODE_KEYS = ("id", "type", "params", "inputs", "truth", "keep")
+_OVERRIDE_KEYS = ("type", "params", "inputs", "truth", "keep")
 
 
 @dataclass
@@ -46,6 +46,7 @@ class NodeDecl:
     input_locs: dict[str, Location] = field(default_factory=dict)
     truth: tuple[str, ...] = ()  # inputs the graph feeds the synthetic truth on purpose
     truth_loc: Location | None = None
+    keep: bool = True  # false: an intermediate, whose per-frame data goes once what reads it is done
 
 
 @dataclass
@@ -235,8 +236,20 @@ def _read_nodes(doc, base_dir: Path, src: GraphSource, errors) -> None:
         _read_params(raw.get("params"), raw, "params", node_id, base_dir, decl, errors)
         decl.inputs, decl.input_locs = _read_inputs(raw.get("inputs"), raw, "inputs", node_id, errors)
         _read_truth(raw, node_id, decl, errors)
+        _read_keep(raw, node_id, decl, errors)
         src.nodes.append(decl)
         seen[node_id] = decl
+
+
+def _read_keep(raw, node_id: str, decl: NodeDecl, errors) -> None:
+    """``keep: false``: the node's per-frame outputs are intermediates (docs/store.md)."""
+    if "keep" not in raw:
+        return
+    if not isinstance(raw["keep"], bool):
+        errors.append(UserError(f"'keep' = {raw['keep']!r} must be true or false (false: drop this node's per-frame "
+                                "outputs once everything that reads them is done)", raw.at("keep", node_id)))
+        return
+    decl.keep = raw["keep"]
 
 
 def _read_truth(raw, node_id: str, decl: NodeDecl, errors) -> None:
@@ -285,6 +298,7 @@ def _read_overrides(doc, base_dir: Path, src: GraphSource, errors) -> None:
         decl.inputs.update(inputs)
         decl.input_locs.update(locs)
         _read_truth(change, node_id, decl, errors)
+        _read_keep(change, node_id, decl, errors)
 
 
 # ----------------------------------------------------------------------------------- binding

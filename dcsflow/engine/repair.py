@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import digest
+from . import digest, retention
 from . import plan as plan_mod
 from .errors import StoreError
 from .manifest import STATIC, ItemRecord, Manifest
@@ -39,7 +39,9 @@ def check(plan: plan_mod.Plan, store: Store, manifest: Manifest, out_dir: Path, 
     for node_id, np_ in plan.nodes.items():
         st = manifest.node(node_id)
         for chunk, rec in sorted(st.items.items()):
-            why = _item(store, node_id, np_.node, types, st, chunk, rec, out_dir)
+            # frames dropped on purpose (keep: false) are not damage: a run that needs them computes them again
+            dropped = chunk != STATIC and retention.frames_dropped(store, plan, node_id, rec.frames)
+            why = None if dropped else _item(store, node_id, np_.node, types, st, chunk, rec, out_dir)
             if why:
                 damaged.append(Damage(node_id, chunk, rec.frames, why))
             if progress is not None:

@@ -26,6 +26,9 @@ def _param_schema(p) -> dict:
     if p.choices is not None:
         target["enum"] = list(p.choices)
     return s
+_KEEP = {"type": "boolean", "default": True,
+         "description": "false: an intermediate; its per-frame outputs are dropped once everything that reads them "
+                        "is done, and computed again if a rerun needs them"}
 
 
 def graph_schema(reg: Registry) -> dict:
@@ -44,12 +47,14 @@ def graph_schema(reg: Registry) -> dict:
                            "properties": {p.name: {"type": "string", "pattern": r"^[^.]+\.[^.]+$",
                                                    "description": f"{p.type}: {p.doc}"} for p in cls.inputs}},
                 "truth": _TRUTH,
+                "keep": _KEEP,
             },
             "required": ["id", "type"],
             "additionalProperties": False,
         })
     override = {"type": "object", "properties": {"type": {"enum": sorted(reg.nodes)}, "params": {"type": "object"},
-                                                 "inputs": {"type": "object"}, "truth": _TRUTH},
+                                                 "inputs": {"type": "object"}, "truth": _TRUTH,
+                                                 "keep": _KEEP},
                 "additionalProperties": False}
     return {
         "$schema": "https://json-schema.org/draft/2020-12/schema",

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import plan as plan_mod
+from . import retention
 from .graph import Graph
 from .journal import Journal
 from .manifest import Manifest
@@ -19,10 +20,11 @@ class NodeStatus:
     reasons: list[str] = field(default_factory=list)
     frames: int = 0          # the take's frames the node's outputs span
     stored_bytes: int = 0    # what its outputs take in the store now
+    dropped: int = 0         # items whose per-frame outputs were dropped (keep: false)
 
     def to_json(self) -> dict:
         return {"fresh": self.fresh, "stale": self.stale, "reasons": self.reasons, "frames": self.frames,
-                "stored_bytes": self.stored_bytes}
+                "stored_bytes": self.stored_bytes, "dropped": self.dropped}
 
 
 def status(graph: Graph, store_location: str, out_dir: str, frames=None, until=None,
@@ -47,6 +49,7 @@ def status(graph: Graph, store_location: str, out_dir: str, frames=None, until=N
     stale: set = set()
     for it in plan.order():
         ns = out[it.node]
+        ns.dropped += manifest is not None and it.node not in damaged and retention.is_dropped(store, plan, it)
         up = [d for d in it.deps if d in stale]
         if manifest is None:
             reason = "never run (no store yet)"

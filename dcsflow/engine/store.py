@@ -233,6 +233,7 @@ class Store:
         self._array(self.key(node, port))[start:start + len(data)] = data
 
     def read_frames(self, node: str, port: str, frames: range) -> np.ndarray:
+        self._refuse_dropped(node, port, frames)
         with _reading(self, node, port, frames):
             return self._array(self.key(node, port))[frames.start:frames.stop]
 
@@ -274,6 +275,7 @@ class Store:
         o[...] = offsets
 
     def read_ragged(self, node: str, port: str, frames: range, fields) -> list[dict[str, np.ndarray]]:
+        self._refuse_dropped(node, port, frames)
         with _reading(self, node, port, frames):
             return self._read_ragged(node, port, frames, fields)
 
@@ -293,6 +295,53 @@ class Store:
             for j in range(hi - lo):
                 out.append({name: flat[off[j]:off[j + 1]] for name, (off, flat) in cols.items()})
         return out
+
+    # -------------------------------------------------------------- dropped intermediates
+
+    def dropped(self, node: str, port: str) -> list[tuple[int, int]]:
+        """The frame spans [a, b) of a per-frame output whose data was dropped (``keep: false``),
+        as its attribute ``dcsflow_dropped`` lists them."""
+        try:
+            spans = self._array(self.key(node, port)).attrs.get("dcsflow_dropped", [])
+        except KeyError:
+            return []
+        return [(a, b) for a, b in spans]
+
+    def drop_frames(self, node: str, port: str, a: int, b: int) -> None:
+        """Drop frames [a, b) of a per-frame output (whole Zarr chunks: the frames of work items).
+        The attribute says so first, so a crash between the two leaves data marked dropped, which
+        is recomputed when read, never data that reads as zeros."""
+        key = self.key(node, port)
+        obj = self._array(key)
+        obj.attrs["dcsflow_dropped"] = [list(s) for s in _merged(self.dropped(node, port) + [(a, b)])]
+        if isinstance(obj, zarr.Array):
+            per = obj.chunks[0]
+            doomed = [self.path / key / "c" / str(k) for k in range(a // per, -(-b // per))]
+        else:
+            fc = self.frame_chunk
+            doomed = [self.path / self.ragged_chunk_key(node, port, k) for k in range(a // fc, -(-b // fc))]
+        for path in doomed:
+            if path.is_dir():
+                shutil.rmtree(path)
+            else:  # the chunk of a one-dimensional array is a file
+                path.unlink(missing_ok=True)
+        self._arrays = {k: v for k, v in self._arrays.items() if not k.startswith(f"{key}/c")}
+
+    def restored(self, node: str, port: str, a: int, b: int) -> None:
+        """Frames [a, b) of a dropped output were written again."""
+        left = [(x, y) for s in self.dropped(node, port) for x, y in _minus(s, (a, b))]
+        obj = self._array(self.key(node, port))
+        if left:
+            obj.attrs["dcsflow_dropped"] = [list(s) for s in left]
+        elif "dcsflow_dropped" in obj.attrs:
+            del obj.attrs["dcsflow_dropped"]
+
+    def _refuse_dropped(self, node: str, port: str, frames: range) -> None:
+        for a, b in self.dropped(node, port):
+            if a < frames.stop and frames.start < b:
+                raise StoreError(f"{self.location}: node '{node}' output '{port}', frames {max(a, frames.start)}-"
+                                 f"{min(b, frames.stop) - 1}: dropped (the graph keeps it only while it is needed: "
+                                 "keep: false); a run that needs it computes it again")
 
     # -------------------------------------------------------------- static values
 
@@ -341,6 +390,21 @@ def _metadata_problem(meta: Path) -> str | None:
     except Exception as e:  # noqa: BLE001 - whatever Zarr finds wrong in its own metadata
         return f"is refused by Zarr ({type(e).__name__}: {e})"
     return None
+
+
+def _merged(spans: list[tuple[int, int]]) -> list[tuple[int, int]]:
+    out: list[list[int]] = []
+    for a, b in sorted(spans):
+        if out and a <= out[-1][1]:
+            out[-1][1] = max(out[-1][1], b)
+        else:
+            out.append([a, b])
+    return [(a, b) for a, b in out]
+
+
+def _minus(span: tuple[int, int], cut: tuple[int, int]) -> list[tuple[int, int]]:
+    (a, b), (c, d) = span, cut
+    return [(x, y) for x, y in ((a, min(b, c)), (max(a, d), b)) if x < y]
 
 
 @contextmanager

@@ -162,35 +162,46 @@ def dask_speedup(quick: bool):
     ]
 
 
-#: the README's demo, taken as it stands (a shorter take when quick)
+#: the README's demo, taken as it stands (a shorter take when quick), with its intermediates kept
 DEMO = Path(dcsflow.__file__).resolve().parents[1] / "graphs" / "demo.yaml"
-SHORTER_DEMO = """\
+KEEPING_DEMO = """\
 dcsflow: 1
 extends: {demo}
 override:
   performance:
     params: {{frames: {frames}, identity_seed: 3, expression_seed: 0}}
-"""
+{keep}"""
+
+
+def _per_frame(store: Store, frames: int) -> dict[str, float]:
+    """MB a frame each node's outputs take in the store."""
+    return {n.name: store.stored_bytes(n.name) / frames / 1e6 for n in (store.path / "nodes").iterdir() if n.is_dir()}
 
 
 def demo(quick: bool):
-    """The README's demo from scratch in a fresh process: its seconds, peak memory, and the
-    bytes its store and exports take a frame (and which nodes take the most)."""
+    """The README's demo from scratch in a fresh process, its intermediates kept: its seconds, peak
+    memory, and the bytes its store and exports take a frame (and which nodes take the most);
+    then ``dcsflow gc`` by the demo's own graph, and the store a frame without its intermediates."""
     if not DEMO.exists():
         raise RuntimeError(f"{DEMO}: the demo graph is not there (a source checkout has it)")
     frames = 10 if quick else 50
+    dropping = [n for n, b in dcsflow.load_graph(DEMO).nodes.items() if not b.decl.keep]
     with tempfile.TemporaryDirectory() as d:
         graph = Path(d) / "demo.yaml"
-        graph.write_text(SHORTER_DEMO.format(demo=DEMO, frames=frames))
+        graph.write_text(KEEPING_DEMO.format(demo=DEMO, frames=frames,
+                                             keep="".join(f"  {n}:\n    keep: true\n" for n in dropping)))
         got = run_measured(graph, Path(d) / "demo.dcs")
-        store = Store.open(str(Path(d) / "demo.dcs"), "r")
-        per_node = {n.name: store.stored_bytes(n.name) / frames / 1e6 for n in (store.path / "nodes").iterdir()
-                    if n.is_dir()}
+        kept = _per_frame(Store.open(str(Path(d) / "demo.dcs"), "r"), frames)
         exports = sum(f.stat().st_size for f in (Path(d) / "out").rglob("*") if f.is_file()) / frames / 1e6
-    largest = sorted(per_node.items(), key=lambda kv: -kv[1])[:6]
+        graph.write_text(graph.read_text().replace("keep: true", "keep: false"))
+        dcsflow.collect(dcsflow.load_graph(graph), str(Path(d) / "demo.dcs"))
+        dropped = _per_frame(Store.open(str(Path(d) / "demo.dcs"), "r"), frames)
+    largest = sorted(kept.items(), key=lambda kv: -kv[1])[:6]
     return [
         at_most(f"demo, {frames} frames from scratch", got["summary"]["seconds"], 120.0 * frames / 50, "s"),
-        at_most("its store a frame", sum(per_node.values()), 5.0, "MB"),
+        at_most("its store a frame, intermediates kept", sum(kept.values()), 5.0, "MB"),
+        at_most(f"its store a frame, {', '.join(dropping) or 'nothing'} dropped (keep: false)", sum(dropped.values()),
+                2.0, "MB"),
         Figure("its exports a frame", round(exports, 2), "MB", "(for information)", True),
         Figure("its peak resident memory", round(got["peak_mb"]), "MB", "(for information)", True),
         *(Figure(f"store a frame: {n}", round(mb, 2), "MB", "(for information)", True) for n, mb in largest),
