@@ -3,8 +3,10 @@ on a ten-minute take (the post-capture pipeline of the built-in plugins, issue 1
 
 from __future__ import annotations
 
+import os
 import tempfile
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import dcsflow
@@ -131,33 +133,56 @@ nodes:
 """
 
 
+#: every thread pool held to one thread: BLAS, OpenMP (Open3D), OpenCV and the plugins' own
+ONE_THREAD = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "DCSFLOW_THREADS": "1"}
+
+
+@contextmanager
+def _environment(values: dict):
+    """os.environ with these values while inside (what a fresh process or a Dask worker starts with)."""
+    old = {k: os.environ.get(k) for k in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
 def dask_speedup(quick: bool):
-    """The stereo-heavy part of the demo, serial and then on a LocalCluster of 2 Dask workers,
-    in one command on this 2-core machine. Both stores must be byte-identical."""
+    """The stereo-heavy part of the demo, serial and then on 2 Dask workers, each process held to
+    one thread, so that the ratio measures scheduling and I/O, not threads contending for cores.
+    The workers are a LocalCluster started before the run, as a farm's are. Both stores must be
+    byte-identical."""
     import numpy as np
     import zarr
+    from dask.distributed import LocalCluster
 
-    from dcsflow import run_graph
     frames, chunk = (8, 2) if quick else (40, 5)
-    with tempfile.TemporaryDirectory() as d:
+    with tempfile.TemporaryDirectory() as d, _environment(ONE_THREAD):
         graph_path = Path(d) / "stereo.yaml"
         graph_path.write_text(STEREO_PART.format(frames=frames, chunk=chunk))
-        seconds = {}
-        for name, extra in (("serial", ()), ("dask", ("--executor", "dask", "--workers", "2"))):
-            store = Path(d) / name / "s.dcs"
-            store.parent.mkdir()
-            t0 = time.perf_counter()
-            run_graph(graph_path, store, *extra)
-            seconds[name] = time.perf_counter() - t0
+        (Path(d) / "serial").mkdir()
+        serial = run_measured(graph_path, Path(d) / "serial" / "s.dcs")["summary"]
+        (Path(d) / "dask").mkdir()
+        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+            farm = run_measured(graph_path, Path(d) / "dask" / "s.dcs", "--executor", "dask", "--scheduler",
+                                cluster.scheduler_address)["summary"]
         a, b = (zarr.open_group(str(Path(d) / n / "s.dcs"), mode="r") for n in ("serial", "dask"))
         same = all(np.array_equal(a[f"nodes/{k}"][...], b[f"nodes/{k}"][...])
                    for k in ("rig/mono", "rig/colour", "stereo/depth"))
+    items = serial["ran"]
+    overhead_ms = (2 * farm["seconds"] - serial["seconds"]) / items * 1000
     return [
-        at_least(f"stereo-heavy part, {frames} frames: serial / 2 Dask workers", seconds["serial"] / seconds["dask"],
-                 1.6, "ratio"),
-        Figure("serial seconds", round(seconds["serial"], 1), "s", "(for information)", True),
-        Figure("2 Dask workers seconds (with the cluster's start)", round(seconds["dask"], 1), "s",
-               "(for information)", True),
+        at_least(f"stereo-heavy part, {frames} frames, one thread a process: serial / 2 Dask workers",
+                 serial["seconds"] / farm["seconds"], 1.8, "ratio"),
+        Figure(f"Dask's cost a work item beyond serial ({items} items: 2 x workers' seconds - serial's)",
+               round(overhead_ms), "ms", "(for information)", True),
+        Figure("serial seconds, one thread", round(serial["seconds"], 1), "s", "(for information)", True),
+        Figure("2 Dask workers seconds, one thread each", round(farm["seconds"], 1), "s", "(for information)", True),
         Figure("the same bytes on both", int(same), "bool", "== 1", same),
     ]
 

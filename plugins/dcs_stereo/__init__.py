@@ -3,17 +3,17 @@
 from __future__ import annotations
 
 import abc
-from concurrent.futures import ThreadPoolExecutor
 
 import cv2
 import numpy as np
 
+from dcsflow.face import threads
 from dcsflow import FrameSpec, Node, Param, Port, RaggedSpec, hookimpl
 
 from .matching import empty_points, match_pod
 from .pair import pair, pods, unpaired
 
-_POOL = ThreadPoolExecutor(2, thread_name_prefix="stereo")
+_POOL = threads.pool(2, "stereo")
 
 _COMMON = (
     Param("near_mm", "float", 650.0, "nearest depth to look for", min=10.0, max=100000.0, units="mm"),

@@ -14,7 +14,6 @@ would not be measured by stereo either.
 from __future__ import annotations
 
 import functools
-from concurrent.futures import ThreadPoolExecutor
 
 import os
 
@@ -25,6 +24,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
+from dcsflow.face import threads
 from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec, lazy_import
 from dcsflow.face.board import Board
 from dcsflow.face.camera import Camera, calibration_json, cameras_of, intrinsics, look_at, pixel_rays
@@ -37,7 +37,7 @@ from .optics import sensor
 o3d = lazy_import("open3d")
 
 TARGET = np.array([0.0, 10.0, 60.0])  # the point of the head the pods aim at (mm, head frame)
-_POOL = ThreadPoolExecutor(2, thread_name_prefix="rig")
+_POOL = threads.pool(2, "rig")
 
 
 LAYOUTS = ("arc", "corners")

@@ -13,11 +13,11 @@ off does not show as a seam.
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
+from dcsflow.face import threads
 from dcsflow import lazy_import
 from dcsflow.face.camera import Camera
 from dcsflow.face.surface import vertex_normals
@@ -36,7 +36,7 @@ from .views import (
 
 o3d = lazy_import("open3d")
 
-POOL = ThreadPoolExecutor(2, thread_name_prefix="texture")
+POOL = threads.pool(2, "texture")
 
 LIGHTS = ("camera", "none")
 MIN_SHARED = 200     # points two cameras must both see before their colour ratio is trusted

@@ -7,11 +7,11 @@ their neighbours (``fill``), and where each texel came from (``texture.source``)
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 
 import cv2
 import numpy as np
 
+from dcsflow.face import threads
 from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
 from dcsflow.face.camera import cameras_of
 
@@ -24,7 +24,7 @@ from .views import ViewParams
 BLANK_DN = 2  # an image no pixel of which is brighter than this holds nothing (a dropped frame)
 LOW_COVERAGE = 0.1  # a frame whose texels the cameras see less of than this is out of their view
 
-_LAYING = ThreadPoolExecutor(1, thread_name_prefix="texture-images")
+_LAYING = threads.pool(1, "texture-images")
 
 
 def live_cameras(ctx, frame: int, cams, images: np.ndarray) -> list[int]:
