@@ -54,6 +54,11 @@ class ProcessExecutor:
         self._pool.shutdown(wait=True, cancel_futures=True)
 
 
+#: what Dask's nanny would set in a worker's environment, which dcsflow's workers do without
+#: (None unsets a variable in Dask's config)
+DASK_WORKER_ENVIRON = ("MALLOC_TRIM_THRESHOLD_", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+
+
 class DaskExecutor:
     name = "dask"
 
@@ -61,10 +66,12 @@ class DaskExecutor:
         import dask
         from dask import distributed
         self._distributed = distributed
-        # Dask's nanny starts workers with OMP_NUM_THREADS=1 and friends; some libraries' results
-        # then differ in the last bits (Open3D's ray casting, at a few edge pixels), and stores must
-        # not depend on the executor. Workers keep the driver's environment instead.
-        dask.config.set({"distributed.nanny.pre-spawn-environ": {"MALLOC_TRIM_THRESHOLD_": 65536}})
+        # Workers keep the driver's environment: Dask's nanny would start them with
+        # OMP_NUM_THREADS=1 and friends, and some libraries' results then differ in the last bits
+        # (Open3D's ray casting, at a few edge pixels), but stores must not depend on the executor.
+        # And with its MALLOC_TRIM_THRESHOLD_, glibc maps every large array afresh and faults its
+        # pages in again: a rig item took 1.6 times as long, with 30 times the page faults.
+        dask.config.set({"distributed.nanny.pre-spawn-environ": dict.fromkeys(DASK_WORKER_ENVIRON)})
         self._cluster = None
         if scheduler:
             self._client = distributed.Client(scheduler, timeout="10s")

@@ -157,12 +157,15 @@ def dask_speedup(quick: bool):
     one thread, so that the ratio measures scheduling and I/O, not threads contending for cores.
     The workers are a LocalCluster started before the run, as a farm's are. Both stores must be
     byte-identical."""
+    import dask
     import numpy as np
     import zarr
     from dask.distributed import LocalCluster
 
+    from dcsflow.engine.executors import DASK_WORKER_ENVIRON
     frames, chunk = (8, 2) if quick else (40, 5)
-    with tempfile.TemporaryDirectory() as d, _environment(ONE_THREAD):
+    with tempfile.TemporaryDirectory() as d, _environment(ONE_THREAD), \
+            dask.config.set({"distributed.nanny.pre-spawn-environ": dict.fromkeys(DASK_WORKER_ENVIRON)}):
         graph_path = Path(d) / "stereo.yaml"
         graph_path.write_text(STEREO_PART.format(frames=frames, chunk=chunk))
         (Path(d) / "serial").mkdir()
