@@ -71,7 +71,8 @@ def test_intermediates_go_once_read_and_the_rest_is_the_same(both, capsys):
     assert again["ran"] == 0 and all("recomputed" not in n for n in again["nodes"].values())
 
 
-def test_a_rerun_that_reads_dropped_frames_computes_them_again(both, capsys):
+@pytest.mark.parametrize("executor", ["serial", "processes"])
+def test_a_rerun_that_reads_dropped_frames_computes_them_again(both, capsys, executor):
     full, some, tmp = both
     _run(capsys, full, tmp / "all.dcs", tmp / "all_out")
     _run(capsys, some, tmp / "some.dcs", tmp / "some_out")
@@ -79,7 +80,7 @@ def test_a_rerun_that_reads_dropped_frames_computes_them_again(both, capsys):
         g.write_text(g.read_text().replace("radius: 3", "radius: 2"))
     _run(capsys, full, tmp / "all.dcs", tmp / "all_out")
     code = cli.main(["run", str(some), "--store", str(tmp / "some.dcs"), "--out", str(tmp / "some_out"), "--json",
-                     "--explain"])
+                     "--explain", "--executor", executor, "--workers", "2"])
     captured = capsys.readouterr()
     assert code == 0, captured.err
     rerun = json.loads(captured.out.strip().splitlines()[-1])
