@@ -23,7 +23,8 @@ from .engine.types import Field, PortType
 #: executors, the CLI every command)
 _LAZY = {"load_graph": ("graph", "load"), "run": ("driver", "run"), "main": ("cli", "main"),
          "status": ("status", "status"), "last_run": ("runrecord", "read"),
-         "Store": ("store", "Store"), "draw_graph": ("drawing", "draw"), "collect": ("driver", "collect")}
+         "Store": ("store", "Store"), "draw_graph": ("drawing", "draw"), "collect": ("driver", "collect"),
+         "DASK_WORKER_ENVIRON": ("executors", "DASK_WORKER_ENVIRON")}
 
 
 def __getattr__(name: str):

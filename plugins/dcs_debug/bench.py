@@ -162,7 +162,7 @@ def dask_speedup(quick: bool):
     import zarr
     from dask.distributed import LocalCluster
 
-    from dcsflow.engine.executors import DASK_WORKER_ENVIRON
+    from dcsflow import DASK_WORKER_ENVIRON
     frames, chunk = (8, 2) if quick else (40, 5)
     with tempfile.TemporaryDirectory() as d, _environment(ONE_THREAD), \
             dask.config.set({"distributed.nanny.pre-spawn-environ": dict.fromkeys(DASK_WORKER_ENVIRON)}):
