@@ -142,3 +142,25 @@ def test_an_overlay_may_say_keep(tmp_path):
     keep = {n: b.decl.keep for n, b in dcsflow.load_graph(overlay).nodes.items()}
     assert keep == {"src": True, "scaled": False, "smooth": False, "acc": True, "pts": False, "count": True,
                     "mean": True, "csv": True}
+
+
+def test_a_dropped_item_that_fails_to_come_back_fails_what_reads_it_by_name(both, capsys, monkeypatch):
+    from dcs_debug.local import Scale
+    _, some, tmp = both
+    _run(capsys, some, tmp / "some.dcs", tmp / "out")
+    some.write_text(some.read_text().replace("radius: 3", "radius: 2"))
+
+    def broken(self, ctx):  # the same node, version and params, failing this time (a lost mount, say)
+        raise OSError("the take folder is gone")
+
+    monkeypatch.setattr(Scale, "compute", broken)
+    code = cli.main(["run", str(some), "--store", str(tmp / "some.dcs"), "--out", str(tmp / "out"), "--json",
+                     "--keep-going"])
+    captured = capsys.readouterr()
+    assert code == 1
+    summary = json.loads(captured.out)
+    assert summary["nodes"]["scaled"]["failed"] == 0 and summary["nodes"]["smooth"]["failed"] == 5
+    assert "failed: scaled frames 0-9: OSError: the take folder is gone" in captured.err, captured.err
+    assert "failed: smooth frames 0-9: reads scaled frames 0-9, whose dropped outputs could not be computed " \
+           "again" in captured.err
+    assert Store.open(str(tmp / "some.dcs"), "r").dropped("scaled", "y") == [(0, 45)]  # still marked: not zeros
