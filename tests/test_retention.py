@@ -3,6 +3,7 @@ done, reads of them are errors, and a rerun that needs them computes them again 
 same bytes downstream as a store that kept everything."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -161,6 +162,7 @@ def test_a_dropped_item_that_fails_to_come_back_fails_what_reads_it_by_name(both
     summary = json.loads(captured.out)
     assert summary["nodes"]["scaled"]["failed"] == 0 and summary["nodes"]["smooth"]["failed"] == 5
     assert "failed: scaled frames 0-9: OSError: the take folder is gone" in captured.err, captured.err
-    assert "failed: smooth frames 0-9: reads scaled frames 0-9, whose dropped outputs could not be computed " \
-           "again" in captured.err
+    # smooth's first item reads scaled's first two (a halo): it names whichever failed first
+    assert re.search(r"failed: smooth frames 0-9: reads scaled frames (0-9|10-19), whose dropped outputs could not be "
+                     r"computed again", captured.err), captured.err
     assert Store.open(str(tmp / "some.dcs"), "r").dropped("scaled", "y") == [(0, 45)]  # still marked: not zeros
