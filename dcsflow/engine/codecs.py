@@ -33,13 +33,19 @@ def compressors() -> list:
     return [zc.BloscCodec(cname="zstd", clevel=3, shuffle="shuffle"), zc.Crc32cCodec()]
 
 
+def _fixed_point(dtype, step: float) -> dict:
+    """FixedScaleOffset's config for values of ``dtype`` kept to ``step``: the store's filter and
+    ``kept`` round with the same one."""
+    return {"offset": 0, "scale": 1.0 / step, "dtype": np.dtype(dtype).str, "astype": "<i4"}
+
+
 def filters(dtype, step: float | None) -> list:
     """The array-to-array codecs for values of ``dtype`` kept to ``step`` (none: kept exact)."""
     if step is None:
         return []
     if np.dtype(dtype).kind != "f":
         raise ValueError(f"a step ({step}) is for float values, not {np.dtype(dtype)}")
-    return [zc.FixedScaleOffset(offset=0, scale=1.0 / step, dtype=np.dtype(dtype).str, astype="<i4")]
+    return [zc.FixedScaleOffset(**_fixed_point(dtype, step))]
 
 
 def kept(values: np.ndarray, step: float | None) -> np.ndarray:
@@ -53,6 +59,6 @@ def kept(values: np.ndarray, step: float | None) -> np.ndarray:
         raise ValueError("holds values that are not finite (NaN or infinity)")
     if largest / step > _LIMIT:
         raise ValueError(f"holds {largest:g}, beyond what 32 bits keep at a step of {step:g}")
-    codec = numcodecs.FixedScaleOffset(offset=0, scale=1.0 / step, dtype=values.dtype.str, astype="<i4")
+    codec = numcodecs.FixedScaleOffset(**_fixed_point(values.dtype, step))
     values = np.ascontiguousarray(values)  # the codec flattens in memory order: C order keeps the shape
     return codec.decode(codec.encode(values)).reshape(values.shape)
