@@ -33,10 +33,12 @@ class NodeSummary:
     seconds: float = 0.0
     recomputed: int = 0  # cached items computed again for what reads them (their outputs were dropped)
     dropped: int = 0     # items whose per-frame outputs this run dropped (keep: false)
+    partial: int = 0     # items of those that ran that computed only the frames whose inputs changed
 
     def to_json(self) -> dict:
         out = {"ran": self.ran, "cached": self.cached, "failed": self.failed, "seconds": round(self.seconds, 3)}
-        return out | {k: v for k, v in (("recomputed", self.recomputed), ("dropped", self.dropped)) if v}
+        extra = (("recomputed", self.recomputed), ("dropped", self.dropped), ("partial", self.partial))
+        return out | {k: v for k, v in extra if v}
 
 
 @dataclass
@@ -73,7 +75,8 @@ class RunSummary:
         return out
 
 
-def task_for(plan: plan_mod.Plan, item: plan_mod.PlannedItem, out_dir: str) -> workitem.Task:
+def task_for(plan: plan_mod.Plan, item: plan_mod.PlannedItem, out_dir: str,
+             parts: list[tuple[int, int]] | None = None) -> workitem.Task:
     np_ = plan.nodes[item.node]
     b = np_.node
     outputs, statics = {}, []
@@ -92,7 +95,8 @@ def task_for(plan: plan_mod.Plan, item: plan_mod.PlannedItem, out_dir: str) -> w
         frames=item.frames, n_frames=np_.n_frames, frame_chunk=plan.frame_chunk, reads=item.reads,
         static_inputs=item.static_inputs, upstream_types=upstream_types, outputs=outputs,
         static_outputs=tuple(statics), own_statics=item.own_statics, state=item.state, keyframes=item.keyframes,
-        edits={f: np_.journal[f] for f in item.journal_frames}, out_dir=out_dir)
+        edits={f: np_.journal[f] for f in item.journal_frames}, out_dir=out_dir,
+        parts=tuple((ab, plan_mod.part_reads(plan, item, *ab)) for ab in parts or ()))
 
 
 def prepare(plan: plan_mod.Plan, store: Store, manifest: Manifest, repair: bool = False, warn=None) -> list[str]:
@@ -284,6 +288,7 @@ class Loop:
     attempts: dict = field(default_factory=dict)
     held: dict = field(default_factory=dict)  # item -> the dropped items it waits on to be computed again
     recomputing: dict = field(default_factory=dict)  # dropped item computed again -> the items waiting on it
+    parts: dict = field(default_factory=dict)  # item -> the runs of its frames computed again (the rest kept)
     stop: bool = False
 
     def __post_init__(self):
@@ -318,10 +323,21 @@ class Loop:
             self.summary.nodes[it.node].cached += 1
             self.finished(i)
             return
+        parts = None
+        if it.node not in self.force and rec is not None and not fresh_key and not rec.files \
+                and not retention.is_dropped(self.store, self.plan, it):
+            parts = plan_mod.partial(self.plan, it, rec.reads, reads)
         if self.explain is not None:
-            self.explain(f"{it.label()}: " + ("forced (--force)" if it.node in self.force else
-                                              "an output file is missing or was changed" if fresh_key else
-                                              plan_mod.why_stale(self.plan, it, self.manifest, reads)))
+            why = ("forced (--force)" if it.node in self.force else "an output file is missing or was changed"
+                   if fresh_key else plan_mod.why_stale(self.plan, it, self.manifest, reads))
+            if parts:
+                kept = len(range(*it.frames)) - sum(b - a for a, b in parts)
+                why += (f"; computing frames {plan_mod.frame_spans(f for a, b in parts for f in range(a, b))} "
+                        f"again, keeping the other {kept}")
+            self.explain(f"{it.label()}: {why}")
+        if parts:
+            self.parts[i] = parts
+            self.summary.nodes[it.node].partial += 1
         self.manifest.invalidate([i])
         self.keys[i] = (key, reads)
         self.attempts[i] = 1
@@ -348,7 +364,7 @@ class Loop:
             self.submit_when_readable(d)
 
     def submit(self, i) -> None:
-        task = task_for(self.plan, self.plan.items[i], self.out_dir)
+        task = task_for(self.plan, self.plan.items[i], self.out_dir, self.parts.get(i))
         self.inflight[self.ex.submit(workitem.run, task, self.store.location)] = i
 
     def finished(self, i) -> None:
@@ -379,6 +395,7 @@ class Loop:
                     self.submit(j)
         elif res.ok:
             key, reads = self.keys.pop(i)
+            self.parts.pop(i, None)
             self.manifest.done(it.node, it.chunk, key, it.frames, res.digests, reads, res.files)
             if retention.is_dropped(self.store, self.plan, it):
                 retention.restored(self.store, self.plan, it)

@@ -4,6 +4,12 @@ DESIGN section 3. Every footprint answers one question for the planner, ``reads(
 keyframes)``, a list of frame ranges of each per-frame input; the segmented footprint also says
 whether an item carries state from the frame before it. A node's context refuses reads outside
 its footprint, so a cache key built from the footprint covers everything the node looked at.
+
+A footprint is ``separable`` when each output frame is a function of what that frame alone reads
+(``reads(f, f + 1, ...)``), whatever other frames the item covers: local, window and reference
+are, by their definition (DESIGN section 3). The engine then recomputes only the output frames
+whose reads changed and keeps the rest of the item (``affected``). A node that couples the frames
+of an item (a solve over its whole window) says so with ``Window(h, coupled=True)``.
 """
 
 from __future__ import annotations
@@ -26,10 +32,18 @@ def _merge(ranges: list[range]) -> list[range]:
 class Footprint(abc.ABC):
     name = "footprint"
     whole = False
+    separable = False
 
     @abc.abstractmethod
     def reads(self, a: int, b: int, n: int, keyframes: list[int]) -> list[range]:
         """The frame ranges of each per-frame input that the item over [a, b) reads."""
+
+    def affected(self, frames: range, changed: set[int], n: int, keyframes: list[int]) -> list[int]:
+        """The output frames among ``frames`` whose reads (of an input of ``n`` frames) include a
+        frame of ``changed`` (separable footprints only)."""
+        if not self.separable:
+            raise TypeError(f"a {self.name} footprint's frames are not computed one by one")
+        return [f for f in frames if any(g in changed for r in self.reads(f, f + 1, n, keyframes) for g in r)]
 
     def carries_state(self, a: int, keyframes: list[int]) -> bool:
         """True when the item at [a, b) continues from its own output at frame a - 1."""
@@ -44,6 +58,7 @@ class Local(Footprint):
     """The same frames of each input."""
 
     name = "local"
+    separable = True
 
     def reads(self, a, b, n, keyframes):
         return [range(a, b)]
@@ -51,20 +66,26 @@ class Local(Footprint):
 
 @dataclass(frozen=True)
 class Window(Footprint):
-    """Frames [a - h, b + h) of each input, clipped to the take."""
+    """Frames [a - h, b + h) of each input, clipped to the take; ``coupled`` when the item's frames
+    are solved together (then not separable)."""
 
     halo: int = 0
+    coupled: bool = False
     name = "window"
 
     def __post_init__(self):
         if self.halo < 0:
             raise ValueError("window halo must be >= 0")
 
+    @property
+    def separable(self) -> bool:
+        return not self.coupled
+
     def reads(self, a, b, n, keyframes):
         return [range(max(0, a - self.halo), min(n, b + self.halo))]
 
     def describe(self):
-        return f"window({self.halo})"
+        return f"window({self.halo}{', coupled' if self.coupled else ''})"
 
 
 @dataclass(frozen=True)
@@ -73,6 +94,7 @@ class Reference(Footprint):
 
     frames: tuple[int, ...] = (0,)
     name = "reference"
+    separable = True
 
     def reads(self, a, b, n, keyframes):
         return _merge([range(a, b)] + [range(f, f + 1) for f in self.frames if 0 <= f < n])

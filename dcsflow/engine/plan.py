@@ -282,9 +282,73 @@ def _selected(graph: Graph, nodes: dict[str, NodePlan], items: dict[ItemId, Plan
 # ------------------------------------------------------------------------- keys
 
 
+#: bytes of each input frame's digest an item's record keeps: enough to tell which frames changed
+_SHORT_BYTES = 8
+
+
 def _short(blob: bytes) -> str:
     from .digest import SIZE
-    return "".join(blob[i:i + 4].hex() for i in range(0, len(blob), SIZE))
+    return "".join(blob[i:i + _SHORT_BYTES].hex() for i in range(0, len(blob), SIZE))
+
+
+def _frame_shorts(spans: list) -> dict[int, str]:
+    """Frame -> its short digest, from a record's ``[[first frame, shorts], ...]`` of one input."""
+    w = 2 * _SHORT_BYTES
+    return {a + i // w: short[i:i + w] for a, short in spans for i in range(0, len(short), w)}
+
+
+def changed_frames(before: dict, now: dict, port: str) -> list[int]:
+    """The frames of input ``port`` read now whose digests differ from those of the last run."""
+    old = _frame_shorts(before.get("inputs", {}).get(port, []))
+    return sorted(f for f, d in _frame_shorts(now.get("inputs", {}).get(port, [])).items() if old.get(f) != d)
+
+
+def _runs(frames: list[int]) -> list[tuple[int, int]]:
+    """Sorted frames as [start, stop) runs."""
+    out: list[tuple[int, int]] = []
+    for f in frames:
+        if out and out[-1][1] == f:
+            out[-1] = (out[-1][0], f + 1)
+        else:
+            out.append((f, f + 1))
+    return out
+
+
+def partial(plan: Plan, item: PlannedItem, before: dict, now: dict) -> list[tuple[int, int]] | None:
+    """The runs of an item's output frames to compute again when only some input frames (or
+    journal edits) changed since its last run (``before``, its record's reads) and its footprint
+    is separable; None when the whole item must run."""
+    np_ = plan.nodes[item.node]
+    fp = np_.node.footprint
+    same = ("sig", "frames", "statics", "own_statics", "state", "keyframes")
+    if item.chunk == STATIC or not fp.separable or any(before.get(k) != now.get(k) for k in same):
+        return None
+    old_in, new_in = before.get("inputs", {}), now.get("inputs", {})
+    if set(old_in) != set(new_in):
+        return None
+    frames, affected = range(*item.frames), set()
+    for r in item.reads:
+        if [[a, len(s)] for a, s in old_in[r.port]] != [[a, len(s)] for a, s in new_in[r.port]]:
+            return None
+        changed = set(changed_frames(before, now, r.port))
+        if changed:
+            affected.update(fp.affected(frames, changed, plan.nodes[r.node].n_frames, list(item.keyframes)))
+    old_j, new_j = before.get("journal", {}), now.get("journal", {})
+    edited = {int(f) for f in set(old_j) | set(new_j) if old_j.get(f) != new_j.get(f)}
+    if edited:
+        affected.update(fp.affected(frames, edited, np_.n_frames, list(item.keyframes)))
+    if not affected or len(affected) == len(frames):
+        return None
+    return _runs(sorted(affected))
+
+
+def part_reads(plan: Plan, item: PlannedItem, a: int, b: int) -> tuple[InputRead, ...]:
+    """What output frames [a, b) of an item read, by its footprint."""
+    fp = plan.nodes[item.node].node.footprint
+    return tuple(InputRead(r.port, r.node, r.out_port, r.kind,
+                           tuple((x.start, x.stop) for x in fp.reads(a, b, plan.nodes[r.node].n_frames,
+                                                                      list(item.keyframes))))
+                 for r in item.reads)
 
 
 def item_key(plan: Plan, item: PlannedItem, manifest: Manifest) -> tuple[str, dict]:
@@ -330,16 +394,9 @@ def item_key(plan: Plan, item: PlannedItem, manifest: Manifest) -> tuple[str, di
 # ------------------------------------------------------------------------- explanations
 
 
-def _frame_spans(frames: list[int]) -> str:
-    frames = sorted(frames)
-    spans, start = [], None
-    for i, f in enumerate(frames):
-        if start is None:
-            start = f
-        if i + 1 == len(frames) or frames[i + 1] != f + 1:
-            spans.append(f"{start}" if start == f else f"{start}-{f}")
-            start = None
-    return ", ".join(spans)
+def frame_spans(frames) -> str:
+    """Frames in words: "3, 7-9"."""
+    return ", ".join(f"{a}" if b == a + 1 else f"{a}-{b - 1}" for a, b in _runs(sorted(set(frames))))
 
 
 def why_stale(plan: Plan, item: PlannedItem, manifest: Manifest, reads_now: dict) -> str:
@@ -371,17 +428,9 @@ def why_stale(plan: Plan, item: PlannedItem, manifest: Manifest, reads_now: dict
     for port, spans in new_in.items():
         if old_in.get(port) == spans:
             continue
-        changed = []
-        old_map = {}
-        for a, short in old_in.get(port, []):
-            for i in range(0, len(short), 8):
-                old_map[a + i // 8] = short[i:i + 8]
-        for a, short in spans:
-            for i in range(0, len(short), 8):
-                if old_map.get(a + i // 8) != short[i:i + 8]:
-                    changed.append(a + i // 8)
+        changed = changed_frames(before, reads_now, port)
         ref = next(r for r in item.reads if r.port == port)
-        where = f" on frames {_frame_spans(changed)}" if changed else " (frames read changed)"
+        where = f" on frames {frame_spans(changed)}" if changed else " (frames read changed)"
         reasons.append(f"input '{port}' ({ref.node}.{ref.out_port}) changed{where}")
     for key, words in (("statics", "static input"), ):
         if before.get(key) != reads_now.get(key):
@@ -391,7 +440,7 @@ def why_stale(plan: Plan, item: PlannedItem, manifest: Manifest, reads_now: dict
     if before.get("journal") != reads_now.get("journal"):
         old_j, new_j = before.get("journal", {}), reads_now.get("journal", {})
         frames = sorted({int(f) for f in set(old_j) | set(new_j) if old_j.get(f) != new_j.get(f)})
-        reasons.append(f"journal edits changed on frames {_frame_spans(frames)}")
+        reasons.append(f"journal edits changed on frames {frame_spans(frames)}")
     if before.get("state") != reads_now.get("state"):
         reasons.append(f"its state at frame {item.frames[0] - 1} changed")
     if before.get("keyframes") != reads_now.get("keyframes"):

@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 import time
 import traceback
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -44,6 +44,9 @@ class Task:
     keyframes: tuple[int, ...]
     edits: dict
     out_dir: str
+    #: when only some of the item's frames must be computed again: each run of output frames and
+    #: what it reads; the item's other frames are kept as stored
+    parts: tuple[tuple[tuple[int, int], tuple[InputRead, ...]], ...] = ()
 
     def label(self) -> str:
         if self.chunk == STATIC:
@@ -92,6 +95,11 @@ def run(task: Task, store_location: str) -> Result:
             out = cls().compute_static(ctx) or {}
             result.compute_seconds = time.perf_counter() - t1
             _write_statics(task, store, out, result)
+        elif task.parts:
+            out, warnings = _compute_parts(cls, task, store, reg.types)
+            result.compute_seconds = time.perf_counter() - t1
+            _write_frames(task, store, ctx, out, reg.types, result)
+            ctx.warnings[:0] = warnings
         else:
             out = cls().compute(ctx) or {}
             result.compute_seconds = time.perf_counter() - t1
@@ -107,6 +115,28 @@ def run(task: Task, store_location: str) -> Result:
                 Path(tmp).unlink(missing_ok=True)
     result.seconds = time.perf_counter() - t0
     return result
+
+
+def _compute_parts(cls, task: Task, store: Store, types) -> tuple[dict, list[str]]:
+    """The item's per-frame outputs with only ``task.parts`` computed again: each part run as an
+    item of its own frames, merged over what the store holds for the others. The warnings of the
+    parts."""
+    a, b = task.frames
+    parts_out, warnings = [], []
+    for frames, reads in task.parts:
+        part = Context(replace(task, frames=frames, reads=reads, parts=()), store, types)
+        parts_out.append((frames, cls().compute(part) or {}))
+        warnings += part.warnings
+    merged = {}
+    for port, spec in task.outputs.items():
+        if spec["kind"] == "frames":
+            merged[port] = np.array(store.read_frames(task.node, port, range(a, b)))
+        elif spec["kind"] not in ("static", "file"):
+            merged[port] = store.read_ragged(task.node, port, range(a, b), types.get(spec["type"]).fields)
+        for (pa, pb), out in parts_out:
+            if port in out:
+                merged[port][pa - a:pb - a] = out[port] if spec["kind"] == "frames" else list(out[port])
+    return merged, warnings
 
 
 def _write_statics(task: Task, store: Store, out: dict, result: Result) -> None:

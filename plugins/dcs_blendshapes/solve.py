@@ -58,7 +58,7 @@ class Solve(Node):
     )
 
     def footprint(self, params):
-        return Window(SMOOTH_HALO) if params["smooth"] > 0 else Local()
+        return Window(SMOOTH_HALO, coupled=True) if params["smooth"] > 0 else Local()
 
     def static_frames(self, params):
         return [params["neutral_frame"]]

@@ -1,0 +1,86 @@
+"""Items of separable footprints (local, window, reference) compute again only the frames whose
+reads changed and keep the rest; the store is then the same as a clean run's, and a node whose
+frames are coupled runs whole."""
+
+import json
+
+import numpy as np
+import zarr
+
+from dcsflow.engine import cli
+from dcsflow.engine.footprint import Local, Reference, Segmented, Window, Whole
+from dcsflow.engine.journal import Journal
+from dcsflow.engine.store import Store
+
+from conftest import write_graph
+
+GRAPH = """\
+dcsflow: 1
+frame_chunk: 10
+nodes:
+  - {id: src, type: debug.ramp, params: {frames: 30, width: 3}}
+  - {id: scaled, type: debug.scale, inputs: {x: src.y}}
+  - {id: smooth, type: debug.moving_average, params: {radius: 2}, inputs: {x: scaled.y}}
+  - {id: rel, type: debug.relative, params: {reference: 3}, inputs: {x: smooth.y}}
+  - {id: pts, type: debug.points, inputs: {x: smooth.y}}
+  - {id: count, type: debug.count, inputs: {points: pts.points}}
+"""
+NODES = ("src", "scaled", "smooth", "rel", "count")
+
+
+def _run(capsys, graph, store, *extra) -> tuple[dict, str]:
+    code = cli.main(["run", str(graph), "--store", str(store), "--out", str(store) + "-out", "--json", *extra])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    return json.loads(captured.out), captured.err
+
+
+def _values(store) -> dict:
+    root = zarr.open_group(str(store), mode="r")
+    return {n: np.asarray(root[f"nodes/{n}/y"]) for n in NODES}
+
+
+def _edit(store, frame: int, value) -> None:
+    Journal(Store.create_or_open(str(store), 10).engine_dir).set("debug", frame, "y", value)
+
+
+def test_an_edit_computes_only_the_frames_it_reaches(tmp_path, capsys):
+    g = write_graph(tmp_path, GRAPH)
+    _run(capsys, g, tmp_path / "inc.dcs")
+    _edit(tmp_path / "inc.dcs", 14, [5.0, 6.0, 7.0])
+    summary, explained = _run(capsys, g, tmp_path / "inc.dcs", "--explain")
+    lines = {line.split(": ")[1]: line for line in explained.splitlines() if line.startswith("explain: ")}
+    assert "computing frames 14 again, keeping the other 9" in lines["src frames 10-19"]
+    assert "computing frames 14 again, keeping the other 9" in lines["scaled frames 10-19"]
+    assert "computing frames 12-16 again, keeping the other 5" in lines["smooth frames 10-19"]
+    assert "computing frames 12-16 again" in lines["pts frames 10-19"]  # a ragged output, merged
+    assert "smooth frames 0-9" not in lines and "smooth frames 20-29" not in lines  # the halo of 2 stops short
+    assert {n: summary["nodes"][n].get("partial", 0) for n in ("src", "scaled", "smooth", "pts", "count")} == \
+        dict.fromkeys(("src", "scaled", "smooth", "pts", "count"), 1)
+    # the reference frame is not among those changed: rel too runs only 12-16
+    assert "computing frames 12-16 again" in lines["rel frames 10-19"]
+
+    _edit(tmp_path / "clean.dcs", 14, [5.0, 6.0, 7.0])
+    _run(capsys, g, tmp_path / "clean.dcs")
+    inc, clean = _values(tmp_path / "inc.dcs"), _values(tmp_path / "clean.dcs")
+    for n in NODES:
+        assert np.array_equal(inc[n], clean[n]), n
+    again, _ = _run(capsys, g, tmp_path / "inc.dcs")
+    assert again["ran"] == 0  # the merged items are recorded as whole items
+
+
+def test_a_change_at_the_reference_frame_reruns_every_frame(tmp_path, capsys):
+    g = write_graph(tmp_path, GRAPH)
+    _run(capsys, g, tmp_path / "s.dcs")
+    _edit(tmp_path / "s.dcs", 3, [1.0, 1.0, 1.0])
+    _, explained = _run(capsys, g, tmp_path / "s.dcs", "--explain")
+    rel = [line for line in explained.splitlines() if line.startswith("explain: rel frames")]
+    assert len(rel) == 3 and not any("keeping" in line for line in rel)  # frame 3 is every frame's reference
+
+
+def test_coupled_and_stateful_footprints_are_not_separable():
+    assert Local().separable and Window(3).separable and Reference((0,)).separable
+    assert not Window(3, coupled=True).separable and not Segmented().separable and not Whole().separable
+    assert Window(2).affected(range(10, 20), {14}, 30, []) == [12, 13, 14, 15, 16]
+    assert Window(2).affected(range(10, 20), {29}, 30, []) == []
+    assert Reference((3,)).affected(range(10, 20), {3}, 30, []) == list(range(10, 20))
