@@ -31,6 +31,7 @@ class Context:
         self.written: dict[str, set[int]] = {}
         self.digests: dict[str, dict[int, bytes]] = {}
         self.files: dict[str, Path] = {}
+        self.ended: int | None = None
         self._reads = {r.port: r for r in task.reads}
         self._statics = {port: (node, out) for port, node, out in task.static_inputs}
 
@@ -95,6 +96,23 @@ class Context:
             return None
         prev = self.frames.start - 1
         return self._store.read_frames(self.task.node, port, range(prev, prev + 1))[0]
+
+    @property
+    def segment_start(self) -> int | None:
+        """A segmented node's keyframe that starts the segment holding its first frame, or None
+        when the previous item ended its segment (ctx.end_segment) and no keyframe starts one here."""
+        keys = [k for k in self.keyframes if k <= self.frames.start]
+        if self.task.resumed:
+            return keys[-1] if keys else None
+        return keys[-1] if keys else 0
+
+    def end_segment(self, frame: int) -> None:
+        """Say that from ``frame`` to the item's end the outputs no longer depend on the segment's
+        keyframe (a tracker's correction that rejoined the track it corrects): the next item
+        then reads no keyframe, and is cached unless its own frames or this item's last changed."""
+        if frame not in self.frames:
+            raise ValueError(f"end_segment({frame}): the item holds frames {self.frames.start}-{self.frames.stop - 1}")
+        self.ended = frame
 
     def edits(self, frame: int) -> dict[str, Any]:
         """The journal edits of a frame this item reads (empty if none)."""

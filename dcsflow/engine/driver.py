@@ -95,7 +95,7 @@ def task_for(plan: plan_mod.Plan, item: plan_mod.PlannedItem, out_dir: str,
         frames=item.frames, n_frames=np_.n_frames, frame_chunk=plan.frame_chunk, reads=item.reads,
         static_inputs=item.static_inputs, upstream_types=upstream_types, outputs=outputs,
         static_outputs=tuple(statics), own_statics=item.own_statics, state=item.state, keyframes=item.keyframes,
-        edits={f: np_.journal[f] for f in item.journal_frames}, out_dir=out_dir,
+        edits={f: np_.journal[f] for f in item.journal_frames}, out_dir=out_dir, resumed=item.resumed,
         parts=tuple((ab, plan_mod.part_reads(plan, item, *ab)) for ab in parts or ()))
 
 
@@ -315,7 +315,7 @@ class Loop:
 
     def start(self, i) -> None:
         """Count the item as cached if it is fresh; else forget its old record and submit it."""
-        it = self.plan.items[i]
+        it = plan_mod.as_run(self.plan.items[i], self.manifest)
         key, reads = plan_mod.item_key(self.plan, it, self.manifest)
         rec = self.manifest.node(it.node).items.get(it.chunk)
         fresh_key = rec is not None and rec.key == key
@@ -359,12 +359,14 @@ class Loop:
             if self.explain is not None:
                 self.explain(f"{self.plan.items[d].label()}: computed again for {it.label()} (its outputs were "
                              "dropped: keep: false)")
-            self.keys[d] = plan_mod.item_key(self.plan, self.plan.items[d], self.manifest)
+            self.keys[d] = plan_mod.item_key(self.plan, plan_mod.as_run(self.plan.items[d], self.manifest),
+                                             self.manifest)
             self.attempts[d] = 1
             self.submit_when_readable(d)
 
     def submit(self, i) -> None:
-        task = task_for(self.plan, self.plan.items[i], self.out_dir, self.parts.get(i))
+        task = task_for(self.plan, plan_mod.as_run(self.plan.items[i], self.manifest), self.out_dir,
+                        self.parts.get(i))
         self.inflight[self.ex.submit(workitem.run, task, self.store.location)] = i
 
     def finished(self, i) -> None:
@@ -385,7 +387,7 @@ class Loop:
             self.say(f"{it.label()}: {w}")
         if res.ok and i in self.recomputing:
             key, reads = self.keys.pop(i)  # the same record, unless the node is not deterministic
-            self.manifest.done(it.node, it.chunk, key, it.frames, res.digests, reads, res.files)
+            self.manifest.done(it.node, it.chunk, key, it.frames, res.digests, reads, res.files, res.ended)
             retention.restored(self.store, self.plan, it)
             ns.recomputed += 1
             for j in self.recomputing.pop(i):
@@ -396,7 +398,10 @@ class Loop:
         elif res.ok:
             key, reads = self.keys.pop(i)
             self.parts.pop(i, None)
-            self.manifest.done(it.node, it.chunk, key, it.frames, res.digests, reads, res.files)
+            self.manifest.done(it.node, it.chunk, key, it.frames, res.digests, reads, res.files, res.ended)
+            if self.explain is not None and res.ended is not None and res.ended > it.frames[0]:
+                self.explain(f"{it.label()}: ended its segment at frame {res.ended}: the items after it read no "
+                             "keyframe before them, and are cached where their own frames did not change")
             if retention.is_dropped(self.store, self.plan, it):
                 retention.restored(self.store, self.plan, it)
             ns.ran += 1

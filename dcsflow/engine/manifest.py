@@ -35,6 +35,9 @@ class ItemRecord:
     frames: tuple[int, int]
     reads: dict = field(default_factory=dict)
     files: dict = field(default_factory=dict)
+    #: a segmented item that ended its segment: the frame from which its outputs no longer depend
+    #: on the segment's keyframe (the next item then does not read it)
+    ended: int | None = None
 
     def files_intact(self, out_dir: Path) -> bool:
         """The item's output files are still there as it wrote them (same size and time)."""
@@ -131,7 +134,8 @@ class Manifest:
         elif t == "done":
             st = self.node(r["node"])
             chunk = r["chunk"]
-            st.items[chunk] = ItemRecord(r["key"], tuple(r["frames"]), r.get("reads", {}), r.get("files", {}))
+            st.items[chunk] = ItemRecord(r["key"], tuple(r["frames"]), r.get("reads", {}), r.get("files", {}),
+                                         r.get("ended"))
             for port, hexd in r["out"].items():
                 blob = bytes.fromhex(hexd)
                 if chunk == STATIC:
@@ -160,11 +164,13 @@ class Manifest:
                          "params": params, "inputs": inputs})
 
     def done(self, node_id: str, chunk: int, key: str, frames: tuple[int, int], out: dict[str, bytes],
-             reads: dict, files: dict | None = None) -> None:
+             reads: dict, files: dict | None = None, ended: int | None = None) -> None:
         r = {"t": "done", "node": node_id, "chunk": chunk, "key": key, "frames": list(frames),
              "out": {p: d.hex() for p, d in out.items()}, "reads": reads}
         if files:
             r["files"] = files
+        if ended is not None:
+            r["ended"] = ended
         self.record(r)
 
     def invalidate(self, items: list[tuple[str, int]]) -> None:
@@ -209,6 +215,8 @@ class Manifest:
                      "out": out, "reads": rec.reads}
                 if rec.files:
                     r["files"] = rec.files
+                if rec.ended is not None:
+                    r["ended"] = rec.ended
                 records.append(r)
         old = list(self._segments)
         self._seq += 1

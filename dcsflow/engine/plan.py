@@ -16,7 +16,7 @@ upstream items reported, so an upstream rerun that reproduces its old output sto
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +50,7 @@ class PlannedItem:
     keyframes: tuple[int, ...] = ()
     journal_frames: tuple[int, ...] = ()
     deps: list[ItemId] = field(default_factory=list)
+    resumed: bool = False  # a segmented item after one that ended its segment: it reads no keyframe before it
 
     @property
     def id(self) -> ItemId:
@@ -228,10 +229,10 @@ def _item(np_: NodePlan, inputs: _NodeInputs, nodes: dict[str, NodePlan], fc: in
     """One work item: output frames [a, bb) of ``chunk`` (or the static item), what it reads
     (``ranges_of(n_frames of an input)`` gives the frame ranges) and the items it waits for."""
     b, keyframes = np_.node, inputs.keyframes
-    # An item sees only the keyframes that shape its own frames: the start of the segment holding
-    # its first frame and those inside it; static outputs are once per take, shaped by none.
+    # An item sees only the keyframes that shape its own frames: the one that starts the segment
+    # holding its first frame and those inside it; static outputs are once per take, shaped by none.
     own_keys = () if chunk == STATIC or not keyframes else \
-        tuple(sorted({Segmented.segment_start(a, keyframes)} | {k for k in keyframes if a <= k < bb}))
+        tuple(sorted(({Segmented.segment_start(a, keyframes)} & set(keyframes)) | {k for k in keyframes if a <= k < bb}))
     reads, deps, frames_read = [], [], set()
     for port, up, up_port, kind in inputs.per_frame:
         ranges = ranges_of(nodes[up].n_frames)
@@ -277,6 +278,21 @@ def _selected(graph: Graph, nodes: dict[str, NodePlan], items: dict[ItemId, Plan
                 wanted.add(d)
                 stack.append(d)
     return selected & wanted
+
+
+def as_run(item: PlannedItem, manifest: Manifest) -> PlannedItem:
+    """The item as it runs now: a segmented item whose previous item ended its segment
+    (``ctx.end_segment``) reads only its own frames and knows only the keyframes among them;
+    others as planned. Known once the previous item is recorded, which it waits for."""
+    if not item.state:
+        return item
+    prev = manifest.node(item.node).items.get(item.chunk - 1)
+    if prev is None or prev.ended is None:
+        return item
+    a, b = item.frames
+    reads = tuple(replace(r, ranges=((a, b),)) for r in item.reads)
+    return replace(item, reads=reads, keyframes=tuple(k for k in item.keyframes if a <= k < b),
+                   journal_frames=tuple(f for f in item.journal_frames if a <= f < b), resumed=True)
 
 
 # ------------------------------------------------------------------------- keys
@@ -388,6 +404,9 @@ def item_key(plan: Plan, item: PlannedItem, manifest: Manifest) -> tuple[str, di
     if item.keyframes and plan.nodes[item.node].node.footprint.name == "segmented":
         parts.append(f"keyframes:{list(item.keyframes)}".encode())
         reads["keyframes"] = list(item.keyframes)
+    if item.resumed:
+        parts.append(b"resumed")
+        reads["resumed"] = True
     return digest.combine(parts).hex(), reads
 
 

@@ -63,6 +63,7 @@ def status(graph: Graph, store_location: str, out_dir: str, frames=None, until=N
             names = sorted({d[0] for d in up})
             reason = f"after upstream {', '.join(names)} (may stay fresh if its output does not change)"
         else:
+            it = plan_mod.as_run(it, manifest)
             key, reads = plan_mod.item_key(plan, it, manifest)
             rec = manifest.node(it.node).items.get(it.chunk)
             if rec is not None and rec.key == key:

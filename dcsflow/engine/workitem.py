@@ -47,6 +47,8 @@ class Task:
     #: when only some of the item's frames must be computed again: each run of output frames and
     #: what it reads; the item's other frames are kept as stored
     parts: tuple[tuple[tuple[int, int], tuple[InputRead, ...]], ...] = ()
+    #: a segmented item whose previous item ended its segment: it reads no keyframe before its frames
+    resumed: bool = False
 
     def label(self) -> str:
         if self.chunk == STATIC:
@@ -66,6 +68,7 @@ class Result:
     detail: str = ""
     seconds: float = 0.0
     compute_seconds: float = 0.0
+    ended: int | None = None  # where a segmented item ended its segment (ctx.end_segment)
 
 
 _stores: dict[str, Store] = {}
@@ -106,6 +109,7 @@ def run(task: Task, store_location: str) -> Result:
             _write_frames(task, store, ctx, out, reg.types, result)
         _finish_files(ctx, result)
         result.warnings = ctx.warnings
+        result.ended = ctx.ended
         result.ok = True
     except Exception as e:  # the node's failure is data for the driver, not a crash of the worker
         result.error = f"{type(e).__name__}: {e}"

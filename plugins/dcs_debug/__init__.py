@@ -11,9 +11,9 @@ from .local import Add, Scale, Square
 from .ragged import Count, Points
 from .sources import Fail, Load, Ramp
 from .summary import Summary
-from .temporal import Cumulative, Mean, MovingAverage, Relative
+from .temporal import Cumulative, Decay, Mean, MovingAverage, Relative
 
-NODES = [Ramp, Load, Fail, Scale, Square, Add, MovingAverage, Relative, Cumulative, Mean, Points, Count, Summary]
+NODES = [Ramp, Load, Fail, Scale, Square, Add, MovingAverage, Relative, Cumulative, Decay, Mean, Points, Count, Summary]
 
 
 @hookimpl

@@ -96,6 +96,48 @@ class Cumulative(Node):
         return {"y": out}
 
 
+class Decay(Node):
+    type = "debug.decay"
+    version = 1
+    doc = ("Segmented, ending its segments: y = x, except that a journal edit of target 'debug', key 'y', at frame e "
+           "sets y[e]; the offset y - x then halves each frame until it is under 'tolerance', when y is x again "
+           "and the segment ends (a correction that rejoins the track it corrects).")
+    inputs = (Port("x", "series"),)
+    outputs = (Port("y", "series"), Port("offset", "series", "y - x, 0 where y is x"))
+    params = (Param("tolerance", "float", 0.01, "offset under which y rejoins x", min=1e-9, max=1e9), COST)
+    journal = "debug"
+
+    def footprint(self, params):
+        return Segmented()
+
+    def keyframes(self, params):
+        return []
+
+    def specs(self, params, inputs, types):
+        return {"y": same_as(inputs, "x"), "offset": same_as(inputs, "x")}
+
+    def compute(self, ctx):
+        spend(ctx)
+        x = ctx.read("x", ctx.frames)
+        offset = ctx.state("offset")
+        offset = offset if offset is not None and offset.any() else None
+        ended = ctx.frames.start if offset is None else None
+        y, off = np.empty_like(x), np.zeros_like(x)
+        for i, f in enumerate(ctx.frames):
+            edit = ctx.edits(f).get("y")
+            if edit is not None:
+                offset, ended = np.broadcast_to(np.asarray(edit, float), x[i].shape) - x[i], None
+            elif offset is not None:
+                offset = offset / 2
+                if np.abs(offset).max() < ctx.params["tolerance"]:
+                    offset, ended = None, f
+            y[i] = x[i] if offset is None else x[i] + offset
+            off[i] = 0.0 if offset is None else offset
+        if ended is not None:
+            ctx.end_segment(ended)
+        return {"y": y, "offset": off}
+
+
 class Mean(Node):
     type = "debug.mean"
     version = 1
