@@ -3,10 +3,10 @@
 # fusion: everything a pod sees, for the landmarks, and only what two pods see, the cleaner surface
 # the conformer snaps onto), coloured from the colour cameras and written out as VRML 2.0 as the
 # 3D-DCS did; the MPEG-4 landmark set placed on the first scan, tracked through the take, with any
-# manual edits from the store's journal (dcsflow landmarks edit), then MPEG-4 FAPs as a .fap file;
-# and the ICT head's mesh conformed to every scan (from the tracker's fitted head, held to the
-# landmarks, drawn onto the scan by non-rigid ICP), textured from the colour cameras (a UDIM atlas
-# per frame), smoothed per vertex through time in the head's frame, and written for 3D packages
+# manual edits from the store's journal (dcsflow landmarks edit) re-tracked until they rejoin the
+# track, then MPEG-4 FAPs as a .fap file; and the ICT head's mesh conformed to every scan (from
+# the tracker's fitted head, held to the landmarks, drawn onto the scan by non-rigid ICP), textured
+# from the colour cameras (a UDIM atlas per frame), smoothed per vertex through time in the head's frame, and written for 3D packages
 # (FBX with a skinned rig, USD, both textured, a PC2 point cache) and, with the FAPs, as a channel
 # table for CreaToon; and the ICT expressions' weights solved from the smoothed mesh per frame,
 # written as a Live Link Face CSV (ARKit's 52) and as blend-shape rigs in USD (UsdSkel) and FBX.
@@ -47,8 +47,10 @@ nodes:
     type: landmarks.track
     inputs: {colour: rig.colour, calibration: rig.calibration, scan: scan.scan, start: place.keyframe}
   - id: landmarks
-    type: landmarks.edits
-    inputs: {landmarks: track.landmarks, confidence: track.confidence}
+    type: landmarks.retrack
+    inputs: {colour: rig.colour, calibration: rig.calibration, scan: scan.scan, landmarks: track.landmarks,
+             confidence: track.confidence, fit: track.fit, tracks: track.tracks, head: track.head,
+             subject: track.subject}
   - id: landmark_table
     type: export.landmarks
     inputs: {landmarks: landmarks.landmarks, confidence: landmarks.confidence}
@@ -60,7 +62,7 @@ nodes:
     inputs: {faps: faps.faps, fapu: faps.fapu}
   - id: conform
     type: conform.nicp
-    inputs: {scan: overlap.scan, landmarks: landmarks.landmarks, start: track.head}
+    inputs: {scan: overlap.scan, landmarks: landmarks.landmarks, start: landmarks.head}
   - id: texture
     type: texture.bake
     inputs: {mesh: conform.mesh, topology: conform.topology, colour: rig.colour, calibration: rig.calibration}

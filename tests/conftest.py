@@ -77,7 +77,7 @@ def run(graph, store, out, *extra) -> int:
 NICP_NODE = """\
   - id: nicp
     type: conform.nicp
-    inputs: {scan: overlap.scan, landmarks: edited.landmarks, start: track.head}
+    inputs: {scan: overlap.scan, landmarks: edited.landmarks, start: edited.head}
 """
 
 

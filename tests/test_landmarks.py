@@ -74,43 +74,73 @@ def test_export_landmarks_csv_and_json(tracked_take):
     assert doc["labels"][i] == "8.3" and np.allclose(doc["frames"][7][i], lm[7, i], atol=1e-3)
 
 
-def test_an_edit_reruns_only_what_it_touches_and_undo_restores(tracked_take, capsys):
+def _edit_and_run(tracked_take, capsys, frame: int, move) -> tuple[dict, list, list, dict]:
+    """Edit landmark 2.1 at ``frame`` by ``move`` (mm) and rerun the take without the slow
+    conformer: (store arrays before, the edit, the run's summary, the arrays after)."""
     tmp, full = tracked_take
     store = tmp / "t.dcs"
-    g = without_nicp(full)
     before = store_arrays(store)
     capsys.readouterr()
-    assert cli.main(["landmarks", "show", str(store), "--frame", "25", "--json"]) == 0
+    assert cli.main(["landmarks", "show", str(store), "--frame", str(frame), "--json"]) == 0
     shown = json.loads(capsys.readouterr().out)
     assert shown["node"] == "edited"
     old = next(r["xyz"] for r in shown["landmarks"] if r["id"] == "2.1")
-    new = [old[0] + 1.5, old[1] - 1.0, old[2]]
-    assert cli.main(["landmarks", "edit", str(store), "--frame", "25", "--landmark", "2.1", "--xyz", *map(str, new)]) == 0
+    new = [a + b for a, b in zip(old, move)]
+    assert cli.main(["landmarks", "edit", str(store), "--frame", str(frame), "--landmark", "2.1",
+                     "--xyz", *map(str, new)]) == 0
     capsys.readouterr()
-    assert run(g, store, tmp / "out", "--json") == 0
-    summary = json.loads(capsys.readouterr().out)
-    nodes = summary["nodes"]
-    # the tracker: from the edited frame's chunk (20-29) to the end of the segment (30-39); not 0-19
-    assert nodes["track"]["ran"] == 2 and nodes["track"]["cached"] >= 2
-    assert nodes["project"]["ran"] == 2
-    # the conformer is local: it reruns chunks 20-29 and 30-39, whose landmarks changed from frame 25 on;
-    # the filter's chunk 10-19 reads up to frame 23 (a halo of 4), unchanged: it stays cached
-    assert nodes["conform"]["ran"] == 2 and nodes["smooth"]["ran"] == 2, (nodes["conform"], nodes["smooth"])
-    assert nodes["smooth"]["cached"] >= 2
-    for upstream in ("performance", "rig", "stereo", "scan", "place"):
-        assert nodes[upstream]["ran"] == 0, upstream
-    after = store_arrays(store)
-    i = list(zarr.open_group(str(store), mode="r")["nodes/edited/landmarks"].attrs["labels"]).index("2.1")
-    assert np.allclose(after["nodes/edited/landmarks"][25, i], new, atol=1e-4)
-    assert np.array_equal(after["nodes/track/landmarks"][:20], before["nodes/track/landmarks"][:20])
-    assert np.allclose(after["nodes/track/landmarks"][25, i], new, atol=0.05)  # the tracker restarts there
+    assert run(without_nicp(full), store, tmp / "out", "--json") == 0
+    return before, new, json.loads(capsys.readouterr().out)["nodes"], store_arrays(store)
 
-    assert cli.main(["landmarks", "undo", str(store)]) == 0
+
+def _undo_restores(tracked_take, capsys, before: dict) -> None:
+    tmp, full = tracked_take
+    assert cli.main(["landmarks", "undo", str(tmp / "t.dcs")]) == 0
     capsys.readouterr()
-    assert run(g, store, tmp / "out", "--json") == 0
-    restored = store_arrays(store)
+    assert run(without_nicp(full), tmp / "t.dcs", tmp / "out", "--json") == 0
+    restored = store_arrays(tmp / "t.dcs")
     for key, value in before.items():
         assert np.array_equal(restored[key], value, equal_nan=True), key
+
+
+def _label(store, name: str) -> int:
+    return list(zarr.open_group(str(store), mode="r")["nodes/edited/landmarks"].attrs["labels"]).index(name)
+
+
+def test_a_correction_is_tracked_anew_from_the_edit_and_undo_restores(tracked_take, capsys):
+    before, new, nodes, after = _edit_and_run(tracked_take, capsys, 25, [1.5, -1.0, 0.0])
+    i = _label(tracked_take[0] / "t.dcs", "2.1")
+    assert nodes["track"]["ran"] == 0  # the automatic track reads no edit
+    assert nodes["edited"]["ran"] >= 1 and nodes["edited"]["cached"] >= 2  # not 0-19
+    assert nodes["project"]["ran"] == 2  # the baseline restarts at the edit, to the end of the take
+    for upstream in ("performance", "rig", "stereo", "scan", "place", "track"):
+        assert nodes[upstream]["ran"] == 0, upstream
+    assert np.allclose(after["nodes/edited/landmarks"][25, i], new, atol=1e-4)
+    assert np.array_equal(after["nodes/edited/landmarks"][:25], before["nodes/edited/landmarks"][:25])
+    status = after["nodes/edited/status"]
+    assert status[25, 0] == 2 and (status[:25, 0] == 0).all()  # 1.8 mm off the track: a correction
+    moved = np.linalg.norm(after["nodes/edited/landmarks"][26:] - before["nodes/edited/landmarks"][26:], axis=2)
+    assert moved[0, i] > 0.3  # the frame after the edit follows it, not the old track
+    # the conformer computes again only the frames whose landmarks changed: 25-29 of chunk 20-29
+    assert nodes["conform"]["partial"] >= 1 and nodes["conform"]["ran"] <= 2
+    _undo_restores(tracked_take, capsys, before)
+
+
+def test_a_touch_up_rejoins_the_track_within_a_few_frames(tracked_take, capsys):
+    before, new, nodes, after = _edit_and_run(tracked_take, capsys, 22, [0.3, 0.0, 0.0])
+    i = _label(tracked_take[0] / "t.dcs", "2.1")
+    lm, track = after["nodes/edited/landmarks"], after["nodes/track/landmarks"]
+    assert np.allclose(lm[22, i], new, atol=1e-4)
+    status = after["nodes/edited/status"]
+    assert status[22, 0] == 1  # within 1 mm: a touch-up
+    differs = np.flatnonzero((lm != track).any(axis=(1, 2)))
+    assert differs[0] == 22 and differs[-1] <= 22 + 5, differs  # at most 5 frames re-tracked
+    rejoined = differs[-1] + 1
+    assert np.array_equal(lm[rejoined:], track[rejoined:])  # from there on, the track itself
+    assert (status[rejoined - 3:rejoined, 1] <= 0.05).all()  # 3 frames within 0.05 mm before handing back
+    assert nodes["edited"] == nodes["edited"] | {"ran": 1, "cached": 3}
+    assert nodes["faps"]["ran"] == nodes["faps"]["partial"] == 1
+    _undo_restores(tracked_take, capsys, before)
 
 
 def test_cli_errors_name_what_is_wrong(tracked_take, capsys):

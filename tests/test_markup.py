@@ -237,9 +237,9 @@ def test_shows_and_reruns_what_an_edit_invalidates(served):
     xyz = [float(v) for v in near[0]]
     assert call(server, "POST", "/api/edit", {"frame": EDIT_FRAME, "edits": [{"landmark": "8.4", "xyz": xyz}]})[0] == 200
     _, pending = call(server, "GET", "/api/rerun")
-    assert {"track", "edited", "conform"} <= set(pending["nodes"])
+    assert {"edited", "conform"} <= set(pending["nodes"]) and "track" not in pending["nodes"]
     # frames 0-19 (and the static topology) stay; the two chunks from the edited frame on wait on
-    # the tracker's rerun
+    # the re-tracking
     assert pending["nodes"]["conform"]["stale"] == 2 and pending["nodes"]["conform"]["fresh"] == 3
     status, progress = call(server, "POST", "/api/rerun", {})
     assert status == 202 and progress["running"]

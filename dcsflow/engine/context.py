@@ -107,10 +107,10 @@ class Context:
         return keys[-1] if keys else 0
 
     def end_segment(self, frame: int) -> None:
-        """Say that from ``frame`` to the item's end the outputs no longer depend on the segment's
-        keyframe (a tracker's correction that rejoined the track it corrects): the next item
+        """Say that from ``frame`` (up to the item's end, or the end itself) the outputs no longer
+        depend on the segment's keyframe (a correction that rejoined the track it corrects): the next item
         then reads no keyframe, and is cached unless its own frames or this item's last changed."""
-        if frame not in self.frames:
+        if not self.frames.start <= frame <= self.frames.stop:
             raise ValueError(f"end_segment({frame}): the item holds frames {self.frames.start}-{self.frames.stop - 1}")
         self.ended = frame
 

@@ -76,7 +76,9 @@ class RunSummary:
 
 
 def task_for(plan: plan_mod.Plan, item: plan_mod.PlannedItem, out_dir: str,
-             parts: list[tuple[int, int]] | None = None) -> workitem.Task:
+             parts: tuple[list[tuple[int, int]], dict] | None = None) -> workitem.Task:
+    """The task of an item; ``parts``: the runs of its frames to compute again, and the digests
+    of its dense outputs' frames as they are (the rest is kept)."""
     np_ = plan.nodes[item.node]
     b = np_.node
     outputs, statics = {}, []
@@ -96,7 +98,8 @@ def task_for(plan: plan_mod.Plan, item: plan_mod.PlannedItem, out_dir: str,
         static_inputs=item.static_inputs, upstream_types=upstream_types, outputs=outputs,
         static_outputs=tuple(statics), own_statics=item.own_statics, state=item.state, keyframes=item.keyframes,
         edits={f: np_.journal[f] for f in item.journal_frames}, out_dir=out_dir, resumed=item.resumed,
-        parts=tuple((ab, plan_mod.part_reads(plan, item, *ab)) for ab in parts or ()))
+        parts=tuple((ab, plan_mod.part_reads(plan, item, *ab)) for ab in parts[0]) if parts else (),
+        kept=parts[1] if parts else {})
 
 
 def prepare(plan: plan_mod.Plan, store: Store, manifest: Manifest, repair: bool = False, warn=None) -> list[str]:
@@ -336,7 +339,8 @@ class Loop:
                         f"again, keeping the other {kept}")
             self.explain(f"{it.label()}: {why}")
         if parts:
-            self.parts[i] = parts
+            st = self.manifest.node(it.node)
+            self.parts[i] = parts, {p: st.frame_digests(p, range(*it.frames)) for p in st.digests}
             self.summary.nodes[it.node].partial += 1
         self.manifest.invalidate([i])
         self.keys[i] = (key, reads)

@@ -19,6 +19,7 @@ import numpy as np
 from . import digest, registry
 from .codecs import kept
 from .context import Context
+from .digest import SIZE
 from .manifest import STATIC
 from .plan import InputRead
 from .store import Store, static_digest
@@ -47,6 +48,7 @@ class Task:
     #: when only some of the item's frames must be computed again: each run of output frames and
     #: what it reads; the item's other frames are kept as stored
     parts: tuple[tuple[tuple[int, int], tuple[InputRead, ...]], ...] = ()
+    kept: dict = field(default_factory=dict)  # with parts: dense output -> the digests of the item's frames
     #: a segmented item whose previous item ended its segment: it reads no keyframe before its frames
     resumed: bool = False
 
@@ -99,7 +101,7 @@ def run(task: Task, store_location: str) -> Result:
             result.compute_seconds = time.perf_counter() - t1
             _write_statics(task, store, out, result)
         elif task.parts:
-            out, warnings = _compute_parts(cls, task, store, reg.types)
+            out, warnings = _compute_parts(cls, task, store, ctx, reg.types)
             result.compute_seconds = time.perf_counter() - t1
             _write_frames(task, store, ctx, out, reg.types, result)
             ctx.warnings[:0] = warnings
@@ -121,26 +123,37 @@ def run(task: Task, store_location: str) -> Result:
     return result
 
 
-def _compute_parts(cls, task: Task, store: Store, types) -> tuple[dict, list[str]]:
-    """The item's per-frame outputs with only ``task.parts`` computed again: each part run as an
-    item of its own frames, merged over what the store holds for the others. The warnings of the
-    parts."""
+def _compute_parts(cls, task: Task, store: Store, ctx: Context, types) -> tuple[dict, list[str]]:
+    """The item's per-frame outputs with only ``task.parts`` computed again, each part run as an
+    item of its own frames. Dense outputs: the parts' frames written now, the others kept with
+    their digests (``task.kept``); ragged ones are returned merged over what the store holds, to
+    be written whole. The warnings of the parts."""
     a, b = task.frames
     parts_out, warnings = [], []
     for frames, reads in task.parts:
         part = Context(replace(task, frames=frames, reads=reads, parts=()), store, types)
-        parts_out.append((frames, cls().compute(part) or {}))
+        out = cls().compute(part) or {}
+        for port in part.written:  # streamed by the node (ctx.write): in the store already
+            ctx.digests.setdefault(port, {}).update(part.digests[port])
+            ctx.written.setdefault(port, set()).update(part.written[port])
+        parts_out.append((frames, out))
         warnings += part.warnings
-    merged = {}
+    ragged = {}
     for port, spec in task.outputs.items():
         if spec["kind"] == "frames":
-            merged[port] = np.array(store.read_frames(task.node, port, range(a, b)))
+            for (pa, _), out in parts_out:
+                if port in out:
+                    ctx.write(port, pa, out[port])
+            kept = [f for f in range(a, b) if not any(pa <= f < pb for (pa, pb), _ in parts_out)]
+            blob = task.kept[port]
+            ctx.digests.setdefault(port, {}).update({f: blob[(f - a) * SIZE:(f - a + 1) * SIZE] for f in kept})
+            ctx.written.setdefault(port, set()).update(kept)
         elif spec["kind"] not in ("static", "file"):
-            merged[port] = store.read_ragged(task.node, port, range(a, b), types.get(spec["type"]).fields)
-        for (pa, pb), out in parts_out:
-            if port in out:
-                merged[port][pa - a:pb - a] = out[port] if spec["kind"] == "frames" else list(out[port])
-    return merged, warnings
+            ragged[port] = store.read_ragged(task.node, port, range(a, b), types.get(spec["type"]).fields)
+            for (pa, pb), out in parts_out:
+                if port in out:
+                    ragged[port][pa - a:pb - a] = list(out[port])
+    return ragged, warnings
 
 
 def _write_statics(task: Task, store: Store, out: dict, result: Result) -> None:

@@ -29,6 +29,9 @@ PORT_TYPES: tuple[PortType, ...] = (
              "landmarks.place also its confidence, checks and the head's fit (fit.FitState as a vector)"),
     PortType("landmarks.confidence", "frames", "confidence in [0, 1] of each landmark per frame",
              "float32", ("L",)),
+    PortType("landmarks.tracks", "frames", "2D tracks of each landmark per frame [colour cameras, L, 4]: pixel x, y, "
+             "its uncertainty (px) and quality in [0, 1]; NaN where a camera has no good track", "float32",
+             ("C", "L", 4)),
     PortType("pose", "frames", "rigid head pose per frame: 4x4 matrix, head to rig", "float64", (4, 4), units="mm"),
     PortType("faps", "frames", "MPEG-4 facial animation parameter values per frame (68)", "int32", (68,)),
     PortType("fap.mask", "static", "which of the 68 MPEG-4 FAPs a stream gives: a list of 68 booleans"),

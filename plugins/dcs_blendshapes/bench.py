@@ -24,7 +24,7 @@ def _graph(frames: int, subject: str) -> str:
     return take_graph(frames, overlap_scan=True, subject=subject) + """\
   - id: conform
     type: conform.nicp
-    inputs: {scan: overlap.scan, landmarks: edited.landmarks, start: track.head}
+    inputs: {scan: overlap.scan, landmarks: edited.landmarks, start: edited.head}
   - id: smooth
     type: filter.gaussian
     inputs: {input: conform.mesh, pose: faps.pose}

@@ -30,7 +30,7 @@ def _graph(frames: int, subject: str) -> str:
     inputs: {scan: overlap.scan, landmarks: edited.landmarks}
   - id: nicp
     type: conform.nicp
-    inputs: {scan: overlap.scan, landmarks: edited.landmarks, start: track.head}
+    inputs: {scan: overlap.scan, landmarks: edited.landmarks, start: edited.head}
   - id: smooth
     type: filter.gaussian
     inputs: {input: nicp.mesh, pose: faps.pose}

@@ -6,12 +6,13 @@ from .edits import Edits
 from .place import Place
 from .project import Project
 from .read import Read
+from .retrack import Retrack
 from .track import Track
 
 
 @hookimpl
 def dcsflow_node_types():
-    return [Place, Track, Project, Edits, Read]
+    return [Place, Track, Retrack, Project, Edits, Read]
 
 
 @hookimpl

@@ -54,7 +54,7 @@ nodes:
 
 def take_graph(frames: int, frame_chunk: int = 25, expression_seed: int = 0, overlap_scan: bool = False,
                subject: str = "identity_seed: 3") -> str:
-    """``placed_graph``, then both trackers, the edits node and FAPs of the edited landmarks; with
+    """``placed_graph``, then both trackers, the re-tracking of edits and FAPs of the edited landmarks; with
     ``overlap_scan``, also node 'overlap': the scans of what two pods see, for a conformer."""
     overlap = """\
   - id: overlap
@@ -70,8 +70,10 @@ def take_graph(frames: int, frame_chunk: int = 25, expression_seed: int = 0, ove
     type: landmarks.project
     inputs: {scan: scan.scan, start: place.keyframe}
   - id: edited
-    type: landmarks.edits
-    inputs: {landmarks: track.landmarks, confidence: track.confidence}
+    type: landmarks.retrack
+    inputs: {colour: rig.colour, calibration: rig.calibration, scan: scan.scan, landmarks: track.landmarks,
+             confidence: track.confidence, fit: track.fit, tracks: track.tracks, head: track.head,
+             subject: track.subject}
   - id: faps
     type: fap.encode
     inputs: {landmarks: edited.landmarks}

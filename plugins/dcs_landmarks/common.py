@@ -27,8 +27,9 @@ def landmark_set(params) -> tuple[landmarks.LandmarkSet, np.ndarray]:
 
 
 class SegmentedTracker(Node):
-    """What both trackers share: they read the landmark edits journal, run in segments restarting
-    at frame 0, at param 'keyframes' and at each edited frame, and start from landmarks.place."""
+    """What both trackers share: they run in segments restarting at frame 0 and at param
+    'keyframes' (and at each edited frame, for a tracker that reads the edits journal), and start
+    from landmarks.place."""
 
     journal = "landmarks"
 

@@ -2,10 +2,10 @@
 command.
 
 Corrections go to the store's journal (target "landmarks"); they are source data, and the next
-``dcsflow run`` reruns exactly what reads the edited frames (the trackers restart there, the
-landmarks.edits node puts the value in). The landmarks shown and checked against are the final
-ones: those of a ``landmarks.edits`` node where the store has one, else of the last node with
-landmarks.
+``dcsflow run`` reruns exactly what reads the edited frames (landmarks.retrack re-tracks from
+there until it rejoins the track, landmarks.edits puts the value in). The landmarks shown and
+checked against are the final ones: those of a ``landmarks.edits`` or ``landmarks.retrack`` node
+where the store has one, else of the last node with landmarks.
 """
 
 from __future__ import annotations
@@ -19,6 +19,9 @@ import dcsflow
 from dcsflow import Command, Journal, JournalError, StoreError, UserError, node_records
 
 TARGET = "landmarks"
+
+#: the node types that put the journal's edits into landmarks
+EDITING = ("landmarks.edits", "landmarks.retrack")
 
 #: how far from the centre of a frame's landmarks (the head) an edit may put one, mm
 PLAUSIBLE_MM = 500.0
@@ -40,7 +43,7 @@ def find(store: dcsflow.Store) -> LandmarkArrays:
                 candidates.append(node_id)
     if not candidates:
         raise StoreError(f"{store.location}: no landmarks in this store (run a graph with a landmark tracker)")
-    edited = [c for c in candidates if types.get(c) == "landmarks.edits"]
+    edited = [c for c in candidates if types.get(c) in EDITING]
     node = (edited or candidates)[-1]
     arr = store.root[f"nodes/{node}/landmarks"]
     return LandmarkArrays(node, tuple(arr.attrs["labels"]), arr.shape[0])

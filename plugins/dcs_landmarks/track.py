@@ -16,8 +16,8 @@ Per segment (from a keyframe to the next) and per frame:
 Each landmark gets a confidence in [0, 1], mostly from how closely the fitted head meets the scan
 around it (a misfit there is what puts a landmark off), a little from its best track
 (forward-backward error, patch correlation, residual after the fit). Keyframes: frame 0
-(where ``landmarks.place`` put the set), the frames of param 'keyframes', and every frame with a
-manual edit, which the fit at that frame must meet.
+(where ``landmarks.place`` put the set) and the frames of param 'keyframes'. Manual edits are not
+this node's: ``landmarks.retrack`` corrects its track from each edited frame until the two agree.
 """
 
 from __future__ import annotations
@@ -27,13 +27,13 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from dcsflow import FrameSpec, Param, Port, Segmented, SpecError, StaticSpec
+from dcsflow import FrameSpec, Param, Port, SpecError, StaticSpec
 from dcsflow.face.camera import Camera, cameras_of
 from dcsflow.face import align, ict
 from dcsflow.face.fit import FitState, Observation
 from dcsflow.face.surface import Surface, vertex_normals
 
-from .common import SET_PARAMS, SegmentedTracker, fitter, frame_edits, landmark_set
+from .common import SET_PARAMS, SegmentedTracker, fitter, landmark_set
 
 LK = dict(winSize=(21, 21), maxLevel=3, criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 0.01))
 
@@ -124,21 +124,21 @@ class Tracker:
 
     # ------------------------------------------------------------------ one frame
 
-    def track(self, key: "Keyframe", prev_imgs, prev_points, imgs, surface: Surface, state: FitState):
-        """Landmarks [L, 3], confidence [L] and the fit of one frame (not a keyframe: no edits)."""
-        key_imgs, key_points, seen = key.images, key.points, key.seen
+    def observe(self, key: "Keyframe", prev_imgs, prev_points, imgs) -> np.ndarray:
+        """Each landmark followed by optical flow from the keyframe into this frame's images,
+        started where the previous frame's landmarks project: [cameras, L, 4] of pixel (x, y), its
+        uncertainty (px) and its quality in [0, 1] (patch correlation and forward-backward error),
+        NaN where a camera has no good track of it."""
         p = self.p
-        L = len(self.vid)
-        obs: list[Observation] = []
-        views = []  # (camera index, landmark indices, pixels, fb, ncc)
+        out = np.full((len(self.cams), len(self.vid), 4), np.nan, np.float32)
         for c, cam in enumerate(self.cams if p["flow"] else ()):
-            idx = np.flatnonzero(seen[c])
+            idx = np.flatnonzero(key.seen[c])
             if not len(idx):
                 continue
-            ref = cam.project(key_points[idx])
+            ref = cam.project(key.points[idx])
             guess = cam.project(prev_points[idx])
-            got, fb = _lk(key_imgs[c], imgs[c], ref, guess)
-            ncc = _ncc(key_imgs[c], imgs[c], ref, got)
+            got, fb = _lk(key.images[c], imgs[c], ref, guess)
+            ncc = _ncc(key.images[c], imgs[c], ref, got)
             weak = (fb > p["fb_max_px"]) | (ncc < p["min_correlation"])
             if prev_imgs is not None and weak.any():
                 chained, fb2 = _lk(prev_imgs[c], imgs[c], guess[weak], guess[weak])
@@ -147,19 +147,30 @@ class Tracker:
                 w = np.flatnonzero(weak)[better]
                 got[w], fb[w], ncc[w] = chained[better], fb2[better] + p["chain_penalty_px"], ncc2[better]
             good = (fb <= p["fb_max_px"] + p["chain_penalty_px"]) & (ncc >= p["min_correlation"])
-            for i in np.flatnonzero(good):
-                obs.append(Observation(cam, int(self.vid[idx[i]]), got[i], p["flow_sigma_px"] + fb[i]))
-            views.append((c, idx, got, fb, ncc, good))
+            i = idx[good]
+            out[c, i, :2] = got[good]
+            out[c, i, 2] = p["flow_sigma_px"] + fb[good]
+            out[c, i, 3] = np.clip(ncc[good], 0, 1) * np.exp(-(fb[good] / p["fb_max_px"]) ** 2)
+        return out
+
+    def lift(self, tracks: np.ndarray, surface: Surface, state: FitState):
+        """Landmarks [L, 3], confidence [L] and the fit of one frame: the head fitted from ``state``
+        to the scan and to every track (``observe``) at once."""
+        p = self.p
+        good = np.isfinite(tracks[..., 0])
+        obs = [Observation(self.cams[c], int(self.vid[i]), tracks[c, i, :2].astype(np.float64), float(tracks[c, i, 2]))
+               for c, i in zip(*np.nonzero(good))]
         state, _ = self.fit.fit(surface, state, expression=True, iterations=p["iterations"], max_distance=4.0,
                                 observations=obs)
         points = self.fit.world(state, self.vid)
         # confidence: how well the fitted head meets the scan around the landmark (the best single
         # predictor of a landmark off by more than 2 mm on the synthetic rig), and its best track
-        best = np.zeros(L)
-        for c, idx, got, fb, ncc, good in views:
-            resid = np.linalg.norm(self.cams[c].project(points[idx]) - got, axis=1)
-            score = np.clip(ncc, 0, 1) * np.exp(-(fb / p["fb_max_px"]) ** 2) * np.exp(-(resid / 2.0) ** 2)
-            best[idx] = np.maximum(best[idx], np.where(good, score, 0.0))
+        best = np.zeros(len(self.vid))
+        for c, cam in enumerate(self.cams):
+            i = np.flatnonzero(good[c])
+            if len(i):
+                resid = np.linalg.norm(cam.project(points[i]) - tracks[c, i, :2], axis=1)
+                best[i] = np.maximum(best[i], tracks[c, i, 3] * np.exp(-(resid / 2.0) ** 2))
         fit_score = 0.5 ** ((self.local_residual(surface, state) / p["residual_scale_mm"]) ** 2)
         return points, np.clip(fit_score * (0.85 + 0.15 * best), 0.0, 1.0), state
 
@@ -178,13 +189,19 @@ class Tracker:
         return out
 
 
+#: the params of the tracking itself, which landmarks.retrack continues with (from the subject table)
+TRACKING = ("fb_max_px", "min_correlation", "chain_penalty_px", "flow_sigma_px", "min_view_cos", "residual_scale_mm",
+            "iterations", "flow", "expression_sigma", "landmark_set", "ict_landmarks")
+
+
 class Track(SegmentedTracker):
     type = "landmarks.track"
-    version = 3
+    version = 4
     doc = ("Tracks the landmark set through a take: optical flow in the colour cameras from the keyframe to each "
            "frame (chained flow where that fails), lifted to 3D by fitting the generic head to the frame's scan and "
-           "to every track at once, then onto the scan. A confidence per landmark and frame. Restarts at every "
-           "keyframe: frame 0, param 'keyframes' and each manually edited frame, whose edits the fit meets.")
+           "to every track at once, then onto the scan. A confidence per landmark and frame. Restarts at frame 0 "
+           "and at param 'keyframes'. Manual edits are landmarks.retrack's: it corrects this track from each edit "
+           "until the two agree again.")
     inputs = (Port("colour", "images.colour", "the colour cameras"),
               Port("calibration", "calibration"),
               Port("scan", "scan", "the scan mesh of each frame"),
@@ -192,19 +209,21 @@ class Track(SegmentedTracker):
     outputs = (Port("landmarks", "landmarks", "landmarks per frame, mm"),
                Port("confidence", "landmarks.confidence", "per landmark and frame"),
                Port("fit", "series", "the generic head's fit per frame: rotation, translation, identity, weights"),
-               Port("subject", "table", "the subject's identity weights, fitted once on the first frame"),
+               Port("tracks", "landmarks.tracks", "per colour camera and landmark, the flow's pixel (x, y), its uncertainty "
+                    "(px) and quality, NaN where the camera has no good track: what the fit was given"),
+               Port("subject", "table", "the subject's identity weights, fitted once on the first frame, and the "
+                    "tracking params"),
                Port("head", "mesh.sequence", "the fitted generic head (ICT topology) per frame, mm: a conformer's "
                     "first guess (conform.nicp's input 'start')"))
+    journal = None
     params = (
-        Param("keyframes", "list", [], "extra frames to restart at (frame 0 and edited frames always are)",
+        Param("keyframes", "list", [], "extra frames to restart at (frame 0 always is)",
               item_kind="int", min=0, max=10_000_000),
         Param("fb_max_px", "float", 1.0, "largest forward-backward flow error of a good track", min=0.05, max=20.0,
               units="px"),
         Param("min_correlation", "float", 0.7, "least patch correlation of a good track", min=-1.0, max=1.0),
         Param("chain_penalty_px", "float", 0.3, "extra uncertainty of chained flow", min=0.0, max=10.0, units="px"),
         Param("flow_sigma_px", "float", 0.7, "uncertainty of a good track", min=0.05, max=20.0, units="px"),
-        Param("edit_sigma_mm", "float", 0.2, "how closely the fit meets a manual edit", min=0.01, max=10.0,
-              units="mm"),
         Param("min_view_cos", "float", 0.3, "a camera sees a landmark when it faces it at least this much",
               min=0.0, max=1.0),
         Param("residual_scale_mm", "float", 0.55, "confidence is 0.5 where the head meets the scan around a "
@@ -226,10 +245,11 @@ class Track(SegmentedTracker):
         if inputs["colour"].n_frames != n:
             raise SpecError(f"input 'colour' has {inputs['colour'].n_frames} frames, 'scan' {n}")
         size = FitState.size(fitter().model)
+        cams = inputs["colour"].frame_shape[0]
         return {"landmarks": FrameSpec(n, (len(lmset.ids), 3), "float32", labels=lmset.ids),
                 "confidence": FrameSpec(n, (len(lmset.ids),), "float32", labels=lmset.ids),
-                "fit": FrameSpec(n, (size,), "float64"), "subject": StaticSpec(n),
-                "head": FrameSpec(n, (ict.outline()[0], 3), "float32")}
+                "fit": FrameSpec(n, (size,), "float64"), "tracks": FrameSpec(n, (cams, len(lmset.ids), 4), "float32"),
+                "subject": StaticSpec(n), "head": FrameSpec(n, (ict.outline()[0], 3), "float32")}
 
     def compute_static(self, ctx):
         """The subject's identity: landmarks.place's fit of the head where the start holds it, else the
@@ -254,11 +274,12 @@ class Track(SegmentedTracker):
             state, _ = fit.fit(surface, align.landmark_start(fit, vertex_ids, placed), identity=True,
                                expression=False, iterations=15, max_distance=5.0,
                                targets=(vertex_ids[ok], placed[ok], 1.0))
-        return {"subject": {"identity": state.identity.tolist(), "start": state.vector().tolist()}}
+        return {"subject": {"identity": state.identity.tolist(), "start": state.vector().tolist(),
+                            "tracking": {k: ctx.params[k] for k in TRACKING}}}
 
     def compute(self, ctx):
         p = ctx.params
-        lmset, vertex_ids = landmark_set(p)
+        _, vertex_ids = landmark_set(p)
         subject = ctx.static("subject")
         fit = fitter(weight_sigma=p["expression_sigma"])
         n_id = len(fit.model.identities)
@@ -266,52 +287,67 @@ class Track(SegmentedTracker):
         placed = np.array(ctx.static("start")["xyz"], float)
         keys = set(ctx.keyframes)
 
-        def frame_data(f: int):
-            scan = ctx.read("scan", range(f, f + 1))[0]
-            imgs = [_grey(im) for im in ctx.read("colour", range(f, f + 1))[0]]
-            return Surface(scan["vertices"], scan["faces"]), imgs
-
         def start_segment(k: int) -> Keyframe:
             """A keyframe, as every item of its segment recomputes it (a pure function of its inputs)."""
-            surface, imgs = frame_data(k)
+            surface, imgs = frame_data(ctx, k)
             if surface.empty:
                 raise ValueError(f"frame {k}: keyframe with an empty scan: nothing to start tracking from")
-            edits = frame_edits(ctx, lmset, k)
-            if k == 0 and not edits:
-                # the placed landmarks guide the first keyframe's fit; its own landmarks are the
-                # fitted head's, as on every later frame, so that frame 0 and the rest agree (FAP
-                # units are measured on frame 0: a jump there would scale every FAP)
-                targets = {i: placed[i] for i in range(len(placed)) if np.isfinite(placed[i]).all()}
-                state = tracker.keyframe(surface, targets, FitState.from_vector(subject["start"], n_id), 1.0)
-            else:
-                state = tracker.keyframe(surface, edits, FitState.from_vector(subject["start"], n_id),
-                                         p["edit_sigma_mm"])
-            points = fit.world(state, vertex_ids)
-            for i, xyz in edits.items():
-                points[i] = xyz
-            return Keyframe(k, imgs, points, tracker.visible(state), state)
+            # frame 0: the placed landmarks guide the fit; its own landmarks are the fitted head's, as
+            # on every later frame, so that frame 0 and the rest agree (FAP units are measured on
+            # frame 0: a jump there would scale every FAP)
+            targets = {i: placed[i] for i in range(len(placed)) if np.isfinite(placed[i]).all()} if k == 0 else {}
+            state = tracker.keyframe(surface, targets, FitState.from_vector(subject["start"], n_id), 1.0)
+            return Keyframe(k, imgs, fit.world(state, vertex_ids), tracker.visible(state), state)
 
-        key = start_segment(Segmented.segment_start(ctx.frames.start, sorted(keys)))
+        key = start_segment(ctx.segment_start)
         prev_state, prev_points, prev_imgs = ctx.state("fit"), ctx.state("landmarks"), None
         if prev_state is not None:
             prev_state, prev_points = FitState.from_vector(prev_state, n_id), prev_points.astype(np.float64)
-        n, L = len(ctx.frames), len(vertex_ids)
-        out_lm = np.zeros((n, L, 3), np.float32)
-        out_conf = np.zeros((n, L), np.float32)
-        out_fit = np.zeros((n, FitState.size(fit.model)))
+        out = Outputs.empty(len(ctx.frames), len(vertex_ids), len(tracker.cams), FitState.size(fit.model))
         for i, f in enumerate(ctx.frames):
             if f in keys and f != key.frame:
                 key = start_segment(f)
+            tracks = np.full(out.tracks.shape[1:], np.nan, np.float32)
             if f == key.frame:
-                points, conf, state, imgs = key.points, np.ones(L), key.state, key.images
+                points, conf, state, imgs = key.points, np.ones(len(vertex_ids)), key.state, key.images
             else:
-                surface, imgs = frame_data(f)
+                surface, imgs = frame_data(ctx, f)
                 if surface.empty:
                     ctx.warn("the scan is empty: landmarks held from the previous frame, confidence 0", f)
-                    points, conf, state = prev_points, np.zeros(L), prev_state
+                    points, conf, state = prev_points, np.zeros(len(vertex_ids)), prev_state
                 else:
-                    points, conf, state = tracker.track(key, prev_imgs, prev_points, imgs, surface, prev_state)
-            out_lm[i], out_conf[i], out_fit[i] = points, conf, state.vector()
+                    tracks = tracker.observe(key, prev_imgs, prev_points, imgs)
+                    points, conf, state = tracker.lift(tracks, surface, prev_state)
+            out.put(i, points, conf, state, tracks)
             prev_points, prev_state, prev_imgs = np.asarray(points, np.float64), state, imgs
-        head = np.stack([fit.world(FitState.from_vector(v, n_id)) for v in out_fit]).astype(np.float32)
-        return {"landmarks": out_lm, "confidence": out_conf, "fit": out_fit, "head": head}
+        return out.as_dict(fit, n_id)
+
+
+def frame_data(ctx, f: int) -> tuple[Surface, list[np.ndarray]]:
+    """A frame's scan and its colour images in grey."""
+    scan = ctx.read("scan", range(f, f + 1))[0]
+    imgs = [_grey(im) for im in ctx.read("colour", range(f, f + 1))[0]]
+    return Surface(scan["vertices"], scan["faces"]), imgs
+
+
+@dataclass
+class Outputs:
+    """A tracker item's per-frame outputs as they fill."""
+
+    landmarks: np.ndarray
+    confidence: np.ndarray
+    fit: np.ndarray
+    tracks: np.ndarray
+
+    @classmethod
+    def empty(cls, n: int, n_landmarks: int, n_cams: int, fit_size: int) -> "Outputs":
+        return cls(np.zeros((n, n_landmarks, 3), np.float32), np.zeros((n, n_landmarks), np.float32),
+                   np.zeros((n, fit_size)), np.full((n, n_cams, n_landmarks, 4), np.nan, np.float32))
+
+    def put(self, i: int, points, confidence, state: FitState, tracks) -> None:
+        self.landmarks[i], self.confidence[i], self.fit[i], self.tracks[i] = points, confidence, state.vector(), tracks
+
+    def as_dict(self, fit, n_id: int) -> dict:
+        head = np.stack([fit.world(FitState.from_vector(v, n_id)) for v in self.fit]).astype(np.float32)
+        return {"landmarks": self.landmarks, "confidence": self.confidence, "fit": self.fit, "tracks": self.tracks,
+                "head": head}

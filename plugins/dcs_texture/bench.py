@@ -30,7 +30,7 @@ def _graph(frames: int, subject: str, still: bool) -> str:
     out = take_graph(frames, frame_chunk=frames, overlap_scan=True, subject=subject) + f"""\
   - id: conform
     type: conform.nicp
-    inputs: {{scan: overlap.scan, landmarks: edited.landmarks, start: track.head}}
+    inputs: {{scan: overlap.scan, landmarks: edited.landmarks, start: edited.head}}
   - id: texture
     type: texture.bake
     params: {bake}

@@ -1,0 +1,161 @@
+"""``landmarks.retrack``: landmarks.track's landmarks with the manual edits, re-tracked from each
+edited frame only until they agree with the automatic track again.
+
+At an edited frame the generic head is fitted to the scan meeting the edits (from the automatic
+fit there). After it, frame by frame:
+
+- a touch-up (every edited landmark within ``touch_up_mm`` of the track) is lifted from the
+  track's own 2D tracks of the frame (``landmarks.track``'s output ``tracks``), from the corrected
+  fit of the frame before: the same observations, another start, so it settles back onto the
+  track within a few frames;
+- a correction (an edit further off: the track followed the wrong thing) is tracked anew, by
+  optical flow from the edited frame, as the tracker does from a keyframe.
+
+Either way, once its landmarks have stayed within ``rejoin_mm`` of the track for ``rejoin_frames``
+frames in a row, the frames after it are the track's own, and the node ends its segment
+(``ctx.end_segment``): the items after it are not run again, and what reads them sees no change.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dcsflow import FrameSpec, Node, Param, Port, Segmented, SpecError
+from dcsflow.face.camera import cameras_of
+from dcsflow.face.fit import FitState
+
+from .common import fitter, frame_edits, landmark_set
+from .track import Keyframe, Outputs, Tracker, frame_data
+
+COPY, TOUCH_UP, CORRECTION = 0, 1, 2
+STATUS = ("mode", "offset_mm", "agreeing")
+
+
+class Retrack(Node):
+    type = "landmarks.retrack"
+    version = 1
+    doc = ("landmarks.track's output with the manual edits (dcsflow landmarks edit, the mark-up page): each edited "
+           "frame is fitted to meet its edits, and the frames after it are tracked again until they agree with the "
+           "automatic track (param 'rejoin_mm' for 'rejoin_frames' frames); from there on they are the track's. An "
+           "edit within 'touch_up_mm' of the track is lifted from the track's own 2D tracks; one further off is "
+           "tracked anew by optical flow from the edited frame. Edits are source data kept in the store's journal; "
+           "undo them with dcsflow landmarks undo.")
+    inputs = (Port("colour", "images.colour", "the colour cameras (landmarks.track's)"),
+              Port("calibration", "calibration"),
+              Port("scan", "scan", "the scan mesh of each frame (landmarks.track's)"),
+              Port("landmarks", "landmarks", "landmarks.track's landmarks"),
+              Port("confidence", "landmarks.confidence", "landmarks.track's confidence"),
+              Port("fit", "series", "landmarks.track's fit of the head per frame"),
+              Port("tracks", "landmarks.tracks", "landmarks.track's 2D tracks per frame"),
+              Port("head", "mesh.sequence", "landmarks.track's fitted head per frame"),
+              Port("subject", "table", "landmarks.track's subject: its identity and tracking params"))
+    outputs = (Port("landmarks", "landmarks", "landmarks per frame with the edits, mm"),
+               Port("confidence", "landmarks.confidence", "per landmark and frame; 1 on edited frames"),
+               Port("fit", "series", "the head's fit per frame"),
+               Port("head", "mesh.sequence", "the fitted head per frame, mm (conform.nicp's input 'start')"),
+               Port("status", "series", "per frame: 0 the track's own, 1 a touch-up, 2 a correction tracked anew; the "
+                    "largest distance of a landmark from the track (mm); frames in a row within 'rejoin_mm'"))
+    params = (
+        Param("edit_sigma_mm", "float", 0.2, "how closely the fit at an edited frame meets the edits", min=0.01,
+              max=10.0, units="mm"),
+        Param("touch_up_mm", "float", 1.0, "an edit whose landmarks all lie within this of the track is a touch-up, "
+              "lifted from the track's own 2D tracks; further, the frames after it are tracked anew from it",
+              min=0.0, max=1000.0, units="mm"),
+        Param("rejoin_mm", "float", 0.05, "the re-track has rejoined the track when every landmark is this close",
+              min=0.0, max=100.0, units="mm"),
+        Param("rejoin_frames", "int", 3, "for this many frames in a row", min=1, max=10_000),
+    )
+    journal = "landmarks"
+
+    def footprint(self, params):
+        return Segmented()
+
+    def keyframes(self, params):
+        return []  # the edited frames, which the engine adds
+
+    def specs(self, params, inputs, types):
+        lm = inputs["landmarks"]
+        if not lm.labels:
+            raise SpecError("input 'landmarks' does not name its landmarks: edits need landmark ids")
+        n = lm.n_frames
+        for port in ("colour", "scan", "confidence", "fit", "tracks", "head"):
+            if inputs[port].n_frames != n:
+                raise SpecError(f"input '{port}' has {inputs[port].n_frames} frames, 'landmarks' {n}")
+        if inputs["tracks"].frame_shape[1] != lm.frame_shape[0]:
+            raise SpecError(f"input 'tracks' has {inputs['tracks'].frame_shape[1]} landmarks, 'landmarks' "
+                            f"{lm.frame_shape[0]}")
+        return {"landmarks": lm, "confidence": inputs["confidence"], "fit": inputs["fit"], "head": inputs["head"],
+                "status": FrameSpec(n, (len(STATUS),), "float64", labels=STATUS)}
+
+    def compute(self, ctx):
+        p = ctx.params
+        tp = ctx.static("subject")["tracking"]
+        lmset, vertex_ids = landmark_set(tp)
+        fit = fitter(weight_sigma=tp["expression_sigma"])
+        n_id = len(fit.model.identities)
+        tracker = Tracker(tp, cameras_of(ctx.static("calibration"), "colour"), vertex_ids)
+        auto = {port: ctx.read(port, ctx.frames) for port in ("landmarks", "confidence", "fit", "tracks", "head")}
+        n, L = len(ctx.frames), len(vertex_ids)
+        out = Outputs.empty(n, L, len(tracker.cams), FitState.size(fit.model))
+        head = auto["head"].copy()
+        status = np.zeros((n, len(STATUS)))
+
+        def edited_frame(f: int, edits: dict) -> tuple[int, Keyframe]:
+            """The fit at an edited frame, from the track's, meeting the edits; touch-up or correction."""
+            surface, imgs = frame_data(ctx, f)
+            if surface.empty:
+                raise ValueError(f"frame {f}: an edited frame with an empty scan: nothing to fit the edits to")
+            i = f - ctx.frames.start if f in ctx.frames else None
+            track_fit = auto["fit"][i] if i is not None else ctx.read("fit", range(f, f + 1))[0]
+            track_lm = auto["landmarks"][i] if i is not None else ctx.read("landmarks", range(f, f + 1))[0]
+            state = tracker.keyframe(surface, edits, FitState.from_vector(track_fit, n_id), p["edit_sigma_mm"])
+            points = fit.world(state, vertex_ids)
+            for k, xyz in edits.items():
+                points[k] = xyz
+            far = max(float(np.linalg.norm(xyz - track_lm[k])) for k, xyz in edits.items())
+            return (TOUCH_UP if far <= p["touch_up_mm"] else CORRECTION), Keyframe(f, imgs, points,
+                                                                                  tracker.visible(state), state)
+
+        mode, agreeing, key = COPY, 0, None
+        prev = ctx.state("status")
+        if prev is not None and prev[0] != COPY:
+            mode, agreeing = int(prev[0]), int(prev[2])
+            if mode == CORRECTION:
+                e = ctx.segment_start
+                _, key = edited_frame(e, frame_edits(ctx, lmset, e))
+        prev_points, prev_state, prev_imgs = ctx.state("landmarks"), ctx.state("fit"), None
+        if prev_state is not None:
+            prev_state, prev_points = FitState.from_vector(prev_state, n_id), prev_points.astype(np.float64)
+        ended = ctx.frames.start if mode == COPY else None
+        for i, f in enumerate(ctx.frames):
+            edits = frame_edits(ctx, lmset, f)
+            tracks = auto["tracks"][i]
+            if edits:
+                mode, key = edited_frame(f, edits)
+                points, conf, state, imgs, agreeing, ended = key.points, np.ones(L), key.state, key.images, 0, None
+            elif mode == COPY:
+                points, conf, imgs = auto["landmarks"][i], auto["confidence"][i], None
+                state = FitState.from_vector(auto["fit"][i], n_id)
+            else:
+                surface, imgs = frame_data(ctx, f)
+                if surface.empty:
+                    ctx.warn("the scan is empty: landmarks held from the previous frame, confidence 0", f)
+                    points, conf, state = prev_points, np.zeros(L), prev_state
+                else:
+                    if mode == CORRECTION:
+                        tracks = tracker.observe(key, prev_imgs, prev_points, imgs)
+                    points, conf, state = tracker.lift(tracks, surface, prev_state)
+            offset = float(np.linalg.norm(np.asarray(points) - auto["landmarks"][i], axis=1).max())
+            if mode != COPY and not edits:
+                agreeing = agreeing + 1 if offset <= p["rejoin_mm"] else 0
+            out.put(i, points, conf, state, tracks)
+            status[i] = (mode, offset, agreeing)
+            if mode != COPY:
+                head[i] = fit.world(state)
+            if mode != COPY and agreeing >= p["rejoin_frames"]:
+                mode, agreeing, key, ended = COPY, 0, None, f + 1
+            prev_points, prev_state, prev_imgs = np.asarray(points, np.float64), state, imgs
+        if ended is not None:
+            ctx.end_segment(ended)
+        return {"landmarks": out.landmarks, "confidence": out.confidence, "fit": out.fit, "head": head,
+                "status": status}
