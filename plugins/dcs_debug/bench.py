@@ -66,16 +66,39 @@ def overhead(quick: bool):
     return [at_most(f"engine overhead per work item ({s.ran} items, serial)", per_item, 5.0, "ms")]
 
 
+#: a correction that rejoins what it corrects (debug.decay: a segmented node that ends its
+#: segment), between a source and a window, as landmarks.retrack sits between a tracker and a filter
+REJOINING = """\
+dcsflow: 1
+nodes:
+  - {{id: src, type: debug.ramp, params: {{frames: {frames}, width: 3}}}}
+  - {{id: scaled, type: debug.scale, params: {{factor: 2.0}}, inputs: {{x: src.y}}}}
+  - {{id: corrected, type: debug.decay, inputs: {{x: scaled.y}}}}
+  - {{id: smooth, type: debug.moving_average, params: {{radius: 3}}, inputs: {{x: corrected.y}}}}
+  - {{id: both, type: debug.add, inputs: {{a: smooth.y, b: scaled.y}}}}
+"""
+
+
+def _edited_share(tmp: Path, graph_text: str, frame: int) -> tuple[float, int, int]:
+    """Percent of a graph's items a journal edit at ``frame`` reruns (and the two counts)."""
+    path = tmp / "bench.yaml"
+    path.write_text(graph_text)
+    full = _run(dcsflow.load_graph(path), tmp)
+    Journal(Store.open(str(tmp / "bench.dcs")).engine_dir).set("debug", frame, "y", [9.0, 9.0, 9.0])
+    again = _run(dcsflow.load_graph(path), tmp)
+    return 100.0 * again.ran / full.ran, again.ran, full.ran
+
+
 def edit_one_frame(quick: bool):
     frames = 1000
     with tempfile.TemporaryDirectory() as d:
-        tmp = Path(d)
-        g = _graph(tmp, frames)
-        full = _run(g, tmp)
-        Journal(Store.open(str(tmp / "bench.dcs")).engine_dir).set("debug", 510, "y", [1.0, 2.0, 3.0])
-        again = _run(_graph(tmp, frames), tmp)
-    return [at_most(f"items rerun after editing frame 510 of {frames} ({again.ran} of {full.ran})",
-                    100.0 * again.ran / full.ran, 5.0, "%")]
+        share, ran, items = _edited_share(Path(d), SIX_NODES.format(frames=frames,
+                                                                   keyframes=list(range(0, frames, 50))), 510)
+    with tempfile.TemporaryDirectory() as d:
+        rejoin, ran2, items2 = _edited_share(Path(d), REJOINING.format(frames=frames), 100)
+    return [at_most(f"items rerun after editing frame 510 of {frames} ({ran} of {items})", share, 5.0, "%"),
+            at_most(f"items rerun after editing frame 100 of {frames}, the correction rejoining ({ran2} of {items2})",
+                    rejoin, 5.0, "%")]
 
 #: after capture: a mesh sequence (the synthetic performance's) as scans, landmarks placed and
 #: tracked, edits, FAPs, the conformer, the filter and every exporter
@@ -206,10 +229,29 @@ def _per_frame(store: Store, frames: int) -> dict[str, float]:
     return {n.name: store.stored_bytes(n.name) / frames / 1e6 for n in (store.path / "nodes").iterdir() if n.is_dir()}
 
 
+def _edit_loop(graph: Path, store: Path, frames: int, frame: int, mm: float) -> dict:
+    """Move landmark 2.1 by ``mm`` along x at ``frame`` (a journal edit, as dcsflow landmarks edit
+    makes) and run the graph again in a fresh process: its seconds, items run, and how many frames
+    after the edited one landmarks.retrack tracked again (its status: not the track's own). The
+    edit is undone after, and the store run back to the track."""
+    st = Store.open(str(store))
+    labels = list(st.labels("landmarks", "landmarks"))
+    xyz = st.read_frames("landmarks", "landmarks", range(frame, frame + 1))[0][labels.index("2.1")]
+    Journal(st.engine_dir).set("landmarks", frame, "2.1", [float(xyz[0]) + mm, float(xyz[1]), float(xyz[2])])
+    summary = run_measured(graph, store)["summary"]
+    status = Store.open(str(store), "r").read_frames("landmarks", "status", range(frame + 1, frames))
+    Journal(st.engine_dir).undo()
+    run_measured(graph, store)  # back to the track, for the next edit
+    partial = sum(n.get("partial", 0) for n in summary["nodes"].values())
+    return {"frame": frame, "mm": mm, "seconds": summary["seconds"], "ran": summary["ran"], "partial": partial,
+            "retracked": int((status[:, 0] != 0).sum())}
+
+
 def demo(quick: bool):
     """The README's demo from scratch in a fresh process, its intermediates kept: its seconds, peak
     memory, and the bytes its store and exports take a frame (and which nodes take the most);
-    then ``dcsflow gc`` by the demo's own graph, and the store a frame without its intermediates."""
+    then ``dcsflow gc`` by the demo's own graph, and the store a frame without its intermediates;
+    then the edit loop: a touch-up (0.3 mm) and a correction (2 mm), each run again."""
     if not DEMO.exists():
         raise RuntimeError(f"{DEMO}: the demo graph is not there (a source checkout has it)")
     frames = 10 if quick else 50
@@ -224,8 +266,20 @@ def demo(quick: bool):
         graph.write_text(graph.read_text().replace("keep: true", "keep: false"))
         dcsflow.collect(dcsflow.load_graph(graph), str(Path(d) / "demo.dcs"))
         dropped = _per_frame(Store.open(str(Path(d) / "demo.dcs"), "r"), frames)
+        touch_up = _edit_loop(graph, Path(d) / "demo.dcs", frames, min(30, frames - 5), 0.3)
+        correction = _edit_loop(graph, Path(d) / "demo.dcs", frames, min(10, frames - 5), 2.0)
     largest = sorted(kept.items(), key=lambda kv: -kv[1])[:6]
+    items = got["summary"]["ran"]
     return [
+        at_most(f"a {touch_up['mm']} mm edit of landmark 2.1 at frame {touch_up['frame']}: the run after it",
+                touch_up["seconds"], 10.0, "s"),
+        at_most("  frames tracked again after the edited one", touch_up["retracked"], 5, "frames"),
+        Figure(f"  items run ({touch_up['ran']} of {items}), of them computing only some frames", touch_up["partial"],
+               "items", "(for information)", True),
+        Figure(f"a {correction['mm']} mm correction at frame {correction['frame']}: the run after it",
+               round(correction["seconds"], 1), "s", "(for information)", True),
+        Figure("  frames tracked again after the edited one", correction["retracked"], "frames", "(for information)",
+               True),
         at_most(f"demo, {frames} frames from scratch", got["summary"]["seconds"], 120.0 * frames / 50, "s"),
         at_most("its store a frame, intermediates kept", sum(kept.values()), 5.0, "MB"),
         at_most(f"its store a frame, {', '.join(dropping) or 'nothing'} dropped (keep: false)", sum(dropped.values()),

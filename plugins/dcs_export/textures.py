@@ -14,6 +14,7 @@ import cv2
 import numpy as np
 
 from dcsflow import Port, SpecError
+from dcsflow.face import threads
 
 TEXTURE_INPUTS = (
     Port("texture", "texture", "a texture atlas per frame (texture.bake), written beside the file with a "
@@ -34,19 +35,28 @@ def file_name(kind: str, tile: int, frame: int, digits: int) -> str:
     return f"{kind}.{tile}.{frame:0{digits}d}.png"
 
 
+#: PNG encoding runs beside the reads (cv2.imencode lets go of the GIL): two tiles at a time
+_ENCODING = threads.pool(2, "png")
+
+
+def _png(image: np.ndarray) -> bytes:
+    return cv2.imencode(".png", image)[1].tobytes()
+
+
 def write_frame(ctx, folder: str, frame: int, info: dict, digits: int, masks: bool) -> None:
     """One frame's tiles (and, with ``masks``, where a camera saw each texel) as PNGs in the output
     folder's sub-folder ``folder``."""
     texture = ctx.read("texture", range(frame, frame + 1))[0]
     source = ctx.read("source", range(frame, frame + 1))[0] if masks else None
+    jobs = []
     for k, tile in enumerate(info["tiles"]):
         image = np.ascontiguousarray(texture[k][..., ::-1])  # OpenCV writes BGR
-        path = ctx.output_file(f"{folder}/{file_name('texture', tile, frame, digits)}")
-        path.write_bytes(cv2.imencode(".png", image)[1].tobytes())
+        jobs.append((f"{folder}/{file_name('texture', tile, frame, digits)}", _ENCODING.submit(_png, image)))
         if source is not None:
             mask = np.where(source[k] > 0, 255, 0).astype(np.uint8)
-            ctx.output_file(f"{folder}/{file_name('mask', tile, frame, digits)}").write_bytes(
-                cv2.imencode(".png", mask)[1].tobytes())
+            jobs.append((f"{folder}/{file_name('mask', tile, frame, digits)}", _ENCODING.submit(_png, mask)))
+    for name, job in jobs:
+        ctx.output_file(name).write_bytes(job.result())
 
 
 def faces_per_tile(topology: dict, tiles: list[int]) -> dict[int, np.ndarray]:

@@ -163,22 +163,22 @@ def _edit_at_120(graph: Path, store: Path, frames: int) -> list[Figure]:
     with redirect_stdout(io.StringIO()):
         dcsflow.main(["landmarks", "edit", str(store), "--frame", "120", "--landmark", "2.1", "--xyz", *map(str, xyz)])
     after = run_graph(graph, store)
-    changed = [f for f in range(frames) if not np.array_equal(_arrays(store)["track/landmarks"][f],
-                                                              before["track/landmarks"][f])]
+    changed = [f for f in range(frames) if not np.array_equal(_arrays(store)["edited/landmarks"][f],
+                                                              before["edited/landmarks"][f])]
     with redirect_stdout(io.StringIO()):
         dcsflow.main(["landmarks", "undo", str(store)])
     run_graph(graph, store)
     restored = all(np.array_equal(v, before[k]) for k, v in _arrays(store).items())
-    track = after["nodes"]["track"]
+    upstream = ("performance", "rig", "stereo", "scan", "place", "track")
     return [
-        Figure("edit at frame 120: track items rerun (chunks 100-124 .. 225-249: the segment runs to the end)",
-               track["ran"], "items", "(for information)", True),
-        Figure("edit at frame 120: first track frame that changed", min(changed) if changed else -1, "frame",
+        Figure("edit at frame 120 (1.5 mm, a correction): landmarks.retrack items rerun", after["nodes"]["edited"]["ran"],
+               "items", "(for information)", True),
+        Figure("edit at frame 120: frames whose landmarks changed", len(changed), "frames", "(for information)", True),
+        Figure("edit at frame 120: first frame that changed", min(changed) if changed else -1, "frame",
                ">= 120", bool(changed) and min(changed) >= 120),
-        Figure("edit at frame 120: upstream items rerun", sum(after["nodes"][n]["ran"] for n in
-                                                             ("performance", "rig", "stereo", "scan", "place")),
-               "items", "== 0", all(after["nodes"][n]["ran"] == 0 for n in ("performance", "rig", "stereo", "scan",
-                                                                           "place"))),
+        Figure("edit at frame 120: upstream items rerun (the tracker among them)",
+               sum(after["nodes"][n]["ran"] for n in upstream), "items", "== 0",
+               all(after["nodes"][n]["ran"] == 0 for n in upstream)),
         Figure("undo: every landmark output byte for byte as before", int(restored), "bool", "== 1", restored),
     ]
 
