@@ -30,7 +30,7 @@ override:
     a, b = store_arrays(tmp_path / "serial.dcs"), store_arrays(tmp_path / "dask.dcs")
     assert a.keys() == b.keys() and len(a) > 10
     for k in a:
-        assert np.array_equal(a[k], b[k]), k
+        assert np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f"), k
     files_a = {k: v[2] for k, v in tree_state(tmp_path / "serial").items()}
     files_b = {k: v[2] for k, v in tree_state(tmp_path / "dask").items()}
     # one .wrl a frame, the landmark table (CSV, JSON), the .fap file, the channel table, FBX, USD,

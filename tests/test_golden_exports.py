@@ -55,6 +55,41 @@ def test_plot_trajectory_of_the_demo(demo_run, capsys):
     assert "99999" in capsys.readouterr().err
 
 
+@pytest.mark.slow
+def test_an_edit_rerun_gives_what_a_clean_run_gives(demo_run, capsys):
+    """A touch-up at frame 3, run on the demo's store (landmarks.retrack re-tracks a few frames,
+    the conformer, texture, filter and solve compute only the frames that changed), gives the
+    store and the exports, byte for byte, of a clean run of a store whose journal holds the same
+    edit: computing some frames of an item gives what computing all of them gives."""
+    import shutil
+
+    import numpy as np
+    from conftest import store_arrays
+    from dcsflow import Journal, Store, main
+    tmp, _ = demo_run
+    shutil.copytree(tmp / "demo.dcs", tmp / "inc.dcs")
+    shutil.copytree(tmp / "out", tmp / "inc")
+    st = Store.open(str(tmp / "inc.dcs"), "r")
+    i = list(st.labels("landmarks", "landmarks")).index("2.1")
+    xyz = st.read_frames("landmarks", "landmarks", range(3, 4))[0][i].astype(float) + [0.3, 0.0, 0.0]
+    for store in ("inc.dcs", "clean.dcs"):
+        Journal(Store.create_or_open(str(tmp / store), 25).engine_dir).set("landmarks", 3, "2.1", xyz.tolist())
+    capsys.readouterr()
+    assert main(["run", str(GRAPH), "--store", str(tmp / "inc.dcs"), "--out", str(tmp / "inc"), "--json"]) == 0
+    partial = {n: s["partial"] for n, s in json.loads(capsys.readouterr().out)["nodes"].items() if s.get("partial")}
+    assert {"faps", "conform", "texture"} <= set(partial), partial  # the filter's halo reaches all 6 frames
+    assert main(["run", str(GRAPH), "--store", str(tmp / "clean.dcs"), "--out", str(tmp / "clean")]) == 0
+    inc, clean = store_arrays(tmp / "inc.dcs"), store_arrays(tmp / "clean.dcs")
+    assert inc.keys() == clean.keys()
+    differ = [k for k in inc if not np.array_equal(inc[k], clean[k], equal_nan=inc[k].dtype.kind == "f")]
+    assert not differ, differ
+    files = {d: {str(p.relative_to(tmp / d)): p.read_bytes() for p in (tmp / d).rglob("*") if p.is_file()}
+             for d in ("inc", "clean")}
+    assert files["inc"].keys() == files["clean"].keys()
+    assert [n for n in files["inc"] if files["inc"][n] != files["clean"][n]] == []
+    assert not np.array_equal(inc["nodes/landmarks/landmarks"], store_arrays(tmp / "demo.dcs")["nodes/landmarks/landmarks"])
+
+
 if __name__ == "__main__" and sys.argv[1:] == ["--write"]:
     with tempfile.TemporaryDirectory() as tmp:
         GOLDEN.write_text(json.dumps(exported_digests(Path(tmp)), indent=1, sort_keys=True) + "\n")

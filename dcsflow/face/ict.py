@@ -44,7 +44,9 @@ class HeadModel:
         w = np.asarray(weights, dtype=np.float32)
         deltas = self.expressions if expressions is None else expressions
         flat = deltas.reshape(len(self.expression_names), -1)
-        return base[None] + (w @ flat).reshape(len(w), *base.shape)
+        # row by row: BLAS may sum a matrix product's rows in an order that depends on how many
+        # rows there are, and a frame must not depend on which others share its work item
+        return base[None] + np.stack([row @ flat for row in w]).reshape(len(w), *base.shape)
 
 
 @functools.lru_cache(maxsize=1)
