@@ -117,8 +117,8 @@ class Retrack(Node):
                                                                                   tracker.visible(state), state)
 
         mode, agreeing, key = COPY, 0, None
-        prev = ctx.state("status")
-        if prev is not None and prev[0] != COPY:
+        prev = ctx.state("status")  # the frame before: re-tracked and not yet handed back?
+        if prev is not None and prev[0] != COPY and prev[2] < p["rejoin_frames"]:
             mode, agreeing = int(prev[0]), int(prev[2])
             if mode == CORRECTION:
                 e = ctx.segment_start
