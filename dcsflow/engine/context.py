@@ -145,13 +145,22 @@ class Context:
 
     def output_file(self, name: str) -> Path:
         """A path to write an output file to; it gets its final name only if compute succeeds."""
-        if Path(name).is_absolute() or ".." in Path(name).parts:
-            raise ValueError(f"output file name {name!r} must be relative to the output folder")
-        final = Path(self.task.out_dir) / name
+        final = self._in_output_folder(name)
         final.parent.mkdir(parents=True, exist_ok=True)
         tmp = final.with_name(f".{final.name}.{os.getpid()}.part")
         self.files[name] = tmp
         return tmp
+
+    def previous_file(self, name: str) -> Path | None:
+        """An output file as a run left it in the output folder (to keep what has not changed), or
+        None. What the item writes replaces it only if the item succeeds."""
+        final = self._in_output_folder(name)
+        return final if final.is_file() else None
+
+    def _in_output_folder(self, name: str) -> Path:
+        if Path(name).is_absolute() or ".." in Path(name).parts:
+            raise ValueError(f"output file name {name!r} must be relative to the output folder")
+        return Path(self.task.out_dir) / name
 
     def warn(self, message: str, frame: int | None = None) -> None:
         where = f"frame {frame}: " if frame is not None else ""

@@ -10,11 +10,12 @@ from __future__ import annotations
 
 from pathlib import PurePosixPath
 
-import cv2
 import numpy as np
 
 from dcsflow import Port, SpecError
 from dcsflow.face import threads
+
+from . import png
 
 TEXTURE_INPUTS = (
     Port("texture", "texture", "a texture atlas per frame (texture.bake), written beside the file with a "
@@ -39,22 +40,19 @@ def file_name(kind: str, tile: int, frame: int, digits: int) -> str:
 _ENCODING = threads.pool(2, "png")
 
 
-def _png(image: np.ndarray) -> bytes:
-    return cv2.imencode(".png", image)[1].tobytes()
-
-
 def write_frame(ctx, folder: str, frame: int, info: dict, digits: int, masks: bool) -> None:
     """One frame's tiles (and, with ``masks``, where a camera saw each texel) as PNGs in the output
-    folder's sub-folder ``folder``."""
+    folder's sub-folder ``folder``; a file the last run left there with the same pixels is kept."""
     texture = ctx.read("texture", range(frame, frame + 1))[0]
     source = ctx.read("source", range(frame, frame + 1))[0] if masks else None
     jobs = []
     for k, tile in enumerate(info["tiles"]):
-        image = np.ascontiguousarray(texture[k][..., ::-1])  # OpenCV writes BGR
-        jobs.append((f"{folder}/{file_name('texture', tile, frame, digits)}", _ENCODING.submit(_png, image)))
+        images = [("texture", np.ascontiguousarray(texture[k][..., ::-1]))]  # OpenCV writes BGR
         if source is not None:
-            mask = np.where(source[k] > 0, 255, 0).astype(np.uint8)
-            jobs.append((f"{folder}/{file_name('mask', tile, frame, digits)}", _ENCODING.submit(_png, mask)))
+            images.append(("mask", np.where(source[k] > 0, 255, 0).astype(np.uint8)))
+        for kind, image in images:
+            name = f"{folder}/{file_name(kind, tile, frame, digits)}"
+            jobs.append((name, _ENCODING.submit(png.encoded, image, ctx.previous_file(name))))
     for name, job in jobs:
         ctx.output_file(name).write_bytes(job.result())
 

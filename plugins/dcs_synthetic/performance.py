@@ -85,7 +85,7 @@ def _landmarks(params) -> tuple[landmarks.LandmarkSet, np.ndarray]:
 
 class Performance(Node):
     type = "synthetic.performance"
-    version = 3
+    version = 4
     doc = ("A seeded performance of the ICT head (speech, blinks, brow raises, smiles, rigid head motion) "
            "with its truth: meshes, landmarks, head pose, expression weights and reference FAPs per frame. "
            "Frame 0 is neutral and faces forward (+z).")
