@@ -108,21 +108,21 @@ def _label(store, name: str) -> int:
 
 
 def test_a_correction_is_tracked_anew_from_the_edit_and_undo_restores(tracked_take, capsys):
-    before, new, nodes, after = _edit_and_run(tracked_take, capsys, 25, [1.5, -1.0, 0.0])
+    before, new, nodes, after = _edit_and_run(tracked_take, capsys, 33, [1.5, -1.0, 0.0])
     i = _label(tracked_take[0] / "t.dcs", "2.1")
     assert nodes["track"]["ran"] == 0  # the automatic track reads no edit
-    assert nodes["edited"]["ran"] >= 1 and nodes["edited"]["cached"] >= 2  # not 0-19
-    assert nodes["project"]["ran"] == 2  # the baseline restarts at the edit, to the end of the take
+    assert nodes["edited"] == nodes["edited"] | {"ran": 1, "cached": 3}  # frames 30-39 only
+    assert nodes["project"]["ran"] == 1  # the baseline restarts at the edit, to the end of the take
     for upstream in ("performance", "rig", "stereo", "scan", "place", "track"):
         assert nodes[upstream]["ran"] == 0, upstream
-    assert np.allclose(after["nodes/edited/landmarks"][25, i], new, atol=1e-4)
-    assert np.array_equal(after["nodes/edited/landmarks"][:25], before["nodes/edited/landmarks"][:25])
+    assert np.allclose(after["nodes/edited/landmarks"][33, i], new, atol=1e-4)
+    assert np.array_equal(after["nodes/edited/landmarks"][:33], before["nodes/edited/landmarks"][:33])
     status = after["nodes/edited/status"]
-    assert status[25, 0] == 2 and (status[:25, 0] == 0).all()  # 1.8 mm off the track: a correction
-    moved = np.linalg.norm(after["nodes/edited/landmarks"][26:] - before["nodes/edited/landmarks"][26:], axis=2)
-    assert moved[0, i] > 0.3  # the frame after the edit follows it, not the old track
-    # the conformer computes again only the frames whose landmarks changed: 25-29 of chunk 20-29
-    assert nodes["conform"]["partial"] >= 1 and nodes["conform"]["ran"] <= 2
+    assert status[33, 0] == 2 and (status[:33, 0] == 0).all()  # 1.8 mm off the track: a correction
+    moved = np.linalg.norm(after["nodes/edited/landmarks"][34] - before["nodes/edited/landmarks"][34], axis=1)
+    assert moved[i] > 0.1  # the frame after the edit follows it, not the old track
+    # the conformer computes again only the frames whose landmarks changed: from 33 on, of 30-39
+    assert nodes["conform"] == nodes["conform"] | {"ran": 1, "partial": 1}
     _undo_restores(tracked_take, capsys, before)
 
 
