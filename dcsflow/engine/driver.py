@@ -291,7 +291,7 @@ class Loop:
     attempts: dict = field(default_factory=dict)
     held: dict = field(default_factory=dict)  # item -> the dropped items it waits on to be computed again
     recomputing: dict = field(default_factory=dict)  # dropped item computed again -> the items waiting on it
-    parts: dict = field(default_factory=dict)  # item -> the runs of its frames computed again (the rest kept)
+    parts: dict = field(default_factory=dict)  # item -> (the runs of its frames computed again, its digests as stored)
     stop: bool = False
 
     def __post_init__(self):
@@ -326,13 +326,11 @@ class Loop:
             self.summary.nodes[it.node].cached += 1
             self.finished(i)
             return
-        parts = None
-        if it.node not in self.force and rec is not None and not fresh_key and not rec.files \
-                and not retention.is_dropped(self.store, self.plan, it):
-            parts = plan_mod.partial(self.plan, it, rec.reads, reads)
+        forced = it.node in self.force
+        parts = None if forced or fresh_key else self.partial(it, rec, reads)
         if self.explain is not None:
-            why = ("forced (--force)" if it.node in self.force else "an output file is missing or was changed"
-                   if fresh_key else plan_mod.why_stale(self.plan, it, self.manifest, reads))
+            why = ("forced (--force)" if forced else "an output file is missing or was changed" if fresh_key else
+                   plan_mod.why_stale(self.plan, it, self.manifest, reads))
             if parts:
                 kept = len(range(*it.frames)) - sum(b - a for a, b in parts)
                 why += (f"; computing frames {plan_mod.frame_spans(f for a, b in parts for f in range(a, b))} "
@@ -346,6 +344,13 @@ class Loop:
         self.keys[i] = (key, reads)
         self.attempts[i] = 1
         self.submit_when_readable(i)
+
+    def partial(self, it, rec, reads) -> list[tuple[int, int]] | None:
+        """The runs of a stale item's frames that must be computed again, when the rest of it can
+        be kept as stored (it has a record, writes no files, and its outputs are not dropped)."""
+        if rec is None or rec.files or retention.is_dropped(self.store, self.plan, it):
+            return None
+        return plan_mod.partial(self.plan, it, rec.reads, reads)
 
     def submit_when_readable(self, i) -> None:
         """Submit an item, or first the dropped items it reads (computed again, each once)."""
