@@ -30,12 +30,13 @@ def _plugins_loaded(tmp_path_factory):
 
 
 def _validate(path: Path) -> tuple[int, str, float]:
-    # CPU time, not wall time: the suite's other worker may hold the second core meanwhile
+    # this thread's CPU time: neither the suite's other worker nor a thread pool left spinning by
+    # an earlier test in this process counts against the reader
     err = io.StringIO()
-    t0 = time.process_time()
+    t0 = time.thread_time()
     with redirect_stdout(io.StringIO()), redirect_stderr(err):
         code = cli.main(["validate", str(path)])
-    return code, err.getvalue(), time.process_time() - t0
+    return code, err.getvalue(), time.thread_time() - t0
 
 
 def _bomb(levels: int, fan: int, mapping: bool) -> str:

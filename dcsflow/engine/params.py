@@ -106,36 +106,37 @@ class Param:
         return p
 
     def _coerce(self, value: Any) -> Any:
-        bad = ValueError(f"param '{self.name}' = {shown(value)} has the wrong type: expected {self.allowed()}")
         if value is None:
             if self.default is None:
                 return None
-            raise bad
+            raise self._wrong_type(value)
         if self.kind == "bool":
             if isinstance(value, bool):
                 return value
-            raise bad
+            raise self._wrong_type(value)
         if self.kind == "int":
             if isinstance(value, bool) or not isinstance(value, int):
                 if isinstance(value, float) and value.is_integer():
                     return int(value)
-                raise bad
+                raise self._wrong_type(value)
             return int(value)
         if self.kind == "float":
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise bad
+                raise self._wrong_type(value)
             return float(value)
         if self.kind in ("str", "path"):
             if not isinstance(value, str):
-                raise bad
+                raise self._wrong_type(value)
             return value
         if self.kind == "list":
             if not isinstance(value, (list, tuple)):
-                raise bad
+                raise self._wrong_type(value)
             return list(value)
         if self.kind == "dict":
             if not isinstance(value, dict):
-                raise bad
+                raise self._wrong_type(value)
             return dict(value)
-        raise bad
+        raise self._wrong_type(value)
 
+    def _wrong_type(self, value: Any) -> ValueError:
+        return ValueError(f"param '{self.name}' = {shown(value)} has the wrong type: expected {self.allowed()}")
