@@ -87,28 +87,37 @@ def render(vertices: np.ndarray, faces: np.ndarray, colours: np.ndarray, axes: n
            scale: float) -> np.ndarray:
     """The mesh, its vertex colours [V, 3] (BGR) interpolated, ray cast orthographically along
     -axes[2] into a PANEL square, ``scale`` pixels a millimetre about ``centre``; [PANEL, PANEL, 3]."""
-    import open3d as o3d
     img = np.full((PANEL, PANEL, 3), 255, np.uint8)
-    if not len(faces):
-        return img
-    scene = o3d.t.geometry.RaycastingScene()
-    scene.add_triangles(o3d.core.Tensor(np.ascontiguousarray(vertices, np.float32)),
-                        o3d.core.Tensor(np.ascontiguousarray(faces, np.uint32)))
     u, v = np.meshgrid(np.arange(PANEL) + 0.5, np.arange(PANEL) + 0.5)
     x, y = (u - PANEL / 2) / scale, (PANEL / 2 - v) / scale
     origins = centre + x[..., None] * axes[0] + y[..., None] * axes[1] + 1000.0 * axes[2]
-    rays = np.concatenate([origins, np.broadcast_to(-axes[2], origins.shape)], axis=-1).reshape(-1, 6)
-    hit = scene.cast_rays(o3d.core.Tensor(rays.astype(np.float32)))
+    hit, colour = shade(vertices, faces, colours, origins.reshape(-1, 3),
+                        np.broadcast_to(-axes[2], (PANEL * PANEL, 3)))
+    img.reshape(-1, 3)[hit] = colour
+    return img
+
+
+def shade(vertices: np.ndarray, faces: np.ndarray, colours: np.ndarray, origins: np.ndarray,
+          directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rays [n, 3] cast at the mesh (Open3D): which hit it [n], and the colour seen by each that does
+    [hits, 3] uint8: its vertex colours interpolated, lit from the ray's side."""
+    import open3d as o3d
+    if not len(faces):
+        return np.zeros(len(origins), bool), np.zeros((0, 3), np.uint8)
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(np.ascontiguousarray(vertices, np.float32)),
+                        o3d.core.Tensor(np.ascontiguousarray(faces, np.uint32)))
+    rays = np.concatenate([origins, directions], axis=-1).astype(np.float32)
+    hit = scene.cast_rays(o3d.core.Tensor(rays))
     ok = np.isfinite(hit["t_hit"].numpy())
     tri = hit["primitive_ids"].numpy()[ok].astype(np.int64)
     bary = hit["primitive_uvs"].numpy()[ok].astype(np.float64)
     corner = np.asarray(faces, np.int64)[tri]
     w = np.stack([1.0 - bary[:, 0] - bary[:, 1], bary[:, 0], bary[:, 1]], axis=1)
-    colour = np.einsum("nk,nkc->nc", w, colours[corner])
-    light = np.abs(hit["primitive_normals"].numpy()[ok].astype(np.float64) @ axes[2])
-    out = img.reshape(-1, 3)
-    out[ok] = np.clip(colour * (0.35 + 0.65 * light[:, None]), 0, 255).astype(np.uint8)
-    return img
+    colour = np.einsum("nk,nkc->nc", w, np.asarray(colours, np.float64)[corner])
+    normals = hit["primitive_normals"].numpy()[ok].astype(np.float64)
+    light = np.abs(np.sum(normals * directions[ok], axis=1))
+    return ok, np.clip(colour * (0.35 + 0.65 * light[:, None]), 0, 255).astype(np.uint8)
 
 
 def _legend(width: int) -> np.ndarray:

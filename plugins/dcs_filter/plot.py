@@ -40,14 +40,20 @@ def _nice_ticks(lo: float, hi: float, n: int = 4) -> np.ndarray:
     return np.arange(np.ceil(lo / step) * step, hi + step / 2, step)
 
 
-def _panel(img, y0: int, t: np.ndarray, before: np.ndarray, after: np.ndarray, label: str) -> None:
-    x0, x1, y1 = MARGIN_L, WIDTH - MARGIN_R, y0 + PANEL - 40
-    lo, hi = float(min(before.min(), after.min())), float(max(before.max(), after.max()))
-    pad = max(hi - lo, 0.1) * 0.08
-    lo, hi = lo - pad, hi + pad
+def panel(img: np.ndarray, y0: int, t: np.ndarray, series, label: str, lo: float | None = None,
+          hi: float | None = None) -> None:
+    """One chart panel of ``img``, PANEL high from row ``y0``: each of ``series`` (values against t,
+    BGR colour, line width) over a grid with nice ticks, ``label`` in its corner; the value axis spans
+    the series (padded) unless ``lo`` and ``hi`` are given."""
+    x0, x1, y1 = MARGIN_L, img.shape[1] - MARGIN_R, y0 + PANEL - 40
+    if lo is None or hi is None:
+        lo, hi = (float(min(np.nanmin(v) for v, _, _ in series)), float(max(np.nanmax(v) for v, _, _ in series)))
+        pad = max(hi - lo, 0.1) * 0.08
+        lo, hi = lo - pad, hi + pad
 
     def px(frame, value):
-        return (x0 + (frame - t[0]) / max(t[-1] - t[0], 1) * (x1 - x0), y1 - (value - lo) / (hi - lo) * (y1 - y0))
+        return (x0 + (frame - t[0]) / max(t[-1] - t[0], 1) * (x1 - x0),
+                y1 - (min(max(value, lo), hi) - lo) / (hi - lo) * (y1 - y0))
 
     for v in _nice_ticks(lo, hi):
         _, yy = px(t[0], v)
@@ -58,8 +64,8 @@ def _panel(img, y0: int, t: np.ndarray, before: np.ndarray, after: np.ndarray, l
         cv2.line(img, (int(xx), y0), (int(xx), y1), GRID, 1)
         cv2.putText(img, f"{int(f)}", (int(xx) - 10, y1 + 18), FONT, 0.45, INK, 1, cv2.LINE_AA)
     cv2.rectangle(img, (x0, y0), (x1, y1), INK, 1)
-    for series, colour, thick in ((before, BEFORE, 1), (after, AFTER, 2)):
-        pts = np.array([px(f, v) for f, v in zip(t, series)], np.float64)
+    for values, colour, thick in series:
+        pts = np.array([px(f, v) for f, v in zip(t, values)], np.float64)
         cv2.polylines(img, [np.round(pts * 16).astype(np.int32)], False, colour, thick, cv2.LINE_AA, shift=4)
     cv2.putText(img, label, (x0 + 8, y0 + 20), FONT, 0.55, INK, 1, cv2.LINE_AA)
 
@@ -78,7 +84,7 @@ def trajectory(location: str, node: str, vertex: int, out: Path | None = None) -
     cv2.putText(img, f"vertex {vertex}: {ref} (grey) and {node} (red), mm against frame", (MARGIN_L, 32), FONT, 0.65,
                 INK, 1, cv2.LINE_AA)
     for k, axis in enumerate("xyz"):
-        _panel(img, TOP + k * PANEL, t, before[:, k], after[:, k], axis)
+        panel(img, TOP + k * PANEL, t, ((before[:, k], BEFORE, 1), (after[:, k], AFTER, 2)), axis)
     path = Path(out) if out is not None else Path(f"{node}_vertex{vertex}.png")
     if not cv2.imwrite(str(path), img):
         raise StoreError(f"-o {path}: cannot write the picture there")
