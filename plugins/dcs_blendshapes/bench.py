@@ -34,6 +34,10 @@ def _graph(frames: int, subject: str) -> str:
   - id: solve_landmarks
     type: blendshapes.solve
     inputs: {landmarks: edited.landmarks, pose: faps.pose}
+  - id: solve_truth
+    type: blendshapes.solve
+    inputs: {mesh: performance.mesh, pose: performance.pose}
+    truth: [mesh, pose]   # the floor: the solve given the true surface and head pose
 """
 
 
@@ -124,11 +128,22 @@ def _accuracy(frames: int, subject: str, label: str, gated: bool) -> list[Figure
             Figure(f"{label}: the conformed, smoothed mesh's expression against the true one, likewise",
                    round(_expression_error(root, smoothed, root["nodes/faps/pose"][...], face), 4), "mm",
                    "reported", True)]
+        figures += _floor(root, label, truth, names, seen, rmse)
         figures += _weight_figures(f"{label}: from the tracked landmarks alone",
                                    root["nodes/solve_landmarks/weights"][...], truth, names, seen, False)
         figures.append(Figure(f"{label}: blendshapes.solve in the graph: seconds a frame (pose refinement included)",
                               round(seconds / frames, 4), "s", "reported", True))
     return figures
+
+
+def _floor(root, label: str, truth: np.ndarray, names, seen: np.ndarray, rmse) -> list[Figure]:
+    """The same solve run on the true mesh and pose: what no conformer can improve on, since the
+    subject's expressions lie outside the set's span by construction."""
+    mesh = root["nodes/performance/mesh"][...].astype(np.float64)
+    return _weight_figures(f"{label}: floor, solved from the true mesh", root["nodes/solve_truth/weights"][...],
+                           truth, names, seen, False) + [
+        Figure(f"{label}: floor, the face re-made from the true mesh's weights against the true mesh, vertex RMSE "
+               "over the face region", round(rmse(_remade(root, "solve_truth"), mesh), 4), "mm", "reported", True)]
 
 
 def _head_frames(n: int) -> tuple[np.ndarray, np.ndarray]:
