@@ -98,9 +98,10 @@ def _to_srgb(linear: np.ndarray) -> np.ndarray:
 
 
 def _caption(img: np.ndarray, text: str) -> np.ndarray:
-    img = np.ascontiguousarray(img)
-    cv2.putText(img, text, (8, 20), FONT, 0.5, (255, 255, 255), 3, cv2.LINE_AA)
-    cv2.putText(img, text, (8, 20), FONT, 0.5, (30, 30, 30), 1, cv2.LINE_AA)
+    """``text`` in white on a darkened band along the picture's top."""
+    img = np.array(img, np.uint8)
+    img[:28] = img[:28] // 3
+    cv2.putText(img, text, (8, 19), FONT, 0.5, (255, 255, 255), 1, cv2.LINE_AA)
     return img
 
 
@@ -254,6 +255,8 @@ def landmark_error(work: Work, path: Path) -> str:
                 "(thin)", (MARGIN_L, 30), FONT, 0.55, (40, 40, 40), 1, cv2.LINE_AA)
     panel(img, 50, t, ((rmse, (180, 110, 30), 2), (p95, (180, 110, 30), 1)), "landmarks.retrack", 0.0,
           float(max(2.0, np.ceil(p95.max()))))
+    cv2.putText(img, "frame (25 fps)", (img.shape[1] // 2 - 50, img.shape[0] - 8), FONT, 0.5, (40, 40, 40), 1,
+                cv2.LINE_AA)
     cv2.imwrite(str(path), img)
     return "dcsflow run graphs/demo.yaml; nodes/landmarks/landmarks against nodes/performance/landmarks (the truth)"
 
@@ -310,7 +313,9 @@ def _markup_page(store: Path, path: Path, size: tuple[int, int], steps) -> None:
     from dcs_markup import browser
     from dcs_markup.server import MarkupServer
     from dcs_markup.take import MarkupTake
-    server = MarkupServer(MarkupTake(str(store)), port=0)
+    here = Path.cwd()
+    os.chdir(store.parent)  # the page shows the store as it was given: its name alone
+    server = MarkupServer(MarkupTake(store.name), port=0)
     thread = threading.Thread(target=server.serve_forever, daemon=True)
     thread.start()
     try:
@@ -323,6 +328,7 @@ def _markup_page(store: Path, path: Path, size: tuple[int, int], steps) -> None:
     finally:
         server.shutdown()
         server.server_close()
+        os.chdir(here)
 
 
 def markup(work: Work, path: Path) -> str:
@@ -339,8 +345,8 @@ def markup_next(work: Work, path: Path) -> str:
     """Frame FRAME + 1 with frame FRAME's landmarks projected onto it, one of them dragged: on a
     copy of the demo's store, since the drag is journaled."""
     from dcs_markup import browser
-    copy = work.folder / "markup-edit.dcs"
-    shutil.rmtree(copy, ignore_errors=True)
+    copy = work.folder / "edited" / "demo.dcs"
+    shutil.rmtree(copy.parent, ignore_errors=True)
     shutil.copytree(work.demo[0], copy)
 
     def steps(pg):
@@ -355,7 +361,7 @@ def markup_next(work: Work, path: Path) -> str:
     try:
         _markup_page(copy, path, (1400, 850), steps)
     finally:
-        shutil.rmtree(copy, ignore_errors=True)
+        shutil.rmtree(copy.parent, ignore_errors=True)
     return (f"dcsflow run graphs/demo.yaml; dcsflow markup on a copy of demo.dcs: frame {FRAME}, then the next, "
             "landmark 8.4 dragged (Chromium, headless)")
 
@@ -377,7 +383,8 @@ def _machine() -> str:
 
 def _commit() -> str:
     head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
-    dirty = subprocess.run(["git", "status", "--porcelain", "--", "dcsflow", "plugins", "graphs", "docs/examples"],
+    dirty = subprocess.run(["git", "status", "--porcelain", "--", "dcsflow", "plugins", "graphs", "docs/examples",
+                            "docs/pictures.py", "docs/architecture.py", "tests/blender", "tests/data/graphs"],
                            cwd=ROOT, capture_output=True, text=True).stdout.strip()
     return head + (" (with uncommitted changes)" if dirty else "")
 
