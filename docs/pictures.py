@@ -391,8 +391,8 @@ def _commit() -> str:
 
 def _record(rows: dict[str, dict], record: Path) -> None:
     """docs/pictures.md: every picture's command and when, where and at what commit it was drawn."""
-    lines = ["# Pictures", "", "Every picture in docs/img, the commands that draw it, and the date, machine and "
-             "commit it was drawn at. `python docs/pictures.py NAME` redraws one (docs/pictures.py says how), and "
+    lines = ["# Pictures", "", "Every picture in docs/img, the commands that draw it, and the date, machine and commit",
+             "it was drawn at. `python docs/pictures.py NAME` redraws one (docs/pictures.py says how) and",
              "rewrites its row here.", "", "| picture | drawn from | date | machine | commit |",
              "| --- | --- | --- | --- | --- |"]
     lines += [f"| {name} | {r['command']} | {r['date']} | {r['machine']} | {r['commit']} |"
