@@ -42,8 +42,9 @@ def test_tracked_landmarks_meet_the_truth_and_beat_projection(tracked_take):
                                   lmset) for node in ("track", "project")}
     track, project = got["track"], got["project"]
     assert track.rmse <= 1.0 and track.p95 <= 2.0, track
-    # issue 5 asks 0.8 mm for the rigid set; the ears' placement holds it near 0.96 (docs/landmarks.md)
-    assert track.rigid_rmse <= 1.05, track
+    # issue 5 asks 0.8 mm for the rigid set: 0.78 on the 250-frame bench (docs/performance.md); on
+    # this 40-frame take 0.83, the ears' placement at frame 0 counting for more of it
+    assert track.rigid_rmse <= 0.9, track
     assert track.drift <= 1.3, track
     # at least 80 % of the landmark-frames off by 2 mm are flagged: on this short take there are
     # only a handful (a few of 2,400), so the share is allowed to miss by one landmark-frame
