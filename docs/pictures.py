@@ -212,13 +212,16 @@ def stereo_cloud(work: Work, path: Path) -> str:
 
 
 def scan_tsdf(work: Work, path: Path) -> str:
+    from dcsflow.face.porttypes import named
     store = _store(work.demo[0])
-    scan = _scan(store, "coloured", FRAME)
+    scan = _scan(store, "scan", FRAME)
+    rgb = store.read_ragged("coloured", "colours", range(FRAME, FRAME + 1), named("scan.colours").fields)[0]["rgb"]
     cam = _colour_camera(store, CAMERA_VIEW)
-    bgr = scan["rgb"][:, ::-1].astype(np.float64)
+    bgr = rgb[:, ::-1].astype(np.float64)
     img = _seen(cam, scan["vertices"], scan["faces"], bgr)
     cv2.imwrite(str(path), _caption(img, f"mesh.tsdf scan of frame {FRAME}, coloured by texture.scan"))
-    return f"dcsflow run graphs/demo.yaml; nodes/coloured/scan, frame {FRAME}, ray cast from pod {CAMERA_VIEW}'s colour camera"
+    return (f"dcsflow run graphs/demo.yaml; nodes/scan/scan in the colours of nodes/coloured/colours, frame {FRAME}, "
+            f"ray cast from pod {CAMERA_VIEW}'s colour camera")
 
 
 def landmarks_on_scan(work: Work, path: Path) -> str:

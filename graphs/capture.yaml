@@ -39,7 +39,7 @@ nodes:
     inputs: {scan: scan.scan, colour: rig.colour, calibration: rig.calibration}
   - id: models
     type: export.vrml
-    inputs: {scan: coloured.scan}
+    inputs: {scan: scan.scan, colours: coloured.colours}
   - id: place
     type: landmarks.place
     inputs: {scan: scan.scan, calibration: rig.calibration}

@@ -20,6 +20,7 @@ from dcs_markup.server import MarkupServer
 from dcs_markup.take import MarkupTake
 from dcs_markup.take import SCAN
 from dcsflow.engine.store import Store
+from dcsflow.face.porttypes import named
 from dcsflow.face.surface import Surface
 from conftest import run, without_nicp, write_graph
 
@@ -276,9 +277,9 @@ nodes:
 """, "coloured.yaml")
     assert run(overlay, tmp_path / "t.dcs", tmp_path / "out", "--until", "coloured", "--frames", "0:10") == 0
     take = MarkupTake(str(tmp_path / "t.dcs"))
-    assert take.colour_node == "coloured.scan"
+    assert take.colour_node == "coloured.colours"
     store = Store.open(str(tmp_path / "t.dcs"), "r")
-    coloured = store.read_ragged("coloured", "scan", range(5, 6), SCAN.fields)[0]
+    coloured = store.read_ragged("coloured", "colours", range(5, 6), named("scan.colours").fields)[0]
     own = store.read_ragged("scan", "scan", range(25, 26), SCAN.fields)[0]
     assert np.array_equal(take.model(5).rgb, coloured["rgb"])
     assert not np.array_equal(coloured["rgb"], store.read_ragged("scan", "scan", range(5, 6), SCAN.fields)[0]["rgb"])

@@ -60,6 +60,8 @@ PORT_TYPES: tuple[PortType, ...] = (
         Field("pod", "uint8"))),
     PortType("scan", "ragged", "a triangle mesh per frame with vertex colours", fields=(
         Field("vertices", "float32", (3,), DEPTH_STEP_MM), Field("faces", "int32", (3,)), Field("rgb", "uint8", (3,)))),
+    PortType("scan.colours", "ragged", "an RGB colour per vertex of each frame's scan, in the scan's vertex order",
+             fields=(Field("rgb", "uint8", (3,)),)),
 )
 
 

@@ -16,10 +16,12 @@ class VRML(Node):
     type = "export.vrml"
     version = 1
     doc = ("Writes each frame's mesh as <folder>/<frame>.wrl (VRML 2.0), as the 3D-DCS did: the scans (input "
-           "scan, with their vertex colours) or a fixed-topology sequence such as the conformed mesh (inputs mesh "
+           "scan, with their vertex colours, or those of input colours: texture.scan's) or a fixed-topology sequence such as the conformed mesh (inputs mesh "
            "and topology, in mm; with inputs texture and texture_info, a Shape per UDIM tile with its frame's "
            "ImageTexture, the PNGs in <folder>/textures/); capture.models reads them back.")
     inputs = (Port("scan", "scan", "a mesh per frame", optional=True),
+              Port("colours", "scan.colours", "the scans' vertex colours, in place of their own (texture.scan)",
+                   optional=True),
               Port("mesh", "mesh.sequence", "vertex positions per frame (with topology), mm", optional=True),
               Port("topology", "mesh.topology", "the faces of the mesh sequence", optional=True)) + TEXTURE_INPUTS
     outputs = (Port("files", "files", "one .wrl a frame"),)
@@ -30,6 +32,8 @@ class VRML(Node):
         if scans == seq or seq != (inputs.get("topology") is not None):
             raise SpecError("connect either input 'scan', or inputs 'mesh' and 'topology'")
         check_texture_inputs(inputs)
+        if inputs.get("colours") is not None and not scans:
+            raise SpecError("input 'colours' colours the scans of input 'scan': connect that too")
         if scans and inputs.get("texture") is not None:
             raise SpecError("input 'texture' goes with inputs 'mesh' and 'topology' (a scan has no UVs: texture.scan "
                             "colours its vertices)")
@@ -51,10 +55,15 @@ class VRML(Node):
                          for tile, faces in faces_per_tile(topology, ctx.static("texture_info")["tiles"]).items()]
                 write_vrml_textured(path, verts, parts, topology["uv"], comment=f"dcsflow frame {f}")
             return {}
-        for f, scan in zip(ctx.frames, ctx.read("scan")):
+        scans = ctx.read("scan")
+        colours = ctx.read("colours") if ctx.connected("colours") else scans
+        for f, scan, rgb in zip(ctx.frames, scans, colours):
             if not len(scan["faces"]):
                 ctx.warn("empty mesh: no file written", f)
                 continue
+            if len(rgb["rgb"]) != len(scan["vertices"]):
+                raise ValueError(f"frame {f}: input 'colours' has {len(rgb['rgb'])} colours for a scan of "
+                                f"{len(scan['vertices'])} vertices: are they of another scan?")
             path = ctx.output_file(f"{folder}/{f:0{ctx.params['digits']}d}.wrl")
-            write_vrml(path, scan["vertices"], scan["faces"], scan["rgb"], comment=f"dcsflow frame {f}")
+            write_vrml(path, scan["vertices"], scan["faces"], rgb["rgb"], comment=f"dcsflow frame {f}")
         return {}

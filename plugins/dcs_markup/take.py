@@ -26,6 +26,7 @@ from dcsflow.face.surface import Surface, vertex_normals
 from dcsflow.face.porttypes import named
 
 SCAN = named("scan")
+COLOURS = named("scan.colours")
 
 #: a dragged landmark must lie this close to the frame's model (mm)
 ON_SURFACE_MM = 0.5
@@ -115,17 +116,21 @@ class MarkupTake:
         holds its output: the page shows its colours on the scan."""
         for node, rec in records.items():
             if rec.get("type") == "texture.scan" and rec.get("inputs", {}).get("scan") == self.scan_node \
-                    and self._is_scan(node, "scan"):
-                return f"{node}.scan"
+                    and self._is_ragged(node, "colours", {"rgb"}):
+                return f"{node}.colours"
         return None
 
     def _is_scan(self, node: str, port: str) -> bool:
+        return self._is_ragged(node, port, {"vertices", "faces"})
+
+    def _is_ragged(self, node: str, port: str, fields: set[str]) -> bool:
+        """Whether the store holds a ragged output of the node's port with these fields."""
         try:
             group = self.store.root[self.store.key(node, port)]
         except KeyError:
             return False
         return group.attrs.get("dcsflow_layout") == "ragged" and any(
-            set(g.attrs.get("fields", ())) >= {"vertices", "faces"} for _, g in group.groups())
+            set(g.attrs.get("fields", ())) >= fields for _, g in group.groups())
 
     def _downstream_generic(self, records: dict) -> str | None:
         """A node that conformed a generic mesh through these landmarks (mesh + topology), if any."""
@@ -184,7 +189,7 @@ class MarkupTake:
             return out
         node, port = self.colour_node.split(".", 1)
         try:
-            coloured = self.store.read_ragged(node, port, frames, SCAN.fields)
+            coloured = self.store.read_ragged(node, port, frames, COLOURS.fields)
         except (StoreError, KeyError, ValueError):  # not computed for these frames yet: the scan's own colours
             return out
         return [c["rgb"] if len(c["rgb"]) == len(r["vertices"]) else r["rgb"] for c, r in zip(coloured, rows)]

@@ -19,18 +19,19 @@ sparse = lazy_import("scipy.sparse")
 
 class ScanColours(Node):
     type = "texture.scan"
-    version = 2
+    version = 3
     doc = ("Each scan's vertex colours from the colour cameras: blended from the views that see each vertex "
            "(depth-tested against the scan, weighted by angle and distance, feathered at depth edges), the strobe's "
-           "shading and the cameras' colour balance evened out; a vertex no camera sees keeps its colour.")
+           "shading and the cameras' colour balance evened out; a vertex no camera sees keeps its colour. Only "
+           "the colours are stored: export.vrml and the mark-up page put them on the scans.")
     inputs = (Port("scan", "scan", "the scans, mm, in the calibration's frame"),
               Port("colour", "images.colour", "the colour cameras' images"),
               Port("calibration", "calibration", "the rig's cameras"))
-    outputs = (Port("scan", "scan", "the same scans with their vertex colours from the cameras"),)
+    outputs = (Port("colours", "scan.colours", "each scan vertex's colour from the cameras (sRGB)"),)
     params = BLEND_PARAMS
 
     def specs(self, params, inputs, types):
-        return {"scan": RaggedSpec(min(inputs["scan"].n_frames, inputs["colour"].n_frames))}
+        return {"colours": RaggedSpec(min(inputs["scan"].n_frames, inputs["colour"].n_frames))}
 
     def compute(self, ctx):
         cams = cameras_of(ctx.static("calibration"), "colour")
@@ -48,5 +49,5 @@ class ScanColours(Node):
                           [cams[k] for k in live], images[i, live], bp)
                 seen = b.weight > 0
                 rgb[seen] = srgb_codes(b.colour[:, seen].T)
-            out.append({"vertices": scan["vertices"], "faces": scan["faces"], "rgb": rgb})
-        return {"scan": out}
+            out.append({"rgb": rgb})
+        return {"colours": out}
