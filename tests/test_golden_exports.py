@@ -75,6 +75,7 @@ def test_an_edit_rerun_gives_what_a_clean_run_gives(demo_run, capsys):
     for store in ("inc.dcs", "clean.dcs"):
         Journal(Store.create_or_open(str(tmp / store), 25).engine_dir).set("landmarks", 3, "2.1", xyz.tolist())
     capsys.readouterr()
+    pngs = {p: p.stat().st_mtime_ns for p in (tmp / "inc").rglob("texture.*.png")}
     assert main(["run", str(GRAPH), "--store", str(tmp / "inc.dcs"), "--out", str(tmp / "inc"), "--json"]) == 0
     partial = {n: s["partial"] for n, s in json.loads(capsys.readouterr().out)["nodes"].items() if s.get("partial")}
     assert {"faps", "conform", "texture"} <= set(partial), partial  # the filter's halo reaches all 6 frames
@@ -87,7 +88,14 @@ def test_an_edit_rerun_gives_what_a_clean_run_gives(demo_run, capsys):
              for d in ("inc", "clean")}
     assert files["inc"].keys() == files["clean"].keys()
     assert [n for n in files["inc"] if files["inc"][n] != files["clean"][n]] == []
-    assert not np.array_equal(inc["nodes/landmarks/landmarks"], store_arrays(tmp / "demo.dcs")["nodes/landmarks/landmarks"])
+    before = store_arrays(tmp / "demo.dcs")
+    assert not np.array_equal(inc["nodes/landmarks/landmarks"], before["nodes/landmarks/landmarks"])
+    # the exporters wrote again only the texture PNGs of the frames whose texture changed
+    changed = {f for f in range(len(inc["nodes/texture/texture"]))
+               if not np.array_equal(inc["nodes/texture/texture"][f], before["nodes/texture/texture"][f])}
+    assert changed and len(changed) < len(inc["nodes/texture/texture"]) and pngs, changed
+    for png, mtime in pngs.items():
+        assert (png.stat().st_mtime_ns == mtime) == (int(png.name.split(".")[2]) not in changed), png
 
 
 if __name__ == "__main__" and sys.argv[1:] == ["--write"]:

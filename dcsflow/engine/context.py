@@ -31,6 +31,7 @@ class Context:
         self.written: dict[str, set[int]] = {}
         self.digests: dict[str, dict[int, bytes]] = {}
         self.files: dict[str, Path] = {}
+        self.kept_files: dict[str, list] = {}
         self.ended: int | None = None
         self._reads = {r.port: r for r in task.reads}
         self._statics = {port: (node, out) for port, node, out in task.static_inputs}
@@ -149,7 +150,30 @@ class Context:
         final.parent.mkdir(parents=True, exist_ok=True)
         tmp = final.with_name(f".{final.name}.{os.getpid()}.part")
         self.files[name] = tmp
+        self.kept_files.pop(name, None)
         return tmp
+
+    def unchanged_frames(self, port: str) -> frozenset[int]:
+        """The frames of input ``port`` that hold what this item's last run read from them, its
+        code, params and static inputs unchanged too: what it wrote from them then would be
+        written again (ctx.keep_file). Empty when the item never ran or anything else changed."""
+        return frozenset(f for a, b in self.task.unchanged.get(port, ()) for f in range(a, b))
+
+    def keep_file(self, name: str) -> bool:
+        """Keep an output file as this item's last run wrote it, untouched: True when it is still
+        there as written (same size and modification time), and it stays one of the item's files;
+        False, and the item must write it (ctx.output_file)."""
+        entry = self.task.previous_files.get(name)
+        if entry is None:
+            return False
+        try:
+            st = self._in_output_folder(name).stat()
+        except OSError:
+            return False
+        if (st.st_size, st.st_mtime_ns) != (entry[1], entry[2]):
+            return False
+        self.kept_files[name] = list(entry)
+        return True
 
     def previous_file(self, name: str) -> Path | None:
         """An output file as a run left it in the output folder (to keep what has not changed), or

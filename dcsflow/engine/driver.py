@@ -18,7 +18,7 @@ from .errors import RunError, StoreError
 from .graph import Graph
 from .journal import Journal
 from .lock import StoreLock
-from .manifest import Manifest
+from .manifest import ItemRecord, Manifest
 from .node import FrameSpec, RaggedSpec
 from .store import Store
 
@@ -76,9 +76,11 @@ class RunSummary:
 
 
 def task_for(plan: plan_mod.Plan, item: plan_mod.PlannedItem, out_dir: str,
-             parts: tuple[list[tuple[int, int]], dict] | None = None) -> workitem.Task:
+             parts: tuple[list[tuple[int, int]], dict] | None = None, last: ItemRecord | None = None,
+             reads_now: dict | None = None) -> workitem.Task:
     """The task of an item; ``parts``: the runs of its frames to compute again, and the digests
-    of its dense outputs' frames as they are (the rest is kept)."""
+    of its dense outputs' frames as they are (the rest is kept); ``last``: the record of its last
+    run, and ``reads_now`` what it reads now, for what it may keep of that run's files."""
     np_ = plan.nodes[item.node]
     b = np_.node
     outputs, statics = {}, []
@@ -99,7 +101,9 @@ def task_for(plan: plan_mod.Plan, item: plan_mod.PlannedItem, out_dir: str,
         static_outputs=tuple(statics), own_statics=item.own_statics, state=item.state, keyframes=item.keyframes,
         edits={f: np_.journal[f] for f in item.journal_frames}, out_dir=out_dir, resumed=item.resumed,
         parts=tuple((ab, plan_mod.part_reads(plan, item, *ab)) for ab in parts[0]) if parts else (),
-        kept=parts[1] if parts else {})
+        kept=parts[1] if parts else {},
+        unchanged=plan_mod.unchanged(item, last.reads, reads_now) if last and reads_now else {},
+        previous_files=dict(last.files) if last else {})
 
 
 def prepare(plan: plan_mod.Plan, store: Store, manifest: Manifest, repair: bool = False, warn=None) -> list[str]:
@@ -292,6 +296,7 @@ class Loop:
     held: dict = field(default_factory=dict)  # item -> the dropped items it waits on to be computed again
     recomputing: dict = field(default_factory=dict)  # dropped item computed again -> the items waiting on it
     parts: dict = field(default_factory=dict)  # item -> (the runs of its frames computed again, its digests as stored)
+    lasts: dict = field(default_factory=dict)  # item -> the record of its last run, as it was before this one
     stop: bool = False
 
     def __post_init__(self):
@@ -328,6 +333,8 @@ class Loop:
             return
         forced = it.node in self.force
         parts = None if forced or fresh_key else self.partial(it, rec, reads)
+        if rec is not None and not forced:
+            self.lasts[i] = rec
         if self.explain is not None:
             why = ("forced (--force)" if forced else "an output file is missing or was changed" if fresh_key else
                    plan_mod.why_stale(self.plan, it, self.manifest, reads))
@@ -374,8 +381,9 @@ class Loop:
             self.submit_when_readable(d)
 
     def submit(self, i) -> None:
-        task = task_for(self.plan, plan_mod.as_run(self.plan.items[i], self.manifest), self.out_dir,
-                        self.parts.get(i))
+        it = plan_mod.as_run(self.plan.items[i], self.manifest)
+        last = self.lasts.get(i)
+        task = task_for(self.plan, it, self.out_dir, self.parts.get(i), last, self.keys.get(i, (None, None))[1])
         self.inflight[self.ex.submit(workitem.run, task, self.store.location)] = i
 
     def finished(self, i) -> None:
@@ -407,6 +415,7 @@ class Loop:
         elif res.ok:
             key, reads = self.keys.pop(i)
             self.parts.pop(i, None)
+            self.lasts.pop(i, None)
             self.manifest.done(it.node, it.chunk, key, it.frames, res.digests, reads, res.files, res.ended)
             if self.explain is not None and res.ended is not None and res.ended > it.frames[0]:
                 self.explain(f"{it.label()}: ended its segment at frame {res.ended}: the items after it read no "
@@ -427,6 +436,7 @@ class Loop:
             self.summary.failures.append(f"{it.label()}: {res.error}{tries}")
             _log_failure(self.store, it, res)
             self.queue.failed(i)
+            self.lasts.pop(i, None)
             for j in self.recomputing.pop(i, ()):  # what waited on a dropped item that failed to come back
                 if self.held.pop(j, None) is None:
                     continue  # already failed for another of the items it waited on

@@ -330,14 +330,41 @@ def _runs(frames: list[int]) -> list[tuple[int, int]]:
     return out
 
 
+#: what an item reads besides its inputs' frames: when any of it changed since the last run, no
+#: frame of the last run can be kept
+_BESIDE_FRAMES = ("sig", "frames", "statics", "own_statics", "state", "keyframes")
+
+
+def unchanged(item: PlannedItem, before: dict, now: dict) -> dict[str, tuple[tuple[int, int], ...]]:
+    """Per input, the runs of the frames an item reads now whose digests are those its last run
+    read (``before``, its record's reads) and whose journal edits are the same; none when anything
+    else it reads has changed."""
+    if item.chunk == STATIC or any(before.get(k) != now.get(k) for k in _BESIDE_FRAMES):
+        return {}
+    edited = _edited_frames(before, now)
+    out = {}
+    for r in item.reads:
+        old = _frame_shorts(before.get("inputs", {}).get(r.port, []))
+        same = [f for f, d in _frame_shorts(now.get("inputs", {}).get(r.port, [])).items()
+                if old.get(f) == d and f not in edited]
+        if same:
+            out[r.port] = tuple(_runs(sorted(same)))
+    return out
+
+
+def _edited_frames(before: dict, now: dict) -> set[int]:
+    """The frames whose journal edits an item reads differ from those its last run read."""
+    old_j, new_j = before.get("journal", {}), now.get("journal", {})
+    return {int(f) for f in set(old_j) | set(new_j) if old_j.get(f) != new_j.get(f)}
+
+
 def partial(plan: Plan, item: PlannedItem, before: dict, now: dict) -> list[tuple[int, int]] | None:
     """The runs of an item's output frames to compute again when only some input frames (or
     journal edits) changed since its last run (``before``, its record's reads) and its footprint
     is separable; None when the whole item must run."""
     np_ = plan.nodes[item.node]
     fp = np_.node.footprint
-    same = ("sig", "frames", "statics", "own_statics", "state", "keyframes")
-    if item.chunk == STATIC or not fp.separable or any(before.get(k) != now.get(k) for k in same):
+    if item.chunk == STATIC or not fp.separable or any(before.get(k) != now.get(k) for k in _BESIDE_FRAMES):
         return None
     old_in, new_in = before.get("inputs", {}), now.get("inputs", {})
     if set(old_in) != set(new_in):
@@ -349,8 +376,7 @@ def partial(plan: Plan, item: PlannedItem, before: dict, now: dict) -> list[tupl
         changed = set(changed_frames(before, now, r.port))
         if changed:
             affected.update(fp.affected(frames, changed, plan.nodes[r.node].n_frames, list(item.keyframes)))
-    old_j, new_j = before.get("journal", {}), now.get("journal", {})
-    edited = {int(f) for f in set(old_j) | set(new_j) if old_j.get(f) != new_j.get(f)}
+    edited = _edited_frames(before, now)
     if edited:
         affected.update(fp.affected(frames, edited, np_.n_frames, list(item.keyframes)))
     if not affected or len(affected) == len(frames):

@@ -51,6 +51,10 @@ class Task:
     kept: dict = field(default_factory=dict)  # with parts: dense output -> the digests of the item's frames
     #: a segmented item whose previous item ended its segment: it reads no keyframe before its frames
     resumed: bool = False
+    #: per input, the runs of frames it reads as the item's last run read them (ctx.unchanged_frames)
+    unchanged: dict = field(default_factory=dict)
+    #: the files the item's last run wrote: name -> [digest, size, mtime] (ctx.keep_file)
+    previous_files: dict = field(default_factory=dict)
 
     def label(self) -> str:
         if self.chunk == STATIC:
@@ -221,3 +225,4 @@ def _finish_files(ctx: Context, result: Result) -> None:
         os.replace(tmp, final)
         st = final.stat()
         result.files[name] = [digest.of_file(final).hex(), st.st_size, st.st_mtime_ns]
+    result.files.update(ctx.kept_files)

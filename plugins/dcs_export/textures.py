@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from pathlib import PurePosixPath
 
+import cv2
 import numpy as np
 
 from dcsflow import Port, SpecError
@@ -42,12 +43,18 @@ _ENCODING = threads.pool(2, "png")
 
 def write_frame(ctx, folder: str, frame: int, info: dict, digits: int, masks: bool) -> None:
     """One frame's tiles (and, with ``masks``, where a camera saw each texel) as PNGs in the output
-    folder's sub-folder ``folder``; a file the last run left there with the same pixels is kept."""
+    folder's sub-folder ``folder``. The files this item's last run wrote from the same input frames
+    are kept as they are, unread; a file another run left there with the same pixels is kept too."""
+    kinds = ("texture", "mask") if masks else ("texture",)
+    names = [f"{folder}/{file_name(kind, tile, frame, digits)}" for tile in info["tiles"] for kind in kinds]
+    inputs = ("texture", "source") if masks else ("texture",)
+    if all(frame in ctx.unchanged_frames(port) for port in inputs) and all([ctx.keep_file(n) for n in names]):
+        return
     texture = ctx.read("texture", range(frame, frame + 1))[0]
     source = ctx.read("source", range(frame, frame + 1))[0] if masks else None
     jobs = []
     for k, tile in enumerate(info["tiles"]):
-        images = [("texture", np.ascontiguousarray(texture[k][..., ::-1]))]  # OpenCV writes BGR
+        images = [("texture", cv2.cvtColor(texture[k], cv2.COLOR_RGB2BGR))]  # OpenCV writes BGR
         if source is not None:
             images.append(("mask", np.where(source[k] > 0, 255, 0).astype(np.uint8)))
         for kind, image in images:
