@@ -84,3 +84,43 @@ def test_coupled_and_stateful_footprints_are_not_separable():
     assert Window(2).affected(range(10, 20), {14}, 30, []) == [12, 13, 14, 15, 16]
     assert Window(2).affected(range(10, 20), {29}, 30, []) == []
     assert Reference((3,)).affected(range(10, 20), {3}, 30, []) == list(range(10, 20))
+
+
+FILES_GRAPH = """\
+dcsflow: 1
+frame_chunk: 10
+nodes:
+  - {id: src, type: debug.ramp, params: {frames: 30, width: 3}}
+  - {id: scaled, type: debug.scale, inputs: {x: src.y}}
+  - {id: files, type: debug.frame_files, inputs: {x: scaled.y}}
+"""
+
+
+def _file_times(out) -> dict[str, int]:
+    return {p.name: p.stat().st_mtime_ns for p in (out / "files").iterdir()}
+
+
+def test_a_whole_exporter_keeps_the_files_of_frames_that_did_not_change(tmp_path, capsys):
+    """An edit of frame 12: the exporter runs (it is whole) and writes frame 12's file again, keeping
+    the other 29 untouched; a kept file changed by hand is written again; a param change writes all."""
+    g = write_graph(tmp_path, FILES_GRAPH)
+    store, out = tmp_path / "t.dcs", tmp_path / "t.dcs-out"
+    _run(capsys, g, store)
+    first = _file_times(out)
+    Journal(Store.open(str(store)).engine_dir).set("debug", 12, "y", [5.0, 5.0, 5.0])
+    summary, _ = _run(capsys, g, store)
+    assert summary["nodes"]["files"]["ran"] == 1
+    after = _file_times(out)
+    assert [n for n in first if after[n] != first[n]] == ["000012.txt"]
+    assert (out / "files" / "000012.txt").read_text().split() == [repr(5.0 * 2.0)] * 3
+
+    (out / "files" / "000003.txt").write_text("changed by hand\n")
+    Journal(Store.open(str(store)).engine_dir).set("debug", 20, "y", [7.0, 7.0, 7.0])
+    _run(capsys, g, store)
+    assert (out / "files" / "000003.txt").read_text() != "changed by hand\n"
+    again = _file_times(out)
+    assert sorted(n for n in after if again[n] != after[n]) == ["000003.txt", "000020.txt"]
+
+    g2 = write_graph(tmp_path, FILES_GRAPH.replace("{x: src.y}}", "{x: src.y}, params: {factor: 3.0}}"), "g2.yaml")
+    _run(capsys, g2, store)
+    assert all(t != again[n] for n, t in _file_times(out).items())

@@ -10,10 +10,10 @@ from dcsflow import hookimpl
 from .local import Add, Scale, Square
 from .ragged import Count, Points
 from .sources import Fail, Load, Ramp
-from .summary import Summary
+from .summary import FrameFiles, Summary
 from .temporal import Cumulative, Decay, Mean, MovingAverage, Relative
 
-NODES = [Ramp, Load, Fail, Scale, Square, Add, MovingAverage, Relative, Cumulative, Decay, Mean, Points, Count, Summary]
+NODES = [Ramp, Load, Fail, Scale, Square, Add, MovingAverage, Relative, Cumulative, Decay, Mean, Points, Count, Summary, FrameFiles]
 
 
 @hookimpl

@@ -1,4 +1,4 @@
-"""An exporter: the take's values as a CSV file."""
+"""Exporters: the take's values as a CSV file, and as a text file a frame."""
 
 from __future__ import annotations
 
@@ -30,4 +30,28 @@ class Summary(Node):
                 x = ctx.read("x", range(a, min(ctx.n_frames, a + step)))
                 for i, s in enumerate(x.sum(axis=1)):
                     f.write(f"{a + i}{sep}{float(s)!r}\n")
+        return {}
+
+
+class FrameFiles(Node):
+    type = "debug.frame_files"
+    version = 1
+    doc = ("Whole: writes <node id>/<frame>.txt with each frame's values, keeping untouched the files its last run "
+           "wrote from frames that have not changed (ctx.unchanged_frames, ctx.keep_file).")
+    inputs = (Port("x", "series"),)
+    outputs = (Port("files", "files"),)
+    params = (COST,)
+
+    def footprint(self, params):
+        return Whole()
+
+    def compute(self, ctx):
+        spend(ctx)
+        unchanged = ctx.unchanged_frames("x")
+        for frame in range(ctx.n_frames):
+            name = f"{ctx.node}/{frame:06d}.txt"
+            if frame in unchanged and ctx.keep_file(name):
+                continue
+            values = ctx.read("x", range(frame, frame + 1))[0]
+            ctx.output_file(name).write_text(" ".join(repr(float(v)) for v in values) + "\n")
         return {}
