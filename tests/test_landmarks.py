@@ -134,11 +134,13 @@ def test_a_touch_up_rejoins_the_track_within_a_few_frames(tracked_take, capsys):
     assert np.allclose(lm[22, i], new, atol=1e-4)
     status = after["nodes/edited/status"]
     assert status[22, 0] == 1  # within 1 mm: a touch-up
+    retracked = np.flatnonzero(status[:, 0] != 0)
+    assert retracked[0] == 22 and retracked[-1] <= 22 + 5, retracked  # at most 5 frames re-tracked
+    assert (status[retracked[-1] - 2:retracked[-1] + 1, 1] <= 0.05).all()  # 3 within 0.05 mm before handing back
+    # what reads the landmarks sees a change only at the frames off the track by more than 0.05 mm
     differs = np.flatnonzero((lm != track).any(axis=(1, 2)))
-    assert differs[0] == 22 and differs[-1] <= 22 + 5, differs  # at most 5 frames re-tracked
-    rejoined = differs[-1] + 1
-    assert np.array_equal(lm[rejoined:], track[rejoined:])  # from there on, the track itself
-    assert (status[rejoined - 3:rejoined, 1] <= 0.05).all()  # 3 frames within 0.05 mm before handing back
+    assert differs[0] == 22 and (status[differs[1:], 1] > 0.05).all(), (differs, status[retracked])
+    assert np.array_equal(np.delete(lm, differs, 0), np.delete(track, differs, 0))
     assert nodes["edited"] == nodes["edited"] | {"ran": 1, "cached": 3}
     assert nodes["faps"]["ran"] == nodes["faps"]["partial"] == 1
     _undo_restores(tracked_take, capsys, before)

@@ -11,9 +11,11 @@ fit there). After it, frame by frame:
 - a correction (an edit further off: the track followed the wrong thing) is tracked anew, by
   optical flow from the edited frame, as the tracker does from a keyframe.
 
-Either way, once its landmarks have stayed within ``rejoin_mm`` of the track for ``rejoin_frames``
+A re-tracked frame whose landmarks all lie within ``rejoin_mm`` of the track's is given as the
+track's own (its landmarks, confidence, fit and head), so what reads it sees no change there; the
+re-track goes on from its own landmarks. Once it has stayed that close for ``rejoin_frames``
 frames in a row, the frames after it are the track's own, and the node ends its segment
-(``ctx.end_segment``): the items after it are not run again, and what reads them sees no change.
+(``ctx.end_segment``): the items after it are not run again.
 """
 
 from __future__ import annotations
@@ -33,10 +35,11 @@ STATUS = ("mode", "offset_mm", "agreeing")
 
 class Retrack(Node):
     type = "landmarks.retrack"
-    version = 1
+    version = 2
     doc = ("landmarks.track's output with the manual edits (dcsflow landmarks edit, the mark-up page): each edited "
            "frame is fitted to meet its edits, and the frames after it are tracked again until they agree with the "
-           "automatic track (param 'rejoin_mm' for 'rejoin_frames' frames); from there on they are the track's. An "
+           "automatic track (param 'rejoin_mm' for 'rejoin_frames' frames); from there on they are the track's, as is "
+           "every re-tracked frame within 'rejoin_mm' of it. An "
            "edit within 'touch_up_mm' of the track is lifted from the track's own 2D tracks; one further off is "
            "tracked anew by optical flow from the edited frame. Edits are source data kept in the store's journal; "
            "undo them with dcsflow landmarks undo.")
@@ -148,10 +151,14 @@ class Retrack(Node):
             offset = float(np.linalg.norm(np.asarray(points) - auto["landmarks"][i], axis=1).max())
             if mode != COPY and not edits:
                 agreeing = agreeing + 1 if offset <= p["rejoin_mm"] else 0
-            out.put(i, points, conf, state, tracks)
             status[i] = (mode, offset, agreeing)
-            if mode != COPY:
-                head[i] = fit.world(state)
+            if agreeing:  # within rejoin_mm of the track: the frame is the track's, and downstream sees no change
+                out.put(i, auto["landmarks"][i], auto["confidence"][i], FitState.from_vector(auto["fit"][i], n_id),
+                        auto["tracks"][i])
+            else:
+                out.put(i, points, conf, state, tracks)
+                if mode != COPY:
+                    head[i] = fit.world(state)
             if mode != COPY and agreeing >= p["rejoin_frames"]:
                 mode, agreeing, key, ended = COPY, 0, None, f + 1
             prev_points, prev_state, prev_imgs = np.asarray(points, np.float64), state, imgs
