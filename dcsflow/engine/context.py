@@ -10,6 +10,7 @@ import numpy as np
 
 from . import digest
 from .codecs import kept
+from .manifest import file_intact
 
 
 class FootprintViolation(RuntimeError):
@@ -32,6 +33,8 @@ class Context:
         self.digests: dict[str, dict[int, bytes]] = {}
         self.files: dict[str, Path] = {}
         self.kept_files: dict[str, list] = {}
+        self._unchanged = {port: frozenset(f for a, b in runs for f in range(a, b))
+                           for port, runs in task.unchanged.items()}
         self.ended: int | None = None
         self._reads = {r.port: r for r in task.reads}
         self._statics = {port: (node, out) for port, node, out in task.static_inputs}
@@ -157,20 +160,14 @@ class Context:
         """The frames of input ``port`` that hold what this item's last run read from them, its
         code, params and static inputs unchanged too: what it wrote from them then would be
         written again (ctx.keep_file). Empty when the item never ran or anything else changed."""
-        return frozenset(f for a, b in self.task.unchanged.get(port, ()) for f in range(a, b))
+        return self._unchanged.get(port, frozenset())
 
     def keep_file(self, name: str) -> bool:
         """Keep an output file as this item's last run wrote it, untouched: True when it is still
         there as written (same size and modification time), and it stays one of the item's files;
         False, and the item must write it (ctx.output_file)."""
         entry = self.task.previous_files.get(name)
-        if entry is None:
-            return False
-        try:
-            st = self._in_output_folder(name).stat()
-        except OSError:
-            return False
-        if (st.st_size, st.st_mtime_ns) != (entry[1], entry[2]):
+        if entry is None or not file_intact(self._in_output_folder(name), entry):
             return False
         self.kept_files[name] = list(entry)
         return True

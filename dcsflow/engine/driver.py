@@ -381,9 +381,8 @@ class Loop:
             self.submit_when_readable(d)
 
     def submit(self, i) -> None:
-        it = plan_mod.as_run(self.plan.items[i], self.manifest)
-        last = self.lasts.get(i)
-        task = task_for(self.plan, it, self.out_dir, self.parts.get(i), last, self.keys.get(i, (None, None))[1])
+        task = task_for(self.plan, plan_mod.as_run(self.plan.items[i], self.manifest), self.out_dir,
+                        self.parts.get(i), self.lasts.get(i), self.keys[i][1])
         self.inflight[self.ex.submit(workitem.run, task, self.store.location)] = i
 
     def finished(self, i) -> None:

@@ -41,14 +41,16 @@ class ItemRecord:
 
     def files_intact(self, out_dir: Path) -> bool:
         """The item's output files are still there as it wrote them (same size and time)."""
-        for name, (_, size, mtime) in self.files.items():
-            try:
-                st = (out_dir / name).stat()
-            except OSError:
-                return False
-            if st.st_size != size or st.st_mtime_ns != mtime:
-                return False
-        return True
+        return all(file_intact(out_dir / name, entry) for name, entry in self.files.items())
+
+
+def file_intact(path: Path, entry) -> bool:
+    """A file is still as a record's ``[digest, size, mtime]`` says it was written."""
+    try:
+        st = path.stat()
+    except OSError:
+        return False
+    return st.st_size == entry[1] and st.st_mtime_ns == entry[2]
 
 
 @dataclass

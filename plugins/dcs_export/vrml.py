@@ -16,9 +16,10 @@ class VRML(Node):
     type = "export.vrml"
     version = 1
     doc = ("Writes each frame's mesh as <folder>/<frame>.wrl (VRML 2.0), as the 3D-DCS did: the scans (input "
-           "scan, with their vertex colours, or those of input colours: texture.scan's) or a fixed-topology sequence such as the conformed mesh (inputs mesh "
-           "and topology, in mm; with inputs texture and texture_info, a Shape per UDIM tile with its frame's "
-           "ImageTexture, the PNGs in <folder>/textures/); capture.models reads them back.")
+           "scan, with their vertex colours, or those of input colours: texture.scan's) or a fixed-topology sequence "
+           "such as the conformed mesh (inputs mesh and topology, in mm; with inputs texture and texture_info, a "
+           "Shape per UDIM tile with its frame's ImageTexture, the PNGs in <folder>/textures/); capture.models reads "
+           "them back.")
     inputs = (Port("scan", "scan", "a mesh per frame", optional=True),
               Port("colours", "scan.colours", "the scans' vertex colours, in place of their own (texture.scan)",
                    optional=True),
