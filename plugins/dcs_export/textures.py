@@ -48,6 +48,7 @@ def write_frame(ctx, folder: str, frame: int, info: dict, digits: int, masks: bo
     kinds = ("texture", "mask") if masks else ("texture",)
     names = [f"{folder}/{file_name(kind, tile, frame, digits)}" for tile in info["tiles"] for kind in kinds]
     inputs = ("texture", "source") if masks else ("texture",)
+    # every name is asked (a list, not a generator): a file kept is dropped again if written below
     if all(frame in ctx.unchanged_frames(port) for port in inputs) and all([ctx.keep_file(n) for n in names]):
         return
     texture = ctx.read("texture", range(frame, frame + 1))[0]
