@@ -1,11 +1,17 @@
-"""The store's precision: a float output with a step comes back within half a step, the digest is of
-what comes back, and what cannot be kept is an error naming the output, field and frame."""
+"""The store's encoding: a float output with a step comes back within half a step, the digest is of
+what comes back, and what cannot be kept is an error naming the output, field and frame; every
+dtype and layout comes back exact through pcodec and the components-first layout, smaller than
+Blosc alone on the store's kinds of data, and plain zarr reads it in a process that has not
+imported dcsflow."""
+
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 import zarr
 
-from dcsflow.engine.codecs import compressors, filters, kept
+from dcsflow.engine.codecs import compressors, encoding, filters, kept
 from dcsflow.engine.types import Field
 from dcsflow.engine.workitem import _record
 
@@ -58,3 +64,57 @@ def test_what_cannot_be_kept_names_the_output_field_and_frame(bad, said):
 def test_a_step_is_for_floats_only():
     with pytest.raises(ValueError, match="float"):
         filters("int32", 0.5)
+
+
+def _size(path) -> int:
+    return sum(f.stat().st_size for f in path.rglob("*") if f.is_file())
+
+
+def _write(path, x, step, chunks):
+    a = zarr.create_array(str(path), shape=x.shape, chunks=chunks, dtype=x.dtype, fill_value=0,
+                          **encoding(x.dtype, step, chunks))
+    a[...] = x
+    return a
+
+
+@pytest.mark.parametrize("dtype, shape, step", [
+    ("float32", (1000, 3), 0.01), ("float32", (6, 200, 3), None), ("float64", (7, 4, 4), None),
+    ("int32", (500, 3), None), ("int64", (2, 26), None), ("uint16", (3, 40, 50), None),
+    ("float32", (2, 8, 48, 64), 0.01), ("uint8", (10, 4, 3), None), ("bool", (4, 3), None)])
+def test_every_dtype_and_layout_comes_back_exact(tmp_path, dtype, shape, step):
+    rng = np.random.default_rng(6)
+    x = (rng.normal(0, 300, shape) if np.dtype(dtype).kind == "f" else rng.integers(0, 2 if dtype == "bool" else 200, shape))
+    x = x.astype(dtype)
+    chunks = (max(1, shape[0] // 3), *shape[1:])  # several chunks, the last one partial
+    a = _write(tmp_path / "a.zarr", x, step, chunks)
+    a[1] = x[1]  # a partial rewrite of one chunk
+    back = zarr.open_array(str(tmp_path / "a.zarr"), mode="r")[...]
+    assert back.dtype == x.dtype and np.array_equal(back, kept(x, step))
+
+
+def test_points_and_faces_are_smaller_than_with_blosc_alone(tmp_path):
+    """A depth map's points in raster order (a smooth surface with noise) and a strip mesh's faces,
+    as the store's ragged fields hold them, against Blosc's byte shuffle and zstd on the same."""
+    rng = np.random.default_rng(7)
+    v, u = np.mgrid[0:240, 0:320].astype(np.float32)
+    depth = 800 + 30 * np.sin(u / 40) * np.cos(v / 55) + rng.normal(0, 0.2, u.shape)
+    points = np.stack([(u - 160) * depth / 900, (v - 120) * depth / 900, depth], -1).reshape(-1, 3).astype(np.float32)
+    grid = np.arange(240 * 320).reshape(240, 320)[:-1, :-1].ravel()
+    faces = np.concatenate([np.stack([grid, grid + 1, grid + 320], 1),
+                            np.stack([grid + 1, grid + 321, grid + 320], 1)]).astype(np.int32)
+    for name, x, step in (("points", points, 0.01), ("faces", faces, None)):
+        _write(tmp_path / f"{name}.zarr", x, step, x.shape)
+        blosc = zarr.create_array(str(tmp_path / f"{name}-blosc.zarr"), shape=x.shape, chunks=x.shape, dtype=x.dtype,
+                                  filters=filters(x.dtype, step), compressors=compressors(), fill_value=0)
+        blosc[...] = x
+        ours, theirs = _size(tmp_path / f"{name}.zarr"), _size(tmp_path / f"{name}-blosc.zarr")
+        assert ours < 0.8 * theirs, (name, ours, theirs)
+
+
+def test_plain_zarr_reads_the_store_in_a_process_without_dcsflow(tmp_path):
+    x = np.arange(300, dtype=np.float32).reshape(100, 3) / 7
+    _write(tmp_path / "a.zarr", x, 0.01, x.shape)
+    code = f"import zarr; print(zarr.open_array({str(tmp_path / 'a.zarr')!r}, mode='r')[3, 1])"
+    done = subprocess.run([sys.executable, "-W", "ignore", "-c", code], capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr[-1000:]
+    assert abs(float(done.stdout) - kept(x, 0.01)[3, 1]) < 1e-6

@@ -1,9 +1,13 @@
 """How the store encodes an array: lossless compression, and fixed-point precision where a port
 type allows it.
 
-Every chunk is byte-shuffled and zstd-compressed (Blosc: the shuffle puts each byte of a number
-next to the same byte of its neighbours, where floats and wide integers repeat most), and carries
-a CRC32C checksum, so a damaged chunk fails to read.
+Numbers wider than a byte (positions, normals, depth, face indices, offsets) are compressed by
+pcodec, which codes each value as a small step from the ones before it: neighbouring points of a
+depth map, a mesh's vertices in order and a face's corners lie close together, which a general
+compressor does not see. An array whose last axis holds a few components (a point's x, y and z,
+a face's corners) is written components first (``ComponentsFirst``), so that pcodec steps from x
+to x, not from x to y. Bytes (camera images, colours, masks) are byte-shuffled and
+zstd-compressed (Blosc). Every chunk carries a CRC32C checksum, so a damaged chunk fails to read.
 
 A port type may give a float output or field a ``step``: the store keeps its values as integer
 multiples of that step (numcodecs' FixedScaleOffset, 32-bit), which zarr turns back into floats on
@@ -16,10 +20,15 @@ that step are an error, not a silent wrap.
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 
 import numcodecs
 import numpy as np
 import zarr.codecs as zc
+import zarr.registry
+from zarr.abc.codec import ArrayArrayCodec
+from zarr.codecs.numcodecs import PCodec
+from zarr.core.array_spec import ArraySpec
 
 # zarr-python warns each time it builds a numcodecs codec, on writing and on every read of the
 # metadata: that they are zarr-python's own, outside the v3 spec, is known and accepted here
@@ -29,8 +38,63 @@ warnings.filterwarnings("ignore", message="Numcodecs codecs are not in the Zarr 
 _LIMIT = float(np.iinfo(np.int32).max)
 
 
+#: an array whose last axis is at most this long holds components (of a point, a face, a colour)
+COMPONENTS = 4
+#: the dtypes pcodec codes (it has no 8-bit ones)
+_PCODEC_KINDS = {np.dtype(t) for t in ("int16", "int32", "int64", "uint16", "uint32", "uint64",
+                                       "float16", "float32", "float64")}
+
+
+@dataclass(frozen=True)
+class ComponentsFirst(ArrayArrayCodec):
+    """Moves a chunk's last axis to the front, contiguous ([N, 3] -> [3, N]), and back on reading.
+
+    zarr's own transpose codec hands on a view, which numcodecs' codecs flatten in memory order,
+    undoing it: this one copies."""
+
+    is_fixed_size = True
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "ComponentsFirst":
+        return cls()
+
+    def to_dict(self) -> dict:
+        return {"name": "dcsflow.components_first"}
+
+    def resolve_metadata(self, chunk_spec: ArraySpec) -> ArraySpec:
+        shape = chunk_spec.shape
+        return ArraySpec(shape=(shape[-1], *shape[:-1]), dtype=chunk_spec.dtype, fill_value=chunk_spec.fill_value,
+                         config=chunk_spec.config, prototype=chunk_spec.prototype)
+
+    def compute_encoded_size(self, input_byte_length: int, chunk_spec: ArraySpec) -> int:
+        return input_byte_length
+
+    async def _encode_single(self, chunk_array, chunk_spec: ArraySpec):
+        moved = np.ascontiguousarray(np.moveaxis(chunk_array.as_numpy_array(), -1, 0))
+        return chunk_spec.prototype.nd_buffer.from_numpy_array(moved)
+
+    async def _decode_single(self, chunk_array, chunk_spec: ArraySpec):
+        back = np.ascontiguousarray(np.moveaxis(chunk_array.as_numpy_array(), 0, -1))
+        return chunk_spec.prototype.nd_buffer.from_numpy_array(back)
+
+
+zarr.registry.register_codec("dcsflow.components_first", ComponentsFirst)
+
+
 def compressors() -> list:
+    """The compressors of an array of bytes (and of one whose serializer compresses: checksum only)."""
     return [zc.BloscCodec(cname="zstd", clevel=3, shuffle="shuffle"), zc.Crc32cCodec()]
+
+
+def encoding(dtype, step: float | None, chunk: tuple[int, ...]) -> dict:
+    """``create_array``'s filters, serializer and compressors for values of ``dtype`` kept to
+    ``step``, in chunks of shape ``chunk``."""
+    stored = np.dtype("<i4") if step is not None else np.dtype(dtype)
+    if stored not in _PCODEC_KINDS:
+        return {"filters": filters(dtype, step), "compressors": compressors()}
+    first = [ComponentsFirst()] if len(chunk) >= 2 and chunk[-1] <= COMPONENTS else []
+    return {"filters": first + filters(dtype, step), "serializer": PCodec(level=8),
+            "compressors": [zc.Crc32cCodec()]}
 
 
 def _fixed_point(dtype, step: float) -> dict:

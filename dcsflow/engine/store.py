@@ -29,7 +29,7 @@ from zarr.core.group import GroupMetadata
 from zarr.core.metadata.v3 import ArrayV3Metadata
 
 from . import atomicfile, digest
-from .codecs import compressors, filters
+from .codecs import encoding
 from .errors import StoreError
 from .node import FrameSpec
 
@@ -208,9 +208,8 @@ class Store:
             return False
         if arr is not None:
             del self.root[key]
-        self.root.create_array(key, shape=shape, chunks=chunks, dtype=spec.dtype, filters=filters(spec.dtype, spec.step),
-                               compressors=compressors(), fill_value=0, overwrite=True,
-                               attributes=_frame_attributes(spec))
+        self.root.create_array(key, shape=shape, chunks=chunks, dtype=spec.dtype, fill_value=0, overwrite=True,
+                               attributes=_frame_attributes(spec), **encoding(spec.dtype, spec.step, chunks))
         return True
 
     def stored_bytes(self, node: str) -> int:
@@ -266,12 +265,13 @@ class Store:
             parts = [np.asarray(fr[f.name], dtype=f.dtype).reshape((-1, *f.shape)) for fr in frames]
             offsets[i, 1:] = np.cumsum([len(p) for p in parts])
             flat = np.concatenate(parts) if parts else np.zeros((0, *f.shape), f.dtype)
-            a = g.create_array(f.name, shape=flat.shape, chunks=(max(len(flat), 1), *f.shape), dtype=f.dtype,
-                               filters=filters(f.dtype, f.step), compressors=compressors(), fill_value=0)
+            chunks = (max(len(flat), 1), *f.shape)
+            a = g.create_array(f.name, shape=flat.shape, chunks=chunks, dtype=f.dtype, fill_value=0,
+                               **encoding(f.dtype, f.step, chunks))
             if flat.size:
                 a[...] = flat
-        o = g.create_array("offsets", shape=offsets.shape, chunks=offsets.shape, dtype="int64",
-                           compressors=compressors(), fill_value=0)
+        o = g.create_array("offsets", shape=offsets.shape, chunks=offsets.shape, dtype="int64", fill_value=0,
+                           **encoding("int64", None, offsets.shape))
         o[...] = offsets
 
     def read_ragged(self, node: str, port: str, frames: range, fields) -> list[dict[str, np.ndarray]]:
@@ -350,14 +350,14 @@ class Store:
         kind = static_kind(value)
         if kind == "array":
             a = self.root.create_array(key, shape=value.shape, chunks=value.shape or None, dtype=value.dtype,
-                                       compressors=compressors(), fill_value=0, overwrite=True,
-                                       attributes={"dcsflow_static": "array"})
+                                       fill_value=0, overwrite=True, attributes={"dcsflow_static": "array"},
+                                       **encoding(value.dtype, None, value.shape))
             a[...] = value
         elif kind == "arrays":
             g = self.root.create_group(key, overwrite=True, attributes={"dcsflow_static": "arrays"})
             for name, arr in value.items():
-                a = g.create_array(name, shape=arr.shape, chunks=arr.shape or None, dtype=arr.dtype,
-                                   compressors=compressors(), fill_value=0)
+                a = g.create_array(name, shape=arr.shape, chunks=arr.shape or None, dtype=arr.dtype, fill_value=0,
+                                   **encoding(arr.dtype, None, arr.shape))
                 a[...] = arr
         else:
             self.root.create_group(key, overwrite=True, attributes={"dcsflow_static": "json", "value": value})
