@@ -1,7 +1,7 @@
 """The store's encoding: a float output with a step comes back within half a step, the digest is of
 what comes back, and what cannot be kept is an error naming the output, field and frame; every
-dtype and layout comes back exact through pcodec and the components-first layout, smaller than
-Blosc alone on the store's kinds of data, and plain zarr reads it in a process that has not
+dtype and layout comes back exact through pcodec, the components-first layout and JPEG-LS, smaller
+than Blosc alone on the store's kinds of data, and plain zarr reads it in a process that has not
 imported dcsflow."""
 
 import subprocess
@@ -80,7 +80,8 @@ def _write(path, x, step, chunks):
 @pytest.mark.parametrize("dtype, shape, step", [
     ("float32", (1000, 3), 0.01), ("float32", (6, 200, 3), None), ("float64", (7, 4, 4), None),
     ("int32", (500, 3), None), ("int64", (2, 26), None), ("uint16", (3, 40, 50), None),
-    ("float32", (2, 8, 48, 64), 0.01), ("uint8", (10, 4, 3), None), ("bool", (4, 3), None)])
+    ("float32", (2, 8, 48, 64), 0.01), ("uint8", (10, 4, 3), None), ("bool", (4, 3), None),
+    ("uint8", (3, 2, 40, 50), None), ("uint8", (4, 40, 50, 3), None), ("uint8", (3, 2, 30, 20, 4), None)])
 def test_every_dtype_and_layout_comes_back_exact(tmp_path, dtype, shape, step):
     rng = np.random.default_rng(6)
     x = (rng.normal(0, 300, shape) if np.dtype(dtype).kind == "f" else rng.integers(0, 2 if dtype == "bool" else 200, shape))
@@ -111,10 +112,27 @@ def test_points_and_faces_are_smaller_than_with_blosc_alone(tmp_path):
         assert ours < 0.8 * theirs, (name, ours, theirs)
 
 
+def test_camera_images_are_smaller_than_with_blosc_alone(tmp_path):
+    """8-bit images of a smooth scene with sensor noise, as the rig's cameras record them."""
+    rng = np.random.default_rng(8)
+    v, u = np.mgrid[0:240, 0:320]
+    scene = 120 + 60 * np.sin(u / 23.0) * np.cos(v / 31.0)
+    x = np.clip(scene[None, :, :, None] + rng.normal(0, 2, (4, 240, 320, 3)), 0, 255).astype(np.uint8)
+    _write(tmp_path / "ours.zarr", x, None, (2, 240, 320, 3))
+    blosc = zarr.create_array(str(tmp_path / "blosc.zarr"), shape=x.shape, chunks=(2, 240, 320, 3), dtype="uint8",
+                              compressors=compressors(), fill_value=0)
+    blosc[...] = x
+    assert _size(tmp_path / "ours.zarr") < 0.8 * _size(tmp_path / "blosc.zarr")
+
+
 def test_plain_zarr_reads_the_store_in_a_process_without_dcsflow(tmp_path):
     x = np.arange(300, dtype=np.float32).reshape(100, 3) / 7
+    image = (np.arange(2 * 16 * 24) % 251).astype(np.uint8).reshape(2, 16, 24)
     _write(tmp_path / "a.zarr", x, 0.01, x.shape)
-    code = f"import zarr; print(zarr.open_array({str(tmp_path / 'a.zarr')!r}, mode='r')[3, 1])"
+    _write(tmp_path / "b.zarr", image, None, image.shape)
+    code = (f"import zarr; print(zarr.open_array({str(tmp_path / 'a.zarr')!r}, mode='r')[3, 1], "
+            f"zarr.open_array({str(tmp_path / 'b.zarr')!r}, mode='r')[1, 9, 17])")
     done = subprocess.run([sys.executable, "-W", "ignore", "-c", code], capture_output=True, text=True, check=False)
     assert done.returncode == 0, done.stderr[-1000:]
-    assert abs(float(done.stdout) - kept(x, 0.01)[3, 1]) < 1e-6
+    point, pixel = done.stdout.split()
+    assert abs(float(point) - kept(x, 0.01)[3, 1]) < 1e-6 and int(pixel) == image[1, 9, 17]

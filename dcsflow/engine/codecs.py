@@ -6,8 +6,11 @@ pcodec, which codes each value as a small step from the ones before it: neighbou
 depth map, a mesh's vertices in order and a face's corners lie close together, which a general
 compressor does not see. An array whose last axis holds a few components (a point's x, y and z,
 a face's corners) is written components first (``ComponentsFirst``), so that pcodec steps from x
-to x, not from x to y. Bytes (camera images, colours, masks) are byte-shuffled and
-zstd-compressed (Blosc). Every chunk carries a CRC32C checksum, so a damaged chunk fails to read.
+to x, not from x to y. Images of bytes (camera images, texture atlases: the last two axes, or
+three with a colour axis of 3 or 4, at least ``IMAGE_SIDE`` pixels each way) are coded as lossless
+JPEG-LS (``ImagesJpegLs``, imagecodecs' CharLS), which predicts each pixel from its neighbours;
+other bytes (colours per point, masks) are byte-shuffled and zstd-compressed (Blosc). Every chunk
+carries a CRC32C checksum, so a damaged chunk fails to read.
 
 A port type may give a float output or field a ``step``: the store keeps its values as integer
 multiples of that step (numcodecs' FixedScaleOffset, 32-bit), which zarr turns back into floats on
@@ -26,7 +29,7 @@ import numcodecs
 import numpy as np
 import zarr.codecs as zc
 import zarr.registry
-from zarr.abc.codec import ArrayArrayCodec
+from zarr.abc.codec import ArrayArrayCodec, ArrayBytesCodec
 from zarr.codecs.numcodecs import PCodec
 from zarr.core.array_spec import ArraySpec
 
@@ -36,8 +39,6 @@ warnings.filterwarnings("ignore", message="Numcodecs codecs are not in the Zarr 
 
 #: the largest magnitude, in steps, a fixed-point value may have (int32)
 _LIMIT = float(np.iinfo(np.int32).max)
-
-
 #: an array whose last axis is at most this long holds components (of a point, a face, a colour)
 COMPONENTS = 4
 #: the dtypes pcodec codes (it has no 8-bit ones)
@@ -80,6 +81,59 @@ class ComponentsFirst(ArrayArrayCodec):
 
 zarr.registry.register_codec("dcsflow.components_first", ComponentsFirst)
 
+#: the least height and width of an image the store codes as one
+IMAGE_SIDE = 8
+
+
+def image_shape(dtype, chunk: tuple[int, ...]) -> tuple[int, ...] | None:
+    """The shape of one image in a chunk of ``dtype`` values, [H, W] or [H, W, C], or None."""
+    if np.dtype(dtype) != np.uint8:
+        return None
+    if len(chunk) >= 3 and chunk[-1] in (3, 4) and min(chunk[-3:-1]) >= IMAGE_SIDE:
+        return tuple(chunk[-3:])
+    if len(chunk) >= 2 and min(chunk[-2:]) >= IMAGE_SIDE:
+        return tuple(chunk[-2:])
+    return None
+
+
+@dataclass(frozen=True)
+class ImagesJpegLs(ArrayBytesCodec):
+    """A chunk of 8-bit images as lossless JPEG-LS, one stream per image: their count and lengths
+    (little-endian uint32), then the streams."""
+
+    is_fixed_size = False
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "ImagesJpegLs":
+        return cls()
+
+    def to_dict(self) -> dict:
+        return {"name": "dcsflow.images_jpegls"}
+
+    def compute_encoded_size(self, input_byte_length: int, chunk_spec: ArraySpec) -> int:
+        raise NotImplementedError
+
+    async def _encode_single(self, chunk_array, chunk_spec: ArraySpec):
+        import imagecodecs
+        shape = image_shape(np.uint8, chunk_spec.shape)
+        images = chunk_array.as_numpy_array().reshape(-1, *shape)
+        streams = [imagecodecs.jpegls_encode(np.ascontiguousarray(im)) for im in images]
+        head = np.array([len(streams), *map(len, streams)], "<u4").tobytes()
+        return chunk_spec.prototype.buffer.from_bytes(head + b"".join(streams))
+
+    async def _decode_single(self, chunk_bytes, chunk_spec: ArraySpec):
+        import imagecodecs
+        data = chunk_bytes.to_bytes()
+        count = int(np.frombuffer(data, "<u4", 1)[0])
+        ends = 4 * (count + 1) + np.cumsum(np.frombuffer(data, "<u4", count, 4), dtype=np.int64)
+        starts = np.concatenate([[4 * (count + 1)], ends[:-1]])
+        images = [imagecodecs.jpegls_decode(data[a:b]) for a, b in zip(starts, ends)]
+        out = np.stack(images).reshape(chunk_spec.shape)
+        return chunk_spec.prototype.nd_buffer.from_numpy_array(out)
+
+
+zarr.registry.register_codec("dcsflow.images_jpegls", ImagesJpegLs)
+
 
 def compressors() -> list:
     """The compressors of an array of bytes (and of one whose serializer compresses: checksum only)."""
@@ -90,6 +144,8 @@ def encoding(dtype, step: float | None, chunk: tuple[int, ...]) -> dict:
     """``create_array``'s filters, serializer and compressors for values of ``dtype`` kept to
     ``step``, in chunks of shape ``chunk``."""
     stored = np.dtype("<i4") if step is not None else np.dtype(dtype)
+    if step is None and image_shape(dtype, chunk) is not None:
+        return {"filters": [], "serializer": ImagesJpegLs(), "compressors": [zc.Crc32cCodec()]}
     if stored not in _PCODEC_KINDS:
         return {"filters": filters(dtype, step), "compressors": compressors()}
     first = [ComponentsFirst()] if len(chunk) >= 2 and chunk[-1] <= COMPONENTS else []
