@@ -3,6 +3,11 @@ tests/data/golden/demo_short.json: a refactoring that changes no output changes 
 meant to alter the outputs records them anew (and says so in its commit):
 
     python tests/test_golden_exports.py --write
+
+The bytes depend on the machine as well as the code: OpenCV, Open3D and BLAS take other code paths
+on other CPUs (AVX-512 or not) and round differently. The file records where it was written
+(``_recorded``); a failure on another machine says so, and the same failure at the commit before
+yours tells the two causes apart.
 """
 
 from __future__ import annotations
@@ -18,6 +23,17 @@ import pytest
 HERE = Path(__file__).parent
 GRAPH = HERE / "data" / "graphs" / "demo_short.yaml"
 GOLDEN = HERE / "data" / "golden" / "demo_short.json"
+
+
+def environment() -> dict[str, str]:
+    """What the exported bytes depend on besides the code: the CPU's vector units and the numeric
+    libraries' versions."""
+    import platform
+    from importlib.metadata import version
+    flags = next((line.split(":", 1)[1].split() for line in open("/proc/cpuinfo") if line.startswith("flags")), [])
+    vector = [f for f in ("avx2", "avx512f", "amx_tile") if f in flags]
+    return {"machine": platform.machine(), "vector units": " ".join(vector) or "none",
+            **{name: version(name) for name in ("numpy", "scipy", "opencv-contrib-python-headless", "open3d")}}
 
 
 def exported_digests(tmp: Path) -> dict[str, str]:
@@ -38,10 +54,13 @@ def demo_run(tmp_path_factory) -> tuple[Path, dict[str, str]]:
 def test_the_demo_exports_the_same_bytes(demo_run):
     """In the fast tier: it runs every node of the demo graph (about 40 s)."""
     want = json.loads(GOLDEN.read_text())
+    recorded = want.pop("_recorded")
     got = demo_run[1]
     assert sorted(got) == sorted(want)
     changed = [name for name in want if got[name] != want[name]]
-    assert not changed, f"exports changed: {changed}"
+    here = environment()
+    elsewhere = "" if here == recorded else f" (recorded on {recorded}, this is {here})"
+    assert not changed, f"exports changed{elsewhere}: {changed}"
 
 
 def test_plot_trajectory_of_the_demo(demo_run, capsys):
@@ -100,5 +119,6 @@ def test_an_edit_rerun_gives_what_a_clean_run_gives(demo_run, capsys):
 
 if __name__ == "__main__" and sys.argv[1:] == ["--write"]:
     with tempfile.TemporaryDirectory() as tmp:
-        GOLDEN.write_text(json.dumps(exported_digests(Path(tmp)), indent=1, sort_keys=True) + "\n")
+        digests = exported_digests(Path(tmp)) | {"_recorded": environment()}
+        GOLDEN.write_text(json.dumps(digests, indent=1, sort_keys=True) + "\n")
     print(f"wrote {GOLDEN}")
