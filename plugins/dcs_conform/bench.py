@@ -69,6 +69,24 @@ def _dense_scan(scan: dict, marks: np.ndarray, ids: tuple[str, ...]) -> list[Fig
                     f"ICT skin, {len(conformer.vertices)} vertices)", time.perf_counter() - t0, 0.5, "s")]
 
 
+def basis_floor(truth: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """Each frame's true mesh [F, V, 3] as closely as the trackers' basis holds it: the fitted head's
+    neutral plus its identity and expression shapes, every weight free per frame and unbounded,
+    least squares over the face region in the true head pose. No fit of that basis comes closer,
+    however good its data: the floor of a start the conformer keeps the correspondence of."""
+    from dcs_landmarks.common import fitter
+    model = fitter().model
+    f = ict.FACE_VERTICES
+    shapes = np.concatenate([model.identities, model.expressions])[:, :f].reshape(-1, 3 * f).T.astype(np.float64)
+    R, t = pose[:, :3, :3], pose[:, :3, 3]
+    local = np.einsum("fji,fvj->fvi", R, truth.astype(np.float64) - t[:, None])  # R^T (x - t)
+    offsets = (local[:, :f] - model.neutral[:f]).reshape(len(truth), -1).T
+    weights, *_ = np.linalg.lstsq(shapes, offsets, rcond=None)
+    deltas = np.concatenate([model.identities, model.expressions]).astype(np.float64)
+    fitted = model.neutral + np.einsum("sf,svi->fvi", weights, deltas)
+    return np.einsum("fij,fvj->fvi", R, fitted) + t[:, None]
+
+
 def _triple(a: accuracy.Accuracy) -> str:
     return f"{a.median:.3f} / {a.p95:.3f} / {a.vertex_rmse:.3f} / {a.whole_rmse:.3f}"
 
@@ -76,6 +94,7 @@ def _triple(a: accuracy.Accuracy) -> str:
 def _take(frames: int, subject: str, label: str, targets: bool) -> list[Figure]:
     """A synthetic take through the trackers and both conformers, against the truth."""
     from dcs_landmarks import accuracy as landmark_accuracy
+    from dcs_landmarks.common import landmark_set
     face = np.arange(len(ict.load().neutral)) < ict.FACE_VERTICES
     faces = ict.load().faces
     with tempfile.TemporaryDirectory() as tmp:
@@ -89,8 +108,13 @@ def _take(frames: int, subject: str, label: str, targets: bool) -> list[Figure]:
         truth = root["nodes/performance/mesh"][...]
         got = {n: accuracy.measure(root[f"nodes/{n}/{p}"][...], truth, faces, surfaces, face)
                for n, p in (("nicp", "mesh"), ("smooth", "output"), ("rbf", "mesh"), ("track", "head"))}
-        marks = landmark_accuracy.measure(root["nodes/performance/landmarks"][...], root["nodes/edited/landmarks"][...],
+        floor = basis_floor(truth, root["nodes/performance/pose"][...])
+        got["floor"] = accuracy.measure(floor, truth, faces, surfaces, face)
+        true_marks = root["nodes/performance/landmarks"][...]
+        marks = landmark_accuracy.measure(true_marks, root["nodes/edited/landmarks"][...],
                                           root["nodes/edited/confidence"][...], landmarks.load_set())
+        floor_marks = floor[:, landmark_set({"landmark_set": None, "ict_landmarks": None})[1]]
+        floor_off = np.linalg.norm(floor_marks[1:] - true_marks[1:], axis=-1)
         per_frame = summary["nodes"]["nicp"]["seconds"] / frames
         nicp, smooth = got["nicp"], got["smooth"]
         check = at_most if targets else (lambda name, value, limit, unit: Figure(name, round(value, 4), unit,
@@ -112,6 +136,14 @@ def _take(frames: int, subject: str, label: str, targets: bool) -> list[Figure]:
                    _triple(got["rbf"]), "mm", "(the seed's method)", True),
             Figure(f"{label}: landmarks.track's fitted head (the start): median / p95 / vertex RMSE seen / whole",
                    _triple(got["track"]), "mm", "(for information)", True),
+            Figure(f"{label}: floor, the fitted basis's least-squares best fit to each frame's true mesh (truth "
+                   f"known): median / p95 / vertex RMSE seen / whole", _triple(got["floor"]), "mm",
+                   "(no fit of the basis comes closer)", True),
+            Figure(f"{label}: floor: the part of its vertex RMSE (seen face) along the surface",
+                   round(got["floor"].along_rmse, 3), "mm", "(for information)", True),
+            Figure(f"{label}: floor: its landmarks, RMSE / 95th percentile / frames over 2 mm",
+                   f"{np.sqrt(np.mean(floor_off ** 2)):.2f} / {np.percentile(floor_off, 95):.2f} / "
+                   f"{100 * np.mean(floor_off > 2.0):.1f}", "mm / mm / %", "(no fit of the basis comes closer)", True),
             Figure(f"{label}: share of the face's vertices the pods see", round(100 * nicp.seen, 1), "%",
                    "(for information)", True),
             at_most(f"{label}: conform.nicp seconds a frame (engine items)", per_frame, 1.0, "s"),
