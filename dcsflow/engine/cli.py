@@ -215,23 +215,46 @@ def cmd_plugins(args) -> int:
     return EXIT_OK
 
 
+def _figures_doc(args, names: list[str]) -> Path | None:
+    """The document ``--figures`` writes into, checked before any benchmark runs."""
+    from . import figures
+    if not args.figures:
+        return None
+    if args.quick:
+        raise UserError("--figures writes the figures of full runs into the docs: not with --quick")
+    doc = Path(args.figures)
+    if not doc.is_file():
+        raise UserError(f"--figures {doc}: no such file")
+    missing = [n for n in names if n not in figures.marks(doc)]
+    if missing:
+        raise UserError(f"{doc}: no table for {', '.join(missing)} (mark where it goes with the lines "
+                        "'<!-- bench: NAME -->' and '<!-- /bench -->')")
+    return doc
+
+
 def cmd_bench(args) -> int:
-    from . import bench, registry
+    from . import bench, figures, registry
     reg = registry.load()
     chosen = [b for b in reg.benchmarks() if not args.only or any(o in b.name for o in args.only)]
+    doc = _figures_doc(args, [b.name for b in chosen])
+    measured = f"{time.strftime('%Y-%m-%d')}, commit {figures.commit(doc.parent if doc else Path.cwd())}"
     results, all_ok = [], True
     report = sys.stderr if args.json else sys.stdout  # with --json, stdout holds the JSON alone
     for b in chosen:
         print(f"bench {b.name}: {b.doc}", file=report, flush=True)
         t0 = time.perf_counter()
-        figures = b.run(args.quick)
-        for f in figures:
+        got = b.run(args.quick)
+        for f in got:
             all_ok &= bool(f.ok)
             print(f"  {'ok ' if f.ok else 'MISS'} {f.name}: {f.value} {f.unit} (target {f.target})", file=report)
         results.append({"name": b.name, "seconds": round(time.perf_counter() - t0, 2),
-                        "figures": [f.to_json() for f in figures]})
+                        "figures": [f.to_json() for f in got]})
+    if doc:
+        figures.write(doc, results, bench.machine(), measured)
+        print(f"figures written into {doc}", file=report)
     if args.json:
-        print(json.dumps({"machine": bench.machine(), "quick": args.quick, "benchmarks": results}, indent=2))
+        print(json.dumps({"machine": bench.machine(), "measured": measured, "quick": args.quick,
+                          "benchmarks": results}, indent=2))
     return EXIT_OK if all_ok else EXIT_FAILED
 
 
@@ -292,6 +315,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--quick", action="store_true", help="smaller sizes, for CI")
     b.add_argument("--json", action="store_true")
     b.add_argument("--only", action="append", default=[], help="benchmarks whose name contains this")
+    b.add_argument("--figures", metavar="DOC", help="write each benchmark's figures into its table in DOC "
+                   "(marked '<!-- bench: NAME -->' ... '<!-- /bench -->'), with the date, machine and commit")
     b.set_defaults(fn=cmd_bench)
     _plugin_commands(sub)
     return p
