@@ -429,6 +429,8 @@ def test_bench_figures_of_numpy_values_are_plain_json():
     from dcsflow import at_least, at_most
     for f in (at_most("x", np.float64(0.5), 1.0, "s"), at_least("y", np.float32(2.0), 3.0, "ratio")):
         assert json.loads(json.dumps(f.to_json()))["ok"] in (True, False)
+    count = at_most("frames", np.int64(3), 5, "frames").to_json()["value"]
+    assert count == 3 and type(count) is int  # a count is written as 3, not 3.0
 
 
 def test_bench_without_json_reports_on_stdout(capsys):

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import io
 import json
+import numbers
 import os
 import platform
 import subprocess
@@ -27,8 +28,12 @@ class Figure:
     ok: bool
 
     def to_json(self) -> dict:
-        """Plain JSON types, whatever the benchmark computed with (a NumPy bool or float64)."""
-        value = self.value if isinstance(self.value, str) else float(self.value)
+        """Plain JSON types, whatever the benchmark computed with (a NumPy bool, int64 or float64):
+        a count stays an integer."""
+        if isinstance(self.value, str):
+            value = self.value
+        else:
+            value = int(self.value) if isinstance(self.value, numbers.Integral) else float(self.value)
         return {"name": self.name, "value": value, "unit": self.unit, "target": self.target, "ok": bool(self.ok)}
 
 

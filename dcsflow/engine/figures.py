@@ -65,13 +65,23 @@ def _cell(text) -> str:
     return str(text).replace("|", "\\|")
 
 
+def _verdict(target: str, ok: bool) -> str:
+    """'met' or 'missed' for a figure with a target (<=, >=, ==), 'skipped' for one not measured,
+    nothing for a figure given for information."""
+    if target == "skipped":
+        return "**skipped**"
+    if target[:2] in ("<=", ">=", "=="):
+        return "met" if ok else "**missed**"
+    return ""
+
+
 def table(result: dict, machine: dict, measured: str, doc: Path) -> list[str]:
     """A benchmark's result (``dcsflow bench --json``'s entry) as the lines of its table."""
     command = f"dcsflow bench --only {result['name']} --figures {os.path.relpath(doc)}"
     lines = [f"`{command}`: {measured}, {machine['cpu']} ({machine['cores']} cores, {machine['memory_gib']} GiB), "
              f"{result['seconds']:.0f} s.", "", "| figure | value | target | |", "| --- | --- | --- | --- |"]
     for f in result["figures"]:
-        verdict = "" if f["target"].startswith("(") else ("met" if f["ok"] else "**missed**")
+        verdict = _verdict(f["target"], f["ok"])
         lines.append(f"| {_cell(f['name'])} | {_cell(f['value'])} {_cell(f['unit'])} | {_cell(f['target'])} | "
                      f"{verdict} |")
     return lines
