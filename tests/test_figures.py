@@ -30,6 +30,7 @@ def toy(monkeypatch):
     def run(quick):
         runs.append(quick)
         return [at_most("seconds a frame", 0.42, 1.0, "s"), at_most("bytes a frame", 7.5, 5.0, "MB"),
+                Figure("bad pixels", 9.9, "%", "< plain 9.3", False),
                 Figure("frames | rerun", "3 / 45", "items", "(for information)", True),
                 Figure("needs a package", 0, "", "skipped", False), Figure("a peer's", 1.5, "s", "", True)]
     monkeypatch.setattr(registry.load(), "benchmarks", lambda: [Benchmark("toy.speed", "a toy", run)])
@@ -45,6 +46,7 @@ def test_the_figures_replace_the_marked_table_and_nothing_else(toy, tmp_path, ca
     assert text.endswith("<!-- /bench -->\n\nProse after, kept.\n")
     assert "| seconds a frame | 0.42 s | <= 1.0 | met |" in text
     assert "| bytes a frame | 7.5 MB | <= 5.0 | **missed** |" in text
+    assert "| bad pixels | 9.9 % | < plain 9.3 | **missed** |" in text
     assert "| frames \\| rerun | 3 / 45 items | (for information) |  |" in text
     assert "| needs a package | 0  | skipped | **skipped** |" in text and "| a peer's | 1.5 s |  |  |" in text
     header = next(line for line in text.splitlines() if line.startswith("`dcsflow bench"))

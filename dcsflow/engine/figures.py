@@ -66,11 +66,11 @@ def _cell(text) -> str:
 
 
 def _verdict(target: str, ok: bool) -> str:
-    """'met' or 'missed' for a figure with a target (<=, >=, ==), 'skipped' for one not measured,
-    nothing for a figure given for information."""
+    """'met' or 'missed' for a figure with a target (a comparison: <=, <, >=, >, ==), 'skipped'
+    for one not measured, nothing for a figure given for information."""
     if target == "skipped":
         return "**skipped**"
-    if target[:2] in ("<=", ">=", "=="):
+    if target[:1] in ("<", ">", "="):
         return "met" if ok else "**missed**"
     return ""
 
