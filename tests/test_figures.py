@@ -91,3 +91,18 @@ def test_the_commit_says_when_the_checkout_has_changes(tmp_path):
     assert len(clean) >= 7 and "uncommitted" not in clean
     (tmp_path / "a").write_text("2")
     assert figures.commit(tmp_path) == clean + " with uncommitted changes"
+
+
+def test_a_failing_benchmark_is_reported_and_the_others_still_written(monkeypatch, tmp_path, capsys):
+    def broken(quick):
+        raise AttributeError("'_Context' object has no attribute 'connected'")
+    monkeypatch.setattr(registry.load(), "benchmarks", lambda: [
+        Benchmark("toy.first", "", lambda quick: [at_most("a", 1.0, 2.0, "s")]), Benchmark("toy.broken", "", broken),
+        Benchmark("toy.last", "", lambda quick: [at_most("b", 1.0, 2.0, "s")])])
+    doc = tmp_path / "perf.md"
+    doc.write_text("".join(f"<!-- bench: toy.{n} -->\n<!-- /bench -->\n" for n in ("first", "broken", "last")))
+    assert cli.main(["bench", "--only", "toy", "--figures", str(doc)]) == 1
+    assert "FAIL toy.broken: AttributeError" in capsys.readouterr().out
+    text = doc.read_text()
+    assert "| a | 1.0 s |" in text and "| b | 1.0 s |" in text
+    assert "<!-- bench: toy.broken -->\n<!-- /bench -->" in text  # its old table stays

@@ -347,3 +347,12 @@ nodes:
 """)
     assert cli.main(["validate", str(g)]) == 2
     assert "layout 'corners'" in capsys.readouterr().err
+
+
+def test_the_rig_benchmark_runs(capsys):
+    """`dcsflow bench --quick --only synthetic.rig` calls the rig's compute directly, with a context
+    of its own: it must give what a work item's does."""
+    from dcsflow.engine import cli
+    cli.main(["bench", "--quick", "--only", "synthetic.rig"])
+    out = capsys.readouterr().out
+    assert "FAIL" not in out and "synthetic rig, 12 cameras 640x480, per frame" in out

@@ -243,15 +243,22 @@ def cmd_bench(args) -> int:
     for b in chosen:
         print(f"bench {b.name}: {b.doc}", file=report, flush=True)
         t0 = time.perf_counter()
-        got = b.run(args.quick)
+        try:
+            got = b.run(args.quick)
+        except Exception as e:  # one benchmark's failure is reported and ends none of the others
+            all_ok = False
+            print(f"  FAIL {b.name}: {type(e).__name__}: {e}", file=report, flush=True)
+            results.append({"name": b.name, "seconds": round(time.perf_counter() - t0, 2), "failed": repr(e),
+                            "figures": []})
+            continue
         for f in got:
             all_ok &= bool(f.ok)
             print(f"  {'ok ' if f.ok else 'MISS'} {f.name}: {f.value} {f.unit} (target {f.target})", file=report)
         results.append({"name": b.name, "seconds": round(time.perf_counter() - t0, 2),
                         "figures": [f.to_json() for f in got]})
-    if doc:
-        figures.write(doc, results, bench.machine(), measured)
-        print(f"figures written into {doc}", file=report)
+        if doc:  # written as each benchmark ends, so that a later one's failure loses nothing
+            figures.write(doc, results[-1:], bench.machine(), measured)
+            print(f"  figures written into {doc}", file=report, flush=True)
     if args.json:
         print(json.dumps({"machine": bench.machine(), "measured": measured, "quick": args.quick,
                           "benchmarks": results}, indent=2))

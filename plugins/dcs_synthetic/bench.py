@@ -27,6 +27,9 @@ class _Context:
     def read(self, port):
         return self._meshes
 
+    def connected(self, port):
+        return port == "mesh" or port in self._statics
+
 
 def render(quick: bool):
     frames = 2 if quick else 8
