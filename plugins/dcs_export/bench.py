@@ -67,7 +67,8 @@ def _skin_error(store: Path) -> Figure:
 
 
 def _round_trip(store: Path, frames: int) -> Figure:
-    """The exact-motion files read back by independent readers at the first, middle and last frames."""
+    """The exact-motion files read back by independent readers at the first, middle and last
+    frames, each in its exporter's default unit (FBX and USD cm, the point caches mm, as the store)."""
     import numpy as np
     import zarr
     from dcsflow.face import pointcache
@@ -75,14 +76,14 @@ def _round_trip(store: Path, frames: int) -> Figure:
     out = store.parent / "out"
     pick = [0, frames // 2, frames - 1]
     truth = zarr.open_group(str(store), mode="r")["nodes/performance/mesh"].get_orthogonal_selection(
-        (pick, slice(None), slice(None))).astype(np.float64) * 0.1
+        (pick, slice(None), slice(None))).astype(np.float64)
     _, fbx = readback.ufbx_positions(out / "fbx_cache.fbx", [f / 25.0 for f in pick])
     _, usd = readback.usd_points(out / "usd.usdc", "/dcsflow/usd", pick)
-    pc2 = pointcache.read_pc2(out / "pc2.pc2")[0][pick]
-    mdd = pointcache.read_mdd(out / "mdd.mdd")[0][pick]
-    worst = max(float(np.abs(x - truth).max()) for x in (fbx, usd, pc2, mdd))
+    read_mm = (fbx * 10, usd * 10, pointcache.read_pc2(out / "pc2.pc2")[0][pick],
+               pointcache.read_mdd(out / "mdd.mdd")[0][pick])
+    worst = max(float(np.abs(x - truth).max()) for x in read_mm)
     return at_most(f"round trip of {frames} frames (FBX cache via ufbx, USD via pxr, PC2, MDD): largest error",
-                   worst, 1e-4, "cm")
+                   worst, 1e-3, "mm")
 
 
 def exporters(quick: bool):
