@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numcodecs
 import numpy as np
@@ -46,21 +47,28 @@ _PCODEC_KINDS = {np.dtype(t) for t in ("int16", "int32", "int64", "uint16", "uin
                                        "float16", "float32", "float64")}
 
 
+class _Unconfigured:
+    """A codec of dcsflow's with nothing to configure: its metadata is its name."""
+
+    name: ClassVar[str]
+
+    @classmethod
+    def from_dict(cls, data: dict):
+        return cls()
+
+    def to_dict(self) -> dict:
+        return {"name": self.name}
+
+
 @dataclass(frozen=True)
-class ComponentsFirst(ArrayArrayCodec):
+class ComponentsFirst(_Unconfigured, ArrayArrayCodec):
     """Moves a chunk's last axis to the front, contiguous ([N, 3] -> [3, N]), and back on reading.
 
     zarr's own transpose codec hands on a view, which numcodecs' codecs flatten in memory order,
     undoing it: this one copies."""
 
+    name = "dcsflow.components_first"
     is_fixed_size = True
-
-    @classmethod
-    def from_dict(cls, data: dict) -> "ComponentsFirst":
-        return cls()
-
-    def to_dict(self) -> dict:
-        return {"name": "dcsflow.components_first"}
 
     def resolve_metadata(self, chunk_spec: ArraySpec) -> ArraySpec:
         shape = chunk_spec.shape
@@ -79,7 +87,7 @@ class ComponentsFirst(ArrayArrayCodec):
         return chunk_spec.prototype.nd_buffer.from_numpy_array(back)
 
 
-zarr.registry.register_codec("dcsflow.components_first", ComponentsFirst)
+zarr.registry.register_codec(ComponentsFirst.name, ComponentsFirst)
 
 #: the least height and width of an image the store codes as one
 IMAGE_SIDE = 8
@@ -97,21 +105,15 @@ def image_shape(dtype, chunk: tuple[int, ...]) -> tuple[int, ...] | None:
 
 
 @dataclass(frozen=True)
-class ImagesJpegLs(ArrayBytesCodec):
+class ImagesJpegLs(_Unconfigured, ArrayBytesCodec):
     """A chunk of 8-bit images as lossless JPEG-LS, one stream per image: their count and lengths
     (little-endian uint32), then the streams."""
 
+    name = "dcsflow.images_jpegls"
     is_fixed_size = False
 
-    @classmethod
-    def from_dict(cls, data: dict) -> "ImagesJpegLs":
-        return cls()
-
-    def to_dict(self) -> dict:
-        return {"name": "dcsflow.images_jpegls"}
-
     def compute_encoded_size(self, input_byte_length: int, chunk_spec: ArraySpec) -> int:
-        raise NotImplementedError
+        raise NotImplementedError  # zarr's protocol for a codec whose output size depends on the data
 
     async def _encode_single(self, chunk_array, chunk_spec: ArraySpec):
         import imagecodecs
@@ -132,7 +134,7 @@ class ImagesJpegLs(ArrayBytesCodec):
         return chunk_spec.prototype.nd_buffer.from_numpy_array(out)
 
 
-zarr.registry.register_codec("dcsflow.images_jpegls", ImagesJpegLs)
+zarr.registry.register_codec(ImagesJpegLs.name, ImagesJpegLs)
 
 
 def compressors() -> list:
