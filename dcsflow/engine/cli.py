@@ -225,10 +225,7 @@ def _figures_doc(args, names: list[str]) -> Path | None:
     doc = Path(args.figures)
     if not doc.is_file():
         raise UserError(f"--figures {doc}: no such file")
-    missing = [n for n in names if n not in figures.marks(doc)]
-    if missing:
-        raise UserError(f"{doc}: no table for {', '.join(missing)} (mark where it goes with the lines "
-                        "'<!-- bench: NAME -->' and '<!-- /bench -->')")
+    figures.tables_for(doc, names)
     return doc
 
 

@@ -138,8 +138,13 @@ zarr.registry.register_codec(ImagesJpegLs.name, ImagesJpegLs)
 
 
 def compressors() -> list:
-    """The compressors of an array of bytes (and of one whose serializer compresses: checksum only)."""
+    """The compressors of an array of bytes that are not images: Blosc, then the checksum."""
     return [zc.BloscCodec(cname="zstd", clevel=3, shuffle="shuffle"), zc.Crc32cCodec()]
+
+
+def _compressed_by(serializer) -> dict:
+    """A serializer that compresses itself (pcodec, JPEG-LS): only the checksum after it."""
+    return {"serializer": serializer, "compressors": [zc.Crc32cCodec()]}
 
 
 def encoding(dtype, step: float | None, chunk: tuple[int, ...]) -> dict:
@@ -147,12 +152,11 @@ def encoding(dtype, step: float | None, chunk: tuple[int, ...]) -> dict:
     ``step``, in chunks of shape ``chunk``."""
     stored = np.dtype("<i4") if step is not None else np.dtype(dtype)
     if step is None and image_shape(dtype, chunk) is not None:
-        return {"filters": [], "serializer": ImagesJpegLs(), "compressors": [zc.Crc32cCodec()]}
+        return {"filters": [], **_compressed_by(ImagesJpegLs())}
     if stored not in _PCODEC_KINDS:
         return {"filters": filters(dtype, step), "compressors": compressors()}
     first = [ComponentsFirst()] if len(chunk) >= 2 and chunk[-1] <= COMPONENTS else []
-    return {"filters": first + filters(dtype, step), "serializer": PCodec(level=8),
-            "compressors": [zc.Crc32cCodec()]}
+    return {"filters": first + filters(dtype, step), **_compressed_by(PCodec(level=8))}
 
 
 def _fixed_point(dtype, step: float) -> dict:

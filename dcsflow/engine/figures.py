@@ -27,11 +27,12 @@ class FiguresError(UserError):
     """A document whose marks are missing or do not pair, naming the file and line."""
 
 
-def marks(doc: Path) -> dict[str, tuple[int, int]]:
-    """The benchmarks the document has a table for: name -> (start line, end line), 0-based;
-    FiguresError for a mark without its end, an end without its mark, or a name marked twice."""
+def marks(doc: Path, lines: list[str] | None = None) -> dict[str, tuple[int, int]]:
+    """The benchmarks the document (its ``lines``, read from it if not given) has a table for:
+    name -> (start line, end line), 0-based; FiguresError for a mark without its end, an end
+    without its mark, or a name marked twice."""
     found, open_at, name = {}, None, None
-    for i, line in enumerate(doc.read_text().splitlines()):
+    for i, line in enumerate(doc.read_text().splitlines() if lines is None else lines):
         start = _START.match(line.strip())
         if start:
             if open_at is not None:
@@ -47,6 +48,16 @@ def marks(doc: Path) -> dict[str, tuple[int, int]]:
             found[name], open_at = (open_at, i), None
     if open_at is not None:
         raise FiguresError(f"{doc}:{open_at + 1}: the table for '{name}' has no '{_END}'")
+    return found
+
+
+def tables_for(doc: Path, names: list[str], lines: list[str] | None = None) -> dict[str, tuple[int, int]]:
+    """``marks`` of the document, FiguresError naming any of ``names`` it has no table for."""
+    found = marks(doc, lines)
+    missing = [n for n in names if n not in found]
+    if missing:
+        raise FiguresError(f"{doc}: no table for {', '.join(missing)} (mark where it goes with the lines "
+                           f"'<!-- bench: NAME -->' and '{_END}')")
     return found
 
 
@@ -91,11 +102,7 @@ def write(doc: Path, results: list[dict], machine: dict, measured: str) -> None:
     """Replace each result's table in ``doc`` (FiguresError naming a benchmark it has no table for),
     atomically: the file is whole before and after."""
     lines = doc.read_text().splitlines()
-    found = marks(doc)
-    missing = [r["name"] for r in results if r["name"] not in found]
-    if missing:
-        raise FiguresError(f"{doc}: no table for {', '.join(missing)} (mark it with '<!-- bench: NAME -->' and "
-                           f"'{_END}')")
+    found = tables_for(doc, [r["name"] for r in results], lines)
     for r in sorted(results, key=lambda r: found[r["name"]][0], reverse=True):
         start, end = found[r["name"]]
         lines[start + 1:end] = table(r, machine, measured, doc)

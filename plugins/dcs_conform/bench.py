@@ -77,12 +77,11 @@ def basis_floor(truth: np.ndarray, pose: np.ndarray) -> np.ndarray:
     from dcs_landmarks.common import fitter
     model = fitter().model
     f = ict.FACE_VERTICES
-    shapes = np.concatenate([model.identities, model.expressions])[:, :f].reshape(-1, 3 * f).T.astype(np.float64)
+    deltas = np.concatenate([model.identities, model.expressions]).astype(np.float64)  # [S, V, 3]
     R, t = pose[:, :3, :3], pose[:, :3, 3]
     local = np.einsum("fji,fvj->fvi", R, truth.astype(np.float64) - t[:, None])  # R^T (x - t)
     offsets = (local[:, :f] - model.neutral[:f]).reshape(len(truth), -1).T
-    weights, *_ = np.linalg.lstsq(shapes, offsets, rcond=None)
-    deltas = np.concatenate([model.identities, model.expressions]).astype(np.float64)
+    weights, *_ = np.linalg.lstsq(deltas[:, :f].reshape(len(deltas), -1).T, offsets, rcond=None)
     fitted = model.neutral + np.einsum("sf,svi->fvi", weights, deltas)
     return np.einsum("fij,fvj->fvi", R, fitted) + t[:, None]
 
