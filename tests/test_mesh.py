@@ -71,12 +71,12 @@ def figures(store, node):
     return np.median(d), np.percentile(d, 95), np.mean(back < 2.0), scan
 
 
-# issue 4 asks: median <= 0.3 mm, 95th percentile <= 1.5 mm, 98 % of the seen face within 2 mm.
-# Measured here: poisson 0.30 / 1.10 / 96.1 %, screened 0.30 / 1.10 / 96.2 %, tsdf 0.32 / 1.25 / 96.4 %,
-# tsdf keeping only what two pods see 0.27 / 0.89 / 80.8 %.
+# issues 4 and 19 ask: median <= 0.3 mm, 95th percentile <= 1.5 mm, 98 % of the seen face within 2 mm.
+# Measured here: poisson 0.14 / 0.55 / 96.9 %, screened 0.14 / 0.55 / 96.9 %, tsdf 0.21 / 0.77 / 98.2 %,
+# tsdf keeping only what two pods see 0.18 / 0.63 / 85.7 %.
 @pytest.mark.slow  # Poisson meshing of the module's take: about a minute
-@pytest.mark.parametrize("node,limits", [("poisson", (0.31, 1.5, 0.95)), ("screened", (0.31, 1.5, 0.95)),
-                                         ("tsdf", (0.34, 1.5, 0.95)), ("tsdf2", (0.28, 1.0, 0.79))])
+@pytest.mark.parametrize("node,limits", [("poisson", (0.2, 1.0, 0.96)), ("screened", (0.2, 1.0, 0.96)),
+                                         ("tsdf", (0.3, 1.5, 0.98)), ("tsdf2", (0.25, 1.0, 0.84))])
 def test_mesh_against_the_true_surface(mesh_store, node, limits):
     median, p95, covered, scan = figures(mesh_store, node)
     assert median <= limits[0] and p95 <= limits[1] and covered >= limits[2]

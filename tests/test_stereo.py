@@ -85,14 +85,14 @@ def write_take(root, folder, black):
 
 def test_depth_accuracy_at_default_noise(stereo_take):
     tmp, g, root = stereo_take
-    # issue 4 asks, on the face: median <= 0.5 mm, RMSE <= 1.0 mm and 90 % valid (0.43, 0.84, 91.1 % here)
+    # issue 19 asks, on the face: median <= 0.4 mm, RMSE <= 0.9 mm and 95 % valid (0.21, 0.84, 95.2 % here)
     err, valid = depth_errors(root)
-    assert np.median(np.abs(err)) <= 0.5
-    assert np.sqrt(np.mean(err ** 2)) <= 1.0
-    assert valid >= 0.90
-    # the whole head the pods see, scalp and neck too, where surfaces turn away: 0.44, 0.94, 88.3 %
+    assert np.median(np.abs(err)) <= 0.4
+    assert np.sqrt(np.mean(err ** 2)) <= 0.9
+    assert valid >= 0.95
+    # the whole head the pods see, scalp and neck too, where surfaces turn away: 0.22, 0.89, 92.6 %
     err, valid = depth_errors(root, face_only=False)
-    assert np.median(np.abs(err)) <= 0.5 and np.sqrt(np.mean(err ** 2)) <= 1.0 and valid >= 0.87
+    assert np.median(np.abs(err)) <= 0.4 and np.sqrt(np.mean(err ** 2)) <= 1.0 and valid >= 0.92
 
 
 def test_points_are_on_the_true_surface_and_coloured(stereo_take):
@@ -195,20 +195,22 @@ nodes:
     assert np.allclose(np.asarray(ply.normals), stored["normal"], atol=1e-6)
 
 
-_DEFAULT_DEPTH: dict[str, np.ndarray] = {}
+_DEFAULT_DEPTH: dict[tuple, np.ndarray] = {}
 
 
-def _default_depth(root, node_type: str) -> np.ndarray:
-    """_pod_depth with the defaults, once per matcher for the module's take."""
-    if node_type not in _DEFAULT_DEPTH:
-        _DEFAULT_DEPTH[node_type] = _pod_depth(root, node_type)
-    return _DEFAULT_DEPTH[node_type]
+def _default_depth(root, node_type: str, **setting) -> np.ndarray:
+    """_pod_depth with the defaults (but for ``setting``), once per matcher and setting for the
+    module's take."""
+    key = (node_type, tuple(sorted(setting.items())))
+    if key not in _DEFAULT_DEPTH:
+        _DEFAULT_DEPTH[key] = _pod_depth(root, node_type, **setting)
+    return _DEFAULT_DEPTH[key]
 
 
 def _pod_depth(root, node_type: str, **changes) -> np.ndarray:
     """Pod 1's depth in frame 0 through the node's own matchers with these params changed."""
     from dcs_stereo import BM, SGBM
-    from dcs_stereo.matching import match_pod
+    from dcs_stereo.matching import Checks, match_pod
     from dcs_stereo.pair import pair, pods
     cls = {"stereo.sgbm": SGBM, "stereo.bm": BM}[node_type]
     p = {**{q.name: q.default for q in cls.params}, **changes}
@@ -218,24 +220,28 @@ def _pod_depth(root, node_type: str, **changes) -> np.ndarray:
     lo, num = pr.disparity_range(p["near_mm"], p["far_mm"])
     m, rm, wls = cls().matchers(p, lo, num)
     mono = root["nodes/rig/mono"][0]
-    return match_pod(pr, mono[2], mono[3], None, None, m, rm, wls, p["min_confidence"], p["min_signal"],
-                     p["max_lr_px"], 1, p["fill_confidence"]).depth
+    return match_pod(pr, mono[2], mono[3], None, None, m, rm, wls, Checks.from_params(p), 1).depth
 
 
 # each documented param, a value beside its default, and what the docs say it does to the pixels
-# with depth: fewer ("<"), more (">") or other depths (a changed output, "!=")
+# with depth: fewer ("<"), more (">") or other depths (a changed output, "!="); the WLS filter's
+# smoothing is what is kept only with refine off, as the docs say
 PARAM_EFFECTS = [("uniqueness", 15, "<"), ("speckle_window", 1000, "<"), ("near_mm", 850.0, "<"),
-                 ("far_mm", 760.0, "<"), ("block_size", 9, "!="), ("wls", False, "!="), ("wls_lambda", 500.0, "!="),
-                 ("wls_sigma", 0.5, "!="), ("max_lr_px", 0.25, "<"), ("min_confidence", 0.9, "<"),
-                 ("min_signal", 60.0, "<"), ("fill_confidence", 0.3, ">")]
+                 ("far_mm", 760.0, "<"), ("block_size", 9, "!="), ("wls", False, "!="),
+                 ("wls_lambda", 500.0, "!=", {"refine": False}), ("wls_sigma", 0.5, "!=", {"refine": False}),
+                 ("max_lr_px", 0.25, "<"), ("min_confidence", 0.9, "<"), ("min_signal", 60.0, "<"),
+                 ("fill", True, ">"), ("edge_radius", 4, "<"), ("refine", False, "!="), ("refine_window", 15, "!="),
+                 ("refine_iterations", 5, "!="), ("max_refine_px", 0.05, "!="), ("smooth_px", 0.0, "!="),
+                 ("backdrop_margin_px", 0, ">")]
 
 
-@pytest.mark.slow  # 24 cases of two matcher runs each
+@pytest.mark.slow  # 40 cases of two matcher runs each
 @pytest.mark.parametrize("node_type", ["stereo.sgbm", "stereo.bm"])
-@pytest.mark.parametrize("name, value, effect", PARAM_EFFECTS, ids=[e[0] for e in PARAM_EFFECTS])
-def test_every_matching_param_does_what_its_docs_say(stereo_take, node_type, name, value, effect):
+@pytest.mark.parametrize("case", PARAM_EFFECTS, ids=[e[0] for e in PARAM_EFFECTS])
+def test_every_matching_param_does_what_its_docs_say(stereo_take, node_type, case):
     root = stereo_take[2]
-    base, changed = _default_depth(root, node_type), _pod_depth(root, node_type, **{name: value})
+    name, value, effect, setting = (*case, {})[:4]
+    base, changed = _default_depth(root, node_type, **setting), _pod_depth(root, node_type, **setting, **{name: value})
     n_base, n_changed = int((base > 0).sum()), int((changed > 0).sum())
     assert n_base > 20_000
     if effect == "<":

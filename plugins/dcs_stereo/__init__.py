@@ -10,7 +10,7 @@ import numpy as np
 from dcsflow.face import threads
 from dcsflow import FrameSpec, Node, Param, Port, RaggedSpec, hookimpl
 
-from .matching import empty_points, match_pod
+from .matching import Checks, empty_points, match_pod
 from .pair import pair, pods, unpaired
 
 _POOL = threads.pool(2, "stereo")
@@ -18,20 +18,35 @@ _POOL = threads.pool(2, "stereo")
 _COMMON = (
     Param("near_mm", "float", 650.0, "nearest depth to look for", min=10.0, max=100000.0, units="mm"),
     Param("far_mm", "float", 1050.0, "farthest depth to look for", min=10.0, max=100000.0, units="mm"),
-    Param("block_size", "int", 5, "matching window (odd)", min=1, max=51, units="px"),
+    Param("block_size", "int", 3, "matching window (odd)", min=1, max=51, units="px"),
     Param("uniqueness", "int", 0, "uniqueness ratio (%): a match must beat the second best by this much (0: off; "
           "the left-right check and the WLS confidence reject ambiguous matches)", min=0, max=100),
     Param("speckle_window", "int", 0, "largest speckle region removed (0: off)", min=0, max=10000, units="px"),
     Param("speckle_range", "int", 2, "disparity variation within a speckle", min=0, max=64, units="px"),
-    Param("wls", "bool", True, "filter with the WLS filter and its confidence (opencv-contrib ximgproc)"),
-    Param("wls_lambda", "float", 8000.0, "WLS smoothness", min=0.0, max=1e6),
-    Param("wls_sigma", "float", 1.5, "WLS edge sensitivity", min=0.01, max=100.0),
+    Param("wls", "bool", True, "check the matches by the WLS filter's confidence (opencv-contrib ximgproc); with "
+          "refine off, keep its filtered disparity"),
+    Param("wls_lambda", "float", 8000.0, "WLS smoothness (of what is kept with refine off, and of what fill fills "
+          "where no match was)", min=0.0, max=1e6),
+    Param("wls_sigma", "float", 1.5, "WLS edge sensitivity (as wls_lambda)", min=0.01, max=100.0),
     Param("max_lr_px", "float", 1.0, "left-right check: largest disagreement of the two matches", min=0.0,
           max=64.0, units="px"),
     Param("min_confidence", "float", 0.5, "keep pixels whose WLS confidence is at least this", min=0.0, max=1.0),
-    Param("fill_confidence", "float", 0.0, "fill the holes a projector lights, marked by this lower confidence: "
-          "from the matcher's own (unchecked) match, else from the WLS filter at a third of it (0: holes stay "
-          "holes)", min=0.0, max=1.0),
+    Param("edge_radius", "int", 1, "the WLS filter's confidence is 0 this close to a depth edge it finds", min=0,
+          max=50, units="px"),
+    Param("refine", "bool", True, "refine each kept match to sub-pixel precision against the images (a "
+          "Lucas-Kanade fit along the rows, which the matcher's own parabola pulls towards whole pixels); off: the "
+          "WLS filter's disparity where it is within a pixel of the match"),
+    Param("refine_window", "int", 9, "the window each refined match is fitted over", min=3, max=51, units="px"),
+    Param("refine_iterations", "int", 2, "refinement steps", min=1, max=20),
+    Param("max_refine_px", "float", 0.5, "a refinement that moves a match further than this is not taken (a window "
+          "across a depth edge)", min=0.0, max=16.0, units="px"),
+    Param("smooth_px", "float", 1.0, "Gaussian smoothing (sigma) of the disparity over the pixels that have one (0: "
+          "none)", min=0.0, max=20.0, units="px"),
+    Param("backdrop_margin_px", "int", 3, "leave out the pixels this close to the unlit backdrop, where a window "
+          "matches the head's outline rather than its surface", min=0, max=50, units="px"),
+    Param("fill", "bool", False, "fill the holes a projector lights: from the matcher's own match, unchecked (its "
+          "confidence lowered by its left-right disagreement), else from the WLS filter's interpolation (confidence "
+          "0.001); off: holes stay holes"),
     Param("min_signal", "float", 12.0, "ignore pixels darker than this on average (unlit backdrop)", min=0.0,
           max=255.0, units="DN"),
     Param("min_texture", "float", 4.0, "a pod whose images vary less than this (grey-level std) is empty",
@@ -63,6 +78,7 @@ class _Stereo(Node, abc.ABC):
         names = [c["name"] for c in calib["cameras"] if c["role"] in ("left", "right")]
         colour_names = [c["name"] for c in calib["cameras"] if c["role"] == "colour"]
         pod_list = pods(calib)
+        checks = Checks.from_params(p)
         for lone in unpaired(calib):
             ctx.warn(f"{lone} in the calibration: no stereo from that pod")
         depth = np.zeros((len(ctx.frames), len(pod_list), mono.shape[2], mono.shape[3]), np.float32)
@@ -73,8 +89,7 @@ class _Stereo(Node, abc.ABC):
             pr = pair(left, right)
             lo, num = pr.disparity_range(p["near_mm"], p["far_mm"])
             m, rm, wls = self.matchers(p, lo, num)
-            return k, match_pod(pr, li, ri, col, col_cam, m, rm, wls, p["min_confidence"], p["min_signal"],
-                                p["max_lr_px"], pod, p["fill_confidence"])
+            return k, match_pod(pr, li, ri, col, col_cam, m, rm, wls, checks, pod)
 
         for i, f in enumerate(ctx.frames):
             jobs = []
@@ -107,14 +122,16 @@ def _with_wls(params, make):
         return left, right, None
     wls = cv2.ximgproc.createDisparityWLSFilter(make())
     wls.setLambda(params["wls_lambda"])
+    wls.setDepthDiscontinuityRadius(params["edge_radius"])
     wls.setSigmaColor(params["wls_sigma"])
     return left, right, wls
 
 
 class SGBM(_Stereo):
     type = "stereo.sgbm"
-    version = 3
-    doc = "Semi-global matching (OpenCV, 3-way) per pod, left-right checked and WLS-filtered, to rig-frame points."
+    version = 4
+    doc = ("Semi-global matching (OpenCV, 3-way) per pod, left-right checked, refined to sub-pixel against the images "
+           "and smoothed, to rig-frame points.")
     params = _COMMON
 
     def matchers(self, params, min_disp, num_disp):
@@ -128,7 +145,7 @@ class SGBM(_Stereo):
 
 class BM(_Stereo):
     type = "stereo.bm"
-    version = 3
+    version = 4
     doc = "Block matching (OpenCV) per pod: faster and coarser than stereo.sgbm; the same outputs."
     params = tuple(p if p.name != "block_size" else Param("block_size", "int", 11, "matching window (odd)", min=5,
                                                             max=51, units="px") for p in _COMMON)

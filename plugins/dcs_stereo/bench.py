@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import tempfile
 import time
 from pathlib import Path
@@ -12,7 +13,7 @@ import numpy as np
 from dcsflow import Benchmark, Figure, at_most
 
 from . import SGBM
-from .matching import match_rectified
+from .matching import Checks, match_rectified
 from .pair import pair, pods
 
 
@@ -28,9 +29,6 @@ def _bad(disp: np.ndarray, valid: np.ndarray, gt: np.ndarray, known: np.ndarray,
     return 100 * np.mean(~valid[known] | wrong[known]), 100 * np.mean(wrong[reported])
 
 
-FILL = 0.3   # the fill_confidence the bench fills holes at
-
-
 def _at_density(disp: np.ndarray, conf: np.ndarray, valid: np.ndarray, gt: np.ndarray, known: np.ndarray,
                 count: int, px: float) -> float:
     """% off by more than px among the ``count`` most confident pixels with a disparity."""
@@ -42,7 +40,7 @@ def middlebury(quick: bool):
     """The motorcycle pair that scikit-image ships, with its true disparity, for disparity ranges
     0-64 and 0-96, against plain cv2.StereoSGBM with the same params (the matcher stereo.sgbm
     makes, without its checks and filter): bad-1.0 and bad-2.0 with holes counted as bad, with
-    stereo.sgbm's holes left (its default) and filled (fill_confidence 0.3); and, at plain SGBM's
+    stereo.sgbm's holes left (its default) and filled (fill: true); and, at plain SGBM's
     density, the bad pixels among the most confident that stereo.sgbm reports. Only pixels whose
     true disparity lies in the range count."""
     try:
@@ -57,8 +55,9 @@ def middlebury(quick: bool):
         known = np.isfinite(gt) & (gt >= 0) & (gt < num)
         m, rm, wls = SGBM().matchers(p, 0, num)
         plain = m.compute(gl, gr).astype(np.float32) / 16.0
-        held = match_rectified(gl, gr, m, rm, wls, p["min_confidence"], 0.0, p["max_lr_px"])
-        filled = match_rectified(gl, gr, m, rm, wls, p["min_confidence"], 0.0, p["max_lr_px"], FILL)
+        checks = dataclasses.replace(Checks.from_params(p), min_signal=0.0)  # no unlit backdrop to leave out
+        held = match_rectified(gl, gr, m, rm, wls, checks)
+        filled = match_rectified(gl, gr, m, rm, wls, dataclasses.replace(checks, fill=True))
         plain_count = int((known & (plain >= 0)).sum())
         for px in (1.0, 2.0):
             ph, prep = _bad(plain, plain >= 0, gt, known, px)

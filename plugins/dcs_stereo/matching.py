@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from . import refine
 from .pair import Pair
 
 
@@ -54,62 +55,118 @@ def left_right_error(left: np.ndarray, right: np.ndarray) -> np.ndarray:
     return np.abs(left + back)
 
 
-def match_rectified(rl: np.ndarray, rr: np.ndarray, matcher, right_matcher, wls, min_confidence: float,
-                    min_signal: float, max_lr_px: float,
-                    fill_confidence: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+@dataclass(frozen=True)
+class Checks:
+    """What a pod's matching keeps and how it refines what it keeps (the node's params)."""
+    min_confidence: float           # the WLS filter's confidence a pixel needs
+    min_signal: float               # DN: darker on average is unlit backdrop
+    max_lr_px: float                # the left-right check's tolerance
+    fill: bool = False              # fill the lit holes, at a lower confidence
+    backdrop_margin_px: int = 0     # pixels this close to the unlit backdrop are left out
+    refine_window: int = 0          # px; 0: no sub-pixel refinement against the images
+    refine_iterations: int = 2
+    max_refine_px: float = 0.5      # a refinement moving a match further is not taken
+    smooth_px: float = 0.0          # sigma of the smoothing over valid pixels (0: none)
+
+    @classmethod
+    def from_params(cls, p: dict) -> "Checks":
+        return cls(p["min_confidence"], p["min_signal"], p["max_lr_px"], p["fill"],
+                   p["backdrop_margin_px"], p["refine_window"] if p["refine"] else 0, p["refine_iterations"],
+                   p["max_refine_px"], p["smooth_px"])
+
+
+def lit_pixels(image: np.ndarray, checks: Checks) -> np.ndarray:
+    """Where a projector lights the scene, less a margin along the unlit backdrop: a matching
+    window across the head's outline lines up the outline, not the surface behind the window's
+    centre."""
+    if checks.min_signal <= 0:
+        return np.ones(image.shape, bool)
+    lit = (cv2.blur(image, (9, 9)) >= checks.min_signal).view(np.uint8)
+    if checks.backdrop_margin_px > 0:
+        size = 2 * checks.backdrop_margin_px + 1
+        lit = cv2.erode(lit, np.ones((size, size), np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=1)
+    return lit > 0
+
+
+def match_rectified(rl: np.ndarray, rr: np.ndarray, matcher, right_matcher, wls,
+                    checks: Checks) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Disparity (px, float32, NaN where invalid), which pixels have one, and confidence in [0, 1]
     of a rectified pair.
 
-    The left matches are checked against the right ones; the WLS filter smooths the noise of good
-    matches, but where it moved a match by over a pixel it filled a hole or bled across an edge,
-    and the checked raw match stands instead. With ``fill_confidence`` above 0 the holes that a
-    projector lights are filled and marked by a lower confidence: from the matcher's own match
-    (unchecked) at ``fill_confidence`` / (1 + its left-right disagreement in px), else from the WLS
-    filter's interpolation, below all of those."""
+    The left matches are checked against the right ones and by the WLS filter's confidence.
+    Refined (``checks.refine_window``), each kept match is fitted to the images to sub-pixel
+    precision (refine.py); unrefined, the WLS filter smooths the noise of good matches, but where
+    it moved a match by over a pixel it filled a hole or bled across an edge, and the checked raw
+    match stands instead. With ``checks.fill`` the holes that a projector lights are filled: from
+    the matcher's own match (unchecked: its left and right matches disagree, which its confidence
+    says), else from the WLS filter's interpolation, below all of those."""
     dl = matcher.compute(rl, rr)
     min_disp = matcher.getMinDisparity()
     # only what a projector lights: a dark backdrop holds nothing but sensor noise to match
-    lit = cv2.blur(rl, (9, 9)) >= min_signal if min_signal > 0 else np.ones(rl.shape, bool)
+    lit = lit_pixels(rl, checks)
     raw = dl.astype(np.float32) / 16.0
     matched = (dl >= min_disp * 16) & lit
     dr16 = right_matcher.compute(rr, rl)
     lr = left_right_error(raw, dr16.astype(np.float32) / 16.0)
-    valid = matched & (lr <= max_lr_px)
+    valid = matched & (lr <= checks.max_lr_px)
     filtered = None
     if wls is not None:
         filtered = wls.filter(dl, rl, disparity_map_right=dr16).astype(np.float32) / 16.0
-        conf = wls.getConfidenceMap() / np.float32(255.0)
-        disp = np.where(np.abs(filtered - raw) <= 1.0, filtered, raw)
-        valid &= conf >= min_confidence
+        edge_conf = wls.getConfidenceMap() / np.float32(255.0)
+        disp = raw if checks.refine_window else np.where(np.abs(filtered - raw) <= 1.0, filtered, raw)
+        valid &= edge_conf >= checks.min_confidence
     else:
         disp = raw
-        conf = valid.astype(np.float32)
+        edge_conf = np.ones(raw.shape, np.float32)
     disp = disp.copy()
     disp[~valid] = np.nan
-    conf = conf.astype(np.float32)
-    if fill_confidence > 0:
+    unmatched = np.zeros(raw.shape, bool)
+    if checks.fill:
         holes = ~valid & lit
         from_match = holes & matched
-        # the unchecked matches ranked by how well left and right agree
         disp[from_match] = raw[from_match]
-        conf[from_match] = fill_confidence / (1.0 + np.minimum(lr[from_match], 1e3))
-        valid = valid | from_match
         if filtered is not None:
-            rest = holes & ~from_match & (filtered >= min_disp)
-            disp[rest], conf[rest] = filtered[rest], fill_confidence / 3 / (1.0 + 1e3)
-            valid = valid | rest
-    return disp, valid, conf
+            unmatched = holes & ~from_match & (filtered >= min_disp)
+            disp[unmatched] = filtered[unmatched]
+        valid = valid | from_match | unmatched
+    lhp, rhp = refine.highpass(rl), refine.highpass(rr)
+    if checks.refine_window:
+        disp = refine.refine(lhp, rhp, disp, checks.refine_window, checks.refine_iterations, checks.max_refine_px)
+    disp = refine.smooth(disp, checks.smooth_px)
+    conf = confidence(refine.agreement(lhp, rhp, disp, checks.refine_window or WINDOW_PX), lr, edge_conf)
+    # the WLS filter's interpolation, where no match was, ranks below every match
+    conf[unmatched] = _UNMATCHED
+    return disp, valid, np.where(valid, conf, 0).astype(np.float32)
+
+
+WINDOW_PX = 9         # the window the agreement of unrefined matches is measured over
+_UNMATCHED = 1e-3
+
+
+def confidence(agreement: np.ndarray, lr_px: np.ndarray, edge: np.ndarray) -> np.ndarray:
+    """A match's confidence in [0, 1]: how well its windows agree (normalised cross-correlation,
+    0 if negative), less where the left and right matches disagree (1 / (1 + |d + d'|)) and near
+    a depth edge (the WLS filter's confidence, from a floor of a sixth)."""
+    return (np.maximum(agreement, 0) / (1.0 + np.minimum(lr_px, 1e3)) * (0.2 + edge) / 1.2).astype(np.float32)
+
+
+def to_native(disp: np.ndarray, pair: Pair) -> np.ndarray:
+    """A rectified disparity map (NaN where unknown) resampled at the left camera's native pixels:
+    bilinear over the known disparities under each footprint, unknown where they weigh less than
+    half of it."""
+    known = np.isfinite(disp).astype(np.float32)
+    weight = cv2.remap(known, *pair.back_fixed, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    total = cv2.remap(np.where(known > 0, disp, 0).astype(np.float32), *pair.back_fixed, cv2.INTER_LINEAR,
+                      borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    return np.where(weight >= 0.5, total / np.maximum(weight, 1e-6), np.nan).astype(np.float32)
 
 
 def match_pod(pair: Pair, left: np.ndarray, right: np.ndarray, colour: np.ndarray | None, colour_cam,
-              matcher, right_matcher, wls, min_confidence: float, min_signal: float,
-              max_lr_px: float, pod: int, fill_confidence: float = 0.0) -> PodResult:
+              matcher, right_matcher, wls, checks: Checks, pod: int) -> PodResult:
     rl = cv2.remap(left, *pair.maps_left, cv2.INTER_LINEAR)
     rr = cv2.remap(right, *pair.maps_right, cv2.INTER_LINEAR)
-    disp, valid, conf = match_rectified(rl, rr, matcher, right_matcher, wls, min_confidence, min_signal, max_lr_px,
-                                        fill_confidence)
-    # back to the left camera's native pixels; a NaN anywhere under the bilinear footprint stays NaN
-    native = cv2.remap(disp, *pair.back_fixed, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
+    disp, valid, conf = match_rectified(rl, rr, matcher, right_matcher, wls, checks)
+    native = to_native(disp, pair)
     native_conf = cv2.remap(conf, *pair.back_fixed, cv2.INTER_LINEAR)
     d = native + np.float32(pair.shift)
     ok = np.isfinite(d) & (d > 0)
