@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import abc
+import dataclasses
 
 import cv2
 import numpy as np
@@ -44,9 +45,8 @@ _COMMON = (
           "none)", min=0.0, max=20.0, units="px"),
     Param("backdrop_margin_px", "int", 3, "leave out the pixels this close to the unlit backdrop, where a window "
           "matches the head's outline rather than its surface", min=0, max=50, units="px"),
-    Param("fill", "bool", False, "fill the holes a projector lights: from the matcher's own match, unchecked (its "
-          "confidence lowered by its left-right disagreement), else from the WLS filter's interpolation (confidence "
-          "0.001); off: holes stay holes"),
+    Param("fill", "bool", False, "fill the holes a projector lights: from the matcher's own match, unchecked, else "
+          "from the WLS filter's interpolation (confidence 0.001); off: holes stay holes"),
     Param("min_signal", "float", 12.0, "ignore pixels darker than this on average (unlit backdrop)", min=0.0,
           max=255.0, units="DN"),
     Param("min_texture", "float", 4.0, "a pod whose images vary less than this (grey-level std) is empty",
@@ -143,12 +143,17 @@ class SGBM(_Stereo):
             mode=cv2.STEREO_SGBM_MODE_SGBM_3WAY))
 
 
+# A block matcher's matches bleed further across depth edges than semi-global ones: a wider
+# edge_radius drops them (on the synthetic face, RMSE 1.54 mm at 85.8 % valid with 1 px, 0.49 at
+# 77.6 % with 3).
+_BM_CHANGES = {"block_size": {"default": 11, "min": 5}, "edge_radius": {"default": 3}}
+
+
 class BM(_Stereo):
     type = "stereo.bm"
     version = 4
     doc = "Block matching (OpenCV) per pod: faster and coarser than stereo.sgbm; the same outputs."
-    params = tuple(p if p.name != "block_size" else Param("block_size", "int", 11, "matching window (odd)", min=5,
-                                                            max=51, units="px") for p in _COMMON)
+    params = tuple(dataclasses.replace(p, **_BM_CHANGES.get(p.name, {})) for p in _COMMON)
 
     def matchers(self, params, min_disp, num_disp):
         def make():

@@ -98,8 +98,8 @@ def match_rectified(rl: np.ndarray, rr: np.ndarray, matcher, right_matcher, wls,
     precision (refine.py); unrefined, the WLS filter smooths the noise of good matches, but where
     it moved a match by over a pixel it filled a hole or bled across an edge, and the checked raw
     match stands instead. With ``checks.fill`` the holes that a projector lights are filled: from
-    the matcher's own match (unchecked: its left and right matches disagree, which its confidence
-    says), else from the WLS filter's interpolation, below all of those."""
+    the matcher's own match (unchecked), else from the WLS filter's interpolation, below all of
+    those."""
     dl = matcher.compute(rl, rr)
     min_disp = matcher.getMinDisparity()
     # only what a projector lights: a dark backdrop holds nothing but sensor noise to match
@@ -133,7 +133,7 @@ def match_rectified(rl: np.ndarray, rr: np.ndarray, matcher, right_matcher, wls,
     if checks.refine_window:
         disp = refine.refine(lhp, rhp, disp, checks.refine_window, checks.refine_iterations, checks.max_refine_px)
     disp = refine.smooth(disp, checks.smooth_px)
-    conf = confidence(refine.agreement(lhp, rhp, disp, checks.refine_window or WINDOW_PX), lr, edge_conf)
+    conf = confidence(refine.agreement(lhp, rhp, disp, checks.refine_window or WINDOW_PX), edge_conf)
     # the WLS filter's interpolation, where no match was, ranks below every match
     conf[unmatched] = _UNMATCHED
     return disp, valid, np.where(valid, conf, 0).astype(np.float32)
@@ -143,11 +143,12 @@ WINDOW_PX = 9         # the window the agreement of unrefined matches is measure
 _UNMATCHED = 1e-3
 
 
-def confidence(agreement: np.ndarray, lr_px: np.ndarray, edge: np.ndarray) -> np.ndarray:
+def confidence(agreement: np.ndarray, edge: np.ndarray) -> np.ndarray:
     """A match's confidence in [0, 1]: how well its windows agree (normalised cross-correlation,
-    0 if negative), less where the left and right matches disagree (1 / (1 + |d + d'|)) and near
-    a depth edge (the WLS filter's confidence, from a floor of a sixth)."""
-    return (np.maximum(agreement, 0) / (1.0 + np.minimum(lr_px, 1e3)) * (0.2 + edge) / 1.2).astype(np.float32)
+    0 if negative), less near a depth edge and where the left and right matches disagree (the
+    WLS filter's confidence, 0 there, from a floor of a sixth). (A factor for the left-right
+    disagreement itself, 1 / (1 + |d + d'|), ranks the Middlebury pair's matches worse.)"""
+    return (np.maximum(agreement, 0) * (0.2 + edge) / 1.2).astype(np.float32)
 
 
 def to_native(disp: np.ndarray, pair: Pair) -> np.ndarray:
