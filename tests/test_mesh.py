@@ -1,12 +1,11 @@
 """The three meshers on the synthetic rig's stereo at default noise, against the true surface."""
 
 import numpy as np
-import open3d as o3d
 import pytest
 import zarr
 
 from dcsflow.engine import cli
-from dcsflow.face.camera import Camera
+from dcsflow.face.scanfigures import scan_figures
 from dcsflow.engine.registry import load
 from dcsflow.engine.store import Store
 from conftest import write_graph
@@ -39,36 +38,14 @@ def mesh_store(tmp_path_factory):
     return tmp / "m.dcs"
 
 
-def _scene(v, f):
-    s = o3d.t.geometry.RaycastingScene()
-    s.add_triangles(o3d.core.Tensor(np.ascontiguousarray(v, np.float32)), o3d.core.Tensor(f.astype(np.uint32)))
-    return s
-
-
 def figures(store, node):
+    """(median, 95th percentile of the scan's distance to the true surface, the share of the seen
+    face it covers, the scan) of frame 0."""
     root = zarr.open_group(str(store), mode="r")
-    true = root["nodes/performance/mesh"][0]
-    faces = root["nodes/performance/topology/faces"][...]
     scan = Store.open(str(store)).read_ragged(node, "scan", range(0, 1), load().types.get("scan").fields)[0]
-    d = _scene(true, faces).compute_distance(o3d.core.Tensor(np.ascontiguousarray(scan["vertices"], np.float32))).numpy()
-    # the face region (ICT vertices 0..9408) that some pod sees with both its cameras
-    calib = root["nodes/rig/calibration"].attrs["value"]
-    cams = [Camera.from_json(c) for c in calib["cameras"] if c["role"] != "colour"]
-    depth = root["nodes/rig/depth"][0]
-    seen = np.zeros(len(true), bool)
-    for pod in range(len(cams) // 2):
-        both = np.ones(len(true), bool)
-        for k in (2 * pod, 2 * pod + 1):
-            px = np.rint(cams[k].project(true)).astype(int)
-            ok = (px[:, 0] >= 0) & (px[:, 0] < 640) & (px[:, 1] >= 0) & (px[:, 1] < 480)
-            vis = np.zeros(len(true), bool)
-            vis[ok] = np.abs(depth[k][px[ok, 1], px[ok, 0]] - cams[k].depth_of(true[ok])) < 1.0
-            both &= vis
-        seen |= both
-    seen[9409:] = False
-    back = _scene(scan["vertices"], scan["faces"]).compute_distance(
-        o3d.core.Tensor(np.ascontiguousarray(true[seen], np.float32))).numpy()
-    return np.median(d), np.percentile(d, 95), np.mean(back < 2.0), scan
+    got = scan_figures(scan, root["nodes/performance/mesh"][0], root["nodes/performance/topology/faces"][...],
+                       root["nodes/rig/calibration"].attrs["value"], root["nodes/rig/depth"][0])
+    return got.median_mm, got.p95_mm, got.coverage, scan
 
 
 # issues 4 and 19 ask: median <= 0.3 mm, 95th percentile <= 1.5 mm, 98 % of the seen face within 2 mm.

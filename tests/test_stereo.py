@@ -5,11 +5,9 @@ import json
 import numpy as np
 import pytest
 import zarr
-from scipy.spatial import cKDTree
 
 from dcsflow.engine import cli
-from dcsflow.face.camera import Camera
-from dcsflow.face import ict
+from dcsflow.face import seen
 from conftest import write_graph
 
 GRAPH = """\
@@ -38,30 +36,8 @@ def depth_errors(root, node="stereo", face_only=True):
     """Errors (mm) on the pixels each pod sees with both its cameras, and the valid fraction. With
     ``face_only``, only pixels whose surface point is on ICT's face region (the face with the ears,
     as the mesh coverage counts it), not the scalp and neck."""
-    calib = root["nodes/rig/calibration"].attrs["value"]
-    cams = [Camera.from_json(c) for c in calib["cameras"] if c["role"] != "colour"]
-    true, est = root["nodes/rig/depth"][...], root[f"nodes/{node}/depth"][...]
-    errors, seen, valid = [], 0, 0
-    for f in range(true.shape[0]):
-        nearest = cKDTree(root["nodes/performance/mesh"][f])
-        for pod in range(est.shape[1]):
-            left, right = cams[2 * pod], cams[2 * pod + 1]
-            t = true[f, 2 * pod]
-            ys, xs = np.nonzero(t > 0)
-            rays = left.rays(np.stack([xs, ys], 1).astype(float))
-            X = left.centre + rays * (t[ys, xs] / (rays @ left.R[2]))[:, None]
-            px = np.rint(right.project(X)).astype(int)
-            inside = (px[:, 0] >= 0) & (px[:, 0] < right.width) & (px[:, 1] >= 0) & (px[:, 1] < right.height)
-            both = np.zeros(len(xs), bool)
-            tr = true[f, 2 * pod + 1]
-            both[inside] = np.abs(tr[px[inside, 1], px[inside, 0]] - right.depth_of(X[inside])) < 1.0
-            if face_only:
-                both &= nearest.query(X)[1] < ict.FACE_VERTICES
-            e, tt = est[f, pod][ys[both], xs[both]], t[ys[both], xs[both]]
-            seen += both.sum()
-            valid += (e > 0).sum()
-            errors.append(e[e > 0] - tt[e > 0])
-    return np.concatenate(errors), valid / seen
+    return seen.depth_errors(root["nodes/rig/calibration"].attrs["value"], root["nodes/rig/depth"][...],
+                             root[f"nodes/{node}/depth"][...], root["nodes/performance/mesh"][...], face_only)
 
 
 def write_take(root, folder, black):

@@ -52,6 +52,12 @@ class Surface:
         return (ans["points"].numpy().astype(np.float64), ans["primitive_normals"].numpy().astype(np.float64),
                 ans["primitive_ids"].numpy().astype(np.int64))
 
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """Each point's distance to the surface [n] (mm; inf on an empty surface)."""
+        if self.empty:
+            return np.full(len(points), np.inf)
+        return self.scene.compute_distance(o3d.core.Tensor(np.ascontiguousarray(points, np.float32))).numpy()
+
     def hit(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
         """Distances along unit rays to the first hit [n] (inf where a ray misses)."""
         if self.empty:

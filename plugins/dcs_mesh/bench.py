@@ -1,20 +1,26 @@
-"""Mesher benchmarks: seconds a frame of each mesher on the synthetic rig's stereo points; and what
-the rig's layout does to the face the scans cover (the seed's corners against the arc)."""
+"""Mesher benchmarks: each mesher's scan against the true surface, seconds a frame of each on the
+synthetic rig's stereo points, and what the rig's layout does to the face the scans cover (the
+seed's corners against the arc)."""
 
 from __future__ import annotations
 
+import json
 import tempfile
 from pathlib import Path
 
-from dcsflow import Benchmark, Figure, at_most
+from dcsflow import Benchmark, Figure, at_least, at_most
 
 MESHERS = {"poisson": "mesh.poisson", "screened": "mesh.screened_poisson", "tsdf": "mesh.tsdf"}
+OVERLAP = {"min_views": 2}   # mesh.tsdf keeping only what two pods see
 
 
-def _run(tmp: Path, frames: int, meshers: dict) -> dict:
+def _run(tmp: Path, frames: int, meshers: dict, params: dict | None = None) -> dict:
+    """Seconds a frame of each mesher {id: type} (with ``params`` {id: params}) on a take of the
+    synthetic rig, in the store ``tmp / f"m{frames}.dcs"``."""
     import dcsflow
+    params = params or {}
     nodes = "\n".join(
-        f"  - {{id: {nid}, type: {t}, inputs: {{points: stereo.points"
+        f"  - {{id: {nid}, type: {t}, params: {json.dumps(params.get(nid, {}))}, inputs: {{points: stereo.points"
         + (", depth: stereo.depth, calibration: rig.calibration" if t == "mesh.tsdf" else "") + "}}"
         for nid, t in meshers.items())
     (tmp / "m.yaml").write_text(f"""\
@@ -40,6 +46,36 @@ def speed(quick: bool):
     return figures + [at_most("mesh.tsdf per frame, the fastest", fast["tsdf"], 2.0, "s")]
 
 
+def accuracy(quick: bool):
+    """Each mesher's scan of one synthetic frame against the true surface: the scan's distance to
+    it (median, 95th percentile) and the share of the face's vertices some pod sees that lie within
+    2 mm of the scan; the fastest (mesh.tsdf) gated on issue 4's targets."""
+    from dcsflow import Store
+    from dcsflow.face.porttypes import named
+    from dcsflow.face.scanfigures import scan_figures
+    meshers = {**MESHERS, "tsdf2": "mesh.tsdf"}
+    if quick:
+        meshers = {"tsdf": "mesh.tsdf", "tsdf2": "mesh.tsdf"}
+    figures = []
+    with tempfile.TemporaryDirectory() as d:
+        _run(Path(d), 1, meshers, {"tsdf2": OVERLAP})
+        store = Store.open(str(Path(d) / "m1.dcs"))
+        truth = (store.read_frames("performance", "mesh", range(0, 1))[0], store.read_static("performance", "topology")["faces"],
+                 store.read_static("rig", "calibration"), store.read_frames("rig", "depth", range(0, 1))[0])
+        for nid, t in meshers.items():
+            got = scan_figures(store.read_ragged(nid, "scan", range(0, 1), named("scan").fields)[0], *truth)
+            label = t + (" (min_views 2)" if nid == "tsdf2" else "")
+            if nid == "tsdf":
+                figures += [at_most(f"{label}: median distance to the true surface", got.median_mm, 0.3, "mm"),
+                            at_most(f"{label}: 95th percentile", got.p95_mm, 1.5, "mm"),
+                            at_least(f"{label}: seen face vertices within 2 mm", 100 * got.coverage, 98.0, "%")]
+            else:
+                figures.append(Figure(f"{label}: median / 95th percentile / seen face within 2 mm",
+                                      f"{got.median_mm:.3f} mm / {got.p95_mm:.3f} mm / {100 * got.coverage:.1f} %", "",
+                                      "", True))
+    return figures
+
+
 def _layout_take(tmp: Path, frames: int, pods: int, layout: str) -> tuple[dict, Path]:
     import dcsflow
     name = f"{layout}{pods}"
@@ -58,47 +94,54 @@ nodes:
     return {n: summary.nodes[n].seconds / frames for n in ("rig", "stereo", "scan")}, tmp / f"{name}.dcs"
 
 
-def _covered(store_path: Path, frames: int) -> tuple[float, float]:
+def _covered(store_path: Path, frames: int) -> tuple[float, float, float]:
     """(the share of all the face's vertices within 2 mm of the scan, the same under the jaw: face
-    vertices whose neutral normal points down), over the frames."""
+    vertices whose neutral normal points down, the same of the face's vertices some pod sees with
+    both its cameras), over the frames."""
     import numpy as np
-    import open3d as o3d
     from dcsflow import Store
-    from dcsflow.face import ict
+    from dcsflow.face import ict, seen
     from dcsflow.face.porttypes import named
-    from dcsflow.face.surface import vertex_normals
+    from dcsflow.face.scanfigures import NEAR_MM
+    from dcsflow.face.surface import Surface, vertex_normals
     store = Store.open(str(store_path))
     faces = store.read_static("performance", "topology")["faces"]
     meshes = store.read_frames("performance", "mesh", range(0, frames))
+    calib, true_depth = store.read_static("rig", "calibration"), store.read_frames("rig", "depth", range(0, frames))
     under = vertex_normals(meshes[0], faces)[:ict.FACE_VERTICES, 1] < -0.5
-    near = []
+    near, visible = [], []
     for f, scan in enumerate(store.read_ragged("scan", "scan", range(0, frames), named("scan").fields)):
-        scene = o3d.t.geometry.RaycastingScene()
-        scene.add_triangles(o3d.core.Tensor(scan["vertices"].astype(np.float32)),
-                            o3d.core.Tensor(scan["faces"].astype(np.uint32)))
-        face = np.ascontiguousarray(meshes[f][:ict.FACE_VERTICES], np.float32)
-        near.append(scene.compute_distance(o3d.core.Tensor(face)).numpy() < 2.0)
-    near = np.array(near)
-    return float(near.mean()), float(near[:, under].mean())
+        face = meshes[f][:ict.FACE_VERTICES]
+        near.append(Surface(scan["vertices"], scan["faces"]).distance(face) < NEAR_MM)
+        visible.append(seen.seen_vertices(face, calib, true_depth[f]))
+    near, visible = np.array(near), np.array(visible)
+    return float(near.mean()), float(near[:, under].mean()), float(near[visible].mean())
 
 
 def layouts(quick: bool):
     """The default 4-pod arc against the seed's 8 pods on the corners of a square (two on each,
-    one high, one low): the face's vertices the scan covers, under the jaw too, and the cost."""
+    one high, one low): the face's vertices the scan covers (of those some pod sees with both its
+    cameras, gated for the arc; of all; under the jaw), and the cost."""
     frames = 1 if quick else 2
     figures = []
     with tempfile.TemporaryDirectory() as d:
         for pods, layout in ((4, "arc"), (8, "corners")):
             seconds, store = _layout_take(Path(d), frames, pods, layout)
-            whole, jaw = _covered(store, frames)
+            whole, jaw, visible = _covered(store, frames)
             label = f"{pods} pods, {layout}"
-            figures += [Figure(f"{label}: face vertices within 2 mm of the scan", round(100 * whole, 1), "%", "", True),
+            name = f"{label}: face vertices some pod sees, within 2 mm of the scan"
+            seen_figure = (at_least(name, 100 * visible, 98.0, "%") if layout == "arc"
+                           else Figure(name, round(100 * visible, 1), "%", "", True))
+            figures += [seen_figure,
+                        Figure(f"{label}: face vertices within 2 mm of the scan", round(100 * whole, 1), "%", "", True),
                         Figure(f"{label}: the same under the jaw", round(100 * jaw, 1), "%", "", True),
                         Figure(f"{label}: stereo + mesh.tsdf seconds a frame", round(seconds["stereo"] + seconds["scan"], 2),
                                "s", "", True)]
     return figures
 
 
-BENCHMARKS = [Benchmark("mesh.speed", "seconds a frame of each mesher, on one synthetic frame's points", speed),
+BENCHMARKS = [Benchmark("mesh.accuracy", "each mesher's scan of one synthetic frame against the true surface, both ways",
+                        accuracy),
+              Benchmark("mesh.speed", "seconds a frame of each mesher, on one synthetic frame's points", speed),
               Benchmark("mesh.layouts", "the face the scans cover with the rig's 4-pod arc and the seed's 8 pods on "
                         "the corners of a square, and what it costs", layouts)]

@@ -1,4 +1,5 @@
-"""Stereo benchmarks: the Middlebury motorcycle pair against plain OpenCV, and speed per frame."""
+"""Stereo benchmarks: the Middlebury motorcycle pair against plain OpenCV, the synthetic rig's
+depth against its truth, and speed per frame."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from dcsflow import Benchmark, Figure, at_most
+from dcsflow import Benchmark, Figure, at_least, at_most
 
 from . import SGBM
 from .matching import Checks, match_rectified
@@ -36,6 +37,44 @@ def _at_density(disp: np.ndarray, conf: np.ndarray, valid: np.ndarray, gt: np.nd
     return 100 * float(np.mean(np.abs(disp.ravel()[order] - gt.ravel()[order]) > px))
 
 
+def motorcycle() -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The Middlebury motorcycle pair that scikit-image ships, grey: (left, right, true disparity),
+    or None without scikit-image."""
+    try:
+        import skimage.data
+    except ImportError:
+        return None
+    left, right, gt = skimage.data.stereo_motorcycle()
+    return cv2.cvtColor(left, cv2.COLOR_RGB2GRAY), cv2.cvtColor(right, cv2.COLOR_RGB2GRAY), gt
+
+
+UNIQUENESS = (0, 2, 5, 10, 15, 20, 30, 40, 50)  # plain SGBM's knob for fewer, surer matches (OpenCV: 5-15)
+
+
+def density_curves(num: int, px: float) -> tuple[np.ndarray, np.ndarray]:
+    """Bad-px (%) of the pixels reported against their density (% of the pixels with a true
+    disparity in 0..num), as rows (density, bad): stereo.sgbm with its holes filled, cut at
+    ever lower thresholds of its confidence; plain cv2.StereoSGBM at the uniqueness ratios
+    UNIQUENESS, its own way to report fewer and surer matches."""
+    gl, gr, gt = motorcycle()
+    p = _defaults()
+    known = np.isfinite(gt) & (gt >= 0) & (gt < num)
+    m, rm, wls = SGBM().matchers(p, 0, num)
+    disp, valid, conf = match_rectified(gl, gr, m, rm, wls, dataclasses.replace(Checks.from_params(p), min_signal=0.0,
+                                                                                fill=True))
+    have = known & valid
+    order = np.argsort(-conf[have], kind="stable")
+    wrong = (np.abs(disp[have] - gt[have]) > px)[order]
+    counts = np.arange(1, len(order) + 1)
+    ours = np.stack([100 * counts / known.sum(), 100 * np.cumsum(wrong) / counts], 1)[len(order) // 5:]
+    plain = []
+    for u in UNIQUENESS:
+        d = SGBM().matchers({**p, "uniqueness": u}, 0, num)[0].compute(gl, gr).astype(np.float32) / 16.0
+        reported = known & (d >= 0)
+        plain.append((100 * reported.sum() / known.sum(), 100 * np.mean(np.abs(d[reported] - gt[reported]) > px)))
+    return ours, np.array(sorted(plain))
+
+
 def middlebury(quick: bool):
     """The motorcycle pair that scikit-image ships, with its true disparity, for disparity ranges
     0-64 and 0-96, against plain cv2.StereoSGBM with the same params (the matcher stereo.sgbm
@@ -43,12 +82,10 @@ def middlebury(quick: bool):
     stereo.sgbm's holes left (its default) and filled (fill: true); and, at plain SGBM's
     density, the bad pixels among the most confident that stereo.sgbm reports. Only pixels whose
     true disparity lies in the range count."""
-    try:
-        import skimage.data
-    except ImportError:
+    pair = motorcycle()
+    if pair is None:
         return [Figure("needs scikit-image (pip install scikit-image)", 0, "", "skipped", False)]
-    left, right, gt = skimage.data.stereo_motorcycle()
-    gl, gr = cv2.cvtColor(left, cv2.COLOR_RGB2GRAY), cv2.cvtColor(right, cv2.COLOR_RGB2GRAY)
+    gl, gr, gt = pair
     p = _defaults()
     figures = []
     for num in (64, 96):
@@ -77,6 +114,51 @@ def middlebury(quick: bool):
                               round(100 * np.mean(held[1][known]), 1), "%",
                               f"(filled {100 * np.mean(filled[1][known]):.1f}, plain {100 * np.mean((plain >= 0)[known]):.1f})",
                               True))
+    return figures
+
+
+def _synthetic_take(tmp: Path, frames: int) -> Path:
+    """A take of the synthetic rig at its defaults, with both matchers: its store."""
+    import dcsflow
+    (tmp / "t.yaml").write_text(f"""\
+dcsflow: 1
+frame_chunk: {frames}
+nodes:
+  - {{id: performance, type: synthetic.performance, params: {{frames: {frames}}}}}
+  - {{id: rig, type: synthetic.rig, inputs: {{mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}}}
+  - {{id: sgbm, type: stereo.sgbm, inputs: {{mono: rig.mono, colour: rig.colour, calibration: rig.calibration}}}}
+  - {{id: bm, type: stereo.bm, inputs: {{mono: rig.mono, colour: rig.colour, calibration: rig.calibration}}}}
+""")
+    dcsflow.run(dcsflow.load_graph(tmp / "t.yaml"), str(tmp / "t.dcs"), str(tmp / "out"), progress=False)
+    return tmp / "t.dcs"
+
+
+def synthetic(quick: bool):
+    """Depth against the synthetic rig's true depth at its default noise, on the pixels each pod
+    sees with both its cameras: on ICT's face region (the face with the ears) and on all the head
+    the pods see (scalp and neck too, where surfaces turn away); stereo.sgbm gated, stereo.bm for
+    comparison."""
+    from dcsflow import Store
+    from dcsflow.face import seen
+    frames = 1 if quick else 2
+    figures = []
+    with tempfile.TemporaryDirectory() as d:
+        st = Store.open(str(_synthetic_take(Path(d), frames)))
+        calib = st.read_static("rig", "calibration")
+        true, meshes = st.read_frames("rig", "depth", range(0, frames)), st.read_frames("performance", "mesh", range(0, frames))
+        for node in ("sgbm", "bm"):
+            depth = st.read_frames(node, "depth", range(0, frames))
+            for region, face_only in (("face", True), ("whole head", False)):
+                err, valid = seen.depth_errors(calib, true, depth, meshes, face_only)
+                median, rmse = float(np.median(np.abs(err))), float(np.sqrt(np.mean(err ** 2)))
+                label = f"stereo.{node}, {region}"
+                if node == "sgbm" and face_only:
+                    figures += [at_most(f"{label}: median abs. depth error", median, 0.4, "mm"),
+                                at_most(f"{label}: RMSE", rmse, 0.9, "mm"),
+                                at_least(f"{label}: pixels both cameras see with a depth", 100 * valid, 95.0, "%")]
+                else:
+                    figures.append(Figure(f"{label}: median / RMSE / valid",
+                                          f"{median:.3f} mm / {rmse:.3f} mm / {100 * valid:.1f} %", "", "", True))
     return figures
 
 
@@ -122,4 +204,6 @@ nodes:
 
 BENCHMARKS = [Benchmark("stereo.middlebury", "bad-1.0 and bad-2.0 on the Middlebury motorcycle pair, holes counted, ours and "
                         "plain OpenCV with the same params", middlebury),
+              Benchmark("stereo.synthetic", "depth against the synthetic rig's truth on the face and the whole head, "
+                        "both matchers", synthetic),
               Benchmark("stereo.speed", "stereo per frame on the synthetic rig", speed)]
