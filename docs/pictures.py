@@ -188,6 +188,57 @@ def stereo_depth(work: Work, path: Path) -> str:
     return f"dcsflow run graphs/demo.yaml (stereo kept); nodes/stereo/depth against nodes/rig/depth, frame {FRAME}, pod 0"
 
 
+def _curve_panel(img: np.ndarray, y0: int, x_range, y_range, curves, label: str) -> None:
+    """A panel of ``img`` from row ``y0``: each of ``curves`` (rows of x, y; BGR colour; dots or not)
+    over a grid with nice ticks, ``label`` in its corner."""
+    from dcs_filter.plot import MARGIN_L, MARGIN_R, PANEL, _nice_ticks
+    x0, x1, y1 = MARGIN_L, img.shape[1] - MARGIN_R, y0 + PANEL - 40
+    (xa, xb), (ya, yb) = x_range, y_range
+
+    def px(x, y):
+        return (x0 + (x - xa) / (xb - xa) * (x1 - x0), y1 - (min(max(y, ya), yb) - ya) / (yb - ya) * (y1 - y0))
+    for v in _nice_ticks(ya, yb):
+        yy = int(px(xa, v)[1])
+        cv2.line(img, (x0, yy), (x1, yy), (225, 225, 225), 1)
+        cv2.putText(img, f"{v:g}", (8, yy + 5), FONT, 0.45, (40, 40, 40), 1, cv2.LINE_AA)
+    for v in _nice_ticks(xa, xb, 8):
+        xx = int(px(v, ya)[0])
+        cv2.line(img, (xx, y0), (xx, y1), (225, 225, 225), 1)
+        cv2.putText(img, f"{v:g}", (xx - 10, y1 + 18), FONT, 0.45, (40, 40, 40), 1, cv2.LINE_AA)
+    cv2.rectangle(img, (x0, y0), (x1, y1), (40, 40, 40), 1)
+    for rows, colour, dots in curves:
+        pts = np.array([px(x, y) for x, y in rows if xa <= x <= xb])
+        cv2.polylines(img, [np.round(pts * 16).astype(np.int32)], False, colour, 2, cv2.LINE_AA, shift=4)
+        for x, y in pts if dots else ():
+            cv2.circle(img, (int(x), int(y)), 4, colour, -1, cv2.LINE_AA)
+    cv2.putText(img, label, (x0 + 8, y0 + 20), FONT, 0.55, (40, 40, 40), 1, cv2.LINE_AA)
+
+
+def stereo_density(work: Work, path: Path) -> str:
+    """Middlebury's motorcycle pair: what share of the reported pixels is wrong against how many
+    are reported, stereo.sgbm (filled, cut at its confidence) and plain SGBM (its uniqueness ratio)."""
+    from dcs_filter.plot import PANEL
+    from dcs_stereo.bench import UNIQUENESS, density_curves
+    ours_colour, plain_colour = (180, 110, 30), (40, 130, 230)
+    img = np.full((2 * PANEL + 110, 1000, 3), 255, np.uint8)
+    cv2.putText(img, "Middlebury motorcycle, disparities 0-96: % of the pixels reported that are wrong, against the % "
+                "reported", (90, 30), FONT, 0.55, (40, 40, 40), 1, cv2.LINE_AA)
+    for k, px in enumerate((1.0, 2.0)):
+        ours, plain = density_curves(96, px)
+        top = float(np.ceil(max(ours[:, 1].max(), plain[:, 1].max()) / 2) * 2)
+        _curve_panel(img, 50 + k * PANEL, (40.0, 100.0), (0.0, top), ((ours, ours_colour, False),
+                                                                     (plain, plain_colour, True)), f"bad-{px:.1f}")
+    y = 2 * PANEL + 75
+    cv2.putText(img, "stereo.sgbm, fill on, cut at its confidence", (90, y), FONT, 0.5, ours_colour, 1, cv2.LINE_AA)
+    cv2.putText(img, f"plain cv2.StereoSGBM, uniqueness {', '.join(map(str, UNIQUENESS))} %", (470, y), FONT, 0.5,
+                plain_colour, 1, cv2.LINE_AA)
+    cv2.putText(img, "% of the pixels with a true disparity that have one", (350, y + 25), FONT, 0.5, (40, 40, 40), 1,
+                cv2.LINE_AA)
+    cv2.imwrite(str(path), img)
+    return ("dcs_stereo.bench.density_curves(96, 1.0) and (96, 2.0): scikit-image's Middlebury motorcycle pair, "
+            "stereo.sgbm and plain cv2.StereoSGBM")
+
+
 def stereo_cloud(work: Work, path: Path) -> str:
     """The frame's fused points, tinted by pod, splatted into a colour camera (nearest point wins)."""
     from dcsflow.face.porttypes import named
@@ -371,7 +422,7 @@ def markup_next(work: Work, path: Path) -> str:
 
 PICTURES = {f.__name__ + suffix: f for f, suffix in (
     (architecture, ".svg"), (demo_graph, ".svg"), (rig_mono_pair, ".png"), (rig_mono_detail, ".png"),
-    (rig_colour, ".png"), (rig_depth, ".png"), (stereo_depth, ".png"), (stereo_cloud, ".png"), (scan_tsdf, ".png"),
+    (rig_colour, ".png"), (rig_depth, ".png"), (stereo_depth, ".png"), (stereo_density, ".png"), (stereo_cloud, ".png"), (scan_tsdf, ".png"),
     (landmarks_on_scan, ".png"), (landmark_error, ".png"), (trajectory, ".png"), (conform_james, ".png"),
     (calibration_coverage, ".png"), (fap_preview, ".png"), (markup, ".png"), (markup_wireframe, ".png"),
     (markup_next, ".png"), (texture_in_blender, ".png"))}
