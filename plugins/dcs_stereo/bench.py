@@ -117,19 +117,27 @@ def middlebury(quick: bool):
     return figures
 
 
-def _synthetic_take(tmp: Path, frames: int) -> Path:
-    """A take of the synthetic rig at its defaults, with both matchers: its store."""
+def _synthetic_graph(path: Path, frames: int, matchers: dict[str, str]):
+    """The synthetic rig at its defaults filming ``frames`` frames, and the stereo nodes
+    {id: type} on it, written to ``path``: the loaded graph."""
     import dcsflow
-    (tmp / "t.yaml").write_text(f"""\
+    stereo = "".join(f"  - {{id: {nid}, type: {t}, inputs: {{mono: rig.mono, colour: rig.colour, "
+                     f"calibration: rig.calibration}}}}\n" for nid, t in matchers.items())
+    path.write_text(f"""\
 dcsflow: 1
 frame_chunk: {frames}
 nodes:
   - {{id: performance, type: synthetic.performance, params: {{frames: {frames}}}}}
   - {{id: rig, type: synthetic.rig, inputs: {{mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}}}
-  - {{id: sgbm, type: stereo.sgbm, inputs: {{mono: rig.mono, colour: rig.colour, calibration: rig.calibration}}}}
-  - {{id: bm, type: stereo.bm, inputs: {{mono: rig.mono, colour: rig.colour, calibration: rig.calibration}}}}
-""")
-    dcsflow.run(dcsflow.load_graph(tmp / "t.yaml"), str(tmp / "t.dcs"), str(tmp / "out"), progress=False)
+""" + stereo)
+    return dcsflow.load_graph(path)
+
+
+def _synthetic_take(tmp: Path, frames: int) -> Path:
+    """A take of the synthetic rig at its defaults, with both matchers: its store."""
+    import dcsflow
+    g = _synthetic_graph(tmp / "t.yaml", frames, {"sgbm": "stereo.sgbm", "bm": "stereo.bm"})
+    dcsflow.run(g, str(tmp / "t.dcs"), str(tmp / "out"), progress=False)
     return tmp / "t.dcs"
 
 
@@ -169,15 +177,7 @@ def speed(quick: bool):
     frames = 2 if quick else 4
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        (tmp / "s.yaml").write_text(f"""\
-dcsflow: 1
-frame_chunk: {frames}
-nodes:
-  - {{id: performance, type: synthetic.performance, params: {{frames: {frames}}}}}
-  - {{id: rig, type: synthetic.rig, inputs: {{mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}}}
-  - {{id: stereo, type: stereo.sgbm, inputs: {{mono: rig.mono, colour: rig.colour, calibration: rig.calibration}}}}
-""")
-        g = dcsflow.load_graph(tmp / "s.yaml")
+        g = _synthetic_graph(tmp / "s.yaml", frames, {"stereo": "stereo.sgbm"})
         dcsflow.run(g, str(tmp / "s.dcs"), str(tmp / "out"), until="rig", progress=False)
         st = Store.open(str(tmp / "s.dcs"))
         mono = st.read_frames("rig", "mono", range(0, frames))
