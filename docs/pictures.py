@@ -188,30 +188,17 @@ def stereo_depth(work: Work, path: Path) -> str:
     return f"dcsflow run graphs/demo.yaml (stereo kept); nodes/stereo/depth against nodes/rig/depth, frame {FRAME}, pod 0"
 
 
-def _curve_panel(img: np.ndarray, y0: int, x_range, y_range, curves, label: str) -> None:
+def _curve_panel(img: np.ndarray, y0: int, x_range, y_range, curves, text: str) -> None:
     """A panel of ``img`` from row ``y0``: each of ``curves`` (rows of x, y; BGR colour; dots or not)
-    over a grid with nice ticks, ``label`` in its corner."""
-    from dcs_filter.plot import MARGIN_L, MARGIN_R, PANEL, _nice_ticks
-    x0, x1, y1 = MARGIN_L, img.shape[1] - MARGIN_R, y0 + PANEL - 40
-    (xa, xb), (ya, yb) = x_range, y_range
-
-    def px(x, y):
-        return (x0 + (x - xa) / (xb - xa) * (x1 - x0), y1 - (min(max(y, ya), yb) - ya) / (yb - ya) * (y1 - y0))
-    for v in _nice_ticks(ya, yb):
-        yy = int(px(xa, v)[1])
-        cv2.line(img, (x0, yy), (x1, yy), (225, 225, 225), 1)
-        cv2.putText(img, f"{v:g}", (8, yy + 5), FONT, 0.45, (40, 40, 40), 1, cv2.LINE_AA)
-    for v in _nice_ticks(xa, xb, 8):
-        xx = int(px(v, ya)[0])
-        cv2.line(img, (xx, y0), (xx, y1), (225, 225, 225), 1)
-        cv2.putText(img, f"{v:g}", (xx - 10, y1 + 18), FONT, 0.45, (40, 40, 40), 1, cv2.LINE_AA)
-    cv2.rectangle(img, (x0, y0), (x1, y1), (40, 40, 40), 1)
+    over the chart's axes, ``text`` in its corner."""
+    from dcs_filter.plot import axes, label
+    px = axes(img, y0, x_range, y_range, x_text=lambda x: f"{x:g}", y_text=lambda y: f"{y:g}")
     for rows, colour, dots in curves:
-        pts = np.array([px(x, y) for x, y in rows if xa <= x <= xb])
+        pts = np.array([px(x, y) for x, y in rows if x_range[0] <= x <= x_range[1]])
         cv2.polylines(img, [np.round(pts * 16).astype(np.int32)], False, colour, 2, cv2.LINE_AA, shift=4)
         for x, y in pts if dots else ():
             cv2.circle(img, (int(x), int(y)), 4, colour, -1, cv2.LINE_AA)
-    cv2.putText(img, label, (x0 + 8, y0 + 20), FONT, 0.55, (40, 40, 40), 1, cv2.LINE_AA)
+    label(img, y0, text)
 
 
 def stereo_density(work: Work, path: Path) -> str:

@@ -40,34 +40,48 @@ def _nice_ticks(lo: float, hi: float, n: int = 4) -> np.ndarray:
     return np.arange(np.ceil(lo / step) * step, hi + step / 2, step)
 
 
-def panel(img: np.ndarray, y0: int, t: np.ndarray, series, label: str, lo: float | None = None,
+def axes(img: np.ndarray, y0: int, x_range: tuple[float, float], y_range: tuple[float, float],
+         x_text=lambda x: f"{int(x)}", y_text=lambda y: f"{y:.1f}"):
+    """A chart's frame in ``img``, PANEL high from row ``y0``: a grid with nice ticks over the
+    ranges, labelled by ``x_text`` and ``y_text``, and a box. Returns the function from (x, y) to
+    pixels (y clamped to its range)."""
+    x0, x1, y1 = MARGIN_L, img.shape[1] - MARGIN_R, y0 + PANEL - 40
+    (xa, xb), (ya, yb) = x_range, y_range
+
+    def px(x, y):
+        return (x0 + (x - xa) / max(xb - xa, 1) * (x1 - x0), y1 - (min(max(y, ya), yb) - ya) / (yb - ya) * (y1 - y0))
+
+    for v in _nice_ticks(ya, yb):
+        _, yy = px(xa, v)
+        cv2.line(img, (x0, int(yy)), (x1, int(yy)), GRID, 1)
+        cv2.putText(img, y_text(v), (8, int(yy) + 5), FONT, 0.45, INK, 1, cv2.LINE_AA)
+    for f in _nice_ticks(float(xa), float(xb), 8):
+        xx, _ = px(f, ya)
+        cv2.line(img, (int(xx), y0), (int(xx), y1), GRID, 1)
+        cv2.putText(img, x_text(f), (int(xx) - 10, y1 + 18), FONT, 0.45, INK, 1, cv2.LINE_AA)
+    cv2.rectangle(img, (x0, y0), (x1, y1), INK, 1)
+    return px
+
+
+def label(img: np.ndarray, y0: int, text: str) -> None:
+    """A chart's label, in the corner of its frame from row ``y0``."""
+    cv2.putText(img, text, (MARGIN_L + 8, y0 + 20), FONT, 0.55, INK, 1, cv2.LINE_AA)
+
+
+def panel(img: np.ndarray, y0: int, t: np.ndarray, series, text: str, lo: float | None = None,
           hi: float | None = None) -> None:
     """One chart panel of ``img``, PANEL high from row ``y0``: each of ``series`` (values against t,
-    BGR colour, line width) over a grid with nice ticks, ``label`` in its corner; the value axis spans
+    BGR colour, line width) over a grid with nice ticks, ``text`` in its corner; the value axis spans
     the series (padded) unless ``lo`` and ``hi`` are given."""
-    x0, x1, y1 = MARGIN_L, img.shape[1] - MARGIN_R, y0 + PANEL - 40
     if lo is None or hi is None:
         lo, hi = (float(min(np.nanmin(v) for v, _, _ in series)), float(max(np.nanmax(v) for v, _, _ in series)))
         pad = max(hi - lo, 0.1) * 0.08
         lo, hi = lo - pad, hi + pad
-
-    def px(frame, value):
-        return (x0 + (frame - t[0]) / max(t[-1] - t[0], 1) * (x1 - x0),
-                y1 - (min(max(value, lo), hi) - lo) / (hi - lo) * (y1 - y0))
-
-    for v in _nice_ticks(lo, hi):
-        _, yy = px(t[0], v)
-        cv2.line(img, (x0, int(yy)), (x1, int(yy)), GRID, 1)
-        cv2.putText(img, f"{v:.1f}", (8, int(yy) + 5), FONT, 0.45, INK, 1, cv2.LINE_AA)
-    for f in _nice_ticks(float(t[0]), float(t[-1]), 8):
-        xx, _ = px(f, lo)
-        cv2.line(img, (int(xx), y0), (int(xx), y1), GRID, 1)
-        cv2.putText(img, f"{int(f)}", (int(xx) - 10, y1 + 18), FONT, 0.45, INK, 1, cv2.LINE_AA)
-    cv2.rectangle(img, (x0, y0), (x1, y1), INK, 1)
+    px = axes(img, y0, (t[0], t[-1]), (lo, hi))
     for values, colour, thick in series:
         pts = np.array([px(f, v) for f, v in zip(t, values)], np.float64)
         cv2.polylines(img, [np.round(pts * 16).astype(np.int32)], False, colour, thick, cv2.LINE_AA, shift=4)
-    cv2.putText(img, label, (x0 + 8, y0 + 20), FONT, 0.55, INK, 1, cv2.LINE_AA)
+    label(img, y0, text)
 
 
 def trajectory(location: str, node: str, vertex: int, out: Path | None = None) -> Path:
