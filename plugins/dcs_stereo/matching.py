@@ -118,17 +118,10 @@ def match_rectified(rl: np.ndarray, rr: np.ndarray, matcher, right_matcher, wls,
     else:
         disp = raw
         edge_conf = np.ones(raw.shape, np.float32)
-    disp = disp.copy()
-    disp[~valid] = np.nan
+    disp = np.where(valid, disp, np.nan).astype(np.float32)
     unmatched = np.zeros(raw.shape, bool)
     if checks.fill:
-        holes = ~valid & lit
-        from_match = holes & matched
-        disp[from_match] = raw[from_match]
-        if filtered is not None:
-            unmatched = holes & ~from_match & (filtered >= min_disp)
-            disp[unmatched] = filtered[unmatched]
-        valid = valid | from_match | unmatched
+        disp, valid, unmatched = _filled(disp, valid, ~valid & lit, matched, raw, filtered, min_disp)
     lhp, rhp = refine.highpass(rl), refine.highpass(rr)
     if checks.refine_window:
         disp = refine.refine(lhp, rhp, disp, checks.refine_window, checks.refine_iterations, checks.max_refine_px)
@@ -137,6 +130,20 @@ def match_rectified(rl: np.ndarray, rr: np.ndarray, matcher, right_matcher, wls,
     # the WLS filter's interpolation, where no match was, ranks below every match
     conf[unmatched] = _UNMATCHED
     return disp, valid, np.where(valid, conf, 0).astype(np.float32)
+
+
+def _filled(disp: np.ndarray, valid: np.ndarray, holes: np.ndarray, matched: np.ndarray, raw: np.ndarray,
+            filtered: np.ndarray | None, min_disp: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``disp`` with its ``holes`` filled from the matcher's own (unchecked) match where it made
+    one, else from the WLS filter's interpolation; the pixels that now have a disparity; and those
+    filled from the interpolation (no match there)."""
+    from_match = holes & matched
+    disp = np.where(from_match, raw, disp)
+    unmatched = np.zeros(holes.shape, bool)
+    if filtered is not None:
+        unmatched = holes & ~from_match & (filtered >= min_disp)
+        disp = np.where(unmatched, filtered, disp)
+    return disp.astype(np.float32), valid | from_match | unmatched, unmatched
 
 
 WINDOW_PX = 9         # the window the agreement of unrefined matches is measured over
