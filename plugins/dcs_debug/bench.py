@@ -175,14 +175,31 @@ def _environment(values: dict):
                 os.environ[k] = v
 
 
+def _array_paths(group, prefix: str = "") -> dict:
+    """Every array under a Zarr group, by its path."""
+    out = {f"{prefix}{name}": arr for name, arr in group.arrays()}
+    for name, sub in group.groups():
+        out |= _array_paths(sub, f"{prefix}{name}/")
+    return out
+
+
+def _same_arrays(a: Path, b: Path) -> bool:
+    """Whether two stores hold the same arrays, element for element (NaN equal to NaN), read one
+    array at a time."""
+    import numpy as np
+    import zarr
+    left, right = (_array_paths(zarr.open_group(str(s), mode="r")["nodes"]) for s in (a, b))
+    return left.keys() == right.keys() and all(
+        left[k].dtype == right[k].dtype
+        and np.array_equal(left[k][...], right[k][...], equal_nan=left[k].dtype.kind == "f") for k in left)
+
+
 def dask_speedup(quick: bool):
     """The stereo-heavy part of the demo, serial and then on 2 Dask workers, each process held to
     one thread, so that the ratio measures scheduling and I/O, not threads contending for cores.
     The workers are a LocalCluster started before the run, as a farm's are. Both stores must be
     byte-identical."""
     import dask
-    import numpy as np
-    import zarr
     from dask.distributed import LocalCluster
 
     from dcsflow import DASK_WORKER_ENVIRON
@@ -197,9 +214,7 @@ def dask_speedup(quick: bool):
         with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
             farm = run_measured(graph_path, Path(d) / "dask" / "s.dcs", "--executor", "dask", "--scheduler",
                                 cluster.scheduler_address)["summary"]
-        a, b = (zarr.open_group(str(Path(d) / n / "s.dcs"), mode="r") for n in ("serial", "dask"))
-        same = all(np.array_equal(a[f"nodes/{k}"][...], b[f"nodes/{k}"][...])
-                   for k in ("rig/mono", "rig/colour", "stereo/depth"))
+        same = _same_arrays(Path(d) / "serial" / "s.dcs", Path(d) / "dask" / "s.dcs")
     items = serial["ran"]
     overhead_ms = (2 * farm["seconds"] - serial["seconds"]) / items * 1000
     return [
@@ -209,7 +224,7 @@ def dask_speedup(quick: bool):
                round(overhead_ms), "ms", "(for information)", True),
         Figure("serial seconds, one thread", round(serial["seconds"], 1), "s", "(for information)", True),
         Figure("2 Dask workers seconds, one thread each", round(farm["seconds"], 1), "s", "(for information)", True),
-        Figure("the same bytes on both", int(same), "bool", "== 1", same),
+        Figure("every array of the two stores equal", int(same), "bool", "== 1", same),
     ]
 
 
