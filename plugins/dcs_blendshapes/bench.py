@@ -5,40 +5,16 @@ speed against scipy's lsq_linear run per frame as its documentation shows."""
 
 from __future__ import annotations
 
-import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 import zarr
 
-from dcsflow import Benchmark, Figure, at_least, at_most, run_graph
+from dcsflow import Benchmark, Figure, at_least, at_most
 from dcsflow.face import bounded, ict, shapeset
 
 SPEED_FRAMES = 400   # frames our solver does at once
 PEER_FRAMES = 8      # frames lsq_linear does, one at a time
-
-
-def _graph(frames: int, subject: str) -> str:
-    from dcs_landmarks.bench import take_graph
-    return take_graph(frames, overlap_scan=True, subject=subject) + """\
-  - id: conform
-    type: conform.nicp
-    inputs: {scan: overlap.scan, landmarks: edited.landmarks, start: edited.head}
-  - id: smooth
-    type: filter.gaussian
-    inputs: {input: conform.mesh, pose: faps.pose}
-  - id: solve
-    type: blendshapes.solve
-    inputs: {mesh: smooth.output, pose: faps.pose}
-  - id: solve_landmarks
-    type: blendshapes.solve
-    inputs: {landmarks: edited.landmarks, pose: faps.pose}
-  - id: solve_truth
-    type: blendshapes.solve
-    inputs: {mesh: performance.mesh, pose: performance.pose}
-    truth: [mesh, pose]   # the floor: the solve given the true surface and head pose
-"""
 
 
 def _remade(root, node: str) -> np.ndarray:
@@ -95,44 +71,42 @@ def accuracy(quick: bool) -> list[Figure]:
 
 
 def _accuracy(frames: int, subject: str, label: str, gated: bool) -> list[Figure]:
+    from dcs_conform.bench import conformed_take
     face = np.arange(ict.outline()[0]) < ict.FACE_VERTICES
-    with tempfile.TemporaryDirectory() as tmp:
-        graph = Path(tmp) / "take.yaml"
-        graph.write_text(_graph(frames, subject))
-        summary = run_graph(graph, Path(tmp) / "take.dcs")
-        root = zarr.open_group(str(Path(tmp) / "take.dcs"), mode="r")
-        truth = root["nodes/performance/weights"][...].astype(np.float64)
-        names = tuple(root["nodes/solve/weights"].attrs["labels"])
-        seen = np.linalg.norm(shapeset.ict_set().deltas[:, face], axis=2).max(1) > 0.2
-        remade = _remade(root, "solve")
-        smoothed = root["nodes/smooth/output"][...].astype(np.float64)
+    store, summary = conformed_take(frames, subject)
+    root = zarr.open_group(str(store), mode="r")
+    truth = root["nodes/performance/weights"][...].astype(np.float64)
+    names = tuple(root["nodes/solve/weights"].attrs["labels"])
+    seen = np.linalg.norm(shapeset.ict_set().deltas[:, face], axis=2).max(1) > 0.2
+    remade = _remade(root, "solve")
+    smoothed = root["nodes/smooth/output"][...].astype(np.float64)
 
-        def rmse(a, b):
-            return float(np.sqrt(np.mean(np.sum((a[:, face] - b[:, face]) ** 2, axis=-1))))
+    def rmse(a, b):
+        return float(np.sqrt(np.mean(np.sum((a[:, face] - b[:, face]) ** 2, axis=-1))))
 
-        seconds = summary["nodes"]["solve"]["seconds"]
-        remade_rmse = rmse(remade, smoothed)
-        figures = _weight_figures(f"{label}: from the conformed, smoothed mesh ({frames} frames)",
-                                  root["nodes/solve/weights"][...], truth, names, seen, gated)
-        figures += [
-            at_most(f"{label}: the face re-made from the weights against the conformed, smoothed mesh, vertex RMSE "
-                    "over the face region", remade_rmse, 0.3, "mm") if gated else
-            Figure(f"{label}: the face re-made against the conformed, smoothed mesh, vertex RMSE",
-                   round(remade_rmse, 4), "mm", "reported", True),
-            Figure(f"{label}: the conformed, smoothed surface's distance from the re-made face along its normals, "
-                   "RMS over the face region (the solve's fit_mm)", round(float(np.sqrt(np.mean(
-                       root["nodes/solve/fit_mm"][...] ** 2))), 4), "mm", "reported", True),
-            Figure(f"{label}: the expression re-made (each frame's displacement from the neutral frame, head pose "
-                   "out) against the true one, vertex RMSE over the face region", round(_expression_error(
-                       root, remade, root["nodes/solve/pose"][...], face), 4), "mm", "reported", True),
-            Figure(f"{label}: the conformed, smoothed mesh's expression against the true one, likewise",
-                   round(_expression_error(root, smoothed, root["nodes/faps/pose"][...], face), 4), "mm",
-                   "reported", True)]
-        figures += _floor(root, label, truth, names, seen, rmse)
-        figures += _weight_figures(f"{label}: from the tracked landmarks alone",
-                                   root["nodes/solve_landmarks/weights"][...], truth, names, seen, False)
-        figures.append(Figure(f"{label}: blendshapes.solve in the graph: seconds a frame (pose refinement included)",
-                              round(seconds / frames, 4), "s", "reported", True))
+    seconds = summary["nodes"]["solve"]["seconds"]
+    remade_rmse = rmse(remade, smoothed)
+    figures = _weight_figures(f"{label}: from the conformed, smoothed mesh ({frames} frames)",
+                              root["nodes/solve/weights"][...], truth, names, seen, gated)
+    figures += [
+        at_most(f"{label}: the face re-made from the weights against the conformed, smoothed mesh, vertex RMSE "
+                "over the face region", remade_rmse, 0.3, "mm") if gated else
+        Figure(f"{label}: the face re-made against the conformed, smoothed mesh, vertex RMSE",
+               round(remade_rmse, 4), "mm", "reported", True),
+        Figure(f"{label}: the conformed, smoothed surface's distance from the re-made face along its normals, "
+               "RMS over the face region (the solve's fit_mm)", round(float(np.sqrt(np.mean(
+                   root["nodes/solve/fit_mm"][...] ** 2))), 4), "mm", "reported", True),
+        Figure(f"{label}: the expression re-made (each frame's displacement from the neutral frame, head pose "
+               "out) against the true one, vertex RMSE over the face region", round(_expression_error(
+                   root, remade, root["nodes/solve/pose"][...], face), 4), "mm", "reported", True),
+        Figure(f"{label}: the conformed, smoothed mesh's expression against the true one, likewise",
+               round(_expression_error(root, smoothed, root["nodes/faps/pose"][...], face), 4), "mm",
+               "reported", True)]
+    figures += _floor(root, label, truth, names, seen, rmse)
+    figures += _weight_figures(f"{label}: from the tracked landmarks alone",
+                               root["nodes/solve_landmarks/weights"][...], truth, names, seen, False)
+    figures.append(Figure(f"{label}: blendshapes.solve in the graph: seconds a frame (pose refinement included)",
+                          round(seconds / frames, 4), "s", "reported", True))
     return figures
 
 

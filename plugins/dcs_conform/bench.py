@@ -22,9 +22,13 @@ from . import accuracy, generic
 SCAN_FIELDS = named("scan").fields
 
 
-def _graph(frames: int, subject: str) -> str:
-    from dcs_landmarks.bench import take_graph
-    return take_graph(frames, overlap_scan=True, subject=subject) + """\
+def conformed_take(frames: int, subject: str) -> tuple[Path, dict]:
+    """The store of a synthetic take through the trackers (the fit-only one beside), both conformers,
+    the filter and the blend-shape solves (from the smoothed mesh, from the landmarks, and the floor's
+    from the truth): the take this benchmark and ``blendshapes.accuracy`` measure, run once when they
+    run in one command."""
+    from dcs_landmarks.bench import FIT_ONLY, cached_take, take_graph
+    graph = take_graph(frames, overlap_scan=True, subject=subject) + FIT_ONLY + """\
   - id: rbf
     type: conform.rbf
     inputs: {scan: overlap.scan, landmarks: edited.landmarks}
@@ -34,7 +38,19 @@ def _graph(frames: int, subject: str) -> str:
   - id: smooth
     type: filter.gaussian
     inputs: {input: nicp.mesh, pose: faps.pose}
+  - id: solve
+    type: blendshapes.solve
+    inputs: {mesh: smooth.output, pose: faps.pose}
+  - id: solve_landmarks
+    type: blendshapes.solve
+    inputs: {landmarks: edited.landmarks, pose: faps.pose}
+  - id: solve_truth
+    type: blendshapes.solve
+    inputs: {mesh: performance.mesh, pose: performance.pose}
+    truth: [mesh, pose]   # the floor: the solve given the true surface and head pose
 """
+    _, store, summary = cached_take(graph)
+    return store, summary
 
 
 def _peer(name: str, g: generic.Generic, scan: dict, marks: np.ndarray, ids: tuple[str, ...]):
@@ -96,66 +112,67 @@ def _take(frames: int, subject: str, label: str, targets: bool) -> list[Figure]:
     from dcs_landmarks.common import landmark_set
     face = np.arange(len(ict.load().neutral)) < ict.FACE_VERTICES
     faces = ict.load().faces
-    with tempfile.TemporaryDirectory() as tmp:
-        graph = Path(tmp) / "take.yaml"
-        graph.write_text(_graph(frames, subject))
-        store = Path(tmp) / "take.dcs"
-        summary = run_graph(graph, store)
-        root = zarr.open_group(str(store), mode="r")
-        scans = Store.open(str(store), "r").read_ragged("overlap", "scan", range(frames), SCAN_FIELDS)
-        surfaces = [Surface(s["vertices"], s["faces"]) for s in scans]
-        truth = root["nodes/performance/mesh"][...]
-        got = {n: accuracy.measure(root[f"nodes/{n}/{p}"][...], truth, faces, surfaces, face)
-               for n, p in (("nicp", "mesh"), ("smooth", "output"), ("rbf", "mesh"), ("track", "head"))}
-        floor = basis_floor(truth, root["nodes/performance/pose"][...])
-        got["floor"] = accuracy.measure(floor, truth, faces, surfaces, face)
-        true_marks = root["nodes/performance/landmarks"][...]
-        marks = landmark_accuracy.measure(true_marks, root["nodes/edited/landmarks"][...],
-                                          root["nodes/edited/confidence"][...], landmarks.load_set())
-        floor_marks = floor[:, landmark_set({"landmark_set": None, "ict_landmarks": None})[1]]
-        floor_off = np.linalg.norm(floor_marks[1:] - true_marks[1:], axis=-1)
-        per_frame = summary["nodes"]["nicp"]["seconds"] / frames
-        nicp, smooth = got["nicp"], got["smooth"]
-        check = at_most if targets else (lambda name, value, limit, unit: Figure(name, round(value, 4), unit,
-                                                                                  "(for information)", True))
-        figures = [
-            check(f"{label}: conform.nicp from the tracked head, vertex to its own true vertex, RMSE over the seen "
-                  f"face ({frames} frames)", nicp.vertex_rmse, 1.5, "mm"),
-            Figure(f"{label}: the same, the part along the surface", round(nicp.along_rmse, 3), "mm",
-                   "(for information)", True),
-            check(f"{label}: the same over the whole face region", nicp.whole_rmse, 2.5, "mm"),
-            check(f"{label}: conform.nicp to the true surface, median (seen face)", nicp.median, 0.3, "mm"),
-            check(f"{label}: the same, 95th percentile", nicp.p95, 1.0, "mm"),
-            check(f"{label}: smoothed (filter.gaussian, sigma 1, head pose), to the true surface, median",
-                  smooth.median, 0.3, "mm"),
-            check(f"{label}: smoothed, 95th percentile", smooth.p95, 1.0, "mm"),
-            Figure(f"{label}: smoothed, vertex RMSE seen / whole face", f"{smooth.vertex_rmse:.3f} / "
-                   f"{smooth.whole_rmse:.3f}", "mm", "(for information)", True),
-            Figure(f"{label}: conform.rbf (spline from the generic): median / p95 / vertex RMSE seen / whole",
-                   _triple(got["rbf"]), "mm", "(the seed's method)", True),
-            Figure(f"{label}: landmarks.track's fitted head (the start): median / p95 / vertex RMSE seen / whole",
-                   _triple(got["track"]), "mm", "(for information)", True),
-            Figure(f"{label}: floor, the fitted basis's least-squares best fit to each frame's true mesh (truth "
-                   f"known): median / p95 / vertex RMSE seen / whole", _triple(got["floor"]), "mm",
-                   "(no fit of the basis comes closer)", True),
-            Figure(f"{label}: floor: the part of its vertex RMSE (seen face) along the surface",
-                   round(got["floor"].along_rmse, 3), "mm", "(for information)", True),
-            Figure(f"{label}: floor: its landmarks, RMSE / 95th percentile / frames over 2 mm",
-                   f"{np.sqrt(np.mean(floor_off ** 2)):.2f} / {np.percentile(floor_off, 95):.2f} / "
-                   f"{100 * np.mean(floor_off > 2.0):.1f}", "mm / mm / %", "(no fit of the basis comes closer)", True),
-            Figure(f"{label}: share of the face's vertices the pods see", round(100 * nicp.seen, 1), "%",
-                   "(for information)", True),
-            at_most(f"{label}: conform.nicp seconds a frame (engine items)", per_frame, 1.0, "s"),
-            check(f"{label}: tracked landmarks, RMSE", marks.rmse, 1.0, "mm"),
-            check(f"{label}: tracked landmarks, 95th percentile", marks.p95, 2.0, "mm"),
-            check(f"{label}: tracked landmarks, drift (RMSE last 50 frames / first 50)", marks.drift, 1.3, "ratio"),
-            check(f"{label}: tracked landmark-frames off by more than 2 mm", 100 * marks.off, 2.0, "%"),
-            Figure(f"{label}: of those, flagged by the confidence", round(100 * marks.flagged, 1), "%",
-                   ">= 80.0" if targets else "(for information)", marks.flagged >= 0.8 or not targets),
-        ]
-        if targets:
-            figures += _dense_scan(scans[frames // 2], root["nodes/edited/landmarks"][frames // 2],
-                                   tuple(root["nodes/edited/landmarks"].attrs["labels"]))
+    store, summary = conformed_take(frames, subject)
+    root = zarr.open_group(str(store), mode="r")
+    scans = Store.open(str(store), "r").read_ragged("overlap", "scan", range(frames), SCAN_FIELDS)
+    surfaces = [Surface(s["vertices"], s["faces"]) for s in scans]
+    truth = root["nodes/performance/mesh"][...]
+    got = {n: accuracy.measure(root[f"nodes/{n}/{p}"][...], truth, faces, surfaces, face)
+           for n, p in (("nicp", "mesh"), ("smooth", "output"), ("rbf", "mesh"), ("track", "head"))}
+    floor = basis_floor(truth, root["nodes/performance/pose"][...])
+    got["floor"] = accuracy.measure(floor, truth, faces, surfaces, face)
+    true_marks = root["nodes/performance/landmarks"][...]
+    marks, track, fit_only = (landmark_accuracy.measure(true_marks, root[f"nodes/{n}/landmarks"][...],
+                                                        root[f"nodes/{n}/confidence"][...], landmarks.load_set())
+                              for n in ("edited", "track", "fit_only"))
+    floor_marks = floor[:, landmark_set({"landmark_set": None, "ict_landmarks": None})[1]]
+    floor_off = np.linalg.norm(floor_marks[1:] - true_marks[1:], axis=-1)
+    per_frame = summary["nodes"]["nicp"]["seconds"] / frames
+    nicp, smooth = got["nicp"], got["smooth"]
+    check = at_most if targets else (lambda name, value, limit, unit: Figure(name, round(value, 4), unit,
+                                                                              "(for information)", True))
+    figures = [
+        check(f"{label}: conform.nicp from the tracked head, vertex to its own true vertex, RMSE over the seen "
+              f"face ({frames} frames)", nicp.vertex_rmse, 1.5, "mm"),
+        Figure(f"{label}: the same, the part along the surface", round(nicp.along_rmse, 3), "mm",
+               "(for information)", True),
+        check(f"{label}: the same over the whole face region", nicp.whole_rmse, 2.5, "mm"),
+        check(f"{label}: conform.nicp to the true surface, median (seen face)", nicp.median, 0.3, "mm"),
+        check(f"{label}: the same, 95th percentile", nicp.p95, 1.0, "mm"),
+        check(f"{label}: smoothed (filter.gaussian, sigma 1, head pose), to the true surface, median",
+              smooth.median, 0.3, "mm"),
+        check(f"{label}: smoothed, 95th percentile", smooth.p95, 1.0, "mm"),
+        Figure(f"{label}: smoothed, vertex RMSE seen / whole face", f"{smooth.vertex_rmse:.3f} / "
+               f"{smooth.whole_rmse:.3f}", "mm", "(for information)", True),
+        Figure(f"{label}: conform.rbf (spline from the generic): median / p95 / vertex RMSE seen / whole",
+               _triple(got["rbf"]), "mm", "(the seed's method)", True),
+        Figure(f"{label}: landmarks.track's fitted head (the start): median / p95 / vertex RMSE seen / whole",
+               _triple(got["track"]), "mm", "(for information)", True),
+        Figure(f"{label}: floor, the fitted basis's least-squares best fit to each frame's true mesh (truth "
+               f"known): median / p95 / vertex RMSE seen / whole", _triple(got["floor"]), "mm",
+               "(no fit of the basis comes closer)", True),
+        Figure(f"{label}: floor: the part of its vertex RMSE (seen face) along the surface",
+               round(got["floor"].along_rmse, 3), "mm", "(for information)", True),
+        Figure(f"{label}: floor: its landmarks, RMSE / 95th percentile / frames over 2 mm",
+               f"{np.sqrt(np.mean(floor_off ** 2)):.2f} / {np.percentile(floor_off, 95):.2f} / "
+               f"{100 * np.mean(floor_off > 2.0):.1f}", "mm / mm / %", "(no fit of the basis comes closer)", True),
+        Figure(f"{label}: share of the face's vertices the pods see", round(100 * nicp.seen, 1), "%",
+               "(for information)", True),
+        at_most(f"{label}: conform.nicp seconds a frame (engine items)", per_frame, 1.0, "s"),
+        check(f"{label}: tracked landmarks, RMSE", marks.rmse, 1.0, "mm"),
+        check(f"{label}: tracked landmarks, 95th percentile", marks.p95, 2.0, "mm"),
+        check(f"{label}: tracked landmarks, drift (RMSE last 50 frames / first 50)", marks.drift, 1.3, "ratio"),
+        check(f"{label}: tracked landmark-frames off by more than 2 mm", 100 * marks.off, 2.0, "%"),
+        Figure(f"{label}: of those, flagged by the confidence", round(100 * marks.flagged, 1), "%",
+               ">= 80.0" if targets else "(for information)", marks.flagged >= 0.8 or not targets),
+        check(f"{label}: landmarks.track's RMSE / the fit-only tracker's (flow off: the head fitted to each scan "
+              "alone)", track.rmse / fit_only.rmse, 1.0, "ratio"),
+        Figure(f"{label}: fit only: RMSE / 95th percentile / drift", f"{fit_only.rmse:.3f} / {fit_only.p95:.3f} / "
+               f"{fit_only.drift:.3f}", "mm", "(baseline)", True),
+    ]
+    if targets:
+        figures += _dense_scan(scans[frames // 2], root["nodes/edited/landmarks"][frames // 2],
+                               tuple(root["nodes/edited/landmarks"].attrs["labels"]))
     return figures
 
 

@@ -94,19 +94,25 @@ FIT_ONLY = """\
     inputs: {colour: rig.colour, calibration: rig.calibration, scan: scan.scan, start: place.keyframe}
 """
 
-_TAKES: dict[int, tuple[Path, Path, dict]] = {}
+_TAKES: dict[str, tuple[Path, Path, dict]] = {}
 _TMP: list[tempfile.TemporaryDirectory] = []
 
 
-def _take(frames: int) -> tuple[Path, Path, dict]:
-    """(graph, store, run summary) of a synthetic take, made once per process for both benchmarks."""
-    if frames not in _TAKES:
+def cached_take(graph_text: str) -> tuple[Path, Path, dict]:
+    """(graph, store, run summary) of a graph run once per process: benchmarks that measure the same
+    take in one ``dcsflow bench`` command share its run. The store lives until the process ends."""
+    if graph_text not in _TAKES:
         _TMP.append(tempfile.TemporaryDirectory())
         graph = Path(_TMP[-1].name) / "take.yaml"
-        graph.write_text(take_graph(frames) + FIT_ONLY)
+        graph.write_text(graph_text)
         store = Path(_TMP[-1].name) / "take.dcs"
-        _TAKES[frames] = graph, store, run_graph(graph, store)
-    return _TAKES[frames]
+        _TAKES[graph_text] = graph, store, run_graph(graph, store)
+    return _TAKES[graph_text]
+
+
+def _take(frames: int) -> tuple[Path, Path, dict]:
+    """The trackers' take: ``take_graph`` with the fit-only tracker beside."""
+    return cached_take(take_graph(frames) + FIT_ONLY)
 
 
 def trackers(quick: bool):
