@@ -27,6 +27,7 @@ class Context:
         self.n_frames: int = task.n_frames
         self.frames = range(*task.frames)
         self.chunk: int = task.chunk
+        self.frame_chunk: int = task.frame_chunk
         self.keyframes: tuple[int, ...] = task.keyframes
         self.warnings: list[str] = []
         self.written: dict[str, set[int]] = {}

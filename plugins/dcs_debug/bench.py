@@ -135,11 +135,14 @@ def long_take(quick: bool):
             folder.mkdir()
             (folder / "take.yaml").write_text(POST_CAPTURE.format(frames=frames))
             runs[frames] = run_measured(folder / "take.yaml", folder / "take.dcs")
+            runs[frames]["store_mb"] = sum(_per_frame(Store.open(str(folder / "take.dcs"), "r"), frames).values())
     a, b = runs[short], runs[long]
     return [
         at_most(f"post-capture graph, {long} frames: peak resident memory", b["peak_mb"], 1536.0, "MB"),
         at_most(f"peak memory on {long} frames / on {short}", b["peak_mb"] / a["peak_mb"], 1.3, "ratio"),
         Figure(f"peak resident memory on {short} frames", round(a["peak_mb"]), "MB", "(for information)", True),
+        Figure(f"its store on {long} frames, a frame (in all)",
+               f"{b['store_mb']:.3f} ({b['store_mb'] * long / 1e3:.1f} GB)", "MB", "(for information)", True),
         Figure(f"seconds a frame on {long} frames", round(b["summary"]["seconds"] / long, 3), "s",
                "(for information)", True),
     ]
@@ -217,11 +220,18 @@ def dask_speedup(quick: bool):
         same = _same_arrays(Path(d) / "serial" / "s.dcs", Path(d) / "dask" / "s.dcs")
     items = serial["ran"]
     overhead_ms = (2 * farm["seconds"] - serial["seconds"]) / items * 1000
+    busy = {name: sum(n["seconds"] for n in s["nodes"].values()) for name, s in (("serial", serial), ("farm", farm))}
     return [
         at_least(f"stereo-heavy part, {frames} frames, one thread a process: serial / 2 Dask workers",
                  serial["seconds"] / farm["seconds"], 1.8, "ratio"),
         Figure(f"Dask's cost a work item beyond serial ({items} items: 2 x workers' seconds - serial's)",
                round(overhead_ms), "ms", "(for information)", True),
+        Figure("  of it, the items' own time on the workers beyond serial's, a work item",
+               round((busy["farm"] - busy["serial"]) / items * 1000), "ms", "(for information)", True),
+        Figure("  of it, the workers idle (waiting on the scheduler, the driver or what an item needs), a work "
+               "item", round((2 * farm["seconds"] - busy["farm"]) / items * 1000), "ms", "(for information)", True),
+        Figure("  less the serial run's own time outside its items (planning, the manifest), a work item",
+               round((serial["seconds"] - busy["serial"]) / items * 1000), "ms", "(for information)", True),
         Figure("serial seconds, one thread", round(serial["seconds"], 1), "s", "(for information)", True),
         Figure("2 Dask workers seconds, one thread each", round(farm["seconds"], 1), "s", "(for information)", True),
         Figure("every array of the two stores equal", int(same), "bool", "== 1", same),
@@ -305,7 +315,47 @@ def demo(quick: bool):
     ]
 
 
+#: the malformed graphs the tests refuse (a source checkout has them)
+BAD_GRAPHS = DEMO.parents[1] / "tests" / "data" / "bad_graphs"
+
+
+def _command(args: list[str], runs: int) -> tuple[float, set[int]]:
+    """``dcsflow ARGS`` in fresh processes ``runs`` times: the median wall seconds and the exit codes."""
+    import subprocess
+    import sys
+    seconds, codes = [], set()
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        codes.add(subprocess.run([sys.executable, "-m", "dcsflow", *args], capture_output=True, check=False).returncode)
+        seconds.append(time.perf_counter() - t0)
+    return sorted(seconds)[len(seconds) // 2], codes
+
+
+def commands(quick: bool):
+    """How long the commands a TD types take in a fresh process: validating the demo graph, listing
+    the plugins, and refusing each of the malformed graphs of the tests."""
+    bad_graphs = sorted(BAD_GRAPHS.glob("*.yaml"))
+    if not DEMO.exists() or not bad_graphs:
+        raise RuntimeError(f"{DEMO.parent} or {BAD_GRAPHS}: the graphs are not there (a source checkout has them)")
+    runs = 3 if quick else 7
+    validate, validate_codes = _command(["validate", str(DEMO)], runs)
+    plugins, plugins_codes = _command(["plugins"], runs)
+    bad = {p.stem: _command(["validate", str(p)], 1) for p in (bad_graphs[:5] if quick else bad_graphs)}
+    slowest = max(bad, key=lambda name: bad[name][0])
+    refused = sum(codes == {2} for _, codes in bad.values())
+    return [
+        at_most(f"dcsflow validate graphs/demo.yaml, median of {runs} fresh processes", validate, 0.5, "s"),
+        Figure("  its exit status", ", ".join(map(str, sorted(validate_codes))), "", "== 0", validate_codes == {0}),
+        at_most(f"dcsflow plugins, median of {runs}", plugins, 0.5, "s"),
+        Figure("  its exit status", ", ".join(map(str, sorted(plugins_codes))), "", "== 0", plugins_codes == {0}),
+        at_most(f"a malformed graph refused by dcsflow validate: the slowest of {len(bad)} "
+                f"(tests/data/bad_graphs/{slowest}.yaml)", bad[slowest][0], 2.0, "s"),
+        Figure("  of them refused with exit status 2", f"{refused} of {len(bad)}", "", "all", refused == len(bad)),
+    ]
+
+
 BENCHMARKS = [
+    Benchmark("engine.commands", "the commands a TD types: validate, plugins, a malformed graph refused", commands),
     Benchmark("engine.noop_rerun", "a rerun with nothing changed plans and finishes quickly", noop_rerun),
     Benchmark("engine.overhead", "engine time per work item beyond the nodes' own compute", overhead),
     Benchmark("engine.edit_one_frame", "a one-frame journal edit reruns only what reads that frame", edit_one_frame),

@@ -22,7 +22,7 @@ class Summary(Node):
     def compute(self, ctx):
         spend(ctx)
         name = ctx.params["filename"] or f"{ctx.node}.csv"
-        step = ctx.task.frame_chunk
+        step = ctx.frame_chunk
         with open(ctx.output_file(name), "w") as f:
             sep = ctx.params["separator"]
             f.write(f"frame{sep}sum\n")
