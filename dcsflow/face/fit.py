@@ -41,7 +41,12 @@ class FitState:
 
     @staticmethod
     def size(model: HeadModel) -> int:
-        return 12 + len(model.identities) + len(model.expression_names)
+        return FitState.length(len(model.identities), len(model.expression_names))
+
+    @staticmethod
+    def length(n_identity: int, n_expression: int) -> int:
+        """The length of the vector of a fit with this many identity and expression weights."""
+        return 12 + n_identity + n_expression
 
 
 @dataclass(frozen=True)

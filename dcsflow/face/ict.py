@@ -58,17 +58,34 @@ def outline() -> tuple[int, tuple[str, ...]]:
 
 
 @functools.lru_cache(maxsize=1)
+def identity_count() -> int:
+    """How many identity shapes the head has, read without the shapes (for a node's specs)."""
+    with np.load(DATA) as d:
+        return len(d["identity_names"])
+
+
+@functools.lru_cache(maxsize=1)
+def mesh() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(neutral [V, 3], faces, uv, faces_uv) of the head, read without the shapes: the mesh alone,
+    at a fraction of the cost of load()."""
+    with np.load(DATA) as d:
+        return (d["neutral"].astype(np.float32), d["faces"].astype(np.int32), d["uv"].astype(np.float32),
+                d["faces_uv"].astype(np.int32))
+
+
+@functools.lru_cache(maxsize=1)
 def load() -> HeadModel:
+    neutral, faces, uv, faces_uv = mesh()
     with np.load(DATA) as d:
         return HeadModel(
-            neutral=d["neutral"].astype(np.float32),
-            faces=d["faces"].astype(np.int32),
+            neutral=neutral,
+            faces=faces,
             expression_names=tuple(str(n) for n in d["expression_names"]),
             expressions=d["expressions"].astype(np.float32),
             identities=d["identities"].astype(np.float32),
             landmarks68=d["landmarks68"].astype(np.int64),
-            uv=d["uv"].astype(np.float32),
-            faces_uv=d["faces_uv"].astype(np.int32),
+            uv=uv,
+            faces_uv=faces_uv,
         )
 
 

@@ -56,8 +56,8 @@ def load(mesh_path: str | None, scale: float, landmark_path: str | None, snap_pa
     """The generic mesh from params; SpecError naming the file and what is wrong. ``whole_head``:
     the ICT head's default snap mask takes in its head and neck."""
     if mesh_path is None:
-        model = ict.load()
-        vertices, faces, uv, faces_uv = model.neutral.astype(np.float64), model.faces, model.uv, model.faces_uv
+        neutral, faces, uv, faces_uv = ict.mesh()
+        vertices = neutral.astype(np.float64)
         default_snap = functools.partial(ict.snap_mask, head=whole_head)
         source = "the built-in ICT head"
     else:

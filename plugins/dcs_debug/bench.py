@@ -320,13 +320,17 @@ BAD_GRAPHS = DEMO.parents[1] / "tests" / "data" / "bad_graphs"
 
 
 def _command(args: list[str], runs: int) -> tuple[float, set[int]]:
-    """``dcsflow ARGS`` in fresh processes ``runs`` times: the median wall seconds and the exit codes."""
+    """``dcsflow ARGS`` in fresh processes ``runs`` times: the median wall seconds and the exit codes.
+    Python may cache its bytecode, as in an installed package (a test environment may have set
+    PYTHONDONTWRITEBYTECODE, which makes every start compile every module)."""
     import subprocess
     import sys
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     seconds, codes = [], set()
     for _ in range(runs):
         t0 = time.perf_counter()
-        codes.add(subprocess.run([sys.executable, "-m", "dcsflow", *args], capture_output=True, check=False).returncode)
+        codes.add(subprocess.run([sys.executable, "-m", "dcsflow", *args], capture_output=True, check=False,
+                                 env=env).returncode)
         seconds.append(time.perf_counter() - t0)
     return sorted(seconds)[len(seconds) // 2], codes
 

@@ -244,7 +244,7 @@ class Track(SegmentedTracker):
         n = inputs["scan"].n_frames
         if inputs["colour"].n_frames != n:
             raise SpecError(f"input 'colour' has {inputs['colour'].n_frames} frames, 'scan' {n}")
-        size = FitState.size(fitter().model)
+        size = FitState.length(ict.identity_count(), len(ict.outline()[1]))  # the head not loaded
         cams = inputs["colour"].frame_shape[0]
         return {"landmarks": FrameSpec(n, (len(lmset.ids), 3), "float32", labels=lmset.ids),
                 "confidence": FrameSpec(n, (len(lmset.ids),), "float32", labels=lmset.ids),
