@@ -274,9 +274,10 @@ def _edit_loop(graph: Path, store: Path, frames: int, frame: int, mm: float) -> 
 
 def demo(quick: bool):
     """The README's demo from scratch in a fresh process, its intermediates kept: its seconds, peak
-    memory, and the bytes its store and exports take a frame (and which nodes take the most);
-    then ``dcsflow gc`` by the demo's own graph, and the store a frame without its intermediates;
-    then the edit loop: a touch-up (0.3 mm) and a correction (2 mm), each run again."""
+    memory, the bytes its store and exports take a frame (and which nodes take the most bytes and
+    the most seconds); then ``dcsflow gc`` by the demo's own graph, and the store a frame without
+    its intermediates; then the edit loop: a touch-up (0.3 mm) and a correction (2 mm), each run
+    again."""
     if not DEMO.exists():
         raise RuntimeError(f"{DEMO}: the demo graph is not there (a source checkout has it)")
     frames = 10 if quick else 50
@@ -294,6 +295,7 @@ def demo(quick: bool):
         touch_up = _edit_loop(graph, Path(d) / "demo.dcs", frames, min(30, frames - 5), 0.3)
         correction = _edit_loop(graph, Path(d) / "demo.dcs", frames, min(10, frames - 5), 2.0)
     largest = sorted(kept.items(), key=lambda kv: -kv[1])[:6]
+    slowest = sorted(got["summary"]["nodes"].items(), key=lambda kv: -kv[1]["seconds"])[:6]
     items = got["summary"]["ran"]
     return [
         at_most(f"a {touch_up['mm']} mm edit of landmark 2.1 at frame {touch_up['frame']}: the run after it",
@@ -312,6 +314,8 @@ def demo(quick: bool):
         Figure("its exports a frame", round(exports, 2), "MB", "(for information)", True),
         Figure("its peak resident memory", round(got["peak_mb"]), "MB", "(for information)", True),
         *(Figure(f"store a frame: {n}", round(mb, 2), "MB", "(for information)", True) for n, mb in largest),
+        *(Figure(f"seconds a frame: {n}", round(s["seconds"] / frames, 3), "s", "(for information)", True)
+          for n, s in slowest),
     ]
 
 
