@@ -236,3 +236,20 @@ def test_the_speckle_range_widens_what_counts_as_one_speckle(stereo_take, node_t
     tight = _pod_depth(root, node_type, speckle_window=400, speckle_range=1)
     loose = _pod_depth(root, node_type, speckle_window=400, speckle_range=16)
     assert (loose > 0).sum() > (tight > 0).sum()
+
+
+def test_the_middlebury_measure_counts_holes_as_bad_and_compares_at_equal_density():
+    """The Middlebury gate's measure: a hole is a bad pixel, and at a given density only the most
+    confident pixels reported count."""
+    from dcs_stereo.bench import _at_density, _bad
+    gt = np.full((4, 5), 10.0)
+    known = np.ones_like(gt, bool)
+    disp, valid = gt.copy(), np.ones_like(known)
+    valid[0] = False      # a row of holes: 5 of the 20 pixels
+    disp[1, 0] = 13.0     # and one match 3 px off
+    holes_counted, of_reported = _bad(disp, valid, gt, known, 1.0)
+    assert holes_counted == pytest.approx(100 * 6 / 20) and of_reported == pytest.approx(100 / 15)
+    conf = np.ones_like(gt)
+    conf[1, 0] = 0.1      # the wrong match the least confident
+    assert _at_density(disp, conf, valid, gt, known, 14, 1.0) == 0.0
+    assert _at_density(disp, conf, valid, gt, known, 15, 1.0) == pytest.approx(100 / 15)
