@@ -1,13 +1,18 @@
 """The demo graph's exported files, byte for byte, against the digests recorded in
-tests/data/golden/demo_short.json: a refactoring that changes no output changes no byte. A change
-meant to alter the outputs records them anew (and says so in its commit):
+tests/data/golden/demo_short.json: a refactoring that changes no output changes no byte.
+
+The bytes depend on the machine as well as the code: OpenCV, Open3D and BLAS take other code paths
+on other CPUs (AVX-512 or not) and round differently. So the file holds one record per machine
+(its CPU's vector units and the numeric libraries' versions), and the test compares with this
+machine's. A change meant to alter the outputs records them anew, dropping the other machines'
+records, which no longer hold (and says so in its commit):
 
     python tests/test_golden_exports.py --write
 
-The bytes depend on the machine as well as the code: OpenCV, Open3D and BLAS take other code paths
-on other CPUs (AVX-512 or not) and round differently. The file records where it was written
-(``_recorded``); a failure on another machine says so, and the same failure at the commit before
-yours tells the two causes apart.
+On a machine with no record yet, the test is skipped, saying so; at a commit whose outputs the
+other records hold, this adds the machine's own:
+
+    python tests/test_golden_exports.py --add
 """
 
 from __future__ import annotations
@@ -51,16 +56,22 @@ def demo_run(tmp_path_factory) -> tuple[Path, dict[str, str]]:
     return tmp, exported_digests(tmp)
 
 
+def records() -> list[dict]:
+    """The recorded machines: [{"environment": ..., "digests": {path: sha256}}]."""
+    return json.loads(GOLDEN.read_text())["records"]
+
+
 def test_the_demo_exports_the_same_bytes(demo_run):
     """In the fast tier: it runs every node of the demo graph (about 40 s)."""
-    want = json.loads(GOLDEN.read_text())
-    recorded = want.pop("_recorded")
+    here = environment()
+    want = next((r["digests"] for r in records() if r["environment"] == here), None)
+    if want is None:
+        pytest.skip(f"no digests recorded on this machine ({here}): at a commit whose exports the recorded "
+                    f"machines' digests hold, `python tests/test_golden_exports.py --add` records them")
     got = demo_run[1]
     assert sorted(got) == sorted(want)
     changed = [name for name in want if got[name] != want[name]]
-    here = environment()
-    elsewhere = "" if here == recorded else f" (recorded on {recorded}, this is {here})"
-    assert not changed, f"exports changed{elsewhere}: {changed}"
+    assert not changed, f"exports changed: {changed}"
 
 
 def test_plot_trajectory_of_the_demo(demo_run, capsys):
@@ -117,8 +128,12 @@ def test_an_edit_rerun_gives_what_a_clean_run_gives(demo_run, capsys):
         assert (png.stat().st_mtime_ns == mtime) == (int(png.name.split(".")[2]) not in changed), png
 
 
-if __name__ == "__main__" and sys.argv[1:] == ["--write"]:
+if __name__ == "__main__":
+    if sys.argv[1:] not in (["--write"], ["--add"]):
+        sys.exit("usage: python tests/test_golden_exports.py --write | --add")
+    here = environment()
     with tempfile.TemporaryDirectory() as tmp:
-        digests = exported_digests(Path(tmp)) | {"_recorded": environment()}
-        GOLDEN.write_text(json.dumps(digests, indent=1, sort_keys=True) + "\n")
-    print(f"wrote {GOLDEN}")
+        mine = {"environment": here, "digests": exported_digests(Path(tmp))}
+    others = [r for r in records() if r["environment"] != here] if sys.argv[1] == "--add" else []
+    GOLDEN.write_text(json.dumps({"records": others + [mine]}, indent=1, sort_keys=True) + "\n")
+    print(f"wrote {GOLDEN}: {len(others) + 1} machines")
