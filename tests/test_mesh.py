@@ -130,3 +130,18 @@ def coarse_store(tmp_path_factory):
     g = write_graph(tmp, COARSE.split("  - {id: tsdf,")[0])
     assert cli.main(["run", str(g), "--store", str(tmp / "c.dcs"), "--out", str(tmp / "out")]) == 0
     return tmp / "c.dcs"
+
+
+@pytest.mark.parametrize("n", [0, 1, 2000])
+def test_unique_rows_is_numpys_unique_over_rows(n):
+    """The scan's canonical order: the rows, first occurrences and places np.unique gives, with
+    repeated rows and a negative zero among them."""
+    from dcs_mesh.surface import unique_rows
+    rng = np.random.default_rng(n)
+    a = np.round(rng.normal(0, 3, (n, 3)), 0).astype(np.float32)
+    if n:
+        a = np.concatenate([a, a[::3], [[-0.0, 0.0, 1.0], [0.0, -0.0, 1.0]]]).astype(np.float32)
+    want = np.unique(a, axis=0, return_index=True, return_inverse=True)
+    got = unique_rows(a)
+    for w, g in zip(want, got):
+        assert np.array_equal(w.reshape(g.shape), g)  # numpy's inverse may come as [n, 1]

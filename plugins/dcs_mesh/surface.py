@@ -112,13 +112,26 @@ def canonical(s: Surface) -> Surface:
     The voxel block grid's hash map yields its surface in an order that varies from run to run
     (threads insert blocks), and the store must not: sorting alone leaves two vertices at one
     position in either order."""
-    vertices, first, inverse = np.unique(s.vertices, axis=0, return_index=True, return_inverse=True)
-    f = inverse.reshape(-1)[s.faces]
+    vertices, first, inverse = unique_rows(s.vertices)
+    f = inverse[s.faces]
     f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])]
     shift = np.argmin(f, axis=1)
     f = np.stack([f[np.arange(len(f)), (shift + k) % 3] for k in range(3)], axis=1)
     f = f[np.lexsort((f[:, 2], f[:, 1], f[:, 0]))]
     return Surface(vertices, f.astype(np.int32), s.rgb[first])
+
+
+def unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What ``np.unique(a, axis=0, return_index=True, return_inverse=True)`` gives for [n, 3] rows
+    (sorted rows, the index of each one's first occurrence, each row's place among them), by a
+    stable sort of the three columns: a third of its time on a scan's vertices."""
+    order = np.lexsort((a[:, 2], a[:, 1], a[:, 0]))
+    rows = a[order]
+    new = np.ones(len(rows), bool)
+    new[1:] = (rows[1:] != rows[:-1]).any(axis=1)
+    inverse = np.empty(len(a), np.int64)
+    inverse[order] = np.cumsum(new) - 1
+    return rows[new], order[new], inverse
 
 
 def trim(s: Surface, points: dict, max_mm: float, colour: bool = False) -> Surface:
