@@ -51,6 +51,8 @@ def test_the_figures_replace_the_marked_table_and_nothing_else(toy, tmp_path, ca
     assert "| needs a package | 0  | skipped | **skipped** |" in text and "| a peer's | 1.5 s |  |  |" in text
     header = next(line for line in text.splitlines() if line.startswith("`dcsflow bench"))
     assert "--only toy.speed --figures" in header and "commit" in header and "cores" in header
+    flags = next((line for line in open("/proc/cpuinfo") if line.startswith("flags")), "").split()
+    assert ("AVX-512" in header) == ("avx512f" in flags)  # two CPUs of one name told apart
     assert cli.main(["bench", "--only", "toy", "--figures", str(doc)]) == 1
     assert doc.read_text().count("| seconds a frame |") == 1 and toy == [False, False]
 

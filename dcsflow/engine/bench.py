@@ -62,14 +62,25 @@ def _cpu_name() -> str:
     return platform.processor() or platform.machine()
 
 
+def _vector_units() -> str:
+    """The widest vector units the CPU has (AVX-512, AVX2), as the numeric libraries choose their
+    code paths by them: two CPUs of one name may differ here, and so may their figures."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            flags = next((line.split(":", 1)[1].split() for line in f if line.startswith("flags")), [])
+    except OSError:
+        return ""
+    return "AVX-512" if "avx512f" in flags else "AVX2" if "avx2" in flags else ""
+
+
 def machine() -> dict:
     mem = 0
     try:
         mem = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (ValueError, OSError):
         pass
-    return {"cpu": _cpu_name(), "cores": os.cpu_count(),
-            "memory_gib": round(mem / 2**30, 1), "python": platform.python_version(), "system": platform.platform()}
+    return {"cpu": _cpu_name(), "cores": os.cpu_count(), "memory_gib": round(mem / 2**30, 1),
+            "vector_units": _vector_units(), "python": platform.python_version(), "system": platform.platform()}
 
 
 def run_graph(graph: Path, store: Path, *extra: str) -> dict:

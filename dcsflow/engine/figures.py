@@ -89,8 +89,9 @@ def _verdict(target: str, ok: bool) -> str:
 def table(result: dict, machine: dict, measured: str, doc: Path) -> list[str]:
     """A benchmark's result (``dcsflow bench --json``'s entry) as the lines of its table."""
     command = f"dcsflow bench --only {result['name']} --figures {os.path.relpath(doc)}"
-    lines = [f"`{command}`: {measured}, {machine['cpu']} ({machine['cores']} cores, {machine['memory_gib']} GiB), "
-             f"{result['seconds']:.0f} s.", "", "| figure | value | target | |", "| --- | --- | --- | --- |"]
+    units = f", {machine['vector_units']}" if machine.get("vector_units") else ""
+    lines = [f"`{command}`: {measured}, {machine['cpu']} ({machine['cores']} cores, {machine['memory_gib']} GiB"
+             f"{units}), {result['seconds']:.0f} s.", "", "| figure | value | target | |", "| --- | --- | --- | --- |"]
     for f in result["figures"]:
         verdict = _verdict(f["target"], f["ok"])
         lines.append(f"| {_cell(f['name'])} | {_cell(f['value'])} {_cell(f['unit'])} | {_cell(f['target'])} | "
