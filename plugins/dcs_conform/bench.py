@@ -1,6 +1,6 @@
 """Benchmarks of the conformers and the filter (issues 7 and 17): accuracy against the synthetic
-truth on a subject outside the fitters' basis (and, as the best case, on one inside it), on the
-real james scan both ways beside trimesh's two non-rigid ICPs, and speed."""
+truth on a subject outside the fitters' basis (and, as the best case, on one inside it); on the
+real james scan both ways beside trimesh's two non-rigid ICPs; and speed."""
 
 from __future__ import annotations
 
@@ -54,17 +54,16 @@ def conformed_take(frames: int, subject: str) -> tuple[Path, dict]:
 
 
 def _peer(name: str, g: generic.Generic, scan: dict, marks: np.ndarray, ids: tuple[str, ...]):
-    """trimesh's nricp_amberg or nricp_sumner from the same landmarks onto the same scan: its
-    vertices and seconds. Its defaults, but for the match distance (0.1 by default, in the mesh's
-    units: a tenth of a millimetre here) set to 5 mm."""
+    """trimesh's nricp_amberg or nricp_sumner from the same landmarks onto the same scan, with its
+    defaults as its documentation gives them: its vertices and seconds. (Its match distance, 0.1 by
+    default, is in units of the source's bounding-box diagonal, to which it scales both meshes.)"""
     import trimesh
     xyz, vid = g.landmarks_for(ids)
     ok = (vid >= 0) & np.isfinite(marks).all(1)
     src = trimesh.Trimesh(g.vertices, g.faces, process=False)
     tgt = trimesh.Trimesh(scan["vertices"], scan["faces"], process=False)
     t0 = time.perf_counter()
-    out = getattr(trimesh.registration, name)(src, tgt, source_landmarks=vid[ok], target_positions=marks[ok],
-                                              distance_threshold=5.0)
+    out = getattr(trimesh.registration, name)(src, tgt, source_landmarks=vid[ok], target_positions=marks[ok])
     return np.asarray(out), time.perf_counter() - t0
 
 
@@ -222,8 +221,11 @@ def conformer(quick: bool):
     from dcs_synthetic.subject import out_of_basis
     frames = 15 if quick else 100
     figures = _take(frames, out_of_basis(), "out-of-basis subject", True)
-    figures += _take(15 if quick else 50, "identity_seed: 3", "best case, a subject of the fitted basis", False)
-    return figures + _james(peers=not quick)
+    return figures + _take(15 if quick else 50, "identity_seed: 3", "best case, a subject of the fitted basis", False)
+
+
+def james(quick: bool):
+    return _james(peers=not quick)
 
 
 def gaussian(quick: bool):
@@ -256,5 +258,7 @@ nodes:
 
 
 BENCHMARKS = [Benchmark("conform", "the conformers against the truth on a subject outside the fitters' basis (and the "
-                        "best case), on james both ways beside trimesh's two non-rigid ICPs, and their speed", conformer),
+                        "best case), and their speed", conformer),
+              Benchmark("conform.james", "the ICT head onto the real james scan, both ways over the face region, "
+                        "beside trimesh's two non-rigid ICPs", james),
               Benchmark("filter.gaussian", "the Gaussian filter's throughput", gaussian)]
