@@ -77,3 +77,16 @@ def test_damaged_array_metadata_is_named_and_repaired(made, tmp_path):
     assert code == 0 and "repair: scaled output 'y'" in err, err
     after = store_arrays(store)
     assert all(np.array_equal(after[k], before[k]) for k in before)
+
+
+def test_a_group_metadata_missing_after_a_kill_is_written_again(made, tmp_path):
+    """A run killed while Zarr made an output can leave the array's zarr.json without its node
+    group's: the next run writes the group's again, no --repair needed, and loses nothing."""
+    g, original, out, before = made
+    store = tmp_path / "take.dcs"
+    shutil.copytree(original, store)
+    (store / "nodes" / "scaled" / "zarr.json").unlink()
+    code, _, err = _cli("run", g, "--store", store, "--out", out)
+    assert code == 0 and "Traceback" not in err, err
+    after = store_arrays(store)
+    assert after.keys() == before.keys() and all(np.array_equal(after[k], before[k]) for k in before)

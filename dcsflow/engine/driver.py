@@ -116,7 +116,7 @@ def prepare(plan: plan_mod.Plan, store: Store, manifest: Manifest, repair: bool 
             continue
         b = np_.node
         remade = False
-        for mended in store.mend_groups(node_id) if repair else ():
+        for mended in store.mend_groups(node_id, damaged=repair):
             repaired.append(f"{node_id}: {mended} was damaged, written anew")
         for p in b.cls.outputs:
             spec = b.specs[p.name]

@@ -169,13 +169,19 @@ class Store:
             return f"{self.key(node, port)}/zarr.json is refused by Zarr ({type(e).__name__}: {e})"
         return None
 
-    def mend_groups(self, node: str) -> list[str]:
-        """Write anew the damaged metadata of the plain groups above a node's outputs (they hold
-        nothing but "this is a group"); the files mended."""
+    def mend_groups(self, node: str, damaged: bool = False) -> list[str]:
+        """Write anew the metadata of the plain groups above a node's outputs (they hold nothing
+        but "this is a group") where it is missing from a folder that is there (a run killed
+        while Zarr made an output, which writes the array's metadata before its groups'), and with
+        ``damaged`` where it is damaged: the damaged files mended."""
         mended = []
         for meta in self._groups_above(node):
-            if meta.exists() and _metadata_problem(meta):
-                atomicfile.write_text(meta, json.dumps({"attributes": {}, "zarr_format": 3, "node_type": "group"}, indent=2))
+            why = _metadata_problem(meta)
+            missing = why == "is missing"
+            if why is None or (missing and not meta.parent.is_dir()) or not (missing or damaged):
+                continue
+            atomicfile.write_text(meta, json.dumps({"attributes": {}, "zarr_format": 3, "node_type": "group"}, indent=2))
+            if not missing:
                 mended.append(str(meta.relative_to(self.path)))
         return mended
 
