@@ -52,24 +52,19 @@ class Benchmark:
     run: Callable[[bool], list[Figure]]
 
 
-def _cpu_name() -> str:
+def _cpuinfo(key: str) -> str:
+    """The first value /proc/cpuinfo gives for a key ("model name", "flags"), or ""."""
     try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
+        with open("/proc/cpuinfo") as f:
+            return next((line.split(":", 1)[1].strip() for line in f if line.startswith(key)), "")
     except OSError:
-        pass
-    return platform.processor() or platform.machine()
+        return ""
 
 
 def _vector_units() -> str:
     """The widest vector units the CPU has (AVX-512, AVX2), as the numeric libraries choose their
     code paths by them: two CPUs of one name may differ here, and so may their figures."""
-    try:
-        with open("/proc/cpuinfo") as f:
-            flags = next((line.split(":", 1)[1].split() for line in f if line.startswith("flags")), [])
-    except OSError:
-        return ""
+    flags = _cpuinfo("flags").split()
     return "AVX-512" if "avx512f" in flags else "AVX2" if "avx2" in flags else ""
 
 
@@ -79,7 +74,7 @@ def machine() -> dict:
         mem = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (ValueError, OSError):
         pass
-    return {"cpu": _cpu_name(), "cores": os.cpu_count(), "memory_gib": round(mem / 2**30, 1),
+    return {"cpu": _cpuinfo("model name") or platform.processor() or platform.machine(), "cores": os.cpu_count(), "memory_gib": round(mem / 2**30, 1),
             "vector_units": _vector_units(), "python": platform.python_version(), "system": platform.platform()}
 
 

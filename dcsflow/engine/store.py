@@ -177,11 +177,11 @@ class Store:
         mended = []
         for meta in self._groups_above(node):
             why = _metadata_problem(meta)
-            missing = why == "is missing"
-            if why is None or (missing and not meta.parent.is_dir()) or not (missing or damaged):
-                continue
-            atomicfile.write_text(meta, json.dumps({"attributes": {}, "zarr_format": 3, "node_type": "group"}, indent=2))
-            if not missing:
+            if why == "is missing":
+                if meta.parent.is_dir():
+                    atomicfile.write_text(meta, json.dumps(GROUP_METADATA, indent=2))
+            elif why and damaged:
+                atomicfile.write_text(meta, json.dumps(GROUP_METADATA, indent=2))
                 mended.append(str(meta.relative_to(self.path)))
         return mended
 
@@ -380,6 +380,10 @@ class Store:
         if kind == "arrays":
             return {name: a[...] for name, a in obj.arrays()}
         return obj.attrs["value"]
+
+
+#: the metadata of a plain Zarr v3 group, which is all the groups above a node's outputs hold
+GROUP_METADATA = {"attributes": {}, "zarr_format": 3, "node_type": "group"}
 
 
 def _metadata_problem(meta: Path) -> str | None:

@@ -200,8 +200,8 @@ def _same_arrays(a: Path, b: Path) -> bool:
 def dask_speedup(quick: bool):
     """The stereo-heavy part of the demo, serial and then on 2 Dask workers, each process held to
     one thread, so that the ratio measures scheduling and I/O, not threads contending for cores.
-    The workers are a LocalCluster started before the run, as a farm's are. Both stores must be
-    byte-identical."""
+    The workers are a LocalCluster started before the run, as a farm's are. Both stores must hold
+    the same arrays, element for element."""
     import dask
     from dask.distributed import LocalCluster
 
