@@ -79,6 +79,25 @@ def test_damaged_array_metadata_is_named_and_repaired(made, tmp_path):
     assert all(np.array_equal(after[k], before[k]) for k in before)
 
 
+def test_a_codec_configuration_numcodecs_refuses_is_named_and_repaired(made, tmp_path):
+    """Valid JSON Zarr accepts, whose codec numcodecs cannot make (a parameter's name damaged):
+    Zarr would make the codec only at the first read or write, in the middle of a run."""
+    g, original, out, before = made
+    store = tmp_path / "take.dcs"
+    shutil.copytree(original, store)
+    meta = store / "nodes" / "scaled" / "y" / "zarr.json"
+    assert b'"level"' in meta.read_bytes()  # the array is pcodec's
+    meta.write_bytes(meta.read_bytes().replace(b'"level"', b'" evel"'))
+    code, text, _ = _cli("status", g, "--store", store, "--out", out)
+    assert code == 0 and "nodes/scaled/y/zarr.json is refused by Zarr" in text and "evel" in text, text
+    code, _, err = _cli("run", g, "--store", store, "--out", out)
+    assert code == 2 and "node 'scaled' output 'y'" in err and "--repair" in err, err
+    code, _, err = _cli("run", g, "--store", store, "--out", out, "--repair")
+    assert code == 0 and "repair: scaled output 'y'" in err, err
+    after = store_arrays(store)
+    assert all(np.array_equal(after[k], before[k]) for k in before)
+
+
 def test_a_group_metadata_missing_after_a_kill_is_written_again(made, tmp_path):
     """A run killed while Zarr made an output can leave the array's zarr.json without its node
     group's: the next run writes the group's again, no --repair needed, and loses nothing."""

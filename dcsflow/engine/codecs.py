@@ -159,6 +159,17 @@ def encoding(dtype, step: float | None, chunk: tuple[int, ...]) -> dict:
     return {"filters": first + filters(dtype, step), **_compressed_by(PCodec(level=8))}
 
 
+def make_numcodecs(codecs) -> None:
+    """Make the numcodecs codec behind each of an array's codecs (a shard's inner ones included),
+    which Zarr makes only when the array is first read or written: raises what numcodecs raises
+    for a configuration it refuses."""
+    for codec in codecs:
+        if isinstance(codec, zc.ShardingCodec):
+            make_numcodecs((*codec.codecs, *codec.index_codecs))
+        elif hasattr(codec, "codec_config"):  # zarr.codecs.numcodecs' wrappers
+            zarr.registry.get_numcodec(codec.codec_config)
+
+
 def _fixed_point(dtype, step: float) -> dict:
     """FixedScaleOffset's config for values of ``dtype`` kept to ``step``: the store's filter and
     ``kept`` round with the same one."""

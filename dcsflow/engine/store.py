@@ -29,7 +29,7 @@ from zarr.core.group import GroupMetadata
 from zarr.core.metadata.v3 import ArrayV3Metadata
 
 from . import atomicfile, digest
-from .codecs import encoding
+from .codecs import encoding, make_numcodecs
 from .errors import StoreError
 from .node import FrameSpec
 
@@ -396,7 +396,10 @@ def _metadata_problem(meta: Path) -> str | None:
     if not (isinstance(doc, dict) and doc.get("zarr_format") == 3 and doc.get("node_type") in ("array", "group")):
         return "is not the metadata of a Zarr v3 array or group"
     try:  # Zarr's own reading of it
-        (ArrayV3Metadata if doc["node_type"] == "array" else GroupMetadata).from_dict(doc)
+        if doc["node_type"] == "array":
+            make_numcodecs(ArrayV3Metadata.from_dict(doc).codecs)
+        else:
+            GroupMetadata.from_dict(doc)
     except Exception as e:  # noqa: BLE001 - whatever Zarr finds wrong in its own metadata
         return f"is refused by Zarr ({type(e).__name__}: {e})"
     return None
