@@ -94,6 +94,27 @@ def test_ragged_and_static_round_trip(chain, capsys):
     assert np.array_equal(chunk["xyz"][off[3]:off[4]], pts[13 - 3]["xyz"])
 
 
+def test_a_frame_of_a_large_ragged_output_is_read_without_its_neighbours(tmp_path):
+    """A frame chunk of large ragged frames (a scan's ~100,000 vertices) is kept in Zarr chunks of
+    about a frame's rows inside one file, so one frame reads a chunk or two, not the whole chunk."""
+    from dcsflow.engine.registry import load
+    fields = load().types.get("pointcloud").fields
+    st = Store.create_or_open(str(tmp_path / "t.dcs"), 10)
+    rng = np.random.default_rng(0)
+    frames = [{f.name: rng.normal(0, 100, (100_000 + 997 * i, *f.shape)).astype(f.dtype) for f in fields}
+              for i in range(10)]
+    st.ensure_ragged("n", "points")
+    st.write_ragged("n", "points", 0, frames, fields)
+    root = zarr.open_group(str(tmp_path / "t.dcs"), mode="r")
+    xyz = root["nodes/n/points/c000000/xyz"]
+    assert xyz.shape[0] == sum(len(fr["xyz"]) for fr in frames) and xyz.chunks[0] <= 2 * len(frames[-1]["xyz"])
+    assert len([c for c in (tmp_path / "t.dcs/nodes/n/points/c000000/xyz").rglob("*") if c.is_file()]) == 2  # metadata, shard
+    step = next(f.step for f in fields if f.name == "xyz")
+    back = st.read_ragged("n", "points", range(6, 7), fields)[0]
+    assert np.allclose(back["xyz"], frames[6]["xyz"], rtol=0, atol=step / 2 + 1e-4)
+    assert all(len(back[f.name]) == len(frames[6][f.name]) for f in fields)
+
+
 def test_param_change_reruns_that_node_and_downstream_only(chain, capsys):
     g, store, out = chain
     run_json(capsys, g, "--store", store, "--out", out)
@@ -431,6 +452,16 @@ def test_bench_figures_of_numpy_values_are_plain_json():
         assert json.loads(json.dumps(f.to_json()))["ok"] in (True, False)
     count = at_most("frames", np.int64(3), 5, "frames").to_json()["value"]
     assert count == 3 and type(count) is int  # a count is written as 3, not 3.0
+
+
+def test_the_suite_bench_reads_every_count_of_pytests_summary():
+    """engine.test_suite's reading of pytest's last line: a failure or an error is counted, never
+    lost among the passes, and a line without counts (pytest crashed) gives none."""
+    from dcs_debug.bench import pytest_counts
+    assert pytest_counts("3 failed, 590 passed, 2 skipped, 1 error in 231.05s (0:03:51)") == {
+        "failed": 3, "passed": 590, "skipped": 2, "error": 1}
+    assert pytest_counts("595 passed, 4 errors in 230.00s") == {"passed": 595, "error": 4}
+    assert pytest_counts("INTERNALERROR> Traceback (most recent call last):") == {}
 
 
 def test_bench_without_json_reports_on_stdout(capsys):

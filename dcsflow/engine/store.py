@@ -35,6 +35,8 @@ from .node import FrameSpec
 
 STORE_VERSION = 1
 _STORAGE_CHUNK_BYTES = 8 << 20
+#: rows of a ragged field's Zarr chunk at the least: pcodec compresses fewer less well
+_RAGGED_ROWS = 65536
 
 
 def local_path(location: str) -> Path:
@@ -57,6 +59,17 @@ def storage_chunk(frame_chunk: int, frame_bytes: int) -> int:
         if frame_chunk % d == 0 and d * max(frame_bytes, 1) <= _STORAGE_CHUNK_BYTES:
             best = d
     return best
+
+
+def ragged_chunks(rows: int, frames: int) -> tuple[int, int | None]:
+    """Rows per Zarr chunk of a ragged field holding ``rows`` for ``frames`` frames, and rows per
+    shard (None: no shard). About one frame's rows a chunk (at least ``_RAGGED_ROWS``), all in one
+    shard, so that reading one frame decodes a chunk or two, not every frame of the frame chunk,
+    and the field is still one file; one chunk when that holds it all."""
+    inner = max(_RAGGED_ROWS, -(-rows // max(frames, 1)))
+    if inner >= rows:
+        return max(rows, 1), None
+    return inner, -(-rows // inner) * inner
 
 
 def static_kind(value: Any) -> str:
@@ -262,8 +275,8 @@ class Store:
 
     def write_ragged(self, node: str, port: str, chunk: int, frames: list[dict[str, np.ndarray]],
                      fields) -> None:
-        """Write one frame chunk of ragged data: per field all frames flat, and one ``offsets``
-        array [fields, frames + 1] whose row i gives field i's frame boundaries (CSR)."""
+        """Write one frame chunk of ragged data: per field all frames flat (``ragged_chunks``), and
+        one ``offsets`` array [fields, frames + 1] whose row i gives field i's frame boundaries (CSR)."""
         g = self.root.create_group(self.ragged_chunk_key(node, port, chunk), overwrite=True,
                                    attributes={"frames": len(frames), "fields": [f.name for f in fields]})
         offsets = np.zeros((len(fields), len(frames) + 1), dtype=np.int64)
@@ -271,9 +284,10 @@ class Store:
             parts = [np.asarray(fr[f.name], dtype=f.dtype).reshape((-1, *f.shape)) for fr in frames]
             offsets[i, 1:] = np.cumsum([len(p) for p in parts])
             flat = np.concatenate(parts) if parts else np.zeros((0, *f.shape), f.dtype)
-            chunks = (max(len(flat), 1), *f.shape)
-            a = g.create_array(f.name, shape=flat.shape, chunks=chunks, dtype=f.dtype, fill_value=0,
-                               **encoding(f.dtype, f.step, chunks))
+            rows, shard = ragged_chunks(len(flat), len(frames))
+            chunks = (rows, *f.shape)
+            a = g.create_array(f.name, shape=flat.shape, chunks=chunks, shards=shard and (shard, *f.shape),
+                               dtype=f.dtype, fill_value=0, **encoding(f.dtype, f.step, chunks))
             if flat.size:
                 a[...] = flat
         o = g.create_array("offsets", shape=offsets.shape, chunks=offsets.shape, dtype="int64", fill_value=0,
