@@ -135,9 +135,10 @@ def _seen(cam, vertices: np.ndarray, faces: np.ndarray, colours: np.ndarray) -> 
     return img.reshape(cam.height, cam.width, 3)
 
 
-def _scan(store, node: str, frame: int) -> dict:
+def _scan(store, port: str, frame: int) -> dict:
+    """Frame ``frame`` of the demo's scan node's output ``port`` ("scan" or "overlap")."""
     from dcsflow.face.porttypes import named
-    return store.read_ragged(node, "scan", range(frame, frame + 1), named("scan").fields)[0]
+    return store.read_ragged("scan", port, range(frame, frame + 1), named("scan").fields)[0]
 
 
 # --- the pictures: each takes the Work and writes its file ----------------------------------------------------------

@@ -30,10 +30,6 @@ nodes:
   - id: scan
     type: mesh.tsdf
     inputs: {points: stereo.points, depth: stereo.depth, calibration: rig.calibration}
-  - id: overlap
-    type: mesh.tsdf
-    params: {min_views: 2}
-    inputs: {points: stereo.points, depth: stereo.depth, calibration: rig.calibration}
   - id: coloured
     type: texture.scan
     inputs: {scan: scan.scan, colour: rig.colour, calibration: rig.calibration}
@@ -62,7 +58,7 @@ nodes:
     inputs: {faps: faps.faps, fapu: faps.fapu}
   - id: conform
     type: conform.nicp
-    inputs: {scan: overlap.scan, landmarks: landmarks.landmarks, start: landmarks.head}
+    inputs: {scan: scan.overlap, landmarks: landmarks.landmarks, start: landmarks.head}
   - id: texture
     type: texture.bake
     inputs: {mesh: conform.mesh, topology: conform.topology, colour: rig.colour, calibration: rig.calibration}

@@ -77,7 +77,7 @@ def run(graph, store, out, *extra) -> int:
 NICP_NODE = """\
   - id: nicp
     type: conform.nicp
-    inputs: {scan: overlap.scan, landmarks: edited.landmarks, start: edited.head}
+    inputs: {scan: scan.overlap, landmarks: edited.landmarks, start: edited.head}
 """
 
 
@@ -99,13 +99,13 @@ TAKE_FRAMES = 40
 @pytest.fixture(scope="session")
 def tracked_take(tmp_path_factory):
     from dcs_landmarks.bench import take_graph
-    text = take_graph(TAKE_FRAMES, frame_chunk=10, expression_seed=4, overlap_scan=True) + """\
+    text = take_graph(TAKE_FRAMES, frame_chunk=10, expression_seed=4) + """\
   - id: table
     type: export.landmarks
     inputs: {landmarks: edited.landmarks, confidence: edited.confidence}
   - id: conform
     type: conform.rbf
-    inputs: {scan: overlap.scan, landmarks: edited.landmarks}
+    inputs: {scan: scan.overlap, landmarks: edited.landmarks}
 """ + NICP_NODE + """\
   - id: smooth
     type: filter.gaussian

@@ -350,7 +350,7 @@ override:
   rig: {{params: {{folder: {take}}}}}
 """, "take.yaml")
     assert cli.main(["run", str(overlay), "--store", str(tmp_path / "t.dcs"), "--out", str(tmp_path / "t"),
-                     "--until", "overlap"]) == 0
+                     "--until", "scan"]) == 0
     # the scans, in the calibration's rig frame, laid on the true face by the cameras' alignment
     found = cameras_of(calibfiles.read_calibration(take / "calibration.json"))
     truth = _truth(board_take)
@@ -361,7 +361,7 @@ override:
     from dcsflow.face.surface import Surface
     face = Store.open(str(tmp_path / "f.dcs"), "r")
     faces = face.read_static("performance", "topology")["faces"]
-    scans = Store.open(str(tmp_path / "t.dcs"), "r").read_ragged("overlap", "scan", range(0, 2), named("scan").fields)
+    scans = Store.open(str(tmp_path / "t.dcs"), "r").read_ragged("scan", "overlap", range(0, 2), named("scan").fields)
     for f, scan in enumerate(scans):
         true = Surface(face.read_frames("performance", "mesh", range(f, f + 1))[0], faces)
         moved = scan["vertices"].astype(np.float64) @ A.T + b

@@ -22,7 +22,7 @@ FACE = np.arange(11248) < ict.FACE_VERTICES
 
 def _scans(store, frames):
     st = Store.open(str(store), "r")
-    scans = [st.read_ragged("overlap", "scan", range(f, f + 1), SCAN_FIELDS)[0] for f in frames]
+    scans = [st.read_ragged("scan", "overlap", range(f, f + 1), SCAN_FIELDS)[0] for f in frames]
     return [Surface(s["vertices"], s["faces"]) for s in scans]
 
 
@@ -210,10 +210,10 @@ def test_filter_takes_out_jitter_and_keeps_the_peaks():
 
 def _validate(tmp_path, params: str, capsys):
     """Validate (nothing runs) a synthetic take's graph ending in a conformer with these params."""
-    g = write_graph(tmp_path, take_graph(5, overlap_scan=True) + f"""\
+    g = write_graph(tmp_path, take_graph(5) + f"""\
   - id: conform
     type: conform.rbf
-    inputs: {{scan: overlap.scan, landmarks: edited.landmarks}}
+    inputs: {{scan: scan.overlap, landmarks: edited.landmarks}}
     params: {params}
 """)
     capsys.readouterr()

@@ -22,10 +22,6 @@ nodes:
   - {id: poisson, type: mesh.poisson, inputs: {points: stereo.points}}
   - {id: screened, type: mesh.screened_poisson, inputs: {points: stereo.points}}
   - {id: tsdf, type: mesh.tsdf, inputs: {points: stereo.points, depth: stereo.depth, calibration: rig.calibration}}
-  - id: tsdf2
-    type: mesh.tsdf
-    params: {min_views: 2}
-    inputs: {points: stereo.points, depth: stereo.depth, calibration: rig.calibration}
   - {id: vrml, type: export.vrml, inputs: {scan: tsdf.scan}}
 """
 
@@ -38,11 +34,11 @@ def mesh_store(tmp_path_factory):
     return tmp / "m.dcs"
 
 
-def figures(store, node):
+def figures(store, node, port="scan"):
     """(median, 95th percentile of the scan's distance to the true surface, the share of the seen
     face it covers, the scan) of frame 0."""
     root = zarr.open_group(str(store), mode="r")
-    scan = Store.open(str(store)).read_ragged(node, "scan", range(0, 1), load().types.get("scan").fields)[0]
+    scan = Store.open(str(store)).read_ragged(node, port, range(0, 1), load().types.get("scan").fields)[0]
     got = scan_figures(scan, root["nodes/performance/mesh"][0], root["nodes/performance/topology/faces"][...],
                        root["nodes/rig/calibration"].attrs["value"], root["nodes/rig/depth"][0])
     return got.median_mm, got.p95_mm, got.coverage, scan
@@ -52,25 +48,29 @@ def figures(store, node):
 # Measured here: poisson 0.14 / 0.55 / 96.9 %, screened 0.14 / 0.55 / 96.9 %, tsdf 0.21 / 0.77 / 98.2 %,
 # tsdf keeping only what two pods see 0.18 / 0.63 / 85.7 %.
 @pytest.mark.slow  # Poisson meshing of the module's take: about a minute
-@pytest.mark.parametrize("node,limits", [("poisson", (0.2, 1.0, 0.96)), ("screened", (0.2, 1.0, 0.96)),
-                                         ("tsdf", (0.3, 1.5, 0.98)), ("tsdf2", (0.25, 1.0, 0.84))])
-def test_mesh_against_the_true_surface(mesh_store, node, limits):
-    median, p95, covered, scan = figures(mesh_store, node)
+@pytest.mark.parametrize("node,port,limits", [("poisson", "scan", (0.2, 1.0, 0.96)),
+                                              ("screened", "scan", (0.2, 1.0, 0.96)),
+                                              ("tsdf", "scan", (0.3, 1.5, 0.98)), ("tsdf", "overlap", (0.25, 1.0, 0.84))])
+def test_mesh_against_the_true_surface(mesh_store, node, port, limits):
+    median, p95, covered, scan = figures(mesh_store, node, port)
     assert median <= limits[0] and p95 <= limits[1] and covered >= limits[2]
     assert len(scan["faces"]) > 50_000 and scan["rgb"].mean() > 60
 
 
 @pytest.mark.slow
 def test_tsdf_min_views_counts_depth_maps(mesh_store):
-    """One pod's depth map alone gives a surface with min_views 1, and a clear error with 2."""
+    """One pod's depth map alone gives a surface seen once, and none seen twice; four give a
+    surface seen twice that is smaller than the one seen once, and from the same fusion."""
     from dcs_mesh import surface
     root = zarr.open_group(str(mesh_store), mode="r")
     depth = root["nodes/stereo/depth"][0].copy()
-    depth[1:] = 0
     calib = root["nodes/rig/calibration"].attrs["value"]
-    assert len(surface.tsdf(depth, calib, 1.0, 4.0, 1, 0).faces) > 50_000
-    with pytest.raises(ValueError, match="frame 3: no surface is seen by 2 depth maps"):
-        surface.tsdf(depth, calib, 1.0, 4.0, 2, 3)
+    grid = surface.fuse(depth, calib, 1.0, 4.0)
+    once, twice = surface.seen_surface(grid, 1), surface.seen_surface(grid, 2)
+    assert 0.3 * len(once.faces) < len(twice.faces) < len(once.faces)
+    depth[1:] = 0
+    grid = surface.fuse(depth, calib, 1.0, 4.0)
+    assert len(surface.seen_surface(grid, 1).faces) > 50_000 and surface.seen_surface(grid, 2) is None
 
 
 @pytest.mark.slow

@@ -28,13 +28,13 @@ def conformed_take(frames: int, subject: str) -> tuple[Path, dict]:
     from the truth): the take this benchmark and ``blendshapes.accuracy`` measure, run once when they
     run in one command."""
     from dcs_landmarks.bench import FIT_ONLY, cached_take, take_graph
-    graph = take_graph(frames, overlap_scan=True, subject=subject) + FIT_ONLY + """\
+    graph = take_graph(frames, subject=subject) + FIT_ONLY + """\
   - id: rbf
     type: conform.rbf
-    inputs: {scan: overlap.scan, landmarks: edited.landmarks}
+    inputs: {scan: scan.overlap, landmarks: edited.landmarks}
   - id: nicp
     type: conform.nicp
-    inputs: {scan: overlap.scan, landmarks: edited.landmarks, start: edited.head}
+    inputs: {scan: scan.overlap, landmarks: edited.landmarks, start: edited.head}
   - id: smooth
     type: filter.gaussian
     inputs: {input: nicp.mesh, pose: faps.pose}
@@ -113,7 +113,7 @@ def _take(frames: int, subject: str, label: str, targets: bool) -> list[Figure]:
     faces = ict.load().faces
     store, summary = conformed_take(frames, subject)
     root = zarr.open_group(str(store), mode="r")
-    scans = Store.open(str(store), "r").read_ragged("overlap", "scan", range(frames), SCAN_FIELDS)
+    scans = Store.open(str(store), "r").read_ragged("scan", "overlap", range(frames), SCAN_FIELDS)
     surfaces = [Surface(s["vertices"], s["faces"]) for s in scans]
     truth = root["nodes/performance/mesh"][...]
     got = {n: accuracy.measure(root[f"nodes/{n}/{p}"][...], truth, faces, surfaces, face)

@@ -52,16 +52,10 @@ nodes:
 """
 
 
-def take_graph(frames: int, frame_chunk: int = 25, expression_seed: int = 0, overlap_scan: bool = False,
+def take_graph(frames: int, frame_chunk: int = 25, expression_seed: int = 0,
                subject: str = "identity_seed: 3") -> str:
-    """``placed_graph``, then both trackers, the re-tracking of edits and FAPs of the edited landmarks; with
-    ``overlap_scan``, also node 'overlap': the scans of what two pods see, for a conformer."""
-    overlap = """\
-  - id: overlap
-    type: mesh.tsdf
-    params: {min_views: 2}
-    inputs: {points: stereo.points, depth: stereo.depth, calibration: rig.calibration}
-""" if overlap_scan else ""
+    """``placed_graph``, then both trackers, the re-tracking of edits and FAPs of the edited
+    landmarks (a conformer reads what two pods see as 'scan.overlap')."""
     return placed_graph(frames, frame_chunk, expression_seed, subject) + """\
   - id: track
     type: landmarks.track
@@ -77,7 +71,7 @@ def take_graph(frames: int, frame_chunk: int = 25, expression_seed: int = 0, ove
   - id: faps
     type: fap.encode
     inputs: {landmarks: edited.landmarks}
-""" + overlap
+"""
 
 
 def _arrays(store: Path) -> dict:

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import abc
 
+import numpy as np
+
 from dcsflow import Node, Param, Port, RaggedSpec, hookimpl
 
 from . import surface
@@ -31,26 +33,28 @@ class _Mesher(Node, abc.ABC):
     colour_from_points = False
 
     def specs(self, params, inputs, types):
-        return {"scan": RaggedSpec(next(s for s in inputs.values() if s is not None).n_frames)}
+        n = next(s for s in inputs.values() if s is not None).n_frames
+        return {port.name: RaggedSpec(n) for port in self.outputs}
 
     @abc.abstractmethod
-    def reconstruct(self, ctx, frame: int, points: dict) -> surface.Surface:
-        """The frame's surface before trimming."""
+    def reconstruct(self, ctx, frame: int, points: dict) -> dict[str, surface.Surface]:
+        """The frame's surface of each output before trimming."""
 
     def compute(self, ctx):
         p = ctx.params
         clouds = ctx.read("points")
-        out = []
+        out = {port.name: [] for port in self.outputs}
         for i, f in enumerate(ctx.frames):
             pts = surface.clean(clouds[i], p["outlier_neighbours"], p["outlier_std"], p["voxel_mm"])
             if len(pts["xyz"]) < 100:
                 raise ValueError(f"frame {f}: only {len(pts['xyz'])} points: nothing to mesh (is the rig lit?)")
-            s = self.reconstruct(ctx, f, pts)
-            s = surface.trim(s, pts, p["trim_mm"], colour=self.colour_from_points)
-            if p["target_faces"]:
-                s = surface.decimate(s, p["target_faces"])
-            out.append(s.record())
-        return {"scan": out}
+            tree = surface.points_tree(pts)
+            for port, s in self.reconstruct(ctx, f, pts).items():
+                s = surface.trim(s, pts, p["trim_mm"], colour=self.colour_from_points, tree=tree)
+                if p["target_faces"]:
+                    s = surface.decimate(s, p["target_faces"])
+                out[port].append(s.record())
+        return out
 
 
 class Poisson(_Mesher):
@@ -63,7 +67,7 @@ class Poisson(_Mesher):
                     min=0.0, max=0.5)) + _COMMON
 
     def reconstruct(self, ctx, frame, points):
-        return surface.poisson(points, ctx.params["depth"], ctx.params["density_quantile"])
+        return {"scan": surface.poisson(points, ctx.params["depth"], ctx.params["density_quantile"])}
 
 
 class ScreenedPoisson(_Mesher):
@@ -74,29 +78,44 @@ class ScreenedPoisson(_Mesher):
     params = (Param("depth", "int", 9, "octree depth", min=4, max=12),) + _COMMON
 
     def reconstruct(self, ctx, frame, points):
-        return surface.screened_poisson(points, ctx.params["depth"])
+        return {"scan": surface.screened_poisson(points, ctx.params["depth"])}
 
 
 class TSDF(_Mesher):
     type = "mesh.tsdf"
-    version = 3
-    doc = "TSDF fusion (Open3D voxel block grid) of each pod's depth map, then marching cubes."
+    version = 4
+    doc = ("TSDF fusion (Open3D voxel block grid) of each pod's depth map, then marching cubes: once, for two "
+           "surfaces, all that the pods see (output 'scan') and what several of them see (output 'overlap').")
     colour_from_points = True
     inputs = (Port("points", "pointcloud", "the pods' points (for trimming and colour)"),
               Port("depth", "depth", "per pod, depth in its left camera's pixels"),
               Port("calibration", "calibration", "the rig's cameras"))
+    outputs = (Port("scan", "scan", "the frame's surface seen by at least 'min_views' depth maps, mm, with vertex "
+                    "colours"),
+               Port("overlap", "scan", "the frame's surface seen by at least 'overlap_views' depth maps (a smaller, "
+                    "smoother surface where pods overlap), mm, with vertex colours"))
     params = (Param("voxel_mm_tsdf", "float", 1.0, "TSDF voxel size", min=0.1, max=20.0, units="mm"),
               Param("truncation_voxels", "float", 4.0, "truncation distance in voxels", min=1.0, max=50.0),
-              Param("min_views", "int", 1, "keep surface seen by at least this many depth maps (2 keeps a smaller, "
-                    "smoother surface where pods overlap)", min=1,
-                    max=100)) + tuple(
+              Param("min_views", "int", 1, "output 'scan': keep surface seen by at least this many depth maps",
+                    min=1, max=100),
+              Param("overlap_views", "int", 2, "output 'overlap': keep surface seen by at least this many depth maps",
+                    min=1, max=100)) + tuple(
         Param(q.name, q.kind, 0, q.doc + " (0 here: fusion averages outliers out)", min=q.min, max=q.max)
         if q.name == "outlier_neighbours" else q for q in _COMMON)
 
     def reconstruct(self, ctx, frame, points):
+        p = ctx.params
         depth = ctx.read("depth", range(frame, frame + 1))[0]
-        return surface.tsdf(depth, ctx.static("calibration"), ctx.params["voxel_mm_tsdf"],
-                            ctx.params["truncation_voxels"], ctx.params["min_views"], frame)
+        grid = surface.fuse(depth, ctx.static("calibration"), p["voxel_mm_tsdf"], p["truncation_voxels"])
+        scan, overlap = (surface.seen_surface(grid, p[k]) for k in ("min_views", "overlap_views"))
+        if scan is None:
+            raise ValueError(f"frame {frame}: no surface is seen by {p['min_views']} depth maps (param min_views)")
+        if overlap is None:
+            ctx.warn(f"no surface is seen by {p['overlap_views']} depth maps (param overlap_views): output 'overlap' "
+                     "is empty", frame)
+            overlap = surface.Surface(np.zeros((0, 3), np.float32), np.zeros((0, 3), np.int32),
+                                      np.zeros((0, 3), np.uint8))
+        return {"scan": scan, "overlap": overlap}
 
 
 @hookimpl

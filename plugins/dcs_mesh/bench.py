@@ -4,23 +4,22 @@ seed's corners against the arc)."""
 
 from __future__ import annotations
 
-import json
 import tempfile
 from pathlib import Path
 
 from dcsflow import Benchmark, Figure, at_least, at_most
 
 MESHERS = {"poisson": "mesh.poisson", "screened": "mesh.screened_poisson", "tsdf": "mesh.tsdf"}
-OVERLAP = {"min_views": 2}   # mesh.tsdf keeping only what two pods see
+#: the scans the accuracy bench measures, (node, output): mesh.tsdf gives what two pods see as 'overlap'
+SCANS = {**{(nid, "scan"): t for nid, t in MESHERS.items()}, ("tsdf", "overlap"): "mesh.tsdf (overlap_views 2)"}
 
 
-def _run(tmp: Path, frames: int, meshers: dict, params: dict | None = None) -> dict:
-    """Seconds a frame of each mesher {id: type} (with ``params`` {id: params}) on a take of the
-    synthetic rig, in the store ``tmp / f"m{frames}.dcs"``."""
+def _run(tmp: Path, frames: int, meshers: dict) -> dict:
+    """Seconds a frame of each mesher {id: type} on a take of the synthetic rig, in the store
+    ``tmp / f"m{frames}.dcs"``."""
     import dcsflow
-    params = params or {}
     nodes = "\n".join(
-        f"  - {{id: {nid}, type: {t}, params: {json.dumps(params.get(nid, {}))}, inputs: {{points: stereo.points"
+        f"  - {{id: {nid}, type: {t}, inputs: {{points: stereo.points"
         + (", depth: stereo.depth, calibration: rig.calibration" if t == "mesh.tsdf" else "") + "}}"
         for nid, t in meshers.items())
     (tmp / "m.yaml").write_text(f"""\
@@ -53,19 +52,18 @@ def accuracy(quick: bool):
     from dcsflow import Store
     from dcsflow.face.porttypes import named
     from dcsflow.face.scanfigures import scan_figures
-    meshers = {**MESHERS, "tsdf2": "mesh.tsdf"}
-    if quick:
-        meshers = {"tsdf": "mesh.tsdf", "tsdf2": "mesh.tsdf"}
+    meshers = {"tsdf": "mesh.tsdf"} if quick else MESHERS
     figures = []
     with tempfile.TemporaryDirectory() as d:
-        _run(Path(d), 1, meshers, {"tsdf2": OVERLAP})
+        _run(Path(d), 1, meshers)
         store = Store.open(str(Path(d) / "m1.dcs"))
         truth = (store.read_frames("performance", "mesh", range(0, 1))[0], store.read_static("performance", "topology")["faces"],
                  store.read_static("rig", "calibration"), store.read_frames("rig", "depth", range(0, 1))[0])
-        for nid, t in meshers.items():
-            got = scan_figures(store.read_ragged(nid, "scan", range(0, 1), named("scan").fields)[0], *truth)
-            label = t + (" (min_views 2)" if nid == "tsdf2" else "")
-            if nid == "tsdf":
+        for (nid, port), label in SCANS.items():
+            if nid not in meshers:
+                continue
+            got = scan_figures(store.read_ragged(nid, port, range(0, 1), named("scan").fields)[0], *truth)
+            if (nid, port) == ("tsdf", "scan"):
                 figures += [at_most(f"{label}: median distance to the true surface", got.median_mm, 0.3, "mm"),
                             at_most(f"{label}: 95th percentile", got.p95_mm, 1.5, "mm"),
                             at_least(f"{label}: seen face vertices within 2 mm", 100 * got.coverage, 98.0, "%")]

@@ -73,10 +73,9 @@ def _undistort_maps(camera_json: str):
     return cv2.initUndistortRectifyMap(cam.K, cam.dist, np.eye(3), cam.K, (cam.width, cam.height), cv2.CV_32FC1)
 
 
-def tsdf(depth: np.ndarray, calibration: dict, voxel: float, truncation_voxels: float, min_views: int,
-         frame: int) -> Surface:
-    """TSDF fusion of each pod's depth map (undistorted to a pinhole image first), without colour,
-    keeping the surface that at least min_views depth maps see."""
+def fuse(depth: np.ndarray, calibration: dict, voxel: float, truncation_voxels: float):
+    """TSDF fusion of each pod's depth map (undistorted to a pinhole image first), without colour:
+    Open3D's voxel block grid, in which a voxel's weight counts the depth maps that saw it."""
     lefts = [c for c in (Camera.from_json(j) for j in calibration["cameras"]) if c.role == "left"]
     grid = o3d.t.geometry.VoxelBlockGrid(attr_names=("tsdf", "weight"), attr_dtypes=(o3d.core.float32, o3d.core.float32),
                                          attr_channels=((1), (1)), voxel_size=voxel, block_resolution=16,
@@ -92,15 +91,20 @@ def tsdf(depth: np.ndarray, calibration: dict, voxel: float, truncation_voxels: 
         E = o3d.core.Tensor(E, o3d.core.float64)
         kw = dict(depth_scale=1.0, depth_max=5000.0, trunc_voxel_multiplier=truncation_voxels)
         grid.integrate(grid.compute_unique_block_coordinates(img, K, E, **kw), img, K, E, **kw)
-    # a voxel's weight counts the depth maps that saw it, and the grid keeps weights above the threshold
+    return grid
+
+
+def seen_surface(grid, min_views: int) -> Surface | None:
+    """The surface of a fused grid (``fuse``) that at least min_views depth maps see, in
+    ``canonical`` order; None where none is seen that often."""
     threshold = min_views - 0.5
     try:
         mesh = grid.extract_triangle_mesh(weight_threshold=threshold)
     except RuntimeError:
-        # Open3D fails on a surface with no vertices (it cannot colour them): say why, if that is why
+        # Open3D fails on a surface with no vertices (it cannot colour them): say so, if that is why
         if (grid.attribute("weight").numpy() > threshold).any():
             raise
-        raise ValueError(f"frame {frame}: no surface is seen by {min_views} depth maps (param min_views)") from None
+        return None
     return canonical(_from_o3d(mesh.to_legacy()))
 
 
@@ -134,13 +138,20 @@ def unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return rows[new], order[new], inverse
 
 
-def trim(s: Surface, points: dict, max_mm: float, colour: bool = False) -> Surface:
+def points_tree(points: dict):
+    """The k-d tree of measured points that ``trim`` looks up (one for every surface of a frame)."""
+    from scipy.spatial import cKDTree
+    return cKDTree(points["xyz"])
+
+
+def trim(s: Surface, points: dict, max_mm: float, colour: bool = False, tree=None) -> Surface:
     """Drop vertices (and their faces) farther than max_mm from every measured point; with
-    ``colour``, give each vertex the colour of its nearest point (one k-d tree for both)."""
+    ``colour``, give each vertex the colour of its nearest point (one lookup for both) in the
+    points' ``points_tree`` (made here if not given)."""
     if not len(s.vertices) or (max_mm <= 0 and not colour):
         return s
-    from scipy.spatial import cKDTree
-    d, idx = cKDTree(points["xyz"]).query(s.vertices, distance_upper_bound=max_mm if max_mm > 0 else np.inf)
+    tree = points_tree(points) if tree is None else tree
+    d, idx = tree.query(s.vertices, distance_upper_bound=max_mm if max_mm > 0 else np.inf)
     keep = np.isfinite(d)
     rgb = points["rgb"][np.where(keep, idx, 0)] if colour else s.rgb
     faces = s.faces[keep[s.faces].all(axis=1)]

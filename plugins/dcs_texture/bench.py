@@ -27,10 +27,10 @@ STILL = "speech: false, max_rotation_deg: 0.0, max_translation_mm: 0.0"
 def _graph(frames: int, subject: str, still: bool) -> str:
     from dcs_landmarks.bench import take_graph
     bake = "{tiles: [1001, 1002], camera_colour_space: linear}"
-    out = take_graph(frames, frame_chunk=frames, overlap_scan=True, subject=subject) + f"""\
+    out = take_graph(frames, frame_chunk=frames, subject=subject) + f"""\
   - id: conform
     type: conform.nicp
-    inputs: {{scan: overlap.scan, landmarks: edited.landmarks, start: edited.head}}
+    inputs: {{scan: scan.overlap, landmarks: edited.landmarks, start: edited.head}}
   - id: texture
     type: texture.bake
     params: {bake}
