@@ -4,6 +4,7 @@ on a ten-minute take (the post-capture pipeline of the built-in plugins, issue 1
 from __future__ import annotations
 
 import os
+import re
 import tempfile
 import time
 from contextlib import contextmanager
@@ -362,6 +363,52 @@ def commands(quick: bool):
     ]
 
 
+#: the README's two test commands: the fast tier for the developer's loop, and the full suite CI runs
+TEST_TIERS = (("the fast tier", ["-m", "not slow"], 3.0), ("the full suite", [], 10.0))
+_PYTEST_COUNT = re.compile(r"(\d+) (passed|failed|errors?|skipped|xfailed|xpassed)")
+
+
+def pytest_counts(summary: str) -> dict[str, int]:
+    """The counts in pytest's last line ("3 failed, 590 passed, 2 skipped, 1 error in 231.05s"), by
+    kind: {"failed": 3, "passed": 590, "skipped": 2, "error": 1}; {} for a line that has none."""
+    return {("error" if kind.startswith("error") else kind): int(n) for n, kind in _PYTEST_COUNT.findall(summary)}
+
+
+def _pytest(checkout: Path, args: list[str]) -> tuple[float, dict[str, int]]:
+    """``python -m pytest -q -n 2 ARGS`` in the checkout: its wall seconds and the counts of its
+    summary line ({"passed": 595, "skipped": 2}); RuntimeError when pytest gives no summary."""
+    import subprocess
+    import sys
+    t0 = time.perf_counter()
+    done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-n", "2", "-p", "no:cacheprovider", *args],
+                          cwd=checkout, capture_output=True, text=True, check=False)
+    seconds = time.perf_counter() - t0
+    counts = pytest_counts(done.stdout.strip().splitlines()[-1] if done.stdout.strip() else "")
+    if not counts:
+        raise RuntimeError(f"pytest {' '.join(args)} in {checkout} gave no summary (exit {done.returncode}): "
+                           f"{(done.stdout + done.stderr)[-2000:]}")
+    return seconds, counts
+
+
+def suite_times(quick: bool):
+    """The README's test commands in the source checkout dcsflow is installed from, timed from start
+    to exit as a developer waits for them (the fast tier only when quick: the full suite takes
+    minutes): skipped where there is no checkout."""
+    checkout = DEMO.parents[1]
+    if not (checkout / "tests").is_dir():
+        return [Figure(f"no tests folder in {checkout} (a source checkout has it)", 0, "", "skipped", False)]
+    figures = []
+    for name, args, minutes in TEST_TIERS[:1] if quick else TEST_TIERS:
+        seconds, counts = _pytest(checkout, args)
+        total = sum(n for kind, n in counts.items() if kind != "skipped")
+        failing = counts.get("failed", 0) + counts.get("error", 0)
+        command = " ".join(["python -m pytest -q -n 2", *(f'"{a}"' if " " in a else a for a in args)])
+        figures += [at_most(f"{name}, {total} tests: {command}", seconds / 60, minutes, "min"),
+                    Figure("  of them failed or in error", failing, "tests", "== 0", failing == 0),
+                    Figure("  skipped", counts.get("skipped", 0), "tests", "(for information)", True)]
+    return figures
+
+
 BENCHMARKS = [
     Benchmark("engine.commands", "the commands a TD types: validate, plugins, a malformed graph refused", commands),
     Benchmark("engine.noop_rerun", "a rerun with nothing changed plans and finishes quickly", noop_rerun),
@@ -371,4 +418,5 @@ BENCHMARKS = [
     Benchmark("engine.dask_speedup", "the stereo-heavy part of the demo on 2 Dask workers against serial",
               dask_speedup),
     Benchmark("engine.demo", "the README's demo from scratch: its time and what its store takes a frame", demo),
+    Benchmark("engine.test_suite", "the README's test commands, timed: the fast tier and the full suite", suite_times),
 ]
