@@ -108,3 +108,13 @@ def test_a_failing_benchmark_is_reported_and_the_others_still_written(monkeypatc
     text = doc.read_text()
     assert "| a | 1.0 s |" in text and "| b | 1.0 s |" in text
     assert "<!-- bench: toy.broken -->\n<!-- /bench -->" in text  # its old table stays
+
+
+def test_every_benchmark_has_a_table_in_the_performance_doc_and_every_table_a_benchmark():
+    """docs/performance.md's tables are what `dcsflow bench --figures` writes: one mark for each
+    benchmark the built-in plugins register, and no mark that no benchmark fills."""
+    from conftest import ROOT
+    marked = set(figures.marks(ROOT / "docs" / "performance.md"))
+    registered = {b.name for b in registry.load().benchmarks()}
+    assert marked == registered, (f"benchmarks without a table: {sorted(registered - marked)}; "
+                                  f"tables of no benchmark: {sorted(marked - registered)}")
