@@ -198,11 +198,25 @@ def _same_arrays(a: Path, b: Path) -> bool:
         and np.array_equal(left[k][...], right[k][...], equal_nan=left[k].dtype.kind == "f") for k in left)
 
 
+def _two_at_once(graph: Path, folder: Path) -> float:
+    """The graph run serially in two fresh processes at once, each on a store of its own: the
+    slower's seconds. Against one run alone, what the machine itself loses to two busy processes
+    (shared caches, memory bandwidth), which no scheduler can win back."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    def one(name: str) -> float:
+        (folder / name).mkdir()
+        return run_measured(graph, folder / name / "s.dcs")["summary"]["seconds"]
+    with ThreadPoolExecutor(2) as pool:
+        return max(pool.map(one, ("together_a", "together_b")))
+
+
 def dask_speedup(quick: bool):
     """The stereo-heavy part of the demo, serial and then on 2 Dask workers, each process held to
     one thread, so that the ratio measures scheduling and I/O, not threads contending for cores.
     The workers are a LocalCluster started before the run, as a farm's are. Both stores must hold
-    the same arrays, element for element."""
+    the same arrays, element for element. Between them, two serial runs at once: what the machine
+    gives two busy processes, the ceiling of the ratio here."""
     import dask
     from dask.distributed import LocalCluster
 
@@ -214,6 +228,7 @@ def dask_speedup(quick: bool):
         graph_path.write_text(STEREO_PART.format(frames=frames, chunk=chunk))
         (Path(d) / "serial").mkdir()
         serial = run_measured(graph_path, Path(d) / "serial" / "s.dcs")["summary"]
+        together = _two_at_once(graph_path, Path(d))
         (Path(d) / "dask").mkdir()
         with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
             farm = run_measured(graph_path, Path(d) / "dask" / "s.dcs", "--executor", "dask", "--scheduler",
@@ -221,6 +236,7 @@ def dask_speedup(quick: bool):
         same = _same_arrays(Path(d) / "serial" / "s.dcs", Path(d) / "dask" / "s.dcs")
     items = serial["ran"]
     overhead_ms = (2 * farm["seconds"] - serial["seconds"]) / items * 1000
+    slowdown = together / serial["seconds"]
     busy = {name: sum(n["seconds"] for n in s["nodes"].values()) for name, s in (("serial", serial), ("farm", farm))}
     return [
         at_least(f"stereo-heavy part, {frames} frames, one thread a process: serial / 2 Dask workers",
@@ -233,6 +249,10 @@ def dask_speedup(quick: bool):
                "item", round((2 * farm["seconds"] - busy["farm"]) / items * 1000), "ms", "(for information)", True),
         Figure("  less the serial run's own time outside its items (planning, the manifest), a work item",
                round((serial["seconds"] - busy["serial"]) / items * 1000), "ms", "(for information)", True),
+        Figure("two serial runs at once, one thread each: the slower's seconds / one run alone", round(slowdown, 3),
+               "ratio", "(for information)", True),
+        Figure("  so the most 2 workers can give on this machine: 2 / that", round(2 / slowdown, 3), "ratio",
+               "(for information)", True),
         Figure("serial seconds, one thread", round(serial["seconds"], 1), "s", "(for information)", True),
         Figure("2 Dask workers seconds, one thread each", round(farm["seconds"], 1), "s", "(for information)", True),
         Figure("every array of the two stores equal", int(same), "bool", "== 1", same),
