@@ -394,9 +394,10 @@ def pytest_counts(summary: str) -> dict[str, int]:
     return {("error" if kind.startswith("error") else kind): int(n) for n, kind in _PYTEST_COUNT.findall(summary)}
 
 
-def _pytest(checkout: Path, args: list[str]) -> tuple[float, dict[str, int]]:
-    """``python -m pytest -q -n 2 ARGS`` in the checkout: its wall seconds and the counts of its
-    summary line ({"passed": 595, "skipped": 2}); RuntimeError when pytest gives no summary."""
+def _pytest(checkout: Path, args: list[str]) -> tuple[float, dict[str, int], list[str]]:
+    """``python -m pytest -q -n 2 ARGS`` in the checkout: its wall seconds, the counts of its
+    summary line ({"passed": 595, "skipped": 2}) and the tests that failed or erred; RuntimeError
+    when pytest gives no summary."""
     import subprocess
     import sys
     t0 = time.perf_counter()
@@ -407,7 +408,8 @@ def _pytest(checkout: Path, args: list[str]) -> tuple[float, dict[str, int]]:
     if not counts:
         raise RuntimeError(f"pytest {' '.join(args)} in {checkout} gave no summary (exit {done.returncode}): "
                            f"{(done.stdout + done.stderr)[-2000:]}")
-    return seconds, counts
+    failing = [line.split()[1] for line in done.stdout.splitlines() if line.startswith(("FAILED ", "ERROR "))]
+    return seconds, counts, failing
 
 
 def suite_times(quick: bool):
@@ -419,12 +421,13 @@ def suite_times(quick: bool):
         return [Figure(f"no tests folder in {checkout} (a source checkout has it)", 0, "", "skipped", False)]
     figures = []
     for name, args, minutes in TEST_TIERS[:1] if quick else TEST_TIERS:
-        seconds, counts = _pytest(checkout, args)
+        seconds, counts, failed = _pytest(checkout, args)
         total = sum(n for kind, n in counts.items() if kind != "skipped")
         failing = counts.get("failed", 0) + counts.get("error", 0)
         command = " ".join(["python -m pytest -q -n 2", *(f'"{a}"' if " " in a else a for a in args)])
         figures += [at_most(f"{name}, {total} tests: {command}", seconds / 60, minutes, "min"),
-                    Figure("  of them failed or in error", failing, "tests", "== 0", failing == 0),
+                    Figure("  of them failed or in error" + (f" ({', '.join(failed)})" if failed else ""), failing,
+                           "tests", "== 0", failing == 0),
                     Figure("  skipped", counts.get("skipped", 0), "tests", "(for information)", True)]
     return figures
 
