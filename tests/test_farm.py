@@ -1,5 +1,5 @@
-"""The Dask executor: byte-identical to serial on the demo graph (4 frames of it, by an overlay),
-and a worker killed in the middle of an item loses nothing."""
+"""The Dask executor: a worker killed in the middle of an item loses nothing (the demo graph on Dask
+gives the serial run's bytes: tests/test_golden_exports.py)."""
 
 import os
 import signal
@@ -9,34 +9,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from dcsflow.engine import cli
-from conftest import ROOT, store_arrays, tree_state, write_graph
-
-
-@pytest.mark.slow
-def test_demo_graph_on_dask_is_byte_identical_to_serial(tmp_path, capsys):
-    g = write_graph(tmp_path, f"""\
-dcsflow: 1
-extends: {ROOT / 'graphs' / 'demo.yaml'}
-override:
-  performance: {{params: {{frames: 4}}}}
-  texture: {{params: {{size: 256}}}}
-""")
-    assert cli.main(["run", str(g), "--store", str(tmp_path / "serial.dcs"), "--out", str(tmp_path / "serial")]) == 0
-    assert cli.main(["run", str(g), "--store", str(tmp_path / "dask.dcs"), "--out", str(tmp_path / "dask"),
-                     "--executor", "dask", "--workers", "2"]) == 0
-    a, b = store_arrays(tmp_path / "serial.dcs"), store_arrays(tmp_path / "dask.dcs")
-    assert a.keys() == b.keys() and len(a) > 10
-    for k in a:
-        assert np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f"), k
-    files_a = {k: v[2] for k, v in tree_state(tmp_path / "serial").items()}
-    files_b = {k: v[2] for k, v in tree_state(tmp_path / "dask").items()}
-    # one .wrl a frame, the landmark table (CSV, JSON), the .fap file, the channel table, FBX, USD,
-    # PC2, the Live Link CSV and the blend-shape rigs (USD, FBX), and the FBX's and the USD's
-    # texture (two tiles a frame each): the same bytes
-    assert files_a == files_b and len(files_a) == 14 + 2 * 2 * 4, sorted(files_a)
+from conftest import store_arrays, write_graph
 
 
 KILL_GRAPH = """\

@@ -41,11 +41,12 @@ def environment() -> dict[str, str]:
             **{name: version(name) for name in ("numpy", "scipy", "opencv-contrib-python-headless", "open3d")}}
 
 
-def exported_digests(tmp: Path) -> dict[str, str]:
-    """sha256 of every file the demo graph exports, by path in the output folder."""
+def exported_digests(tmp: Path, options: list[str] = ()) -> dict[str, str]:
+    """sha256 of every file the demo graph exports (run with ``options``), by path in the output
+    folder."""
     from dcsflow import main
     out = tmp / "out"
-    assert main(["run", str(GRAPH), "--store", str(tmp / "demo.dcs"), "--out", str(out)]) == 0
+    assert main(["run", str(GRAPH), "--store", str(tmp / "demo.dcs"), "--out", str(out), *options]) == 0
     return {str(p.relative_to(out)): hashlib.sha256(p.read_bytes()).hexdigest()
             for p in sorted(out.rglob("*")) if p.is_file()}
 
@@ -83,6 +84,19 @@ def test_plot_trajectory_of_the_demo(demo_run, capsys):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 5_000
     assert main(["plot", "trajectory", str(tmp / "demo.dcs"), "--node", "smooth", "--vertex", "99999"]) == 2
     assert "99999" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_the_demo_on_dask_gives_the_serial_runs_bytes(demo_run):
+    """The demo graph on two Dask workers: the serial run's store, array for array, and its
+    exports, file for file."""
+    import numpy as np
+    from conftest import store_arrays
+    tmp, serial = demo_run
+    assert exported_digests(tmp / "dask", ["--executor", "dask", "--workers", "2"]) == serial
+    a, b = store_arrays(tmp / "demo.dcs"), store_arrays(tmp / "dask" / "demo.dcs")
+    assert a.keys() == b.keys() and len(a) > 10
+    assert [k for k in a if not np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f")] == []
 
 
 @pytest.mark.slow
