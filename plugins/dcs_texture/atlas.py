@@ -130,32 +130,68 @@ class Atlas:
         return out.reshape(*self.shape, *values.shape[1:])
 
 
+def _drawn_triangles(px: np.ndarray, size: int) -> np.ndarray:
+    """[size, size] int32: the triangle (index into ``px``, [n, 3, 2] in texel units) drawn at each
+    texel, -1 where none is. OpenCV centres pixel c at c, the atlas texel c at c + 0.5."""
+    ids = np.full((size, size), -1, np.int32)
+    for k, corners in enumerate(np.round((px - 0.5) * 16).astype(np.int32)):
+        cv2.fillConvexPoly(ids, corners, k, cv2.LINE_8, shift=4)
+    return ids
+
+
+def _barycentric(tri: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """[n, 3] barycentric coordinates of points q [n, 2] in triangles tri [n, 3, 2] (NaN in a
+    triangle of no area)."""
+    e1, e2, d = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0], q - tri[:, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        area = e1[:, 0] * e2[:, 1] - e2[:, 0] * e1[:, 1]
+        b1 = (d[:, 0] * e2[:, 1] - e2[:, 0] * d[:, 1]) / area
+        b2 = (e1[:, 0] * d[:, 1] - d[:, 0] * e1[:, 1]) / area
+    return np.stack([1.0 - b1 - b2, b1, b2], axis=1)
+
+
+def _nearest_on_charts(px: np.ndarray, centres: np.ndarray):
+    """For texel centres [n, 2] off every drawn triangle: the distance to the nearest triangle of
+    ``px``, that triangle and the barycentric coordinates of the nearest point (Open3D)."""
+    scene = o3d.t.geometry.RaycastingScene()
+    flat = px.reshape(-1, 2)
+    scene.add_triangles(o3d.core.Tensor(np.concatenate([flat, np.zeros((len(flat), 1))], 1).astype(np.float32)),
+                        o3d.core.Tensor(np.arange(len(flat), dtype=np.uint32).reshape(-1, 3)))
+    q = np.concatenate([centres, np.zeros((len(centres), 1))], 1).astype(np.float32)
+    ans = scene.compute_closest_points(o3d.core.Tensor(q))
+    dist = np.linalg.norm(ans["points"].numpy()[:, :2] - q[:, :2], axis=1)
+    b = ans["primitive_uvs"].numpy()
+    return dist, ans["primitive_ids"].numpy().astype(np.int64), np.stack([1.0 - b[:, 0] - b[:, 1], b[:, 0], b[:, 1]], 1)
+
+
 def _tile_texels(faces_uv: np.ndarray, uv: np.ndarray, tile: int, size: int, gutter: int):
     """The texels of one tile that show the surface: (flat index in the tile, inside, triangle,
-    barycentric [n, 3])."""
+    barycentric [n, 3]). A texel whose centre lies in the triangle drawn there takes that
+    triangle's point; every other texel within ``gutter`` texels of a chart, its nearest point."""
     du, dv = tile_origin(tile)
     tri_uv = uv[faces_uv] - np.float32([du, dv])
     keep = np.flatnonzero(udim(*(uv[faces_uv].mean(1).T)) == tile)
     if not len(keep):
         return np.zeros(0, np.int64), np.zeros(0, bool), np.zeros(0, np.int64), np.zeros((0, 3), np.float32)
-    # the tile's triangles in texel units (x right, y down), at z = 0
-    px = np.stack([tri_uv[keep, :, 0] * size, (1.0 - tri_uv[keep, :, 1]) * size], axis=-1).reshape(-1, 2)
-    scene = o3d.t.geometry.RaycastingScene()
-    scene.add_triangles(o3d.core.Tensor(np.concatenate([px, np.zeros((len(px), 1))], 1).astype(np.float32)),
-                        o3d.core.Tensor(np.arange(len(px), dtype=np.uint32).reshape(-1, 3)))
+    # the tile's triangles in texel units (x right, y down)
+    px = np.stack([tri_uv[keep, :, 0] * size, (1.0 - tri_uv[keep, :, 1]) * size], axis=-1).astype(np.float64)
     # which texels the charts cover, drawn conservatively, then grown by the gutter
     covered = np.zeros((size, size), np.uint8)
-    cv2.fillPoly(covered, list(np.round(px.reshape(-1, 3, 2) * 16).astype(np.int32)), 1, cv2.LINE_8, shift=4)
+    cv2.fillPoly(covered, list(np.round(px * 16).astype(np.int32)), 1, cv2.LINE_8, shift=4)
     near = cv2.dilate(covered, np.ones((2 * gutter + 3, 2 * gutter + 3), np.uint8))
     flat = np.flatnonzero(near.ravel())
     ys, xs = np.divmod(flat, size)
-    q = np.stack([xs + 0.5, ys + 0.5, np.zeros(len(xs))], axis=1).astype(np.float32)
-    ans = scene.compute_closest_points(o3d.core.Tensor(q))
-    dist = np.linalg.norm(ans["points"].numpy()[:, :2] - q[:, :2], axis=1)
+    centres = np.stack([xs + 0.5, ys + 0.5], axis=1)
+    tri = _drawn_triangles(px, size).ravel()[flat].astype(np.int64)
+    bary = np.full((len(flat), 3), np.nan)
+    drawn = tri >= 0
+    bary[drawn] = _barycentric(px[tri[drawn]], centres[drawn])
+    dist = np.where((bary >= -1e-9).all(axis=1), 0.0, np.inf)
+    rest = np.flatnonzero(~np.isfinite(dist))
+    if len(rest):
+        dist[rest], tri[rest], bary[rest] = _nearest_on_charts(px, centres[rest])
     ok = dist <= max(gutter, 1e-3)
-    b = ans["primitive_uvs"].numpy()[ok]
-    bary = np.stack([1.0 - b[:, 0] - b[:, 1], b[:, 0], b[:, 1]], axis=1).astype(np.float32)
-    return flat[ok], dist[ok] < 1e-4, keep[ans["primitive_ids"].numpy()[ok].astype(np.int64)], bary
+    return flat[ok], dist[ok] < 1e-4, keep[tri[ok]], bary[ok].astype(np.float32)
 
 
 def rasterize(faces: np.ndarray, uv: np.ndarray, faces_uv: np.ndarray, n_vertices: int, size: int,
