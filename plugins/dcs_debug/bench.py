@@ -396,8 +396,8 @@ def pytest_counts(summary: str) -> dict[str, int]:
 
 def _pytest(checkout: Path, args: list[str]) -> tuple[float, dict[str, int], list[str]]:
     """``python -m pytest -q -n 2 ARGS`` in the checkout: its wall seconds, the counts of its
-    summary line ({"passed": 595, "skipped": 2}) and the tests that failed or erred; RuntimeError
-    when pytest gives no summary."""
+    summary line ({"passed": 595, "skipped": 2}) and the tests that failed or erred (their reasons
+    printed to stderr); RuntimeError when pytest gives no summary."""
     import subprocess
     import sys
     t0 = time.perf_counter()
@@ -408,8 +408,10 @@ def _pytest(checkout: Path, args: list[str]) -> tuple[float, dict[str, int], lis
     if not counts:
         raise RuntimeError(f"pytest {' '.join(args)} in {checkout} gave no summary (exit {done.returncode}): "
                            f"{(done.stdout + done.stderr)[-2000:]}")
-    failing = [line.split()[1] for line in done.stdout.splitlines() if line.startswith(("FAILED ", "ERROR "))]
-    return seconds, counts, failing
+    lines = [line for line in done.stdout.splitlines() if line.startswith(("FAILED ", "ERROR "))]
+    for line in lines:  # pytest's own one-line reason, for whoever reruns the test
+        print(f"  pytest {' '.join(args)}: {line}", file=sys.stderr)
+    return seconds, counts, [line.split()[1] for line in lines]
 
 
 def suite_times(quick: bool):
