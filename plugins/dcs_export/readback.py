@@ -16,6 +16,12 @@ def ufbx_positions(path: Path, times: list[float]) -> tuple[dict, np.ndarray]:
     return in_child(_ufbx_positions, path, times)
 
 
+def _moved(xyz: np.ndarray, matrix) -> np.ndarray:
+    """Points moved by a ufbx affine matrix (read here, so that its wrapper is gone when this returns)."""
+    a = np.array([[c.x, c.y, c.z] for c in (matrix.c0, matrix.c1, matrix.c2, matrix.c3)]).T
+    return xyz @ a[:, :3].T + a[:, 3]
+
+
 def _ufbx_positions(path: Path, times: list[float]) -> tuple[dict, np.ndarray]:
     import ufbx
     scene = ufbx.load_file(str(path), strict=True, load_external_files=True)
@@ -35,11 +41,9 @@ def _ufbx_positions(path: Path, times: list[float]) -> tuple[dict, np.ndarray]:
         xyz = np.zeros((m.num_vertices, 3))
         xyz[np.array(list(m.vertex_indices))] = pos[np.array(list(m.skinned_position.indices))]
         if m.skinned_is_local:
-            M = m.instances[0].geometry_to_world
-            A = np.array([[c.x, c.y, c.z] for c in (M.c0, M.c1, M.c2, M.c3)]).T
-            xyz = xyz @ A[:, :3].T + A[:, 3]
+            xyz = _moved(xyz, m.instances[0].geometry_to_world)
         out.append(xyz)
-        del m, ev  # an evaluated scene must be freed before the scene it came from
+        del m, ev  # an evaluated scene must be freed before the scene it came from, and its parts before it
     del mesh, scene
     return info, np.stack(out)
 
