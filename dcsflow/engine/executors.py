@@ -59,6 +59,16 @@ class ProcessExecutor:
 DASK_WORKER_ENVIRON = ("MALLOC_TRIM_THRESHOLD_", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
 
 
+def _listening(address: str) -> None:
+    """OSError at once where nothing listens at a tcp:// scheduler address (a refused connection),
+    which Dask's client would retry for its whole timeout; other addresses are left to it."""
+    import socket
+    from distributed.comm.addressing import parse_address, parse_host_port
+    scheme, location = parse_address(address)
+    if scheme == "tcp" and location.rpartition(":")[2].isdigit():
+        socket.create_connection(parse_host_port(location), timeout=10).close()
+
+
 class DaskExecutor:
     name = "dask"
 
@@ -74,6 +84,7 @@ class DaskExecutor:
         dask.config.set({"distributed.nanny.pre-spawn-environ": dict.fromkeys(DASK_WORKER_ENVIRON)})
         self._cluster = None
         if scheduler:
+            _listening(scheduler)
             self._client = distributed.Client(scheduler, timeout="10s")
         else:
             n = workers or os.cpu_count() or 1
