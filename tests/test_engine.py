@@ -244,6 +244,21 @@ def test_dask_executor_gives_the_same_store(chain, tmp_path, capsys):
     assert (out / "csv.csv").read_bytes() == (tmp_path / "farm-out" / "csv.csv").read_bytes()
 
 
+def test_a_running_scheduler_is_used_by_its_address(chain, tmp_path, capsys):
+    """--scheduler: the run goes to a scheduler already running (its one worker a thread of this
+    process, for speed), and gives the serial run's store."""
+    from dask import distributed
+    g, store, out = chain
+    assert run_json(capsys, g, "--store", store, "--out", out)["code"] == 0
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as c:
+        r = run_json(capsys, g, "--store", tmp_path / "farm.dcs", "--out", tmp_path / "farm-out", "--executor", "dask",
+                     "--scheduler", c.scheduler_address)
+        assert c.scheduler.transition_counter > 0  # the items went through this scheduler
+    assert r["code"] == 0 and r["failed"] == 0 and r["ran"] > 0, r
+    a, b = store_arrays(store), store_arrays(tmp_path / "farm.dcs")
+    assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+
+
 def test_an_unreachable_scheduler_is_bad_input(chain, capsys):
     g, store, out = chain
     code = cli.main(["run", str(g), "--store", str(store), "--executor", "dask", "--scheduler", "tcp://127.0.0.1:9"])
