@@ -24,7 +24,7 @@ from dcsflow.face.porttypes import named
 from dcsflow.face.surface import Surface
 from conftest import run, without_nicp, write_graph
 
-EDIT_FRAME = 29  # in the last chunk of the 40-frame take (frame_chunk 10): a short rerun
+EDIT_FRAME = 29  # the last frame of the take's third chunk (frame_chunk 10): a short rerun
 
 
 @pytest.fixture(scope="module")
