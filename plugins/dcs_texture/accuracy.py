@@ -2,8 +2,9 @@
 atlas, the texels whose true surface point some colour camera sees, and the figures of issue 21
 (PSNR after one gain per channel, coverage, seams, flicker).
 
-It shares no code with what it checks: the UV layout is rasterized here with OpenCV's polygon
-filling and barycentric coordinates solved per texel (the baker uses Open3D's closest points),
+It shares no code with what it checks: the UV layout is rasterized here by trying every texel
+centre in each triangle's bounding box (the baker draws its triangles with OpenCV and takes the
+rest from Open3D's closest points),
 and visibility is a ray from each camera to each texel's point on the true mesh (the baker uses
 depth maps of its own mesh)."""
 
@@ -38,8 +39,22 @@ def _barycentric(corners: np.ndarray, p: np.ndarray) -> np.ndarray:
     return np.stack([1 - s - t, s, t], axis=1)
 
 
+def _candidates(xy: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every (triangle, x, y) of an integer point of a size x size grid inside the bounding box of
+    triangles xy [F, 3, 2], by enumeration."""
+    lo = np.clip(np.ceil(xy.min(1)), 0, size).astype(np.int64)
+    hi = np.clip(np.floor(xy.max(1)) + 1, 0, size).astype(np.int64)
+    w, h = np.maximum(hi - lo, 0).T
+    count = w * h
+    f = np.repeat(np.arange(len(xy)), count)
+    k = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+    return f, lo[f, 0] + k % w[f], lo[f, 1] + k // w[f]
+
+
 def layout(faces_uv: np.ndarray, uv: np.ndarray, size: int, tiles: tuple[int, ...]) -> Layout:
-    """Each texel centre's triangle and barycentric coordinates, tile by tile."""
+    """Each texel centre's triangle and barycentric coordinates, tile by tile: every texel centre
+    in each triangle's bounding box tried, kept where its barycentric coordinates put it inside
+    (on a shared edge, in the first such triangle)."""
     corner = uv[faces_uv].astype(np.float64)                           # [F, 3, 2]
     tri = np.full((len(tiles), size, size), -1, np.int64)
     bary = np.zeros((len(tiles), size, size, 3))
@@ -47,18 +62,13 @@ def layout(faces_uv: np.ndarray, uv: np.ndarray, size: int, tiles: tuple[int, ..
         du, dv = (tile - 1001) % 10, (tile - 1001) // 10
         xy = np.stack([(corner[..., 0] - du) * size - 0.5, (1.0 - (corner[..., 1] - dv)) * size - 0.5], axis=-1)
         mine = np.flatnonzero(((corner[..., 0].mean(1) // 1) == du) & ((corner[..., 1].mean(1) // 1) == dv))
-        # each triangle drawn conservatively, in both orders: a texel on a shared edge is tried in
-        # both its triangles, and keeps the one its barycentric coordinates say it lies in
-        for order in (mine, mine[::-1]):
-            ids = np.full((size, size), -1, np.int32)
-            for f in order:
-                cv2.fillConvexPoly(ids, np.round(xy[f] * 4).astype(np.int32), int(f), cv2.LINE_8, shift=2)
-            ys, xs = np.nonzero((ids >= 0) & (tri[k] < 0))
-            f = ids[ys, xs]
-            w = _barycentric(xy[f], np.stack([xs, ys], axis=1).astype(np.float64))
-            inside = np.isfinite(w).all(1) & (w >= -1e-6).all(1)
-            tri[k, ys[inside], xs[inside]] = f[inside]
-            bary[k, ys[inside], xs[inside]] = w[inside]
+        f, xs, ys = _candidates(xy[mine], size)
+        w = _barycentric(xy[mine][f], np.stack([xs, ys], axis=1).astype(np.float64))
+        inside = np.flatnonzero(np.isfinite(w).all(1) & (w >= -1e-6).all(1))
+        texel, first = np.unique(ys[inside] * size + xs[inside], return_index=True)
+        at = inside[first]
+        tri[k].ravel()[texel] = mine[f[at]]
+        bary[k].reshape(-1, 3)[texel] = w[at]
     return Layout(tri, bary)
 
 
