@@ -22,9 +22,13 @@ def tree_state(path: Path) -> dict:
     return out
 
 
-def store_arrays(store: Path) -> dict[str, np.ndarray]:
-    """Every array of every node in a store, read with plain zarr."""
-    root = zarr.open_group(str(store), mode="r")
+def store_arrays(store: Path | str) -> dict[str, np.ndarray]:
+    """Every array of every node in a store (a path, or a URL through Zarr's fsspec store), read
+    with plain zarr."""
+    if "://" in str(store):
+        from zarr.storage import FsspecStore
+        store = FsspecStore.from_url(str(store), read_only=True, storage_options={"use_listings_cache": False})
+    root = zarr.open_group(store if not isinstance(store, Path) else str(store), mode="r")
     out = {}
     nodes = root["nodes"] if "nodes" in root else None
     if nodes is None:
@@ -126,3 +130,46 @@ def pytest_collection_modifyitems(items):
         if "tracked_take" in fixtures:
             item.add_marker(pytest.mark.slow)
         item.add_marker(pytest.mark.xdist_group("tracked_take" if "tracked_take" in fixtures else item.module.__name__))
+
+
+class S3Server:
+    """moto's S3 server on 127.0.0.1, in this process, with one bucket; ``env`` reaches it (the
+    standard AWS variables, which botocore and so s3fs read). Its objects live in moto's memory,
+    which outlives a ``restart`` of the server."""
+
+    BUCKET = "takes"
+
+    def __init__(self):
+        from moto.server import ThreadedMotoServer
+        self._make = ThreadedMotoServer
+        self.server = ThreadedMotoServer(ip_address="127.0.0.1", port=0, verbose=False)
+        self.server.start()
+        self.host, self.port = self.server.get_host_and_port()
+        self.env = {"AWS_ENDPOINT_URL": f"http://{self.host}:{self.port}", "AWS_ACCESS_KEY_ID": "testing",
+                    "AWS_SECRET_ACCESS_KEY": "testing", "AWS_DEFAULT_REGION": "us-east-1"}
+        import boto3
+        boto3.client("s3", endpoint_url=self.env["AWS_ENDPOINT_URL"], aws_access_key_id="testing",
+                     aws_secret_access_key="testing", region_name="us-east-1").create_bucket(Bucket=self.BUCKET)
+        self._n = 0
+
+    def url(self, name: str) -> str:
+        """A store location no test used before."""
+        self._n += 1
+        return f"s3://{self.BUCKET}/{os.getpid()}-{self._n}/{name}"
+
+    def stop(self) -> None:
+        self.server.stop()
+
+    def start(self) -> None:
+        self.server = self._make(ip_address=self.host, port=self.port, verbose=False)
+        self.server.start()
+
+
+@pytest.fixture(scope="session")
+def s3():
+    server = S3Server()
+    with pytest.MonkeyPatch.context() as mp:
+        for k, v in server.env.items():
+            mp.setenv(k, v)
+        yield server
+    server.stop()

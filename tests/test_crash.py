@@ -152,6 +152,7 @@ def test_a_full_disk_mid_run_loses_nothing(small_disk, tmp_path):
     run_to_end(graph, store, mnt / "out")
     ref = tmp_path / "ref.dcs"  # an undisturbed run with the same edits
     Store.create_or_open(str(ref), 100)
+    (ref / "_dcsflow").mkdir()
     (ref / "_dcsflow" / "journal.jsonl").write_bytes((store / "_dcsflow" / "journal.jsonl").read_bytes())
     run_to_end(graph, ref, tmp_path / "ref")
     a, b = store_arrays(ref), store_arrays(store)

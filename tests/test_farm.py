@@ -9,8 +9,10 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from dcsflow.engine import cli
+from dcsflow.engine.folder import folder_at
 from conftest import store_arrays, write_graph
 
 
@@ -55,15 +57,17 @@ def _dask_workers(pid: int) -> list[int]:
     return found
 
 
-def test_a_dask_worker_killed_mid_item_loses_nothing(tmp_path):
+@pytest.mark.parametrize("where", ["local", "s3"])
+def test_a_dask_worker_killed_mid_item_loses_nothing(tmp_path, where, request):
     g = write_graph(tmp_path, KILL_GRAPH)
     assert cli.main(["run", str(g), "--store", str(tmp_path / "ref.dcs"), "--out", str(tmp_path / "ref")]) == 0
-    store = tmp_path / "farm.dcs"
-    p = subprocess.Popen([sys.executable, "-m", "dcsflow", "run", str(g), "--store", str(store),
+    store = str(tmp_path / "farm.dcs") if where == "local" else request.getfixturevalue("s3").url("farm.dcs")
+    p = subprocess.Popen([sys.executable, "-m", "dcsflow", "run", str(g), "--store", store,
                           "--out", str(tmp_path / "farm"), "--executor", "dask", "--workers", "2", "--json"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    manifest = folder_at(store).child("_dcsflow").child("manifest")
     deadline = time.time() + 120
-    while time.time() < deadline and not list((store / "_dcsflow" / "manifest").glob("seg-*")):
+    while time.time() < deadline and not manifest.names():
         time.sleep(0.2)  # the workers are up and items are running once the manifest has segments
     time.sleep(1.0)
     workers = _dask_workers(p.pid)

@@ -12,6 +12,7 @@ from dcs_markup import browser
 from dcs_markup.rerun import Rerun
 from dcs_markup.take import MarkupError
 from dcsflow.engine import cli, drawing
+from dcsflow.engine.folder import folder_at
 from conftest import ROOT, run, write_graph
 
 needs_dot = pytest.mark.skipif(shutil.which("dot") is None and not os.environ.get("CI"),
@@ -122,7 +123,7 @@ def test_the_markup_servers_drawing_is_of_the_graph_that_last_ran(tmp_path):
     """What the mark-up server answers at /graph (tests/test_markup.py asks it over HTTP)."""
     g = write_graph(tmp_path, CHAIN)
     store = tmp_path / "t.dcs"
-    rerun = Rerun(str(store), store / "_dcsflow")
+    rerun = Rerun(str(store), folder_at(str(store)).child("_dcsflow"))
     with pytest.raises(MarkupError):  # nothing has run: nothing to draw
         rerun.drawing()
     assert run(g, store, tmp_path / "out") == 0

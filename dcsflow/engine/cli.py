@@ -13,6 +13,7 @@ from pathlib import Path
 
 from .version import __version__
 from .errors import GraphErrors, RunError, StoreError, UserError
+from .folder import folder_at
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -68,8 +69,7 @@ def _store_and_out(args) -> tuple[str, str]:
 def _recorded_out(store: str, graph_path: str) -> str | None:
     """The output folder the last run of this graph on this store wrote to, if it recorded one."""
     from . import runrecord
-    from .store import local_path
-    record = runrecord.read(local_path(store) / "_dcsflow")
+    record = runrecord.read(folder_at(store).child("_dcsflow"))
     if record is None or record.graph != Path(graph_path).resolve():
         return None
     return str(record.out)
@@ -117,7 +117,8 @@ def cmd_run(args) -> int:
         print(json.dumps(summary.to_json()))
     say(f"{'failed' if summary.failed else 'done'}: ran {summary.ran}, cached {summary.cached}, "
         f"failed {summary.failed} in {summary.seconds:.1f} s")
-    say(f"store: {Path(store).resolve()}")
+    folder = folder_at(store)
+    say(f"store: {folder.local.resolve() if folder.local is not None else folder}")
     if Path(out).exists():
         say(f"outputs: {Path(out).resolve()}")
     return EXIT_FAILED if summary.failed else EXIT_OK
@@ -146,10 +147,10 @@ def cmd_status(args) -> int:
 
 def cmd_gc(args) -> int:
     from . import driver, runrecord
-    from .store import Store, local_path
-    engine_dir = local_path(args.store) / "_dcsflow"
-    if not engine_dir.is_dir():
+    from .store import Store
+    if not folder_at(args.store).exists("zarr.json"):
         return _bad(f"{args.store} is not a dcsflow store")
+    engine_dir = folder_at(args.store).child("_dcsflow")
     record = runrecord.read(engine_dir)
     graph_path = args.graph or (str(record.graph) if record is not None else None)
     if graph_path is None:

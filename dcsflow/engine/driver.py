@@ -17,7 +17,7 @@ from . import retention, runrecord, workitem
 from .errors import RunError, StoreError
 from .graph import Graph
 from .journal import Journal
-from .lock import StoreLock
+from .lock import store_lock
 from .manifest import ItemRecord, Manifest
 from .node import FrameSpec, RaggedSpec
 from .store import Store
@@ -183,9 +183,9 @@ def _run(graph, store_location, out_dir, ex, frames, until, force, keep_going, e
          t0) -> RunSummary:
     store = Store.create_or_open(store_location, graph.source.frame_chunk)
     out_path = Path(out_dir).resolve()
-    with StoreLock(store.engine_dir):
+    with store_lock(store.engine_dir) as lock:
         journal = Journal(store.engine_dir)
-        manifest = Manifest(store.engine_dir)
+        manifest = Manifest(store.engine_dir, guard=lock.check)
         plan = plan_mod.build(graph, journal, frames, until)
         remade = prepare(plan, store, manifest, repair, warn)
         for node_id, np_ in plan.nodes.items():
@@ -215,9 +215,9 @@ def collect(graph: Graph, store_location: str) -> list[tuple[str, int]]:
     """``dcsflow gc``: drop now the per-frame outputs the graph's ``keep: false`` lets go (a run
     does it when it ends; this is for a store run before the graph said so). The items dropped."""
     store = Store.open(store_location)
-    with StoreLock(store.engine_dir):
+    with store_lock(store.engine_dir) as lock:
         plan = plan_mod.build(graph, Journal(store.engine_dir))
-        return retention.drop(plan, Manifest(store.engine_dir), store)
+        return retention.drop(plan, Manifest(store.engine_dir, guard=lock.check), store)
 
 
 def _repair(plan, store: Store, manifest: Manifest, out_dir: Path, warn) -> list:
@@ -232,8 +232,13 @@ def _repair(plan, store: Store, manifest: Manifest, out_dir: Path, warn) -> list
 
 def _log_failure(store: Store, item, res) -> None:
     """Keep the full traceback for the plugin's author; the user sees the one-line message."""
-    with open(store.engine_dir / "failures.log", "a") as f:
-        f.write(f"--- {time.strftime('%Y-%m-%dT%H:%M:%S')} {item.label()}\n{res.error}\n{res.detail}\n")
+    folder = store.engine_dir
+    try:
+        before = folder.read("failures.log")
+    except FileNotFoundError:
+        before = b""
+    entry = f"--- {time.strftime('%Y-%m-%dT%H:%M:%S')} {item.label()}\n{res.error}\n{res.detail}\n"
+    folder.write("failures.log", before + entry.encode())
 
 
 @dataclass

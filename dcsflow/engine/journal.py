@@ -1,14 +1,15 @@
 """The edits journal: manual corrections as source data, append-only, replayable, with undo.
 
-Lives in ``_dcsflow/journal.jsonl`` in the store. Every entry is one JSON line, written with
-fsync before the command that made it returns; nothing in dcsflow ever rewrites a complete
-entry, so no rerun, upstream change or crash drops an edit. An unterminated last line (a crash
-while appending it) was never an entry: reading ignores it and the next append cuts it off.
+In a local store it lives in ``_dcsflow/journal.jsonl``: every entry is one JSON line, written
+with fsync before the command that made it returns (``FileLog``). In a store at a URL each entry
+is an object of its own (``ObjectLog``). Nothing in dcsflow ever rewrites a complete entry, so no
+rerun, upstream change or crash drops an edit.
 
 Writers in several processes at once (the mark-up page, ``dcsflow landmarks edit``, a script)
-take an exclusive ``flock`` on ``_dcsflow/journal.lock`` for each append, read what the others
-appended since, and number their entry after it: sequence numbers are unique and every entry a
-writer reports as saved is in the file. Readers take no lock.
+read what the others appended and number their entry after it: locally under an exclusive
+``flock`` on ``_dcsflow/journal.lock``, at a URL by creating the entry's object only if nobody
+made that number first. Sequence numbers are unique and every entry a writer reports as saved is
+in the journal. Readers take no lock.
 
 Entries::
 
@@ -35,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from . import digest
+from .folder import as_folder
 
 
 @dataclass(frozen=True)
@@ -64,36 +66,19 @@ class JournalError(ValueError):
 
 
 class Journal:
-    def __init__(self, engine_dir: Path):
-        self.path = engine_dir / "journal.jsonl"
+    """The journal of a store's engine folder (a Path or a dcsflow.engine.folder folder)."""
+
+    def __init__(self, engine_dir):
+        folder = as_folder(engine_dir)
+        self._log = FileLog(folder.local / "journal.jsonl") if folder.local is not None else \
+            ObjectLog(folder.child("journal"))
+        self.path = self._log.where
         self.entries: list[Entry] = []
-        self._read_bytes = 0  # the whole lines read so far
-        self._read_lines = 0
         self._read()
 
     def _read(self) -> None:
-        """Read the entries appended since the last read (whole lines only)."""
-        try:
-            with open(self.path, "rb") as f:
-                f.seek(self._read_bytes)
-                data = f.read()
-        except FileNotFoundError:
-            return
-        whole = data[:data.rfind(b"\n") + 1]  # an unterminated last line: a crash while appending it
-        lines = whole.split(b"\n")[:-1]
-        try:  # one parse of all the new lines; line by line only to name a damaged one
-            records = json.loads(b"[" + b",".join(line for line in lines if line.strip()) + b"]")
-            self.entries.extend(Entry(**r) for r in records)
-        except (ValueError, TypeError):
-            for i, line in enumerate(lines, self._read_lines + 1):
-                try:
-                    if line.strip():
-                        Entry(**json.loads(line))
-                except (ValueError, TypeError):
-                    raise JournalError(f"{self.path}:{i}: damaged journal entry") from None
-            raise JournalError(f"{self.path}: damaged journal") from None
-        self._read_lines += len(lines)
-        self._read_bytes += len(whole)
+        """Read the entries appended since the last read."""
+        self.entries.extend(Entry(**r) for r in self._log.new_records())
 
     # -------------------------------------------------------------- state
 
@@ -136,29 +121,86 @@ class Journal:
 
     # -------------------------------------------------------------- appending
 
-    @contextmanager
-    def _writing(self):
-        """Hold the journal's write lock, with every entry other writers appended read in."""
+    def _commit(self, fields) -> Entry:
+        """Append the entry ``fields()`` makes from the journal as it stands, every entry other
+        writers appended read in first; where another writer took the same number first (a URL
+        store, which has no lock), read it in and make the entry again."""
+        with self._log.writing():
+            while True:
+                self._read()
+                seq = (self.entries[-1].seq + 1) if self.entries else 1
+                now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")
+                entry = Entry(seq=seq, time=now, user=_user(), **fields())
+                line = json.dumps(entry.to_json(), separators=(",", ":"), allow_nan=False) + "\n"
+                if self._log.append(seq, line.encode()):
+                    self.entries.append(entry)
+                    return entry
+
+    def set(self, target: str, frame: int, key: str, new: Any, old: Any = None) -> Entry:
+        return self._commit(lambda: dict(op="set", target=target, frame=int(frame), key=str(key), old=old, new=new))
+
+    def undo(self) -> Entry:
+        def fields():
+            active, _ = self._undo_candidates()
+            if not active:
+                raise JournalError("nothing to undo")
+            return dict(op="undo", of=active[-1])
+        return self._commit(fields)
+
+    def redo(self) -> Entry:
+        def fields():
+            _, undone = self._undo_candidates()
+            if not undone:
+                raise JournalError("nothing to redo")
+            return dict(op="redo", of=undone[-1])
+        return self._commit(fields)
+
+    def entry(self, seq: int) -> Entry:
+        return next(e for e in self.entries if e.seq == seq)
+
+
+class FileLog:
+    """A local journal: one file, appended under an exclusive ``flock`` with fsync. An
+    unterminated last line (a crash while appending it) was never an entry: reading ignores it and
+    the next append cuts it off."""
+
+    def __init__(self, path: Path):
+        self.where = path
+        self._read_bytes = 0  # the whole lines read so far
+        self._read_lines = 0
+
+    def new_records(self) -> list[dict]:
         try:
-            fd = os.open(self.path.with_suffix(".lock"), os.O_RDWR | os.O_CREAT, 0o644)
+            with open(self.where, "rb") as f:
+                f.seek(self._read_bytes)
+                data = f.read()
+        except FileNotFoundError:
+            return []
+        whole = data[:data.rfind(b"\n") + 1]
+        lines = whole.split(b"\n")[:-1]
+        records = _parsed(lines, lambda i: f"{self.where}:{self._read_lines + 1 + i}")
+        self._read_lines += len(lines)
+        self._read_bytes += len(whole)
+        return records
+
+    @contextmanager
+    def writing(self):
+        try:
+            self.where.parent.mkdir(parents=True, exist_ok=True)
+            fd = os.open(self.where.with_suffix(".lock"), os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as e:
-            raise JournalError(f"{self.path}: cannot lock the journal for writing ({e.strerror or e})") from e
+            raise JournalError(f"{self.where}: cannot lock the journal for writing ({e.strerror or e})") from e
         try:
             fcntl.flock(fd, fcntl.LOCK_EX)
-            self._read()
             yield
         finally:
             os.close(fd)  # closing releases the lock
 
-    def _append(self, **fields) -> Entry:
-        """Append one entry; the caller holds the write lock."""
-        seq = (self.entries[-1].seq + 1) if self.entries else 1
-        now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")
-        entry = Entry(seq=seq, time=now, user=_user(), **fields)
-        line = (json.dumps(entry.to_json(), separators=(",", ":"), allow_nan=False) + "\n").encode()
+    def append(self, seq: int, line: bytes) -> bool:
+        """Append one line; the caller holds the lock, so its number is free."""
         try:
-            _drop_torn_tail(self.path)
-            fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+            _drop_torn_tail(self.where)
+            fd = os.open(self.where, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
             try:
                 data = memoryview(line)
                 while data:  # a nearly full disk takes part of a write and refuses the rest
@@ -167,33 +209,62 @@ class Journal:
             finally:
                 os.close(fd)
         except OSError as e:  # a full disk: at worst a torn last line, which was never an entry
-            raise JournalError(f"{self.path}: cannot write the edit ({e.strerror or e}); the journal holds "
+            raise JournalError(f"{self.where}: cannot write the edit ({e.strerror or e}); the journal holds "
                                "every edit made before it") from e
-        self.entries.append(entry)
         self._read_bytes += len(line)
         self._read_lines += 1
-        return entry
+        return True
 
-    def set(self, target: str, frame: int, key: str, new: Any, old: Any = None) -> Entry:
-        with self._writing():
-            return self._append(op="set", target=target, frame=int(frame), key=str(key), old=old, new=new)
 
-    def undo(self) -> Entry:
-        with self._writing():
-            active, _ = self._undo_candidates()
-            if not active:
-                raise JournalError("nothing to undo")
-            return self._append(op="undo", of=active[-1])
+class ObjectLog:
+    """A journal at a URL: one object per entry, ``journal/<seq>.json``, each created only if no
+    writer made that number first (the object store's conditional put). Objects are never
+    rewritten, and whole or absent, so there is no torn entry and no lock."""
 
-    def redo(self) -> Entry:
-        with self._writing():
-            _, undone = self._undo_candidates()
-            if not undone:
-                raise JournalError("nothing to redo")
-            return self._append(op="redo", of=undone[-1])
+    def __init__(self, folder):
+        self.folder = folder
+        self.where = folder.where()
+        self._seen = 0
 
-    def entry(self, seq: int) -> Entry:
-        return next(e for e in self.entries if e.seq == seq)
+    def new_records(self) -> list[dict]:
+        names = [n for n in self.folder.names() if n.endswith(".json") and int(n[:-len(".json")]) > self._seen]
+        lines = [self.folder.read(n).rstrip(b"\n") for n in names]
+        records = _parsed(lines, lambda i: self.folder.where(names[i]))
+        if names:
+            self._seen = int(names[-1][:-len(".json")])
+        return records
+
+    @contextmanager
+    def writing(self):
+        yield
+
+    def append(self, seq: int, line: bytes) -> bool:
+        try:
+            made = self.folder.create(f"{seq:012d}.json", line)
+        except OSError as e:
+            raise JournalError(f"{self.where}: cannot write the edit ({e}); the journal holds every edit made "
+                               "before it") from e
+        if made:
+            self._seen = seq
+        return made
+
+
+def _parsed(lines: list[bytes], where) -> list[dict]:
+    """The records of journal lines, in one parse; line by line only to name a damaged one
+    (``where(i)`` names line i)."""
+    try:
+        records = json.loads(b"[" + b",".join(line for line in lines if line.strip()) + b"]")
+        for r in records:
+            Entry(**r)
+        return records
+    except (ValueError, TypeError):
+        for i, line in enumerate(lines):
+            try:
+                if line.strip():
+                    Entry(**json.loads(line))
+            except (ValueError, TypeError):
+                raise JournalError(f"{where(i)}: damaged journal entry") from None
+        raise JournalError("damaged journal") from None
 
 
 def _drop_torn_tail(path: Path) -> None:

@@ -1,10 +1,11 @@
 """The manifest: what is complete in a store, with the cache key and output digests of each item.
 
 It is the only authority on completeness (not the presence of Zarr chunks) and only the driver
-writes it. On disk it is a log of small segment files (``_dcsflow/manifest/seg-*.jsonl``), each
-written whole under a temporary name and renamed, so a crash at any point leaves a readable log
-whose last records are at worst missing: those items run again. A finished run compacts the log
-into one segment.
+writes it. In the store it is a log of small segment files (``_dcsflow/manifest/seg-*.jsonl``),
+each written whole (a temporary file renamed, or one object put), so a crash at any point leaves a
+readable log whose last records are at worst missing: those items run again. A finished run
+compacts the log into one segment. Before it writes a segment it asks its guard (the store lock)
+whether it still holds the store: a driver whose lease another took records nothing more.
 
 Records (one JSON object a line):
 
@@ -20,9 +21,10 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
-from . import atomicfile
 from .digest import SIZE
+from .folder import as_folder
 
 STATIC = -1  # the chunk number of a node's static item
 _ZERO = bytes(SIZE)
@@ -100,25 +102,28 @@ class NodeState:
                 buf[a * SIZE:stop] = bytes(stop - a * SIZE)
 
 
+def _segments(folder) -> list[str]:
+    return [n for n in folder.names() if n.startswith("seg-") and n.endswith(".jsonl")]
+
+
 class Manifest:
-    def __init__(self, engine_dir: Path):
-        self.dir = engine_dir / "manifest"
-        self.dir.mkdir(parents=True, exist_ok=True)
+    def __init__(self, engine_dir, guard: Callable[[], None] = lambda: None):
+        self.dir = as_folder(engine_dir).child("manifest")
+        self._guard = guard
         self.nodes: dict[str, NodeState] = {}
         self._pending: list[dict] = []
         self._seq = 0
-        self._segments: list[Path] = []
+        self._segments: list[str] = []
         self._load()
 
     # -------------------------------------------------------------- reading
 
     def _load(self) -> None:
-        for tmp in self.dir.glob("*.tmp"):
-            tmp.unlink(missing_ok=True)
-        segs = sorted(self.dir.glob("seg-*.jsonl"))
+        self.dir.remove_temporaries()
+        segs = _segments(self.dir)
         for seg in segs:
-            self._seq = max(self._seq, int(seg.stem.split("-")[1]))
-            for line in seg.read_text().splitlines():
+            self._seq = max(self._seq, int(seg[len("seg-"):-len(".jsonl")]))
+            for line in self.dir.read(seg).decode().splitlines():
                 if line.strip():
                     self._apply(json.loads(line))
         self._segments = segs
@@ -188,12 +193,16 @@ class Manifest:
     def flush(self) -> None:
         if not self._pending:
             return
-        self._seq += 1
-        text = "".join(json.dumps(r, separators=(",", ":")) + "\n" for r in self._pending)
-        path = self.dir / f"seg-{self._seq:08d}.jsonl"
-        atomicfile.write_text(path, text)
-        self._segments.append(path)
+        self._write_segment(self._pending)
         self._pending.clear()
+
+    def _write_segment(self, records: list[dict]) -> str:
+        self._guard()
+        self._seq += 1
+        name = f"seg-{self._seq:08d}.jsonl"
+        self.dir.write(name, "".join(json.dumps(r, separators=(",", ":")) + "\n" for r in records).encode())
+        self._segments.append(name)
+        return name
 
     def compact(self) -> None:
         """Rewrite the log as one segment holding only the current state."""
@@ -221,22 +230,25 @@ class Manifest:
                     r["ended"] = rec.ended
                 records.append(r)
         old = list(self._segments)
-        self._seq += 1
-        path = self.dir / f"seg-{self._seq:08d}.jsonl"
-        atomicfile.write_text(path, "".join(json.dumps(r, separators=(",", ":")) + "\n" for r in records))
+        name = self._write_segment(records)
         # Once the compacted segment is in place the old ones are redundant; a crash between the
         # two steps leaves both, and replaying old then new gives the same state.
-        self._segments = [path]
+        self._segments = [name]
         for seg in old:
-            seg.unlink(missing_ok=True)
+            self.dir.remove(seg)
 
 
-def node_records(engine_dir: Path) -> dict[str, dict]:
+def node_records(engine_dir) -> dict[str, dict]:
     """Node id -> {type, version, params, inputs} as last run, read without touching the manifest
     (for commands that only look at a store, perhaps while a run writes it)."""
     out: dict[str, dict] = {}
-    for seg in sorted((engine_dir / "manifest").glob("seg-*.jsonl")):
-        for line in seg.read_text().splitlines():
+    folder = as_folder(engine_dir).child("manifest")
+    for seg in _segments(folder):
+        try:
+            text = folder.read(seg).decode()
+        except FileNotFoundError:  # compacted away since the listing
+            continue
+        for line in text.splitlines():
             try:
                 r = json.loads(line)
             except json.JSONDecodeError:
@@ -246,6 +258,6 @@ def node_records(engine_dir: Path) -> dict[str, dict]:
     return out
 
 
-def node_types(engine_dir: Path) -> dict[str, str]:
+def node_types(engine_dir) -> dict[str, str]:
     """Node id -> node type as last run."""
     return {node: r["type"] for node, r in node_records(engine_dir).items()}

@@ -10,7 +10,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import atomicfile
+from .folder import as_folder
 
 NAME = "last_run.json"
 
@@ -21,15 +21,15 @@ class RunRecord:
     out: Path
 
 
-def write(engine_dir: Path, graph: Path, out: Path) -> None:
-    atomicfile.write_text(engine_dir / NAME, json.dumps({"graph": str(Path(graph).resolve()),
-                                                          "out": str(Path(out).resolve())}))
+def write(engine_dir, graph: Path, out: Path) -> None:
+    """Record the run in a store's engine folder (dcsflow.engine.folder)."""
+    as_folder(engine_dir).write(NAME, json.dumps({"graph": str(Path(graph).resolve()), "out": str(Path(out).resolve())}).encode())
 
 
-def read(engine_dir: Path) -> RunRecord | None:
+def read(engine_dir) -> RunRecord | None:
     """The record, or None where no graph ran on this store yet (or the record is unreadable)."""
     try:
-        doc = json.loads((engine_dir / NAME).read_text())
+        doc = json.loads(as_folder(engine_dir).read(NAME))
         return RunRecord(Path(doc["graph"]), Path(doc["out"]))
     except (OSError, ValueError, KeyError, TypeError):
         return None

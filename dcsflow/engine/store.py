@@ -9,18 +9,16 @@
                                      field, offsets [fields, frames + 1] (CSR)
       nodes/<node>/<port>            static output: an array, a group of arrays, or a group whose
                                      attrs hold a JSON value
-      _dcsflow/                      engine files outside Zarr: manifest/, journal.jsonl, lock
+      _dcsflow/                      engine files outside Zarr: manifest/, journal, lock
 
-How each array is encoded (compression, checksums, fixed-point precision): dcsflow.engine.codecs.
+The store sits in a local folder or at a URL (dcsflow.engine.folder): Zarr reaches a URL through
+its fsspec store. How each array is encoded (compression, checksums, fixed-point precision): dcsflow.engine.codecs.
 """
 
 from __future__ import annotations
 
 import json
-import os
-import shutil
 from contextlib import contextmanager
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -28,9 +26,10 @@ import zarr
 from zarr.core.group import GroupMetadata
 from zarr.core.metadata.v3 import ArrayV3Metadata
 
-from . import atomicfile, digest
+from . import digest
 from .codecs import encoding, make_numcodecs
 from .errors import StoreError
+from .folder import folder_at, is_url
 from .node import FrameSpec
 
 STORE_VERSION = 1
@@ -39,13 +38,12 @@ _STORAGE_CHUNK_BYTES = 8 << 20
 _RAGGED_ROWS = 65536
 
 
-def local_path(location: str) -> Path:
-    """The local folder of a store location (a path or a file:// URL)."""
-    if location.startswith("file://"):
-        location = location[len("file://"):]
-    if "://" in location:
-        raise StoreError(f"store location {location!r}: only local paths are supported for now")
-    return Path(location)
+def _zarr_store(location: str, folder, mode: str):
+    """What Zarr opens for a store location: the local folder, or Zarr's fsspec store at a URL."""
+    if folder.local is not None:
+        return str(folder.local)
+    from zarr.storage import FsspecStore
+    return FsspecStore.from_url(location, storage_options={"use_listings_cache": False}, read_only=mode == "r")
 
 
 def storage_chunk(frame_chunk: int, frame_bytes: int) -> int:
@@ -100,18 +98,17 @@ class Store:
     def __init__(self, location: str, root: zarr.Group):
         self.location = location
         self.root = root
-        self.path = local_path(location)
+        self.files = folder_at(location)
         self.frame_chunk: int = int(root.attrs["frame_chunk"])
         self._arrays: dict[str, tuple[tuple, zarr.Array]] = {}
 
     def _array(self, key: str) -> zarr.Array:
         """An array handle, reused while its metadata file is unchanged (opening one costs about
-        a millisecond; a stat costs microseconds, and Zarr replaces metadata files atomically)."""
-        try:
-            st = os.stat(self.path / key / "zarr.json")
-        except FileNotFoundError:
+        a millisecond locally; a stat costs microseconds, and Zarr replaces metadata files
+        whole)."""
+        stamp = self.files.stamp(f"{key}/zarr.json")
+        if stamp is None:
             raise KeyError(key)
-        stamp = (st.st_ino, st.st_mtime_ns, st.st_size)
         hit = self._arrays.get(key)
         if hit is not None and hit[0] == stamp:
             return hit[1]
@@ -123,26 +120,26 @@ class Store:
 
     @classmethod
     def create_or_open(cls, location: str, frame_chunk: int) -> "Store":
-        path = local_path(location)
-        if (path / "zarr.json").exists():
+        folder = _folder(location)
+        if folder.exists("zarr.json"):
             store = cls.open(location)
             if store.frame_chunk != frame_chunk:
                 raise StoreError(f"store {location} was made with frame_chunk {store.frame_chunk}, the graph "
                                  f"asks for {frame_chunk}: use another --store")
             return store
-        if path.exists() and any(path.iterdir()):
+        if folder.sizes():
             raise StoreError(f"{location} exists and is not a dcsflow store: refusing to write into it")
-        root = zarr.open_group(str(path), mode="w", attributes={"dcsflow_store": STORE_VERSION, "frame_chunk": frame_chunk})
-        (path / "_dcsflow").mkdir(exist_ok=True)
+        root = zarr.open_group(_zarr_store(location, folder, "w"), mode="w",
+                               attributes={"dcsflow_store": STORE_VERSION, "frame_chunk": frame_chunk})
         return cls(location, root)
 
     @classmethod
     def open(cls, location: str, mode: str = "r+") -> "Store":
-        path = local_path(location)
-        if not (path / "zarr.json").exists():
+        folder = _folder(location)
+        if not folder.exists("zarr.json"):
             raise StoreError(f"{location} is not a dcsflow store (no zarr.json)")
         try:
-            root = zarr.open_group(str(path), mode=mode)
+            root = zarr.open_group(_zarr_store(location, folder, mode), mode=mode)
         except Exception as e:
             raise StoreError(f"cannot open store {location}: {e}") from e
         if root.attrs.get("dcsflow_store") != STORE_VERSION:
@@ -150,10 +147,9 @@ class Store:
         return cls(location, root)
 
     @property
-    def engine_dir(self) -> Path:
-        d = self.path / "_dcsflow"
-        d.mkdir(exist_ok=True)
-        return d
+    def engine_dir(self):
+        """The folder of the engine's own files (dcsflow.engine.folder)."""
+        return self.files.child("_dcsflow")
 
     @staticmethod
     def key(node: str, port: str) -> str:
@@ -161,21 +157,22 @@ class Store:
 
     # -------------------------------------------------------------- metadata
 
-    def _groups_above(self, node: str) -> list[Path]:
+    def _groups_above(self, node: str) -> list[str]:
         """The metadata files of the plain groups an output sits in: nodes/ and nodes/<node>/."""
-        return [self.path / "nodes" / "zarr.json", self.path / "nodes" / node / "zarr.json"]
+        return ["nodes/zarr.json", f"nodes/{node}/zarr.json"]
 
     def damaged_metadata(self, node: str, port: str) -> str | None:
         """Why an output's Zarr metadata cannot be trusted (a zarr.json, its own or of the groups
         it sits in, that is not UTF-8 JSON of a Zarr v3 node, or that Zarr refuses), or None; a
         missing output is not damaged."""
-        folder = self.path / self.key(node, port)
-        if not folder.exists():
+        key = self.key(node, port)
+        inside = sorted(f"{key}/{name}" for name in self.files.sizes(key) if name.rsplit("/", 1)[-1] == "zarr.json")
+        if not inside and not self.files.exists(key):
             return None
-        for meta in self._groups_above(node) + sorted(folder.rglob("zarr.json")):
-            why = _metadata_problem(meta)
+        for meta in self._groups_above(node) + inside:
+            why = _metadata_problem(self.files, meta)
             if why:
-                return f"{meta.relative_to(self.path)} {why}"
+                return f"{meta} {why}"
         try:
             self.root[self.key(node, port)]
         except Exception as e:  # noqa: BLE001 - whatever Zarr finds wrong in its own metadata
@@ -189,18 +186,18 @@ class Store:
         ``damaged`` where it is damaged: the damaged files mended."""
         mended = []
         for meta in self._groups_above(node):
-            why = _metadata_problem(meta)
+            why = _metadata_problem(self.files, meta)
             if why == "is missing":
-                if meta.parent.is_dir():
-                    atomicfile.write_text(meta, json.dumps(GROUP_METADATA, indent=2))
+                if self.files.sizes(meta.rsplit("/", 1)[0]):
+                    self.files.write(meta, json.dumps(GROUP_METADATA, indent=2).encode())
             elif why and damaged:
-                atomicfile.write_text(meta, json.dumps(GROUP_METADATA, indent=2))
-                mended.append(str(meta.relative_to(self.path)))
+                self.files.write(meta, json.dumps(GROUP_METADATA, indent=2).encode())
+                mended.append(meta)
         return mended
 
     def drop_output(self, node: str, port: str) -> None:
         """Delete an output whole (its metadata is damaged): the driver makes it anew."""
-        shutil.rmtree(self.path / self.key(node, port), ignore_errors=True)
+        self.files.remove(self.key(node, port))
         self._arrays = {k: v for k, v in self._arrays.items() if not k.startswith(self.key(node, port))}
 
     # -------------------------------------------------------------- dense per-frame arrays
@@ -234,10 +231,7 @@ class Store:
     def stored_bytes(self, node: str) -> int:
         """The bytes a node's outputs take on disk: its arrays' chunks and metadata, dense, ragged
         and static alike (0 for a node not in the store)."""
-        total = 0
-        for folder, _, files in os.walk(self.path / "nodes" / node):
-            total += sum(os.path.getsize(os.path.join(folder, f)) for f in files)
-        return total
+        return sum(self.files.sizes(f"nodes/{node}").values())
 
     def labels(self, node: str, port: str) -> tuple[str, ...]:
         """The names of the first frame dimension of a dense output (landmark ids), or ()."""
@@ -336,15 +330,12 @@ class Store:
         obj.attrs["dcsflow_dropped"] = [list(s) for s in _merged(self.dropped(node, port) + [(a, b)])]
         if isinstance(obj, zarr.Array):
             per = obj.chunks[0]
-            doomed = [self.path / key / "c" / str(k) for k in range(a // per, -(-b // per))]
+            doomed = [f"{key}/c/{k}" for k in range(a // per, -(-b // per))]
         else:
             fc = self.frame_chunk
-            doomed = [self.path / self.ragged_chunk_key(node, port, k) for k in range(a // fc, -(-b // fc))]
-        for path in doomed:
-            if path.is_dir():
-                shutil.rmtree(path)
-            else:  # the chunk of a one-dimensional array is a file
-                path.unlink(missing_ok=True)
+            doomed = [self.ragged_chunk_key(node, port, k) for k in range(a // fc, -(-b // fc))]
+        for name in doomed:  # a chunk folder, or the chunk file of a one-dimensional array
+            self.files.remove(name)
         self._arrays = {k: v for k, v in self._arrays.items() if not k.startswith(f"{key}/c")}
 
     def restored(self, node: str, port: str, a: int, b: int) -> None:
@@ -400,9 +391,20 @@ class Store:
 GROUP_METADATA = {"attributes": {}, "zarr_format": 3, "node_type": "group"}
 
 
-def _metadata_problem(meta: Path) -> str | None:
+def _folder(location: str):
+    """The store's folder, refusing a URL whose file system fsspec cannot reach."""
+    folder = folder_at(location)
+    if is_url(location):
+        try:
+            folder.exists()
+        except Exception as e:  # noqa: BLE001 - whatever the object store's client raises
+            raise StoreError(f"store {location}: cannot reach it ({type(e).__name__}: {e})") from e
+    return folder
+
+
+def _metadata_problem(files, meta: str) -> str | None:
     try:
-        doc = json.loads(meta.read_bytes().decode("utf-8"))
+        doc = json.loads(files.read(meta).decode("utf-8"))
     except FileNotFoundError:
         return "is missing"
     except (OSError, ValueError) as e:

@@ -272,7 +272,8 @@ override:
 
 def _per_frame(store: Store, frames: int) -> dict[str, float]:
     """MB a frame each node's outputs take in the store."""
-    return {n.name: store.stored_bytes(n.name) / frames / 1e6 for n in (store.path / "nodes").iterdir() if n.is_dir()}
+    nodes = {name.split("/", 1)[0] for name in store.files.sizes("nodes") if "/" in name}
+    return {n: store.stored_bytes(n) / frames / 1e6 for n in sorted(nodes)}
 
 
 def _edit_loop(graph: Path, store: Path, frames: int, frame: int, mm: float) -> dict:

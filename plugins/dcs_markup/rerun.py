@@ -3,8 +3,10 @@ run record), asked for its status, and run again as a ``dcsflow run`` of its own
 
 from __future__ import annotations
 
+import hashlib
 import subprocess
 import sys
+import tempfile
 import threading
 from pathlib import Path
 
@@ -17,10 +19,10 @@ LOG = "markup-rerun.log"
 
 
 class Rerun:
-    def __init__(self, location: str, engine_dir: Path):
+    def __init__(self, location: str, engine_dir):
         self.location = location
         self.engine_dir = engine_dir
-        self.log = engine_dir / LOG
+        self.log = _log_path(location, engine_dir)
         self._graph = None
         self._graph_stamp = None
         self._proc: subprocess.Popen | None = None
@@ -91,3 +93,11 @@ class Rerun:
         except OSError:
             tail = []
         return {"running": code is None, "returncode": code, "log": "\n".join(tail)}
+
+
+def _log_path(location: str, engine_dir) -> Path:
+    """Where the rerun's output goes: in a local store's engine folder, else (a store at a URL)
+    in this machine's temporary folder, one file per store."""
+    if engine_dir.local is not None:
+        return engine_dir.local / LOG
+    return Path(tempfile.gettempdir()) / f"dcsflow-{hashlib.sha1(location.encode()).hexdigest()[:12]}-{LOG}"

@@ -1,0 +1,201 @@
+"""A store's folder, on a local disk or at a URL: the whole-file operations the engine needs.
+
+A local folder is a directory (``/takes/a.dcs`` or ``file:///takes/a.dcs``): writes go to a
+temporary file renamed into place. A URL (``s3://bucket/takes/a.dcs``, ``gs://...``) is an object
+store reached through fsspec: every write puts a whole object, which readers see whole or not at
+all, and ``create`` is the store's conditional put (``If-None-Match: *``). fsspec configures the
+file system as it always does: credentials and endpoints from the environment (``AWS_*``,
+``FSSPEC_S3_ENDPOINT_URL``) or fsspec's configuration files.
+
+Names are ``/``-separated paths relative to the folder.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import time
+from pathlib import Path
+
+from .errors import StoreError
+
+
+def is_url(location: str) -> bool:
+    return "://" in location and not location.startswith("file://")
+
+
+def folder_at(location: str) -> "LocalFolder | RemoteFolder":
+    if not is_url(location):
+        return LocalFolder(Path(location.removeprefix("file://")))
+    try:
+        import fsspec
+        fs, root = fsspec.url_to_fs(location, use_listings_cache=False)
+    except (ImportError, ValueError) as e:
+        raise StoreError(f"store location {location!r}: fsspec cannot open it ({e}); for s3:// install s3fs "
+                         "(pip install 'dcsflow[s3]')") from e
+    return RemoteFolder(fs, root.rstrip("/"), location.rstrip("/"))
+
+
+def as_folder(where) -> "LocalFolder | RemoteFolder":
+    """A folder from a local Path, or the folder itself."""
+    return LocalFolder(where) if isinstance(where, Path) else where
+
+
+class LocalFolder:
+    """A directory; ``local`` is its path."""
+
+    def __init__(self, path: Path):
+        self.local = path
+
+    def __str__(self) -> str:
+        return str(self.local)
+
+    def child(self, name: str) -> "LocalFolder":
+        return LocalFolder(self.local / name)
+
+    def where(self, name: str = "") -> str:
+        return str(self.local / name) if name else str(self.local)
+
+    def exists(self, name: str = "") -> bool:
+        return (self.local / name).exists()
+
+    def read(self, name: str) -> bytes:
+        return (self.local / name).read_bytes()
+
+    def write(self, name: str, data: bytes) -> None:
+        """Replace a file whole: a reader sees the old one or the new one, and a failed write (a full
+        disk) leaves no temporary file behind."""
+        path = self.local / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self._temporary(path, data)
+        try:
+            os.replace(tmp, path)
+        except OSError:
+            tmp.unlink(missing_ok=True)
+            raise
+
+    def create(self, name: str, data: bytes) -> bool:
+        """Make a file that is not there yet, whole; False where it already is."""
+        path = self.local / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self._temporary(path, data)
+        try:
+            os.link(tmp, path)
+            return True
+        except FileExistsError:
+            return False
+        finally:
+            tmp.unlink(missing_ok=True)
+
+    @staticmethod
+    def _temporary(path: Path, data: bytes) -> Path:
+        tmp = path.with_name(f"{path.name}.{os.getpid()}.{time.monotonic_ns()}.tmp")
+        try:
+            with open(tmp, "wb") as f:
+                f.write(data)
+        except OSError:
+            tmp.unlink(missing_ok=True)
+            raise
+        return tmp
+
+    def names(self, sub: str = "") -> list[str]:
+        """The files directly in a sub-folder, sorted by name (temporary files left out)."""
+        try:
+            return sorted(p.name for p in (self.local / sub).iterdir() if p.is_file() and p.suffix != ".tmp")
+        except FileNotFoundError:
+            return []
+
+    def sizes(self, sub: str = "") -> dict[str, int]:
+        """Every file below a sub-folder, by its name relative to it, with its size."""
+        top = self.local / sub
+        out = {}
+        for folder, _, files in os.walk(top):
+            for f in files:
+                p = os.path.join(folder, f)
+                out[os.path.relpath(p, top).replace(os.sep, "/")] = os.path.getsize(p)
+        return out
+
+    def remove(self, name: str) -> None:
+        path = self.local / name
+        if path.is_dir():
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            path.unlink(missing_ok=True)
+
+    def stamp(self, name: str) -> tuple | None:
+        """What changes whenever the file is replaced; None where it is missing."""
+        try:
+            st = os.stat(self.local / name)
+        except FileNotFoundError:
+            return None
+        return st.st_ino, st.st_mtime_ns, st.st_size
+
+    def remove_temporaries(self, sub: str = "") -> None:
+        """Temporary files a killed writer left behind."""
+        for tmp in (self.local / sub).glob("*.tmp"):
+            tmp.unlink(missing_ok=True)
+
+
+class RemoteFolder:
+    """A prefix of an object store, through an fsspec file system; ``local`` is None."""
+
+    local = None
+
+    def __init__(self, fs, root: str, url: str):
+        self.fs, self.root, self.url = fs, root, url
+
+    def __str__(self) -> str:
+        return self.url
+
+    def _path(self, name: str) -> str:
+        return f"{self.root}/{name}" if name else self.root
+
+    def child(self, name: str) -> "RemoteFolder":
+        return RemoteFolder(self.fs, self._path(name), f"{self.url}/{name}")
+
+    def where(self, name: str = "") -> str:
+        return f"{self.url}/{name}" if name else self.url
+
+    def exists(self, name: str = "") -> bool:
+        return self.fs.exists(self._path(name))
+
+    def read(self, name: str) -> bytes:
+        return self.fs.cat_file(self._path(name))
+
+    def write(self, name: str, data: bytes) -> None:
+        self.fs.pipe_file(self._path(name), data)
+
+    def create(self, name: str, data: bytes) -> bool:
+        try:
+            self.fs.pipe_file(self._path(name), data, mode="create")
+            return True
+        except FileExistsError:
+            return False
+
+    def names(self, sub: str = "") -> list[str]:
+        try:
+            found = self.fs.ls(self._path(sub), detail=True)
+        except FileNotFoundError:
+            return []
+        return sorted(e["name"].rsplit("/", 1)[-1] for e in found if e["type"] == "file")
+
+    def sizes(self, sub: str = "") -> dict[str, int]:
+        top = self._path(sub)
+        found = self.fs.find(top, detail=True)
+        return {name[len(top) + 1:]: e["size"] for name, e in found.items() if e["type"] == "file"}
+
+    def remove(self, name: str) -> None:
+        try:
+            self.fs.rm(self._path(name), recursive=True)
+        except FileNotFoundError:
+            pass
+
+    def stamp(self, name: str) -> tuple | None:
+        try:
+            info = self.fs.info(self._path(name))
+        except FileNotFoundError:
+            return None
+        return info.get("ETag") or info.get("etag") or info.get("mtime") or info.get("LastModified"), info["size"]
+
+    def remove_temporaries(self, sub: str = "") -> None:
+        """Whole-object writes leave none."""
