@@ -31,8 +31,9 @@ def folder_at(location: str) -> "LocalFolder | RemoteFolder":
         import fsspec
         fs, root = fsspec.url_to_fs(location, use_listings_cache=False)
     except (ImportError, ValueError) as e:
-        raise StoreError(f"store location {location!r}: fsspec cannot open it ({e}); for s3:// install s3fs "
-                         "(pip install 'dcsflow[s3]')") from e
+        scheme = location.split("://", 1)[0]
+        raise StoreError(f"store location {location!r}: fsspec cannot open {scheme}:// ({e}); install its file "
+                         "system (s3fs for s3://: pip install 'dcsflow[s3]')") from e
     return RemoteFolder(fs, root.rstrip("/"), location.rstrip("/"))
 
 
