@@ -108,11 +108,13 @@ print(json.dumps({"code": code, "summary": summary, "peak_mb": hwm / 1024}))
 """
 
 
-def run_measured(graph: Path, store: Path, *extra: str) -> dict:
-    """``dcsflow run GRAPH --store STORE`` (outputs in ``out`` beside the store) in a fresh process:
-    {"summary": its JSON summary, "peak_mb": its peak resident memory}; RuntimeError if it fails."""
+def run_measured(graph: Path, store: Path | str, *extra: str, out: Path | None = None) -> dict:
+    """``dcsflow run GRAPH --store STORE`` (outputs in ``out``, by default beside a local store) in
+    a fresh process: {"summary": its JSON summary, "peak_mb": its peak resident memory};
+    RuntimeError if it fails."""
+    out = out or Path(store).parent / "out"
     done = subprocess.run([sys.executable, "-c", _MEASURED, str(graph), "--store", str(store),
-                           "--out", str(store.parent / "out"), *extra], capture_output=True, text=True, check=False)
+                           "--out", str(out), *extra], capture_output=True, text=True, check=False)
     if done.returncode != 0:
         raise RuntimeError(f"the benchmark's graph {graph.name} failed: {done.stderr[-2000:]}")
     return json.loads(done.stdout.strip().splitlines()[-1])

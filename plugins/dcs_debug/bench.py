@@ -187,12 +187,20 @@ def _array_paths(group, prefix: str = "") -> dict:
     return out
 
 
-def _same_arrays(a: Path, b: Path) -> bool:
+def _zarr_root(location: Path | str):
+    """A store's root group, read with plain zarr (through its fsspec store at a URL)."""
+    import zarr
+    if "://" in str(location):
+        from zarr.storage import FsspecStore
+        return zarr.open_group(FsspecStore.from_url(str(location), read_only=True), mode="r")
+    return zarr.open_group(str(location), mode="r")
+
+
+def _same_arrays(a: Path | str, b: Path | str) -> bool:
     """Whether two stores hold the same arrays, element for element (NaN equal to NaN), read one
     array at a time."""
     import numpy as np
-    import zarr
-    left, right = (_array_paths(zarr.open_group(str(s), mode="r")["nodes"]) for s in (a, b))
+    left, right = (_array_paths(_zarr_root(s)["nodes"]) for s in (a, b))
     return left.keys() == right.keys() and all(
         left[k].dtype == right[k].dtype
         and np.array_equal(left[k][...], right[k][...], equal_nan=left[k].dtype.kind == "f") for k in left)
@@ -256,6 +264,44 @@ def dask_speedup(quick: bool):
         Figure("serial seconds, one thread", round(serial["seconds"], 1), "s", "(for information)", True),
         Figure("2 Dask workers seconds, one thread each", round(farm["seconds"], 1), "s", "(for information)", True),
         Figure("every array of the two stores equal", int(same), "bool", "== 1", same),
+    ]
+
+
+def _same_files(a: Path, b: Path) -> bool:
+    """Whether two output folders hold the same files, byte for byte."""
+    files = [sorted(p.relative_to(top) for p in top.rglob("*") if p.is_file()) for top in (a, b)]
+    return bool(files[0]) and files[0] == files[1] and all((a / f).read_bytes() == (b / f).read_bytes()
+                                                           for f in files[0])
+
+
+def url_store(quick: bool):
+    """The README's demo, a short take, on a local store and on an S3 store (moto's S3 server on
+    127.0.0.1, in this process): serially, then on 2 Dask workers. Every array of the stores
+    equal, and every exported file; the seconds of each run."""
+    from .s3server import S3Server
+    if not DEMO.exists():
+        raise RuntimeError(f"{DEMO}: the demo graph is not there (a source checkout has it)")
+    frames = 4 if quick else 10
+    server = S3Server()
+    try:
+        with tempfile.TemporaryDirectory() as d, _environment(server.env):
+            graph = Path(d) / "demo.yaml"
+            graph.write_text(KEEPING_DEMO.format(demo=DEMO, frames=frames, keep=""))
+            stores = {"local": Path(d) / "local.dcs", "S3": server.url("demo.dcs"),
+                      "S3, 2 Dask workers": server.url("demo.dcs")}
+            extra = {"S3, 2 Dask workers": ("--executor", "dask", "--workers", "2")}
+            seconds = {name: run_measured(graph, store, *extra.get(name, ()), out=Path(d) / f"out{i}")
+                       ["summary"]["seconds"] for i, (name, store) in enumerate(stores.items())}
+            same = {name: _same_arrays(stores["local"], stores[name]) and _same_files(Path(d) / "out0",
+                                                                                      Path(d) / f"out{i}")
+                    for i, name in enumerate(stores) if name != "local"}
+    finally:
+        server.stop()
+    return [
+        *(Figure(f"{name}: every array and every exported file equal to the local store's", int(ok), "bool", "== 1",
+                 ok) for name, ok in same.items()),
+        *(Figure(f"demo, {frames} frames: seconds, {name}", round(t, 1), "s", "(for information)", True)
+          for name, t in seconds.items()),
     ]
 
 
@@ -443,6 +489,8 @@ BENCHMARKS = [
     Benchmark("engine.long_take", "memory of the post-capture graph on a ten-minute take", long_take),
     Benchmark("engine.dask_speedup", "the stereo-heavy part of the demo on 2 Dask workers against serial",
               dask_speedup),
+    Benchmark("engine.url_store", "the demo on an S3 store (moto's server) against a local one: the same bytes",
+              url_store),
     Benchmark("engine.demo", "the README's demo from scratch: its time and what its store takes a frame", demo),
     Benchmark("engine.test_suite", "the README's test commands, timed: the fast tier and the full suite", suite_times),
 ]
