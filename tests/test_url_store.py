@@ -149,3 +149,24 @@ def test_journal_writers_at_a_url_never_share_a_number(s3):
     assert sorted(saved) == [e.seq for e in entries] == list(range(1, 55))
     undone = [e.of for e in entries if e.op == "undo"]
     assert len(undone) == len(set(undone))
+
+
+@pytest.mark.parametrize("where", ["local", "s3"])
+def test_a_folder_behaves_the_same_on_disk_and_at_a_url(where, tmp_path, request):
+    folder = folder_at(str(tmp_path / "f") if where == "local" else request.getfixturevalue("s3").url("f"))
+    assert not folder.exists() and folder.names() == [] and folder.sizes() == {}
+    assert folder.create("a/1.json", b"one") and not folder.create("a/1.json", b"other")
+    assert folder.read("a/1.json") == b"one"
+    before = folder.stamp("a/1.json")
+    folder.write("a/1.json", b"three")
+    assert folder.read("a/1.json") == b"three" and folder.stamp("a/1.json") != before
+    folder.write("a/2.json", b"22")
+    folder.write("b/c/3", b"")
+    assert folder.names("a") == ["1.json", "2.json"] and folder.child("a").names() == ["1.json", "2.json"]
+    assert folder.sizes() == {"a/1.json": 5, "a/2.json": 2, "b/c/3": 0}
+    folder.remove("a/1.json")
+    folder.remove("b")
+    folder.remove("nothing/there")
+    assert folder.sizes() == {"a/2.json": 2} and folder.stamp("a/1.json") is None
+    with pytest.raises(FileNotFoundError):
+        folder.read("a/1.json")
