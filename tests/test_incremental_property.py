@@ -254,6 +254,7 @@ def test_incremental_equals_clean(model, ops, tmp_path_factory):
         Store.create_or_open(str(clean), model["chunk"])
         # the clean store gets the same journal: edits are source data
         if (inc / "_dcsflow" / "journal.jsonl").exists():
+            (clean / "_dcsflow").mkdir()
             (clean / "_dcsflow" / "journal.jsonl").write_bytes((inc / "_dcsflow" / "journal.jsonl").read_bytes())
         run(path, clean)
         got, want = outputs(inc, model), outputs(clean, model)

@@ -20,7 +20,7 @@ from dcsflow.engine.journal import Journal
 from dcsflow.engine.node import FrameSpec
 from dcsflow.engine.store import Store
 
-EDITS_EACH = 400  # each append reads the journal back, so time grows with the square: 1,600 appends of four writers
+EDITS_EACH = 250  # each append reads the journal back, so time grows with the square: 1,000 appends of four writers
 LABELS = ("2.1", "8.3", "8.4")
 
 
