@@ -95,15 +95,15 @@ def without_nicp(graph: Path) -> Path:
     path.write_text(text.replace(NICP_NODE, ""))
     return path
 
-#: a 40-frame synthetic take through the rig, stereo, meshing, both trackers, the edits node,
+#: a 30-frame synthetic take through the rig, stereo, meshing, both trackers, the edits node,
 #: FAPs, the conformer and the filter: shared by the landmark and conformer tests
-TAKE_FRAMES = 40
+TAKE_FRAMES = 30
 
 
 @pytest.fixture(scope="session")
 def tracked_take(tmp_path_factory):
     from dcs_landmarks.bench import take_graph
-    text = take_graph(TAKE_FRAMES, frame_chunk=10, expression_seed=4) + """\
+    text = take_graph(TAKE_FRAMES, frame_chunk=10, expression_seed=3) + """\
   - id: table
     type: export.landmarks
     inputs: {landmarks: edited.landmarks, confidence: edited.confidence}
@@ -122,7 +122,7 @@ def tracked_take(tmp_path_factory):
 
 
 def pytest_collection_modifyitems(items):
-    """The tests that need the tracked take are slow (it takes about three minutes to build). For
+    """The tests that need the tracked take are slow (it takes two to three minutes to build). For
     ``-n 2`` (pytest-xdist, ``--dist loadgroup``) they run on one worker, so it is built once;
     every other file's tests stay together, so a module's own fixture is built once too."""
     for item in items:

@@ -14,7 +14,7 @@ from dcsflow.face.porttypes import named
 from dcs_conform import accuracy, generic
 from dcs_filter.gaussian import smooth
 from dcs_landmarks.bench import take_graph
-from conftest import run, shared, write_graph
+from conftest import TAKE_FRAMES, run, shared, write_graph
 
 SCAN_FIELDS = named("scan").fields
 FACE = np.arange(11248) < ict.FACE_VERTICES
@@ -30,7 +30,7 @@ def test_conformed_mesh_meets_the_truth_on_the_synthetic_rig(tracked_take):
     """Generic = the ICT neutral head, subject = identity seed 3; tracked landmarks and stereo scans."""
     tmp, _ = tracked_take
     root = zarr.open_group(str(tmp / "t.dcs"), mode="r")
-    frames = range(0, 40, 3)
+    frames = range(0, TAKE_FRAMES, 3)
     got = root["nodes/conform/mesh"][frames.start:frames.stop:frames.step]
     truth = root["nodes/performance/mesh"][frames.start:frames.stop:frames.step]
     acc = accuracy.measure(got, truth, ict.load().faces, _scans(tmp / "t.dcs", frames), FACE)
@@ -46,8 +46,9 @@ def test_the_mesh_moves_with_the_face(tracked_take):
     root = zarr.open_group(str(tracked_take[0] / "t.dcs"), mode="r")
     mesh = root["nodes/conform/mesh"]
     truth = root["nodes/performance/mesh"]
-    moved = np.linalg.norm(mesh[39] - mesh[0], axis=1)[FACE].mean()
-    assert moved > 3.0 and abs(moved - np.linalg.norm(truth[39] - truth[0], axis=1)[FACE].mean()) < 1.0
+    last = TAKE_FRAMES - 1
+    moved = np.linalg.norm(mesh[last] - mesh[0], axis=1)[FACE].mean()
+    assert moved > 3.0 and abs(moved - np.linalg.norm(truth[last] - truth[0], axis=1)[FACE].mean()) < 1.0
 
 
 @pytest.fixture(scope="module")
@@ -123,7 +124,7 @@ def test_nicp_from_the_tracked_head_meets_the_truth(tracked_take):
     conform.rbf, and on the true surface."""
     tmp, _ = tracked_take
     root = zarr.open_group(str(tmp / "t.dcs"), mode="r")
-    frames = range(0, 40, 3)
+    frames = range(0, TAKE_FRAMES, 3)
     truth = root["nodes/performance/mesh"][frames.start:frames.stop:frames.step]
     scans = _scans(tmp / "t.dcs", frames)
     got = {n: accuracy.measure(root[f"nodes/{n}/mesh"][frames.start:frames.stop:frames.step], truth,

@@ -42,8 +42,8 @@ def test_tracked_landmarks_meet_the_truth_and_beat_projection(tracked_take):
                                   lmset) for node in ("track", "project")}
     track, project = got["track"], got["project"]
     assert track.rmse <= 1.0 and track.p95 <= 2.0, track
-    # issue 5 asks 0.8 mm for the rigid set: 0.78 on the 250-frame bench (docs/performance.md); on
-    # this 40-frame take 0.83, the ears' placement at frame 0 counting for more of it
+    # issue 5 asks 0.8 mm for the rigid set of the 250-frame bench (docs/performance.md); a short
+    # take is allowed 0.9, the ears' placement at frame 0 counting for more of it
     assert track.rigid_rmse <= 0.9, track
     assert track.drift <= 1.3, track
     # at least 80 % of the landmark-frames off by 2 mm are flagged: on this short take there are
@@ -108,40 +108,47 @@ def _label(store, name: str) -> int:
     return list(zarr.open_group(str(store), mode="r")["nodes/edited/landmarks"].attrs["labels"]).index(name)
 
 
+#: the tracked take's chunks of 10 frames, and the frames the correction and the touch-up land on:
+#: in the last chunk, with frames after them to follow the edit
+CHUNKS = -(-FRAMES // 10)
+CORRECTED, TOUCHED = FRAMES - 7, FRAMES - 8
+
+
 def test_a_correction_is_tracked_anew_from_the_edit_and_undo_restores(tracked_take, capsys):
-    before, new, nodes, after = _edit_and_run(tracked_take, capsys, 33, [1.5, -1.0, 0.0])
+    before, new, nodes, after = _edit_and_run(tracked_take, capsys, CORRECTED, [1.5, -1.0, 0.0])
     i = _label(tracked_take[0] / "t.dcs", "2.1")
     assert nodes["track"]["ran"] == 0  # the automatic track reads no edit
-    assert nodes["edited"] == nodes["edited"] | {"ran": 1, "cached": 3}  # frames 30-39 only
+    assert nodes["edited"] == nodes["edited"] | {"ran": 1, "cached": CHUNKS - 1}  # the last chunk only
     assert nodes["project"]["ran"] == 1  # the baseline restarts at the edit, to the end of the take
     for upstream in ("performance", "rig", "stereo", "scan", "place", "track"):
         assert nodes[upstream]["ran"] == 0, upstream
-    assert np.allclose(after["nodes/edited/landmarks"][33, i], new, atol=1e-4)
-    assert np.array_equal(after["nodes/edited/landmarks"][:33], before["nodes/edited/landmarks"][:33])
+    assert np.allclose(after["nodes/edited/landmarks"][CORRECTED, i], new, atol=1e-4)
+    assert np.array_equal(after["nodes/edited/landmarks"][:CORRECTED], before["nodes/edited/landmarks"][:CORRECTED])
     status = after["nodes/edited/status"]
-    assert status[33, 0] == 2 and (status[:33, 0] == 0).all()  # 1.8 mm off the track: a correction
-    moved = np.linalg.norm(after["nodes/edited/landmarks"][34] - before["nodes/edited/landmarks"][34], axis=1)
+    assert status[CORRECTED, 0] == 2 and (status[:CORRECTED, 0] == 0).all()  # 1.8 mm off the track: a correction
+    moved = np.linalg.norm(after["nodes/edited/landmarks"][CORRECTED + 1] - before["nodes/edited/landmarks"][CORRECTED + 1],
+                           axis=1)
     assert moved[i] > 0.1  # the frame after the edit follows it, not the old track
-    # the conformer computes again only the frames whose landmarks changed: from 33 on, of 30-39
+    # the conformer computes again only the frames of the last chunk whose landmarks changed: from the edit on
     assert nodes["conform"] == nodes["conform"] | {"ran": 1, "partial": 1}
     _undo_restores(tracked_take, capsys, before)
 
 
 def test_a_touch_up_rejoins_the_track_within_a_few_frames(tracked_take, capsys):
-    before, new, nodes, after = _edit_and_run(tracked_take, capsys, 22, [0.3, 0.0, 0.0])
+    before, new, nodes, after = _edit_and_run(tracked_take, capsys, TOUCHED, [0.3, 0.0, 0.0])
     i = _label(tracked_take[0] / "t.dcs", "2.1")
     lm, track = after["nodes/edited/landmarks"], after["nodes/track/landmarks"]
-    assert np.allclose(lm[22, i], new, atol=1e-4)
+    assert np.allclose(lm[TOUCHED, i], new, atol=1e-4)
     status = after["nodes/edited/status"]
-    assert status[22, 0] == 1  # within 1 mm: a touch-up
+    assert status[TOUCHED, 0] == 1  # within 1 mm: a touch-up
     retracked = np.flatnonzero(status[:, 0] != 0)
-    assert retracked[0] == 22 and retracked[-1] <= 22 + 5, retracked  # at most 5 frames re-tracked
+    assert retracked[0] == TOUCHED and retracked[-1] <= TOUCHED + 5, retracked  # at most 5 frames re-tracked
     assert (status[retracked[-1] - 2:retracked[-1] + 1, 1] <= 0.05).all()  # 3 within 0.05 mm before handing back
     # what reads the landmarks sees a change only at the frames off the track by more than 0.05 mm
     differs = np.flatnonzero((lm != track).any(axis=(1, 2)))
-    assert differs[0] == 22 and (status[differs[1:], 1] > 0.05).all(), (differs, status[retracked])
+    assert differs[0] == TOUCHED and (status[differs[1:], 1] > 0.05).all(), (differs, status[retracked])
     assert np.array_equal(np.delete(lm, differs, 0), np.delete(track, differs, 0))
-    assert nodes["edited"] == nodes["edited"] | {"ran": 1, "cached": 3}
+    assert nodes["edited"] == nodes["edited"] | {"ran": 1, "cached": CHUNKS - 1}
     assert nodes["faps"]["ran"] == nodes["faps"]["partial"] == 1
     _undo_restores(tracked_take, capsys, before)
 

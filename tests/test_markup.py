@@ -22,9 +22,9 @@ from dcs_markup.take import SCAN
 from dcsflow.engine.store import Store
 from dcsflow.face.porttypes import named
 from dcsflow.face.surface import Surface
-from conftest import run, without_nicp, write_graph
+from conftest import TAKE_FRAMES, run, without_nicp, write_graph
 
-EDIT_FRAME = 29  # the last frame of the take's third chunk (frame_chunk 10): a short rerun
+EDIT_FRAME = TAKE_FRAMES - 11  # the last frame of the take's last chunk but one (frame_chunk 10): a short rerun
 
 
 @pytest.fixture(scope="module")
@@ -83,7 +83,7 @@ def test_serves_on_loopback_only_by_default(served):
     server, _ = served
     assert server.server_address[0] == "127.0.0.1"
     status, take = call(server, "GET", "/api/take")
-    assert status == 200 and take["node"] == "edited" and take["scan"] == "scan.scan" and take["frames"] == 40
+    assert status == 200 and take["node"] == "edited" and take["scan"] == "scan.scan" and take["frames"] == TAKE_FRAMES
     assert take["generic"] == "conform"
 
 
@@ -134,7 +134,7 @@ def test_refuses_and_writes_nothing_on_bad_requests(served):
     for headers, data, expected in raw:
         status, _ = call(server, "POST", "/api/edit", headers=headers, raw=data)
         assert status == expected
-    for path, expected in [("/api/frames/40/model", 404), ("/api/frames/1/projected", 400),
+    for path, expected in [(f"/api/frames/{TAKE_FRAMES}/model", 404), ("/api/frames/1/projected", 400),
                            ("/api/frames/1/projected?from=x", 400), ("/api/frames/1/projected?from=%C2%B2", 400),
                            ("/api/frames/%D9%A3/landmarks", 404), ("/../../etc/passwd", 404),
                            ("/static/index.html", 404), ("/api/frames/1/landmarks/../../take", 404)]:
@@ -239,9 +239,10 @@ def test_shows_and_reruns_what_an_edit_invalidates(served):
     assert call(server, "POST", "/api/edit", {"frame": EDIT_FRAME, "edits": [{"landmark": "8.4", "xyz": xyz}]})[0] == 200
     _, pending = call(server, "GET", "/api/rerun")
     assert {"edited", "conform"} <= set(pending["nodes"]) and "track" not in pending["nodes"]
-    # frames 0-19 (and the static topology) stay; the two chunks from the edited frame on wait on
-    # the re-tracking
-    assert pending["nodes"]["conform"]["stale"] == 2 and pending["nodes"]["conform"]["fresh"] == 3
+    # the chunks before the edited frame's (and the static topology) stay; the two chunks from the
+    # edited frame on wait on the re-tracking
+    before = EDIT_FRAME // 10
+    assert pending["nodes"]["conform"]["stale"] == 2 and pending["nodes"]["conform"]["fresh"] == before + 1
     status, progress = call(server, "POST", "/api/rerun", {})
     assert status == 202 and progress["running"]
     server.rerun._proc.wait(timeout=600)
