@@ -98,6 +98,8 @@ def clip(model):
         p = n["params"]
         if n["type"] == "debug.relative":
             p["reference"] = min(p["reference"], frames - 1)
+        elif n["type"] == "debug.mean":  # which refuses a list of frames none of which is in the take
+            p["frames"] = sorted({min(f, frames - 1) for f in p["frames"]})
 
 
 def write(model, base_model, folder: Path) -> Path:
