@@ -58,6 +58,8 @@ def test_a_run_at_a_url_writes_the_local_runs_bytes_serially_and_on_dask(s3, tmp
     assert f"store: {url}" in capsys.readouterr().err
     _same_store(local, url)
     assert (tmp_path / "lo" / "csv.csv").read_bytes() == (tmp_path / "so" / "csv.csv").read_bytes()
+    for node in ("src", "scaled", "smooth"):  # the same chunk and metadata files, so the same size
+        assert Store.open(url).stored_bytes(node) == Store.open(str(local)).stored_bytes(node) > 0, node
     assert _run(g, url, tmp_path / "so", "--json") == 0  # all cached: the manifest reads back
     assert json.loads(capsys.readouterr().out)["ran"] == 0
     for where in (local, url):  # the same edit reruns the same work on both
