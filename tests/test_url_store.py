@@ -83,8 +83,8 @@ def test_a_second_run_is_refused_while_a_lease_is_held(s3, tmp_path, capsys):
     assert _run(g, url, tmp_path / "o") == 0  # released: the next run takes it
 
 
-def test_the_lease_lost_stops_the_run_and_a_run_again_finishes_it(s3, tmp_path):
-    g = _graph(tmp_path, frames=40, cost=150)
+def test_the_lease_lost_stops_the_run_and_a_run_again_finishes_it(s3, tmp_path, capsys):
+    g = _graph(tmp_path, frames=40, cost=400)
     url = s3.url("take.dcs")
     assert _run(g, tmp_path / "ref.dcs", tmp_path / "ref") == 0
     env = {**__import__("os").environ, "DCSFLOW_LEASE_SECONDS": "3"}
@@ -102,10 +102,10 @@ def test_the_lease_lost_stops_the_run_and_a_run_again_finishes_it(s3, tmp_path):
     out, err = p.communicate(timeout=120)
     assert p.returncode != 0, out
     assert "lost its lease (another run took it by pid 1 on elsewhere" in out + err
-    with pytest.raises(AssertionError):  # what it recorded is part of the take, not all of it
-        _same_store(tmp_path / "ref.dcs", url)
     lease.remove(thief)  # that other run finished
-    assert _run(g, url, tmp_path / "o") == 0
+    capsys.readouterr()
+    assert _run(g, url, tmp_path / "o", "--json") == 0
+    assert json.loads(capsys.readouterr().out)["ran"] > 0  # it stopped with work left, which this run did
     _same_store(tmp_path / "ref.dcs", url)
 
 
@@ -172,3 +172,22 @@ def test_a_folder_behaves_the_same_on_disk_and_at_a_url(where, tmp_path, request
     assert folder.sizes() == {"a/2.json": 2} and folder.stamp("a/1.json") is None
     with pytest.raises(FileNotFoundError):
         folder.read("a/1.json")
+
+
+def test_a_url_store_that_cannot_be_reached_is_named_at_once(s3, tmp_path):
+    g = _graph(tmp_path)
+    nowhere = str(tmp_path / "none")
+    env = {k: v for k, v in __import__("os").environ.items() if not k.startswith("AWS_")} | {
+        "AWS_ENDPOINT_URL": s3.env["AWS_ENDPOINT_URL"], "AWS_SHARED_CREDENTIALS_FILE": nowhere,
+        "AWS_CONFIG_FILE": nowhere, "AWS_EC2_METADATA_DISABLED": "true"}  # no credentials anywhere
+    url = s3.url("take.dcs")
+    for command, expected in ((["run", str(g), "--store", url, "--out", str(tmp_path / "o")],
+                               f"store {url}: cannot reach it (NoCredentialsError"),
+                              (["status", str(g), "--store", url], f"store {url}: cannot reach it (NoCredentialsError"),
+                              (["run", str(g), "--store", "s3://", "--out", str(tmp_path / "o")],
+                               "store location 's3://' names no bucket or folder")):
+        started = time.time()
+        done = subprocess.run([sys.executable, "-m", "dcsflow", *command], env=env, capture_output=True, text=True)
+        assert done.returncode == 2 and expected in done.stderr and "Traceback" not in done.stderr, done.stderr
+        assert time.time() - started < 10
+    assert not folder_at(url).sizes()  # nothing written

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from .version import __version__
 from .errors import GraphErrors, RunError, StoreError, UserError
-from .folder import folder_at
+from .folder import folder_at, reached
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -69,7 +69,7 @@ def _store_and_out(args) -> tuple[str, str]:
 def _recorded_out(store: str, graph_path: str) -> str | None:
     """The output folder the last run of this graph on this store wrote to, if it recorded one."""
     from . import runrecord
-    record = runrecord.read(folder_at(store).child("_dcsflow"))
+    record = runrecord.read(reached(store).child("_dcsflow"))
     if record is None or record.graph != Path(graph_path).resolve():
         return None
     return str(record.out)
@@ -148,7 +148,7 @@ def cmd_status(args) -> int:
 def cmd_gc(args) -> int:
     from . import driver, runrecord
     from .store import Store
-    if not folder_at(args.store).exists("zarr.json"):
+    if not reached(args.store).exists("zarr.json"):
         return _bad(f"{args.store} is not a dcsflow store")
     engine_dir = folder_at(args.store).child("_dcsflow")
     record = runrecord.read(engine_dir)

@@ -34,7 +34,22 @@ def folder_at(location: str) -> "LocalFolder | RemoteFolder":
         scheme = location.split("://", 1)[0]
         raise StoreError(f"store location {location!r}: fsspec cannot open {scheme}:// ({e}); install its file "
                          "system (s3fs for s3://: pip install 'dcsflow[s3]')") from e
+    if not root.strip("/"):
+        raise StoreError(f"store location {location!r} names no bucket or folder: give one, as in "
+                         f"{location.split('://', 1)[0]}://bucket/take.dcs")
     return RemoteFolder(fs, root.rstrip("/"), location.rstrip("/"))
+
+
+def reached(location: str) -> "LocalFolder | RemoteFolder":
+    """The folder of a location, with a URL's object store reached first: what stands in the way
+    (credentials, the endpoint) is a StoreError naming the location, not a traceback later."""
+    folder = folder_at(location)
+    if folder.local is None:
+        try:
+            folder.names()
+        except Exception as e:  # noqa: BLE001 - whatever the object store's client raises
+            raise StoreError(f"store {location}: cannot reach it ({type(e).__name__}: {e})") from e
+    return folder
 
 
 def as_folder(where) -> "LocalFolder | RemoteFolder":

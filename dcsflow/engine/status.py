@@ -10,7 +10,7 @@ from . import retention
 from .graph import Graph
 from .journal import Journal
 from .manifest import Manifest
-from .folder import folder_at
+from .folder import reached
 from .store import Store
 
 
@@ -36,7 +36,7 @@ def status(graph: Graph, store_location: str, out_dir: str, frames=None, until=N
     An item whose upstream would run is reported as waiting on it: it may still turn out fresh
     when the upstream reproduces its old output.
     """
-    if folder_at(store_location).exists("zarr.json"):
+    if reached(store_location).exists("zarr.json"):
         store = Store.open(store_location, mode="r")
         journal, manifest = Journal(store.engine_dir), Manifest(store.engine_dir)
     else:

@@ -29,7 +29,7 @@ from zarr.core.metadata.v3 import ArrayV3Metadata
 from . import digest
 from .codecs import encoding, make_numcodecs
 from .errors import StoreError
-from .folder import folder_at, is_url
+from .folder import folder_at, reached
 from .node import FrameSpec
 
 STORE_VERSION = 1
@@ -120,7 +120,7 @@ class Store:
 
     @classmethod
     def create_or_open(cls, location: str, frame_chunk: int) -> "Store":
-        folder = _folder(location)
+        folder = reached(location)
         if folder.exists("zarr.json"):
             store = cls.open(location)
             if store.frame_chunk != frame_chunk:
@@ -135,7 +135,7 @@ class Store:
 
     @classmethod
     def open(cls, location: str, mode: str = "r+") -> "Store":
-        folder = _folder(location)
+        folder = reached(location)
         if not folder.exists("zarr.json"):
             raise StoreError(f"{location} is not a dcsflow store (no zarr.json)")
         try:
@@ -389,17 +389,6 @@ class Store:
 
 #: the metadata of a plain Zarr v3 group, which is all the groups above a node's outputs hold
 GROUP_METADATA = {"attributes": {}, "zarr_format": 3, "node_type": "group"}
-
-
-def _folder(location: str):
-    """The store's folder, refusing a URL whose file system fsspec cannot reach."""
-    folder = folder_at(location)
-    if is_url(location):
-        try:
-            folder.exists()
-        except Exception as e:  # noqa: BLE001 - whatever the object store's client raises
-            raise StoreError(f"store {location}: cannot reach it ({type(e).__name__}: {e})") from e
-    return folder
 
 
 def _metadata_problem(files, meta: str) -> str | None:
