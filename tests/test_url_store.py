@@ -156,7 +156,7 @@ def test_journal_writers_at_a_url_never_share_a_number(s3):
 @pytest.mark.parametrize("where", ["local", "s3"])
 def test_a_folder_behaves_the_same_on_disk_and_at_a_url(where, tmp_path, request):
     folder = folder_at(str(tmp_path / "f") if where == "local" else request.getfixturevalue("s3").url("f"))
-    assert not folder.exists() and folder.names() == [] and folder.sizes() == {}
+    assert not folder.exists() and folder.empty() and folder.names() == [] and folder.sizes() == {}
     assert folder.create("a/1.json", b"one") and not folder.create("a/1.json", b"other")
     assert folder.read("a/1.json") == b"one"
     before = folder.stamp("a/1.json")
@@ -169,7 +169,7 @@ def test_a_folder_behaves_the_same_on_disk_and_at_a_url(where, tmp_path, request
     folder.remove("a/1.json")
     folder.remove("b")
     folder.remove("nothing/there")
-    assert folder.sizes() == {"a/2.json": 2} and folder.stamp("a/1.json") is None
+    assert folder.sizes() == {"a/2.json": 2} and folder.stamp("a/1.json") is None and not folder.empty()
     with pytest.raises(FileNotFoundError):
         folder.read("a/1.json")
 
@@ -191,3 +191,13 @@ def test_a_url_store_that_cannot_be_reached_is_named_at_once(s3, tmp_path):
         assert done.returncode == 2 and expected in done.stderr and "Traceback" not in done.stderr, done.stderr
         assert time.time() - started < 10
     assert not folder_at(url).sizes()  # nothing written
+
+
+@pytest.mark.parametrize("where", ["local", "s3"])
+def test_a_folder_that_is_not_a_store_is_never_written_into(where, tmp_path, request, capsys):
+    location = str(tmp_path / "f") if where == "local" else request.getfixturevalue("s3").url("f")
+    folder = folder_at(location)
+    folder.write("deep/inside/notes.txt", b"a production's file")
+    assert _run(_graph(tmp_path), location, tmp_path / "o") == 2
+    assert f"{location} exists and is not a dcsflow store: refusing to write into it" in capsys.readouterr().err
+    assert folder.sizes() == {"deep/inside/notes.txt": 19}

@@ -75,6 +75,10 @@ class LocalFolder:
     def exists(self, name: str = "") -> bool:
         return (self.local / name).exists()
 
+    def empty(self) -> bool:
+        """Nothing is in it (or it is not there)."""
+        return not self.local.exists() or not any(self.local.iterdir())
+
     def read(self, name: str) -> bytes:
         return (self.local / name).read_bytes()
 
@@ -174,6 +178,12 @@ class RemoteFolder:
 
     def exists(self, name: str = "") -> bool:
         return self.fs.exists(self._path(name))
+
+    def empty(self) -> bool:
+        try:
+            return not self.fs.ls(self.root)
+        except FileNotFoundError:
+            return True
 
     def read(self, name: str) -> bytes:
         return self.fs.cat_file(self._path(name))

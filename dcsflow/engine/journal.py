@@ -140,20 +140,18 @@ class Journal:
         return self._commit(lambda: dict(op="set", target=target, frame=int(frame), key=str(key), old=old, new=new))
 
     def undo(self) -> Entry:
-        def fields():
-            active, _ = self._undo_candidates()
-            if not active:
-                raise JournalError("nothing to undo")
-            return dict(op="undo", of=active[-1])
-        return self._commit(fields)
+        return self._commit(lambda: self._latest("undo"))
 
     def redo(self) -> Entry:
-        def fields():
-            _, undone = self._undo_candidates()
-            if not undone:
-                raise JournalError("nothing to redo")
-            return dict(op="redo", of=undone[-1])
-        return self._commit(fields)
+        return self._commit(lambda: self._latest("redo"))
+
+    def _latest(self, op: str) -> dict:
+        """The fields of an undo of the latest edit in force, or a redo of the latest undone."""
+        active, undone = self._undo_candidates()
+        candidates = active if op == "undo" else undone
+        if not candidates:
+            raise JournalError(f"nothing to {op}")
+        return dict(op=op, of=candidates[-1])
 
     def entry(self, seq: int) -> Entry:
         return next(e for e in self.entries if e.seq == seq)

@@ -14,6 +14,7 @@ within that (NTP).
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import json
 import os
@@ -145,10 +146,8 @@ class Lease:
         if self._beat is not None:
             self._beat.join()
         if self.name is not None:  # this run writes nothing more, lease lost or not
-            try:
+            with contextlib.suppress(OSError):  # where it cannot be removed, it runs out by itself
                 self.folder.remove(self.name)
-            except OSError:
-                pass  # it expires by itself
         self.name = None
 
     def __enter__(self):

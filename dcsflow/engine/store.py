@@ -127,7 +127,7 @@ class Store:
                 raise StoreError(f"store {location} was made with frame_chunk {store.frame_chunk}, the graph "
                                  f"asks for {frame_chunk}: use another --store")
             return store
-        if folder.sizes():
+        if not folder.empty():
             raise StoreError(f"{location} exists and is not a dcsflow store: refusing to write into it")
         root = zarr.open_group(_zarr_store(location, folder, "w"), mode="w",
                                attributes={"dcsflow_store": STORE_VERSION, "frame_chunk": frame_chunk})
