@@ -148,9 +148,10 @@ def cmd_status(args) -> int:
 def cmd_gc(args) -> int:
     from . import driver, runrecord
     from .store import Store
-    if not reached(args.store).exists("zarr.json"):
+    folder = reached(args.store)
+    if not folder.exists("zarr.json"):
         return _bad(f"{args.store} is not a dcsflow store")
-    engine_dir = folder_at(args.store).child("_dcsflow")
+    engine_dir = folder.child("_dcsflow")
     record = runrecord.read(engine_dir)
     graph_path = args.graph or (str(record.graph) if record is not None else None)
     if graph_path is None:

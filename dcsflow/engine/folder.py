@@ -125,15 +125,16 @@ class LocalFolder:
         except FileNotFoundError:
             return []
 
+    def below(self, sub: str = "") -> list[str]:
+        """Every file below a sub-folder, by its name relative to it."""
+        top = self.local / sub
+        return [os.path.relpath(os.path.join(folder, f), top).replace(os.sep, "/")
+                for folder, _, files in os.walk(top) for f in files]
+
     def sizes(self, sub: str = "") -> dict[str, int]:
         """Every file below a sub-folder, by its name relative to it, with its size."""
         top = self.local / sub
-        out = {}
-        for folder, _, files in os.walk(top):
-            for f in files:
-                p = os.path.join(folder, f)
-                out[os.path.relpath(p, top).replace(os.sep, "/")] = os.path.getsize(p)
-        return out
+        return {name: os.path.getsize(top / name) for name in self.below(sub)}
 
     def remove(self, name: str) -> None:
         path = self.local / name
@@ -150,9 +151,9 @@ class LocalFolder:
             return None
         return st.st_ino, st.st_mtime_ns, st.st_size
 
-    def remove_temporaries(self, sub: str = "") -> None:
+    def remove_temporaries(self) -> None:
         """Temporary files a killed writer left behind."""
-        for tmp in (self.local / sub).glob("*.tmp"):
+        for tmp in self.local.glob("*.tmp"):
             tmp.unlink(missing_ok=True)
 
 
@@ -205,6 +206,9 @@ class RemoteFolder:
             return []
         return sorted(e["name"].rsplit("/", 1)[-1] for e in found if e["type"] == "file")
 
+    def below(self, sub: str = "") -> list[str]:
+        return list(self.sizes(sub))  # a listing gives the sizes anyway
+
     def sizes(self, sub: str = "") -> dict[str, int]:
         top = self._path(sub)
         found = self.fs.find(top, detail=True)
@@ -223,5 +227,5 @@ class RemoteFolder:
             return None
         return info.get("ETag") or info.get("etag") or info.get("mtime") or info.get("LastModified"), info["size"]
 
-    def remove_temporaries(self, sub: str = "") -> None:
+    def remove_temporaries(self) -> None:
         """Whole-object writes leave none."""

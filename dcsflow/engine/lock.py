@@ -90,6 +90,11 @@ class Lease:
         self._stop = threading.Event()
         self._beat: threading.Thread | None = None
 
+    @property
+    def _store(self) -> str:
+        """The store's location, for messages (the lease is its _dcsflow/lease)."""
+        return self.folder.where().rsplit("/", 2)[0]
+
     def _generations(self) -> list[str]:
         return [n for n in self.folder.names() if n.endswith(".json")]
 
@@ -102,15 +107,14 @@ class Lease:
     def acquire(self) -> "Lease":
         gens = self._generations()
         newest = self._read(gens[-1]) if gens else {}
-        store = self.folder.where().rsplit("/", 2)[0]
         if newest.get("expires", 0) > time.time():
-            raise StoreError(f"store {store} is in use{_who(newest)} (its lease runs until "
+            raise StoreError(f"store {self._store} is in use{_who(newest)} (its lease runs until "
                              f"{time.strftime('%H:%M:%S', time.localtime(newest['expires']))}): wait for that run to "
                              "finish")
         name = f"{int(gens[-1][:-len('.json')]) + 1 if gens else 1:012d}.json"
         self._record = _holder() | {"expires": time.time() + self.seconds}
         if not self.folder.create(name, json.dumps(self._record).encode()):
-            raise StoreError(f"store {store} is in use{_who(self._read(name))}: wait for that run to finish")
+            raise StoreError(f"store {self._store} is in use{_who(self._read(name))}: wait for that run to finish")
         self.name = name
         for old in gens:
             self.folder.remove(old)
@@ -138,7 +142,7 @@ class Lease:
         if self._lost is None and time.time() > self._record.get("expires", 0):
             self._lost = "it could not be renewed before it ran out"
         if self._lost is not None:
-            raise StoreError(f"store {self.folder.where().rsplit('/', 2)[0]}: this run lost its lease ({self._lost}), "
+            raise StoreError(f"store {self._store}: this run lost its lease ({self._lost}), "
                              "so it stopped; what it recorded stands: run again to finish")
 
     def release(self) -> None:

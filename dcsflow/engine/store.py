@@ -29,7 +29,7 @@ from zarr.core.metadata.v3 import ArrayV3Metadata
 from . import digest
 from .codecs import encoding, make_numcodecs
 from .errors import StoreError
-from .folder import folder_at, reached
+from .folder import reached
 from .node import FrameSpec
 
 STORE_VERSION = 1
@@ -38,12 +38,12 @@ _STORAGE_CHUNK_BYTES = 8 << 20
 _RAGGED_ROWS = 65536
 
 
-def _zarr_store(location: str, folder, mode: str):
-    """What Zarr opens for a store location: the local folder, or Zarr's fsspec store at a URL."""
+def _zarr_store(folder, mode: str):
+    """What Zarr opens for a store's folder: the local folder, or Zarr's fsspec store at its URL."""
     if folder.local is not None:
         return str(folder.local)
     from zarr.storage import FsspecStore
-    return FsspecStore.from_url(location, storage_options={"use_listings_cache": False}, read_only=mode == "r")
+    return FsspecStore.from_url(folder.url, storage_options={"use_listings_cache": False}, read_only=mode == "r")
 
 
 def storage_chunk(frame_chunk: int, frame_bytes: int) -> int:
@@ -95,10 +95,10 @@ def _frame_attributes(spec: FrameSpec) -> dict:
 class Store:
     """A take store opened for reading and writing node outputs."""
 
-    def __init__(self, location: str, root: zarr.Group):
+    def __init__(self, location: str, root: zarr.Group, files):
         self.location = location
         self.root = root
-        self.files = folder_at(location)
+        self.files = files
         self.frame_chunk: int = int(root.attrs["frame_chunk"])
         self._arrays: dict[str, tuple[tuple, zarr.Array]] = {}
 
@@ -129,9 +129,9 @@ class Store:
             return store
         if not folder.empty():
             raise StoreError(f"{location} exists and is not a dcsflow store: refusing to write into it")
-        root = zarr.open_group(_zarr_store(location, folder, "w"), mode="w",
+        root = zarr.open_group(_zarr_store(folder, "w"), mode="w",
                                attributes={"dcsflow_store": STORE_VERSION, "frame_chunk": frame_chunk})
-        return cls(location, root)
+        return cls(location, root, folder)
 
     @classmethod
     def open(cls, location: str, mode: str = "r+") -> "Store":
@@ -139,12 +139,12 @@ class Store:
         if not folder.exists("zarr.json"):
             raise StoreError(f"{location} is not a dcsflow store (no zarr.json)")
         try:
-            root = zarr.open_group(_zarr_store(location, folder, mode), mode=mode)
+            root = zarr.open_group(_zarr_store(folder, mode), mode=mode)
         except Exception as e:
             raise StoreError(f"cannot open store {location}: {e}") from e
         if root.attrs.get("dcsflow_store") != STORE_VERSION:
             raise StoreError(f"{location} is not a dcsflow store of version {STORE_VERSION}")
-        return cls(location, root)
+        return cls(location, root, folder)
 
     @property
     def engine_dir(self):
@@ -166,7 +166,7 @@ class Store:
         it sits in, that is not UTF-8 JSON of a Zarr v3 node, or that Zarr refuses), or None; a
         missing output is not damaged."""
         key = self.key(node, port)
-        inside = sorted(f"{key}/{name}" for name in self.files.sizes(key) if name.rsplit("/", 1)[-1] == "zarr.json")
+        inside = sorted(f"{key}/{name}" for name in self.files.below(key) if name.rsplit("/", 1)[-1] == "zarr.json")
         if not inside and not self.files.exists(key):
             return None
         for meta in self._groups_above(node) + inside:
@@ -188,7 +188,7 @@ class Store:
         for meta in self._groups_above(node):
             why = _metadata_problem(self.files, meta)
             if why == "is missing":
-                if self.files.sizes(meta.rsplit("/", 1)[0]):
+                if not self.files.child(meta.rsplit("/", 1)[0]).empty():
                     self.files.write(meta, json.dumps(GROUP_METADATA, indent=2).encode())
             elif why and damaged:
                 self.files.write(meta, json.dumps(GROUP_METADATA, indent=2).encode())

@@ -318,7 +318,7 @@ override:
 
 def _per_frame(store: Store, frames: int) -> dict[str, float]:
     """MB a frame each node's outputs take in the store."""
-    nodes = {name.split("/", 1)[0] for name in store.files.sizes("nodes") if "/" in name}
+    nodes = {name.split("/", 1)[0] for name in store.files.below("nodes") if "/" in name}
     return {n: store.stored_bytes(n) / frames / 1e6 for n in sorted(nodes)}
 
 
