@@ -10,7 +10,7 @@ folder), so a second run reuses them: `dcsflow run` then computes nothing again.
 
 The takes: the README's demo graph with its stereo kept (graphs/demo.yaml reads it only to make
 the scans, and drops it), docs/examples/james.yaml, docs/examples/board_take.yaml, and a FAP file
-of ../shared/data. The pictures that compare with the truth read the synthetic performance's true
+of data/fap-files. The pictures that compare with the truth read the synthetic performance's true
 arrays from the store: drawing a picture is a measurement, not a node. Nothing here is run by
 dcsflow itself.
 """
@@ -33,7 +33,7 @@ import cv2
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-SHARED = ROOT.parent / "shared" / "data"
+FAP_FILES = ROOT / "data" / "fap-files"
 DOCS = ROOT / "docs"
 FRAME = 20             # the demo frame the scan, mark-up and landmark pictures show
 CAMERA_VIEW = 1        # the pod whose colour camera they are seen through
@@ -320,13 +320,13 @@ def calibration_coverage(work: Work, path: Path) -> str:
 
 
 def fap_preview(work: Work, path: Path) -> str:
-    fap = SHARED / "fap-files" / "vreng_jag.fap"
+    fap = FAP_FILES / "xface_joy.fap"
     frames = work.folder / "fap-frames"
     shutil.rmtree(frames, ignore_errors=True)
     dcsflow("preview", fap, "-o", frames)
     pngs = sorted(frames.glob("*.png"))
     shutil.copyfile(pngs[len(pngs) // 2], path)
-    return f"dcsflow preview ../shared/data/fap-files/vreng_jag.fap -o frames/ (its middle frame, {pngs[len(pngs) // 2].name})"
+    return f"dcsflow preview data/fap-files/xface_joy.fap -o frames/ (its middle frame, {pngs[len(pngs) // 2].name})"
 
 
 def texture_in_blender(work: Work, path: Path) -> str:

@@ -8,6 +8,9 @@ import zarr
 
 DATA = Path(__file__).parent / "data"
 ROOT = Path(__file__).parent.parent
+#: the repository's data folder: the ICT-FaceKit identities, the james scan, the MPEG-4 tables
+#: and the .fap files (data/README.md says what each is, its source and licence)
+REPO_DATA = ROOT / "data"
 
 
 def tree_state(path: Path) -> dict:
@@ -46,18 +49,6 @@ def store_arrays(store: Path | str) -> dict[str, np.ndarray]:
 def write_graph(tmp: Path, text: str, name: str = "g.yaml") -> Path:
     p = tmp / name
     p.write_text(text)
-    return p
-
-
-def shared(*parts: str) -> Path:
-    """A file from ../shared: must exist in CI, may be absent elsewhere (then the test skips)."""
-    p = ROOT.parent / "shared"
-    for part in parts:
-        p = p / part
-    if not p.exists():
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"{p} is missing: CI must have ../shared")
-        pytest.skip(f"{p} not here")
     return p
 
 

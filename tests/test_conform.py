@@ -14,7 +14,7 @@ from dcsflow.face.porttypes import named
 from dcs_conform import accuracy, generic
 from dcs_filter.gaussian import smooth
 from dcs_landmarks.bench import take_graph
-from conftest import TAKE_FRAMES, run, shared, write_graph
+from conftest import REPO_DATA, TAKE_FRAMES, run, write_graph
 
 SCAN_FIELDS = named("scan").fields
 FACE = np.arange(11248) < ict.FACE_VERTICES
@@ -93,7 +93,7 @@ def test_the_ict_head_conformed_to_a_real_scan():
 
 
 def _james():
-    folder = shared("data", "menpo3d-james")
+    folder = REPO_DATA / "menpo3d-james"
     scan = meshio.read(folder / "james.obj")
     return scan, ljson.read_ibug68(folder / "james.ljson")
 
@@ -301,7 +301,6 @@ def test_plot_fit_draws_the_james_example_both_ways(tmp_path, capsys):
     plot fit`: six panels, coloured by distance where there is surface to measure to."""
     import cv2
     from conftest import ROOT
-    shared("data", "menpo3d-james")
     assert run(ROOT / "docs" / "examples" / "james.yaml", tmp_path / "j.dcs", tmp_path / "out") == 0
     root = zarr.open_group(str(tmp_path / "j.dcs"), mode="r")
     given = root["nodes/landmarks/landmarks"][0]

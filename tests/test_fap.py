@@ -8,7 +8,9 @@ import zarr
 
 from dcsflow.engine import cli
 from dcsflow.face import fap, fapfile, landmarks, mpeg4
-from conftest import shared, write_graph
+from conftest import REPO_DATA, write_graph
+
+FAP_FILES = REPO_DATA / "fap-files"
 
 TAKE = """\
 dcsflow: 1
@@ -148,15 +150,15 @@ def test_decoding_onto_another_face_scales_by_its_units(fap_take):
 
 FILES = {  # frames, FAPs set in the first frame's mask, version, fps
     "xface_joy.fap": (108, 42, "2.1", 25.0), "xface_anger.fap": (108, 48, "2.1", 25.0),
-    "xface_fear.fap": (107, 50, "2.1", 25.0), "greta_AU_Interpolation_1270.fap": (1, 4, "2.1", 25.0),
-    "greta_1-Welcome_1.fap": (1, 1, "2.1", 25.0), "vreng_jag.fap": (169, 66, "2.0", 5.0),
-    "vreng_joy.fap": (20, 18, "2.1", 10.0), "vreng_eyes.fap": (52, 8, "2.0", 2.0),
+    "xface_fear.fap": (107, 50, "2.1", 25.0), "brows_69_entry_masks.fap": (13, 6, "2.1", 25.0),
+    "viseme_as_one_integer.fap": (5, 1, "2.1", 25.0), "head_turn_tabs_v2.fap": (40, 66, "2.0", 5.0),
+    "smile_10fps.fap": (20, 18, "2.1", 10.0), "blink_frames_from_1.fap": (12, 8, "2.0", 2.0),
 }
 
 
 @pytest.mark.parametrize("name", sorted(FILES))
-def test_every_real_fap_file_parses(name, tmp_path):
-    path = shared("data", "fap-files", name)
+def test_every_fap_file_parses(name, tmp_path):
+    path = FAP_FILES / name
     frames, first_mask, version, fps = FILES[name]
     s = fapfile.read(path)
     assert len(s) == frames == s.declared_frames
@@ -169,15 +171,17 @@ def test_every_real_fap_file_parses(name, tmp_path):
 
 
 def test_fap_file_dialects():
-    jag = fapfile.read(shared("data", "fap-files", "vreng_jag.fap"))  # tab separated
-    assert jag.faps[0, 2] == 57 and jag.faps[0, 3] == 26 and jag.faps[0, 47] == -7716
-    eyes = fapfile.read(shared("data", "fap-files", "vreng_eyes.fap"))
-    assert eyes.frame_numbers[0] == 1  # numbered from 1
-    greta = fapfile.read(shared("data", "fap-files", "greta_AU_Interpolation_1270.fap"))  # 69-entry masks
-    assert list(greta.faps[0, 18:22]) == [626, 626, 133, 133]
-    welcome = fapfile.read(shared("data", "fap-files", "greta_1-Welcome_1.fap"))  # the viseme as one integer
-    assert welcome.high_level[0] == {1: [0]}
-    xface = fapfile.read(shared("data", "fap-files", "xface_joy.fap"))
+    tabs = fapfile.read(FAP_FILES / "head_turn_tabs_v2.fap")  # VREng's: tab separated, CRLF, version 2.0
+    assert tabs.faps[0, 3] == 13 and tabs.faps[0, 47] == 3835 and tabs.faps[10, 48] == 20000
+    assert tabs.name == "head turn"
+    eyes = fapfile.read(FAP_FILES / "blink_frames_from_1.fap")
+    assert list(eyes.frame_numbers[:3]) == [1, 2, 3] and list(eyes.faps[3, 18:22]) == [1000, 1000, 250, 250]
+    brows = fapfile.read(FAP_FILES / "brows_69_entry_masks.fap")  # Greta's: 69-entry masks
+    assert list(brows.faps[6, 30:36]) == [220, 220, 160, 160, 90, 90] and brows.name == "raised brows"
+    visemes = fapfile.read(FAP_FILES / "viseme_as_one_integer.fap")  # Greta's: the viseme as one integer
+    assert [visemes.high_level[f] for f in range(5)] == [{1: [v]} for v in (0, 1, 4, 9, 0)]
+    assert not visemes.faps.any()
+    xface = fapfile.read(FAP_FILES / "xface_joy.fap")
     assert xface.name.startswith("C:\\Users")  # a name with a path in it
 
 
@@ -265,7 +269,7 @@ def test_a_files_rate_and_mask_reach_every_exporter(tmp_path):
     """A 5 fps file with 66 FAPs: written again directly, and decoded onto a face and encoded
     again, both files keep 5 fps and the 66 FAPs; the landmarks' JSON says 5 fps; param fps still
     overrides."""
-    src = shared("data", "fap-files", "vreng_jag.fap")
+    src = FAP_FILES / "head_turn_tabs_v2.fap"
     g = write_graph(tmp_path, f"""\
 dcsflow: 1
 nodes:
@@ -304,7 +308,7 @@ nodes:
 
 
 def _edit(tmp_path, type_, params):
-    src = shared("data", "fap-files", "xface_joy.fap")
+    src = FAP_FILES / "xface_joy.fap"
     g = write_graph(tmp_path, EDIT.format(path=src, type=type_, params=json.dumps(params)))
     assert cli.main(["run", str(g), "--store", str(tmp_path / "e.dcs"), "--out", str(tmp_path / "o")]) == 0
     root = zarr.open_group(str(tmp_path / "e.dcs"), mode="r")
@@ -335,9 +339,9 @@ def test_retime_speed_and_warp(tmp_path):
 # ------------------------------------------------------------------------------ the preview
 
 @pytest.mark.parametrize("name", sorted(FILES))
-def test_preview_plays_every_real_file(name, tmp_path, capsys):
+def test_preview_plays_every_file(name, tmp_path, capsys):
     import cv2
-    path = shared("data", "fap-files", name)
+    path = FAP_FILES / name
     assert cli.main(["preview", str(path), "-o", str(tmp_path / "frames")]) == 0
     frames = sorted((tmp_path / "frames").glob("*.png"))
     assert len(frames) == FILES[name][0]
@@ -347,7 +351,7 @@ def test_preview_plays_every_real_file(name, tmp_path, capsys):
 
 def test_preview_writes_mp4_and_gif_and_moves(tmp_path):
     import cv2
-    path = shared("data", "fap-files", "xface_joy.fap")
+    path = FAP_FILES / "xface_joy.fap"
     assert cli.main(["preview", str(path), "-o", str(tmp_path / "joy.mp4")]) == 0
     video = cv2.VideoCapture(str(tmp_path / "joy.mp4"))
     assert int(video.get(cv2.CAP_PROP_FRAME_COUNT)) == 108
@@ -393,6 +397,6 @@ def test_preview_of_a_bad_file_is_exit_2(tmp_path, capsys, text, line):
 
 @pytest.mark.parametrize("fps", ["nan", "-25", "0"])
 def test_preview_refuses_a_frame_rate_that_is_not_one(tmp_path, capsys, fps):
-    path = shared("data", "fap-files", "xface_joy.fap")
+    path = FAP_FILES / "xface_joy.fap"
     assert cli.main(["preview", str(path), "-o", str(tmp_path / "x.gif"), "--fps", fps]) == 2
     assert "--fps" in capsys.readouterr().err

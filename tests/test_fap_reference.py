@@ -1,5 +1,5 @@
 """The FAP encoder against a reference of the test's own: seed section 5 written out plainly here
-from its text and from the MPEG-4 table as ../shared/mpeg4/fap_table.csv gives it (per FAP: the
+from its text and from the MPEG-4 table as data/mpeg4/fap_table.csv gives it (per FAP: the
 feature point, the axis, the sign, the unit), on the synthetic truth with the true head pose taken
 out by hand. Nothing of dcsflow.face.fap or dcsflow.face.mpeg4 is used to make the reference.
 And signs pinned on expressions whose meaning is known."""
@@ -12,16 +12,16 @@ import zarr
 
 from dcsflow.engine import cli
 from dcsflow.face import fap, ict, landmarks
-from conftest import shared, write_graph
+from conftest import REPO_DATA, write_graph
 
 EARS_L = ("10.1", "10.3", "10.5", "10.7", "10.9")
 EARS_R = ("10.2", "10.4", "10.6", "10.8", "10.10")
 
 
 def _table():
-    """Translational FAPs from the shared MPEG-4 table: number -> (feature point, axis, sign, unit, both ways)."""
+    """Translational FAPs from data/mpeg4/fap_table.csv: number -> (feature point, axis, sign, unit, both ways)."""
     rows = {}
-    with open(shared("mpeg4", "fap_table.csv"), newline="") as f:
+    with open(REPO_DATA / "mpeg4" / "fap_table.csv", newline="") as f:
         for r in csv.DictReader(f):
             if r["direction_axis"] in ("x", "y", "z") and r["axis_sign"] in ("+1", "-1"):
                 rows[int(r["fap"])] = (r["feature_point"], "xyz".index(r["direction_axis"]), int(r["axis_sign"]),
@@ -110,7 +110,7 @@ def _encode_expression(**weights) -> dict[str, int]:
     neutral = fap.neutral_face(frames[0], lmset)
     faps = fap.encode(frames, neutral, lmset).faps[1]
     names = {}
-    with open(shared("mpeg4", "fap_table.csv"), newline="") as f:
+    with open(REPO_DATA / "mpeg4" / "fap_table.csv", newline="") as f:
         for r in csv.DictReader(f):
             names[r["name"]] = int(faps[int(r["fap"]) - 1])
     return names

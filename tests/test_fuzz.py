@@ -17,9 +17,9 @@ from dcsflow.engine import cli
 from dcsflow.face import fapfile
 from dcsflow.face.meshio import MeshReadError, read as read_mesh, write_vrml
 from dcsflow.engine.store import Store
-from conftest import ROOT
+from conftest import REPO_DATA
 
-FAP_FILES = sorted((ROOT.parent / "shared" / "data" / "fap-files").glob("*.fap"))
+FAP_FILES = sorted((REPO_DATA / "fap-files").glob("*.fap"))
 TYPES = ["debug.ramp", "debug.scale", "debug.square", "debug.add", "debug.moving_average", "debug.relative",
          "debug.cumulative", "debug.mean", "debug.points", "debug.count", "debug.summary", "debug.fail",
          "no.such_type", "", 7]

@@ -8,7 +8,7 @@ import zarr
 
 from dcsflow.engine import cli
 from dcsflow.face import landmarks, ljson, meshio
-from conftest import run, shared, write_graph
+from conftest import REPO_DATA, run, write_graph
 
 IBUG_SET = landmarks.DATA / "ibug68_landmarks.yaml"
 
@@ -57,7 +57,7 @@ nodes:
 @pytest.fixture
 def james_take(tmp_path):
     """james.obj as a one-frame take (capture.models)."""
-    folder = shared("data", "menpo3d-james")
+    folder = REPO_DATA / "menpo3d-james"
     (tmp_path / "models").mkdir()
     (tmp_path / "models" / "000000.obj").write_bytes((folder / "james.obj").read_bytes())
     return tmp_path, ljson.read_ibug68(folder / "james.ljson")
@@ -101,7 +101,7 @@ def test_an_ibug_array_of_points_17_to_67_conforms_the_head_to_james(james_take)
 def test_menpo_ljson_and_meshlab_picked_points(james_take, kind):
     tmp, points = james_take
     if kind == "ljson":
-        path = shared("data", "menpo3d-james", "james.ljson")
+        path = REPO_DATA / "menpo3d-james" / "james.ljson"
         params = f"{{path: {path}}}"
     else:
         path = tmp / "picked.pp"

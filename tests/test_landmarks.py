@@ -9,7 +9,7 @@ import zarr
 from dcsflow.engine import cli
 from dcsflow.face import landmarks
 from dcs_landmarks import accuracy
-from conftest import TAKE_FRAMES as FRAMES, run, shared, store_arrays, without_nicp, write_graph
+from conftest import REPO_DATA, TAKE_FRAMES as FRAMES, run, store_arrays, without_nicp, write_graph
 
 
 def _root(tracked_take):
@@ -22,7 +22,7 @@ def test_the_default_set_is_on_the_ict_head():
     assert landmarks.check_placement(lmset, placement) == []
     assert len(lmset.ids) == 60 and len(lmset.region("ears")) == 10 and len(lmset.region("static")) == 6
     # MPEG-4 numbers from the compiled table wherever the point has one
-    table = {row.split(",")[0] for row in shared("mpeg4", "fdp_points.csv").read_text().splitlines()[1:]}
+    table = {row.split(",")[0] for row in (REPO_DATA / "mpeg4" / "fdp_points.csv").read_text().splitlines()[1:]}
     assert {i for i in lmset.ids if i[0].isdigit()} <= table
 
 

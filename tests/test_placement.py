@@ -9,7 +9,7 @@ import zarr
 from dcsflow.face import landmarks, ljson, meshio, placement
 from dcsflow.face.surface import Surface
 from dcs_landmarks.common import fitter, landmark_set
-from conftest import run, shared, write_graph
+from conftest import REPO_DATA, run, write_graph
 
 IBUG = {"landmark_set": str(landmarks.DATA / "ibug68_landmarks.yaml"),
         "ict_landmarks": str(landmarks.DATA / "ict_ibug68.yaml")}
@@ -26,7 +26,7 @@ def _turn(axis: int, degrees: float) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def james():
-    folder = shared("data", "menpo3d-james")
+    folder = REPO_DATA / "menpo3d-james"
     return meshio.read(folder / "james.obj"), ljson.read_ibug68(folder / "james.ljson")
 
 

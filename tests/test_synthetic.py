@@ -236,9 +236,9 @@ def test_subjects_outside_the_fitted_basis(tmp_path):
     """An identity over all 100 of ICT-FaceKit's shapes, relief and bent expressions: each puts the
     subject outside what the fitters (30 identities, 57 expressions) can represent, by a measured
     amount; frame 0 stays neutral."""
-    from conftest import shared
+    from conftest import REPO_DATA
     from dcs_synthetic import subject
-    model = shared("data", "ict-facekit", "ict_face_model.npz")
+    model = REPO_DATA / "ict-facekit" / "ict_identities.npz"
     head = ict.load()
     root = run(tmp_path, f"""\
 dcsflow: 1
@@ -292,10 +292,9 @@ def test_a_real_scan_conformed_to_the_head_is_a_subject(tmp_path):
     """identity_mesh: the ICT head conformed to james (docs/examples/james.yaml), turned and moved
     off the head, as the subject's neutral face: put back onto the head rigidly, far outside the
     fitted identities; a mesh of another topology is refused naming the file."""
-    from conftest import ROOT, shared
+    from conftest import ROOT
     from dcs_synthetic import subject
     from conftest import run as run_graph
-    shared("data", "menpo3d-james")
     assert run_graph(ROOT / "docs" / "examples" / "james.yaml", tmp_path / "j.dcs", tmp_path / "out") == 0
     james = zarr.open_group(str(tmp_path / "j.dcs"), mode="r")["nodes/conform/mesh"][0].astype(np.float64)
     a = np.deg2rad(20)

@@ -5,7 +5,7 @@ the ten ear points), the head axes (seed 5.2), the five FAPUs (seed 5.1) and the
 in the head frame. ``encode`` turns landmark frames into FAPs (seed 5.3, 5.4); ``decode`` applies
 FAPs to any face's neutral landmarks.
 
-FAPU measurements (../shared/mpeg4/fapu.csv), in the head frame of the neutral face:
+FAPU measurements (the repository's data/mpeg4/fapu.csv), in the head frame of the neutral face:
   IRISD0 = |3.1.y - 3.3.y| and |3.2.y - 3.4.y|, averaged over both eyes
   ES0    = |3.5.x - 3.6.x|, the pupils; where the set has none, the middle of each eye's corners
   ENS0   = |eye line.y - 9.15.y|, the eye line through the pupils (or the eye-corner middles)

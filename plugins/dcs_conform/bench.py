@@ -178,11 +178,11 @@ def _take(frames: int, subject: str, label: str, targets: bool) -> list[Figure]:
 def _james(peers: bool) -> list[Figure]:
     """The ICT head onto the real james scan through its iBUG landmarks 17-67, over the face region both
     ways: conform.nicp, conform.rbf and (``peers``) trimesh's two non-rigid ICPs with the same landmarks."""
-    from dcs_synthetic.subject import shared_data
+    from dcs_synthetic.subject import repo_data
     from dcsflow.face import ljson, meshio
     from .nicp import NICP
     from .rbf import RBF
-    folder = shared_data("menpo3d-james")
+    folder = repo_data("menpo3d-james")
     scan = meshio.read(folder / "james.obj")
     points = ljson.read_ibug68(folder / "james.ljson")[17:]
     ids = landmarks.load_set(landmarks.DATA / "ibug68_landmarks.yaml").ids[17:]

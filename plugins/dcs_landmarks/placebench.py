@@ -30,7 +30,7 @@ def _identities(count: int) -> tuple[list[float], list[float], list[float], int]
     """Per seeded identity: landmark RMSE (mm), the landmark RMSE of the basis's best fit to the
     true neutral (the floor of a fit of the basis), and how far the neutral lies outside the fitted
     basis (mm); and how many placements over OFF_MM were silent."""
-    model = subject.shared_data("ict-facekit", "ict_face_model.npz")
+    model = subject.repo_data("ict-facekit", "ict_identities.npz")
     head = ict.load()
     _, vertex_ids = landmark_set({"landmark_set": None, "ict_landmarks": None})
     errors, floors, outside, silent = [], [], [], 0
@@ -64,7 +64,7 @@ def _turn(axis: int, degrees: float) -> np.ndarray:
 def _james() -> list[tuple[str, float, float, bool]]:
     """james as given, turned 90 and 180 degrees and in metres: (case, RMSE against the
     annotation, iBUG 17-67; RMSE against where it is placed as given; a check failed)."""
-    folder = subject.shared_data("menpo3d-james")
+    folder = subject.repo_data("menpo3d-james")
     scan = meshio.read(folder / "james.obj")
     annotated = ljson.read_ibug68(folder / "james.ljson")
     _, vertex_ids = landmark_set({"landmark_set": str(landmarks.DATA / "ibug68_landmarks.yaml"),

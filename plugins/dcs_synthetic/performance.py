@@ -109,7 +109,7 @@ class Performance(Node):
         Param("identity_weights", "list", [], "explicit identity weights (the first ones); overrides the seed",
               item_kind="float", min=-5.0, max=5.0),
         Param("identity_model", "path", None, "an ICT-FaceKit model file whose identity shapes the subject is "
-              "drawn from (ict_face_model.npz has 100: the 70 past the shipped 30 lie outside what the fitters "
+              "drawn from (with data/ict-facekit/ict_identities.npz, 100: the 70 past the shipped 30 lie outside what the fitters "
               "fit); default: the shipped 30"),
         Param("identity_mesh", "path", None, "a neutral face in the head's topology (OBJ, PLY, VRML or .npy of its "
               "11,248 vertices, mm; the head conformed to a real scan) as the subject's identity, in place of the "

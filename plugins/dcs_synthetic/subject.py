@@ -17,18 +17,18 @@ from dcsflow import SpecError
 from dcsflow.face import ict
 from dcsflow.face.surface import vertex_normals
 
-#: ../shared/data beside the repository: ICT-FaceKit's 100 identities and the james scan
-SHARED_DATA = Path(__file__).resolve().parents[3] / "shared" / "data"
-CM_TO_MM = 10.0  # ICT-FaceKit's files are in centimetres (ict_face_model.npz, SOURCE.txt)
+#: the repository's data folder (data/ in the checkout): ICT-FaceKit's 100 identities and the james scan
+REPO_DATA = Path(__file__).resolve().parents[2] / "data"
+CM_TO_MM = 10.0  # ICT-FaceKit's files are in centimetres (data/ict-facekit/SOURCE.txt)
 DETAIL_WAVELENGTHS_MM = (5.0, 30.0)
 DETAIL_WAVES = 64
 
 
-def shared_data(*parts: str) -> Path:
-    """A file of the shared data (for benchmarks); FileNotFoundError saying where it was looked for."""
-    p = SHARED_DATA.joinpath(*parts)
+def repo_data(*parts: str) -> Path:
+    """A file of the repository's data folder (for benchmarks); FileNotFoundError saying where it was looked for."""
+    p = REPO_DATA.joinpath(*parts)
     if not p.exists():
-        raise FileNotFoundError(f"the benchmark needs {p} (the shared data beside the repository)")
+        raise FileNotFoundError(f"the benchmark needs {p} (the data folder of a dcsflow checkout)")
     return p
 
 
@@ -36,7 +36,7 @@ def out_of_basis(seed: int = 9137) -> str:
     """synthetic.performance params (YAML flow mapping entries) of a subject outside the fitters'
     basis: an identity over all 100 of ICT-FaceKit's shapes (sigma 1.0), 0.5 mm RMS of relief and
     expressions bent by 15 %."""
-    model = shared_data("ict-facekit", "ict_face_model.npz")
+    model = repo_data("ict-facekit", "ict_identities.npz")
     return (f"identity_model: {model}, identity_seed: {seed}, identity_sigma: 1.0, detail_mm: 0.5, "
             f"expression_warp: 0.15, subject_seed: {seed}")
 
@@ -44,24 +44,28 @@ def out_of_basis(seed: int = 9137) -> str:
 @functools.lru_cache(maxsize=2)
 def identity_shapes(path: str | None) -> np.ndarray:
     """The identity shape deltas [I, V, 3] (mm) on the shipped head's skin: the shipped 30, or
-    every identity of an ICT-FaceKit model file (``ict_face_model.npz``: neutral, identities in cm,
-    the skin its first vertices)."""
+    every identity of an ICT-FaceKit model file: its neutral skin and its identities (cm), all of
+    them (``identities``) or those after the shipped 30 (``extra_identities``, as
+    ``data/ict-facekit/ict_identities.npz`` holds them: the first 30 are the package's)."""
     model = ict.load()
     if path is None:
         return model.identities
     try:
         with np.load(path) as d:
-            neutral, shapes = d["neutral"], d["identities"]
+            neutral = d["neutral"]
+            shapes = d["identities"] if "identities" in d else d["extra_identities"]
+            extra = "identities" not in d
     except (OSError, ValueError, KeyError) as e:
         raise SpecError(f"param 'identity_model': {path} is not an ICT-FaceKit model file with 'neutral' and "
-                        f"'identities' ({e})") from None
+                        f"'identities' or 'extra_identities' ({e})") from None
     v = len(model.neutral)
     if shapes.ndim != 3 or shapes.shape[1] < v or shapes.shape[2] != 3 or len(neutral) < v:
         raise SpecError(f"param 'identity_model': {path} holds identities of shape {shapes.shape}, not "
                         f"[I, >= {v}, 3] over the head's skin")
     if np.abs(neutral[:v] * CM_TO_MM - model.neutral).max() > 0.01:
         raise SpecError(f"param 'identity_model': {path}'s neutral head is not the shipped ICT head (in cm)")
-    return (shapes[:, :v].astype(np.float32) * CM_TO_MM).astype(np.float32)
+    loaded = (shapes[:, :v].astype(np.float32) * CM_TO_MM).astype(np.float32)
+    return np.concatenate([model.identities, loaded]) if extra else loaded
 
 
 @functools.lru_cache(maxsize=2)

@@ -1,7 +1,7 @@
 # The default landmark set (mpeg4_landmarks.yaml) placed on the ICT generic head (ict_skin.npz):
 # one vertex id per landmark. The ids were chosen on the neutral head by these rules:
 #   - where the iBUG-68 annotation of ICT-FaceKit (vertex_indices.json) has the point, its vertex,
-#     mapped to MPEG-4 as in ../shared/mpeg4/ibug68_to_mpeg4.csv (eos); eyelid centres (3.1-3.4)
+#     mapped to MPEG-4 as in the repository's data/mpeg4/ibug68_to_mpeg4.csv (eos); eyelid centres (3.1-3.4)
 #     and the outer-lip midpoints (8.5-8.8) are the vertices nearest the mean of the two iBUG points
 #     beside them; 2.11-2.14 are iBUG 10, 8, 14 and 4;
 #   - the brow tops 4.3/4.4 sit 3 mm above iBUG 25/20 (MPEG-4 puts them on top of the brow);

@@ -3,7 +3,7 @@
 # ids: the MPEG-4 feature-point number (ISO/IEC 14496-2 Annex C, group.index) where one exists;
 # extra points in static regions have plain names. Left and right are the subject's own
 # (MPEG-4's convention: 3.7 is the outer corner of the LEFT eye, on the +x side).
-# Numbers and meanings follow the tables compiled in ../shared/mpeg4 (fdp_points.csv); of the
+# Numbers and meanings follow the tables in the repository's data/mpeg4 (fdp_points.csv); of the
 # points used here, 2.11-2.14 and 10.3/10.7/10.9 (and twins) have their meaning confirmed but the
 # index from memory, 10.5/10.6 are unverified (see that file's status column).
 #
