@@ -194,7 +194,7 @@ def test_fap_file_dialects():
     ("2.1 x 25 1\n" + "0 0 1" + " 0" * 65 + "\n0 inf\n", 3, "'inf' is not a finite number"),
     ("2.1 x 25 1\n" + "0 0 1" + " 0" * 65 + "\n0 1e20\n", 3, "value 1e20 is out of range"),
     ("2.1 x 25 1\n" + "0 0 1" + " 0" * 65 + "\n-3 12\n", 3, "the frame number -3 is negative"),
-    ("2.1 x nan 1\n" + "0 0 1" + " 0" * 65 + "\n0 12\n", 1, "the frame rate nan must be above 0"),
+    ("2.1 x nan 1\n" + "0 0 1" + " 0" * 65 + "\n0 12\n", 1, "the frame rate: 'nan' is not a finite number"),
     ("2.1 x -25 1\n" + "0 0 1" + " 0" * 65 + "\n0 12\n", 1, "the frame rate -25 must be above 0"),
     ("2.1 x 25 -4\n" + "0 0 1" + " 0" * 65 + "\n0 12\n", 1, "the frame count -4 is negative"),
 ])

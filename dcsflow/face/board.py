@@ -30,6 +30,11 @@ class BoardError(ValueError):
     pass
 
 
+def _is_number(value, kinds) -> bool:
+    """Whether a JSON value is a number of ``kinds`` (not text, not true or false)."""
+    return isinstance(value, kinds) and not isinstance(value, bool)
+
+
 @dataclass(frozen=True)
 class Board:
     kind: str = "charuco"
@@ -90,9 +95,12 @@ class Board:
         if unknown:
             raise BoardError(f"{where}: unknown board fields {sorted(unknown)}")
         try:
-            squares = tuple(int(v) for v in d.get("squares", (8, 6)))
-            if len(squares) != 2:
-                raise ValueError("squares is [columns, rows]")
+            squares = tuple(d.get("squares", (8, 6)))
+            if len(squares) != 2 or not all(_is_number(v, int) for v in squares):
+                raise ValueError(f"squares is [columns, rows], two whole numbers, not {d['squares']!r}")
+            for key in ("square_mm", "marker_mm"):
+                if key in d and not _is_number(d[key], (int, float)):
+                    raise ValueError(f"{key} {d[key]!r} is not a number")
             legacy = d.get("legacy", False)
             if not isinstance(legacy, bool):
                 raise ValueError(f"legacy is true or false, not {legacy!r}")

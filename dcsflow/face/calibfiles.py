@@ -23,9 +23,35 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from dcsflow import NumberError, RefusedPath, parse_float, parse_int, read_regular_file
+
 from .camera import CalibrationError, Camera, calibration_json, check_camera
 
 UNITS_MM = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
+#: the largest calibration file read: a rig of a thousand cameras takes a few MB
+MAX_CALIBRATION_BYTES = 64 << 20
+
+
+def _bytes(path: Path) -> bytes:
+    """A calibration file's bytes; CalibrationError naming it where it is not a regular file (a
+    FIFO, a device), is too large or cannot be read."""
+    try:
+        return read_regular_file(path, MAX_CALIBRATION_BYTES, "a calibration file")
+    except RefusedPath as e:
+        raise CalibrationError(str(e)) from None
+    except FileNotFoundError:
+        raise CalibrationError(f"{path}: calibration file not found") from None
+    except OSError as e:
+        raise CalibrationError(f"{path}: cannot be read ({e.strerror or e})") from None
+
+
+def _storage(path: Path) -> cv2.FileStorage:
+    """An OpenCV FileStorage over a file's bytes, read as ``_bytes`` reads them."""
+    text = _bytes(path).decode("utf-8", "replace")
+    try:
+        return cv2.FileStorage(text, cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_MEMORY)
+    except (cv2.error, SystemError) as e:  # OpenCV's Python binding reports some parse errors as SystemError
+        raise CalibrationError(f"{path}: not an OpenCV calibration file: {e}") from None
 
 
 def role_of(name: str) -> str:
@@ -39,14 +65,26 @@ def role_of(name: str) -> str:
 
 
 def pod_of(name: str) -> int:
-    """A camera's pod from its name: the digits of its first part."""
-    digits = "".join(ch for ch in name.split(".")[0].split("_")[0] if ch.isdigit())
+    """A camera's pod from its name: the ASCII digits of its first part."""
+    digits = "".join(ch for ch in name.split(".")[0].split("_")[0] if ch in "0123456789")
     return int(digits) if digits else 0
 
 
 def _camera(name, width, height, K, R, t, dist) -> Camera:
     return Camera(name, int(width), int(height), np.asarray(K, float), np.asarray(R, float).reshape(3, 3),
                   np.asarray(t, float).reshape(3), np.asarray(dist, float).ravel(), pod_of(name), role_of(name))
+
+
+def _numbers(tokens, names, where: str, parse) -> list:
+    """Each token read by ``parse`` (``parse_int`` or ``parse_float``: plain ASCII digits);
+    CalibrationError naming ``where`` and the token's name where one is not a number."""
+    out = []
+    for token, name in zip(tokens, names):
+        try:
+            out.append(parse(token))
+        except NumberError as e:
+            raise CalibrationError(f"{where}: {name}: {e}") from None
+    return out
 
 
 def _checked(cams: list[Camera], path, projectors: list[Camera] = ()) -> dict:
@@ -97,16 +135,13 @@ def read_opencv(path: Path) -> dict:
     if path.is_dir():
         cams = []
         for f in sorted(path.glob("*.y*ml")) + sorted(path.glob("*.xml")):
-            fs = cv2.FileStorage(str(f), cv2.FILE_STORAGE_READ)
+            fs = _storage(f)
             cams.append(_from_opencv_node(f.stem, fs.root(), str(f)))
             fs.release()
         if not cams:
             raise CalibrationError(f"{path}: no camera files (*.yaml, *.xml) in this folder")
         return _checked(cams, path)
-    try:
-        fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
-    except cv2.error as e:
-        raise CalibrationError(f"{path}: not an OpenCV calibration file: {e}") from None
+    fs = _storage(path)
     if not fs.isOpened():
         raise CalibrationError(f"{path}: cannot open as an OpenCV calibration file")
     root, cams = fs.root(), []
@@ -168,7 +203,7 @@ def _records(path: Path, keep_empty: bool = False) -> list[tuple[int, list[str]]
     with ``keep_empty``)."""
     if not path.exists():
         raise CalibrationError(f"{path}: not found (a COLMAP text model has cameras.txt and images.txt)")
-    return [(i, line.split()) for i, line in enumerate(path.read_text().splitlines(), 1)
+    return [(i, line.split()) for i, line in enumerate(_bytes(path).decode().splitlines(), 1)
             if (keep_empty or line.strip()) and not line.lstrip().startswith("#")]
 
 
@@ -184,11 +219,8 @@ def _colmap_intrinsics(path: Path) -> dict[int, tuple]:
         if len(f) != 4 + len(names):
             raise CalibrationError(f"{where}: {f[1]} has {len(names)} parameters ({' '.join(names)}), "
                                    f"the line gives {len(f) - 4}")
-        try:
-            v = dict(zip(names, map(float, f[4:])))
-            cam_id, width, height = int(f[0]), int(f[2]), int(f[3])
-        except ValueError as e:
-            raise CalibrationError(f"{where}: {e}") from None
+        v = dict(zip(names, _numbers(f[4:], names, where, parse_float)))
+        cam_id, width, height = _numbers([f[0], f[2], f[3]], ("CAMERA_ID", "WIDTH", "HEIGHT"), where, parse_int)
         fx, fy = v.get("fx", v.get("f")), v.get("fy", v.get("f"))
         K = np.array([[fx, 0.0, v["cx"] - 0.5], [0.0, fy, v["cy"] - 0.5], [0.0, 0.0, 1.0]])
         n_dist = 8 if f[1] == "FULL_OPENCV" else 5
@@ -209,16 +241,15 @@ def read_colmap(folder: Path, units: str = "mm") -> dict:
         if len(f) < 10:
             raise CalibrationError(f"{where}: expected 'IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME', then a line "
                                    "of its 2D points")
-        try:
-            qw, qx, qy, qz, tx, ty, tz = map(float, f[1:8])
-            cam_id = int(f[8])
-        except ValueError as e:
-            raise CalibrationError(f"{where}: {e}") from None
+        qw, qx, qy, qz, tx, ty, tz = _numbers(f[1:8], ("QW", "QX", "QY", "QZ", "TX", "TY", "TZ"), where, parse_float)
+        [cam_id] = _numbers(f[8:9], ("CAMERA_ID",), where, parse_int)
         if cam_id not in intrinsics:
             raise CalibrationError(f"{where}: CAMERA_ID {cam_id} is not in cameras.txt")
         name = Path(f[9]).parent.name or Path(f[9]).stem
         if name in seen:
             continue
+        if np.linalg.norm([qw, qx, qy, qz]) < 1e-6:
+            raise CalibrationError(f"{where}: the quaternion QW QX QY QZ is zero: it gives no rotation")
         width, height, K, dist = intrinsics[cam_id]
         from scipy.spatial.transform import Rotation  # here: scipy.spatial takes a quarter second to import
         R = Rotation.from_quat([qx, qy, qz, qw]).as_matrix()
@@ -256,11 +287,14 @@ def write_colmap(calibration: dict, folder) -> Path:
 
 # --------------------------------------------------------------------------------- Metashape
 
-def _floats(el, where: str) -> np.ndarray:
-    try:
-        return np.array([float(v) for v in (el.text or "").split()])
-    except ValueError as e:
-        raise CalibrationError(f"{where}: {e}") from None
+def _floats(el, where: str, count: int) -> np.ndarray:
+    """The ``count`` numbers of an element's text, split at whitespace; CalibrationError naming the
+    element where they are not that many numbers."""
+    tokens = (el.text or "").split()
+    if len(tokens) != count:
+        raise CalibrationError(f"{where}: <{el.tag}> holds {len(tokens)} values, not {count}")
+    names = [f"<{el.tag}>"] if count == 1 else [f"<{el.tag}> value {i + 1}" for i in range(count)]
+    return np.array(_numbers(tokens, names, where, parse_float))
 
 
 def _metashape_sensor(sensor, where: str) -> tuple:
@@ -272,11 +306,13 @@ def _metashape_sensor(sensor, where: str) -> tuple:
     if calib is None or res is None or calib.find("f") is None:
         raise CalibrationError(f"{where}: sensor '{sensor.get('label')}' has no calibration with a focal length f "
                                "and a resolution")
-    w, h = int(res.get("width")), int(res.get("height"))
+    label = f"sensor '{sensor.get('label')}'"
+    w, h = _numbers([res.get("width"), res.get("height")], (f"{label} resolution width", f"{label} resolution height"),
+                    where, parse_int)
 
     def get(tag):
         el = calib.find(tag)
-        return float(el.text) if el is not None else 0.0
+        return _floats(el, f"{where}: {label}", 1)[0] if el is not None else 0.0
     if get("k4") or get("p3") or get("p4"):
         raise CalibrationError(f"{where}: sensor '{sensor.get('label')}' uses k4, p3 or p4, which OpenCV's "
                                "distortion model has no term for")
@@ -293,13 +329,13 @@ def _chunk_transform(chunk, where: str) -> np.ndarray:
     if tr is None:
         return m
     rot, trans, scale = tr.find("rotation"), tr.find("translation"), tr.find("scale")
-    s = float(scale.text) if scale is not None else 1.0
+    s = _floats(scale, where, 1)[0] if scale is not None else 1.0
     if rot is not None:
-        m[:3, :3] = _floats(rot, where).reshape(3, 3) * s
+        m[:3, :3] = _floats(rot, where, 9).reshape(3, 3) * s
     else:
         m[:3, :3] *= s
     if trans is not None:
-        m[:3, 3] = _floats(trans, where)
+        m[:3, 3] = _floats(trans, where, 3)
     return m
 
 
@@ -307,7 +343,7 @@ def read_metashape(path: Path, units: str = "m") -> dict:
     """Agisoft Metashape's camera XML (File > Export > Export Cameras, Agisoft XML): every camera
     with a transform, named by its label (its stem where the label is a file name)."""
     try:
-        root = ET.parse(path).getroot()
+        root = ET.fromstring(_bytes(path))
     except ET.ParseError as e:
         raise CalibrationError(f"{path}: not readable XML: {e}") from None
     chunk = root.find("chunk") if root.tag == "document" else None
@@ -325,7 +361,7 @@ def read_metashape(path: Path, units: str = "m") -> dict:
         tr = cam.find("transform")
         if tr is None:
             raise CalibrationError(f"{path}: camera '{name}' has no transform (it was not aligned in Metashape)")
-        cam_to_world = to_world @ _floats(tr, str(path)).reshape(4, 4)
+        cam_to_world = to_world @ _floats(tr, f"{path}: camera '{name}'", 16).reshape(4, 4)
         R = (cam_to_world[:3, :3] / scale).T
         t = -R @ cam_to_world[:3, 3] * UNITS_MM[units]
         w, h, K, dist = sensors[cam.get("sensor_id")]
@@ -350,22 +386,64 @@ def read_calibration(path, units: str | None = None) -> dict:
         raise CalibrationError(f"{path}: calibration file not found")
     if path.suffix == ".json":
         return _read_json(path)
-    if path.suffix == ".xml" and b"<document" in path.read_bytes()[:4096]:
+    if path.suffix == ".xml" and b"<document" in _bytes(path)[:4096]:
         return read_metashape(path, units or "m")
     return read_opencv(path)
 
 
 def _read_json(path: Path) -> dict:
     try:
-        data = json.loads(path.read_text())
+        data = json.loads(_bytes(path))
     except (OSError, ValueError) as e:
         raise CalibrationError(f"{path}: not readable JSON: {e}") from None
     if isinstance(data, dict) and isinstance(data.get("cameras"), list) and data["cameras"] \
-            and "K" in data["cameras"][0]:
+            and isinstance(data["cameras"][0], dict) and "K" in data["cameras"][0]:
+        for where, c in _entries(data, path):
+            _check_json_numbers(c, f"{path}: {where}")
         try:
             cams = [Camera.from_json(c) for c in data["cameras"]]
             projectors = [Camera.from_json(c) for c in data.get("projectors", [])]
-        except (KeyError, ValueError, TypeError) as e:
+        except (KeyError, ValueError, TypeError, OverflowError) as e:
             raise CalibrationError(f"{path}: a camera entry lacks or mangles a field: {e}") from None
         return _checked(cams, path, projectors)
     return read_opencv(path)
+
+
+#: a calibration JSON's camera fields that hold numbers: a whole number, or a (nested) list of numbers
+_JSON_WHOLE = ("width", "height", "pod")
+_JSON_ARRAYS = ("K", "R", "t", "dist")
+
+
+def _entries(data: dict, path: Path):
+    """(``cameras[i]`` or ``projectors[i]``, entry) of a calibration JSON."""
+    for key in ("cameras", "projectors"):
+        entries = data.get(key, [])
+        if not isinstance(entries, list):
+            raise CalibrationError(f"{path}: '{key}' is a {type(entries).__name__}, not a list of cameras")
+        yield from ((f"{key}[{i}]", c) for i, c in enumerate(entries))
+
+
+def _check_json_numbers(entry, where: str) -> None:
+    """CalibrationError naming the entry and field unless its whole-number fields are JSON whole
+    numbers and its matrices JSON numbers (text such as "640" or "1_0" is no number here)."""
+    if not isinstance(entry, dict):
+        raise CalibrationError(f"{where}: a {type(entry).__name__}, not a camera's fields")
+    name = f"camera '{entry.get('name')}'" if isinstance(entry.get("name"), str) else "a camera"
+    for key in _JSON_WHOLE:
+        v = entry.get(key, 0)
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise CalibrationError(f"{where}: {name}: {key} {v!r} is not a whole number")
+    for key in _JSON_ARRAYS:
+        odd = next((v for v in _leaves(entry.get(key, [])) if isinstance(v, bool) or not isinstance(v, (int, float))),
+                   None)
+        if odd is not None:
+            raise CalibrationError(f"{where}: {name}: {key} holds {odd!r}, which is not a number")
+
+
+def _leaves(value):
+    """The non-list values of a nested list."""
+    if isinstance(value, list):
+        for v in value:
+            yield from _leaves(v)
+    else:
+        yield value

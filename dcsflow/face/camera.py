@@ -131,14 +131,26 @@ class CalibrationError(ValueError):
     pass
 
 
+#: the field of view, along either image axis, that a calibrated camera may have (degrees)
+FOV_DEG = (1.0, 175.0)
+#: the largest image side read (pixels)
+MAX_SIDE = 100_000
+#: how far the distortion may move the image's edge from where the pinhole puts it: the
+#: undistorted radius that reaches the edge lies within these multiples of the pinhole radius
+EDGE_SCALE = (0.25, 4.0)
+_RAYS_PER_SIDE = 8      # rays from the principal point to the image's edge, per side
+_STEPS = 400            # samples along each ray, out to EDGE_SCALE[1] times the edge
+
+
 def check_camera(cam: Camera, where: str) -> None:
-    """CalibrationError naming the file and camera unless the camera can project: a positive
-    image size, finite K with positive focal lengths, finite distortion and translation, and a
-    rotation (orthonormal, determinant 1)."""
+    """CalibrationError naming the file, the camera and the field unless the camera can project
+    its image: a positive image size, finite K with focal lengths giving a field of view within
+    FOV_DEG, the principal point inside the image, a distortion that maps the image onto itself
+    (``distortion_problem``), a finite translation and a rotation (orthonormal, determinant 1)."""
     def bad(what: str) -> CalibrationError:
         return CalibrationError(f"{where}: camera '{cam.name}': {what}")
-    if cam.width <= 0 or cam.height <= 0:
-        raise bad(f"image size {cam.width}x{cam.height} is not positive")
+    if not (0 < cam.width <= MAX_SIDE and 0 < cam.height <= MAX_SIDE):
+        raise bad(f"image size {cam.width}x{cam.height} is not between 1 and {MAX_SIDE} pixels a side")
     for name, m, shape in (("K", cam.K, (3, 3)), ("R", cam.R, (3, 3)), ("t", cam.t, (3,))):
         if m.shape != shape:
             raise bad(f"{name} has shape {m.shape}, not {shape}")
@@ -148,5 +160,76 @@ def check_camera(cam: Camera, where: str) -> None:
         raise bad("the distortion coefficients hold a value that is not a finite number")
     if not (cam.K[0, 0] > 0 and cam.K[1, 1] > 0):
         raise bad(f"the focal lengths fx {cam.K[0, 0]:g}, fy {cam.K[1, 1]:g} must be positive (pixels)")
+    problem = intrinsics_problem(cam) or distortion_problem(cam)
+    if problem:
+        raise bad(problem)
     if np.abs(cam.R @ cam.R.T - np.eye(3)).max() > 1e-4 or np.linalg.det(cam.R) < 0:
         raise bad("R is not a rotation (orthonormal with determinant 1)")
+
+
+def intrinsics_problem(cam: Camera) -> str | None:
+    """What is wrong with K for the camera's image, in words, or None: K's last row and K[1][0]
+    not those of a camera matrix, a field of view outside FOV_DEG, a principal point outside the
+    image (pixel centres at whole numbers: the image spans -0.5 to width - 0.5)."""
+    K = cam.K
+    if K[1, 0] != 0 or not np.array_equal(K[2], [0.0, 0.0, 1.0]):
+        return f"K is not a camera matrix: K[1][0] must be 0 and the last row 0 0 1 (it is {K[2].tolist()})"
+    if abs(K[0, 1]) > K[0, 0]:
+        return f"the skew K[0][1] {K[0, 1]:g} is larger than the focal length fx {K[0, 0]:g}: no camera's pixels lean so"
+    for axis, f, side in (("x", K[0, 0], cam.width), ("y", K[1, 1], cam.height)):
+        fov = float(np.degrees(2 * np.arctan2(side / 2, f)))
+        if not FOV_DEG[0] <= fov <= FOV_DEG[1]:
+            return (f"focal length f{axis} (K[{0 if axis == 'x' else 1}][{0 if axis == 'x' else 1}]) {f:g} px "
+                    f"gives a field of view of {fov:.3g} degrees over the image's {side} px: a camera sees "
+                    f"{FOV_DEG[0]:g} to {FOV_DEG[1]:g} degrees")
+    for axis, c, side, k in (("x", K[0, 2], cam.width, "K[0][2]"), ("y", K[1, 2], cam.height, "K[1][2]")):
+        if not -0.5 <= c <= side - 0.5:
+            return (f"principal point c{axis} ({k}) {c:g} px is outside the image (-0.5 to {side - 0.5:g}, "
+                    "pixel centres at whole numbers)")
+    return None
+
+
+def distortion_problem(cam: Camera) -> str | None:
+    """What keeps the distortion from mapping the image onto itself, in words, or None.
+
+    Along rays from the principal point towards points all round the image's edge, in normalised
+    coordinates, the distorted radius must grow steadily (a model that turns back folds the image
+    over itself) and reach the edge at an undistorted radius within EDGE_SCALE of the pinhole's
+    (farther in or out is no lens's image)."""
+    if cam.dist.size > 5 and cam.dist.size not in (8, 12, 14):
+        return f"dist has {cam.dist.size} coefficients: OpenCV's distortion model takes up to 5, or 8, 12 or 14"
+    if not np.any(cam.dist):
+        return None
+    edge_px = _edge_points(cam.width, cam.height)
+    K = cam.K
+    y = (edge_px[:, 1] - K[1, 2]) / K[1, 1]
+    edge = np.stack([(edge_px[:, 0] - K[0, 2] - K[0, 1] * y) / K[0, 0], y], axis=1)
+    b = np.linalg.norm(edge, axis=1)
+    edge, edge_px, b = edge[b > 1e-9], edge_px[b > 1e-9], b[b > 1e-9]
+    s = np.linspace(EDGE_SCALE[1] / _STEPS, EDGE_SCALE[1], _STEPS)
+    pts = (edge[:, None, :] * s[None, :, None]).reshape(-1, 2)
+    lens = Camera(cam.name, cam.width, cam.height, np.eye(3), np.eye(3), np.zeros(3), cam.dist)  # normalised
+    moved = lens.project(np.concatenate([pts, np.ones((len(pts), 1))], axis=1))
+    r = np.linalg.norm(moved.reshape(len(edge), _STEPS, 2), axis=2) / b[:, None]   # 1 at the edge
+    coefficients = " ".join(f"{v:g}" for v in cam.dist)
+    for k in range(len(edge)):
+        reached = np.flatnonzero(r[k] >= 1.0)
+        last = reached[0] + 1 if len(reached) else _STEPS - 1   # a step past the edge, where there is one
+        turns = np.flatnonzero(~(np.diff(r[k, :last + 1]) > 0))   # NaN too: a rational term's pole
+        towards = f"towards pixel ({edge_px[k, 0]:g}, {edge_px[k, 1]:g})"
+        if len(turns):
+            return (f"the distortion (dist {coefficients}) folds the image over itself: {towards} the distorted "
+                    f"radius turns back at {r[k, turns[0]]:.3g} of the way to the image's edge")
+        if not len(reached) or s[reached[0]] < EDGE_SCALE[0]:
+            scale = f"{s[reached[0]]:.3g}" if len(reached) else f"more than {EDGE_SCALE[1]:g}"
+            return (f"the distortion (dist {coefficients}) puts the image's edge {towards} at {scale} times the "
+                    f"pinhole's radius (a lens keeps it within {EDGE_SCALE[0]:g} to {EDGE_SCALE[1]:g})")
+    return None
+
+
+def _edge_points(width: int, height: int) -> np.ndarray:
+    """Points all round the image's edge (pixel centres at whole numbers), corners included [n, 2]."""
+    xs = np.linspace(-0.5, width - 0.5, _RAYS_PER_SIDE + 1)
+    ys = np.linspace(-0.5, height - 0.5, _RAYS_PER_SIDE + 1)
+    return np.concatenate([np.stack([xs, np.full_like(xs, -0.5)], 1), np.stack([xs, np.full_like(xs, height - 0.5)], 1),
+                           np.stack([np.full_like(ys, -0.5), ys], 1), np.stack([np.full_like(ys, width - 0.5), ys], 1)])

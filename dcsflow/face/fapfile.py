@@ -1,6 +1,6 @@
 """ASCII MPEG-4 FAP files (.fap): a tolerant reader and a canonical writer.
 
-The grammar is the one the open FAP players share (../shared/mpeg4/NOTES.md, section 5)::
+The grammar is the one the open FAP players share (the repository's data/mpeg4/NOTES.md, section 5)::
 
     # comments and blank lines anywhere
     VERSION NAME FPS NFRAMES          the name may hold spaces: version = first token,
@@ -18,12 +18,13 @@ frame numbers, integers, and never FAPs 1 and 2.
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from dcsflow import NumberError, parse_float
 
 from .mpeg4 import N_FAPS
 
@@ -74,16 +75,12 @@ def _lines(path: Path):
 
 
 def _int(token: str, path: Path, no: int, what: str = "value") -> int:
+    """A whole number of the file, or a real one rounded (Xface reads values with atof), in plain
+    ASCII (``numbers.parse_float``) and within MAX_FAP_VALUE; FapFileError naming the line."""
     try:
-        value = int(token)
-    except ValueError:
-        try:
-            value = float(token)  # Xface reads values with atof
-        except ValueError:
-            raise FapFileError(f"{path}:{no}: {what} '{token}' is not a number") from None
-        if not math.isfinite(value):
-            raise FapFileError(f"{path}:{no}: {what} '{token}' is not a finite number") from None
-        value = int(round(value))
+        value = round(parse_float(token))
+    except NumberError as e:
+        raise FapFileError(f"{path}:{no}: {what}: {e}") from None
     if abs(value) > MAX_FAP_VALUE:
         raise FapFileError(f"{path}:{no}: {what} {token} is out of range: at most {MAX_FAP_VALUE:,} either way")
     return value
@@ -98,15 +95,16 @@ def read(path: str | os.PathLike) -> FapStream:
         no, header = next(lines)
     except StopIteration:
         raise FapFileError(f"{path}: empty FAP file (no header)") from None
+    header_no = no
     if len(header) < 3:
         raise FapFileError(f"{path}:{no}: the header needs 'version name fps frames', got {' '.join(header)!r}")
     version, declared = header[0], _int(header[-1], path, no, "the frame count")
     if declared < 0:
         raise FapFileError(f"{path}:{no}: the frame count {declared} is negative")
     try:
-        fps = float(header[-2])
-    except ValueError:
-        raise FapFileError(f"{path}:{no}: the frame rate '{header[-2]}' is not a number") from None
+        fps = parse_float(header[-2])
+    except NumberError as e:
+        raise FapFileError(f"{path}:{no}: the frame rate: {e}") from None
     if not 0 < fps <= MAX_FPS:
         raise FapFileError(f"{path}:{no}: the frame rate {header[-2]} must be above 0 and at most {MAX_FPS:g} fps")
     name = " ".join(header[1:-2])
@@ -144,6 +142,9 @@ def read(path: str | os.PathLike) -> FapStream:
         masks.append(mask)
     if not faps:
         raise FapFileError(f"{path}: no frames after the header")
+    if len(faps) != declared:
+        raise FapFileError(f"{path}:{header_no}: the header says {declared:,} frames, the file holds {len(faps):,} "
+                           f"(a mask line and a value line a frame, the last ending at line {vno})")
     return FapStream(np.stack(faps), np.stack(masks), fps, name, version, np.array(numbers), high, declared)
 
 

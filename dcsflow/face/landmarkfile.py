@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from dcsflow import NumberError, parse_float, parse_int
+
 from .landmarks import LandmarkFileError, LandmarkSet
 from .ljson import read_ibug68
 
@@ -63,13 +65,12 @@ def read(path: str | Path, lmset: LandmarkSet | None, mm_per_unit: float = 1.0, 
 
 
 def _number(text: str, path: Path, where: str) -> float:
+    """A coordinate of the file (spaces around it are layout): a finite number in plain ASCII
+    (``parse_float``); LandmarkFileError naming the file and ``where``."""
     try:
-        v = float(text)
-    except ValueError:
-        raise LandmarkFileError(f"{path}: {where}: '{text}' is not a number") from None
-    if not np.isfinite(v):
-        raise LandmarkFileError(f"{path}: {where}: '{text}' is not a finite number")
-    return v
+        return parse_float(text.strip())
+    except NumberError as e:
+        raise LandmarkFileError(f"{path}: {where}: {e}") from None
 
 
 def _csv(path: Path, lmset, first_point) -> Given:
@@ -88,9 +89,9 @@ def _csv(path: Path, lmset, first_point) -> Given:
             if len(row) < 5:
                 raise LandmarkFileError(f"{path}: line {line}: {len(row)} cells, expected at least 5")
             try:
-                frame = int(row[0])
-            except ValueError:
-                raise LandmarkFileError(f"{path}: line {line}: frame '{row[0]}' is not a whole number") from None
+                frame = parse_int(row[0].strip())
+            except NumberError as e:
+                raise LandmarkFileError(f"{path}: line {line}: frame: {e}") from None
             if frame < 0:
                 raise LandmarkFileError(f"{path}: line {line}: frame {frame} is negative")
             pid = row[1].strip()
@@ -185,7 +186,7 @@ def _pp(path: Path, lmset, first_point) -> Given:
             continue
         if lmset.has(name):
             i = lmset.index(name)
-        elif name.isdigit() and first_point + int(name) < len(lmset.ids):
+        elif name.isascii() and name.isdigit() and first_point + int(name) < len(lmset.ids):
             i = first_point + int(name)
         else:
             raise LandmarkFileError(f"{path}: point {k + 1} '{name}' is neither an id of the set '{lmset.name}' "

@@ -59,7 +59,7 @@ def by_name() -> dict[str, Fap]:
 
 def group_of(group: str | int) -> int:
     """A FAP group by number or by name (GROUP_NAMES)."""
-    if isinstance(group, int) or str(group).isdigit():
+    if isinstance(group, int) or (str(group).isascii() and str(group).isdigit()):
         g = int(group)
         if g not in GROUP_NAMES:
             raise KeyError(f"there is no FAP group {g} (groups are 1 to 10)")

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from dcsflow import NumberError, parse_float, parse_int
+
 from .arkit import ARKIT_52
 
 HEAD_AND_EYES = ("HeadYaw", "HeadPitch", "HeadRoll", "LeftEyeYaw", "LeftEyePitch", "LeftEyeRoll",
@@ -64,8 +66,8 @@ def timecode(frame: int, fps: float, start_frames: int = 0) -> str:
 def parse_timecode(text: str, fps: float) -> int:
     """The frames (at the timecode's rate, round(fps)) of ``HH:MM:SS:FF[.mmm]``; ValueError if it is none."""
     hms, _, _ = text.strip().partition(".")
-    parts = [int(p) for p in hms.split(":")]
-    if len(parts) != 4:
+    parts = [parse_int(p) for p in hms.split(":")]
+    if len(parts) != 4 or min(parts) < 0:
         raise ValueError(text)
     h, m, s, ff = parts
     return ((h * 60 + m) * 60 + s) * max(1, round(fps)) + ff
@@ -86,13 +88,21 @@ def write_live_link(path: Path, arkit: np.ndarray, head_ypr: np.ndarray, fps: fl
 
 
 def _number(cell: str, where: str) -> float:
+    """A cell's finite number in plain ASCII (spaces around it are layout); WeightsFileError naming ``where``."""
     try:
-        v = float(cell)
-    except ValueError:
-        raise WeightsFileError(f"{where}: {cell!r} is not a number") from None
-    if not math.isfinite(v):
-        raise WeightsFileError(f"{where}: {cell!r} is not a finite number")
-    return v
+        return parse_float(cell.strip())
+    except NumberError as e:
+        raise WeightsFileError(f"{where}: {e}") from None
+
+
+def _check_count(cell: str, values: int, where: str) -> None:
+    """WeightsFileError naming ``where`` unless a Live Link row's BlendShapeCount is its number of values."""
+    try:
+        count = parse_int(cell.strip())
+    except NumberError as e:
+        raise WeightsFileError(f"{where}: BlendShapeCount: {e}") from None
+    if count != values:
+        raise WeightsFileError(f"{where}: BlendShapeCount says {count} values, the row holds {values}")
 
 
 def _read_csv(path: Path) -> Weights:
@@ -115,6 +125,8 @@ def _read_csv(path: Path) -> Weights:
             continue
         if len(row) != len(header):
             raise WeightsFileError(f"{path}, line {number}: {len(row)} cells, the header has {len(header)}")
+        if header[1] == "BlendShapeCount":
+            _check_count(row[1], len(row) - 2, f"{path}, line {number}")
         values.append([_number(c, f"{path}, line {number}, column {header[skip + i]!r}")
                        for i, c in enumerate(row[skip:skip + len(names)])])
     return Weights(names, np.array(values, np.float64).reshape(-1, len(names)), fps)

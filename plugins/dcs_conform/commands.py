@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from dcsflow import Command
+from dcsflow import Command, int_arg
 
 
 def _arguments(parser) -> None:
     parser.add_argument("store")
     parser.add_argument("--node", required=True, help="the conformer node")
-    parser.add_argument("--frame", type=int, default=0, help="the frame (default 0)")
+    parser.add_argument("--frame", type=int_arg, default=0, help="the frame (default 0)")
     parser.add_argument("-o", "--output", help="the PNG to write (default: NODE_fit_frameF.png)")
 
 

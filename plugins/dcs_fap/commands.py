@@ -1,15 +1,15 @@
-"""``dcsflow preview FAPFILE [-o OUT]``: the FAP pre-visualisation of seed section 6."""
+"""``dcsflow preview FAPFILE [-o OUT]``: the FAP pre-visualisation of the paper's section 6."""
 
 from __future__ import annotations
 
-from dcsflow import Command, UserError
+from dcsflow import Command, UserError, float_arg
 from dcsflow.face import fapfile
 
 
 def _arguments(parser) -> None:
     parser.add_argument("fapfile")
     parser.add_argument("-o", "--output", help="an .mp4, .gif or a folder for PNG frames (default: FAPFILE.mp4)")
-    parser.add_argument("--fps", type=float, help="frame rate (default: the file's)")
+    parser.add_argument("--fps", type=float_arg, help="frame rate (default: the file's)")
 
 
 def _run(args) -> int:

@@ -1,4 +1,4 @@
-"""``fap.exaggerate`` and ``fap.retime``: what the seed leaves to the animator, as nodes."""
+"""``fap.exaggerate`` and ``fap.retime``: what the paper leaves to the animator, as nodes."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ def gains(params) -> np.ndarray:
             raise SpecError(f"param 'groups': {e.args[0]}") from None
         g[[f.number - 1 for f in table if f.group == group]] = float(value)
     for key, value in (params["faps"] or {}).items():
-        number = int(key) if str(key).isdigit() else getattr(names.get(str(key)), "number", None)
+        number = int(key) if str(key).isascii() and str(key).isdigit() else getattr(names.get(str(key)), "number", None)
         if number is None or not 1 <= number <= mpeg4.N_FAPS:
             raise SpecError(f"param 'faps': there is no FAP '{key}' (give a number 1-68 or a name like open_jaw)")
         g[number - 1] = float(value)

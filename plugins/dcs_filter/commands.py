@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from dcsflow import Command
+from dcsflow import Command, int_arg
 
 
 def _arguments(parser) -> None:
     parser.add_argument("store")
     parser.add_argument("--node", required=True, help="the filter node")
-    parser.add_argument("--vertex", type=int, required=True, help="the vertex (or landmark) index")
+    parser.add_argument("--vertex", type=int_arg, required=True, help="the vertex (or landmark) index")
     parser.add_argument("-o", "--output", help="the PNG to write (default: NODE_vertexV.png)")
 
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import dcsflow
-from dcsflow import Command, Journal, JournalError, StoreError, UserError, node_records
+from dcsflow import Command, Journal, JournalError, StoreError, UserError, float_arg, int_arg, node_records
 
 TARGET = "landmarks"
 
@@ -125,9 +125,9 @@ def undo(store: dcsflow.Store) -> dict:
 def _arguments(parser) -> None:
     parser.add_argument("action", choices=("show", "edit", "undo"))
     parser.add_argument("store")
-    parser.add_argument("--frame", type=int)
+    parser.add_argument("--frame", type=int_arg)
     parser.add_argument("--landmark", metavar="ID", help="a landmark id of the set, e.g. 8.3 or forehead_c")
-    parser.add_argument("--xyz", type=float, nargs=3, metavar=("X", "Y", "Z"), help="the corrected position, mm")
+    parser.add_argument("--xyz", type=float_arg, nargs=3, metavar=("X", "Y", "Z"), help="the corrected position, mm")
     parser.add_argument("--json", action="store_true")
 
 

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import sys
 
-from dcsflow import Command, UserError
+from dcsflow import Command, UserError, int_arg
 
 
 def _arguments(parser) -> None:
     parser.add_argument("store")
-    parser.add_argument("--port", type=int, default=8765, help="port to listen on (default 8765; 0: any free port)")
+    parser.add_argument("--port", type=int_arg, default=8765, help="port to listen on (default 8765; 0: any free port)")
     parser.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1, this machine "
                         "only; 0.0.0.0: every interface, docs/markup.md says which names it then answers to)")
 
