@@ -1,4 +1,4 @@
-"""Calibration (issue 26): a synthetic board take written as a take folder and calibrated by
+"""Calibration: a synthetic board take written as a take folder and calibrated by
 ``dcsflow calibrate`` against the rig's true calibration; the node in a graph giving the same; bad
 takes and bad files named; and the calibration files of other tools read and written, checked by
 projections written out here from each format's published description."""

@@ -85,7 +85,7 @@ def test_images_read_back_exactly(rig, take_folder, tmp_path, capsys):
     got = root["nodes/src/calibration"].attrs["value"]["cameras"]
     assert [c["name"] for c in got] == camera_names(rig["calibration"])
     assert np.allclose(got[0]["K"], rig["calibration"]["cameras"][0]["K"])
-    assert root["nodes/src/mono"].attrs["fps"] == 25.0  # an image folder records no rate: the seed's 25
+    assert root["nodes/src/mono"].attrs["fps"] == 25.0  # an image folder records no rate: the paper's 25
     code, err = run(tmp_path, graph(tmp_path, "capture.images", take_folder, ", fps: 50"), capsys)
     assert code == 0 and zarr.open_group(str(tmp_path / "t.dcs"), mode="r")["nodes/src/mono"].attrs["fps"] == 50.0
 

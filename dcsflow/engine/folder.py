@@ -14,10 +14,12 @@ from __future__ import annotations
 
 import os
 import shutil
+import stat
 import time
 from pathlib import Path
 
 from .errors import StoreError
+from .regularfile import kind_of
 
 
 def is_url(location: str) -> bool:
@@ -42,14 +44,42 @@ def folder_at(location: str) -> "LocalFolder | RemoteFolder":
 
 def reached(location: str) -> "LocalFolder | RemoteFolder":
     """The folder of a location, with a URL's object store reached first: what stands in the way
-    (credentials, the endpoint) is a StoreError naming the location, not a traceback later."""
+    (credentials, the endpoint, a bucket that does not exist) is a StoreError naming the location,
+    not a traceback later; so is a location that holds something other than a folder (a file)."""
     folder = folder_at(location)
-    if folder.local is None:
-        try:
-            folder.names()
-        except Exception as e:  # noqa: BLE001 - whatever the object store's client raises
-            raise StoreError(f"store {location}: cannot reach it ({type(e).__name__}: {e})") from e
+    why = _local_problem(folder.local) if folder.local is not None else _remote_problem(folder)
+    if why:
+        raise StoreError(f"store {location}: {why}")
     return folder
+
+
+def _local_problem(path: Path) -> str | None:
+    """Why a local path cannot hold a store, or None (a folder, or nothing there yet)."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return None
+    except OSError as e:  # a file where a parent folder should be, no permission, a name too long
+        return f"cannot use this path ({e.strerror or e})"
+    return None if stat.S_ISDIR(st.st_mode) else f"is {kind_of(st.st_mode)}, not a store folder"
+
+
+def _remote_problem(folder: "RemoteFolder") -> str | None:
+    """Why a URL cannot hold a store, or None: its object store cannot be reached, its bucket does
+    not exist, or an object sits at the location itself."""
+    try:
+        found = folder.fs.ls(folder.root, detail=True)
+    except FileNotFoundError:  # nothing under the prefix yet, or no bucket
+        found = []
+    except Exception as e:  # noqa: BLE001 - whatever the object store's client raises
+        return f"cannot reach it ({type(e).__name__}: {e})"
+    if len(found) == 1 and found[0]["type"] == "file" and found[0]["name"].rstrip("/") == folder.root:
+        return "is a file, not a store folder"
+    if not found and not folder.fs.root_marker:  # an object store's paths start with the bucket
+        bucket = folder.root.split("/", 1)[0]
+        if not folder.fs.exists(bucket):
+            return f"the bucket '{bucket}' does not exist (create it, or name one that does)"
+    return None
 
 
 def as_folder(where) -> "LocalFolder | RemoteFolder":

@@ -21,6 +21,7 @@ from . import yamlsource
 from .errors import GraphErrors, Location, UserError
 from .footprint import Footprint
 from .node import FrameSpec, Node, RaggedSpec, Spec, SpecError
+from .regularfile import RefusedPath, check_regular_file
 
 FORMAT_VERSION = 1
 DEFAULT_FRAME_CHUNK = 25
@@ -82,6 +83,20 @@ def _exists(path: Path) -> bool:
         return False
 
 
+def _extends_problem(target: Path) -> str | None:
+    """Why the file ``extends`` names cannot be read as a graph file (nothing there, a FIFO, a
+    device, a folder), in words; None where it can be tried."""
+    if not _exists(target):
+        return f"extends a file that does not exist: {_shown(target)}"
+    try:
+        check_regular_file(target)
+    except RefusedPath as e:
+        return f"extends {_shown(target)}, which {e.why}"
+    except OSError:  # reading it names what stands in the way
+        pass
+    return None
+
+
 def read(path: str | Path) -> GraphSource:
     """Read a graph file and everything it extends. Raises GraphErrors."""
     errors: list[UserError] = []
@@ -125,8 +140,9 @@ def _read_file(path: Path, errors: list[UserError], chain: tuple[Path, ...]) -> 
             src, extends_failed = empty, True
         else:
             target = (base_dir / ext) if not Path(ext).is_absolute() else Path(ext)
-            if not _exists(target):
-                errors.append(UserError(f"extends a file that does not exist: {_shown(target)}", doc.at("extends")))
+            problem = _extends_problem(target)
+            if problem:
+                errors.append(UserError(problem, doc.at("extends")))
                 src, extends_failed = empty, True
             else:
                 src = _read_file(target, errors, chain + (_resolved(path),))

@@ -9,6 +9,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .regularfile import RefusedPath, check_file_or_folder
+
 _KINDS = ("int", "float", "bool", "str", "path", "list", "dict")
 
 _short = reprlib.Repr()
@@ -25,9 +27,10 @@ class Param:
     """One parameter of a node type.
 
     ``kind`` is one of int, float, bool, str, path, list, dict. A ``path`` is resolved relative to
-    the graph file that names it and must exist (``must_exist``); in cache keys it stands for the
-    content of the file (or the listing of the folder), never for where it is. ``affects_output``
-    False keeps a param (a thread count, a simulated cost) out of cache keys.
+    the graph file that names it and must exist (``must_exist``); what it names must be a regular
+    file or a folder (a FIFO, a device or a socket is refused, through a symlink too). In cache keys
+    it stands for the content of the file (or the listing of the folder), never for where it is.
+    ``affects_output`` False keeps a param (a thread count, a simulated cost) out of cache keys.
     """
 
     name: str
@@ -103,6 +106,11 @@ class Param:
             raise ValueError(f"param '{self.name}' = {shown(value)}: cannot use this path: {e.strerror or e}") from None
         if self.must_exist and not found:
             raise ValueError(f"param '{self.name}': file not found: {shown(str(p))}")
+        if found:
+            try:
+                check_file_or_folder(p)
+            except RefusedPath as e:  # a FIFO would block its reader, a device read without end
+                raise ValueError(f"param '{self.name}' = {shown(value)}: {e.why}") from None
         return p
 
     def _coerce(self, value: Any) -> Any:

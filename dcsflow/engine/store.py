@@ -120,15 +120,13 @@ class Store:
 
     @classmethod
     def create_or_open(cls, location: str, frame_chunk: int) -> "Store":
-        folder = reached(location)
-        if folder.exists("zarr.json"):
-            store = cls.open(location)
+        folder, found = _found(location)
+        if found:
+            store = cls._opened(location, folder, "r+")
             if store.frame_chunk != frame_chunk:
                 raise StoreError(f"store {location} was made with frame_chunk {store.frame_chunk}, the graph "
                                  f"asks for {frame_chunk}: use another --store")
             return store
-        if not folder.empty():
-            raise StoreError(f"{location} exists and is not a dcsflow store: refusing to write into it")
         root = zarr.open_group(_zarr_store(folder, "w"), mode="w",
                                attributes={"dcsflow_store": STORE_VERSION, "frame_chunk": frame_chunk})
         return cls(location, root, folder)
@@ -138,6 +136,17 @@ class Store:
         folder = reached(location)
         if not folder.exists("zarr.json"):
             raise StoreError(f"{location} is not a dcsflow store (no zarr.json)")
+        return cls._opened(location, folder, mode)
+
+    @classmethod
+    def existing(cls, location: str, mode: str = "r+") -> "Store | None":
+        """The store at a location, or None where none is there yet (nothing, or an empty folder);
+        StoreError where the location holds something else."""
+        folder, found = _found(location)
+        return cls._opened(location, folder, mode) if found else None
+
+    @classmethod
+    def _opened(cls, location: str, folder, mode: str) -> "Store":
         try:
             root = zarr.open_group(_zarr_store(folder, mode), mode=mode)
         except Exception as e:
@@ -385,6 +394,17 @@ class Store:
         if kind == "arrays":
             return {name: a[...] for name, a in obj.arrays()}
         return obj.attrs["value"]
+
+
+def _found(location: str) -> tuple:
+    """The folder of a location, reached, and whether a store is in it; StoreError where it holds
+    something else (files that are not a store's), which no run may write into."""
+    folder = reached(location)
+    if folder.exists("zarr.json"):
+        return folder, True
+    if not folder.empty():
+        raise StoreError(f"{location} exists and is not a dcsflow store: refusing to write into it")
+    return folder, False
 
 
 #: the metadata of a plain Zarr v3 group, which is all the groups above a node's outputs hold

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import yaml
 
+from . import regularfile
 from .errors import Location, UserError
 
 
@@ -152,13 +153,14 @@ def _at(name: str, event) -> Location:
 
 def _read_text(path: Path, name: str) -> str:
     try:
-        size = path.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise UserError(f"the file is {size:,} bytes; a graph file is at most {MAX_FILE_BYTES:,} bytes (put "
-                            "large data in a file that a path param names)", Location(name))
-        return path.read_text(encoding="utf-8")
+        data = regularfile.read_regular_file(path, MAX_FILE_BYTES, "a graph file")
+        return data.decode("utf-8")
     except FileNotFoundError:
         raise UserError("graph file not found", Location(name))
+    except regularfile.FileTooLarge as e:
+        raise UserError(f"the file {e.why} (put large data in a file that a path param names)", Location(name))
+    except regularfile.RefusedPath as e:
+        raise UserError(f"the graph file {e.why}", Location(name))
     except (OSError, UnicodeDecodeError) as e:
         raise UserError(f"cannot read graph file: {e}", Location(name))
 

@@ -16,9 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
-from . import meshlab_loader
+from dcsflow import RefusedPath, check_regular_file, read_regular_file
+
+from . import meshlab_loader, plyheader
 
 SUFFIXES = (".wrl", ".vrml", ".obj", ".ply")
+#: the largest model file read: a scan of tens of millions of vertices
+MAX_MESH_BYTES = 2 << 30
 
 
 class MeshReadError(ValueError):
@@ -45,8 +49,15 @@ class Mesh:
 
 
 def read(path: Path, scale: float = 1.0) -> Mesh:
-    """A triangle mesh in mm (``scale`` converts the file's units). MeshReadError names the file."""
+    """A triangle mesh in mm (``scale`` converts the file's units). MeshReadError names the file,
+    also where it is not a regular file (a FIFO, a device) or holds more than MAX_MESH_BYTES."""
     path = Path(path)
+    try:
+        check_regular_file(path, MAX_MESH_BYTES, "a model file")
+    except RefusedPath as e:
+        raise MeshReadError(str(e)) from None
+    except OSError as e:
+        raise MeshReadError(f"{path}: cannot read: {e.strerror or e}") from None
     if path.suffix.lower() in (".wrl", ".vrml"):
         try:
             mesh = _read_vrml(path)
@@ -58,6 +69,7 @@ def read(path: Path, scale: float = 1.0) -> Mesh:
             if len(mesh.vertices) == 0:
                 raise own
     else:
+        _check_counts(path)
         mesh = _read_meshlab(path)
     if len(mesh.vertices) == 0 or len(mesh.faces) == 0:
         raise MeshReadError(f"{path}: no geometry (no vertices or no faces)")
@@ -65,6 +77,20 @@ def read(path: Path, scale: float = 1.0) -> Mesh:
         raise MeshReadError(f"{path}: faces name vertices that do not exist")
     mesh.vertices = (mesh.vertices * scale).astype(np.float32)
     return mesh
+
+
+def _check_counts(path: Path) -> None:
+    """MeshReadError where a PLY file's body does not hold the records its header claims."""
+    if path.suffix.lower() != ".ply":
+        return
+    try:
+        problem = plyheader.count_problem(read_regular_file(path, MAX_MESH_BYTES, "a model file"), path)
+    except (plyheader.PlyHeaderError, RefusedPath) as e:  # RefusedPath: the file swapped since read() looked
+        raise MeshReadError(str(e)) from None
+    except OSError as e:
+        raise MeshReadError(f"{path}: cannot read: {e.strerror or e}") from None
+    if problem:
+        raise MeshReadError(problem)
 
 
 def _read_meshlab(path: Path) -> Mesh:

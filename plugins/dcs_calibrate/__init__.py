@@ -1,4 +1,4 @@
-"""Calibration (issue 26): a rig calibrated from a board take, and the calibration files of other tools."""
+"""Calibration: a rig calibrated from a board take, and the calibration files of other tools."""
 
 from dcsflow import hookimpl
 

@@ -10,11 +10,12 @@ from pathlib import Path
 
 import cv2
 
-from dcsflow import Command, UserError
+from dcsflow import Command, RefusedPath, UserError, check_regular_file, float_arg, int_arg
 from dcsflow.face import calibfiles
 from dcsflow.face.board import Board, BoardError
 from dcsflow.face.camera import CalibrationError, cameras_of
 
+from dcs_capture import imagefile
 from dcs_capture.images import frame_files
 from dcs_capture.video import VIDEO_SUFFIXES
 
@@ -57,8 +58,14 @@ def _sources(take: Path) -> dict[str, Path]:
     """Camera name -> its image folder or video, in pod and role order."""
     if not take.is_dir():
         raise UserError(f"{take}: not a take folder")
-    found = {p.name: p for p in take.iterdir() if p.is_dir() and frame_files(take, p.name)}
-    found.update({p.stem: p for p in take.iterdir() if p.suffix.lower() in VIDEO_SUFFIXES and p.stem not in found})
+    try:
+        found = {p.name: p for p in take.iterdir() if p.is_dir() and frame_files(take, p.name)}
+        videos = {p.stem: p for p in take.iterdir() if p.suffix.lower() in VIDEO_SUFFIXES and p.stem not in found}
+        for video in videos.values():
+            check_regular_file(video)  # OpenCV would wait on a FIFO for ever
+    except RefusedPath as e:
+        raise UserError(str(e)) from None
+    found.update(videos)
     nameless = [n for n in found if not calibfiles.role_of(n)]
     if nameless:
         raise UserError(f"{take}: camera folders {sorted(nameless)} are not named <pod>.left, <pod>.right or "
@@ -72,9 +79,10 @@ def _frames(source: Path):
     """(frame, grey image, where) of a camera's folder or video, in order."""
     if source.is_dir():
         for i, path in enumerate(frame_files(source.parent, source.name)):
-            img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-            if img is None:
-                raise UserError(f"{path}: cannot read this image")
+            try:
+                img = imagefile.read_image(path)
+            except imagefile.ImageFileError as e:
+                raise UserError(f"{path}: cannot read this image: {e.why}") from None
             yield i, img if img.ndim == 2 else cv2.cvtColor(img, cv2.COLOR_BGR2GRAY), path
         return
     cap = cv2.VideoCapture(str(source))
@@ -114,9 +122,13 @@ def read_take(take: Path, board: Board, min_corners: int) -> Views:
 
 def _board(take: Path, given: str | None) -> Board:
     path = Path(given) if given else take / "board.json"
-    if not path.exists():
+    try:
+        check_regular_file(path)
+    except FileNotFoundError:
         raise UserError(f"{path}: no board file: give --board FILE (JSON: kind, squares, square_mm, marker_mm, "
-                        "dictionary; docs/calibration.md)")
+                        "dictionary; docs/calibration.md)") from None
+    except RefusedPath as e:  # a FIFO would keep the reader waiting
+        raise UserError(str(e)) from None
     try:
         return Board.read(path)
     except BoardError as e:
@@ -132,7 +144,7 @@ def _calibrate_arguments(parser) -> None:
     parser.add_argument("--board", help="the board's JSON file (default: TAKE/board.json)")
     parser.add_argument("--report", help="folder for report.json and coverage.png (default: beside the output)")
     for p in node.PARAMS:
-        kind = {"int": int, "float": float, "str": str}[p.kind]
+        kind = {"int": int_arg, "float": float_arg, "str": str}[p.kind]
         parser.add_argument(_option(p), dest=p.name, type=kind, default=p.default, choices=p.choices,
                             help=f"{p.doc} (default {p.default})")
 
@@ -189,7 +201,7 @@ def _files_arguments(parser) -> None:
     parser.add_argument("input", help="a calibration: dcsflow JSON, OpenCV YAML/XML (file or folder), COLMAP "
                         "text (folder), Metashape XML; board: a board's JSON file")
     parser.add_argument("output", nargs="?", help="convert: where to write it; board: the PNG to print")
-    parser.add_argument("--px-per-mm", type=float, default=12.0, help="board: the PNG's resolution (default 12, "
+    parser.add_argument("--px-per-mm", type=float_arg, default=12.0, help="board: the PNG's resolution (default 12, "
                         "about 300 dpi)")
     parser.add_argument("--format", choices=FORMATS, help="convert: the output's format (default: from its suffix)")
     parser.add_argument("--units", choices=tuple(calibfiles.UNITS_MM), help="the input's length unit where its "

@@ -1,4 +1,4 @@
-"""Sources that read a real rig's output: image sequences, videos, per-frame models (issue 3)."""
+"""Sources that read a real rig's output: image sequences, videos, per-frame models."""
 
 from dcsflow import hookimpl
 

@@ -4,18 +4,19 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import cv2
+from dcsflow import RefusedPath, SpecError, regular_files
 
-from dcsflow import SpecError
-
-from .layout import CameraSource
+from . import imagefile
+from .layout import CameraSource, check_frame_size
 
 IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".bmp", ".pgm", ".ppm", ".jpg", ".jpeg")
 
 
 def frame_files(folder: Path, name: str) -> list[Path]:
+    """The image files of camera ``name``'s folder in the take ``folder``, in name order (none where
+    it has no such folder); RefusedPath where one of them is not a regular file (a FIFO, a device)."""
     d = folder / name
-    return sorted(p for p in d.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES) if d.is_dir() else []
+    return regular_files(d, IMAGE_SUFFIXES) if d.is_dir() else []
 
 
 class Images(CameraSource):
@@ -29,15 +30,21 @@ class Images(CameraSource):
         extra = [d for d in subdirs if d not in names]
         if extra:
             raise SpecError(f"{folder}: folders {extra} have no camera in the calibration (it has {names})")
-        counts = {n: len(frame_files(folder, n)) for n in names}
+        try:
+            counts = {n: len(frame_files(folder, n)) for n in names}
+        except RefusedPath as e:
+            raise SpecError(str(e)) from None
         missing = [n for n, c in counts.items() if c == 0]
         if missing:
             raise SpecError(f"{folder}: no images for camera(s) {missing} (expected {folder}/<camera>/*.png)")
         return counts
 
     def images(self, folder, cam, start, count):
-        for i, path in enumerate(frame_files(folder, cam.name)[start:start + count]):
-            img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-            if img is None:
-                raise ValueError(f"camera {cam.name} frame {start + i}: cannot read {path}")
+        for frame, path in enumerate(frame_files(folder, cam.name)[start:start + count], start):
+            try:
+                data, (width, height) = imagefile.read_checked(path)
+                check_frame_size(width, height, cam, frame, str(path))  # before decoding what it claims
+                img = imagefile.decode(data, path)
+            except imagefile.ImageFileError as e:
+                raise ValueError(f"camera {cam.name} frame {frame}: cannot read {path}: {e.why}") from None
             yield img, str(path)

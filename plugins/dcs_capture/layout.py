@@ -10,7 +10,7 @@ from typing import Iterator
 import cv2
 import numpy as np
 
-from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
+from dcsflow import FrameSpec, Node, Param, Port, RefusedPath, SpecError, StaticSpec, check_folder
 from dcsflow.face.calibfiles import read_calibration
 from dcsflow.face.camera import CalibrationError, Camera, cameras_of
 
@@ -55,10 +55,15 @@ def as_colour(img: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(img, cv2.COLOR_GRAY2RGB) if img.ndim == 2 else cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
 
 
-def check_size(img: np.ndarray, cam: Camera, frame: int, source: str) -> None:
-    if img.shape[0] != cam.height or img.shape[1] != cam.width:
-        raise ValueError(f"camera {cam.name} frame {frame}: {source} is {img.shape[1]}x{img.shape[0]}, "
+def check_frame_size(width: int, height: int, cam: Camera, frame: int, source: str) -> None:
+    """ValueError naming the camera and frame where an image's size is not the calibration's."""
+    if height != cam.height or width != cam.width:
+        raise ValueError(f"camera {cam.name} frame {frame}: {source} is {width}x{height}, "
                          f"the calibration says {cam.width}x{cam.height}")
+
+
+def check_size(img: np.ndarray, cam: Camera, frame: int, source: str) -> None:
+    check_frame_size(img.shape[1], img.shape[0], cam, frame, source)
     if img.dtype != np.uint8:
         raise ValueError(f"camera {cam.name} frame {frame}: {source} holds {img.dtype} pixels; 8-bit images are supported")
 
@@ -74,7 +79,7 @@ class CameraSource(Node, abc.ABC):
               Param("first", "int", 0, "first frame to take", min=0, max=10_000_000),
               Param("frames", "int", 0, "frames to take (0: all from 'first')", min=0, max=10_000_000),
               Param("fps", "float", None, "the take's frame rate (default: what the files say, else 25, the "
-                    "seed's rig)", min=0.1, max=1000.0, units="Hz"))
+                    "paper's rig)", min=0.1, max=1000.0, units="Hz"))
 
     def recorded_fps(self, folder: Path, cams: list[Camera]) -> float | None:
         """The frame rate the take's files record, where they record one."""
@@ -92,6 +97,10 @@ class CameraSource(Node, abc.ABC):
         if params["folder"] is None:
             raise SpecError("param 'folder' is required")
         folder = Path(params["folder"])
+        try:
+            check_folder(folder)
+        except RefusedPath as e:
+            raise SpecError(str(e)) from None
         calib, mono, colour = load_cameras(folder, params["calibration"])
         counts = self.frame_counts(folder, mono + colour)
         most = max(counts.values())

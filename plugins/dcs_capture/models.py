@@ -4,14 +4,20 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from dcsflow import Node, Param, Port, RaggedSpec, SpecError
+from dcsflow import Node, Param, Port, RaggedSpec, RefusedPath, SpecError, check_folder, regular_files
 from dcsflow.face.meshio import SUFFIXES, MeshReadError, read
 
 UNITS = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
 
 
 def model_files(folder: Path) -> list[Path]:
-    return sorted(p for p in folder.iterdir() if p.suffix.lower() in SUFFIXES)
+    """The model files of a folder, in name order; SpecError where the folder is not one, or one
+    of its model files is not a regular file (a FIFO, a device)."""
+    try:
+        check_folder(folder)
+        return regular_files(folder, SUFFIXES)
+    except RefusedPath as e:
+        raise SpecError(str(e)) from None
 
 
 class Models(Node):

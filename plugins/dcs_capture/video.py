@@ -6,7 +6,7 @@ from pathlib import Path
 
 import cv2
 
-from dcsflow import SpecError
+from dcsflow import RefusedPath, SpecError, check_regular_file
 
 from .layout import CameraSource
 
@@ -30,6 +30,10 @@ class Video(CameraSource):
             if path is None:
                 raise SpecError(f"{folder}: no video for camera {cam.name} ({cam.name}{VIDEO_SUFFIXES[0]} or "
                                 f"another of {', '.join(VIDEO_SUFFIXES)})")
+            try:
+                check_regular_file(path)  # OpenCV would wait on a FIFO for ever
+            except RefusedPath as e:
+                raise SpecError(str(e)) from None
             cap = cv2.VideoCapture(str(path))
             counts[cam.name] = int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) if cap.isOpened() else 0
             cap.release()
