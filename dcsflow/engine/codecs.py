@@ -16,8 +16,10 @@ A port type may give a float output or field a ``step``: the store keeps its val
 multiples of that step (numcodecs' FixedScaleOffset, 32-bit), which zarr turns back into floats on
 reading. The step bounds what is lost (half a step) and drops the noise bits a float carries below
 any precision its data has, which no lossless codec can compress. The engine rounds an output the
-same way before it digests it (``kept``), and values that are not finite or do not fit 32 bits at
-that step are an error, not a silent wrap.
+same way before it digests it (``kept``). Such a port type declares the values its data can take
+and what the store does with others (dcsflow.engine.bounds): an output is brought within them
+first (``kept_within``), so nothing it writes wraps; values that are not finite or do not fit 32
+bits at the step reach ``kept`` only without bounds, and are an error there too.
 """
 
 from __future__ import annotations
@@ -34,12 +36,12 @@ from zarr.abc.codec import ArrayArrayCodec, ArrayBytesCodec
 from zarr.codecs.numcodecs import PCodec
 from zarr.core.array_spec import ArraySpec
 
+from .bounds import LIMIT, STORED_DTYPE, Bounds, bounded
+
 # zarr-python warns each time it builds a numcodecs codec, on writing and on every read of the
 # metadata: that they are zarr-python's own, outside the v3 spec, is known and accepted here
 warnings.filterwarnings("ignore", message="Numcodecs codecs are not in the Zarr version 3 specification")
 
-#: the largest magnitude, in steps, a fixed-point value may have (int32)
-_LIMIT = float(np.iinfo(np.int32).max)
 #: an array whose last axis is at most this long holds components (of a point, a face, a colour)
 COMPONENTS = 4
 #: the dtypes pcodec codes (it has no 8-bit ones)
@@ -150,7 +152,7 @@ def _compressed_by(serializer) -> dict:
 def encoding(dtype, step: float | None, chunk: tuple[int, ...]) -> dict:
     """``create_array``'s filters, serializer and compressors for values of ``dtype`` kept to
     ``step``, in chunks of shape ``chunk``."""
-    stored = np.dtype("<i4") if step is not None else np.dtype(dtype)
+    stored = STORED_DTYPE if step is not None else np.dtype(dtype)
     if step is None and image_shape(dtype, chunk) is not None:
         return {"filters": [], **_compressed_by(ImagesJpegLs())}
     if stored not in _PCODEC_KINDS:
@@ -173,7 +175,7 @@ def make_numcodecs(codecs) -> None:
 def _fixed_point(dtype, step: float) -> dict:
     """FixedScaleOffset's config for values of ``dtype`` kept to ``step``: the store's filter and
     ``kept`` round with the same one."""
-    return {"offset": 0, "scale": 1.0 / step, "dtype": np.dtype(dtype).str, "astype": "<i4"}
+    return {"offset": 0, "scale": 1.0 / step, "dtype": np.dtype(dtype).str, "astype": STORED_DTYPE.str}
 
 
 def filters(dtype, step: float | None) -> list:
@@ -194,8 +196,16 @@ def kept(values: np.ndarray, step: float | None) -> np.ndarray:
     largest = float(np.abs(values).max())  # NaN if any value is NaN
     if not np.isfinite(largest):
         raise ValueError("holds values that are not finite (NaN or infinity)")
-    if largest / step > _LIMIT:
+    if largest / step > LIMIT:
         raise ValueError(f"holds {largest:g}, beyond what 32 bits keep at a step of {step:g}")
     codec = numcodecs.FixedScaleOffset(**_fixed_point(values.dtype, step))
     values = np.ascontiguousarray(values)  # the codec flattens in memory order: C order keeps the shape
     return codec.decode(codec.encode(values)).reshape(values.shape)
+
+
+def kept_within(values: np.ndarray, step: float | None, bounds: Bounds | None) -> tuple[np.ndarray, int]:
+    """What the store gives back of ``values`` kept to ``step`` within ``bounds`` (dcsflow.engine.bounds),
+    and how many of them were outside the bounds (clamped to them or made holes). OutOfBounds for a
+    value the bounds refuse."""
+    inside, outside = bounded(values, bounds, step) if bounds is not None else (values, 0)
+    return kept(inside, step), outside

@@ -11,6 +11,11 @@ kind, which fixes its Zarr layout (see docs/store.md):
   array, or a JSON-compatible value.
 - ``file``: files an exporter writes into the run's output folder.
 
+A float type or field may give a ``step``: the store keeps it in fixed point (dcsflow.engine.codecs),
+and then it must declare ``bounds``, the values its data can take and what the store does with
+others (dcsflow.engine.bounds); a type that gives one without the other is refused when it is
+registered.
+
 Plugins add types through the ``dcsflow_port_types`` hook.
 """
 
@@ -19,18 +24,29 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+from .bounds import Bounds, problem as bounds_problem
+
 Kind = Literal["frames", "ragged", "static", "file"]
 
 
 @dataclass(frozen=True)
 class Field:
     """One field of a ragged type: each element has ``shape`` of ``dtype``; a float field with a
-    ``step`` is kept to multiples of it in the store (dcsflow.engine.codecs)."""
+    ``step`` is kept to multiples of it in the store (dcsflow.engine.codecs), within its ``bounds``."""
 
     name: str
     dtype: str
     shape: tuple[int, ...] = ()
     step: float | None = None
+    bounds: Bounds | None = None
+
+    def describe(self) -> dict:
+        out: dict = {"dtype": self.dtype, "shape": list(self.shape)}
+        if self.step:
+            out["step"] = self.step
+        if self.bounds:
+            out["bounds"] = self.bounds.describe()
+        return out
 
 
 @dataclass(frozen=True)
@@ -43,6 +59,7 @@ class PortType:
     fields: tuple[Field, ...] = ()
     units: str | None = None
     step: float | None = None  # a frames type's precision in the store, in its units (dcsflow.engine.codecs)
+    bounds: Bounds | None = None  # with a step: the values a frames type's data can take (dcsflow.engine.bounds)
 
     def describe(self) -> dict:
         out: dict = {"name": self.name, "kind": self.kind, "doc": self.doc}
@@ -51,13 +68,23 @@ class PortType:
         if self.frame_shape is not None:
             out["frame_shape"] = list(self.frame_shape)
         if self.fields:
-            out["fields"] = {f.name: {"dtype": f.dtype, "shape": list(f.shape)} | ({"step": f.step} if f.step else {})
-                             for f in self.fields}
+            out["fields"] = {f.name: f.describe() for f in self.fields}
         if self.units:
             out["units"] = self.units
         if self.step:
             out["step"] = self.step
+        if self.bounds:
+            out["bounds"] = self.bounds.describe()
         return out
+
+    def fixed_point_problem(self) -> str | None:
+        """Why the store could not keep this type's fixed-point values (or field's) within bounds, or None."""
+        for what, step, bounds in (("it", self.step, self.bounds),
+                                   *((f"field '{f.name}'", f.step, f.bounds) for f in self.fields)):
+            problem = bounds_problem(step, bounds)
+            if problem:
+                return f"{what} {problem}"
+        return None
 
 
 #: the one type the engine itself knows: any per-frame vector (the debug nodes use it); the
@@ -72,6 +99,9 @@ class TypeTable:
         self._types: dict[str, PortType] = {SERIES.name: SERIES}
 
     def add(self, ptype: PortType, source: str) -> None:
+        problem = ptype.fixed_point_problem()
+        if problem:
+            raise ValueError(f"port type '{ptype.name}' from {source}: {problem}")
         old = self._types.get(ptype.name)
         if old is not None and old != ptype:
             raise ValueError(f"port type '{ptype.name}' from {source} differs from the one already registered")

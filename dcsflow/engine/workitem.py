@@ -17,12 +17,14 @@ from pathlib import Path
 import numpy as np
 
 from . import digest, registry
-from .codecs import kept
+from .bounds import outside_warning
+from .codecs import kept_within
 from .context import Context
 from .digest import SIZE
 from .manifest import STATIC
 from .plan import InputRead
 from .store import Store, static_digest
+from .warnings_record import NodeWarning
 
 
 @dataclass(frozen=True)
@@ -69,7 +71,7 @@ class Result:
     ok: bool
     digests: dict[str, bytes] = field(default_factory=dict)
     files: dict[str, list] = field(default_factory=dict)
-    warnings: list[str] = field(default_factory=list)
+    warnings: list[NodeWarning] = field(default_factory=list)  # what the node warned about (ctx.warn)
     error: str = ""
     detail: str = ""
     seconds: float = 0.0
@@ -127,7 +129,7 @@ def run(task: Task, store_location: str) -> Result:
     return result
 
 
-def _compute_parts(cls, task: Task, store: Store, ctx: Context, types) -> tuple[dict, list[str]]:
+def _compute_parts(cls, task: Task, store: Store, ctx: Context, types) -> tuple[dict, list[NodeWarning]]:
     """The item's per-frame outputs with only ``task.parts`` computed again, each part run as an
     item of its own frames. Dense outputs: the parts' frames written now, the others kept with
     their digests (``task.kept``); ragged ones are returned merged over what the store holds, to
@@ -186,7 +188,13 @@ def _write_frames(task: Task, store: Store, ctx: Context, out: dict, types, resu
                 if len(frames) != n:
                     raise ValueError(f"output '{port}' has {len(frames)} frames, the item covers {n}")
                 fields = types.get(spec["type"]).fields
-                records = [_record(port, fields, a + i, fr) for i, fr in enumerate(frames)]
+                stored = [_record(port, fields, a + i, fr) for i, fr in enumerate(frames)]
+                records = [r for r, _ in stored]
+                for f in fields:
+                    outside = sum(counts[f.name] for _, counts in stored)
+                    if outside:
+                        ctx.warn(f"output '{port}' field '{f.name}', frames {a}-{b - 1}: "
+                                 f"{outside_warning(outside, f.bounds)}")
                 for c in range(a // fc, (b - 1) // fc + 1):
                     lo, hi = max(a, c * fc), min(b, (c + 1) * fc)
                     store.write_ragged(task.node, port, c, records[lo - a:hi - a], fields)
@@ -204,16 +212,18 @@ def _write_frames(task: Task, store: Store, ctx: Context, out: dict, types, resu
         raise ValueError(f"compute returned unknown or non per-frame outputs {unknown}")
 
 
-def _record(port: str, fields, frame: int, data: dict) -> dict[str, np.ndarray]:
-    """One frame of a ragged output as the store keeps it: each field in its dtype and shape, and
-    to its step."""
-    out = {}
+def _record(port: str, fields, frame: int, data: dict) -> tuple[dict[str, np.ndarray], dict[str, int]]:
+    """One frame of a ragged output as the store keeps it: each field in its dtype and shape, to
+    its step and within its bounds; and how many values of each field were outside them (clamped
+    or made holes)."""
+    out, outside = {}, {}
     for f in fields:
         try:
-            out[f.name] = kept(np.asarray(data[f.name], dtype=f.dtype).reshape((-1, *f.shape)), f.step)
+            out[f.name], outside[f.name] = kept_within(
+                np.asarray(data[f.name], dtype=f.dtype).reshape((-1, *f.shape)), f.step, f.bounds)
         except ValueError as e:
             raise ValueError(f"output '{port}' field '{f.name}', frame {frame}: {e}") from None
-    return out
+    return out, outside
 
 
 def _finish_files(ctx: Context, result: Result) -> None:
