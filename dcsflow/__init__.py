@@ -7,7 +7,7 @@ under ``dcsflow.engine`` that is not named here is the engine's own.
 """
 
 from .engine.version import __version__
-from .engine.bench import Benchmark, Figure, at_least, at_most, run_graph, run_measured
+from .engine.bench import Benchmark, Figure, MeasuredRun, at_least, at_most, run_graph, run_measured
 from .engine.command import Command
 from .engine.errors import GraphErrors, StoreError, UserError
 from .engine.footprint import Local, Reference, Segmented, Whole, Window
@@ -16,15 +16,20 @@ from .engine.journal import Journal, JournalError
 from .engine.lazy import lazy_import
 from .engine.manifest import node_records
 from .engine.node import ALL_FRAMES, FileSpec, FrameSpec, Node, Port, RaggedSpec, SpecError, StaticSpec, common_frame_count
+from .engine.numbers import NumberError, float_arg, int_arg, parse_float, parse_int
 from .engine.params import Param
-from .engine.types import Field, PortType
+from .engine.regularfile import (FileTooLarge, RefusedPath, check_folder, check_regular_file, read_regular_file,
+                                 read_regular_text, regular_files)
+from .engine.types import Bounds, Field, PortType
 
 #: run the engine from a plugin or a script: imported when first used (the driver brings the
 #: executors, the CLI every command)
-_LAZY = {"load_graph": ("graph", "load"), "run": ("driver", "run"), "main": ("cli", "main"),
+_LAZY = {"load_graph": ("graph", "load"), "run": ("driver", "run"), "RunSummary": ("driver", "RunSummary"),
+         "main": ("cli", "main"),
          "status": ("status", "status"), "last_run": ("runrecord", "read"),
          "Store": ("store", "Store"), "draw_graph": ("drawing", "draw"), "collect": ("driver", "collect"),
-         "DASK_WORKER_ENVIRON": ("executors", "DASK_WORKER_ENVIRON")}
+         "DASK_WORKER_ENVIRON": ("executors", "DASK_WORKER_ENVIRON"),
+         "StoreWarnings": ("warnings_record", "StoreWarnings")}
 
 
 def __getattr__(name: str):
@@ -35,8 +40,10 @@ def __getattr__(name: str):
     raise AttributeError(f"module 'dcsflow' has no attribute {name!r}")
 
 
-__all__ = ["__version__", "ALL_FRAMES", "Node", "Port", "Param", "PortType", "Field", "FrameSpec", "RaggedSpec", "StaticSpec",
+__all__ = ["__version__", "ALL_FRAMES", "Node", "Port", "Param", "PortType", "Field", "Bounds", "FrameSpec", "RaggedSpec", "StaticSpec",
            "FileSpec", "SpecError", "common_frame_count", "Local", "Window", "Reference", "Segmented", "Whole",
            "hookimpl", "Command", "Benchmark", "Figure", "at_least", "at_most", "run_graph", "run_measured",
-           "UserError", "StoreError", "GraphErrors", "lazy_import", "Journal", "JournalError", "node_records",
-           *_LAZY]
+           "MeasuredRun", "UserError", "StoreError", "GraphErrors", "lazy_import", "Journal", "JournalError", "node_records",
+           "NumberError", "parse_int", "parse_float", "int_arg", "float_arg",
+           "RefusedPath", "FileTooLarge", "check_regular_file", "check_folder", "read_regular_file",
+           "read_regular_text", "regular_files", *_LAZY]

@@ -1,5 +1,5 @@
-"""The ``dcsflow`` command (DESIGN section 9). Exit codes: 0 success, 1 a work item failed,
-2 bad input detected before running. No traceback reaches the user for bad input."""
+"""The ``dcsflow`` command (docs/design.md, The command line). Exit codes: 0 success, 1 a work
+item failed, 2 bad input detected before running. No traceback reaches the user for bad input."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ from pathlib import Path
 from .version import __version__
 from .errors import GraphErrors, RunError, StoreError, UserError
 from .folder import folder_at, reached
+from .numbers import NumberError, int_arg, parse_int
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -39,7 +40,9 @@ def _bad(message: str) -> int:
 def _frames(text: str) -> tuple[int, int]:
     try:
         a, b = text.split(":")
-        lo, hi = int(a) if a else 0, int(b) if b else 1 << 62
+        lo, hi = parse_int(a) if a else 0, parse_int(b) if b else 1 << 62
+    except NumberError as e:
+        raise argparse.ArgumentTypeError(f"--frames {text!r}: {e}")
     except ValueError:
         raise argparse.ArgumentTypeError(f"--frames {text!r} must be A:B (frames A to B-1)")
     if lo < 0 or hi <= lo:
@@ -108,6 +111,10 @@ def cmd_run(args) -> int:
     if summary.skipped:
         say(f"skipped: {', '.join(summary.skipped)}: they write files of the whole take, and --frames "
             f"{args.frames[0]}:{args.frames[1] if args.frames[1] < 1 << 62 else ''} covers part of it")
+    if summary.recorded:
+        say(f"recorded warnings ({len(summary.recorded)}, raised when the items this run reused last ran):")
+        for w in summary.recorded:
+            say(f"  {w.line()}")
     for f in summary.failures:
         say(f"failed: {f}")
     if summary.not_run:
@@ -135,13 +142,35 @@ def cmd_status(args) -> int:
     width = max((len(n) for n in [*result, "(total)"]), default=7)
     for node_id, s in result.items():
         state = ("fresh" if not s.stale else f"{s.stale} stale") + (f", {s.dropped} dropped" if s.dropped else "")
+        state += f", {len(s.warnings)} warning{'s' * (len(s.warnings) != 1)}" if s.warnings else ""
         print(f"{node_id:<{width}}  {s.fresh + s.stale:5d} items  {state:<18}  {_stored(s.stored_bytes, s.frames)}")
         for r in s.reasons[:20]:
             print(f"{'':<{width}}    {r}")
         if len(s.reasons) > 20:
             print(f"{'':<{width}}    ... and {len(s.reasons) - 20} more")
+    if any(s.warnings for s in result.values()):
+        print(f"{'':<{width}}  (`dcsflow warnings {store}` lists the warnings recorded with the items)")
     frames = max((s.frames for s in result.values()), default=0)
     print(f"{'(total)':<{width}}  {_stored(sum(s.stored_bytes for s in result.values()), frames)}")
+    return EXIT_OK
+
+
+def cmd_warnings(args) -> int:
+    from . import warnings_record
+    from .manifest import Manifest
+    from .store import Store
+    manifest = Manifest(Store.open(args.store, "r").engine_dir, read_only=True)
+    ran = sorted(n for n, st in manifest.nodes.items() if st.sig)
+    if args.node is not None and args.node not in ran:
+        return _bad(f"--node {args.node}: no node '{args.node}' has run on {args.store} (nodes: {', '.join(ran)})")
+    found = warnings_record.of_manifest(manifest, args.node)
+    if args.json:
+        print(json.dumps([w.to_json() for w in found]))
+        return EXIT_OK
+    for w in found:
+        print(w.line() + (f"  {json.dumps(w.warning.values)}" if w.warning.values else ""))
+    of = f"node '{args.node}'" if args.node is not None else "its items"
+    print(f"{len(found)} warning{'s' * (len(found) != 1)} recorded with {of} in {args.store}")
     return EXIT_OK
 
 
@@ -235,6 +264,8 @@ def cmd_bench(args) -> int:
     from . import bench, figures, registry
     reg = registry.load()
     chosen = [b for b in reg.benchmarks() if not args.only or any(o in b.name for o in args.only)]
+    if args.mark_stale:
+        return _mark_stale(Path(args.mark_stale), chosen)
     doc = _figures_doc(args, [b.name for b in chosen])
     measured = f"{time.strftime('%Y-%m-%d')}, commit {figures.commit(doc.parent if doc else Path.cwd())}"
     results, all_ok = [], True
@@ -264,6 +295,22 @@ def cmd_bench(args) -> int:
     return EXIT_OK if all_ok else EXIT_FAILED
 
 
+def _mark_stale(doc: Path, chosen: list) -> int:
+    """``bench --mark-stale DOC``: each table of DOC says whether the code it measures changed since."""
+    from . import staleness
+    if not doc.is_file():
+        raise UserError(f"--mark-stale {doc}: no such file")
+    try:
+        stale = staleness.stale_tables(doc, {b.name: b.covered() for b in chosen})
+    except ValueError as e:
+        raise UserError(f"--mark-stale: {e}") from None
+    staleness.mark(doc, stale)
+    for name, why in sorted(stale.items()):
+        print(f"stale: {name}: {why}")
+    print(f"{len(stale)} of the tables of {doc} stale")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="dcsflow", description="3D facial performance capture to animation data.")
     p.add_argument("--version", action="version", version=f"dcsflow {__version__}")
@@ -276,7 +323,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "store wrote to, else <graph stem>-out)")
     r.add_argument("--frames", type=_frames, help="only frames A:B (and what they need)")
     r.add_argument("--executor", choices=("serial", "processes", "dask"), default="serial")
-    r.add_argument("--workers", type=int, help="worker processes (processes executor, or a Dask LocalCluster)")
+    r.add_argument("--workers", type=int_arg, help="worker processes (processes executor, or a Dask LocalCluster)")
     r.add_argument("--scheduler", help="address of a Dask scheduler")
     r.add_argument("--until", metavar="NODE", help="run only NODE and what it needs")
     r.add_argument("--force", metavar="NODE", action="append", default=[], help="rerun NODE's items even if fresh")
@@ -310,6 +357,13 @@ def build_parser() -> argparse.ArgumentParser:
     gc.add_argument("--graph", help="the graph that says what to keep (default: the store's last run's)")
     gc.set_defaults(fn=cmd_gc)
 
+    w = sub.add_parser("warnings", help="the warnings a store's nodes raised when its items last ran, kept with the "
+                       "items")
+    w.add_argument("store")
+    w.add_argument("--node", metavar="ID", help="only this node's")
+    w.add_argument("--json", action="store_true", help="a JSON list: node, chunk, frames, frame, text, values")
+    w.set_defaults(fn=cmd_warnings)
+
     gr = sub.add_parser("graph", help="draw a graph (Graphviz), coloured by what a run would do with --store")
     gr.add_argument("graph")
     gr.add_argument("--store", help="colour each node by its items' freshness in this store")
@@ -323,6 +377,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--only", action="append", default=[], help="benchmarks whose name contains this")
     b.add_argument("--figures", metavar="DOC", help="write each benchmark's figures into its table in DOC "
                    "(marked '<!-- bench: NAME -->' ... '<!-- /bench -->'), with the date, machine and commit")
+    b.add_argument("--mark-stale", metavar="DOC", help="run nothing: mark the tables in DOC whose benchmark's code "
+                   "has changed since the commit they were measured at, and unmark the others")
     b.set_defaults(fn=cmd_bench)
     _plugin_commands(sub)
     return p
@@ -351,7 +407,10 @@ def _plugin_commands(sub) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as e:  # argparse's, its message printed: 2 for a bad argument, 0 after --help
+        return e.code if isinstance(e.code, int) else EXIT_BAD_INPUT
     if getattr(args, "workers", None) is not None and args.workers < 1:
         return _bad("--workers must be at least 1")
     try:

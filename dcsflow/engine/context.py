@@ -9,8 +9,10 @@ from typing import Any
 import numpy as np
 
 from . import digest
-from .codecs import kept
+from .bounds import OutOfBounds, outside_warning
+from .codecs import kept_within
 from .manifest import file_intact
+from .warnings_record import NodeWarning, checked
 
 
 class FootprintViolation(RuntimeError):
@@ -29,7 +31,7 @@ class Context:
         self.chunk: int = task.chunk
         self.frame_chunk: int = task.frame_chunk
         self.keyframes: tuple[int, ...] = task.keyframes
-        self.warnings: list[str] = []
+        self.warnings: list[NodeWarning] = []
         self.written: dict[str, set[int]] = {}
         self.digests: dict[str, dict[int, bytes]] = {}
         self.files: dict[str, Path] = {}
@@ -136,10 +138,16 @@ class Context:
             shape = (n, *spec["frame_shape"])
             if arr.shape != shape:
                 raise ValueError(f"output '{port}' got shape {arr.shape}, expected {shape}")
+            where = f"output '{port}', frames {start}-{start + n - 1}"
+            bounds = self._types.get(spec["type"]).bounds if spec.get("step") else None
             try:
-                arr = kept(arr.astype(spec["dtype"], copy=False), spec.get("step"))
+                arr, outside = kept_within(arr.astype(spec["dtype"], copy=False), spec.get("step"), bounds)
+            except OutOfBounds as e:
+                raise ValueError(f"{where}: frame {start + e.at[0]} {e}") from None
             except ValueError as e:
-                raise ValueError(f"output '{port}', frames {start}-{start + n - 1}: {e}") from None
+                raise ValueError(f"{where}: {e}") from None
+            if outside:
+                self.warn(f"{where}: {outside_warning(outside, bounds)}")
             self._store.write_frames(self.task.node, port, start, arr)
             d = self.digests.setdefault(port, {})
             for i, frame in enumerate(arr):
@@ -184,6 +192,10 @@ class Context:
             raise ValueError(f"output file name {name!r} must be relative to the output folder")
         return Path(self.task.out_dir) / name
 
-    def warn(self, message: str, frame: int | None = None) -> None:
-        where = f"frame {frame}: " if frame is not None else ""
-        self.warnings.append(where + message)
+    def warn(self, message: str, frame: int | None = None, values: dict | None = None) -> None:
+        """Tell the user something about this item's result (a check that failed, a value held):
+        printed with the node and frames, and kept with the item in the store, so that every run
+        that reuses the item, ``dcsflow status`` and ``dcsflow warnings`` show it again, until a
+        run of the item no longer raises it. ``frame``: the frame it concerns; ``values``: what a
+        check measured, as a dict of numbers, strings, lists or dicts (numpy's too)."""
+        self.warnings.append(checked(message, frame, values, self.n_frames))

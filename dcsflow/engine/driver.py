@@ -14,6 +14,7 @@ from . import executors as executors_mod
 from . import plan as plan_mod
 from . import repair as repair_mod
 from . import retention, runrecord, workitem
+from . import warnings_record
 from .errors import RunError, StoreError
 from .graph import Graph
 from .journal import Journal
@@ -47,7 +48,10 @@ class RunSummary:
     seconds: float = 0.0
     ran_items: list[tuple[str, int]] = field(default_factory=list)
     failures: list[str] = field(default_factory=list)
-    warnings: list[str] = field(default_factory=list)
+    #: what the nodes warned about in the items this run computed
+    warnings: list[warnings_record.RecordedWarning] = field(default_factory=list)
+    #: the warnings recorded with the items (or the frames of an item) this run reused
+    recorded: list[warnings_record.RecordedWarning] = field(default_factory=list)
     not_run: int = 0
     compute_seconds: float = 0.0
     repaired: list[str] | None = None  # with --repair: the items it found damaged
@@ -68,10 +72,13 @@ class RunSummary:
     def to_json(self) -> dict:
         out = {"ran": self.ran, "cached": self.cached, "failed": self.failed, "seconds": round(self.seconds, 3),
                "nodes": {k: v.to_json() for k, v in self.nodes.items()}}
-        if self.repaired is not None:  # the DESIGN's summary, plus what --repair found when asked
+        if self.repaired is not None:  # the summary of docs/design.md, The command line, plus what --repair found
             out["repaired"] = self.repaired
         if self.skipped is not None:  # and what --frames left out, when asked
             out["skipped"] = self.skipped
+        if self.warnings or self.recorded:  # new: raised by this run; else recorded when the item last ran
+            out["warnings"] = ([w.to_json() | {"new": True} for w in self.warnings]
+                               + [w.to_json() | {"new": False} for w in self.recorded])
         return out
 
 
@@ -165,11 +172,18 @@ def run(graph: Graph, store_location: str, out_dir: str, executor: str = "serial
         scheduler: str | None = None, frames: tuple[int, int] | None = None, until: str | None = None,
         force: tuple[str, ...] = (), keep_going: bool = False, explain: Callable[[str], None] | None = None,
         progress: bool = True, warn: Callable[[str], None] | None = None, repair: bool = False) -> RunSummary:
+    """Run every stale item of a graph on a store (created if it is not there), its files written
+    into ``out_dir``: the run's summary. ``executor``, ``workers`` and ``scheduler`` choose the
+    executor (``executors.make``); the other arguments are ``RunRequest``'s. A store that cannot
+    be written is a RunError."""
     t0 = time.perf_counter()
+    request = RunRequest(graph, store_location, out_dir, frames, until, tuple(force), keep_going, explain, progress,
+                         warn, repair)
     ex = executors_mod.make(executor, workers, scheduler)  # an unreachable cluster is found before the store is touched
     try:
-        return _run(graph, store_location, out_dir, ex, frames, until, force, keep_going, explain, progress, warn,
-                    repair, t0)
+        summary = _run(request, ex)
+        summary.seconds = time.perf_counter() - t0
+        return summary
     except OSError as e:
         what = f"{e.strerror or e}" + (f": {e.filename}" if e.filename else "")
         raise RunError(f"{store_location}: cannot write the store ({what}). What was recorded before stands and "
@@ -179,25 +193,44 @@ def run(graph: Graph, store_location: str, out_dir: str, executor: str = "serial
         ex.close()
 
 
-def _run(graph, store_location, out_dir, ex, frames, until, force, keep_going, explain, progress, warn, repair,
-         t0) -> RunSummary:
-    store = Store.create_or_open(store_location, graph.source.frame_chunk)
-    out_path = Path(out_dir).resolve()
+@dataclass(frozen=True)
+class RunRequest:
+    """What a run is asked to do: ``run``'s arguments but the executor's, which ``run`` makes."""
+
+    graph: Graph
+    store_location: str
+    out_dir: str
+    frames: tuple[int, int] | None = None  # only the items of these frames (``--frames``)
+    until: str | None = None  # only this node and the nodes it needs (``--until``)
+    force: tuple[str, ...] = ()  # nodes whose items run even when cached (``--force``)
+    keep_going: bool = False  # after a failed item, run every item that does not need it
+    explain: Callable[[str], None] | None = None  # told why each item that runs is stale
+    progress: bool = True  # progress bars on a terminal
+    warn: Callable[[str], None] | None = None  # told the nodes' warnings, retries and repairs
+    repair: bool = False  # check every stored output and compute the damaged ones again
+
+
+def _run(request: RunRequest, ex) -> RunSummary:
+    """The run of ``request`` on the executor ``ex``, under the store's lock (its ``seconds`` are
+    the caller's to set)."""
+    graph, warn = request.graph, request.warn
+    store = Store.create_or_open(request.store_location, graph.source.frame_chunk)
+    out_path = Path(request.out_dir).resolve()
     with store_lock(store.engine_dir) as lock:
         journal = Journal(store.engine_dir)
         manifest = Manifest(store.engine_dir, guard=lock.check)
-        plan = plan_mod.build(graph, journal, frames, until)
-        remade = prepare(plan, store, manifest, repair, warn)
+        plan = plan_mod.build(graph, journal, request.frames, request.until)
+        remade = prepare(plan, store, manifest, request.repair, warn)
         for node_id, np_ in plan.nodes.items():
             manifest.set_node(node_id, np_.sig.hex(), np_.node.cls.type, np_.node.cls.version, np_.sig_params,
                               dict(np_.node.decl.inputs))
         manifest.flush()
         runrecord.write(store.engine_dir, graph.source.path, out_path)
-        damaged = _repair(plan, store, manifest, out_path, warn) if repair else None
-        bars = Progress(plan, progress)
+        damaged = _repair(plan, store, manifest, out_path, warn) if request.repair else None
+        bars = Progress(plan, request.progress)
         try:
-            summary = Loop(plan, store, manifest, ex, str(out_path), set(force), keep_going, explain, bars, warn,
-                           graph.source.retries).run()
+            summary = Loop(plan, store, manifest, ex, str(out_path), set(request.force), request.keep_going,
+                           request.explain, bars, warn, graph.source.retries).run()
             for node, _ in retention.drop(plan, manifest, store):
                 summary.nodes[node].dropped += 1
         finally:
@@ -205,9 +238,8 @@ def _run(graph, store_location, out_dir, ex, frames, until, force, keep_going, e
             manifest.compact()
         if damaged is not None:
             summary.repaired = remade + [d.label() for d in damaged]
-        if frames is not None:
+        if request.frames is not None:
             summary.skipped = list(plan.skipped)
-    summary.seconds = time.perf_counter() - t0
     return summary
 
 
@@ -280,12 +312,43 @@ class Queue:
 class Loop:
     """One run's items through an executor: cached ones skipped, the rest submitted a few more
     than there are workers at a time, each result recorded (or retried, or its dependents
-    blocked) as it comes back."""
+    blocked) as it comes back.
+
+    An item is named by its key in ``plan.items``, ``(node, chunk)``. The state, and who changes it:
+
+    - ``plan``, ``store``, ``ex`` (what ``executors.make`` gives: ``submit(fn, *args)`` and
+      ``wait(futures)``), ``out_dir``, ``force``, ``keep_going``, ``explain``, ``bars``, ``warn``,
+      ``retries``: the run's, given and never changed.
+    - ``manifest``: the store's record of completed items; ``start`` forgets the record of an item
+      it submits, ``settle`` records each item that succeeded, ``run`` flushes it now and then.
+    - ``summary``: the counts the run returns; ``start`` counts the cached and partial items and the
+      warnings they recorded, ``settle`` the items that ran, were computed again or failed, their
+      seconds, warnings and failures, ``run`` the items never run.
+    - ``queue``: which items may start (``Queue``); ``run`` takes the ready ones, ``finished``
+      releases an item's dependents, ``settle`` blocks those of a failed item.
+    - ``inflight``: future -> item, for what the executor holds; ``submit`` adds, ``run`` removes
+      what the executor gives back.
+    - ``keys``: item -> (its cache key, what it read), from ``start`` (or ``submit_when_readable``
+      for a dropped item computed again) until ``settle`` records it; ``submit`` sends what it reads.
+    - ``attempts``: item -> how many times it was submitted; set to 1 when first submitted, raised
+      by ``settle`` at each retry.
+    - ``held``: item -> the dropped items it waits on to be computed again; ``submit_when_readable``
+      sets it, ``settle`` removes each that comes back (and submits the item when none is left) or
+      the whole entry when one fails.
+    - ``recomputing``: dropped item computed again -> the items held for it; ``submit_when_readable``
+      adds, ``settle`` removes when it comes back or fails.
+    - ``parts``: item -> (the runs of its frames computed again, its outputs' digests as stored),
+      for an item computed in part; ``start`` sets it, ``kept_warnings`` takes it when it succeeds.
+    - ``lasts``: item -> the record of its last run as it was before this one; ``start`` sets it,
+      ``settle`` (through ``kept_warnings`` on success) removes it.
+    - ``stop``: set by ``settle`` at a failure without ``keep_going``; then ``run`` starts nothing
+      more and waits for what is in flight.
+    """
 
     plan: plan_mod.Plan
     store: Store
     manifest: Manifest
-    ex: object  # what executors.make gives: submit(fn, *args) and wait(futures)
+    ex: object
     out_dir: str
     force: set
     keep_going: bool
@@ -295,13 +358,13 @@ class Loop:
     retries: int
     summary: RunSummary = None
     queue: Queue = None
-    inflight: dict = field(default_factory=dict)  # future -> item
-    keys: dict = field(default_factory=dict)  # item -> (cache key, what it read)
+    inflight: dict = field(default_factory=dict)
+    keys: dict = field(default_factory=dict)
     attempts: dict = field(default_factory=dict)
-    held: dict = field(default_factory=dict)  # item -> the dropped items it waits on to be computed again
-    recomputing: dict = field(default_factory=dict)  # dropped item computed again -> the items waiting on it
-    parts: dict = field(default_factory=dict)  # item -> (the runs of its frames computed again, its digests as stored)
-    lasts: dict = field(default_factory=dict)  # item -> the record of its last run, as it was before this one
+    held: dict = field(default_factory=dict)
+    recomputing: dict = field(default_factory=dict)
+    parts: dict = field(default_factory=dict)
+    lasts: dict = field(default_factory=dict)
     stop: bool = False
 
     def __post_init__(self):
@@ -334,6 +397,7 @@ class Loop:
         fresh_key = rec is not None and rec.key == key
         if it.node not in self.force and fresh_key and rec.files_intact(Path(self.out_dir)):
             self.summary.nodes[it.node].cached += 1
+            self.summary.recorded += warnings_record.of_item(it.node, it.chunk, rec.frames, rec.warnings)
             self.finished(i)
             return
         forced = it.node in self.force
@@ -405,10 +469,11 @@ class Loop:
         ns.seconds += res.seconds
         self.summary.compute_seconds += res.compute_seconds
         for w in res.warnings:
-            self.say(f"{it.label()}: {w}")
+            self.say(f"{it.label()}: {w.line()}")
         if res.ok and i in self.recomputing:
             key, reads = self.keys.pop(i)  # the same record, unless the node is not deterministic
-            self.manifest.done(it.node, it.chunk, key, it.frames, res.digests, reads, res.files, res.ended)
+            self.manifest.done(it.node, it.chunk, key, it.frames, res.digests, reads, res.files, res.ended,
+                               [w.to_json() for w in res.warnings])
             retention.restored(self.store, self.plan, it)
             ns.recomputed += 1
             for j in self.recomputing.pop(i):
@@ -418,9 +483,11 @@ class Loop:
                     self.submit(j)
         elif res.ok:
             key, reads = self.keys.pop(i)
-            self.parts.pop(i, None)
-            self.lasts.pop(i, None)
-            self.manifest.done(it.node, it.chunk, key, it.frames, res.digests, reads, res.files, res.ended)
+            kept = self.kept_warnings(i)
+            self.summary.warnings += warnings_record.of_item(it.node, it.chunk, it.frames, res.warnings)
+            self.summary.recorded += warnings_record.of_item(it.node, it.chunk, it.frames, kept)
+            self.manifest.done(it.node, it.chunk, key, it.frames, res.digests, reads, res.files, res.ended,
+                               [w.to_json() for w in kept + res.warnings])
             if self.explain is not None and res.ended is not None and res.ended > it.frames[0]:
                 self.explain(f"{it.label()}: ended its segment at frame {res.ended}: the items after it read no "
                              "keyframe before them, and are cached where their own frames did not change")
@@ -450,7 +517,12 @@ class Loop:
                 self.queue.failed(j)
             self.stop = self.stop or not self.keep_going
 
+    def kept_warnings(self, i) -> list[warnings_record.NodeWarning]:
+        """The warnings of the frames a partly computed item kept (none for an item computed whole)."""
+        parts = self.parts.pop(i, None)
+        last = self.lasts.pop(i, None)
+        return warnings_record.kept(last.warnings, parts[0]) if parts and last else []
+
     def say(self, message: str) -> None:
-        self.summary.warnings.append(message)
         if self.warn is not None:
             self.warn(message)

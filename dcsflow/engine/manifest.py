@@ -11,7 +11,8 @@ Records (one JSON object a line):
 
 - ``{"t": "node", "node", "sig", "type", "version", "params"}``: a node's signature as last run.
 - ``{"t": "done", "node", "chunk", "key", "frames": [a, b], "out": {port: hex}, "reads": ...}``:
-  an item completed; ``out`` holds 32 hex digits of digest per output frame (or one for a static).
+  an item completed; ``out`` holds 32 hex digits of digest per output frame (or one for a static);
+  ``"warnings": [{"text", "frame"?, "values"?}]`` what the node warned about (none: no field).
 - ``{"t": "invalid", "items": [[node, chunk], ...]}``: items about to be overwritten.
 - ``{"t": "reset", "node"}``: a node's arrays were made anew; none of its items stand.
 """
@@ -24,11 +25,13 @@ from pathlib import Path
 from typing import Callable
 
 from .digest import SIZE
+from .errors import StoreError
 from .folder import as_folder
 
 STATIC = -1  # the chunk number of a node's static item
 _ZERO = bytes(SIZE)
 _HISTORY = 20
+_READ_TRIES = 5  # a reader without the lock lists the segments again this often when a run compacts them away
 
 
 @dataclass
@@ -40,6 +43,8 @@ class ItemRecord:
     #: a segmented item that ended its segment: the frame from which its outputs no longer depend
     #: on the segment's keyframe (the next item then does not read it)
     ended: int | None = None
+    #: what the node warned about when it computed the item: [{"text", "frame"?, "values"?}]
+    warnings: list = field(default_factory=list)
 
     def files_intact(self, out_dir: Path) -> bool:
         """The item's output files are still there as it wrote them (same size and time)."""
@@ -106,27 +111,55 @@ def _segments(folder) -> list[str]:
     return [n for n in folder.names() if n.startswith("seg-") and n.endswith(".jsonl")]
 
 
+def segment_names(engine_dir) -> tuple[str, ...]:
+    """The manifest's segment files: every write of the manifest adds or removes one, so a reader
+    can tell from them whether it changed."""
+    return tuple(_segments(as_folder(engine_dir).child("manifest")))
+
+
+def _refuse_writes() -> None:
+    raise RuntimeError("this manifest was read without the store's lock (read_only): it records nothing")
+
+
 class Manifest:
-    def __init__(self, engine_dir, guard: Callable[[], None] = lambda: None):
+    """The manifest's state, replayed from its log. ``read_only``: read without writing anything
+    into the store (no temporary files cleared), for commands that only look, perhaps while a run
+    writes it; such a manifest records nothing."""
+
+    def __init__(self, engine_dir, guard: Callable[[], None] = lambda: None, read_only: bool = False):
         self.dir = as_folder(engine_dir).child("manifest")
-        self._guard = guard
-        self.nodes: dict[str, NodeState] = {}
+        self._guard = _refuse_writes if read_only else guard
         self._pending: list[dict] = []
-        self._seq = 0
-        self._segments: list[str] = []
-        self._load()
+        if not read_only:
+            self.dir.remove_temporaries()
+        for _ in range(_READ_TRIES):
+            if self._load():
+                return
+        raise StoreError(f"{self.dir}: the manifest's segments kept changing while it was read; try again")
 
     # -------------------------------------------------------------- reading
 
-    def _load(self) -> None:
-        self.dir.remove_temporaries()
+    def _load(self) -> bool:
+        """Replay the log; False when a segment was gone by the time it was read (a run holding
+        the store compacted the log meanwhile: list it again)."""
+        self.nodes: dict[str, NodeState] = {}
+        self._seq = 0
         segs = _segments(self.dir)
         for seg in segs:
             self._seq = max(self._seq, int(seg[len("seg-"):-len(".jsonl")]))
-            for line in self.dir.read(seg).decode().splitlines():
+            try:
+                text = self.dir.read(seg).decode()
+            except FileNotFoundError:
+                return False
+            for n, line in enumerate(text.splitlines(), 1):
                 if line.strip():
-                    self._apply(json.loads(line))
+                    try:
+                        self._apply(json.loads(line))
+                    except (ValueError, KeyError, TypeError) as e:
+                        raise StoreError(f"{self.dir.where(seg)}:{n}: a damaged manifest record "
+                                         f"({type(e).__name__}: {e})") from None
         self._segments = segs
+        return True
 
     def node(self, node_id: str) -> NodeState:
         return self.nodes.setdefault(node_id, NodeState())
@@ -142,7 +175,7 @@ class Manifest:
             st = self.node(r["node"])
             chunk = r["chunk"]
             st.items[chunk] = ItemRecord(r["key"], tuple(r["frames"]), r.get("reads", {}), r.get("files", {}),
-                                         r.get("ended"))
+                                         r.get("ended"), r.get("warnings", []))
             for port, hexd in r["out"].items():
                 blob = bytes.fromhex(hexd)
                 if chunk == STATIC:
@@ -171,14 +204,11 @@ class Manifest:
                          "params": params, "inputs": inputs})
 
     def done(self, node_id: str, chunk: int, key: str, frames: tuple[int, int], out: dict[str, bytes],
-             reads: dict, files: dict | None = None, ended: int | None = None) -> None:
-        r = {"t": "done", "node": node_id, "chunk": chunk, "key": key, "frames": list(frames),
-             "out": {p: d.hex() for p, d in out.items()}, "reads": reads}
-        if files:
-            r["files"] = files
-        if ended is not None:
-            r["ended"] = ended
-        self.record(r)
+             reads: dict, files: dict | None = None, ended: int | None = None, warnings: list | None = None) -> None:
+        """An item completed; ``warnings``: what its node warned about, as NodeWarning.to_json gives
+        them (they replace the item's earlier ones, and none clears them)."""
+        rec = ItemRecord(key, tuple(frames), reads, files or {}, ended, warnings or [])
+        self.record(_done_record(node_id, chunk, rec, {p: d.hex() for p, d in out.items()}))
 
     def invalidate(self, items: list[tuple[str, int]]) -> None:
         """Forget items before they are overwritten, and make that durable at once."""
@@ -222,13 +252,7 @@ class Manifest:
                     out = {p: d.hex() for p, d in st.statics.items()}
                 else:
                     out = {p: st.frame_digests(p, range(*rec.frames)).hex() for p in st.digests}
-                r = {"t": "done", "node": node_id, "chunk": chunk, "key": rec.key, "frames": list(rec.frames),
-                     "out": out, "reads": rec.reads}
-                if rec.files:
-                    r["files"] = rec.files
-                if rec.ended is not None:
-                    r["ended"] = rec.ended
-                records.append(r)
+                records.append(_done_record(node_id, chunk, rec, out))
         old = list(self._segments)
         name = self._write_segment(records)
         # Once the compacted segment is in place the old ones are redundant; a crash between the
@@ -236,6 +260,19 @@ class Manifest:
         self._segments = [name]
         for seg in old:
             self.dir.remove(seg)
+
+
+def _done_record(node_id: str, chunk: int, rec: ItemRecord, out: dict[str, str]) -> dict:
+    """The ``done`` record of an item, its optional fields only where they hold something."""
+    r = {"t": "done", "node": node_id, "chunk": chunk, "key": rec.key, "frames": list(rec.frames), "out": out,
+         "reads": rec.reads}
+    if rec.files:
+        r["files"] = rec.files
+    if rec.ended is not None:
+        r["ended"] = rec.ended
+    if rec.warnings:
+        r["warnings"] = rec.warnings
+    return r
 
 
 def node_records(engine_dir) -> dict[str, dict]:
@@ -256,8 +293,3 @@ def node_records(engine_dir) -> dict[str, dict]:
             if r.get("t") == "node":
                 out[r["node"]] = {k: r.get(k) for k in ("type", "version", "params")} | {"inputs": r.get("inputs", {})}
     return out
-
-
-def node_types(engine_dir) -> dict[str, str]:
-    """Node id -> node type as last run."""
-    return {node: r["type"] for node, r in node_records(engine_dir).items()}

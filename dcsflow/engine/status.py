@@ -6,11 +6,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import plan as plan_mod
-from . import retention
+from . import retention, warnings_record
 from .graph import Graph
 from .journal import Journal
 from .manifest import Manifest
-from .folder import reached
 from .store import Store
 
 
@@ -22,29 +21,36 @@ class NodeStatus:
     frames: int = 0          # the take's frames the node's outputs span
     stored_bytes: int = 0    # what its outputs take in the store now
     dropped: int = 0         # items whose per-frame outputs were dropped (keep: false)
+    #: the warnings recorded with its items, raised when they last ran
+    warnings: list[warnings_record.RecordedWarning] = field(default_factory=list)
 
     def to_json(self) -> dict:
-        return {"fresh": self.fresh, "stale": self.stale, "reasons": self.reasons, "frames": self.frames,
-                "stored_bytes": self.stored_bytes, "dropped": self.dropped}
+        out = {"fresh": self.fresh, "stale": self.stale, "reasons": self.reasons, "frames": self.frames,
+               "stored_bytes": self.stored_bytes, "dropped": self.dropped}
+        return out | ({"warnings": [w.to_json() for w in self.warnings]} if self.warnings else {})
 
 
 def status(graph: Graph, store_location: str, out_dir: str, frames=None, until=None,
            sizes: bool = False) -> dict[str, NodeStatus]:
-    """Per node, the items that are fresh and those that would run, each with its reason; with
-    ``sizes``, what its outputs take in the store (a walk of its files).
+    """Per node, the items that are fresh and those that would run, each with its reason, and the
+    warnings recorded with its items; with ``sizes``, what its outputs take in the store (a walk
+    of its files). The store is only read (a run may hold it meanwhile).
 
     An item whose upstream would run is reported as waiting on it: it may still turn out fresh
     when the upstream reproduces its old output.
     """
-    if reached(store_location).exists("zarr.json"):
-        store = Store.open(store_location, mode="r")
-        journal, manifest = Journal(store.engine_dir), Manifest(store.engine_dir)
+    store = Store.existing(store_location, mode="r")
+    if store is not None:
+        journal, manifest = Journal(store.engine_dir), Manifest(store.engine_dir, read_only=True)
     else:
         journal, manifest = None, None
     plan = plan_mod.build(graph, journal, frames, until)
     out: dict[str, NodeStatus] = {n: NodeStatus(frames=np_.n_frames,
                                                 stored_bytes=store.stored_bytes(n) if sizes and manifest else 0)
                                   for n, np_ in plan.nodes.items() if np_.items}
+    for w in warnings_record.of_manifest(manifest) if manifest is not None else ():
+        if w.node in out:
+            out[w.node].warnings.append(w)
     damaged = _damaged(plan, store) if manifest is not None else {}
     stale: set = set()
     for it in plan.order():

@@ -7,13 +7,14 @@ vectors per frame (port type ``series``).
 
 from dcsflow import hookimpl
 
-from .local import Add, Scale, Square
+from .local import Add, Scale, Square, Warn
 from .ragged import Count, Points
 from .sources import Fail, Load, Ramp
 from .summary import FrameFiles, Summary
 from .temporal import Cumulative, Decay, Mean, MovingAverage, Relative
 
-NODES = [Ramp, Load, Fail, Scale, Square, Add, MovingAverage, Relative, Cumulative, Decay, Mean, Points, Count, Summary, FrameFiles]
+NODES = [Ramp, Load, Fail, Warn, Scale, Square, Add, MovingAverage, Relative, Cumulative, Decay, Mean, Points, Count,
+         Summary, FrameFiles]
 
 
 @hookimpl

@@ -57,3 +57,28 @@ class Add(Node):
     def compute(self, ctx):
         spend(ctx)
         return {"y": ctx.read("a") + ctx.read("b")}
+
+
+class Warn(Node):
+    type = "debug.warn"
+    version = 1
+    doc = ("Local: y = x, and a warning for each of the frames 'warn_at' its item holds, naming the frame, with the "
+           "frame's values (for testing the warnings kept with the take).")
+    inputs = (Port("x", "series"),)
+    outputs = (Port("y", "series"),)
+    params = (Param("warn_at", "list", [], "frames to warn about", item_kind="int", min=0, max=10_000_000),
+              Param("item_warning", "bool", False, "also one warning for the item as a whole"), COST)
+
+    def specs(self, params, inputs, types):
+        return {"y": same_as(inputs, "x")}
+
+    def compute(self, ctx):
+        spend(ctx)
+        x = ctx.read("x")
+        for f in sorted(set(ctx.params["warn_at"]) & set(ctx.frames)):
+            row = x[f - ctx.frames.start]
+            ctx.warn(f"asked to warn here: the first value is {row[0]:.3f}", f,
+                     {"first": row[0], "values": row})
+        if ctx.params["item_warning"]:
+            ctx.warn(f"asked to warn about frames {ctx.frames.start}-{ctx.frames.stop - 1}")
+        return {"y": x}
