@@ -27,9 +27,11 @@ from __future__ import annotations
 
 import datetime as _dt
 import fcntl
+import functools
 import getpass
 import json
 import os
+import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -66,11 +68,13 @@ class JournalError(ValueError):
 
 
 class Journal:
-    """The journal of a store's engine folder (a Path or a dcsflow.engine.folder folder)."""
+    """The journal of a store's engine folder (a Path or a dcsflow.engine.folder folder).
+    ``wait``: at most how many seconds an append waits for another writer's lock (then
+    TimeoutError, nothing written); None: as long as it takes."""
 
-    def __init__(self, engine_dir):
+    def __init__(self, engine_dir, wait: float | None = None):
         folder = as_folder(engine_dir)
-        self._log = FileLog(folder.local / "journal.jsonl") if folder.local is not None else \
+        self._log = FileLog(folder.local / "journal.jsonl", wait) if folder.local is not None else \
             ObjectLog(folder.child("journal"))
         self.path = self._log.where
         self.entries: list[Entry] = []
@@ -122,22 +126,38 @@ class Journal:
     # -------------------------------------------------------------- appending
 
     def _commit(self, fields) -> Entry:
+        with self._log.writing():
+            return self._append(fields)
+
+    def _append(self, fields) -> Entry:
         """Append the entry ``fields()`` makes from the journal as it stands, every entry other
         writers appended read in first; where another writer took the same number first (a URL
-        store, which has no lock), read it in and make the entry again."""
-        with self._log.writing():
-            while True:
-                self._read()
-                seq = (self.entries[-1].seq + 1) if self.entries else 1
-                now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")
-                entry = Entry(seq=seq, time=now, user=_user(), **fields())
-                line = json.dumps(entry.to_json(), separators=(",", ":"), allow_nan=False) + "\n"
-                if self._log.append(seq, line.encode()):
-                    self.entries.append(entry)
-                    return entry
+        store, which has no lock), read it in and make the entry again. The caller holds the
+        log's lock."""
+        while True:
+            self._read()
+            seq = (self.entries[-1].seq + 1) if self.entries else 1
+            now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")
+            entry = Entry(seq=seq, time=now, user=_user(), **fields())
+            line = json.dumps(entry.to_json(), separators=(",", ":"), allow_nan=False) + "\n"
+            if self._log.append(seq, line.encode()):
+                self.entries.append(entry)
+                return entry
 
     def set(self, target: str, frame: int, key: str, new: Any, old: Any = None) -> Entry:
-        return self._commit(lambda: dict(op="set", target=target, frame=int(frame), key=str(key), old=old, new=new))
+        return self._commit(functools.partial(_set_fields, target, frame, key, new, old))
+
+    def set_many(self, target: str, frame: int, changes: list[tuple[str, Any, Any]]) -> list[Entry]:
+        """Set entries of one frame, ``changes`` [(key, new, old)], appended under one hold of the
+        lock: a writer that cannot get the lock in time writes none of them."""
+        done: list[Entry] = []
+        with self._log.writing():
+            for key, new, old in changes:
+                try:
+                    done.append(self._append(functools.partial(_set_fields, target, frame, key, new, old)))
+                except JournalError as e:
+                    raise JournalError(f"{e} ({len(done)} of these {len(changes)} edits written)") from None
+        return done
 
     def undo(self) -> Entry:
         return self._commit(lambda: self._latest("undo"))
@@ -162,8 +182,9 @@ class FileLog:
     unterminated last line (a crash while appending it) was never an entry: reading ignores it and
     the next append cuts it off."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, wait: float | None = None):
         self.where = path
+        self.wait = wait
         self._read_bytes = 0  # the whole lines read so far
         self._read_lines = 0
 
@@ -189,10 +210,25 @@ class FileLog:
         except OSError as e:
             raise JournalError(f"{self.where}: cannot lock the journal for writing ({e.strerror or e})") from e
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX)
+            self._lock(fd)
             yield
         finally:
             os.close(fd)  # closing releases the lock
+
+    def _lock(self, fd: int) -> None:
+        if self.wait is None:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            return
+        deadline = time.monotonic() + self.wait
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                return
+            except BlockingIOError:
+                if time.monotonic() >= deadline:
+                    raise TimeoutError(f"{self.where}: another writer held the journal's lock for {self.wait:g} s; "
+                                       "nothing was written") from None
+                time.sleep(0.01)
 
     def append(self, seq: int, line: bytes) -> bool:
         """Append one line; the caller holds the lock, so its number is free."""
@@ -282,6 +318,10 @@ def _drop_torn_tail(path: Path) -> None:
         f.truncate(data.rfind(b"\n") + 1)
         f.flush()
         os.fsync(f.fileno())
+
+
+def _set_fields(target: str, frame: int, key: str, new: Any, old: Any) -> dict:
+    return dict(op="set", target=target, frame=int(frame), key=str(key), old=old, new=new)
 
 
 def _user() -> str:

@@ -6,12 +6,19 @@ can post edits); every POST must be JSON of at most 64 kB and is validated in fu
 anything is written. The client names frames and landmark ids, never a file: the page's files
 are a fixed table.
 
+Framing: a request's body is delimited by one Content-Length of digits only. A request with a
+Transfer-Encoding (chunked; with a Content-Length too, two readers could take its body for
+different lengths) or with several or malformed Content-Lengths is refused (400) and its
+connection closed. A connection that sends nothing for ``idle_timeout`` seconds is closed, so
+clients that stall cannot hold the server's threads.
+
 API (all JSON unless said)::
 
     GET  /api/take                      store, landmark node, frame count, landmark ids and names
     GET  /api/frames/F/model[?ahead]    the scan of frame F (binary, FrameModel.encoded)
     GET  /api/frames/F/generic          the conformed generic mesh of frame F (binary)
-    GET  /api/frames/F/landmarks        landmarks with confidence and edited flags
+    GET  /api/frames/F/landmarks        landmarks with confidence and edited flags, and the warnings the
+                                        store's nodes recorded about frame F
     GET  /api/frames/F/projected?from=G landmarks of frame G carried onto frame F's model
     GET  /api/low                       frames with low-confidence landmarks, worst first
     GET  /api/rerun                     what the edits will rerun, and the rerun's progress
@@ -35,9 +42,15 @@ from importlib import resources
 from urllib.parse import parse_qs, urlsplit
 
 from .rerun import Rerun
-from .take import MarkupError, MarkupTake
+from .take import MarkupError, MarkupTake, frame_number
 
 MAX_BODY = 64 * 1024
+
+#: a connection that sends (or takes) nothing for this long is closed (s)
+IDLE_TIMEOUT = 30.0
+
+#: a Content-Length the server reads: digits only (int() would also take "+5", " 5", "5_0")
+_CONTENT_LENGTH = re.compile(r"[0-9]{1,9}")
 
 #: the page's files: URL path -> (file in dcsflow/markup/static, content type)
 STATIC = {
@@ -48,7 +61,6 @@ STATIC = {
 }
 
 _FRAME_ROUTE = re.compile(r"^/api/frames/([0-9]{1,9})/(model|generic|landmarks|projected)$")
-_FRAME_NUMBER = re.compile(r"^[0-9]{1,9}$")
 
 HEADERS = {
     "Cache-Control": "no-store",
@@ -60,10 +72,14 @@ HEADERS = {
 
 
 class MarkupServer(ThreadingHTTPServer):
+    """``idle_timeout``: seconds a connection may send nothing (waiting for a request, or within
+    one) or take nothing of an answer before it is closed; each connection reads it as it opens."""
+
     daemon_threads = True
 
     def __init__(self, take: MarkupTake, host: str = "127.0.0.1", port: int = 8765):
         self.take = take
+        self.idle_timeout = IDLE_TIMEOUT
         self.rerun = Rerun(take.store.location, take.store.engine_dir)
         self._prefetching: set[int] = set()
         self._prefetch_lock = threading.Lock()
@@ -73,8 +89,8 @@ class MarkupServer(ThreadingHTTPServer):
         self.origins = {f"http://{h}" for h in self.hosts}
 
     def handle_error(self, request, client_address):
-        """A client that went away mid-answer is no fault to report; anything else is."""
-        if isinstance(sys.exc_info()[1], ConnectionError):
+        """A client that went away or stalled mid-answer is no fault to report; anything else is."""
+        if isinstance(sys.exc_info()[1], (ConnectionError, TimeoutError)):
             return
         super().handle_error(request, client_address)
 
@@ -139,12 +155,18 @@ class Handler(BaseHTTPRequestHandler):
     def log_message(self, format, *args):  # the terminal shows the address and errors, not every request
         pass
 
+    def setup(self):
+        self.timeout = self.server.idle_timeout  # the socket's timeout: a stalled client's read ends
+        super().setup()
+
     # -------------------------------------------------------------- answers
 
     def _send(self, status: int, body: bytes, content_type: str) -> None:
         self.send_response(status)
         self.send_header("Content-Type", content_type)
         self.send_header("Content-Length", str(len(body)))
+        if self.close_connection:
+            self.send_header("Connection", "close")
         for k, v in HEADERS.items():
             self.send_header(k, v)
         self.end_headers()
@@ -163,6 +185,13 @@ class Handler(BaseHTTPRequestHandler):
         self._error(500, f"{type(e).__name__}: {e} (the server's terminal has the details)")
 
     def _allowed(self) -> bool:
+        """Whether the request is framed plainly and comes to this server from its own page;
+        answered with the refusal if not."""
+        try:
+            self._check_framing()
+        except MarkupError as e:
+            self._error(e.status, str(e))
+            return False
         host = self.headers.get("Host", "")
         if host not in self.server.hosts:
             self._error(403, f"Host {host!r} is not this server's address")
@@ -172,6 +201,20 @@ class Handler(BaseHTTPRequestHandler):
             self._error(403, f"Origin {origin!r} is not this page")
             return False
         return True
+
+    def _check_framing(self) -> None:
+        """One plain Content-Length delimits a body, or there is none; a GET's body is not read,
+        so its connection closes after the answer."""
+        if "Transfer-Encoding" in self.headers:
+            raise MarkupError(400, "Transfer-Encoding is not accepted (a body could be read two ways): send the "
+                                   "body with a Content-Length")
+        lengths = self.headers.get_all("Content-Length", [])
+        if len(lengths) > 1:
+            raise MarkupError(400, f"{len(lengths)} Content-Length headers: a request has at most one")
+        if lengths and not _CONTENT_LENGTH.fullmatch(lengths[0].strip()):
+            raise MarkupError(400, f"Content-Length {lengths[0]!r}: expected a number of bytes")
+        if lengths and self.command != "POST" and int(lengths[0]) > 0:
+            self.close_connection = True
 
     # -------------------------------------------------------------- methods
 
@@ -192,12 +235,12 @@ class Handler(BaseHTTPRequestHandler):
             elif url.path == "/graph":
                 self._send(200, self.server.rerun.drawing().encode(), "text/html; charset=utf-8")
             elif m := _FRAME_ROUTE.match(url.path):
-                self._frame(int(m.group(1)), m.group(2), parse_qs(url.query, keep_blank_values=True))
+                self._frame(frame_number(m.group(1)), m.group(2), parse_qs(url.query, keep_blank_values=True))
             else:
                 self._error(404, f"{url.path}: no such page")
         except MarkupError as e:
             self._error(e.status, str(e))
-        except ConnectionError:  # the client went away: nobody to answer
+        except (ConnectionError, TimeoutError):  # the client went away or stalled: nobody to answer
             self.close_connection = True
         except Exception as e:  # a fault of ours: the page gets an answer, the terminal the traceback
             self._failed(e)
@@ -219,10 +262,9 @@ class Handler(BaseHTTPRequestHandler):
         elif what == "landmarks":
             self._json(200, take.landmarks(frame))
         else:
-            source = query.get("from", [""])[0]
-            if not _FRAME_NUMBER.match(source):
+            if "from" not in query:
                 raise MarkupError(400, "projected needs ?from=FRAME, the frame whose landmarks to carry")
-            self._json(200, take.projected(frame, int(source)))
+            self._json(200, take.projected(frame, frame_number(query["from"][0])))
 
     def do_POST(self):
         if not self._allowed():
@@ -243,7 +285,7 @@ class Handler(BaseHTTPRequestHandler):
                 raise MarkupError(404, f"{path}: no such action")
         except MarkupError as e:
             self._error(e.status, str(e))
-        except ConnectionError:
+        except (ConnectionError, TimeoutError):
             self.close_connection = True
         except Exception as e:
             self._failed(e)
@@ -251,11 +293,10 @@ class Handler(BaseHTTPRequestHandler):
     def _body(self) -> dict:
         if self.headers.get("Content-Type", "").split(";")[0].strip() != "application/json":
             raise MarkupError(415, "send JSON (Content-Type: application/json)")
-        try:
-            length = int(self.headers.get("Content-Length", ""))
-        except ValueError:
-            raise MarkupError(411, "a Content-Length is needed") from None
-        if not 0 <= length <= MAX_BODY:
+        if "Content-Length" not in self.headers:
+            raise MarkupError(411, "a Content-Length is needed")
+        length = int(self.headers["Content-Length"])  # digits only: _check_framing saw to it
+        if length > MAX_BODY:
             raise MarkupError(413, f"a request body is at most {MAX_BODY} bytes")
         raw = self.rfile.read(length)
         try:

@@ -1,6 +1,6 @@
 """What the mark-up page shows and changes of a take: each frame's scan model, its landmarks as
-stored with the journal's edits over them, their confidence, the conformed generic mesh, and the
-edits themselves.
+stored with the journal's edits over them, their confidence, the warnings the store's nodes
+recorded about the frame, the conformed generic mesh, and the edits themselves.
 
 Frames are read from the store one chunk at a time as the page asks for them (a few chunks are
 kept), so a take of any length opens at once. Every position the page sends is checked against
@@ -20,8 +20,8 @@ from dcsflow.face.conform import edges_of
 from dcsflow import StoreError
 from dcsflow.face import align, landmarks
 from dcsflow import Journal, JournalError
-from dcsflow import node_records
-from dcsflow import Store
+from dcsflow import NumberError, node_records, parse_int
+from dcsflow import Store, StoreWarnings
 from dcsflow.face.surface import Surface, vertex_normals
 from dcsflow.face.porttypes import named
 
@@ -31,6 +31,10 @@ COLOURS = named("scan.colours")
 #: a dragged landmark must lie this close to the frame's model (mm)
 ON_SURFACE_MM = 0.5
 
+#: at most how long an edit waits while another writer (`dcsflow landmarks edit`, a script) holds
+#: the journal's lock, before it answers 503 (s)
+JOURNAL_WAIT = 1.0
+
 
 class MarkupError(ValueError):
     """A request the page (or anyone) made that cannot be done: ``status`` is the HTTP answer."""
@@ -38,6 +42,14 @@ class MarkupError(ValueError):
     def __init__(self, status: int, message: str):
         super().__init__(message)
         self.status = status
+
+
+def frame_number(text: str) -> int:
+    """A frame number the page sent as text (in a URL), read as the command line reads one."""
+    try:
+        return parse_int(text)
+    except NumberError as e:
+        raise MarkupError(400, f"frame {e}") from None
 
 
 @dataclass
@@ -91,8 +103,8 @@ class MarkupTake:
         self._chunks: OrderedDict[int, list] = OrderedDict()
         self._cached_chunks = cached_chunks
         self._lock = threading.Lock()
-        self._journal_lock = threading.Lock()
         self._edges: np.ndarray | None = None
+        self._warnings = StoreWarnings(self.store.engine_dir)
 
     # -------------------------------------------------------------- where things are
 
@@ -198,8 +210,15 @@ class MarkupTake:
         return Journal(self.store.engine_dir).edits(landmark_edits.TARGET)
 
     def landmarks(self, frame: int) -> dict:
-        """The frame's landmarks as the page shows them: stored, with the journal's edits over them."""
+        """The frame's landmarks as the page shows them (stored, with the journal's edits over them)
+        and the warnings recorded about the frame: those naming it, and those of the items that
+        computed it that name no frame."""
         frame = self.check_frame(frame)
+        return {"frame": frame, "landmarks": self._rows(frame),
+                "warnings": [w.to_json() for w in self._warnings.of_frame(frame)]}
+
+    def _rows(self, frame: int) -> list[dict]:
+        """The frame's landmarks: stored, with the journal's edits over them."""
         xyz = self.store.read_frames(self.node, "landmarks", range(frame, frame + 1))[0].astype(np.float64)
         conf = self._confidence(range(frame, frame + 1))[0]
         edited = self.edits().get(frame, {})
@@ -208,7 +227,7 @@ class MarkupTake:
             p = edited.get(lid, xyz[i])
             rows.append({"id": lid, "name": self.names[i], "xyz": _xyz(p), "confidence": round(float(conf[i]), 3),
                          "edited": lid in edited})
-        return {"frame": frame, "landmarks": rows}
+        return rows
 
     def _confidence(self, frames: range) -> np.ndarray:
         if "confidence" in self.store.root[f"nodes/{self.node}"]:
@@ -248,9 +267,9 @@ class MarkupTake:
     def projected(self, frame: int, source: int) -> dict:
         """The landmarks of frame ``source`` (with its edits) carried onto the model of ``frame``:
         moved rigidly with the head (ICP of the set) and then each onto the nearest surface point
-        (seed section 3). ``moved_mm`` says how far each had to move onto the surface."""
+        (the paper, section 3). ``moved_mm`` says how far each had to move onto the surface."""
         frame, source = self.check_frame(frame), self.check_frame(source)
-        rows = self.landmarks(source)["landmarks"]
+        rows = self._rows(source)
         points = np.array([[np.nan] * 3 if r["xyz"] is None else r["xyz"] for r in rows], np.float64)
         surface = self.model(frame).surface
         if surface.empty:
@@ -289,26 +308,26 @@ class MarkupTake:
                 raise MarkupError(422, f"landmark {c['landmark']} at frame {frame}: the position is {off:.2f} mm off "
                                        f"the model (at most {ON_SURFACE_MM} mm)")
             checked.append((c["landmark"], i, [float(v) for v in xyz]))
-        before = self.landmarks(frame)["landmarks"]
-        done = []
-        with self._journal_lock:
-            journal = Journal(self.store.engine_dir)
-            for lid, i, xyz in checked:
-                try:
-                    entry = journal.set(landmark_edits.TARGET, frame, lid, xyz, old=before[i]["xyz"])
-                except JournalError as e:
-                    raise MarkupError(507, f"{e} ({len(done)} of this batch written)") from None
-                done.append({"seq": entry.seq, "frame": frame, "landmark": lid, "xyz": xyz})
-        return done
+        before = self._rows(frame)
+        journal = Journal(self.store.engine_dir, wait=JOURNAL_WAIT)
+        try:
+            entries = journal.set_many(landmark_edits.TARGET, frame,
+                                       [(lid, xyz, before[i]["xyz"]) for lid, i, xyz in checked])
+        except JournalError as e:
+            raise MarkupError(507, str(e)) from None
+        except TimeoutError as e:
+            raise MarkupError(503, f"{e}; try again") from None
+        return [{"seq": e.seq, "frame": frame, "landmark": e.key, "xyz": e.new} for e in entries]
 
     def undo(self, redo: bool = False) -> dict:
-        with self._journal_lock:
-            journal = Journal(self.store.engine_dir)
-            try:
-                entry = journal.redo() if redo else journal.undo()
-            except JournalError as e:
-                raise MarkupError(409, str(e)) from None
-            target = journal.entry(entry.of)
+        journal = Journal(self.store.engine_dir, wait=JOURNAL_WAIT)
+        try:
+            entry = journal.redo() if redo else journal.undo()
+        except JournalError as e:
+            raise MarkupError(409, str(e)) from None
+        except TimeoutError as e:
+            raise MarkupError(503, f"{e}; try again") from None
+        target = journal.entry(entry.of)
         return {"seq": entry.seq, "op": entry.op, "frame": target.frame, "landmark": target.key}
 
     def summary(self) -> dict:

@@ -178,7 +178,22 @@ class Markup {
     $('keep').hidden = $('stored').hidden = !this.rows.some((r) => r.proposed);
     $('banner').hidden = this.projectedFrom === null;
     $('banner').textContent = this.projectedFrom === null ? '' : `projected from frame ${this.projectedFrom} (not saved yet)`;
+    this.showWarnings(stored.warnings);
     this.table();
+  }
+
+  // the warnings recorded about this frame ([{node, item, frame, text, values}]), under the frame's
+  // controls; a warning's values on hover
+  showWarnings(warnings) {
+    const list = $('warnings');
+    list.replaceChildren();
+    for (const w of warnings) {
+      const li = document.createElement('li');
+      li.textContent = `${w.item}: ${w.text}`;
+      li.title = Object.entries(w.values).map(([k, v]) => `${k}: ${JSON.stringify(v)}`).join('\n');
+      list.appendChild(li);
+    }
+    list.hidden = !warnings.length;
   }
 
   async toggleGeneric() {
