@@ -44,7 +44,7 @@ def figures(store, node, port="scan"):
     return got.median_mm, got.p95_mm, got.coverage, scan
 
 
-# issues 4 and 19 ask: median <= 0.3 mm, 95th percentile <= 1.5 mm, 98 % of the seen face within 2 mm.
+# the meshing targets: median <= 0.3 mm, 95th percentile <= 1.5 mm, 98 % of the seen face within 2 mm.
 # Measured here: poisson 0.14 / 0.55 / 96.9 %, screened 0.14 / 0.55 / 96.9 %, tsdf 0.21 / 0.77 / 98.2 %,
 # tsdf keeping only what two pods see 0.18 / 0.63 / 85.7 %.
 @pytest.mark.slow  # Poisson meshing of the module's take: about a minute

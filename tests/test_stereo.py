@@ -61,7 +61,7 @@ def write_take(root, folder, black):
 
 def test_depth_accuracy_at_default_noise(stereo_take):
     tmp, g, root = stereo_take
-    # issue 19 asks, on the face: median <= 0.4 mm, RMSE <= 0.9 mm and 95 % valid (0.21, 0.84, 95.2 % here)
+    # the depth targets, on the face: median <= 0.4 mm, RMSE <= 0.9 mm and 95 % valid (0.21, 0.84, 95.2 % here)
     err, valid = depth_errors(root)
     assert np.median(np.abs(err)) <= 0.4
     assert np.sqrt(np.mean(err ** 2)) <= 0.9
@@ -93,7 +93,7 @@ def test_bm_swaps_in_by_overlay(stereo_take, capsys):
     overlay.write_text(f"dcsflow: 1\nextends: {g.name}\noverride:\n  stereo: {{type: stereo.bm}}\n")
     assert cli.main(["run", str(overlay), "--store", str(tmp / "bm.dcs"), "--out", str(tmp / "out"), "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
-    assert r["nodes"]["stereo"]["ran"] == 1
+    assert r["nodes"]["stereo"]["ran"] == 2  # its depth ranges (the static item) and its one chunk
     err, valid = depth_errors(zarr.open_group(str(tmp / "bm.dcs"), mode="r"))
     assert np.median(np.abs(err)) <= 0.5 and valid >= 0.6
 
@@ -184,17 +184,18 @@ def _default_depth(root, node_type: str, **setting) -> np.ndarray:
 
 
 def _pod_depth(root, node_type: str, **changes) -> np.ndarray:
-    """Pod 1's depth in frame 0 through the node's own matchers with these params changed."""
+    """Pod 1's depth in frame 0 through the node's own matchers with these params changed (the
+    depth limits not given: those the take's stereo node found)."""
     from dcs_stereo import BM, SGBM
     from dcs_stereo.matching import Checks, match_pod
     from dcs_stereo.pair import pair, pods
     cls = {"stereo.sgbm": SGBM, "stereo.bm": BM}[node_type]
     p = {**{q.name: q.default for q in cls.params}, **changes}
     calib = root["nodes/rig/calibration"].attrs["value"]
+    found = root["nodes/stereo/depth_range"].attrs["value"]["pods"][1]
     _, left, right, _ = pods(calib)[1]
-    pr = pair(left, right)
-    lo, num = pr.disparity_range(p["near_mm"], p["far_mm"])
-    m, rm, wls = cls().matchers(p, lo, num)
+    pr = pair(left, right, p["near_mm"] or found["near_mm"], p["far_mm"] or found["far_mm"])
+    m, rm, wls = cls().matchers(p, *pr.disparity_range())
     mono = root["nodes/rig/mono"][0]
     return match_pod(pr, mono[2], mono[3], None, None, m, rm, wls, Checks.from_params(p), 1).depth
 

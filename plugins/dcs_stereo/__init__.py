@@ -1,4 +1,4 @@
-"""Stereo: depth from each calibrated pod's mono pair (issue 4). ``stereo.sgbm`` and ``stereo.bm``."""
+"""Stereo: depth from each calibrated pod's mono pair. ``stereo.sgbm`` and ``stereo.bm``."""
 
 from __future__ import annotations
 
@@ -9,16 +9,20 @@ import cv2
 import numpy as np
 
 from dcsflow.face import threads
-from dcsflow import FrameSpec, Node, Param, Port, RaggedSpec, hookimpl
+from dcsflow import FrameSpec, Node, Param, Port, RaggedSpec, SpecError, StaticSpec, hookimpl
 
+from .depthrange import SAMPLE_FRAME, DepthLimit, pod_range, warn_if_crowded
 from .matching import Checks, empty_points, match_pod
-from .pair import pair, pods, unpaired
+from .pair import PairError, pair, pods, unpaired
 
 _POOL = threads.pool(2, "stereo")
 
 _COMMON = (
-    Param("near_mm", "float", 650.0, "nearest depth to look for", min=10.0, max=100000.0, units="mm"),
-    Param("far_mm", "float", 1050.0, "farthest depth to look for", min=10.0, max=100000.0, units="mm"),
+    DepthLimit("near_mm", "float", None, "nearest depth to look for, along each pod's left camera's axis; absent "
+               "or 'auto': found per pod from the take's first frame (features matched across the pair)", min=10.0,
+               max=100000.0, units="mm"),
+    DepthLimit("far_mm", "float", None, "farthest depth to look for (as near_mm)", min=10.0, max=100000.0,
+               units="mm"),
     Param("block_size", "int", 3, "matching window (odd)", min=1, max=51, units="px"),
     Param("uniqueness", "int", 0, "uniqueness ratio (%): a match must beat the second best by this much (0: off; "
           "the left-right check and the WLS confidence reject ambiguous matches)", min=0, max=100),
@@ -59,12 +63,40 @@ class _Stereo(Node, abc.ABC):
               Port("colour", "images.colour", "colour cameras", optional=True),
               Port("calibration", "calibration", "the rig's cameras"))
     outputs = (Port("points", "pointcloud", "all pods' points in the rig frame, mm"),
-               Port("depth", "depth", "per pod, depth in its left camera's pixels (mm, 0 unknown)"))
+               Port("depth", "depth", "per pod, depth in its left camera's pixels (mm, 0 unknown)"),
+               Port("depth_range", "table", "per pod, the depths searched: {pods: [{pod, near_mm, far_mm, found "
+                    "(the limits found from the take), matches (features matched in its first frame)}]}"))
 
     def specs(self, params, inputs, types):
+        near, far = params["near_mm"], params["far_mm"]
+        if near is not None and far is not None and near >= far:
+            raise SpecError(f"params near_mm {near:g} and far_mm {far:g}: the nearest depth must be nearer than the "
+                            "farthest")
         mono = inputs["mono"]
         c, h, w = mono.frame_shape
-        return {"points": RaggedSpec(mono.n_frames), "depth": FrameSpec(mono.n_frames, (c // 2, h, w), "float32")}
+        return {"points": RaggedSpec(mono.n_frames), "depth": FrameSpec(mono.n_frames, (c // 2, h, w), "float32"),
+                "depth_range": StaticSpec(mono.n_frames)}
+
+    def static_frames(self, params):
+        return [SAMPLE_FRAME]
+
+    def compute_static(self, ctx):
+        """Each pod's depth range, from the params or found from the first frame (depthrange.py),
+        checked by rectifying the pair for it: PairError naming the pod if it cannot be."""
+        p, calib = ctx.params, ctx.static("calibration")
+        mono = ctx.read("mono")[0]
+        names = _mono_names(calib)
+        ranges = []
+        for pod, left, right, _ in pods(calib):
+            r = pod_range(pod, left, right, mono[names.index(left.name)], mono[names.index(right.name)],
+                          p["near_mm"], p["far_mm"], ctx.warn)
+            if r["near_mm"] is not None:
+                try:
+                    pair(left, right, r["near_mm"], r["far_mm"])
+                except PairError as e:
+                    raise PairError(f"pod {pod} ({left.name}, {right.name}): {e}") from None
+            ranges.append(r)
+        return {"depth_range": {"pods": ranges}}
 
     @abc.abstractmethod
     def matchers(self, params, min_disp: int, num_disp: int):
@@ -73,9 +105,10 @@ class _Stereo(Node, abc.ABC):
     def compute(self, ctx):
         p = ctx.params
         calib = ctx.static("calibration")
+        ranges = {r["pod"]: r for r in ctx.static("depth_range")["pods"]}
         mono = ctx.read("mono")
         colour = ctx.read("colour") if ctx.connected("colour") else None
-        names = [c["name"] for c in calib["cameras"] if c["role"] in ("left", "right")]
+        names = _mono_names(calib)
         colour_names = [c["name"] for c in calib["cameras"] if c["role"] == "colour"]
         pod_list = pods(calib)
         checks = Checks.from_params(p)
@@ -86,10 +119,9 @@ class _Stereo(Node, abc.ABC):
 
         def match(job):
             k, pod, left, right, li, ri, col, col_cam = job
-            pr = pair(left, right)
-            lo, num = pr.disparity_range(p["near_mm"], p["far_mm"])
-            m, rm, wls = self.matchers(p, lo, num)
-            return k, match_pod(pr, li, ri, col, col_cam, m, rm, wls, checks, pod)
+            pr = pair(left, right, ranges[pod]["near_mm"], ranges[pod]["far_mm"])
+            m, rm, wls = self.matchers(p, *pr.disparity_range())
+            return k, pr, match_pod(pr, li, ri, col, col_cam, m, rm, wls, checks, pod)
 
         for i, f in enumerate(ctx.frames):
             jobs = []
@@ -99,17 +131,25 @@ class _Stereo(Node, abc.ABC):
                 if texture < p["min_texture"]:
                     ctx.warn(f"pod {pod}: images hold no texture (std {texture:.1f} DN): no points", f)
                     continue
+                if ranges[pod]["near_mm"] is None:
+                    continue  # no depth range found: warned once for the take
                 col = colour[i, colour_names.index(col_cam.name)] if colour is not None and col_cam else None
                 jobs.append((k, pod, left, right, li, ri, col, col_cam))
 
             # Two pods at a time: OpenCV's matchers leave some of the cores idle, which the other
             # pod's NumPy work (reprojection, normals, colour) takes up. Results stay in pod order.
             parts = []
-            for k, res in _POOL.map(match, jobs):
+            for k, pr, res in _POOL.map(match, jobs):
                 depth[i, k] = res.depth
                 parts.append(res.points)
+                warn_if_crowded(ctx.warn, "its depths", res.depth, pr.near, pr.far, pod_list[k][0], f)
             clouds.append({k: np.concatenate([q[k] for q in parts]) for k in parts[0]} if parts else empty_points())
         return {"points": clouds, "depth": depth}
+
+
+def _mono_names(calibration: dict) -> list[str]:
+    """The mono cameras' names in the order of the mono images."""
+    return [c["name"] for c in calibration["cameras"] if c["role"] in ("left", "right")]
 
 
 def _with_wls(params, make):
@@ -129,7 +169,7 @@ def _with_wls(params, make):
 
 class SGBM(_Stereo):
     type = "stereo.sgbm"
-    version = 4
+    version = 5
     doc = ("Semi-global matching (OpenCV, 3-way) per pod, left-right checked, refined to sub-pixel against the images "
            "and smoothed, to rig-frame points.")
     params = _COMMON
@@ -151,7 +191,7 @@ _BM_CHANGES = {"block_size": {"default": 11, "min": 5}, "edge_radius": {"default
 
 class BM(_Stereo):
     type = "stereo.bm"
-    version = 4
+    version = 5
     doc = "Block matching (OpenCV) per pod: faster and coarser than stereo.sgbm; the same outputs."
     params = tuple(dataclasses.replace(p, **_BM_CHANGES.get(p.name, {})) for p in _COMMON)
 

@@ -183,16 +183,17 @@ def speed(quick: bool):
         mono = st.read_frames("rig", "mono", range(0, frames))
         calib = st.read_static("rig", "calibration")
         p = _defaults()
-        pairs = [pair(left, right) for _, left, right, _ in pods(calib)]  # rectification maps, once
         summary = dcsflow.run(g, str(tmp / "s.dcs"), str(tmp / "out"), progress=False)
         ours = summary.nodes["stereo"].seconds / frames
+        ranges = Store.open(str(tmp / "s.dcs")).read_static("stereo", "depth_range")["pods"]
+        pairs = [pair(left, right, r["near_mm"], r["far_mm"])  # rectification maps, once
+                 for (_, left, right, _), r in zip(pods(calib), ranges)]
         raw = 0.0
         for f in range(frames):
             for k, pr in enumerate(pairs):
                 rl = cv2.remap(mono[f, 2 * k], *pr.maps_left, cv2.INTER_LINEAR)
                 rr = cv2.remap(mono[f, 2 * k + 1], *pr.maps_right, cv2.INTER_LINEAR)
-                lo, num = pr.disparity_range(p["near_mm"], p["far_mm"])
-                m, rm, wls = SGBM().matchers(p, lo, num)
+                m, rm, wls = SGBM().matchers(p, *pr.disparity_range())
                 t1 = time.perf_counter()
                 dl, dr = m.compute(rl, rr), rm.compute(rr, rl)
                 wls.filter(dl, rl, disparity_map_right=dr)
@@ -205,5 +206,7 @@ def speed(quick: bool):
 BENCHMARKS = [Benchmark("stereo.middlebury", "bad-1.0 and bad-2.0 on the Middlebury motorcycle pair, holes counted, ours and "
                         "plain OpenCV with the same params", middlebury),
               Benchmark("stereo.synthetic", "depth against the synthetic rig's truth on the face and the whole head, "
-                        "both matchers", synthetic),
-              Benchmark("stereo.speed", "stereo per frame on the synthetic rig", speed)]
+                        "both matchers", synthetic,
+              covers=("dcs_synthetic", "dcsflow.face.camera")),
+              Benchmark("stereo.speed", "stereo per frame on the synthetic rig", speed,
+              covers=("dcs_synthetic",))]

@@ -180,11 +180,11 @@ def match_pod(pair: Pair, left: np.ndarray, right: np.ndarray, colour: np.ndarra
     ok = np.isfinite(d) & (d > 0)
     pixels = np.flatnonzero(ok)
     # rectified coordinates of each native pixel and its disparity, to 3D (what Q does, in float32)
-    f, cx, cy = (np.float32(v) for v in (pair.P1[0, 0], pair.P1[0, 2], pair.P1[1, 2]))
+    f, cx, cy = (np.float32(v) for v in (pair.focal, *pair.centre))
     z = np.float32(pair.focal * pair.baseline) / d.ravel()[pixels]
     rect = np.stack([(pair.back[0].ravel()[pixels] - cx) * (z / f), (pair.back[1].ravel()[pixels] - cy) * (z / f), z],
                     axis=1)
-    cam = rect @ pair.R1.astype(np.float32)                # left camera frame
+    cam = rect @ pair.to_rect.astype(np.float32)           # left camera frame
     depth = np.zeros(left.shape, np.float32)
     depth.flat[pixels] = cam[:, 2]
     world = (cam - pair.left.t.astype(np.float32)) @ pair.left.R.astype(np.float32)
