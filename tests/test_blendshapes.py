@@ -289,29 +289,14 @@ def test_fbx_reads_back_in_ufbx_with_named_animated_shapes(solved):
 
 
 def _usd_points(path, frames):
-    """The UsdSkel rig evaluated with pxr's UsdSkel API: rest points plus the animation's weighted
-    blend-shape offsets, moved by the joint's skinning transform."""
-    from pxr import Usd, UsdGeom, UsdSkel
-    stage = Usd.Stage.Open(str(path))
-    cache = UsdSkel.Cache()
-    root = next(UsdSkel.Root(p) for p in stage.Traverse() if p.IsA(UsdSkel.Root))
-    cache.Populate(root, Usd.PrimDefaultPredicate)
-    binding = cache.ComputeSkelBindings(root, Usd.PrimDefaultPredicate)[0]
-    skel = cache.GetSkelQuery(binding.GetSkeleton())
-    target = binding.GetSkinningTargets()[0].GetPrim()
-    api = UsdSkel.BindingAPI(target)
-    shapes = [UsdSkel.BlendShape(stage.GetPrimAtPath(p)) for p in api.GetBlendShapeTargetsRel().GetTargets()]
-    rest = np.array(UsdGeom.Mesh(target).GetPointsAttr().Get(), np.float64)
-    assert list(api.GetBlendShapesAttr().Get()) == list(skel.GetAnimQuery().GetBlendShapeOrder())
-    out = []
-    for f in frames:
-        p = rest.copy()
-        for wk, s in zip(skel.GetAnimQuery().ComputeBlendShapeWeights(f), shapes):
-            p[np.array(s.GetPointIndicesAttr().Get())] += wk * np.array(s.GetOffsetsAttr().Get())
-        m = np.array(skel.ComputeSkinningTransforms(f)[0])
-        out.append(p @ m[:3, :3] + m[3, :3])
-    names = list(api.GetBlendShapesAttr().Get())
-    return np.stack(out), names, stage.GetFramesPerSecond(), UsdGeom.GetStageMetersPerUnit(stage)
+    """The UsdSkel rig evaluated from what pxr's UsdSkel API reads of it: rest points plus the
+    animation's weighted blend-shape offsets, moved by the joint's skinning transform."""
+    rig = readback.usdskel_rig(path, list(frames))
+    assert rig["names"] == rig["order"]
+    points = rig["rest"] + np.einsum("ts,svc->tvc", rig["weights"], rig["offsets"])
+    joints = rig["joints"]
+    return (np.einsum("tvc,tcd->tvd", points, joints[:, :3, :3]) + joints[:, None, 3, :3], rig["names"], rig["fps"],
+            rig["meters_per_unit"])
 
 
 def test_usdskel_reads_back_in_pxr(solved):

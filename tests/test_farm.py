@@ -1,5 +1,5 @@
 """The Dask executor: a worker killed in the middle of an item loses nothing (the demo graph on Dask
-gives the serial run's bytes: tests/test_golden_exports.py)."""
+gives the serial run's bytes: tests/test_demo_exports.py)."""
 
 import os
 import signal

@@ -95,3 +95,83 @@ def _ufbx_materials(path: Path) -> list[dict]:
         diffuse = [t.texture.relative_filename for t in m.textures if t.material_prop == "DiffuseColor"]
         out.append({"name": m.name, "diffuse": diffuse[0] if diffuse else None, "faces": int(counts[k])})
     return out
+
+
+def ufbx_mesh(path: Path) -> dict:
+    """What ufbx reads of the first mesh's surface: its triangles [F, 3] (vertex ids), the UV of
+    each corner [F, 3, 2] (None without UVs) and the names of its first blend deformer's channels."""
+    return in_child(_ufbx_mesh, path)
+
+
+def _ufbx_mesh(path: Path) -> dict:
+    import ufbx
+    scene = ufbx.load_file(str(path), strict=True)
+    mesh = scene.meshes[0]
+    faces = np.array(list(mesh.vertex_indices), np.int64).reshape(-1, 3)
+    uv = None
+    if mesh.vertex_uv.exists:
+        values = np.array([[v.x, v.y] for v in mesh.vertex_uv.values])
+        uv = values[np.array(list(mesh.vertex_uv.indices), np.int64)].reshape(-1, 3, 2)
+    channels = []
+    blends = mesh.blend_deformers
+    if len(blends):
+        deformer = blends[0]
+        wrapped = deformer.channels
+        for i in range(len(wrapped)):
+            channel = wrapped[i]
+            channels.append(str(channel.name))
+            del channel
+        del wrapped, deformer
+    del blends, mesh, scene
+    return {"faces": faces, "uv": uv, "channels": channels}
+
+
+def usd_surface(path: Path, prim: str) -> dict:
+    """A UsdGeomMesh's triangles [F, 3], the UV of each corner [F, 3, 2] (primvars:st, None
+    without) and every texture file its materials' UsdUVTexture shaders name at any time, resolved
+    against the layer."""
+    from pxr import Usd, UsdGeom, UsdShade
+    stage = Usd.Stage.Open(str(path))
+    mesh = UsdGeom.Mesh(stage.GetPrimAtPath(prim))
+    faces = np.array(mesh.GetFaceVertexIndicesAttr().Get(), np.int64).reshape(-1, 3)
+    st = UsdGeom.PrimvarsAPI(mesh).GetPrimvar("st")
+    uv = np.array(st.ComputeFlattened(), np.float64).reshape(-1, 3, 2) if st else None
+    files = set()
+    for p in stage.Traverse():
+        shader = UsdShade.Shader(p)
+        if shader and shader.GetIdAttr().Get() == "UsdUVTexture":
+            attr = shader.GetInput("file").GetAttr()
+            for t in [Usd.TimeCode.Default()] + [Usd.TimeCode(s) for s in attr.GetTimeSamples()]:
+                files.add(Path(attr.Get(t).resolvedPath or (Path(path).parent / attr.Get(t).path)))
+    return {"faces": faces, "uv": uv, "textures": sorted(files)}
+
+
+def usdskel_rig(path: Path, times: list[float] | None = None) -> dict:
+    """A UsdSkel blend-shape rig as pxr's UsdSkel API reads it: the stage's fps and metersPerUnit,
+    the bound mesh's rest points [V, 3], its blend shapes' names and dense offsets [S, V, 3], and
+    the animation's blend-shape weights [T, S] and joint skinning transforms [T, 4, 4] (row-vector
+    convention) at ``times`` (by default each time sample of the weights), with those times."""
+    from pxr import Usd, UsdGeom, UsdSkel
+    stage = Usd.Stage.Open(str(path))
+    cache = UsdSkel.Cache()
+    root = next(UsdSkel.Root(p) for p in stage.Traverse() if p.IsA(UsdSkel.Root))
+    cache.Populate(root, Usd.PrimDefaultPredicate)
+    binding = cache.ComputeSkelBindings(root, Usd.PrimDefaultPredicate)[0]
+    skel = cache.GetSkelQuery(binding.GetSkeleton())
+    target = binding.GetSkinningTargets()[0].GetPrim()
+    api = UsdSkel.BindingAPI(target)
+    rest = np.array(UsdGeom.Mesh(target).GetPointsAttr().Get(), np.float64)
+    offsets = []
+    for p in api.GetBlendShapeTargetsRel().GetTargets():
+        shape = UsdSkel.BlendShape(stage.GetPrimAtPath(p))
+        dense = np.zeros_like(rest)
+        dense[np.array(shape.GetPointIndicesAttr().Get(), np.int64)] = np.array(shape.GetOffsetsAttr().Get())
+        offsets.append(dense)
+    anim = skel.GetAnimQuery()
+    if times is None:
+        times = sorted(UsdSkel.Animation(anim.GetPrim()).GetBlendShapeWeightsAttr().GetTimeSamples())
+    return {"fps": stage.GetFramesPerSecond(), "meters_per_unit": UsdGeom.GetStageMetersPerUnit(stage),
+            "rest": rest, "names": list(api.GetBlendShapesAttr().Get()),
+            "order": list(anim.GetBlendShapeOrder()), "offsets": np.array(offsets), "times": times,
+            "weights": np.array([np.array(anim.ComputeBlendShapeWeights(t)) for t in times]),
+            "joints": np.array([np.array(skel.ComputeSkinningTransforms(t)[0]) for t in times])}

@@ -1,5 +1,6 @@
 # The demo graph on 6 frames: every node of it runs and every exporter writes, in about a minute.
-# tests/test_golden_exports.py checks its exports against tests/data/golden/demo_short.json.
+# tests/test_demo_exports.py reads each of its exports back with a reader of its own and compares
+# it with the store arrays it was written from.
 dcsflow: 1
 extends: ../../../graphs/demo.yaml
 override:
