@@ -1,6 +1,6 @@
 # Landmarks to FAPs only: the synthetic performance's true landmarks through the encoder, beside
 # the reference FAPs it must meet (docs/faps.md); the FAPs written as a .fap file and replayed on
-# another face (a second identity), as the seed's section 5 has it.
+# another face (a second identity), as the paper's section 5 has it.
 dcsflow: 1
 nodes:
   - id: performance

@@ -479,6 +479,35 @@ def test_the_suite_bench_reads_every_count_of_pytests_summary():
     assert pytest_counts("INTERNALERROR> Traceback (most recent call last):") == {}
 
 
+def test_a_benchmark_runs_a_graph_through_the_driver_and_gets_its_summary(chain, capsys):
+    """run_graph: the driver's RunSummary, outputs beside the store, the driver's options passed on
+    (nothing printed on stdout); run_measured: the same in a fresh process, with its peak memory."""
+    from dcsflow import MeasuredRun, RunSummary, run_graph, run_measured
+    g, store, out = chain
+    first = run_graph(g, store, until="mean")
+    assert isinstance(first, RunSummary) and first.failed == 0
+    assert first.nodes["mean"].ran == 6 and "csv" not in first.nodes  # --until mean: the csv not planned
+    again = run_graph(g, store, force=("src",))
+    assert again.nodes["src"].ran == 5 and again.nodes["scaled"].cached == 5 and again.nodes["csv"].ran == 1
+    assert (store.parent / "out" / "csv.csv").exists() and capsys.readouterr().out == ""
+    measured = run_measured(g, store.parent / "fresh.dcs", out)
+    assert isinstance(measured, MeasuredRun) and measured.peak_mb > 10
+    assert measured.summary.ran == first.ran + again.nodes["csv"].ran and (out / "csv.csv").exists()
+
+
+def test_a_benchmark_graph_that_fails_is_an_error_naming_the_item(tmp_path):
+    from dcsflow import run_graph
+    g = write_graph(tmp_path, """\
+dcsflow: 1
+frame_chunk: 10
+nodes:
+  - {id: src, type: debug.ramp, params: {frames: 20}}
+  - {id: bad, type: debug.fail, params: {fail_at: [15]}, inputs: {x: src.y}}
+""")
+    with pytest.raises(RuntimeError, match=r"g\.yaml failed: bad frames 10-19: ValueError: asked to fail"):
+        run_graph(g, tmp_path / "t.dcs")
+
+
 def test_bench_without_json_reports_on_stdout(capsys):
     assert cli.main(["bench", "--quick", "--only", "engine.noop_rerun"]) == 0
     out = capsys.readouterr().out
@@ -514,4 +543,5 @@ def test_frames_says_which_whole_take_nodes_it_skips(chain, capsys):
     csv_status = json.loads(capsys.readouterr().out)["csv"]
     assert csv_status["stale"] == 1 and "a run with --frames leaves out" in csv_status["reasons"][0]
     r = run_json(capsys, g, "--store", store, "--out", out)
-    assert "skipped" not in r and r["nodes"]["csv"]["ran"] == 1  # the DESIGN's summary when --frames is not given
+    # the summary of docs/design.md, The command line, as it is without --frames
+    assert "skipped" not in r and r["nodes"]["csv"]["ran"] == 1

@@ -1,4 +1,4 @@
-"""The FAP encoder against a reference of the test's own: seed section 5 written out plainly here
+"""The FAP encoder against a reference of the test's own: the paper's section 5 written out plainly here
 from its text and from the MPEG-4 table as data/mpeg4/fap_table.csv gives it (per FAP: the
 feature point, the axis, the sign, the unit), on the synthetic truth with the true head pose taken
 out by hand. Nothing of dcsflow.face.fap or dcsflow.face.mpeg4 is used to make the reference.
@@ -35,7 +35,7 @@ def _unit(v):
 
 def _reference(marks, ids, poses):
     """FAPs [F, 68] of landmarks [F, L, 3] with the true head poses [F, 4, 4] (neutral head to rig):
-    the pose undone, then seed 5.2 (pivot at the ears, axes from ear and eye vectors) and each FAP
+    the pose undone, then the paper's section 5.2 (pivot at the ears, axes from ear and eye vectors) and each FAP
     as the point's displacement along its axis over its unit, in the neutral frame (frame 0)."""
     at = {k: i for i, k in enumerate(ids)}
     local_rig = np.einsum("fji,flj->fli", poses[:, :3, :3], marks - poses[:, None, :3, 3])  # R^T (x - t)

@@ -1,7 +1,8 @@
 """The import contract (docs/architecture.md): the engine imports nothing of dcsflow outside
 ``dcsflow.engine`` and no plugin; the face library imports the engine's public API (``dcsflow``)
 at most; plugins import the engine only through ``dcsflow``, never ``dcsflow.engine``. Read from
-the source with ``ast``, every import counted, those inside functions too."""
+the source with ``ast``, every import counted, those inside functions too. And no two modules of
+the engine import each other, by any path."""
 
 from __future__ import annotations
 
@@ -71,3 +72,33 @@ def test_the_checker_sees_a_forbidden_import(tmp_path):
     bad.write_text("def f():\n    from dcsflow.engine.store import Store\n    from ..x import y\n")
     assert "dcsflow.engine.store" in imports_of(bad, "dcs_bad.sub")
     assert "dcs_bad.x" in imports_of(bad, "dcs_bad.sub")
+
+
+def import_cycles(folder: Path, package: str) -> list[list[str]]:
+    """The circles of imports among the modules of one package folder (``package`` its dotted
+    name), each as the modules' names in order. Every import counts, those inside functions too:
+    an import deferred into a function still makes each module need the other (a circle that
+    only works while one of them imports lazily), so deferring one is no way out of a circle."""
+    import networkx as nx
+    modules = {p.stem: p for p in folder.glob("*.py") if p.stem != "__init__"}
+    graph = nx.DiGraph()
+    graph.add_nodes_from(modules)
+    for name, path in modules.items():
+        for imported in imports_of(path, package):
+            target = imported.removeprefix(f"{package}.").split(".")[0]
+            if imported.startswith(f"{package}.") and target in modules and target != name:
+                graph.add_edge(name, target)
+    return sorted(sorted(c) for c in nx.simple_cycles(graph))
+
+
+def test_the_engine_has_no_import_circle():
+    assert import_cycles(ROOT / "dcsflow" / "engine", "dcsflow.engine") == []
+
+
+def test_the_circle_checker_sees_a_circle_made_inside_a_function(tmp_path):
+    """Two modules that import each other, one at the top and one inside a function (as a circle
+    is usually kept working), and a third importing one of them: the circle is found, once."""
+    (tmp_path / "a.py").write_text("from . import b\n")
+    (tmp_path / "b.py").write_text("def f():\n    from .a import g\n")
+    (tmp_path / "c.py").write_text("from .a import x\n")
+    assert import_cycles(tmp_path, "pkg") == [["a", "b"]]

@@ -1,4 +1,4 @@
-"""landmarks.read: landmarks given in other tools' files, into a take (issue 17)."""
+"""landmarks.read: landmarks given in other tools' files, into a take."""
 
 import json
 

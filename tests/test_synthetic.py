@@ -96,7 +96,7 @@ def test_landmarks_are_mesh_vertices(long_take):
 
 
 def test_the_skull_holds_the_ears_and_eye_corners(long_take):
-    """The pivot and the six rigid landmarks move only with the head (the seed's head pose rests on it),
+    """The pivot and the six rigid landmarks move only with the head (the paper's head pose rests on it),
     while the face around them performs."""
     from dcsflow.face import fap
     lmset = landmarks.load_set()

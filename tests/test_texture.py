@@ -1,4 +1,4 @@
-"""Textures (issue 21): the UV atlas and its checks, pull-push filling, and texture.bake on a
+"""Textures: the UV atlas and its checks, pull-push filling, and texture.bake on a
 synthetic take against the true albedo laid out by the benchmark's own rasterizer; a camera out of
 balance evened out; a dropped camera image and a mesh without UVs named."""
 

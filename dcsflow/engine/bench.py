@@ -6,17 +6,19 @@ ratio or a budget on this machine, and states its target. ``--quick`` runs small
 
 from __future__ import annotations
 
-import io
-import json
 import numbers
 import os
+import pickle
 import platform
 import subprocess
 import sys
-from contextlib import redirect_stdout
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
+
+if TYPE_CHECKING:
+    from .driver import RunSummary
 
 
 @dataclass
@@ -50,6 +52,13 @@ class Benchmark:
     name: str
     doc: str
     run: Callable[[bool], list[Figure]]
+    #: the packages and modules (dotted names) whose code its figures depend on besides the package
+    #: defining ``run``: a change to one makes its table in the docs stale (dcsflow.engine.staleness)
+    covers: tuple[str, ...] = ()
+
+    def covered(self) -> tuple[str, ...]:
+        """What its figures depend on: the package defining ``run``, and ``covers``."""
+        return tuple(dict.fromkeys((self.run.__module__.rsplit(".", 1)[0], *self.covers)))
 
 
 def _cpuinfo(key: str) -> str:
@@ -78,43 +87,59 @@ def machine() -> dict:
             "vector_units": _vector_units(), "python": platform.python_version(), "system": platform.platform()}
 
 
-def run_graph(graph: Path, store: Path, *extra: str) -> dict:
-    """``dcsflow run GRAPH --store STORE --json`` (outputs beside the store, in ``out``), in this
-    process: its JSON summary; RuntimeError if the run fails."""
-    from . import cli
-    buf = io.StringIO()
-    with redirect_stdout(buf):
-        code = cli.main(["run", str(graph), "--store", str(store), "--out", str(store.parent / "out"), "--json", *extra])
-    if code != 0:
-        raise RuntimeError(f"the benchmark's graph failed (exit {code})")
-    return json.loads(buf.getvalue().strip().splitlines()[-1])
+def run_graph(graph: Path | str, store: Path | str, out: Path | str | None = None, **options) -> RunSummary:
+    """Run a graph in this process, as ``dcsflow run GRAPH --store STORE`` does, its outputs in
+    ``out`` (by default ``out`` beside the store): the driver's summary. ``options`` are the
+    driver's (``dcsflow.run``): ``until``, ``force``, ``frames``, ``executor``, ``scheduler``,
+    ``workers``... A graph or a store that is not right raises as the driver raises it
+    (GraphErrors, UserError, StoreError); RuntimeError if a work item fails."""
+    from . import driver
+    from . import graph as graph_mod
+    summary = driver.run(graph_mod.load(graph), str(store), str(out or Path(store).parent / "out"),
+                         progress=False, warn=_warn, **options)
+    if summary.failed:
+        raise RuntimeError(f"the benchmark's graph {Path(graph).name} failed: {'; '.join(summary.failures)}")
+    return summary
 
 
-# a run in a fresh interpreter that reports its peak resident memory (VmHWM: ru_maxrss would carry
-# the parent's peak across fork and exec)
-_MEASURED = """
-import io, json, resource, sys
-from contextlib import redirect_stdout
-from dcsflow.engine import cli
-buf = io.StringIO()
-with redirect_stdout(buf):
-    code = cli.main(["run", *sys.argv[1:], "--json"])
-summary = json.loads(buf.getvalue().strip().splitlines()[-1])
-try:
-    hwm = next(int(line.split()[1]) for line in open("/proc/self/status") if line.startswith("VmHWM:"))
-except (OSError, StopIteration):
-    hwm = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print(json.dumps({"code": code, "summary": summary, "peak_mb": hwm / 1024}))
-"""
+def _warn(line: str) -> None:
+    print(f"warning: {line}", file=sys.stderr)
 
 
-def run_measured(graph: Path, store: Path | str, *extra: str, out: Path | None = None) -> dict:
-    """``dcsflow run GRAPH --store STORE`` (outputs in ``out``, by default beside a local store) in
-    a fresh process: {"summary": its JSON summary, "peak_mb": its peak resident memory};
-    RuntimeError if it fails."""
-    out = out or Path(store).parent / "out"
-    done = subprocess.run([sys.executable, "-c", _MEASURED, str(graph), "--store", str(store),
-                           "--out", str(out), *extra], capture_output=True, text=True, check=False)
-    if done.returncode != 0:
-        raise RuntimeError(f"the benchmark's graph {graph.name} failed: {done.stderr[-2000:]}")
-    return json.loads(done.stdout.strip().splitlines()[-1])
+@dataclass
+class MeasuredRun:
+    """A graph run in a process of its own (``run_measured``)."""
+
+    summary: RunSummary  # the driver's summary of the run
+    peak_mb: float  # the process's peak resident memory, MB
+
+
+# the fresh interpreter of run_measured: it reads the call from, and writes its MeasuredRun to, the
+# folder it is given
+_MEASURED = "import sys; from dcsflow.engine.bench import _measure_here; _measure_here(sys.argv[1])"
+
+
+def run_measured(graph: Path | str, store: Path | str, out: Path | str | None = None, **options) -> MeasuredRun:
+    """``run_graph(graph, store, out, **options)`` in a fresh process, so that its peak resident
+    memory is its own: the driver's summary and that peak. RuntimeError if the run fails (with the
+    end of what the process printed on stderr)."""
+    with tempfile.TemporaryDirectory() as folder:
+        (Path(folder) / "call.pickle").write_bytes(pickle.dumps((graph, store, out, options)))
+        done = subprocess.run([sys.executable, "-c", _MEASURED, folder], capture_output=True, text=True, check=False)
+        if done.returncode != 0:
+            raise RuntimeError(f"the benchmark's graph {Path(graph).name} failed: {done.stderr[-2000:]}")
+        return pickle.loads((Path(folder) / "run.pickle").read_bytes())
+
+
+def _measure_here(folder: str) -> None:
+    """The fresh process of ``run_measured``: the run, then the process's peak resident memory
+    (VmHWM: ru_maxrss would carry the parent's peak across fork and exec)."""
+    graph, store, out, options = pickle.loads((Path(folder) / "call.pickle").read_bytes())
+    summary = run_graph(graph, store, out, **options)
+    try:
+        with open("/proc/self/status") as f:
+            kib = next(int(line.split()[1]) for line in f if line.startswith("VmHWM:"))
+    except (OSError, StopIteration):
+        import resource
+        kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    (Path(folder) / "run.pickle").write_bytes(pickle.dumps(MeasuredRun(summary, kib / 1024)))

@@ -48,19 +48,6 @@ class GraphErrors(Exception):
         self.errors = errors
 
 
-class NodeFailure(Exception):
-    """A work item failed while running; carries the node and the frames it covered."""
-
-    def __init__(self, node: str, frames: tuple[int, int] | None, message: str):
-        where = f"node '{node}'"
-        if frames is not None:
-            where += f" frames {frames[0]}-{frames[1] - 1}"
-        super().__init__(f"{where}: {message}")
-        self.node = node
-        self.frames = frames
-        self.message = message
-
-
 class StoreError(Exception):
     """The store cannot be used as asked (locked, damaged, wrong version)."""
 

@@ -1,13 +1,13 @@
 """Temporal footprints: which input frames a work item over output frames [a, b) reads.
 
-DESIGN section 3. Every footprint answers one question for the planner, ``reads(a, b, n,
+docs/design.md, Footprints. Every footprint answers one question for the planner, ``reads(a, b, n,
 keyframes)``, a list of frame ranges of each per-frame input; the segmented footprint also says
 whether an item carries state from the frame before it. A node's context refuses reads outside
 its footprint, so a cache key built from the footprint covers everything the node looked at.
 
 A footprint is ``separable`` when each output frame is a function of what that frame alone reads
 (``reads(f, f + 1, ...)``), whatever other frames the item covers: local, window and reference
-are, by their definition (DESIGN section 3). The engine then recomputes only the output frames
+are, by their definition (docs/design.md, Footprints). The engine then recomputes only the output frames
 whose reads changed and keeps the rest of the item (``affected``). A node that couples the frames
 of an item (a solve over its whole window) says so with ``Window(h, coupled=True)``.
 """

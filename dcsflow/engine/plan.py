@@ -5,7 +5,7 @@ clipped to the take; chunk ``STATIC`` (-1) produces the node's static outputs; a
 node has the single chunk 0 over every frame. The plan is a value: plain dataclasses that can be
 printed, pickled and sent to a worker.
 
-The cache key of an item (DESIGN section 4) hashes the node's signature (type, version, the params
+The cache key of an item (docs/design.md, Cache keys) hashes the node's signature (type, version, the params
 that affect output, with files standing for their content), the item's frames, and the digests of
 exactly what it reads: the input frames of its footprint with halo, static inputs, its own static
 outputs, the journal edits of the frames it reads, and for a segmented node its own output at

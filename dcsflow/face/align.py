@@ -1,4 +1,5 @@
-"""Aligning a base head with landmarks to a frame's scan (seed section 3), and snapping points onto it.
+"""Aligning a base head with landmarks to a frame's scan (the paper, section 3: docs/design.md,
+References), and snapping points onto it.
 
 The rigid steps every placement shares (Kabsch, rigid ICP, the frame that faces the cameras, a
 start from placed landmarks), and the route for any base mesh other than the ICT head: rigid ICP,

@@ -21,7 +21,7 @@ def expressions(set_path: str = str(landmarks.DEFAULT_SET), placement_path: str 
 
     The ICT blendshapes move the ears by up to 1.5 mm in a smile and the ear lobes by 2 mm when
     the jaw opens, and the eye corners by 0.6 mm in a blink; on a real head the auricle and the
-    canthal tendons hold these to the skull, and the seed's head pose (section 5.3) rests on it.
+    canthal tendons hold these to the skull, and the paper's head pose (section 5.3) rests on it.
     The deltas fade out within 30-42 mm of each ear's centre and 2-7 mm of each eye corner.
     """
     model = ict.load()

@@ -1,6 +1,7 @@
-"""A generic mesh conformed to a frame's scan (seed section 4, after Ju and Siebert).
+"""A generic mesh conformed to a frame's scan (the paper, section 4, after Ju and Siebert; both in
+docs/design.md, References).
 
-Two stages, as the seed describes them:
+Two stages, as the paper describes them:
 
 1. Global mapping: a thin-plate spline with an affine part, fitted to the landmark
    correspondences (generic landmarks -> the frame's landmarks), moves every vertex of the

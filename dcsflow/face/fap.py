@@ -1,9 +1,9 @@
-"""MPEG-4 FAPs from landmarks and back (seed section 5).
+"""MPEG-4 FAPs from landmarks and back (the paper, section 5; docs/design.md, References).
 
 ``neutral_face`` measures what every FAP is relative to, on the neutral frame: the pivot (mean of
-the ten ear points), the head axes (seed 5.2), the five FAPUs (seed 5.1) and the neutral landmarks
-in the head frame. ``encode`` turns landmark frames into FAPs (seed 5.3, 5.4); ``decode`` applies
-FAPs to any face's neutral landmarks.
+the ten ear points), the head axes (section 5.2), the five FAPUs (section 5.1) and the neutral
+landmarks in the head frame. ``encode`` turns landmark frames into FAPs (sections 5.3 and 5.4);
+``decode`` applies FAPs to any face's neutral landmarks.
 
 FAPU measurements (the repository's data/mpeg4/fapu.csv), in the head frame of the neutral face:
   IRISD0 = |3.1.y - 3.3.y| and |3.2.y - 3.4.y|, averaged over both eyes
@@ -25,8 +25,8 @@ from .landmarks import LandmarkSet
 
 EARS_LEFT = ("10.1", "10.3", "10.5", "10.7", "10.9")
 EARS_RIGHT = ("10.2", "10.4", "10.6", "10.8", "10.10")
-RIGID = ("3.7", "3.11", "3.8", "3.12", "10.9", "10.10")  # eye corners and the ears' top joins (seed 5.3)
-EXCLUDED_GROUPS = (1, 5, 6)  # visemes/expressions, cheeks and tongue: not measured (seed section 5)
+RIGID = ("3.7", "3.11", "3.8", "3.12", "10.9", "10.10")  # eye corners and the ears' top joins (the paper, 5.3)
+EXCLUDED_GROUPS = (1, 5, 6)  # visemes/expressions, cheeks and tongue: not measured (the paper, section 5)
 
 
 class FapError(ValueError):
@@ -73,7 +73,7 @@ class NeutralFace:
 def supported_mask(lmset: LandmarkSet, encode_cheeks: bool = False) -> np.ndarray:
     """FAPs the set can give: translations of points it has, plus head rotation when it has the
     rigid points and the ears; never visemes, expressions, tongue, eyeballs or pupils, and cheeks
-    only on request (the seed leaves them out)."""
+    only on request (the paper leaves them out)."""
     mask = np.zeros(mpeg4.N_FAPS, bool)
     excluded = set(EXCLUDED_GROUPS) - ({5} if encode_cheeks else set())
     for f in mpeg4.faps():
@@ -181,7 +181,7 @@ class Encoded:
 
 
 def encode(landmarks: np.ndarray, neutral: NeutralFace, lmset: LandmarkSet, first_frame: int = 0) -> Encoded:
-    """FAPs of landmark frames [F, L, 3] (mm) against a neutral face (seed 5.3 and 5.4)."""
+    """FAPs of landmark frames [F, L, 3] (mm) against a neutral face (the paper, sections 5.3 and 5.4)."""
     x = np.asarray(landmarks, np.float64)
     ears = lmset.indices(EARS_LEFT + EARS_RIGHT)
     rigid = lmset.indices(RIGID)

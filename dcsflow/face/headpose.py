@@ -1,7 +1,7 @@
 """Rigid head pose: the neutral orientation, per-frame rotations by SVD, and Euler angles.
 
-Following seed section 5.2 and 5.3. All functions are vectorised over frames; positions are rows
-(``[..., 3]``), so a rotation R applies as ``x @ R.T``.
+Following sections 5.2 and 5.3 of the paper (docs/design.md, References). All functions are
+vectorised over frames; positions are rows (``[..., 3]``), so a rotation R applies as ``x @ R.T``.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 
 def neutral_axes(x_vectors: np.ndarray, z_vectors: np.ndarray) -> np.ndarray:
-    """The head's axes from vectors expected along x and along z (seed section 5.2).
+    """The head's axes from vectors expected along x and along z (the paper, section 5.2).
 
     p = the normalised sum of the x vectors, q likewise for z; r = p x q, q = r x p. The result is
     the rotation A whose rows are the head's x, y, z axes in rig coordinates (so ``x @ A.T`` maps
@@ -33,7 +33,7 @@ def neutral_axes(x_vectors: np.ndarray, z_vectors: np.ndarray) -> np.ndarray:
 
 
 def rotation_to_key(key: np.ndarray, current: np.ndarray) -> np.ndarray:
-    """Rotations [F, 3, 3] taking each frame's rigid points back to the key frame's (seed 5.3).
+    """Rotations [F, 3, 3] taking each frame's rigid points back to the key frame's (the paper, section 5.3).
 
     ``key`` [N, 3] and ``current`` [F, N, 3] are rigid points with the pivot already subtracted.
     c = 1/N sum x1 x2^T; c = u w v^T; R = u D v^T with D = diag(1, 1, 1 / det(u v^T)), so that

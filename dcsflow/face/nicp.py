@@ -10,7 +10,7 @@ stage pairs points, then solves one sparse linear system for the displacement of
   + landmark_weight * sum_l |x_l - t_l|^2   the landmarks held on their targets
   + stiffness * membrane(x - start)         the displacement field kept smooth
 
-Where this differs from the paper, and why:
+Where this differs from Amberg et al., and why:
 - The stiffness term is the membrane energy of the displacement (the mesh's graph Laplacian),
   not of per-vertex affine transforms: a system of V unknowns per coordinate instead of 4V, a
   fifth of the cost, and the three coordinates share one factorisation.

@@ -1,4 +1,4 @@
-"""Benchmarks of the blend-shape solve (issue 22): the weights solved from a synthetic take's
+"""Benchmarks of the blend-shape solve: the weights solved from a synthetic take's
 conformed and smoothed mesh (and from its tracked landmarks alone) against the performance's true
 weights, the face re-made from them against the mesh they were solved from, and the solve's
 speed against scipy's lsq_linear run per frame as its documentation shows."""
@@ -84,7 +84,7 @@ def _accuracy(frames: int, subject: str, label: str, gated: bool) -> list[Figure
     def rmse(a, b):
         return float(np.sqrt(np.mean(np.sum((a[:, face] - b[:, face]) ** 2, axis=-1))))
 
-    seconds = summary["nodes"]["solve"]["seconds"]
+    seconds = summary.nodes["solve"].seconds
     remade_rmse = rmse(remade, smoothed)
     figures = _weight_figures(f"{label}: from the conformed, smoothed mesh ({frames} frames)",
                               root["nodes/solve/weights"][...], truth, names, seen, gated)
@@ -159,6 +159,9 @@ def speed(quick: bool) -> list[Figure]:
 
 BENCHMARKS = [
     Benchmark("blendshapes.accuracy", "blend-shape weights solved from a synthetic take's conformed mesh and its "
-              "landmarks, against the true weights", accuracy),
-    Benchmark("blendshapes.speed", "the bounded solve of 57 shapes on the ICT head against lsq_linear", speed),
+              "landmarks, against the true weights", accuracy,
+              covers=("dcs_conform", "dcs_filter", "dcs_fap", "dcs_synthetic", "dcs_stereo", "dcs_mesh",
+                      "dcs_landmarks", "dcsflow.face")),
+    Benchmark("blendshapes.speed", "the bounded solve of 57 shapes on the ICT head against lsq_linear", speed,
+              covers=("dcsflow.face.bounded",)),
 ]

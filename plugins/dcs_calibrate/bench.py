@@ -1,4 +1,4 @@
-"""Benchmarks of the calibration (issue 26): a synthetic board take of 40 frames calibrated against
+"""Benchmarks of the calibration: a synthetic board take of 40 frames calibrated against
 the rig's true calibration, beside OpenCV's per-camera calibrateCamera as its tutorial runs it;
 then stereo and the scans of a face filmed by the same rig, with the calibration found and with
 the true one, against the true depth and the true face."""
@@ -109,7 +109,7 @@ def calibration(quick: bool) -> list[Figure]:
         to_truth = accuracy.alignment(found, truth)
         depth = {n: _depth_error(store, f"stereo_{n}") for n in ("true", "found")}
         scan = {n: _scan_error(store, f"scan_{n}", to_truth if n == "found" else np.eye(4)) for n in ("true", "found")}
-    seconds = summary["nodes"]["calibrate"]["seconds"]
+    seconds = summary.nodes["calibrate"].seconds
     figures = []
     for key, limit, unit, label in (("focal_pct", 0.2, "%", "focal length error"),
                                     ("principal_px", 1.0, "px", "principal point error"),
@@ -140,4 +140,6 @@ def calibration(quick: bool) -> list[Figure]:
 
 
 BENCHMARKS = [Benchmark("calibrate.board", "a rig calibrated from a synthetic ChArUco take against its true "
-                        "calibration, and stereo and scans with it against the true calibration's", calibration)]
+                        "calibration, and stereo and scans with it against the true calibration's", calibration,
+              covers=("dcs_synthetic", "dcs_stereo", "dcs_mesh", "dcsflow.face.camera", "dcsflow.face.board",
+                      "dcsflow.face.calibfiles"))]

@@ -1,4 +1,4 @@
-"""The conformer (issue 7): one generic mesh fitted to every frame's scan."""
+"""The conformer: one generic mesh fitted to every frame's scan."""
 
 from dcsflow import hookimpl
 

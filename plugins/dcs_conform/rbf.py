@@ -1,4 +1,4 @@
-"""``conform.rbf``: the generic mesh conformed to every frame's scan (seed section 4; dcsflow.conform)."""
+"""``conform.rbf``: the generic mesh conformed to every frame's scan (the paper, section 4; dcsflow.conform)."""
 
 from __future__ import annotations
 

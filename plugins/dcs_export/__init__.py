@@ -1,4 +1,4 @@
-"""Exporters (issue 4 onwards): files for other packages, written into the run's output folder."""
+"""Exporters: files for other packages, written into the run's output folder."""
 
 from dcsflow import hookimpl
 

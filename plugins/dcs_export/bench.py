@@ -1,4 +1,4 @@
-"""Benchmarks of the exporters (issue 9): seconds to write a take of the 11k-vertex ICT skin, and
+"""Benchmarks of the exporters: seconds to write a take of the 11k-vertex ICT skin, and
 whether their memory grows with the take (the same exporter on a take four times as long)."""
 
 from __future__ import annotations
@@ -41,8 +41,8 @@ nodes:
 
 def _measure(graph: Path, store: Path, node: str) -> dict:
     """One exporter, forced, in a fresh process: its seconds and the process's peak memory."""
-    done = run_measured(graph, store, "--until", node, "--force", node)
-    return {"seconds": done["summary"]["nodes"][node]["seconds"], "peak_mb": done["peak_mb"]}
+    done = run_measured(graph, store, until=node, force=(node,))
+    return {"seconds": done.summary.nodes[node].seconds, "peak_mb": done.peak_mb}
 
 
 def _skin_error(store: Path) -> Figure:
@@ -111,4 +111,5 @@ def exporters(quick: bool):
     return figures
 
 
-BENCHMARKS = [Benchmark("export", "exporters: speed and memory on long takes", exporters)]
+BENCHMARKS = [Benchmark("export", "exporters: speed and memory on long takes", exporters,
+              covers=("dcsflow.face",))]

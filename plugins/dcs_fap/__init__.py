@@ -1,4 +1,5 @@
-"""MPEG-4 FAPs (issue 8): the encoder of seed section 5, .fap files, a decoder, exaggeration and re-timing."""
+"""MPEG-4 FAPs: the encoder of the paper's section 5 (docs/design.md, References), .fap files, a
+decoder, exaggeration and re-timing."""
 
 from dcsflow import hookimpl
 

@@ -1,4 +1,4 @@
-"""Benchmark of the FAP encoder: frames a second, through the node's own function (issue 8)."""
+"""Benchmark of the FAP encoder: frames a second, through the node's own function."""
 
 from __future__ import annotations
 
@@ -38,4 +38,5 @@ def encode(quick: bool):
             Figure("the same / the SVDs alone", round(rate / svd, 3), "ratio", "(for information)", True)]
 
 
-BENCHMARKS = [Benchmark("fap.encode", "the FAP encoder's throughput", encode)]
+BENCHMARKS = [Benchmark("fap.encode", "the FAP encoder's throughput", encode,
+              covers=("dcsflow.face.fap", "dcsflow.face.mpeg4", "dcsflow.face.headpose"))]

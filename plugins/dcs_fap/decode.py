@@ -1,4 +1,4 @@
-"""``fap.decode``: FAPs applied to any face's neutral landmarks (seed section 5: FAPs drive any face)."""
+"""``fap.decode``: FAPs applied to any face's neutral landmarks (the paper, section 5: FAPs drive any face)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``fap.encode``: landmark motion as MPEG-4 FAPs, exactly as seed section 5 does it."""
+"""``fap.encode``: landmark motion as MPEG-4 FAPs, exactly as the paper's section 5 does it."""
 
 from __future__ import annotations
 
@@ -21,8 +21,8 @@ def landmark_ids(params, spec) -> landmarks.LandmarkSet:
 class Encode(Node):
     type = "fap.encode"
     version = 1
-    doc = ("MPEG-4 FAPs from landmarks (seed section 5): FAP units on the neutral frame, the pivot as the mean of "
-           "the ten ear points, the head axes from the ear and eye vectors, each frame's head rotation by SVD "
+    doc = ("MPEG-4 FAPs from landmarks (the paper, section 5): FAP units on the neutral frame, the pivot as the "
+           "mean of the ten ear points, the head axes from the ear and eye vectors, each frame's head rotation by SVD "
            "of the six rigid landmarks, then each FAP as its point's displacement along its axis over its unit. "
            "FAPs 48-50 are the head's pitch, yaw and roll.")
     inputs = (Port("landmarks", "landmarks", "landmarks per frame, mm"),)
@@ -32,7 +32,7 @@ class Encode(Node):
     params = (
         Param("neutral_frame", "int", 0, "the frame whose face is neutral (FAP units and key orientation)",
               min=0, max=10_000_000),
-        Param("encode_cheeks", "bool", False, "also encode FAPs 39-42 (the seed leaves cheeks out)"),
+        Param("encode_cheeks", "bool", False, "also encode FAPs 39-42 (the paper leaves cheeks out)"),
         Param("landmark_set", "path", None, "landmark set, if the landmarks input carries no ids"),
     )
 

@@ -1,4 +1,4 @@
-"""The FAP pre-visualisation (seed section 6, figure 13): FAPs applied to a set of facial landmarks,
+"""The FAP pre-visualisation (the paper, section 6, figure 13): FAPs applied to a set of facial landmarks,
 drawn in 3D as an outline of the facial features, front and three-quarter views side by side.
 
 The face is the ICT head's neutral landmarks (its own FAP units); any other face's neutral

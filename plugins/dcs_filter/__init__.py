@@ -1,4 +1,4 @@
-"""Temporal filters (issue 7): per-vertex Gaussian smoothing through the take."""
+"""Temporal filters: per-vertex Gaussian smoothing through the take."""
 
 from dcsflow import hookimpl
 

@@ -1,5 +1,5 @@
 """``filter.gaussian`` and ``filter.gaussian_landmarks``: each vertex (or landmark) trajectory
-convolved with the seed's symmetric Gaussian kernel (seed section 4).
+convolved with the symmetric Gaussian kernel of the paper (docs/design.md, References), section 4.
 
 The kernel has sigma in frames and reaches ceil(4 sigma) frames each way; at the ends of the take
 it is cut off and renormalised, so an item that reads its frames plus that halo computes exactly
@@ -18,11 +18,6 @@ import numpy as np
 from dcsflow import FrameSpec, Node, Param, Port, SpecError, Window
 from dcsflow.face import vertexmap
 from dcsflow.face import headpose
-
-
-def cutoff_hz(sigma: float, fps: float) -> float:
-    """The half-power (-3 dB) frequency of a Gaussian of sigma frames at fps."""
-    return math.sqrt(math.log(2)) * fps / (2 * math.pi * sigma)
 
 
 def halo(sigma: float) -> int:

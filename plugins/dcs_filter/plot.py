@@ -1,5 +1,5 @@
 """``dcsflow plot trajectory``: one vertex's path through the take before and after a filter
-(the seed's figure 8), drawn with OpenCV as a PNG: x, y and z against the frame, one panel each."""
+(the paper's figure 8), drawn with OpenCV as a PNG: x, y and z against the frame, one panel each."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Landmarks (issue 5): placing the set on a take, tracking it, and the person's corrections."""
+"""Landmarks: placing the set on a take, tracking it, and the person's corrections."""
 
 from dcsflow import hookimpl
 

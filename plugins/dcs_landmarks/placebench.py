@@ -1,4 +1,4 @@
-"""Benchmark of ``landmarks.place`` on faces the fitters were not built from (issue 17): seeded
+"""Benchmark of ``landmarks.place`` on faces the fitters were not built from: seeded
 identities drawn over all 100 of ICT-FaceKit's identity shapes (the fitters fit the first 30),
 filmed by the synthetic rig; and the real james scan as given, turned and in metres."""
 
@@ -106,4 +106,5 @@ def place(quick: bool):
 
 
 BENCHMARKS = [Benchmark("landmarks.place", "landmark placement on out-of-basis identities and on james in any pose "
-                        "and unit", place)]
+                        "and unit", place,
+              covers=("dcs_synthetic", "dcsflow.face"))]

@@ -1,4 +1,4 @@
-"""``landmarks.project``: the geometric tracker for model sequences without images (seed section 3).
+"""``landmarks.project``: the geometric tracker for model sequences without images (the paper, section 3).
 
 Each frame: the previous frame's landmarks, as one rigid body, are aligned to this frame's scan by
 ICP (the head's motion), then each is projected onto the surface and refined locally: a second,

@@ -1,4 +1,4 @@
-"""Meshers: one scan mesh per frame from the pods' points or depth maps (issue 4).
+"""Meshers: one scan mesh per frame from the pods' points or depth maps.
 
 ``mesh.poisson`` (Open3D), ``mesh.screened_poisson`` (pymeshlab), ``mesh.tsdf`` (Open3D TSDF
 fusion of the depth maps), and ``mesh.from_sequence`` for takes that come as a mesh sequence. The

@@ -1,6 +1,6 @@
 """Mesher benchmarks: each mesher's scan against the true surface, seconds a frame of each on the
 synthetic rig's stereo points, and what the rig's layout does to the face the scans cover (the
-seed's corners against the arc)."""
+paper's corners against the arc)."""
 
 from __future__ import annotations
 
@@ -48,7 +48,8 @@ def speed(quick: bool):
 def accuracy(quick: bool):
     """Each mesher's scan of one synthetic frame against the true surface: the scan's distance to
     it (median, 95th percentile) and the share of the face's vertices some pod sees that lie within
-    2 mm of the scan; the fastest (mesh.tsdf) gated on issue 4's targets."""
+    2 mm of the scan; the fastest (mesh.tsdf) gated on the meshing targets (median 0.3 mm, 95th
+    percentile 1.5 mm, 98 % within 2 mm)."""
     from dcsflow import Store
     from dcsflow.face.porttypes import named
     from dcsflow.face.scanfigures import scan_figures
@@ -117,7 +118,7 @@ def _covered(store_path: Path, frames: int) -> tuple[float, float, float]:
 
 
 def layouts(quick: bool):
-    """The default 4-pod arc against the seed's 8 pods on the corners of a square (two on each,
+    """The default 4-pod arc against the paper's 8 pods on the corners of a square (two on each,
     one high, one low): the face's vertices the scan covers (of those some pod sees with both its
     cameras, gated for the arc; of all; under the jaw), and the cost."""
     frames = 1 if quick else 2
@@ -139,7 +140,10 @@ def layouts(quick: bool):
 
 
 BENCHMARKS = [Benchmark("mesh.accuracy", "each mesher's scan of one synthetic frame against the true surface, both ways",
-                        accuracy),
-              Benchmark("mesh.speed", "seconds a frame of each mesher, on one synthetic frame's points", speed),
-              Benchmark("mesh.layouts", "the face the scans cover with the rig's 4-pod arc and the seed's 8 pods on "
-                        "the corners of a square, and what it costs", layouts)]
+                        accuracy,
+              covers=("dcs_synthetic", "dcs_stereo")),
+              Benchmark("mesh.speed", "seconds a frame of each mesher, on one synthetic frame's points", speed,
+              covers=("dcs_synthetic", "dcs_stereo")),
+              Benchmark("mesh.layouts", "the face the scans cover with the rig's 4-pod arc and the paper's 8 pods on "
+                        "the corners of a square, and what it costs", layouts,
+              covers=("dcs_synthetic", "dcs_stereo"))]

@@ -1,4 +1,4 @@
-"""The synthetic 3D-DCS: a performance of the ICT head whose truth is known (issue 3)."""
+"""The synthetic 3D-DCS: a performance of the ICT head whose truth is known."""
 
 from dcsflow import hookimpl
 

@@ -1,4 +1,4 @@
-"""Benchmark of the synthetic rig: seconds per frame for 12 cameras at 640x480 (issue 3)."""
+"""Benchmark of the synthetic rig: seconds per frame for 12 cameras at 640x480."""
 
 from __future__ import annotations
 

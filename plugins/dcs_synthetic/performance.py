@@ -64,7 +64,7 @@ def albedo(neutral: np.ndarray, faces: np.ndarray, landmarks68: np.ndarray) -> n
 
 
 def pivot(neutral: np.ndarray, lmset: landmarks.LandmarkSet, vertex_ids: np.ndarray) -> np.ndarray:
-    """The head's rotation centre: the mean of the ten ear points (seed section 5.2)."""
+    """The head's rotation centre: the mean of the ten ear points (the paper, section 5.2)."""
     return neutral[vertex_ids[lmset.indices(fap.EARS_LEFT + fap.EARS_RIGHT)]].mean(0)
 
 

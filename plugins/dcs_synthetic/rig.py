@@ -1,4 +1,4 @@
-"""``synthetic.rig``: the 3D-DCS of the seed (section 2) rendered on the CPU by ray casting.
+"""``synthetic.rig``: the 3D-DCS of the paper (section 2) rendered on the CPU by ray casting.
 
 Pods of two monochrome cameras (a horizontal stereo pair) and one colour camera, 640x480, spread
 over an arc in front of the head. Each pod has a slide projector throwing a random-dot pattern:
@@ -47,7 +47,7 @@ CORNER_ELEVATION_DEG = 20.0   # the corners layout's high and low pods, above an
 def pod_directions(params) -> list[tuple[float, float]]:
     """(azimuth, elevation) in radians of each pod seen from the head. 'arc': spread over
     ``arc_deg`` in front of the head, alternately a little above and below eye level. 'corners':
-    the seed's 3D-DCS (section 2), pods in pairs on the corners of a square, one high and one low
+    the paper's 3D-DCS (section 2), pods in pairs on the corners of a square, one high and one low
     at each corner, the two front corners first."""
     n = params["pods"]
     if params["layout"] == "arc":
@@ -174,7 +174,7 @@ class Renderer:
 class Rig(Node):
     type = "synthetic.rig"
     version = 2
-    doc = ("The seed's 3D Dynamic Capture System, rendered: pods of two mono cameras and a colour camera "
+    doc = ("The paper's 3D Dynamic Capture System, rendered: pods of two mono cameras and a colour camera "
            "with random-dot projectors, real intrinsics, distortion, blur and sensor noise; with true depth.")
     takes_truth = True  # it films the true subject: that is what a simulator is for
     inputs = (Port("mesh", "mesh.sequence", "the subject per frame, mm", optional=True),
@@ -199,7 +199,7 @@ class Rig(Node):
         Param("baseline_mm", "float", 120.0, "distance between a pod's two mono cameras", min=10.0, max=1000.0,
               units="mm"),
         Param("layout", "str", "arc", "where the pods stand: 'arc' (over arc_deg in front of the head) or "
-              "'corners' (the seed's: two pods on each corner of a square, one high, one low; pods 4 or 8)",
+              "'corners' (the paper's: two pods on each corner of a square, one high, one low; pods 4 or 8)",
               choices=LAYOUTS),
         Param("arc_deg", "float", 150.0, "the arc in front of the head the pods spread over", min=0.0, max=360.0,
               units="deg"),

@@ -1,4 +1,4 @@
-"""Textures (issue 21): each frame's photographic skin from the colour cameras, as UV atlases of the
+"""Textures: each frame's photographic skin from the colour cameras, as UV atlases of the
 conformed mesh and as colours of the scans."""
 
 from dcsflow import hookimpl

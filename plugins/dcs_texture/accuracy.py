@@ -1,5 +1,5 @@
 """How a baked texture compares with the truth: the subject's true albedo laid out in the same UV
-atlas, the texels whose true surface point some colour camera sees, and the figures of issue 21
+atlas, the texels whose true surface point some colour camera sees, and the texture's figures
 (PSNR after one gain per channel, coverage, seams, flicker).
 
 It shares no code with what it checks: the UV layout is rasterized here by trying every texel

@@ -3,7 +3,7 @@ sample weighted by how well it sees the point (``views``), the light of a strobe
 taken out, the cameras' colour balance evened out, then blended.
 
 Colour is blended in linear light (the cameras' codes decoded first when they are sRGB). With
-``light='camera'`` (the seed's rig: a strobe at each colour camera, section 2) a camera sees
+``light='camera'`` (the paper's rig: a strobe at each colour camera, section 2) a camera sees
 albedo times the cosine between the normal and its ray, and the sample is divided by that
 cosine. The cameras' gains per channel are the least-squares solution of the median log ratios
 of the colours where two cameras see the same points (every ``GAIN_STEP``-th point), with their

@@ -54,7 +54,7 @@ BLEND_PARAMS = (
     Param("camera_colour_space", "str", "srgb", "how the colour cameras' images encode light: 'srgb' (cameras' "
           "usual output) or 'linear' (raw; synthetic.rig's); what dcsflow writes is sRGB", choices=COLOUR_SPACES),
     Param("light", "str", "camera", "the light the colour cameras see by: 'camera' (a strobe or ring flash at "
-          "each colour camera, as the seed's rig: its shading is divided out) or 'none' (taken as it is)",
+          "each colour camera, as the paper's rig: its shading is divided out) or 'none' (taken as it is)",
           choices=LIGHTS),
     Param("even_out", "bool", True, "even out the colour cameras' gains per channel where they see the same skin"),
     Param("min_cos", "float", 0.25, "views more grazing than this cosine to the surface do not count (0.25: 75 degrees; "

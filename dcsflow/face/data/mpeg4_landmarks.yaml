@@ -9,13 +9,13 @@
 #
 # Regions:
 #   jaw, inner_lip, outer_lip, eyes, brows, cheeks, nose: the feature points the FAPs move
-#     (seed section 5.4; the cheek points are kept for the conformer, their FAPs are not encoded);
+#     (the paper, section 5.4; the cheek points are kept for the conformer, their FAPs are not encoded);
 #   ears: five points around each ear (top, back, lobe, the lobe's join to the face, the top join
-#     to the face): their mean is the head's pivot, the top joins are rigid (seed section 5.2-5.3);
+#     to the face): their mean is the head's pivot, the top joins are rigid (the paper, section 5.2-5.3);
 #   static: points on regions that do not move with expression (forehead, temples, nose bridge),
-#     which stabilise the conformed mesh between frames (seed section 3, figure 5).
+#     which stabilise the conformed mesh between frames (the paper, section 3, figure 5).
 #
-# The six rigid landmarks of seed section 5.3 are the eye corners 3.7, 3.8, 3.11, 3.12 and the
+# The six rigid landmarks of the paper's section 5.3 are the eye corners 3.7, 3.8, 3.11, 3.12 and the
 # top joins of the ears 10.9, 10.10: the FAP encoder takes them from these ids.
 name: mpeg4-dcs
 points:
