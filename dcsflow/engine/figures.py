@@ -107,6 +107,11 @@ def write(doc: Path, results: list[dict], machine: dict, measured: str) -> None:
     for r in sorted(results, key=lambda r: found[r["name"]][0], reverse=True):
         start, end = found[r["name"]]
         lines[start + 1:end] = table(r, machine, measured, doc)
+    write_lines(doc, lines)
+
+
+def write_lines(doc: Path, lines: list[str]) -> None:
+    """The document's text made ``lines``, atomically: the file is whole before and after."""
     temporary = doc.with_name(doc.name + ".tmp")
     temporary.write_text("\n".join(lines) + "\n")
     os.replace(temporary, doc)

@@ -1,4 +1,5 @@
-"""Conformed meshes against a known truth, in the terms issue 7 sets (for benchmarks and tests)."""
+"""Conformed meshes against a known truth or a real scan (for benchmarks and tests): distances to
+the true surface, vertex errors and their part along the surface, and a fit graded both ways."""
 
 from __future__ import annotations
 
@@ -6,10 +7,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dcsflow.face.conform import boundary_edges
+from scipy.spatial import cKDTree
+
 from dcsflow.face.surface import Surface, vertex_normals
 
 SEEN_MM = 2.0  # a true vertex within this of the scan is one the pods saw
+#: the grader's own rule for where a surface ends: a closest point this close to the surface's
+#: border (its edges of one triangle) lies where the surface may simply stop, and is not graded
+BORDER_BAND_MM = 2.0
 
 
 @dataclass(frozen=True)
@@ -59,20 +64,34 @@ def measure(conformed: np.ndarray, truth: np.ndarray, faces: np.ndarray, scans: 
 
 def both_ways(vertices: np.ndarray, faces: np.ndarray, region: np.ndarray, scan_vertices: np.ndarray,
               scan_faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Distances (mm) from the region's vertices [V] bool to the scan where the scan has surface
-    (the closest point on a triangle off the scan's border), and from the scan's vertices to the
-    region where it has surface (the closest point on a triangle off the region's border): a fit
-    over the whole region, not only the part that snapped."""
+    """Distances (mm) from the region's vertices [V] bool to the scan, and from the scan's vertices
+    to the region, each where the other has surface: a closest point farther than BORDER_BAND_MM
+    from that surface's border. A fit over the whole region, not only the part that snapped; the
+    border rule is the grader's own (a band in mm), not the conformer's (which triangles it snaps
+    to), so the grade does not leave out exactly what the fit left out."""
     scan_faces = np.asarray(scan_faces, np.int64)
-    scan = Surface(scan_vertices, scan_faces)
-    closest, _, tri = scan.closest_triangles(vertices[region])
-    scan_edge = np.zeros(len(scan_vertices), bool)
-    scan_edge[boundary_edges(scan_faces).ravel()] = True
-    inside = ~scan_edge[scan_faces[tri]].any(1)
-    to_scan = np.linalg.norm(closest - vertices[region], axis=1)[inside]
     part = faces[region[faces].all(1)]
-    edge = np.zeros(len(vertices), bool)
-    edge[boundary_edges(part).ravel()] = True
-    closest, _, tri = Surface(vertices, part).closest_triangles(scan_vertices)
-    inside = ~edge[part[tri]].any(1)
-    return to_scan, np.linalg.norm(closest - scan_vertices, axis=1)[inside]
+    return (_to_surface(vertices[region], scan_vertices, scan_faces),
+            _to_surface(scan_vertices, vertices, part))
+
+
+def _to_surface(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Distances from points to a mesh, of the points whose closest point lies off its border band."""
+    closest = Surface(vertices, faces).closest(points)[0]
+    border = _border_samples(vertices, faces)
+    if len(border):
+        inside = cKDTree(border).query(closest)[0] > BORDER_BAND_MM
+    else:
+        inside = np.ones(len(points), bool)
+    return np.linalg.norm(closest - points, axis=1)[inside]
+
+
+def _border_samples(vertices: np.ndarray, faces: np.ndarray, step_mm: float = 0.1) -> np.ndarray:
+    """Points along the mesh's border (the edges only one triangle has), ``step_mm`` apart or closer."""
+    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    unique, count = np.unique(edges, axis=0, return_counts=True)
+    a, b = vertices[unique[count == 1, 0]], vertices[unique[count == 1, 1]]
+    steps = np.maximum(np.ceil(np.linalg.norm(b - a, axis=1) / step_mm).astype(int), 1)
+    at = np.repeat(np.arange(len(a)), steps + 1)
+    t = np.concatenate([np.linspace(0.0, 1.0, n + 1) for n in steps]) if len(a) else np.zeros(0)
+    return a[at] + t[:, None] * (b[at] - a[at])

@@ -1,4 +1,4 @@
-"""Benchmarks of the conformers and the filter (issues 7 and 17): accuracy against the synthetic
+"""Benchmarks of the conformers and the filter: accuracy against the synthetic
 truth on a subject outside the fitters' basis (and, as the best case, on one inside it); on the
 real james scan both ways beside trimesh's two non-rigid ICPs; and speed."""
 
@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import zarr
 
-from dcsflow import Benchmark, Figure, at_least, at_most, run_graph
+from dcsflow import Benchmark, Figure, RunSummary, at_least, at_most, run_graph
 from dcsflow.face import ict, landmarks
 from dcsflow import Store
 from dcsflow.face.surface import Surface
@@ -22,7 +22,7 @@ from . import accuracy, generic
 SCAN_FIELDS = named("scan").fields
 
 
-def conformed_take(frames: int, subject: str) -> tuple[Path, dict]:
+def conformed_take(frames: int, subject: str) -> tuple[Path, RunSummary]:
     """The store of a synthetic take through the trackers (the fit-only one beside), both conformers,
     the filter and the blend-shape solves (from the smoothed mesh, from the landmarks, and the floor's
     from the truth): the take this benchmark and ``blendshapes.accuracy`` measure, run once when they
@@ -126,7 +126,7 @@ def _take(frames: int, subject: str, label: str, targets: bool) -> list[Figure]:
                               for n in ("edited", "track", "fit_only"))
     floor_marks = floor[:, landmark_set({"landmark_set": None, "ict_landmarks": None})[1]]
     floor_off = np.linalg.norm(floor_marks[1:] - true_marks[1:], axis=-1)
-    per_frame = summary["nodes"]["nicp"]["seconds"] / frames
+    per_frame = summary.nodes["nicp"].seconds / frames
     nicp, smooth = got["nicp"], got["smooth"]
     check = at_most if targets else (lambda name, value, limit, unit: Figure(name, round(value, 4), unit,
                                                                               "(for information)", True))
@@ -144,7 +144,7 @@ def _take(frames: int, subject: str, label: str, targets: bool) -> list[Figure]:
         Figure(f"{label}: smoothed, vertex RMSE seen / whole face", f"{smooth.vertex_rmse:.3f} / "
                f"{smooth.whole_rmse:.3f}", "mm", "(for information)", True),
         Figure(f"{label}: conform.rbf (spline from the generic): median / p95 / vertex RMSE seen / whole",
-               _triple(got["rbf"]), "mm", "(the seed's method)", True),
+               _triple(got["rbf"]), "mm", "(the paper's method)", True),
         Figure(f"{label}: landmarks.track's fitted head (the start): median / p95 / vertex RMSE seen / whole",
                _triple(got["track"]), "mm", "(for information)", True),
         Figure(f"{label}: floor, the fitted basis's least-squares best fit to each frame's true mesh (truth "
@@ -162,8 +162,7 @@ def _take(frames: int, subject: str, label: str, targets: bool) -> list[Figure]:
         check(f"{label}: tracked landmarks, 95th percentile", marks.p95, 2.0, "mm"),
         check(f"{label}: tracked landmarks, drift (RMSE last 50 frames / first 50)", marks.drift, 1.3, "ratio"),
         check(f"{label}: tracked landmark-frames off by more than 2 mm", 100 * marks.off, 2.0, "%"),
-        Figure(f"{label}: of those, flagged by the confidence", round(100 * marks.flagged, 1), "%",
-               ">= 80.0" if targets else "(for information)", marks.flagged >= 0.8 or not targets),
+        *landmark_accuracy.flag_figures(f"{label}: tracked landmarks", marks, targets),
         check(f"{label}: landmarks.track's RMSE / the fit-only tracker's (flow off: the head fitted to each scan "
               "alone)", track.rmse / fit_only.rmse, 1.0, "ratio"),
         Figure(f"{label}: fit only: RMSE / 95th percentile / drift", f"{fit_only.rmse:.3f} / {fit_only.p95:.3f} / "
@@ -205,12 +204,17 @@ def _james(peers: bool) -> list[Figure]:
         line = (f"{np.median(to_scan):.3f} / {np.percentile(to_scan, 95):.2f} / {np.median(to_face):.3f} / "
                 f"{np.percentile(to_face, 95):.2f}")
         if name == "conform.nicp":
-            figures += [at_most("james: conform.nicp, face region to the scan where it has surface, median",
+            figures += [at_most("james: conform.nicp, face region to the scan where it has surface (off its border "
+                                "band), median",
                                 float(np.median(to_scan)), 0.3, "mm"),
                         at_most("james: the same, 95th percentile", float(np.percentile(to_scan, 95)), 2.0, "mm"),
                         at_most("james: the scan to the face region where it has surface, median",
                                 float(np.median(to_face)), 0.3, "mm"),
                         at_most("james: the same, 95th percentile", float(np.percentile(to_face, 95)), 2.0, "mm"),
+                        Figure(f"james: share of the face region graded / of the scan (closest points over "
+                               f"{accuracy.BORDER_BAND_MM:g} mm from the other's border)",
+                               f"{100 * len(to_scan) / face.sum():.1f} / {100 * len(to_face) / len(scan.vertices):.1f}",
+                               "%", "(for information)", True),
                         at_most("james: conform.nicp seconds", seconds, 1.0, "s")]
         figures.append(Figure(f"james: {name}: face to scan median / p95, scan to face median / p95 "
                               f"({seconds:.1f} s)", line, "mm", "(peer)" if "trimesh" in name else "(ours)", True))
@@ -246,7 +250,7 @@ nodes:
     truth: [input]
 """)
         summary = run_graph(graph, Path(tmp) / "f.dcs")
-        rate = frames / summary["nodes"]["smooth"]["seconds"]
+        rate = frames / summary.nodes["smooth"].seconds
         x = zarr.open_group(str(Path(tmp) / "f.dcs"), mode="r")["nodes/performance/mesh"][...]
         t0 = time.perf_counter()
         smooth(x, 1.0)
@@ -258,7 +262,10 @@ nodes:
 
 
 BENCHMARKS = [Benchmark("conform", "the conformers against the truth on a subject outside the fitters' basis (and the "
-                        "best case), and their speed", conformer),
+                        "best case), and their speed", conformer,
+              covers=("dcs_filter", "dcs_synthetic", "dcs_stereo", "dcs_mesh", "dcs_landmarks", "dcsflow.face")),
               Benchmark("conform.james", "the ICT head onto the real james scan, both ways over the face region, "
-                        "beside trimesh's two non-rigid ICPs", james),
-              Benchmark("filter.gaussian", "the Gaussian filter's throughput", gaussian)]
+                        "beside trimesh's two non-rigid ICPs", james,
+              covers=("dcsflow.face",)),
+              Benchmark("filter.gaussian", "the Gaussian filter's throughput", gaussian,
+              covers=("dcs_filter", "dcs_synthetic", "dcsflow.engine"))]

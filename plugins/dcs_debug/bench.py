@@ -1,5 +1,5 @@
 """Engine benchmarks: no-op rerun, per-item overhead, one-frame edit (on debug nodes), and memory
-on a ten-minute take (the post-capture pipeline of the built-in plugins, issue 10)."""
+on a ten-minute take (the post-capture pipeline of the built-in plugins)."""
 
 from __future__ import annotations
 
@@ -129,22 +129,22 @@ def long_take(quick: bool):
     """The post-capture graph on a ten-minute take (15,000 frames) and on a tenth of it, each in
     a fresh process: peak resident memory, and how it grows with the take."""
     short, long = (60, 600) if quick else (1500, 15_000)
-    runs = {}
+    runs, store_mb = {}, {}
     with tempfile.TemporaryDirectory() as d:
         for frames in (short, long):
             folder = Path(d) / str(frames)
             folder.mkdir()
             (folder / "take.yaml").write_text(POST_CAPTURE.format(frames=frames))
             runs[frames] = run_measured(folder / "take.yaml", folder / "take.dcs")
-            runs[frames]["store_mb"] = sum(_per_frame(Store.open(str(folder / "take.dcs"), "r"), frames).values())
+            store_mb[frames] = sum(_per_frame(Store.open(str(folder / "take.dcs"), "r"), frames).values())
     a, b = runs[short], runs[long]
     return [
-        at_most(f"post-capture graph, {long} frames: peak resident memory", b["peak_mb"], 1536.0, "MB"),
-        at_most(f"peak memory on {long} frames / on {short}", b["peak_mb"] / a["peak_mb"], 1.3, "ratio"),
-        Figure(f"peak resident memory on {short} frames", round(a["peak_mb"]), "MB", "(for information)", True),
+        at_most(f"post-capture graph, {long} frames: peak resident memory", b.peak_mb, 1536.0, "MB"),
+        at_most(f"peak memory on {long} frames / on {short}", b.peak_mb / a.peak_mb, 1.3, "ratio"),
+        Figure(f"peak resident memory on {short} frames", round(a.peak_mb), "MB", "(for information)", True),
         Figure(f"its store on {long} frames, a frame (in all)",
-               f"{b['store_mb']:.3f} ({b['store_mb'] * long / 1e3:.1f} GB)", "MB", "(for information)", True),
-        Figure(f"seconds a frame on {long} frames", round(b["summary"]["seconds"] / long, 3), "s",
+               f"{store_mb[long]:.3f} ({store_mb[long] * long / 1e3:.1f} GB)", "MB", "(for information)", True),
+        Figure(f"seconds a frame on {long} frames", round(b.summary.seconds / long, 3), "s",
                "(for information)", True),
     ]
 
@@ -214,7 +214,7 @@ def _two_at_once(graph: Path, folder: Path) -> float:
 
     def one(name: str) -> float:
         (folder / name).mkdir()
-        return run_measured(graph, folder / name / "s.dcs")["summary"]["seconds"]
+        return run_measured(graph, folder / name / "s.dcs").summary.seconds
     with ThreadPoolExecutor(2) as pool:
         return max(pool.map(one, ("together_a", "together_b")))
 
@@ -235,34 +235,34 @@ def dask_speedup(quick: bool):
         graph_path = Path(d) / "stereo.yaml"
         graph_path.write_text(STEREO_PART.format(frames=frames, chunk=chunk))
         (Path(d) / "serial").mkdir()
-        serial = run_measured(graph_path, Path(d) / "serial" / "s.dcs")["summary"]
+        serial = run_measured(graph_path, Path(d) / "serial" / "s.dcs").summary
         together = _two_at_once(graph_path, Path(d))
         (Path(d) / "dask").mkdir()
         with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-            farm = run_measured(graph_path, Path(d) / "dask" / "s.dcs", "--executor", "dask", "--scheduler",
-                                cluster.scheduler_address)["summary"]
+            farm = run_measured(graph_path, Path(d) / "dask" / "s.dcs", executor="dask",
+                                scheduler=cluster.scheduler_address).summary
         same = _same_arrays(Path(d) / "serial" / "s.dcs", Path(d) / "dask" / "s.dcs")
-    items = serial["ran"]
-    overhead_ms = (2 * farm["seconds"] - serial["seconds"]) / items * 1000
-    slowdown = together / serial["seconds"]
-    busy = {name: sum(n["seconds"] for n in s["nodes"].values()) for name, s in (("serial", serial), ("farm", farm))}
+    items = serial.ran
+    overhead_ms = (2 * farm.seconds - serial.seconds) / items * 1000
+    slowdown = together / serial.seconds
+    busy = {name: sum(n.seconds for n in s.nodes.values()) for name, s in (("serial", serial), ("farm", farm))}
     return [
         at_least(f"stereo-heavy part, {frames} frames, one thread a process: serial / 2 Dask workers",
-                 serial["seconds"] / farm["seconds"], 1.8, "ratio"),
+                 serial.seconds / farm.seconds, 1.8, "ratio"),
         Figure(f"Dask's cost a work item beyond serial ({items} items: 2 x workers' seconds - serial's)",
                round(overhead_ms), "ms", "(for information)", True),
         Figure("  of it, the items' own time on the workers beyond serial's, a work item",
                round((busy["farm"] - busy["serial"]) / items * 1000), "ms", "(for information)", True),
         Figure("  of it, the workers idle (waiting on the scheduler, the driver or what an item needs), a work "
-               "item", round((2 * farm["seconds"] - busy["farm"]) / items * 1000), "ms", "(for information)", True),
+               "item", round((2 * farm.seconds - busy["farm"]) / items * 1000), "ms", "(for information)", True),
         Figure("  less the serial run's own time outside its items (planning, the manifest), a work item",
-               round((serial["seconds"] - busy["serial"]) / items * 1000), "ms", "(for information)", True),
+               round((serial.seconds - busy["serial"]) / items * 1000), "ms", "(for information)", True),
         Figure("two serial runs at once, one thread each: the slower's seconds / one run alone", round(slowdown, 3),
                "ratio", "(for information)", True),
         Figure("  so the most 2 workers can give on this machine: 2 / that", round(2 / slowdown, 3), "ratio",
                "(for information)", True),
-        Figure("serial seconds, one thread", round(serial["seconds"], 1), "s", "(for information)", True),
-        Figure("2 Dask workers seconds, one thread each", round(farm["seconds"], 1), "s", "(for information)", True),
+        Figure("serial seconds, one thread", round(serial.seconds, 1), "s", "(for information)", True),
+        Figure("2 Dask workers seconds, one thread each", round(farm.seconds, 1), "s", "(for information)", True),
         Figure("every array of the two stores equal", int(same), "bool", "== 1", same),
     ]
 
@@ -289,9 +289,9 @@ def url_store(quick: bool):
             graph.write_text(KEEPING_DEMO.format(demo=DEMO, frames=frames, keep=""))
             stores = {"local": Path(d) / "local.dcs", "S3": server.url("demo.dcs"),
                       "S3, 2 Dask workers": server.url("demo.dcs")}
-            extra = {"S3, 2 Dask workers": ("--executor", "dask", "--workers", "2")}
-            seconds = {name: run_measured(graph, store, *extra.get(name, ()), out=Path(d) / f"out{i}")
-                       ["summary"]["seconds"] for i, (name, store) in enumerate(stores.items())}
+            options = {"S3, 2 Dask workers": {"executor": "dask", "workers": 2}}
+            seconds = {name: run_measured(graph, store, Path(d) / f"out{i}", **options.get(name, {})).summary.seconds
+                       for i, (name, store) in enumerate(stores.items())}
             same = {name: _same_arrays(stores["local"], stores[name]) and _same_files(Path(d) / "out0",
                                                                                       Path(d) / f"out{i}")
                     for i, name in enumerate(stores) if name != "local"}
@@ -331,12 +331,12 @@ def _edit_loop(graph: Path, store: Path, frames: int, frame: int, mm: float) -> 
     labels = list(st.labels("landmarks", "landmarks"))
     xyz = st.read_frames("landmarks", "landmarks", range(frame, frame + 1))[0][labels.index("2.1")]
     Journal(st.engine_dir).set("landmarks", frame, "2.1", [float(xyz[0]) + mm, float(xyz[1]), float(xyz[2])])
-    summary = run_measured(graph, store)["summary"]
+    summary = run_measured(graph, store).summary
     status = Store.open(str(store), "r").read_frames("landmarks", "status", range(frame + 1, frames))
     Journal(st.engine_dir).undo()
     run_measured(graph, store)  # back to the track, for the next edit
-    partial = sum(n.get("partial", 0) for n in summary["nodes"].values())
-    return {"frame": frame, "mm": mm, "seconds": summary["seconds"], "ran": summary["ran"], "partial": partial,
+    partial = sum(n.partial for n in summary.nodes.values())
+    return {"frame": frame, "mm": mm, "seconds": summary.seconds, "ran": summary.ran, "partial": partial,
             "retracked": int((status[:, 0] != 0).sum())}
 
 
@@ -363,8 +363,8 @@ def demo(quick: bool):
         touch_up = _edit_loop(graph, Path(d) / "demo.dcs", frames, min(30, frames - 5), 0.3)
         correction = _edit_loop(graph, Path(d) / "demo.dcs", frames, min(10, frames - 5), 2.0)
     largest = sorted(kept.items(), key=lambda kv: -kv[1])[:6]
-    slowest = sorted(got["summary"]["nodes"].items(), key=lambda kv: -kv[1]["seconds"])[:6]
-    items = got["summary"]["ran"]
+    slowest = sorted(got.summary.nodes.items(), key=lambda kv: -kv[1].seconds)[:6]
+    items = got.summary.ran
     return [
         at_most(f"a {touch_up['mm']} mm edit of landmark 2.1 at frame {touch_up['frame']}: the run after it",
                 touch_up["seconds"], 10.0, "s"),
@@ -375,14 +375,14 @@ def demo(quick: bool):
                round(correction["seconds"], 1), "s", "(for information)", True),
         Figure("  frames tracked again after the edited one", correction["retracked"], "frames", "(for information)",
                True),
-        at_most(f"demo, {frames} frames from scratch", got["summary"]["seconds"], 120.0 * frames / 50, "s"),
+        at_most(f"demo, {frames} frames from scratch", got.summary.seconds, 120.0 * frames / 50, "s"),
         at_most("its store a frame, intermediates kept", sum(kept.values()), 5.0, "MB"),
         at_most(f"its store a frame, {', '.join(dropping) or 'nothing'} dropped (keep: false)", sum(dropped.values()),
                 2.0, "MB"),
         Figure("its exports a frame", round(exports, 2), "MB", "(for information)", True),
-        Figure("its peak resident memory", round(got["peak_mb"]), "MB", "(for information)", True),
+        Figure("its peak resident memory", round(got.peak_mb), "MB", "(for information)", True),
         *(Figure(f"store a frame: {n}", round(mb, 2), "MB", "(for information)", True) for n, mb in largest),
-        *(Figure(f"seconds a frame: {n}", round(s["seconds"] / frames, 3), "s", "(for information)", True)
+        *(Figure(f"seconds a frame: {n}", round(s.seconds / frames, 3), "s", "(for information)", True)
           for n, s in slowest),
     ]
 
@@ -471,26 +471,48 @@ def suite_times(quick: bool):
     figures = []
     for name, args, minutes in TEST_TIERS[:1] if quick else TEST_TIERS:
         seconds, counts, failed = _pytest(checkout, args)
-        total = sum(n for kind, n in counts.items() if kind != "skipped")
-        failing = counts.get("failed", 0) + counts.get("error", 0)
         command = " ".join(["python -m pytest -q -n 2", *(f'"{a}"' if " " in a else a for a in args)])
-        figures += [at_most(f"{name}, {total} tests: {command}", seconds / 60, minutes, "min"),
-                    Figure("  of them failed or in error" + (f" ({', '.join(failed)})" if failed else ""), failing,
-                           "tests", "== 0", failing == 0),
-                    Figure("  skipped", counts.get("skipped", 0), "tests", "(for information)", True)]
+        figures += tier_figures(f"{name}: {command}", seconds, minutes, counts, failed)
     return figures
 
 
+def tier_figures(name: str, seconds: float, minutes: float, counts: dict[str, int], failed: list[str]) -> list[Figure]:
+    """A test tier's figures: its time against ``minutes``, and none of its tests failed, in error
+    or skipped (a test that skips checks nothing)."""
+    total = sum(counts.values())
+    failing = counts.get("failed", 0) + counts.get("error", 0)
+    skipped = counts.get("skipped", 0)
+    return [at_most(f"{name}, {total} tests", seconds / 60, minutes, "min"),
+            Figure("  of them failed or in error" + (f" ({', '.join(failed)})" if failed else ""), failing, "tests",
+                   "== 0", failing == 0),
+            Figure("  skipped (a test that skips checks nothing)", skipped, "tests", "== 0", skipped == 0)]
+
+
 BENCHMARKS = [
-    Benchmark("engine.commands", "the commands a TD types: validate, plugins, a malformed graph refused", commands),
-    Benchmark("engine.noop_rerun", "a rerun with nothing changed plans and finishes quickly", noop_rerun),
-    Benchmark("engine.overhead", "engine time per work item beyond the nodes' own compute", overhead),
-    Benchmark("engine.edit_one_frame", "a one-frame journal edit reruns only what reads that frame", edit_one_frame),
-    Benchmark("engine.long_take", "memory of the post-capture graph on a ten-minute take", long_take),
+    Benchmark("engine.commands", "the commands a TD types: validate, plugins, a malformed graph refused", commands,
+              covers=("dcsflow.engine",)),
+    Benchmark("engine.noop_rerun", "a rerun with nothing changed plans and finishes quickly", noop_rerun,
+              covers=("dcsflow.engine",)),
+    Benchmark("engine.overhead", "engine time per work item beyond the nodes' own compute", overhead,
+              covers=("dcsflow.engine",)),
+    Benchmark("engine.edit_one_frame", "a one-frame journal edit reruns only what reads that frame", edit_one_frame,
+              covers=("dcsflow.engine",)),
+    Benchmark("engine.long_take", "memory of the post-capture graph on a ten-minute take", long_take,
+              covers=("dcsflow.engine", "dcs_fap", "dcs_conform", "dcs_filter", "dcs_export")),
     Benchmark("engine.dask_speedup", "the stereo-heavy part of the demo on 2 Dask workers against serial",
-              dask_speedup),
+              dask_speedup,
+              covers=("dcsflow.engine", "dcs_synthetic", "dcs_stereo", "dcs_mesh")),
     Benchmark("engine.url_store", "the demo on an S3 store (moto's server) against a local one: the same bytes",
-              url_store),
-    Benchmark("engine.demo", "the README's demo from scratch: its time and what its store takes a frame", demo),
-    Benchmark("engine.test_suite", "the README's test commands, timed: the fast tier and the full suite", suite_times),
+              url_store,
+              covers=("dcsflow", "dcs_capture", "dcs_synthetic", "dcs_stereo", "dcs_mesh", "dcs_texture",
+                      "dcs_landmarks", "dcs_fap", "dcs_conform", "dcs_filter", "dcs_blendshapes", "dcs_export",
+                      "dcs_markup")),
+    Benchmark("engine.demo", "the README's demo from scratch: its time and what its store takes a frame", demo,
+              covers=("dcsflow", "dcs_capture", "dcs_synthetic", "dcs_stereo", "dcs_mesh", "dcs_texture",
+                      "dcs_landmarks", "dcs_fap", "dcs_conform", "dcs_filter", "dcs_blendshapes", "dcs_export",
+                      "dcs_markup")),
+    Benchmark("engine.test_suite", "the README's test commands, timed: the fast tier and the full suite", suite_times,
+              covers=("dcsflow", "dcs_capture", "dcs_synthetic", "dcs_stereo", "dcs_mesh", "dcs_texture",
+                      "dcs_landmarks", "dcs_fap", "dcs_conform", "dcs_filter", "dcs_blendshapes", "dcs_export",
+                      "dcs_markup")),
 ]

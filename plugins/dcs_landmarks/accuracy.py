@@ -1,4 +1,5 @@
-"""Landmark accuracy against a known truth, in the terms issue 5 sets (for benchmarks and tests)."""
+"""Landmark accuracy against a known truth (for benchmarks and tests): errors, drift, and how well
+the confidence tells the landmarks a person would fix from the others."""
 
 from __future__ import annotations
 
@@ -6,10 +7,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dcsflow import Figure
 from dcsflow.face import fap, landmarks, mpeg4
 
 FLAG = landmarks.LOW_CONFIDENCE
 OFF_MM = 2.0  # off by more than this: one a person would fix
+#: the confidence's two gates, held together (flagging everything meets the first, nothing the second):
+#: of the landmark-frames off by more than OFF_MM at least this share flagged, of the others at most this
+FLAG_RECALL = 0.8
+FALSE_FLAG_RATE = 0.1
 
 
 @dataclass(frozen=True)
@@ -19,11 +25,11 @@ class Accuracy:
     rigid_rmse: float      # mm, eye corners and ear top joins
     drift: float           # RMSE of the last 50 frames / of the first 50
     off: float             # fraction of landmark-frames off by more than 2 mm
-    flagged: float         # fraction of those the confidence flags (1.0 when there are none)
-    false_flags: float     # fraction of the good landmark-frames flagged
+    flagged: float | None  # fraction of those the confidence flags (None when there are none)
+    false_flags: float | None  # fraction of the good landmark-frames flagged (None when there are none)
 
     def figures(self) -> dict:
-        return {k: round(float(v), 4) for k, v in self.__dict__.items()}
+        return {k: None if v is None else round(float(v), 4) for k, v in self.__dict__.items()}
 
 
 def measure(truth: np.ndarray, estimate: np.ndarray, confidence: np.ndarray, lmset: landmarks.LandmarkSet,
@@ -41,8 +47,27 @@ def measure(truth: np.ndarray, estimate: np.ndarray, confidence: np.ndarray, lms
     flagged = conf < FLAG
     return Accuracy(float(np.sqrt((err ** 2).mean())), float(np.percentile(err, 95)),
                     float(np.sqrt((err[:, rigid] ** 2).mean())), drift, float(off.mean()),
-                    float(flagged[off].mean()) if off.any() else 1.0,
-                    float(flagged[~off].mean()) if (~off).any() else 0.0)
+                    float(flagged[off].mean()) if off.any() else None,
+                    float(flagged[~off].mean()) if (~off).any() else None)
+
+
+def flag_figures(label: str, acc: Accuracy, gated: bool = True) -> list[Figure]:
+    """The confidence's flags as figures: the share of the bad landmark-frames flagged and the
+    share of the good ones flagged too, each against its gate (``gated``; else for information).
+    A share of no landmark-frames at all says so and meets its gate: it has nothing to flag, or
+    nothing to flag wrongly."""
+    return [_share(f"{label}: of those, flagged by the confidence", acc.flagged, ">=", FLAG_RECALL, gated,
+                   "no landmark-frame is off"),
+            _share(f"{label}: good landmark-frames flagged too", acc.false_flags, "<=", FALSE_FLAG_RATE, gated,
+                   "no landmark-frame is good")]
+
+
+def _share(name: str, share: float | None, sense: str, limit: float, gated: bool, none: str) -> Figure:
+    target = f"{sense} {100 * limit:g}" if gated else "(for information)"
+    if share is None:
+        return Figure(name, none, "", target, True)
+    ok = not gated or (share >= limit if sense == ">=" else share <= limit)
+    return Figure(name, round(100 * share, 1), "%", target, ok)
 
 
 def lip_jaw_columns(mask: np.ndarray) -> list[int]:

@@ -1,4 +1,4 @@
-"""Benchmark of the landmark trackers on the synthetic rig at its default noise (issue 5).
+"""Benchmark of the landmark trackers on the synthetic rig at its default noise.
 
 A take through performance, rig, stereo and TSDF meshing; the set placed on frame 0; then
 ``landmarks.track`` and, as the baseline, ``landmarks.project``, both against the true landmarks.
@@ -6,7 +6,7 @@ The full run also edits one landmark at frame 120 and checks what reruns, and th
 same store back.
 
 The mark-up page's benchmark opens a take of the demo's length in headless Chromium and times
-frame switches (issue 6).
+frame switches.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import zarr
 
-from dcsflow import Benchmark, Figure, at_least, at_most, run_graph
+from dcsflow import Benchmark, Figure, RunSummary, at_most, run_graph
 from dcsflow.face import landmarks
 
 from . import accuracy
@@ -88,11 +88,11 @@ FIT_ONLY = """\
     inputs: {colour: rig.colour, calibration: rig.calibration, scan: scan.scan, start: place.keyframe}
 """
 
-_TAKES: dict[str, tuple[Path, Path, dict]] = {}
+_TAKES: dict[str, tuple[Path, Path, RunSummary]] = {}
 _TMP: list[tempfile.TemporaryDirectory] = []
 
 
-def cached_take(graph_text: str) -> tuple[Path, Path, dict]:
+def cached_take(graph_text: str) -> tuple[Path, Path, RunSummary]:
     """(graph, store, run summary) of a graph run once per process: benchmarks that measure the same
     take in one ``dcsflow bench`` command share its run. The store lives until the process ends."""
     if graph_text not in _TAKES:
@@ -104,7 +104,7 @@ def cached_take(graph_text: str) -> tuple[Path, Path, dict]:
     return _TAKES[graph_text]
 
 
-def _take(frames: int) -> tuple[Path, Path, dict]:
+def _take(frames: int) -> tuple[Path, Path, RunSummary]:
     """The trackers' take: ``take_graph`` with the fit-only tracker beside."""
     return cached_take(take_graph(frames) + FIT_ONLY)
 
@@ -118,16 +118,14 @@ def trackers(quick: bool):
     got = {node: accuracy.measure(truth, root[f"nodes/{node}/landmarks"][...],
                                   root[f"nodes/{node}/confidence"][...], lmset) for node in ("track", "project", "fit_only")}
     t, p, fit_only = got["track"], got["project"], got["fit_only"]
-    per_frame = summary["nodes"]["track"]["seconds"] / frames
+    per_frame = summary.nodes["track"].seconds / frames
     figures = [
         at_most(f"track: RMSE over {frames} frames", t.rmse, 1.0, "mm"),
         at_most("track: 95th percentile", t.p95, 2.0, "mm"),
         at_most("track: RMSE of the rigid set (eye corners, ear top joins)", t.rigid_rmse, 0.8, "mm"),
         at_most("track: RMSE last 50 frames / first 50", t.drift, 1.3, "ratio"),
         at_most("track: landmark-frames off by more than 2 mm", 100 * t.off, 2.0, "%"),
-        at_least("track: of those, flagged by the confidence", 100 * t.flagged, 80.0, "%"),
-        Figure("track: good landmark-frames flagged too", round(100 * t.false_flags, 1), "%", "(for information)",
-               True),
+        *accuracy.flag_figures("track", t),
         at_most("track: RMSE / the fit-only tracker's (flow off: the head fitted to each scan alone)",
                 t.rmse / fit_only.rmse, 1.0, "ratio"),
         Figure("fit only: RMSE / 95th percentile / drift", f"{fit_only.rmse:.3f} / {fit_only.p95:.3f} / "
@@ -171,14 +169,14 @@ def _edit_at_120(graph: Path, store: Path, frames: int) -> list[Figure]:
     restored = all(np.array_equal(v, before[k]) for k, v in _arrays(store).items())
     upstream = ("performance", "rig", "stereo", "scan", "place", "track")
     return [
-        Figure("edit at frame 120 (1.5 mm, a correction): landmarks.retrack items rerun", after["nodes"]["edited"]["ran"],
+        Figure("edit at frame 120 (1.5 mm, a correction): landmarks.retrack items rerun", after.nodes["edited"].ran,
                "items", "(for information)", True),
         Figure("edit at frame 120: frames whose landmarks changed", len(changed), "frames", "(for information)", True),
         Figure("edit at frame 120: first frame that changed", min(changed) if changed else -1, "frame",
                ">= 120", bool(changed) and min(changed) >= 120),
         Figure("edit at frame 120: upstream items rerun (the tracker among them)",
-               sum(after["nodes"][n]["ran"] for n in upstream), "items", "== 0",
-               all(after["nodes"][n]["ran"] == 0 for n in upstream)),
+               sum(after.nodes[n].ran for n in upstream), "items", "== 0",
+               all(after.nodes[n].ran == 0 for n in upstream)),
         Figure("undo: every landmark output byte for byte as before", int(restored), "bool", "== 1", restored),
     ]
 
@@ -226,5 +224,7 @@ def markup(quick: bool):
     ]
 
 
-BENCHMARKS = [Benchmark("landmarks.trackers", "landmark tracking against the truth on the synthetic rig", trackers),
-              Benchmark("landmarks.markup", "frame switches on the mark-up page in headless Chromium", markup)]
+BENCHMARKS = [Benchmark("landmarks.trackers", "landmark tracking against the truth on the synthetic rig", trackers,
+              covers=("dcs_synthetic", "dcs_stereo", "dcs_mesh", "dcs_landmarks", "dcsflow.face")),
+              Benchmark("landmarks.markup", "frame switches on the mark-up page in headless Chromium", markup,
+              covers=("dcs_markup", "dcsflow.engine"))]

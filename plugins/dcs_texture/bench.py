@@ -1,4 +1,4 @@
-"""Benchmarks of the texture baker (issue 21) on the synthetic rig, against the subject's true
+"""Benchmarks of the texture baker on the synthetic rig, against the subject's true
 albedo in the same UV layout: a take of a subject outside the fitters' basis through the capture
 pipeline to the conformed head, baked from the colour cameras; the same frames baked onto the
 true mesh (the best case); Open3D's ``project_images_to_albedo`` on the same mesh and images as its
@@ -138,6 +138,18 @@ def _seams(truth: _Truth, store: Store, node: str, frame: int, seen: np.ndarray)
     return out
 
 
+#: what a bake may add to the skin's own colour jump at a seam: the texture's jump ratio at most this
+#: many times the true albedo's at the same texels (the albedo has edges of its own there too)
+SEAM_ADDED = 1.05
+
+
+def seam_added(name: str, texture: float, albedo: float) -> Figure:
+    """The seam figure: the texture's jump ratio across a seam (jump across / beside) against the
+    true albedo's at the same texels, gated on what the bake adds over the skin's own."""
+    return at_most(f"{name}: the texture's / the true albedo's at the same texels ({texture:.3f} / {albedo:.3f})",
+                   texture / albedo, SEAM_ADDED, "x")
+
+
 def _bake_figures(store: Store, truth: _Truth, frames: list[int]) -> list[Figure]:
     psnr, psnr_true, coverage, seams, peer_psnr, own_face_psnr, peer_seconds = ([] for _ in range(7))
     face = np.zeros(truth.on.shape, bool)
@@ -162,10 +174,9 @@ def _bake_figures(store: Store, truth: _Truth, frames: list[int]) -> list[Figure
     return [
         at_least("the baker on the true mesh: PSNR against the true albedo (sRGB codes) over the texels a colour "
                  "camera sees, after one gain per channel", float(np.mean(psnr_true)), 30.0, "dB"),
-        at_most(f"the baker on the true mesh: colour jump across view boundaries / beside them (the true albedo's: "
-                f"{seam[0, 1]:.2f})", seam[0, 0], 1.0, "x"),
-        at_most(f"the baker on the true mesh: colour jump across UV-island borders / across the other edges (the "
-                f"true albedo's: {seam[1, 1]:.2f})", seam[1, 0], 1.0, "x"),
+        seam_added("the baker on the true mesh: colour jump across view boundaries / beside them", *seam[0]),
+        seam_added("the baker on the true mesh: colour jump across UV-island borders / across the other edges",
+                   *seam[1]),
         Figure("the face tile on the true mesh: texture.bake / Open3D project_images_to_albedo (its docs' call on "
                "undistorted images, sRGB-encoded here)", f"{np.mean(own_face_psnr):.2f} / {np.mean(peer_psnr):.2f}",
                "dB", "", True),
@@ -227,8 +238,8 @@ nodes:
     for attempt in range(2):
         for frames in sizes:
             run = run_measured(tmp / f"bake{frames}.yaml", tmp / f"bake{frames}-{attempt}.dcs")
-            seconds[frames].append(run["summary"]["nodes"]["texture"]["seconds"])
-            peaks[frames].append(run["peak_mb"])
+            seconds[frames].append(run.summary.nodes["texture"].seconds)
+            peaks[frames].append(run.peak_mb)
     a, b = sizes
     per_frame = (min(seconds[b]) - min(seconds[a])) / (b - a)
     return [at_most(f"texture.bake seconds a frame (1024 x 1024, 2 UDIM tiles, 4 pods; {a} to {b} frames in chunks of {chunk}, "
@@ -256,4 +267,5 @@ def texture(quick: bool) -> list[Figure]:
 
 BENCHMARKS = [Benchmark("texture", "texture.bake against the true albedo on the synthetic rig (a subject outside the "
                         "fitters' basis, the conformed head): PSNR, coverage, seams, flicker, speed and memory, beside "
-                        "Open3D's project_images_to_albedo", texture)]
+                        "Open3D's project_images_to_albedo", texture,
+              covers=("dcs_conform", "dcs_synthetic", "dcs_stereo", "dcs_mesh", "dcs_landmarks", "dcsflow.face"))]
