@@ -1,4 +1,4 @@
-"""``landmarks.place``: the landmark set placed on one frame of a take from a base model (seed section 3)."""
+"""``landmarks.place``: the landmark set placed on one frame of a take from a base model (the paper, section 3)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 from dcsflow import Node, Param, Port, SpecError, StaticSpec
 from dcsflow.face import meshio
 from dcsflow.face.camera import cameras_of
-from dcsflow.face import align, landmarks, placement
+from dcsflow.face import align, landmarks, norms, placement
 from dcsflow.face.surface import Surface
 
 from .common import SET_PARAMS, fitter, landmark_set
@@ -42,6 +42,17 @@ def _scale(units: str, vertices: np.ndarray) -> tuple[float, str]:
     if units == "auto":
         return placement.units_of(vertices)
     return UNIT_SCALES[units], units
+
+
+def _warn_if_another_scale_fits(ctx, frame: int, surface: Surface, vertex_ids, cams) -> None:
+    """Where the scan, scaled, would be a face: a warning that the capture's scale is suspect."""
+    fits = norms.fitting_scale(surface, fitter(), vertex_ids, cams)
+    if fits is not None:
+        factor, checks = fits
+        ctx.warn(f"scaled by {factor:g} the scan is placed with every check passing (the head bent to "
+                 f"{checks.identity_rms:.1f} standard deviations): the capture's scale is suspect (check the "
+                 "calibration board's square size)", frame, {"fitting_scale": factor,
+                                                             "identity_rms": round(checks.identity_rms, 3)})
 
 
 class Place(Node):
@@ -85,8 +96,9 @@ class Place(Node):
                              f"(choose another frame with param 'frame')")
         scale, unit = _scale(ctx.params["units"], scan["vertices"])
         if ctx.params["units"] == "auto" and unit != "mm":
-            ctx.warn(f"the scan is {np.ptp(scan['vertices'], axis=0).max():.3g} across: read as {unit} (param "
-                     f"'units' says otherwise); the landmarks are given in the scan's units", f)
+            across = float(np.ptp(scan["vertices"], axis=0).max())
+            ctx.warn(f"the scan is {across:.3g} across: read as {unit} (param 'units' says otherwise); the "
+                     "landmarks are given in the scan's units", f, {"across": across, "unit": unit})
         surface = Surface(scan["vertices"] * scale, scan["faces"])
         calib = ctx.static("calibration")
         cams = [replace(c, t=c.t * scale) for c in cameras_of(calib)] if calib is not None else []
@@ -97,14 +109,20 @@ class Place(Node):
             base, marks = _base(ctx.params, lmset)
             points, rms = align.place_mesh(surface, base, marks, cams)
             checks = placement.Checks(1.0, rms, float((placement.meet(surface, points) <= placement.ON_SCAN_MM).mean()))
-        failed = checks.failed()
-        if failed:
-            ctx.warn("the placement cannot be trusted (confidence 0): " + "; ".join(failed), f)
+        measured = {"face_on_scan": round(checks.coverage, 3), "landmarks_on_scan": round(checks.landmarks_on_scan, 3),
+                    "identity_rms": round(checks.identity_rms, 3), "failed": checks.failed()}
+        if measured["failed"]:
+            ctx.warn("the placement cannot be trusted (confidence 0): " + "; ".join(measured["failed"]), f,
+                     measured | {"fit_rms_mm": round(checks.rms_mm, 3)})
+            if ctx.params["base_model"] is None:
+                _warn_if_another_scale_fits(ctx, f, surface, vertex_ids, cams)
+        scale_suspect = norms.scale_warning(points, lmset)
+        if scale_suspect:
+            text, values = scale_suspect
+            ctx.warn(text, f, values)
         keyframe = {"frame": f, "labels": list(lmset.ids), "xyz": np.round(points / scale, 6).tolist(),
                     "fit_rms_mm": round(checks.rms_mm, 3), "confidence": round(checks.confidence, 3),
-                    "checks": {"face_on_scan": round(checks.coverage, 3),
-                               "landmarks_on_scan": round(checks.landmarks_on_scan, 3),
-                               "identity_rms": round(checks.identity_rms, 3), "failed": failed}}
+                    "checks": measured}
         if state is not None and scale == 1.0:
             keyframe["fit"] = state.vector().tolist()  # the head as fitted: a tracker's start (fit.FitState)
         return {"keyframe": keyframe}
