@@ -42,7 +42,7 @@ def test_tracked_landmarks_meet_the_truth_and_beat_projection(tracked_take):
                                   lmset) for node in ("track", "project")}
     track, project = got["track"], got["project"]
     assert track.rmse <= 1.0 and track.p95 <= 2.0, track
-    # issue 5 asks 0.8 mm for the rigid set of the 250-frame bench (docs/performance.md); a short
+    # the tracker's target is 0.8 mm for the rigid set on the 250-frame bench (docs/performance.md); a short
     # take is allowed 0.9, the ears' placement at frame 0 counting for more of it
     assert track.rigid_rmse <= 0.9, track
     assert track.drift <= 1.3, track
@@ -50,7 +50,10 @@ def test_tracked_landmarks_meet_the_truth_and_beat_projection(tracked_take):
     # only a handful (a few of 2,400), so the share is allowed to miss by one landmark-frame
     # (dcsflow bench measures it on 250 frames, where one is a fraction of a percent)
     n_off = round(track.off * truth.shape[0] * truth.shape[1])
-    assert (1 - track.flagged) * n_off <= max(1.0, 0.2 * n_off) + 1 + 1e-9, (track, n_off)
+    missed = 0 if track.flagged is None else (1 - track.flagged) * n_off
+    assert missed <= max(1.0, (1 - accuracy.FLAG_RECALL) * n_off) + 1 + 1e-9, (track, n_off)
+    # and of the good ones at most 10 % flagged too (thousands of them: no allowance)
+    assert track.false_flags <= accuracy.FALSE_FLAG_RATE, track
     assert track.off <= 0.02, track
     assert track.rmse < project.rmse, (track, project)
 

@@ -35,7 +35,7 @@ STATUS = ("mode", "offset_mm", "agreeing")
 
 class Retrack(Node):
     type = "landmarks.retrack"
-    version = 2
+    version = 3
     doc = ("landmarks.track's output with the manual edits (dcsflow landmarks edit, the mark-up page): each edited "
            "frame is fitted to meet its edits, and the frames after it are tracked again until they agree with the "
            "automatic track (param 'rejoin_mm' for 'rejoin_frames' frames); from there on they are the track's, as is "
@@ -116,16 +116,15 @@ class Retrack(Node):
             for k, xyz in edits.items():
                 points[k] = xyz
             far = max(float(np.linalg.norm(xyz - track_lm[k])) for k, xyz in edits.items())
-            return (TOUCH_UP if far <= p["touch_up_mm"] else CORRECTION), Keyframe(f, imgs, points,
-                                                                                  tracker.visible(state), state)
+            return (TOUCH_UP if far <= p["touch_up_mm"] else CORRECTION), tracker.keyframe_of(f, imgs, points,
+                                                                                          surface, state)
 
         mode, agreeing, key = COPY, 0, None
         prev = ctx.state("status")  # the frame before: re-tracked and not yet handed back?
         if prev is not None and prev[0] != COPY and prev[2] < p["rejoin_frames"]:
             mode, agreeing = int(prev[0]), int(prev[2])
-            if mode == CORRECTION:
-                e = ctx.segment_start
-                _, key = edited_frame(e, frame_edits(ctx, lmset, e))
+            e = ctx.segment_start  # the edited frame: the confidence's reference, a correction's start
+            _, key = edited_frame(e, frame_edits(ctx, lmset, e))
         prev_points, prev_state, prev_imgs = ctx.state("landmarks"), ctx.state("fit"), None
         if prev_state is not None:
             prev_state, prev_points = FitState.from_vector(prev_state, n_id), prev_points.astype(np.float64)
@@ -147,7 +146,7 @@ class Retrack(Node):
                 else:
                     if mode == CORRECTION:
                         tracks = tracker.observe(key, prev_imgs, prev_points, imgs)
-                    points, conf, state = tracker.lift(tracks, surface, prev_state)
+                    points, conf, state = tracker.lift(tracks, surface, prev_state, key)
             offset = float(np.linalg.norm(np.asarray(points) - auto["landmarks"][i], axis=1).max())
             if mode != COPY and not edits:
                 agreeing = agreeing + 1 if offset <= p["rejoin_mm"] else 0

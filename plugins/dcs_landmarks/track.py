@@ -1,4 +1,4 @@
-"""``landmarks.track``: the automatic tracker the seed's conclusion asks for.
+"""``landmarks.track``: the automatic tracker the paper's conclusion asks for.
 
 Per segment (from a keyframe to the next) and per frame:
 
@@ -13,9 +13,9 @@ Per segment (from a keyframe to the next) and per frame:
 3. each landmark is its vertex of the fitted head (held to the scan by the fit: the nearest scan
    point itself slides at the scan's edges).
 
-Each landmark gets a confidence in [0, 1], mostly from how closely the fitted head meets the scan
-around it (a misfit there is what puts a landmark off), a little from its best track
-(forward-backward error, patch correlation, residual after the fit). Keyframes: frame 0
+Each landmark gets a confidence in [0, 1] from how much worse the fitted head meets the scan around
+it than at the segment's keyframe (a misfit that grew there is what puts a landmark off; the misfit
+the keyframe already had, the subject's and the scan's own, is not held against it). Keyframes: frame 0
 (where ``landmarks.place`` put the set) and the frames of param 'keyframes'. Manual edits are not
 this node's: ``landmarks.retrack`` corrects its track from each edited frame until the two agree.
 """
@@ -73,6 +73,7 @@ class Keyframe:
     points: np.ndarray         # [L, 3] its landmarks
     seen: list[np.ndarray]     # per camera: [L] bool, the landmarks it sees
     state: FitState
+    residual: np.ndarray       # [L] the fit's local residual there (Tracker.local_residual), mm
 
 
 class Tracker:
@@ -97,6 +98,11 @@ class Tracker:
         state, _ = f.fit(surface, start, expression=False, iterations=6, max_distance=8.0, targets=tgt)
         state, _ = f.fit(surface, state, expression=True, iterations=12, max_distance=4.0, targets=tgt)
         return state
+
+    def keyframe_of(self, frame: int, images: list[np.ndarray], points: np.ndarray, surface: Surface,
+                    state: FitState) -> Keyframe:
+        """The keyframe a segment is tracked from: its images, landmarks and fit onto ``surface``."""
+        return Keyframe(frame, images, points, self.visible(state), state, self.local_residual(surface, state))
 
     def _targets(self, targets: dict[int, np.ndarray], sigma: float):
         if not targets:
@@ -153,26 +159,32 @@ class Tracker:
             out[c, i, 3] = np.clip(ncc[good], 0, 1) * np.exp(-(fb[good] / p["fb_max_px"]) ** 2)
         return out
 
-    def lift(self, tracks: np.ndarray, surface: Surface, state: FitState):
+    def lift(self, tracks: np.ndarray, surface: Surface, state: FitState, key: Keyframe):
         """Landmarks [L, 3], confidence [L] and the fit of one frame: the head fitted from ``state``
-        to the scan and to every track (``observe``) at once."""
+        to the scan and to every track (``observe``) at once; the confidence against ``key``'s
+        residual (``confidence``)."""
         p = self.p
         good = np.isfinite(tracks[..., 0])
         obs = [Observation(self.cams[c], int(self.vid[i]), tracks[c, i, :2].astype(np.float64), float(tracks[c, i, 2]))
                for c, i in zip(*np.nonzero(good))]
         state, _ = self.fit.fit(surface, state, expression=True, iterations=p["iterations"], max_distance=4.0,
                                 observations=obs)
-        points = self.fit.world(state, self.vid)
-        # confidence: how well the fitted head meets the scan around the landmark (the best single
-        # predictor of a landmark off by more than 2 mm on the synthetic rig), and its best track
-        best = np.zeros(len(self.vid))
-        for c, cam in enumerate(self.cams):
-            i = np.flatnonzero(good[c])
-            if len(i):
-                resid = np.linalg.norm(cam.project(points[i]) - tracks[c, i, :2], axis=1)
-                best[i] = np.maximum(best[i], tracks[c, i, 3] * np.exp(-(resid / 2.0) ** 2))
-        fit_score = 0.5 ** ((self.local_residual(surface, state) / p["residual_scale_mm"]) ** 2)
-        return points, np.clip(fit_score * (0.85 + 0.15 * best), 0.0, 1.0), state
+        return self.fit.world(state, self.vid), self.confidence(self.local_residual(surface, state), key), state
+
+    def confidence(self, residual: np.ndarray, key: Keyframe) -> np.ndarray:
+        """[L] in [0, 1]: 0.5 ** ((rise / residual_rise_mm) ** 2), the rise being how much the local
+        residual (mm) grew over the keyframe's (over 0 where the keyframe's head met no scan there;
+        none where it shrank); 0 where the head meets no scan around the landmark.
+
+        The rise alone, because on the synthetic rig it is the one feature the tracker has that
+        tells the landmarks off by more than 2 mm: the local residual itself also holds the
+        subject's misfit and the scan's noise, which the keyframe has as well (on a real passive take
+        they are larger throughout), and the tracks' own quality (forward-backward error, patch
+        correlation, residual after the fit, the cameras that track it) tells the off landmarks from
+        the good ones no better than chance."""
+        base = np.where(np.isfinite(key.residual), key.residual, 0.0)
+        rise = np.maximum(residual - base, 0.0)  # inf where the head meets no scan: confidence 0
+        return 0.5 ** ((rise / self.p["residual_rise_mm"]) ** 2)
 
     def local_residual(self, surface: Surface, state: FitState) -> np.ndarray:
         """[L] mean distance (mm) from the scan of the head's sample vertices within 8 mm of each
@@ -190,13 +202,13 @@ class Tracker:
 
 
 #: the params of the tracking itself, which landmarks.retrack continues with (from the subject table)
-TRACKING = ("fb_max_px", "min_correlation", "chain_penalty_px", "flow_sigma_px", "min_view_cos", "residual_scale_mm",
+TRACKING = ("fb_max_px", "min_correlation", "chain_penalty_px", "flow_sigma_px", "min_view_cos", "residual_rise_mm",
             "iterations", "flow", "expression_sigma", "landmark_set", "ict_landmarks")
 
 
 class Track(SegmentedTracker):
     type = "landmarks.track"
-    version = 4
+    version = 5
     doc = ("Tracks the landmark set through a take: optical flow in the colour cameras from the keyframe to each "
            "frame (chained flow where that fails), lifted to 3D by fitting the generic head to the frame's scan and "
            "to every track at once, then onto the scan. A confidence per landmark and frame. Restarts at frame 0 "
@@ -226,8 +238,9 @@ class Track(SegmentedTracker):
         Param("flow_sigma_px", "float", 0.7, "uncertainty of a good track", min=0.05, max=20.0, units="px"),
         Param("min_view_cos", "float", 0.3, "a camera sees a landmark when it faces it at least this much",
               min=0.0, max=1.0),
-        Param("residual_scale_mm", "float", 0.55, "confidence is 0.5 where the head meets the scan around a "
-              "landmark to this mean distance", min=0.01, max=20.0, units="mm"),
+        Param("residual_rise_mm", "float", 0.3, "confidence is 0.5 where the head meets the scan around a "
+              "landmark this much worse (mean distance) than at the keyframe; below 0.5 the landmark is flagged",
+              min=0.01, max=20.0, units="mm"),
         Param("iterations", "int", 6, "fitting iterations per frame", min=1, max=100),
         Param("flow", "bool", True, "track the landmarks by optical flow in the colour cameras; off, the head is "
               "fitted to each frame's scan alone (the baseline the flow is measured against)"),
@@ -297,7 +310,7 @@ class Track(SegmentedTracker):
             # frame 0: a jump there would scale every FAP)
             targets = {i: placed[i] for i in range(len(placed)) if np.isfinite(placed[i]).all()} if k == 0 else {}
             state = tracker.keyframe(surface, targets, FitState.from_vector(subject["start"], n_id), 1.0)
-            return Keyframe(k, imgs, fit.world(state, vertex_ids), tracker.visible(state), state)
+            return tracker.keyframe_of(k, imgs, fit.world(state, vertex_ids), surface, state)
 
         key = start_segment(ctx.segment_start)
         prev_state, prev_points, prev_imgs = ctx.state("fit"), ctx.state("landmarks"), None
@@ -317,7 +330,7 @@ class Track(SegmentedTracker):
                     points, conf, state = prev_points, np.zeros(len(vertex_ids)), prev_state
                 else:
                     tracks = tracker.observe(key, prev_imgs, prev_points, imgs)
-                    points, conf, state = tracker.lift(tracks, surface, prev_state)
+                    points, conf, state = tracker.lift(tracks, surface, prev_state, key)
             out.put(i, points, conf, state, tracks)
             prev_points, prev_state, prev_imgs = np.asarray(points, np.float64), state, imgs
         return out.as_dict(fit, n_id)
