@@ -24,6 +24,7 @@ class Accuracy:
     p95: float             # mm
     rigid_rmse: float      # mm, eye corners and ear top joins
     drift: float           # RMSE of the last 50 frames / of the first 50
+    rigid_drift: float     # the same of the rigid set (eye corners, ear top joins), which no expression moves
     off: float             # fraction of landmark-frames off by more than 2 mm
     flagged: float | None  # fraction of those the confidence flags (None when there are none)
     false_flags: float | None  # fraction of the good landmark-frames flagged (None when there are none)
@@ -42,11 +43,13 @@ def measure(truth: np.ndarray, estimate: np.ndarray, confidence: np.ndarray, lms
     conf = confidence[a:]
     rigid = lmset.indices([i for i in fap.RIGID if lmset.has(i)])
     n = min(50, len(err) // 2)
-    drift = float(np.sqrt((err[-n:] ** 2).mean()) / max(np.sqrt((err[:n] ** 2).mean()), 1e-9)) if n else 1.0
+
+    def drift(e: np.ndarray) -> float:
+        return float(np.sqrt((e[-n:] ** 2).mean()) / max(np.sqrt((e[:n] ** 2).mean()), 1e-9)) if n else 1.0
     off = err > OFF_MM
     flagged = conf < FLAG
     return Accuracy(float(np.sqrt((err ** 2).mean())), float(np.percentile(err, 95)),
-                    float(np.sqrt((err[:, rigid] ** 2).mean())), drift, float(off.mean()),
+                    float(np.sqrt((err[:, rigid] ** 2).mean())), drift(err), drift(err[:, rigid]), float(off.mean()),
                     float(flagged[off].mean()) if off.any() else None,
                     float(flagged[~off].mean()) if (~off).any() else None)
 
