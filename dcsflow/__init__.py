@@ -16,10 +16,10 @@ from .engine.journal import Journal, JournalError
 from .engine.lazy import lazy_import
 from .engine.manifest import node_records
 from .engine.node import ALL_FRAMES, FileSpec, FrameSpec, Node, Port, RaggedSpec, SpecError, StaticSpec, common_frame_count
-from .engine.numbers import NumberError, float_arg, int_arg, parse_float, parse_int
+from .engine.numbers import NumberError, float_arg, int_arg, parse_float, parse_int, parsed
 from .engine.params import Param
 from .engine.regularfile import (FileTooLarge, RefusedPath, check_folder, check_regular_file, read_regular_file,
-                                 read_regular_text, regular_files)
+                                 regular_files)
 from .engine.types import Bounds, Field, PortType
 
 #: run the engine from a plugin or a script: imported when first used (the driver brings the
@@ -44,6 +44,6 @@ __all__ = ["__version__", "ALL_FRAMES", "Node", "Port", "Param", "PortType", "Fi
            "FileSpec", "SpecError", "common_frame_count", "Local", "Window", "Reference", "Segmented", "Whole",
            "hookimpl", "Command", "Benchmark", "Figure", "at_least", "at_most", "run_graph", "run_measured",
            "MeasuredRun", "UserError", "StoreError", "GraphErrors", "lazy_import", "Journal", "JournalError", "node_records",
-           "NumberError", "parse_int", "parse_float", "int_arg", "float_arg",
+           "NumberError", "parse_int", "parse_float", "parsed", "int_arg", "float_arg",
            "RefusedPath", "FileTooLarge", "check_regular_file", "check_folder", "read_regular_file",
-           "read_regular_text", "regular_files", *_LAZY]
+           "regular_files", *_LAZY]

@@ -17,19 +17,14 @@ extends: capture.yaml
 override:
   stereo:
     params:
-      # A 9 px window holds enough skin texture to match: on the synthetic passive take the scan
-      # covers 71-73 % of the face with 5 to 11 px against 67 % with the default 3 px, the surface
-      # two pods see grows from 39 % to 55 %, and the wider window keeps growing what conform
-      # snaps onto up to 11-15 px at the cost of coverage and accuracy (coverage 68 % at 15 px).
+      # a window that holds enough skin texture to match: more of what two pods see, and more for
+      # the conformer to snap onto, than the dots' 3 px (docs/sources.md has the figures)
       block_size: 9
-      # Passive matches are noisier (about 1.8 mm median depth error at 800 mm against a few
-      # tenths with dots): smoothing the disparity over 6 px takes it to 1.45 mm and the scan's
-      # median distance to the surface from 1.39 to 1.19 mm; 10 px loses coverage at the edges.
+      # passive matches are noisier: smoothing the disparity lowers the depth error; much more
+      # eats the face's edges
       smooth_px: 6.0
   scan:
     params:
-      # A truncation of 8 voxels (8 mm) holds the noisier depth maps of two pods in one band of
-      # the fusion, so that their surfaces meet: what two pods see (output 'overlap', which the
-      # conformer snaps onto) grows from 56 % to 57 % of the face, the conformer's snapped share
-      # from 32 % to 34 %. 2 mm voxels are smoother but lose 5 % of the face.
+      # a wider band of the fusion holds the noisier depth maps of two pods together, so that
+      # their surfaces meet in what two pods see (output 'overlap', which the conformer snaps onto)
       truncation_voxels: 8.0

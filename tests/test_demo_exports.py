@@ -91,8 +91,15 @@ def remade(store) -> np.ndarray:
     return posed(local, frames(store, "solve", "pose"))
 
 
+def gaps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """|a - b|, 0 where both are NaN (no value in the file where the store has none), NaN where one is."""
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    return np.where(np.isnan(a) & np.isnan(b), 0.0, np.abs(a - b))
+
+
 def worst(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.abs(np.asarray(a, np.float64) - np.asarray(b, np.float64)).max())
+    """The largest gap; NaN where one side has a value the other has not."""
+    return float(gaps(a, b).max())
 
 
 def differs(path: Path, what: str, got, want, tolerance: float) -> list[str]:
@@ -100,8 +107,8 @@ def differs(path: Path, what: str, got, want, tolerance: float) -> list[str]:
     got, want = np.asarray(got, np.float64), np.asarray(want, np.float64)
     if got.shape != want.shape:
         return [f"{path}: {what}: shape {got.shape}, the store's {want.shape}"]
-    if got.size and worst(got, want) > tolerance:
-        at = np.unravel_index(np.argmax(np.abs(got - want)), got.shape)
+    if got.size and not worst(got, want) <= tolerance:  # a NaN read back is no match either
+        at = np.unravel_index(np.argmax(np.nan_to_num(gaps(got, want), nan=np.inf)), got.shape)
         return [f"{path}: {what}: {worst(got, want):.3g} from the store at {tuple(int(i) for i in at)} "
                 f"(tolerance {tolerance:g})"]
     return []
@@ -641,3 +648,11 @@ if __name__ == "__main__":
     with tempfile.TemporaryDirectory() as tmp:
         (GOLDEN / "fap_bytes.json").write_text(json.dumps(fap_file_bytes(Path(tmp)), indent=1, sort_keys=True) + "\n")
     print(f"wrote {GOLDEN / 'fap_bytes.json'}")
+
+
+def test_a_value_read_back_as_nan_is_no_match():
+    """NaN where the store has a number fails any tolerance; NaN where the store has none too matches."""
+    path = Path("x.pc2")
+    assert differs(path, "points", [np.nan, 1.0], [0.0, 1.0], 1e-3)
+    assert differs(path, "points", [0.0, 1.0], [np.nan, 1.0], 1e-3)
+    assert not differs(path, "points", [np.nan, 1.0], [np.nan, 1.0], 1e-3)

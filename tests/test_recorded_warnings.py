@@ -212,3 +212,15 @@ def test_placement_checks_that_fail_are_recorded_with_what_they_measured(tmp_pat
     assert {"face_on_scan", "landmarks_on_scan", "identity_rms", "fit_rms_mm"} <= set(w["values"])
     keyframe = Store.open(str(store), "r").root["nodes/place/keyframe"].attrs["value"]
     assert keyframe["checks"]["failed"] == w["values"]["failed"]
+
+
+def test_a_dropped_item_computed_again_reports_its_warnings_as_new_once(tmp_path, capsys):
+    """'check' keeps no outputs (keep: false); a downstream change makes it compute again: its
+    warnings are this run's, listed once, not also as reused."""
+    text = GRAPH.format(warn_at=[3], item="false").replace("inputs: {x: src.y}}", "inputs: {x: src.y}, keep: false}")
+    after = "  - {id: after, type: debug.scale, params: {factor: FACTOR}, inputs: {x: check.y}}\n"
+    store = tmp_path / "d.dcs"
+    _run(capsys, write_graph(tmp_path, text + after.replace("FACTOR", "2.0")), store)
+    again, _ = _run(capsys, write_graph(tmp_path, text + after.replace("FACTOR", "3.0")), store)
+    frames = [(w["frame"], w["new"]) for w in again["warnings"] if w["node"] == "check"]
+    assert frames == [(3, True)], again["warnings"]

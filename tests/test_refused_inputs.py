@@ -334,3 +334,11 @@ def test_a_missing_bucket_is_refused_by_run_status_and_gc(s3, tmp_path, capsys):
     for command in (["run", g, "--store", obj, "--out", tmp_path / "o"], ["status", g, "--store", obj], ["gc", obj]):
         assert f"store {obj}: is a file, not a store folder" in refused(capsys, *command)
     assert folder_at(parent).read(name) == b"an object"
+
+
+def test_a_broken_link_among_a_folders_frames_is_refused_naming_it(tmp_path):
+    from dcsflow import RefusedPath, regular_files
+    (tmp_path / "000000.png").write_bytes(b"")
+    (tmp_path / "000001.png").symlink_to(tmp_path / "gone.png")
+    with pytest.raises(RefusedPath, match="000001.png: is a symlink to nothing"):
+        regular_files(tmp_path, (".png",))

@@ -17,9 +17,10 @@ def test_the_docs_mark_exactly_their_stale_tables():
     carries the stale line, and no other does (`dcsflow bench --mark-stale docs/performance.md`
     makes it so)."""
     covers = {b.name: b.covered() for b in registry.load().benchmarks()}
-    stale = staleness.stale_tables(PERFORMANCE, covers)
-    assert set(stale) == staleness.marked(PERFORMANCE), {n: stale.get(n, "fresh") for n in
-                                                         set(stale) ^ staleness.marked(PERFORMANCE)}
+    stale, marked = staleness.stale_tables(PERFORMANCE, covers), staleness.marked(PERFORMANCE)
+    wrong = {n: (marked.get(n, "fresh"), stale.get(n, "fresh")) for n in set(stale) | set(marked)
+             if marked.get(n) != stale.get(n)}
+    assert not wrong, wrong  # name -> (what the table says, what is so)
 
 
 def _git(repo, *args) -> str:
@@ -55,13 +56,13 @@ def test_a_change_to_the_code_a_benchmark_covers_makes_its_table_stale(tmp_path,
     assert "toypkg/code.py" in stale["toy"] and head in stale["toy"]
     staleness.mark(doc, stale)
     text = doc.read_text()
-    assert staleness.marked(doc) == {"toy"} and f"{staleness.STALE} the code it measures has changed" in text
+    assert staleness.marked(doc) == stale and f"{staleness.STALE} the code it measures has changed" in text
     staleness.mark(doc, stale)  # marking again changes nothing
     assert doc.read_text() == text
     (repo / "toypkg" / "added.py").write_text("")  # a new file counts too
     assert "toypkg/added.py" in staleness.stale_tables(doc, covers)["toy"]
     staleness.mark(doc, {})
-    assert staleness.marked(doc) == set() and doc.read_text().splitlines()[2:4] == _table(head)[:2]
+    assert staleness.marked(doc) == {} and doc.read_text().splitlines()[2:4] == _table(head)[:2]
     # a table measured with uncommitted changes, or at a commit this checkout lacks, is stale
     doc.write_text("\n".join(["<!-- bench: toy -->", *_table(head + " with uncommitted changes"), "<!-- /bench -->"]))
     assert "uncommitted" in staleness.stale_tables(doc, covers)["toy"]
@@ -73,11 +74,11 @@ def test_a_run_that_writes_the_table_anew_drops_the_stale_line(tmp_path):
     doc = tmp_path / "doc.md"
     doc.write_text("\n".join(["<!-- bench: toy -->", *_table("abc1234"), "<!-- /bench -->", ""]))
     staleness.mark(doc, {"toy": "the code changed"})
-    assert staleness.marked(doc) == {"toy"}
+    assert staleness.marked(doc) == {"toy": "the code changed"}
     result = {"name": "toy", "seconds": 1.0, "figures": [{"name": "speed", "value": 1, "unit": "s", "target": "<= 2",
                                                           "ok": True}]}
     figures.write(doc, [result], {"cpu": "a CPU", "cores": 2, "memory_gib": 1}, "2026-12-25, commit def5678")
-    assert staleness.marked(doc) == set()
+    assert staleness.marked(doc) == {}
 
 
 def test_mark_stale_outside_a_checkout_is_a_clear_error(tmp_path, capsys):
@@ -85,3 +86,12 @@ def test_mark_stale_outside_a_checkout_is_a_clear_error(tmp_path, capsys):
     doc.write_text("\n".join(["<!-- bench: engine.demo -->", *_table("abc1234"), "<!-- /bench -->", ""]))
     assert cli.main(["bench", "--only", "engine.demo", "--mark-stale", str(doc)]) == 2
     assert "is in no git checkout" in capsys.readouterr().err
+
+
+def test_marking_some_benchmarks_leaves_the_other_tables_as_they_are(tmp_path):
+    doc = tmp_path / "doc.md"
+    doc.write_text("\n".join(["<!-- bench: a -->", *_table("abc1234"), "<!-- /bench -->",
+                              "<!-- bench: b -->", *_table("abc1234"), "<!-- /bench -->", ""]))
+    staleness.mark(doc, {"a": "changed", "b": "changed"})
+    staleness.mark(doc, {}, {"a"})  # only a's table is looked at: b keeps its mark
+    assert staleness.marked(doc) == {"b": "changed"}

@@ -9,16 +9,16 @@ one:
 - ``clamp``: the value is kept at the nearer bound, and the work item warns how many were (a
   score, where past an end means that end);
 - ``hole``: the value is stored as the hole value, and the work item warns how many were (a
-  measurement, where a value out of range is no measurement: a depth beyond the rig's reach);
+  measurement, where a value out of range is no measurement at all);
 - ``refuse``: the work item fails with an error naming the output, the frame, the value and the
   bounds (a value out of range is the node's mistake, and neither a bound nor a hole stands for it).
 
 A NaN is stored as the hole value, silently, where the type has one (it is how a node says "no
 value here"), and refused under every policy where it has none. An infinity is a value outside the
 bounds like any other. A value beyond a bound by at most half a step is kept at the bound under
-every policy, silently: rounding to the step puts it there anyway (float arithmetic lands a
-confidence of one or a unit normal's component just past it). The store keeps a hole as its value
-and gives that value back: a reader tells holes by it (depth: 0), never by NaN.
+every policy, silently: rounding to the step puts it there anyway (float arithmetic lands a value
+computed to be exactly a bound just past it). The store keeps a hole as its value and gives that
+value back: a reader tells holes by it, never by NaN.
 """
 
 from __future__ import annotations

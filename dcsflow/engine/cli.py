@@ -304,7 +304,7 @@ def _mark_stale(doc: Path, chosen: list) -> int:
         stale = staleness.stale_tables(doc, {b.name: b.covered() for b in chosen})
     except ValueError as e:
         raise UserError(f"--mark-stale: {e}") from None
-    staleness.mark(doc, stale)
+    staleness.mark(doc, stale, {b.name for b in chosen})
     for name, why in sorted(stale.items()):
         print(f"stale: {name}: {why}")
     print(f"{len(stale)} of the tables of {doc} stale")
@@ -361,7 +361,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "items")
     w.add_argument("store")
     w.add_argument("--node", metavar="ID", help="only this node's")
-    w.add_argument("--json", action="store_true", help="a JSON list: node, chunk, frames, frame, text, values")
+    w.add_argument("--json", action="store_true", help="a JSON list: node, item, chunk, frames, frame, text, values")
     w.set_defaults(fn=cmd_warnings)
 
     gr = sub.add_parser("graph", help="draw a graph (Graphviz), coloured by what a run would do with --store")

@@ -474,6 +474,7 @@ class Loop:
             key, reads = self.keys.pop(i)  # the same record, unless the node is not deterministic
             self.manifest.done(it.node, it.chunk, key, it.frames, res.digests, reads, res.files, res.ended,
                                [w.to_json() for w in res.warnings])
+            self.raised_anew(it, res.warnings)
             retention.restored(self.store, self.plan, it)
             ns.recomputed += 1
             for j in self.recomputing.pop(i):
@@ -516,6 +517,12 @@ class Loop:
                                              "outputs could not be computed again")
                 self.queue.failed(j)
             self.stop = self.stop or not self.keep_going
+
+    def raised_anew(self, it: plan_mod.PlannedItem, warnings: list[warnings_record.NodeWarning]) -> None:
+        """A reused item computed again (its outputs had been dropped): the warnings it raised now
+        are this run's, in place of those recorded with it that the summary listed as reused."""
+        self.summary.recorded = [w for w in self.summary.recorded if (w.node, w.chunk) != (it.node, it.chunk)]
+        self.summary.warnings += warnings_record.of_item(it.node, it.chunk, it.frames, warnings)
 
     def kept_warnings(self, i) -> list[warnings_record.NodeWarning]:
         """The warnings of the frames a partly computed item kept (none for an item computed whole)."""

@@ -70,6 +70,15 @@ def parse_float(text: str) -> float:
     return value
 
 
+def parsed(parse, text: str, error: type[Exception], where: str):
+    """``parse(text)`` (parse_int or parse_float), its NumberError raised as ``error`` with
+    ``where`` (the file, line and field) before its reason: how a file's reader reports a bad number."""
+    try:
+        return parse(text)
+    except NumberError as e:
+        raise error(f"{where}: {e}") from None
+
+
 def _argument_type(parse):
     """``parse`` as an argparse type: its NumberError becomes argparse's message for the option."""
     def convert(text: str):

@@ -106,13 +106,6 @@ def read_regular_file(path, limit: int, what: str = "this file") -> bytes:
     return b"".join(blocks)
 
 
-def read_regular_text(path, limit: int, what: str = "this file", encoding: str = "utf-8",
-                      errors: str = "strict") -> str:
-    """The text of the regular file at ``path``, as ``read_regular_file`` reads it, line ends as
-    the file has them (``io.StringIO(text)`` reads its lines as open() would)."""
-    return read_regular_file(path, limit, what).decode(encoding, errors)
-
-
 def regular_files(folder: Path, suffixes: tuple[str, ...]) -> list[Path]:
     """The files of ``folder`` whose suffix is one of ``suffixes`` (lower case), sorted by name;
     RefusedPath for such a name that is not a regular file (a FIFO named 000001.png is refused,
@@ -123,6 +116,9 @@ def regular_files(folder: Path, suffixes: tuple[str, ...]) -> list[Path]:
             if Path(entry.name).suffix.lower() not in suffixes:
                 continue
             if not entry.is_file():  # a directory entry's type, or a stat through a symlink
-                check_regular_file(entry.path)
+                try:
+                    check_regular_file(entry.path)
+                except FileNotFoundError:
+                    raise RefusedPath(entry.path, "is a symlink to nothing (a broken link)") from None
             found.append(Path(entry.path))
     return sorted(found)

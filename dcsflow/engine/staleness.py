@@ -22,6 +22,7 @@ from pathlib import Path
 from . import figures
 
 STALE = "**Stale:**"
+_RERUN = ": the command above measures it again."
 _MEASURED = re.compile(r", commit ([0-9a-f]{7,40})( with uncommitted changes)?,")
 
 
@@ -93,22 +94,30 @@ def stale_tables(doc: Path, covers: dict[str, tuple[str, ...]]) -> dict[str, str
     return out
 
 
-def marked(doc: Path) -> set[str]:
-    """The benchmarks whose table in ``doc`` carries the stale line."""
+def marked(doc: Path) -> dict[str, str]:
+    """Benchmark name -> the reason its table in ``doc`` gives for being stale, of the tables that
+    carry the stale line."""
     lines = doc.read_text().splitlines()
-    return {name for name, (start, end) in figures.marks(doc, lines).items()
-            if any(line.startswith(STALE) for line in lines[start + 1:end])}
+    out = {}
+    for name, (start, end) in figures.marks(doc, lines).items():
+        for line in lines[start + 1:end]:
+            if line.startswith(STALE):
+                out[name] = line[len(STALE):].strip().removesuffix(_RERUN).strip()
+    return out
 
 
-def mark(doc: Path, stale: dict[str, str]) -> None:
-    """Give each table of ``doc`` the stale line if its benchmark is in ``stale`` (name -> why),
-    and take it from the others, atomically."""
+def mark(doc: Path, stale: dict[str, str], names: set[str] | None = None) -> None:
+    """Give each table of ``doc`` of the benchmarks ``names`` (None: every table) the stale line
+    if its benchmark is in ``stale`` (name -> why), and take it from the others, atomically; the
+    tables of other benchmarks are left as they are."""
     lines = doc.read_text().splitlines()
     found = figures.marks(doc, lines)
     for name, (start, end) in sorted(found.items(), key=lambda kv: kv[1][0], reverse=True):
+        if names is not None and name not in names:
+            continue
         body = _unmarked(lines[start + 1:end])
         if name in stale:
-            body[1:1] = ["", f"{STALE} {stale[name]}: the command above measures it again."]
+            body[1:1] = ["", f"{STALE} {stale[name]}{_RERUN}"]
         lines[start + 1:end] = body
     figures.write_lines(doc, lines)
 

@@ -23,7 +23,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from dcsflow import NumberError, RefusedPath, parse_float, parse_int, read_regular_file
+from dcsflow import RefusedPath, parse_float, parse_int, parsed, read_regular_file
 
 from .camera import CalibrationError, Camera, calibration_json, check_camera
 
@@ -80,10 +80,7 @@ def _numbers(tokens, names, where: str, parse) -> list:
     CalibrationError naming ``where`` and the token's name where one is not a number."""
     out = []
     for token, name in zip(tokens, names):
-        try:
-            out.append(parse(token))
-        except NumberError as e:
-            raise CalibrationError(f"{where}: {name}: {e}") from None
+        out.append(parsed(parse, token, CalibrationError, f"{where}: {name}"))
     return out
 
 
@@ -203,7 +200,11 @@ def _records(path: Path, keep_empty: bool = False) -> list[tuple[int, list[str]]
     with ``keep_empty``)."""
     if not path.exists():
         raise CalibrationError(f"{path}: not found (a COLMAP text model has cameras.txt and images.txt)")
-    return [(i, line.split()) for i, line in enumerate(_bytes(path).decode().splitlines(), 1)
+    try:
+        text = _bytes(path).decode()
+    except UnicodeDecodeError as e:
+        raise CalibrationError(f"{path}: byte {e.start} is not UTF-8 text (a COLMAP text model is text)") from None
+    return [(i, line.split()) for i, line in enumerate(text.splitlines(), 1)
             if (keep_empty or line.strip()) and not line.lstrip().startswith("#")]
 
 

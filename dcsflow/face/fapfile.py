@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dcsflow import NumberError, parse_float
+from dcsflow import parse_float, parsed
 
 from .mpeg4 import N_FAPS
 
@@ -77,10 +77,7 @@ def _lines(path: Path):
 def _int(token: str, path: Path, no: int, what: str = "value") -> int:
     """A whole number of the file, or a real one rounded (Xface reads values with atof), in plain
     ASCII (``numbers.parse_float``) and within MAX_FAP_VALUE; FapFileError naming the line."""
-    try:
-        value = round(parse_float(token))
-    except NumberError as e:
-        raise FapFileError(f"{path}:{no}: {what}: {e}") from None
+    value = round(parsed(parse_float, token, FapFileError, f"{path}:{no}: {what}"))
     if abs(value) > MAX_FAP_VALUE:
         raise FapFileError(f"{path}:{no}: {what} {token} is out of range: at most {MAX_FAP_VALUE:,} either way")
     return value
@@ -101,10 +98,7 @@ def read(path: str | os.PathLike) -> FapStream:
     version, declared = header[0], _int(header[-1], path, no, "the frame count")
     if declared < 0:
         raise FapFileError(f"{path}:{no}: the frame count {declared} is negative")
-    try:
-        fps = parse_float(header[-2])
-    except NumberError as e:
-        raise FapFileError(f"{path}:{no}: the frame rate: {e}") from None
+    fps = parsed(parse_float, header[-2], FapFileError, f"{path}:{no}: the frame rate")
     if not 0 < fps <= MAX_FPS:
         raise FapFileError(f"{path}:{no}: the frame rate {header[-2]} must be above 0 and at most {MAX_FPS:g} fps")
     name = " ".join(header[1:-2])

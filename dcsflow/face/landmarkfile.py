@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dcsflow import NumberError, parse_float, parse_int
+from dcsflow import parse_float, parse_int, parsed
 
 from .landmarks import LandmarkFileError, LandmarkSet
 from .ljson import read_ibug68
@@ -67,10 +67,7 @@ def read(path: str | Path, lmset: LandmarkSet | None, mm_per_unit: float = 1.0, 
 def _number(text: str, path: Path, where: str) -> float:
     """A coordinate of the file (spaces around it are layout): a finite number in plain ASCII
     (``parse_float``); LandmarkFileError naming the file and ``where``."""
-    try:
-        return parse_float(text.strip())
-    except NumberError as e:
-        raise LandmarkFileError(f"{path}: {where}: {e}") from None
+    return parsed(parse_float, text.strip(), LandmarkFileError, f"{path}: {where}")
 
 
 def _csv(path: Path, lmset, first_point) -> Given:
@@ -88,10 +85,7 @@ def _csv(path: Path, lmset, first_point) -> Given:
                 continue
             if len(row) < 5:
                 raise LandmarkFileError(f"{path}: line {line}: {len(row)} cells, expected at least 5")
-            try:
-                frame = parse_int(row[0].strip())
-            except NumberError as e:
-                raise LandmarkFileError(f"{path}: line {line}: frame: {e}") from None
+            frame = parsed(parse_int, row[0].strip(), LandmarkFileError, f"{path}: line {line}: frame")
             if frame < 0:
                 raise LandmarkFileError(f"{path}: line {line}: frame {frame} is negative")
             pid = row[1].strip()

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dcsflow import NumberError, parse_float, parse_int
+from dcsflow import parse_float, parse_int, parsed
 
 from .arkit import ARKIT_52
 
@@ -89,18 +89,12 @@ def write_live_link(path: Path, arkit: np.ndarray, head_ypr: np.ndarray, fps: fl
 
 def _number(cell: str, where: str) -> float:
     """A cell's finite number in plain ASCII (spaces around it are layout); WeightsFileError naming ``where``."""
-    try:
-        return parse_float(cell.strip())
-    except NumberError as e:
-        raise WeightsFileError(f"{where}: {e}") from None
+    return parsed(parse_float, cell.strip(), WeightsFileError, where)
 
 
 def _check_count(cell: str, values: int, where: str) -> None:
     """WeightsFileError naming ``where`` unless a Live Link row's BlendShapeCount is its number of values."""
-    try:
-        count = parse_int(cell.strip())
-    except NumberError as e:
-        raise WeightsFileError(f"{where}: BlendShapeCount: {e}") from None
+    count = parsed(parse_int, cell.strip(), WeightsFileError, f"{where}: BlendShapeCount")
     if count != values:
         raise WeightsFileError(f"{where}: BlendShapeCount says {count} values, the row holds {values}")
 

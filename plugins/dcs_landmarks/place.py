@@ -57,7 +57,7 @@ def _warn_if_another_scale_fits(ctx, frame: int, surface: Surface, vertex_ids, c
 
 class Place(Node):
     type = "landmarks.place"
-    version = 3
+    version = 4
     doc = ("Places the landmark set on one frame's scan (a neutral face, frame 0 by default) from a base model "
            "with landmarks: the ICT head by default, found in any pose from 72 starts and fitted in pose and "
            "identity; or any mesh with its landmark file, aligned rigidly then warped by radial basis functions. "
@@ -116,7 +116,7 @@ class Place(Node):
                      measured | {"fit_rms_mm": round(checks.rms_mm, 3)})
             if ctx.params["base_model"] is None:
                 _warn_if_another_scale_fits(ctx, f, surface, vertex_ids, cams)
-        scale_suspect = norms.scale_warning(points, lmset)
+        scale_suspect = None if measured["failed"] else norms.scale_warning(points, lmset)
         if scale_suspect:
             text, values = scale_suspect
             ctx.warn(text, f, values)

@@ -146,8 +146,9 @@ SEAM_ADDED = 1.05
 def seam_added(name: str, texture: float, albedo: float) -> Figure:
     """The seam figure: the texture's jump ratio across a seam (jump across / beside) against the
     true albedo's at the same texels, gated on what the bake adds over the skin's own."""
+    added = texture / albedo if albedo > 0 else float("inf")  # no jump of the skin's own: any jump is the bake's
     return at_most(f"{name}: the texture's / the true albedo's at the same texels ({texture:.3f} / {albedo:.3f})",
-                   texture / albedo, SEAM_ADDED, "x")
+                   added, SEAM_ADDED, "x")
 
 
 def _bake_figures(store: Store, truth: _Truth, frames: list[int]) -> list[Figure]:
