@@ -217,6 +217,19 @@ def test_a_png_claiming_30000_by_30000_is_refused_before_decoding(take, tmp_path
     assert json.loads(capsys.readouterr().out)["src"]["stale"] == 1  # the failed chunk is not complete
 
 
+def test_a_cameras_first_image_that_cannot_run_is_refused_before_the_run(take, tmp_path, capsys):
+    """Frame 0's header is read when the graph is planned: a take whose camera cannot run is bad
+    input (exit 2), refused within a second or two, and no store is made."""
+    png_claiming(take / "pod0.right" / "000000.png", 30000, 30000)
+    err = refused(capsys, "validate", capture(tmp_path, take))
+    assert (f"camera pod0.right frame 0: cannot read {take / 'pod0.right' / '000000.png'}: its header says "
+            "30000x30000 pixels") in err, err
+    png_claiming(take / "pod0.right" / "000000.png", 640, 480)
+    err = refused(capsys, "run", capture(tmp_path, take), "--store", tmp_path / "t.dcs")
+    assert "camera pod0.right frame 0:" in err and "000000.png is 640x480, the calibration says 64x48" in err, err
+    assert not (tmp_path / "t.dcs").exists()
+
+
 @pytest.mark.parametrize("suffix, shape", [(s, (H, W)) for s in (".png", ".jpg", ".bmp", ".pgm", ".pbm", ".tif", ".pam")]
                          + [(s, (300, 1001, 3)) for s in (".png", ".jpg", ".bmp", ".ppm", ".tif", ".pam")])
 def test_every_format_read_says_its_size_from_the_header(suffix, shape, tmp_path):

@@ -26,6 +26,8 @@ from dcsflow import RefusedPath, read_regular_file
 MAX_IMAGE_PIXELS = 1 << 27
 #: the largest image file read: MAX_IMAGE_PIXELS of four 16-bit channels, uncompressed
 MAX_IMAGE_BYTES = 8 * MAX_IMAGE_PIXELS + (1 << 20)
+#: how much of a file ``claimed_size`` reads: past a JPEG's EXIF and thumbnail to its frame header
+HEAD_BYTES = 1 << 18
 
 _PNG = b"\x89PNG\r\n\x1a\n"
 _JPEG_SOF = {0xC0, 0xC1, 0xC2, 0xC3, 0xC5, 0xC6, 0xC7, 0xC9, 0xCA, 0xCB, 0xCD, 0xCE, 0xCF}
@@ -64,13 +66,30 @@ def read_checked(path: Path) -> tuple[bytes, tuple[int, int]]:
         raise ImageFileError(path, e.why) from None
     except OSError as e:
         raise ImageFileError(path, str(e.strerror or e)) from None
+    return data, _claimed(path, data)
+
+
+def claimed_size(path: Path) -> tuple[int, int]:
+    """The (width, height) the header of the regular image file at ``path`` says, from its first
+    HEAD_BYTES alone (for a check of a whole take's cameras before any frame is read);
+    ImageFileError as ``read_checked`` refuses a header."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(HEAD_BYTES)
+    except OSError as e:
+        raise ImageFileError(path, str(e.strerror or e)) from None
+    return _claimed(path, head)
+
+
+def _claimed(path: Path, data: bytes) -> tuple[int, int]:
+    """The size an image file's bytes claim, refused where it cannot be read or is past MAX_IMAGE_PIXELS."""
     claimed = header_size(data)
     if claimed is None:
         raise ImageFileError(path, "not an image whose size can be read (PNG, JPEG, BMP, PNM or TIFF)")
     w, h = claimed
     if w <= 0 or h <= 0 or w * h > MAX_IMAGE_PIXELS:
         raise ImageFileError(path, f"its header says {w}x{h} pixels; an image is 1 to {MAX_IMAGE_PIXELS:,} pixels")
-    return data, claimed
+    return claimed
 
 
 def decode(data: bytes, path: Path) -> np.ndarray:

@@ -19,6 +19,20 @@ def frame_files(folder: Path, name: str) -> list[Path]:
     return regular_files(d, IMAGE_SUFFIXES) if d.is_dir() else []
 
 
+def _check_first_frame(folder: Path, cam) -> None:
+    """SpecError naming the file where a camera's first image's header is unreadable, claims too
+    many pixels or another size than the calibration's: a take that cannot run is refused before it
+    runs (the other frames' headers are checked as each is read)."""
+    path = frame_files(folder, cam.name)[0]
+    try:
+        width, height = imagefile.claimed_size(path)
+        check_frame_size(width, height, cam, 0, str(path))
+    except imagefile.ImageFileError as e:
+        raise SpecError(f"camera {cam.name} frame 0: cannot read {path}: {e.why}") from None
+    except ValueError as e:
+        raise SpecError(str(e)) from None
+
+
 class Images(CameraSource):
     type = "capture.images"
     version = 1
@@ -37,6 +51,8 @@ class Images(CameraSource):
         missing = [n for n, c in counts.items() if c == 0]
         if missing:
             raise SpecError(f"{folder}: no images for camera(s) {missing} (expected {folder}/<camera>/*.png)")
+        for cam in cams:
+            _check_first_frame(folder, cam)
         return counts
 
     def images(self, folder, cam, start, count):
