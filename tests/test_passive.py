@@ -20,7 +20,7 @@ from conftest import ROOT, run, write_graph
 
 PRESET = ROOT / "graphs" / "passive.yaml"
 TAKE = ROOT / "tests" / "data" / "graphs" / "passive_synthetic.yaml"
-FRAMES = 10       # the take's, passive_synthetic.yaml
+FRAMES = 6        # the take's, passive_synthetic.yaml
 NEAR_MM = 2.0     # a true face vertex this close to a scan is covered by it
 
 

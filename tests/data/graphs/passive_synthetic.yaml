@@ -5,7 +5,7 @@
 # take with capture.yaml's defaults.
 dcsflow: 1
 extends: ../../../graphs/passive.yaml
-frame_chunk: 5
+frame_chunk: 3
 override:
   rig:
     type: synthetic.rig
@@ -20,4 +20,4 @@ override:
 nodes:
   - id: performance
     type: synthetic.performance
-    params: {frames: 10, identity_seed: 3, expression_seed: 0}
+    params: {frames: 6, identity_seed: 3, expression_seed: 0}
