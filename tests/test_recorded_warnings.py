@@ -172,6 +172,29 @@ nodes:
         [("project", "project frames 0-3", 2)]
     assert got["warnings"][0]["text"].startswith("the scan is empty")
     assert take.landmarks(1)["warnings"] == []
+    _page_shows_the_warning_on_frame_2_only(take)
+
+
+def _page_shows_the_warning_on_frame_2_only(take) -> None:
+    """The page itself, in Chromium: the warnings strip lists frame 2's warning there and is hidden
+    on frame 1."""
+    import threading
+    from dcs_markup import browser
+    from dcs_markup.server import MarkupServer
+    server = MarkupServer(take, port=0)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        with browser.page(server.url) as pg:
+            for frame, shown in ((2, True), (1, False)):
+                pg.evaluate(f"window.markup.goto({frame}, false)")
+                browser.wait_loaded(pg, frame)
+                strip = pg.evaluate("[document.getElementById('warnings').hidden, "
+                                    "document.getElementById('warnings').textContent]")
+                assert strip[0] == (not shown), (frame, strip)
+                assert ("project frames 0-3: the scan is empty" in strip[1]) == shown, (frame, strip)
+    finally:
+        server.shutdown()
+        server.server_close()
 
 
 def test_a_warning_about_no_frame_concerns_each_frame_its_item_computed():
