@@ -61,14 +61,17 @@ def tables_for(doc: Path, names: list[str], lines: list[str] | None = None) -> d
     return found
 
 
+def git(folder: Path, *args: str) -> subprocess.CompletedProcess:
+    """``git -C folder ARGS``, its output captured, whatever its exit."""
+    return subprocess.run(["git", "-C", str(folder), *args], capture_output=True, text=True, check=False)
+
+
 def commit(folder: Path) -> str:
     """The commit of the checkout holding ``folder``, short, and whether tracked files differ from it."""
-    def git(*args):
-        return subprocess.run(["git", "-C", str(folder), *args], capture_output=True, text=True, check=False)
-    head = git("rev-parse", "--short", "HEAD")
+    head = git(folder, "rev-parse", "--short", "HEAD")
     if head.returncode != 0:
         return "not a git checkout"
-    changed = git("status", "--porcelain", "--untracked-files=no").stdout.strip()
+    changed = git(folder, "status", "--porcelain", "--untracked-files=no").stdout.strip()
     return head.stdout.strip() + (" with uncommitted changes" if changed else "")
 
 

@@ -16,7 +16,6 @@ from __future__ import annotations
 import importlib.util
 import os
 import re
-import subprocess
 from pathlib import Path
 
 from . import figures
@@ -41,20 +40,16 @@ def source_paths(names: tuple[str, ...]) -> list[Path]:
     return out
 
 
-def _git(checkout: Path, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(["git", "-C", str(checkout), *args], capture_output=True, text=True, check=False)
-
-
 def changed_since(checkout: Path, commit: str, paths: list[Path]) -> list[str] | None:
     """The files under ``paths`` that differ between ``commit`` and the working tree (tracked ones
     changed, untracked ones added), relative to the checkout; None when it does not know the commit."""
     inside = [os.path.relpath(p, checkout) for p in paths if Path(p).resolve().is_relative_to(checkout.resolve())]
     if not inside:
         return []
-    diff = _git(checkout, "diff", "--name-only", commit, "--", *inside)
+    diff = figures.git(checkout, "diff", "--name-only", commit, "--", *inside)
     if diff.returncode != 0:
         return None
-    added = _git(checkout, "ls-files", "--others", "--exclude-standard", "--", *inside)
+    added = figures.git(checkout, "ls-files", "--others", "--exclude-standard", "--", *inside)
     return sorted({*diff.stdout.split(), *added.stdout.split()} - {""})
 
 
@@ -80,7 +75,7 @@ def stale_tables(doc: Path, covers: dict[str, tuple[str, ...]]) -> dict[str, str
     """Benchmark name -> why its table in ``doc`` is stale, for the tables of the benchmarks named
     in ``covers`` (name -> what it covers), against the git checkout holding ``doc``; ValueError
     where ``doc`` is in none."""
-    top = _git(doc.resolve().parent, "rev-parse", "--show-toplevel")
+    top = figures.git(doc.resolve().parent, "rev-parse", "--show-toplevel")
     if top.returncode != 0:
         raise ValueError(f"{doc} is in no git checkout: which code its tables measured is not known")
     checkout = Path(top.stdout.strip())
