@@ -218,14 +218,15 @@ def _run(request: RunRequest, ex) -> RunSummary:
     out_path = Path(request.out_dir).resolve()
     with store_lock(store.engine_dir) as lock:
         journal = Journal(store.engine_dir)
-        manifest = Manifest(store.engine_dir, guard=lock.check)
+        manifest = Manifest(store.engine_dir, guard=lock.check, generation=lock.generation)
         plan = plan_mod.build(graph, journal, request.frames, request.until)
         remade = prepare(plan, store, manifest, request.repair, warn)
         for node_id, np_ in plan.nodes.items():
             manifest.set_node(node_id, np_.sig.hex(), np_.node.cls.type, np_.node.cls.version, np_.sig_params,
                               dict(np_.node.decl.inputs))
         manifest.flush()
-        runrecord.write(store.engine_dir, graph.source.path, out_path)
+        lock.check()
+        runrecord.write(store.engine_dir, graph.source.path, out_path, lock.generation)
         damaged = _repair(plan, store, manifest, out_path, warn) if request.repair else None
         bars = Progress(plan, request.progress)
         try:
@@ -249,7 +250,7 @@ def collect(graph: Graph, store_location: str) -> list[tuple[str, int]]:
     store = Store.open(store_location)
     with store_lock(store.engine_dir) as lock:
         plan = plan_mod.build(graph, Journal(store.engine_dir))
-        return retention.drop(plan, Manifest(store.engine_dir, guard=lock.check), store)
+        return retention.drop(plan, Manifest(store.engine_dir, guard=lock.check, generation=lock.generation), store)
 
 
 def _repair(plan, store: Store, manifest: Manifest, out_dir: Path, warn) -> list:

@@ -10,6 +10,11 @@ than its own, or cannot renew before its lease runs out, has lost it: its manife
 more (``check``), so the run stops with what it recorded standing, and a run again resumes. The
 lease lasts ``DCSFLOW_LEASE_SECONDS`` (60 by default); the machines' clocks must agree to well
 within that (NTP).
+
+Each driver that takes the store gets the next generation (``generation``, dcsflow.engine.fencing),
+one more than the newest lease's and than any the manifest recorded, and names what it records
+with it. Readers take only the newest generation's records, so what a driver that lost its lease
+writes in the third of a lease before it notices counts for nothing.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ import socket
 import threading
 import time
 
+from . import fencing
 from .errors import StoreError
 from .folder import as_folder
 
@@ -46,6 +52,7 @@ class StoreLock:
         self.folder = as_folder(engine_dir)
         self.path = self.folder.local / "lock"
         self._fd: int | None = None
+        self.generation = 0
 
     def acquire(self) -> "StoreLock":
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -62,6 +69,7 @@ class StoreLock:
         os.ftruncate(fd, 0)
         os.pwrite(fd, json.dumps(_holder()).encode(), 0)
         self._fd = fd
+        self.generation = fencing.next_generation(self.folder)
         return self
 
     def check(self) -> None:
@@ -82,9 +90,11 @@ class StoreLock:
 
 class Lease:
     def __init__(self, engine_dir, seconds: float | None = None):
-        self.folder = as_folder(engine_dir).child("lease")
+        self.engine = as_folder(engine_dir)
+        self.folder = self.engine.child("lease")
         self.seconds = seconds or float(os.environ.get("DCSFLOW_LEASE_SECONDS", LEASE_SECONDS))
         self.name: str | None = None
+        self.generation = 0
         self._record: dict = {}
         self._lost: str | None = None
         self._stop = threading.Event()
@@ -111,11 +121,12 @@ class Lease:
             raise StoreError(f"store {self._store} is in use{_who(newest)} (its lease runs until "
                              f"{time.strftime('%H:%M:%S', time.localtime(newest['expires']))}): wait for that run to "
                              "finish")
-        name = f"{int(gens[-1][:-len('.json')]) + 1 if gens else 1:012d}.json"
+        generation = fencing.next_generation(self.engine, int(gens[-1][:-len(".json")]) if gens else 0)
+        name = f"{generation:012d}.json"
         self._record = _holder() | {"expires": time.time() + self.seconds}
         if not self.folder.create(name, json.dumps(self._record).encode()):
             raise StoreError(f"store {self._store} is in use{_who(self._read(name))}: wait for that run to finish")
-        self.name = name
+        self.name, self.generation = name, generation
         for old in gens:
             self.folder.remove(old)
         self._beat = threading.Thread(target=self._heartbeat, name="dcsflow-lease", daemon=True)

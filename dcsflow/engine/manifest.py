@@ -7,6 +7,14 @@ readable log whose last records are at worst missing: those items run again. A f
 compacts the log into one segment. Before it writes a segment it asks its guard (the store lock)
 whether it still holds the store: a driver whose lease another took records nothing more.
 
+Fencing (dcsflow.engine.fencing): each segment is named with the generation of the driver that
+wrote it, and a driver taking the store first writes a snapshot of the state it read, a segment
+whose first record is ``{"t": "snapshot"}``, and removes the older generations' segments. A
+reader replays only the newest generation's segments, from its last snapshot on: what a driver
+that lost its lease writes late (in the third of a lease before it notices) is ignored, and its
+removals touch only its own generation's segments, which the newer snapshot no longer needs. A
+store from before generations (``seg-<seq>.jsonl``: generation 0, no snapshot) replays whole.
+
 Records (one JSON object a line):
 
 - ``{"t": "node", "node", "sig", "type", "version", "params"}``: a node's signature as last run.
@@ -15,6 +23,7 @@ Records (one JSON object a line):
   ``"warnings": [{"text", "frame"?, "values"?}]`` what the node warned about (none: no field).
 - ``{"t": "invalid", "items": [[node, chunk], ...]}``: items about to be overwritten.
 - ``{"t": "reset", "node"}``: a node's arrays were made anew; none of its items stand.
+- ``{"t": "snapshot"}``: first in a segment that holds the whole state; nothing before it counts.
 """
 
 from __future__ import annotations
@@ -24,6 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from . import fencing
 from .digest import SIZE
 from .errors import StoreError
 from .folder import as_folder
@@ -121,12 +131,35 @@ def _refuse_writes() -> None:
     raise RuntimeError("this manifest was read without the store's lock (read_only): it records nothing")
 
 
+_SNAPSHOT = {"t": "snapshot"}
+
+
+def _standing(folder) -> list[tuple[str, str]] | None:
+    """(name, text) of the segments that count, in order: the newest generation's from its last
+    snapshot on; None when one was gone by the time it was read (compacted away meanwhile)."""
+    segs = []
+    for name in fencing.of_newest(_segments(folder)):
+        try:
+            segs.append((name, folder.read(name).decode()))
+        except FileNotFoundError:
+            return None
+    starts = [i for i, (_, text) in enumerate(segs) if text.startswith(_snapshot_line())]
+    return segs[starts[-1]:] if starts else segs
+
+
+def _snapshot_line() -> str:
+    return json.dumps(_SNAPSHOT, separators=(",", ":")) + "\n"
+
+
 class Manifest:
     """The manifest's state, replayed from its log. ``read_only``: read without writing anything
     into the store (no temporary files cleared), for commands that only look, perhaps while a run
-    writes it; such a manifest records nothing."""
+    writes it; such a manifest records nothing. ``generation``: the store lock's, whose holder
+    writes this manifest (it first snapshots the state it took over); None: the store's newest,
+    written on as it stands (for a caller that holds the store otherwise)."""
 
-    def __init__(self, engine_dir, guard: Callable[[], None] = lambda: None, read_only: bool = False):
+    def __init__(self, engine_dir, guard: Callable[[], None] = lambda: None, read_only: bool = False,
+                 generation: int | None = None):
         self.dir = as_folder(engine_dir).child("manifest")
         self._guard = _refuse_writes if read_only else guard
         self._pending: list[dict] = []
@@ -134,8 +167,21 @@ class Manifest:
             self.dir.remove_temporaries()
         for _ in range(_READ_TRIES):
             if self._load():
-                return
-        raise StoreError(f"{self.dir}: the manifest's segments kept changing while it was read; try again")
+                break
+        else:
+            raise StoreError(f"{self.dir}: the manifest's segments kept changing while it was read; try again")
+        if generation is not None and not read_only:
+            self._take_over(generation)
+
+    def _take_over(self, generation: int) -> None:
+        """Write on as ``generation``: a new one starts with a snapshot of the state read."""
+        if generation < self._gen:
+            raise StoreError(f"{self.dir}: a newer run (generation {self._gen}) took the store from this one "
+                             f"(generation {generation}), so this run records nothing: run again")
+        if generation > self._gen:
+            self._gen, self._seq = generation, 0
+            self._segments = [self._write_segment([_SNAPSHOT] + self._state_records())]
+            self._drop_older()
 
     # -------------------------------------------------------------- reading
 
@@ -143,14 +189,12 @@ class Manifest:
         """Replay the log; False when a segment was gone by the time it was read (a run holding
         the store compacted the log meanwhile: list it again)."""
         self.nodes: dict[str, NodeState] = {}
-        self._seq = 0
-        segs = _segments(self.dir)
-        for seg in segs:
-            self._seq = max(self._seq, int(seg[len("seg-"):-len(".jsonl")]))
-            try:
-                text = self.dir.read(seg).decode()
-            except FileNotFoundError:
-                return False
+        segs = _standing(self.dir)
+        if segs is None:
+            return False
+        self._gen = fencing.generation(segs[-1][0]) if segs else 0
+        self._seq = fencing.seq(segs[-1][0]) if segs else 0
+        for seg, text in segs:
             for n, line in enumerate(text.splitlines(), 1):
                 if line.strip():
                     try:
@@ -158,7 +202,7 @@ class Manifest:
                     except (ValueError, KeyError, TypeError) as e:
                         raise StoreError(f"{self.dir.where(seg)}:{n}: a damaged manifest record "
                                          f"({type(e).__name__}: {e})") from None
-        self._segments = segs
+        self._segments = [name for name, _ in segs]
         return True
 
     def node(self, node_id: str) -> NodeState:
@@ -229,16 +273,31 @@ class Manifest:
     def _write_segment(self, records: list[dict]) -> str:
         self._guard()
         self._seq += 1
-        name = f"seg-{self._seq:08d}.jsonl"
+        name = fencing.segment_name(self._gen, self._seq)
         self.dir.write(name, "".join(json.dumps(r, separators=(",", ":")) + "\n" for r in records).encode())
         self._segments.append(name)
         return name
 
     def compact(self) -> None:
-        """Rewrite the log as one segment holding only the current state."""
+        """Rewrite the log as one segment holding only the current state (a snapshot)."""
         self.flush()
-        if len(self._segments) <= 1:
-            return
+        if len(self._segments) > 1:
+            old = list(self._segments)
+            self._segments = [self._write_segment([_SNAPSHOT] + self._state_records())]
+            # Once the snapshot is in place the old segments are redundant; a crash between the
+            # two steps leaves both, and replaying from the last snapshot gives the same state.
+            for seg in old:
+                self.dir.remove(seg)
+        self._drop_older()
+
+    def _drop_older(self) -> None:
+        """Remove the segments of older generations (a late writer's included): none counts."""
+        for seg in _segments(self.dir):
+            if fencing.generation(seg) < self._gen:
+                self.dir.remove(seg)
+
+    def _state_records(self) -> list[dict]:
+        """The records that make the current state, replayed from nothing."""
         records = []
         for node_id, st in self.nodes.items():
             for short, h in st.history.items():
@@ -253,13 +312,7 @@ class Manifest:
                 else:
                     out = {p: st.frame_digests(p, range(*rec.frames)).hex() for p in st.digests}
                 records.append(_done_record(node_id, chunk, rec, out))
-        old = list(self._segments)
-        name = self._write_segment(records)
-        # Once the compacted segment is in place the old ones are redundant; a crash between the
-        # two steps leaves both, and replaying old then new gives the same state.
-        self._segments = [name]
-        for seg in old:
-            self.dir.remove(seg)
+        return records
 
 
 def _done_record(node_id: str, chunk: int, rec: ItemRecord, out: dict[str, str]) -> dict:
@@ -280,11 +333,12 @@ def node_records(engine_dir) -> dict[str, dict]:
     (for commands that only look at a store, perhaps while a run writes it)."""
     out: dict[str, dict] = {}
     folder = as_folder(engine_dir).child("manifest")
-    for seg in _segments(folder):
-        try:
-            text = folder.read(seg).decode()
-        except FileNotFoundError:  # compacted away since the listing
-            continue
+    segs = None
+    for _ in range(_READ_TRIES):  # until no segment is compacted away while they are read
+        segs = _standing(folder)
+        if segs is not None:
+            break
+    for _, text in segs or ():
         for line in text.splitlines():
             try:
                 r = json.loads(line)
