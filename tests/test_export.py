@@ -2,6 +2,7 @@
 readers for the point caches, and Blender (the bpy package, in its own environment) for all."""
 
 import csv
+import gzip
 import json
 import subprocess
 
@@ -73,6 +74,10 @@ nodes:
   - id: frames
     type: export.vrml
     inputs: {{mesh: performance.mesh, topology: performance.topology}}
+  - id: frames_wrz
+    type: export.vrml
+    inputs: {{mesh: performance.mesh, topology: performance.topology}}
+    params: {{gzip: true}}
   - id: toon
     type: export.creatoon
     inputs: {{faps: faps.faps, fapu: faps.fapu}}
@@ -174,6 +179,11 @@ def test_point_caches_have_exact_headers_and_values(exported):
     assert np.frombuffer((out / "mdd.mdd").read_bytes()[:4], ">i4")[0] == FRAMES
     assert np.allclose(times, np.arange(FRAMES) / 25.0) and np.abs(mdd - truth * 0.1).max() <= 1e-5
     assert len(list((out / "frames").glob("*.wrl"))) == FRAMES
+    wrz = sorted((out / "frames_wrz").glob("*.wrz"))  # gzip (RFC 1952), read back by the standard library
+    assert [p.stem for p in wrz] == [p.stem for p in sorted((out / "frames").glob("*.wrl"))]
+    for packed in wrz:
+        assert packed.read_bytes()[:2] == b"\x1f\x8b"
+        assert gzip.decompress(packed.read_bytes()) == (out / "frames" / f"{packed.stem}.wrl").read_bytes()
     # with no unit param, a point cache is in mm, as the store (the format records no unit)
     mm, _, _ = pointcache.read_pc2(out / "pc2_mm.pc2")
     assert np.abs(mm - truth).max() <= 1e-4

@@ -2,6 +2,7 @@
 
 from dcsflow import hookimpl
 
+from .alembic import Alembic
 from .creatoon import CreaToon
 from .depthfiles import DepthFiles, PointFiles
 from .texturefiles import TextureFiles
@@ -20,7 +21,7 @@ from .weights import LiveLink, WeightsFile
 @hookimpl
 def dcsflow_node_types():
     return [VRML, FapFile, LandmarksFile, PC2, MDD, USD, FBX, CreaToon, WeightsFile, LiveLink, USDSkel, PoseFile,
-            TakeFolder, DepthFiles, PointFiles, TextureFiles]
+            TakeFolder, DepthFiles, PointFiles, TextureFiles, Alembic]
 
 
 @hookimpl

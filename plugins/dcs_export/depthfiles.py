@@ -1,5 +1,6 @@
 """``export.depth`` and ``export.ply``: what stereo measured, out of the store: depth maps as 16-bit
-PNGs with the cameras as JSON, and point clouds as binary PLY, one file a frame."""
+PNGs or OpenEXR images (float or half) with the cameras as JSON, and point clouds as binary PLY, one
+file a frame."""
 
 from __future__ import annotations
 
@@ -13,6 +14,8 @@ from dcsflow import FileSpec, Node, Param, Port, SpecError
 from .naming import DIGITS, FOLDER
 
 MAX_DN = 65535
+#: the EXR pixel types a depth map can be written in
+EXR_PIXELS = {"float": np.float32, "half": np.float16}
 
 
 def _depth_cameras(calib: dict, n_maps: int) -> list[dict]:
@@ -26,37 +29,61 @@ def _depth_cameras(calib: dict, n_maps: int) -> list[dict]:
     raise SpecError(f"{n_maps} depth maps, but the calibration has {len(left)} left and {len(mono)} mono cameras")
 
 
+def write_png_levels(path, image: np.ndarray, step: float) -> None:
+    """A depth map (mm, 0 unknown) as a 16-bit PNG of levels of ``step`` mm; beyond the last level, 0."""
+    levels = np.rint(image / step)
+    levels[levels > MAX_DN] = 0
+    path.write_bytes(cv2.imencode(".png", levels.astype(np.uint16))[1].tobytes())
+
+
+def write_exr(path, image: np.ndarray, pixel_type: str) -> None:
+    """A depth map (mm, 0 unknown) as a one-channel OpenEXR scanline image: channel Z, lossless ZIP."""
+    import OpenEXR  # only when writing: the plugin loads with every command
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    with OpenEXR.File(header, {"Z": image.astype(EXR_PIXELS[pixel_type])}) as exr:
+        exr.write(str(path))
+
+
 class DepthFiles(Node):
     type = "export.depth"
-    version = 1
-    doc = ("Writes depth maps as 16-bit PNGs, <folder>/<camera>/<frame>.png, in steps of 'step_mm' (0 where "
-           "unknown), with <folder>/depth.json: the step, the units and every camera (calibration format, "
-           "docs/sources.md), so that a pixel (u, v) of value d is at depth d * step mm along the camera's axis.")
+    version = 2
+    doc = ("Writes depth maps as 16-bit PNGs in steps of 'step_mm', or as OpenEXR images (format: exr) of the "
+           "depth in mm in channel Z, float or half ('pixel_type'), <folder>/<camera>/<frame>.png|.exr (0 where "
+           "unknown), with <folder>/depth.json: the format, the step, the units and every camera (calibration "
+           "format, docs/sources.md), so that a pixel (u, v) of value d is at depth d * step mm (PNG) or d mm "
+           "(EXR) along the camera's axis.")
     takes_truth = True  # its outputs are files: the rig's true depth may be written for other tools
     inputs = (Port("depth", "depth", "depth maps per frame, mm"),
               Port("calibration", "calibration", "the cameras the maps are in"))
-    outputs = (Port("files", "files", "the PNGs and depth.json"),)
+    outputs = (Port("files", "files", "the images and depth.json"),)
     params = (FOLDER, DIGITS,
               Param("step_mm", "float", 0.05, "depth per PNG level: 0.05 mm reaches 3.28 m", min=1e-4, max=100.0,
-                    units="mm"))
+                    units="mm"),
+              Param("format", "str", "png", "png: 16-bit levels of step_mm; exr: OpenEXR, the depth in mm",
+                    choices=("png", "exr")),
+              Param("pixel_type", "str", "float", "the EXR's pixels: float (32-bit) or half (16-bit: 11 significant "
+                    "bits, steps of 0.5 mm from 512 to 1024 mm)", choices=tuple(EXR_PIXELS)))
 
     def compute(self, ctx):
         depth = ctx.read("depth")
         cams = _depth_cameras(ctx.static("calibration"), depth.shape[1])
-        folder, step = ctx.params["folder"] or ctx.node, ctx.params["step_mm"]
+        folder, step, fmt = ctx.params["folder"] or ctx.node, ctx.params["step_mm"], ctx.params["format"]
         far = float(depth.max(initial=0.0))
-        if far > MAX_DN * step:
+        if fmt == "png" and far > MAX_DN * step:
             ctx.warn(f"depth up to {far:.1f} mm: beyond {MAX_DN * step:.1f} mm it is written as unknown (0); "
                      "raise step_mm")
         for i, f in enumerate(ctx.frames):
-            levels = np.rint(depth[i] / step)
-            levels[(levels > MAX_DN) | ~np.isfinite(levels) | (levels < 0)] = 0
-            for cam, image in zip(cams, levels.astype(np.uint16)):
-                name = f"{folder}/{cam['name']}/{f:0{ctx.params['digits']}d}.png"
-                ctx.output_file(name).write_bytes(cv2.imencode(".png", image)[1].tobytes())
+            maps = np.where(np.isfinite(depth[i]) & (depth[i] > 0), depth[i], 0.0)
+            for cam, image in zip(cams, maps):
+                path = ctx.output_file(f"{folder}/{cam['name']}/{f:0{ctx.params['digits']}d}.{fmt}")
+                if fmt == "png":
+                    write_png_levels(path, image, step)
+                else:
+                    write_exr(path, image, ctx.params["pixel_type"])
         if ctx.frames.start == 0:
+            layout = {"step_mm": step} if fmt == "png" else {"channel": "Z", "pixel_type": ctx.params["pixel_type"]}
             with open(ctx.output_file(f"{folder}/depth.json"), "w") as fh:
-                json.dump({"units": "mm", "step_mm": step, "unknown": 0, "cameras": cams}, fh, indent=1)
+                json.dump({"units": "mm", "format": fmt, **layout, "unknown": 0, "cameras": cams}, fh, indent=1)
         return {}
 
 
