@@ -10,7 +10,7 @@ from .engine.version import __version__
 from .engine.bench import Benchmark, Figure, MeasuredRun, at_least, at_most, run_graph, run_measured
 from .engine.command import Command
 from .engine.errors import GraphErrors, StoreError, UserError
-from .engine.footprint import Local, Reference, Segmented, Whole, Window
+from .engine.footprint import Local, Outward, Reference, Segmented, Whole, Window
 from .engine.hookspecs import hookimpl
 from .engine.journal import Journal, JournalError
 from .engine.lazy import lazy_import
@@ -41,7 +41,7 @@ def __getattr__(name: str):
 
 
 __all__ = ["__version__", "ALL_FRAMES", "Node", "Port", "Param", "PortType", "Field", "Bounds", "FrameSpec", "RaggedSpec", "StaticSpec",
-           "FileSpec", "SpecError", "common_frame_count", "Local", "Window", "Reference", "Segmented", "Whole",
+           "FileSpec", "SpecError", "common_frame_count", "Local", "Window", "Reference", "Segmented", "Outward", "Whole",
            "hookimpl", "Command", "Benchmark", "Figure", "at_least", "at_most", "run_graph", "run_measured",
            "MeasuredRun", "UserError", "StoreError", "GraphErrors", "lazy_import", "Journal", "JournalError", "node_records",
            "NumberError", "parse_int", "parse_float", "parsed", "int_arg", "float_arg",

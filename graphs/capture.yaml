@@ -38,12 +38,15 @@ nodes:
     inputs: {scan: scan.scan, colours: coloured.colours}
   - id: place
     type: landmarks.place
+    params: {neutral_frame: &neutral_frame 0}   # the take's neutral face: placement, tracking both ways, FAP units
     inputs: {scan: scan.scan, calibration: rig.calibration}
   - id: track
     type: landmarks.track
+    params: {neutral_frame: *neutral_frame}
     inputs: {colour: rig.colour, calibration: rig.calibration, scan: scan.scan, start: place.keyframe}
   - id: landmarks
     type: landmarks.retrack
+    params: {neutral_frame: *neutral_frame}
     inputs: {colour: rig.colour, calibration: rig.calibration, scan: scan.scan, landmarks: track.landmarks,
              confidence: track.confidence, fit: track.fit, tracks: track.tracks, head: track.head,
              subject: track.subject}
@@ -52,6 +55,7 @@ nodes:
     inputs: {landmarks: landmarks.landmarks, confidence: landmarks.confidence}
   - id: faps
     type: fap.encode
+    params: {neutral_frame: *neutral_frame}
     inputs: {landmarks: landmarks.landmarks}
   - id: fap_file
     type: export.fap
@@ -82,6 +86,7 @@ nodes:
     inputs: {faps: faps.faps, fapu: faps.fapu}
   - id: solve
     type: blendshapes.solve
+    params: {neutral_frame: *neutral_frame}
     inputs: {mesh: smooth.output, pose: faps.pose}
   - id: live_link
     type: export.livelink

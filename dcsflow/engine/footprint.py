@@ -135,3 +135,72 @@ class Whole(Footprint):
 
     def reads(self, a, b, n, keyframes):
         return [range(0, n)]
+
+
+@dataclass(frozen=True)
+class Outward(Footprint):
+    """Sequential outward from an anchor frame: forwards after it, backwards before it, each way
+    restarting at keyframes.
+
+    The anchor and the keyframes split the take into segments. After the anchor a segment runs
+    forwards from its keyframe to the next, as ``Segmented``: the item over [a, b) with a after
+    the anchor reads its own frames, the keyframe that starts the segment holding a (the anchor, or
+    a keyframe after it) and, unless a is that keyframe, its own output at a - 1. Before the anchor
+    a segment runs backwards from its keyframe (the next one at or above the frame, the anchor at
+    most) down to the keyframe below it. The planner carries state forwards only, so an item
+    wholly before the anchor carries none: it reads its own frames and every frame from them up to
+    the keyframe its last frame's segment starts at, and recomputes that run. The item holding the
+    anchor reads its own frames and runs both ways from it. Not separable: every output frame
+    follows from the frames between it and its segment's keyframe.
+
+    Its cost: an item before the anchor reads up to the anchor's distance in frames (an anchor a
+    few chunks into the take costs those chunks again per item before it); its keys: exactly the
+    frames and keyframes its outputs follow from, so an edit at a frame k before the anchor
+    reruns the items from k down to the keyframe below it, and none between k and the anchor.
+    """
+
+    anchor: int = 0
+    name = "outward"
+
+    def __post_init__(self):
+        if self.anchor < 0:
+            raise ValueError("outward anchor must be >= 0")
+
+    def keys(self, keyframes: list[int]) -> list[int]:
+        """The keyframes with the anchor, sorted."""
+        return sorted(set(keyframes) | {self.anchor})
+
+    def segment_start(self, f: int, keyframes: list[int]) -> int:
+        """The keyframe the segment holding frame ``f`` starts at: the last at or before it after
+        the anchor, the first at or after it before the anchor."""
+        keys = self.keys(keyframes)
+        if f >= self.anchor:
+            return keys[bisect.bisect_right(keys, f) - 1]
+        return keys[bisect.bisect_left(keys, f)]
+
+    def reads(self, a, b, n, keyframes):
+        if a >= self.anchor:
+            k = self.segment_start(a, keyframes)
+            return _merge([range(a, b), range(k, k + 1)])
+        if b > self.anchor:
+            return [range(a, b)]
+        return [range(a, min(n, self.segment_start(b - 1, keyframes) + 1))]
+
+    def carries_state(self, a, keyframes):
+        return a > self.anchor and self.segment_start(a, keyframes) < a
+
+    def describe(self):
+        return f"outward({self.anchor})"
+
+    def walks(self, a: int, b: int, keyframes: list[int]) -> list[range]:
+        """The runs in which the item over [a, b) computes its frames, each in the order it steps:
+        backwards from the keyframe that starts its last frame's segment before the anchor down to
+        a (the frames above b are read, not written), then forwards from the anchor or a to b. A run
+        restarts at each keyframe it meets; the forward run starting at a continues from the item's
+        state when ``carries_state``."""
+        out = []
+        if a < self.anchor:
+            out.append(range(self.segment_start(min(b, self.anchor) - 1, keyframes), a - 1, -1))
+        if b > self.anchor:
+            out.append(range(max(a, self.anchor), b))
+        return out

@@ -18,13 +18,36 @@ def landmark_ids(params, spec) -> landmarks.LandmarkSet:
         raise SpecError(str(e)) from None
 
 
+#: inner lips further apart than this share of the eye separation (the eye corners' midpoints) on the
+#: neutral frame: its mouth is open. MPEG-4's neutral face has the lips in contact (ISO/IEC 14496-2,
+#: Annex C); on the synthetic performance's faces the neutral's inner lips are 0.01 to 0.04 apart,
+#: speech and open smiles 0.13 and more (jawOpen 0.18 with a smile: 0.13 to 0.17; jawOpen 0.5:
+#: 0.33 to 0.39), and a tracker's 1 mm error on the two points adds up to 0.03.
+LIPS_APART = 0.08
+
+
+def lips_apart(xyz: np.ndarray, lmset: landmarks.LandmarkSet) -> tuple[float, float] | None:
+    """The inner lips' gap (2.2 to 2.3) in mm and as a share of the eye separation, or None where
+    the set or the frame lacks the points."""
+    need = ("2.2", "2.3", "3.7", "3.8", "3.11", "3.12")
+    if not all(lmset.has(i) for i in need):
+        return None
+    p = {i: np.asarray(xyz[lmset.index(i)], float) for i in need}
+    if not all(np.isfinite(v).all() for v in p.values()):
+        return None
+    gap = float(np.linalg.norm(p["2.2"] - p["2.3"]))
+    eyes = float(np.linalg.norm((p["3.7"] + p["3.11"]) / 2 - (p["3.8"] + p["3.12"]) / 2))
+    return gap, gap / max(eyes, 1e-9)
+
+
 class Encode(Node):
     type = "fap.encode"
-    version = 1
+    version = 2
     doc = ("MPEG-4 FAPs from landmarks (the paper, section 5): FAP units on the neutral frame, the pivot as the "
            "mean of the ten ear points, the head axes from the ear and eye vectors, each frame's head rotation by SVD "
            "of the six rigid landmarks, then each FAP as its point's displacement along its axis over its unit. "
-           "FAPs 48-50 are the head's pitch, yaw and roll.")
+           "FAPs 48-50 are the head's pitch, yaw and roll. A neutral frame whose inner lips are apart (more than "
+           "0.08 of the eye separation) is warned about.")
     inputs = (Port("landmarks", "landmarks", "landmarks per frame, mm"),)
     outputs = (Port("faps", "faps", "FAP values, 0 where the mask is off"),
                Port("pose", "pose", "estimated head pose: neutral head to this frame"),
@@ -60,7 +83,14 @@ class Encode(Node):
     def compute_static(self, ctx):
         f = ctx.params["neutral_frame"]
         lmset = self._set(ctx)
-        neutral = fap.neutral_face(ctx.read("landmarks", range(f, f + 1))[0], lmset, f, ctx.params["encode_cheeks"])
+        xyz = ctx.read("landmarks", range(f, f + 1))[0]
+        neutral = fap.neutral_face(xyz, lmset, f, ctx.params["encode_cheeks"])
+        gap = lips_apart(xyz, lmset)
+        if gap is not None and gap[1] > LIPS_APART:
+            ctx.warn(f"the neutral frame is not neutral: its inner lips are {gap[0]:.1f} mm apart ({gap[1]:.2f} of the "
+                     f"eye separation, a neutral face's are in contact: at most {LIPS_APART}), so every FAP is "
+                     "measured from an open mouth: choose a neutral frame (param 'neutral_frame')", f,
+                     {"lips_apart_mm": round(gap[0], 2), "share_of_eye_separation": round(gap[1], 3)})
         return {"fapu": neutral.to_json(lmset)}
 
     def compute(self, ctx):

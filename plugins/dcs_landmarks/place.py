@@ -12,7 +12,7 @@ from dcsflow.face.camera import cameras_of
 from dcsflow.face import align, landmarks, norms, placement
 from dcsflow.face.surface import Surface
 
-from .common import SET_PARAMS, fitter, landmark_set
+from .common import NEUTRAL_FRAME, SET_PARAMS, check_neutral_frame, fitter, landmark_set
 
 
 def _base(params, lmset: landmarks.LandmarkSet):
@@ -58,7 +58,7 @@ def _warn_if_another_scale_fits(ctx, frame: int, surface: Surface, vertex_ids, c
 class Place(Node):
     type = "landmarks.place"
     version = 4
-    doc = ("Places the landmark set on one frame's scan (a neutral face, frame 0 by default) from a base model "
+    doc = ("Places the landmark set on the neutral frame's scan (param 'neutral_frame', 0 by default) from a base model "
            "with landmarks: the ICT head by default, found in any pose from 72 starts and fitted in pose and "
            "identity; or any mesh with its landmark file, aligned rigidly then warped by radial basis functions. "
            "The placement checks itself (the face's front on the scan, the fit's residual, landmarks on the "
@@ -67,7 +67,7 @@ class Place(Node):
               Port("calibration", "calibration", "cameras: the face is taken to look at them", optional=True))
     outputs = (Port("keyframe", "landmarks.frame", "the landmarks of that frame"),)
     params = (
-        Param("frame", "int", 0, "the frame to place the landmarks on", min=0, max=10_000_000),
+        NEUTRAL_FRAME,
         Param("base_model", "path", None, "a base mesh (OBJ, PLY, VRML) instead of the ICT head"),
         Param("base_scale", "float", 1.0, "millimetres per unit of the base mesh file", min=1e-6, max=1e6),
         Param("base_landmarks", "path", None, "the base mesh's landmark file (vertex ids or positions)"),
@@ -76,24 +76,23 @@ class Place(Node):
     ) + SET_PARAMS
 
     def static_frames(self, params):
-        return [params["frame"]]
+        return [params["neutral_frame"]]
 
     def specs(self, params, inputs, types):
         lmset, _ = landmark_set(params)
         if params["base_model"] is not None:
             _base(params, lmset)
         n = inputs["scan"].n_frames
-        if params["frame"] >= n:
-            raise SpecError(f"param 'frame' = {params['frame']}, but the take has {n} frames")
+        check_neutral_frame(params, n)
         return {"keyframe": StaticSpec(n, labels=lmset.ids)}
 
     def compute_static(self, ctx):
-        f = ctx.params["frame"]
+        f = ctx.params["neutral_frame"]
         lmset, vertex_ids = landmark_set(ctx.params)
         scan = ctx.read("scan", range(f, f + 1))[0]
         if not len(scan["faces"]):
             raise ValueError(f"frame {f}: the scan is empty: no surface to place the landmarks on "
-                             f"(choose another frame with param 'frame')")
+                             f"(choose another frame with param 'neutral_frame')")
         scale, unit = _scale(ctx.params["units"], scan["vertices"])
         if ctx.params["units"] == "auto" and unit != "mm":
             across = float(np.ptp(scan["vertices"], axis=0).max())

@@ -2,11 +2,12 @@
 edited frame only until they agree with the automatic track again.
 
 At an edited frame the generic head is fitted to the scan meeting the edits (from the automatic
-fit there). After it, frame by frame:
+fit there). Then frame by frame away from the neutral frame (param 'neutral_frame', the track's
+own, ``dcsflow.Outward``): after an edit after it, before an edit before it:
 
 - a touch-up (every edited landmark within ``touch_up_mm`` of the track) is lifted from the
   track's own 2D tracks of the frame (``landmarks.track``'s output ``tracks``), from the corrected
-  fit of the frame before: the same observations, another start, so it settles back onto the
+  fit of the frame before it in that order: the same observations, another start, so it settles back onto the
   track within a few frames;
 - a correction (an edit further off: the track followed the wrong thing) is tracked anew, by
   optical flow from the edited frame, as the tracker does from a keyframe.
@@ -14,19 +15,22 @@ fit there). After it, frame by frame:
 A re-tracked frame whose landmarks all lie within ``rejoin_mm`` of the track's is given as the
 track's own (its landmarks, confidence, fit and head), so what reads it sees no change there; the
 re-track goes on from its own landmarks. Once it has stayed that close for ``rejoin_frames``
-frames in a row, the frames after it are the track's own, and the node ends its segment
-(``ctx.end_segment``): the items after it are not run again.
+frames in a row, the frames beyond it are the track's own; after the neutral frame the node ends
+its segment there (``ctx.end_segment``): the items after it are not run again. Before it an item
+reads the frames up to the next edit (or the neutral frame) and walks down from there, so an edit
+at frame k reruns the items from k towards frame 0, none between k and the neutral frame; their
+frames past the rejoin come out as the track's, and what reads them is not run again.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from dcsflow import FrameSpec, Node, Param, Port, Segmented, SpecError
+from dcsflow import FrameSpec, Node, Outward, Param, Port, SpecError
 from dcsflow.face.camera import cameras_of
 from dcsflow.face.fit import FitState
 
-from .common import fitter, frame_edits, landmark_set
+from .common import NEUTRAL_FRAME, check_neutral_frame, edited_frames, fitter, frame_edits, landmark_set
 from .track import Keyframe, Outputs, Tracker, frame_data
 
 COPY, TOUCH_UP, CORRECTION = 0, 1, 2
@@ -35,11 +39,12 @@ STATUS = ("mode", "offset_mm", "agreeing")
 
 class Retrack(Node):
     type = "landmarks.retrack"
-    version = 3
+    version = 4
     doc = ("landmarks.track's output with the manual edits (dcsflow landmarks edit, the mark-up page): each edited "
            "frame is fitted to meet its edits, and the frames after it are tracked again until they agree with the "
            "automatic track (param 'rejoin_mm' for 'rejoin_frames' frames); from there on they are the track's, as is "
-           "every re-tracked frame within 'rejoin_mm' of it. An "
+           "every re-tracked frame within 'rejoin_mm' of it. Edits before param 'neutral_frame' (the track's) are "
+           "re-tracked backwards, towards frame 0. An "
            "edit within 'touch_up_mm' of the track is lifted from the track's own 2D tracks; one further off is "
            "tracked anew by optical flow from the edited frame. Edits are source data kept in the store's journal; "
            "undo them with dcsflow landmarks undo.")
@@ -67,11 +72,12 @@ class Retrack(Node):
         Param("rejoin_mm", "float", 0.05, "the re-track has rejoined the track when every landmark is this close",
               min=0.0, max=100.0, units="mm"),
         Param("rejoin_frames", "int", 3, "for this many frames in a row", min=1, max=10_000),
+        NEUTRAL_FRAME,
     )
     journal = "landmarks"
 
     def footprint(self, params):
-        return Segmented()
+        return Outward(params["neutral_frame"])
 
     def keyframes(self, params):
         return []  # the edited frames, which the engine adds
@@ -81,6 +87,7 @@ class Retrack(Node):
         if not lm.labels:
             raise SpecError("input 'landmarks' does not name its landmarks: edits need landmark ids")
         n = lm.n_frames
+        check_neutral_frame(params, n)
         for port in ("colour", "scan", "confidence", "fit", "tracks", "head"):
             if inputs[port].n_frames != n:
                 raise SpecError(f"input '{port}' has {inputs[port].n_frames} frames, 'landmarks' {n}")
@@ -97,10 +104,14 @@ class Retrack(Node):
         fit = fitter(weight_sigma=tp["expression_sigma"])
         n_id = len(fit.model.identities)
         tracker = Tracker(tp, cameras_of(ctx.static("calibration"), "colour"), vertex_ids)
-        auto = {port: ctx.read(port, ctx.frames) for port in ("landmarks", "confidence", "fit", "tracks", "head")}
+        fp, edited = self.footprint(p), edited_frames(ctx)
+        walks = fp.walks(ctx.frames.start, ctx.frames.stop, edited)
+        a = ctx.frames.start
+        span = range(a, max([ctx.frames.stop] + [w.start + 1 for w in walks if w.step == -1]))
+        auto = {port: ctx.read(port, span) for port in ("landmarks", "confidence", "fit", "tracks", "head")}
         n, L = len(ctx.frames), len(vertex_ids)
         out = Outputs.empty(n, L, len(tracker.cams), FitState.size(fit.model))
-        head = auto["head"].copy()
+        head = auto["head"][:n].copy()
         status = np.zeros((n, len(STATUS)))
 
         def edited_frame(f: int, edits: dict) -> tuple[int, Keyframe]:
@@ -108,9 +119,8 @@ class Retrack(Node):
             surface, imgs = frame_data(ctx, f)
             if surface.empty:
                 raise ValueError(f"frame {f}: an edited frame with an empty scan: nothing to fit the edits to")
-            i = f - ctx.frames.start if f in ctx.frames else None
-            track_fit = auto["fit"][i] if i is not None else ctx.read("fit", range(f, f + 1))[0]
-            track_lm = auto["landmarks"][i] if i is not None else ctx.read("landmarks", range(f, f + 1))[0]
+            track_fit, track_lm = ((auto["fit"][f - a], auto["landmarks"][f - a]) if f in span else
+                                   (ctx.read("fit", range(f, f + 1))[0], ctx.read("landmarks", range(f, f + 1))[0]))
             state = tracker.keyframe(surface, edits, FitState.from_vector(track_fit, n_id), p["edit_sigma_mm"])
             points = fit.world(state, vertex_ids)
             for k, xyz in edits.items():
@@ -119,48 +129,58 @@ class Retrack(Node):
             return (TOUCH_UP if far <= p["touch_up_mm"] else CORRECTION), tracker.keyframe_of(f, imgs, points,
                                                                                           surface, state)
 
-        mode, agreeing, key = COPY, 0, None
-        prev = ctx.state("status")  # the frame before: re-tracked and not yet handed back?
-        if prev is not None and prev[0] != COPY and prev[2] < p["rejoin_frames"]:
-            mode, agreeing = int(prev[0]), int(prev[2])
-            e = ctx.segment_start  # the edited frame: the confidence's reference, a correction's start
-            _, key = edited_frame(e, frame_edits(ctx, lmset, e))
-        prev_points, prev_state, prev_imgs = ctx.state("landmarks"), ctx.state("fit"), None
-        if prev_state is not None:
-            prev_state, prev_points = FitState.from_vector(prev_state, n_id), prev_points.astype(np.float64)
-        ended = ctx.frames.start if mode == COPY else None
-        for i, f in enumerate(ctx.frames):
-            edits = frame_edits(ctx, lmset, f)
-            tracks = auto["tracks"][i]
-            if edits:
-                mode, key = edited_frame(f, edits)
-                points, conf, state, imgs, agreeing, ended = key.points, np.ones(L), key.state, key.images, 0, None
-            elif mode == COPY:
-                points, conf, imgs = auto["landmarks"][i], auto["confidence"][i], None
-                state = FitState.from_vector(auto["fit"][i], n_id)
-            else:
-                surface, imgs = frame_data(ctx, f)
-                if surface.empty:
-                    ctx.warn("the scan is empty: landmarks held from the previous frame, confidence 0", f)
-                    points, conf, state = prev_points, np.zeros(L), prev_state
+        ended = None
+        for walk in walks:
+            mode, agreeing, key = COPY, 0, None
+            prev_points = prev_state = prev_imgs = None
+            carried = walk.step == 1 and walk.start == a and fp.carries_state(a, edited)
+            prev = ctx.state("status") if carried else None  # the frame before: re-tracked, not yet handed back?
+            if prev is not None and prev[0] != COPY and prev[2] < p["rejoin_frames"]:
+                mode, agreeing = int(prev[0]), int(prev[2])
+                e = fp.segment_start(a, edited)  # the edited frame: the confidence's reference, a correction's start
+                _, key = edited_frame(e, frame_edits(ctx, lmset, e))
+            if carried:
+                prev_points, prev_state = ctx.state("landmarks").astype(np.float64), ctx.state("fit")
+                prev_state = FitState.from_vector(prev_state, n_id)
+            if walk.step == 1:
+                ended = walk.start if mode == COPY else None
+            for f in walk:
+                i = f - a
+                edits = frame_edits(ctx, lmset, f)
+                tracks = auto["tracks"][i]
+                if edits:
+                    mode, key = edited_frame(f, edits)
+                    points, conf, state, imgs, agreeing = key.points, np.ones(L), key.state, key.images, 0
+                    ended = None
+                elif mode == COPY:
+                    points, conf, imgs = auto["landmarks"][i], auto["confidence"][i], None
+                    state = FitState.from_vector(auto["fit"][i], n_id)
                 else:
-                    if mode == CORRECTION:
-                        tracks = tracker.observe(key, prev_imgs, prev_points, imgs)
-                    points, conf, state = tracker.lift(tracks, surface, prev_state, key)
-            offset = float(np.linalg.norm(np.asarray(points) - auto["landmarks"][i], axis=1).max())
-            if mode != COPY and not edits:
-                agreeing = agreeing + 1 if offset <= p["rejoin_mm"] else 0
-            status[i] = (mode, offset, agreeing)
-            if agreeing:  # within rejoin_mm of the track: the frame is the track's, and downstream sees no change
-                out.put(i, auto["landmarks"][i], auto["confidence"][i], FitState.from_vector(auto["fit"][i], n_id),
-                        auto["tracks"][i])
-            else:
-                out.put(i, points, conf, state, tracks)
-                if mode != COPY:
-                    head[i] = fit.world(state)
-            if mode != COPY and agreeing >= p["rejoin_frames"]:
-                mode, agreeing, key, ended = COPY, 0, None, f + 1
-            prev_points, prev_state, prev_imgs = np.asarray(points, np.float64), state, imgs
+                    surface, imgs = frame_data(ctx, f)
+                    if surface.empty:
+                        ctx.warn("the scan is empty: landmarks held from the neighbouring frame, confidence 0", f)
+                        points, conf, state = prev_points, np.zeros(L), prev_state
+                    else:
+                        if mode == CORRECTION:
+                            tracks = tracker.observe(key, prev_imgs, prev_points, imgs)
+                        points, conf, state = tracker.lift(tracks, surface, prev_state, key)
+                offset = float(np.linalg.norm(np.asarray(points) - auto["landmarks"][i], axis=1).max())
+                if mode != COPY and not edits:
+                    agreeing = agreeing + 1 if offset <= p["rejoin_mm"] else 0
+                if f in ctx.frames:
+                    status[i] = (mode, offset, agreeing)
+                    if agreeing:  # within rejoin_mm of the track: the frame is the track's; downstream sees no change
+                        out.put(i, auto["landmarks"][i], auto["confidence"][i],
+                                FitState.from_vector(auto["fit"][i], n_id), auto["tracks"][i])
+                    else:
+                        out.put(i, points, conf, state, tracks)
+                        if mode != COPY:
+                            head[i] = fit.world(state)
+                if mode != COPY and agreeing >= p["rejoin_frames"]:
+                    mode, agreeing, key = COPY, 0, None
+                    if walk.step == 1:
+                        ended = f + 1
+                prev_points, prev_state, prev_imgs = np.asarray(points, np.float64), state, imgs
         if ended is not None:
             ctx.end_segment(ended)
         return {"landmarks": out.landmarks, "confidence": out.confidence, "fit": out.fit, "head": head,

@@ -15,8 +15,12 @@ Per segment (from a keyframe to the next) and per frame:
 
 Each landmark gets a confidence in [0, 1] from how much worse the fitted head meets the scan around
 it than at the segment's keyframe (a misfit that grew there is what puts a landmark off; the misfit
-the keyframe already had, the subject's and the scan's own, is not held against it). Keyframes: frame 0
-(where ``landmarks.place`` put the set) and the frames of param 'keyframes'. Manual edits are not
+the keyframe already had, the subject's and the scan's own, is not held against it), and 0 throughout
+when the placement it starts from has confidence 0 (common.start_trust). Keyframes: the neutral
+frame (param 'neutral_frame', where ``landmarks.place`` put the set) and the frames of param
+'keyframes'; the track runs outward from the neutral frame (``dcsflow.Outward``): forwards to the
+end, backwards to frame 0, the flow of a frame before it started where the frame after it
+projects. Manual edits are not
 this node's: ``landmarks.retrack`` corrects its track from each edited frame until the two agree.
 """
 
@@ -33,7 +37,8 @@ from dcsflow.face import align, ict
 from dcsflow.face.fit import FitState, Observation
 from dcsflow.face.surface import Surface, vertex_normals
 
-from .common import SET_PARAMS, SegmentedTracker, fitter, landmark_set
+from .common import (NEUTRAL_FRAME, SET_PARAMS, UNTRUSTED_KEYFRAME, SegmentedTracker, check_neutral_frame, fitter,
+                     landmark_set, start_trust)
 
 LK = dict(winSize=(21, 21), maxLevel=3, criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 0.01))
 
@@ -91,7 +96,7 @@ class Tracker:
     # ------------------------------------------------------------------ keyframes
 
     def keyframe(self, surface: Surface, targets: dict[int, np.ndarray], start: FitState, sigma: float) -> FitState:
-        """The fit at a keyframe: from the take's start (the fit at frame 0) onto the scan, meeting
+        """The fit at a keyframe: from the take's start (the fit at the neutral frame) onto the scan, meeting
         the targets (landmark index -> xyz) there."""
         f = self.fit
         tgt = self._targets(targets, sigma)
@@ -208,28 +213,30 @@ TRACKING = ("fb_max_px", "min_correlation", "chain_penalty_px", "flow_sigma_px",
 
 class Track(SegmentedTracker):
     type = "landmarks.track"
-    version = 5
+    version = 6
     doc = ("Tracks the landmark set through a take: optical flow in the colour cameras from the keyframe to each "
            "frame (chained flow where that fails), lifted to 3D by fitting the generic head to the frame's scan and "
-           "to every track at once, then onto the scan. A confidence per landmark and frame. Restarts at frame 0 "
-           "and at param 'keyframes'. Manual edits are landmarks.retrack's: it corrects this track from each edit "
-           "until the two agree again.")
+           "to every track at once, then onto the scan. A confidence per landmark and frame. Starts at param "
+           "'neutral_frame' and runs forwards to the end and backwards to frame 0, restarting at param 'keyframes'. Landmarks placed with confidence 0 give every frame tracked from them confidence "
+           "0, or fail (param 'untrusted_keyframe'). Manual edits are landmarks.retrack's: it corrects this track "
+           "from each edit until the two agree again.")
     inputs = (Port("colour", "images.colour", "the colour cameras"),
               Port("calibration", "calibration"),
               Port("scan", "scan", "the scan mesh of each frame"),
-              Port("start", "landmarks.frame", "the landmarks placed on the first frame (landmarks.place)"))
+              Port("start", "landmarks.frame", "the landmarks placed on the neutral frame (landmarks.place)"))
     outputs = (Port("landmarks", "landmarks", "landmarks per frame, mm"),
                Port("confidence", "landmarks.confidence", "per landmark and frame"),
                Port("fit", "series", "the generic head's fit per frame: rotation, translation, identity, weights"),
                Port("tracks", "landmarks.tracks", "per colour camera and landmark, the flow's pixel (x, y), its uncertainty "
                     "(px) and quality, NaN where the camera has no good track: what the fit was given"),
-               Port("subject", "table", "the subject's identity weights, fitted once on the first frame, and the "
+               Port("subject", "table", "the subject's identity weights, fitted once on the neutral frame, and the "
                     "tracking params"),
                Port("head", "mesh.sequence", "the fitted generic head (ICT topology) per frame, mm: a conformer's "
                     "first guess (conform.nicp's input 'start')"))
     journal = None
     params = (
-        Param("keyframes", "list", [], "extra frames to restart at (frame 0 always is)",
+        NEUTRAL_FRAME,
+        Param("keyframes", "list", [], "extra frames to restart at (the neutral frame always is)",
               item_kind="int", min=0, max=10_000_000),
         Param("fb_max_px", "float", 1.0, "largest forward-backward flow error of a good track", min=0.05, max=20.0,
               units="px"),
@@ -246,15 +253,17 @@ class Track(SegmentedTracker):
               "fitted to each frame's scan alone (the baseline the flow is measured against)"),
         Param("expression_sigma", "float", 0.05, "prior spread of the head's expression weights: smaller keeps "
               "the fit from explaining scan noise with expressions", min=0.01, max=10.0),
+        UNTRUSTED_KEYFRAME,
     ) + SET_PARAMS
 
     def static_frames(self, params):
-        return [0]
+        return [params["neutral_frame"]]
 
     def specs(self, params, inputs, types):
         lmset, _ = landmark_set(params)
         self.check_start(inputs, lmset)
         n = inputs["scan"].n_frames
+        check_neutral_frame(params, n)
         if inputs["colour"].n_frames != n:
             raise SpecError(f"input 'colour' has {inputs['colour'].n_frames} frames, 'scan' {n}")
         size = FitState.length(ict.identity_count(), len(ict.outline()[1]))  # the head not loaded
@@ -266,15 +275,14 @@ class Track(SegmentedTracker):
 
     def compute_static(self, ctx):
         """The subject's identity: landmarks.place's fit of the head where the start holds it, else the
-        head fitted to the first frame's scan through the given landmarks."""
+        head fitted to the neutral frame's scan through the given landmarks."""
         start = ctx.static("start")
         _, vertex_ids = landmark_set(ctx.params)
-        f = int(start["frame"])
-        if f != 0:
-            raise ValueError(f"input 'start' places the landmarks on frame {f}: the tracker starts at frame 0")
-        scan = ctx.read("scan", range(0, 1))[0]
+        f = ctx.params["neutral_frame"]
+        self.check_start_frame(start, f)
+        scan = ctx.read("scan", range(f, f + 1))[0]
         if not len(scan["faces"]):
-            raise ValueError("frame 0: the scan is empty: the tracker cannot start")
+            raise ValueError(f"frame {f}: the scan is empty: the tracker cannot start")
         surface = Surface(scan["vertices"], scan["faces"])
         fit = fitter()
         if len(start.get("fit", ())) == FitState.size(fit.model):
@@ -298,41 +306,48 @@ class Track(SegmentedTracker):
         n_id = len(fit.model.identities)
         tracker = Tracker(p, cameras_of(ctx.static("calibration"), "colour"), vertex_ids)
         placed = np.array(ctx.static("start")["xyz"], float)
-        keys = set(ctx.keyframes)
+        fp, keyframes = self.footprint(p), self.keyframes(p)
+        keys = set(fp.keys(keyframes))
+        trust = start_trust(ctx, ctx.frames)
 
         def start_segment(k: int) -> Keyframe:
             """A keyframe, as every item of its segment recomputes it (a pure function of its inputs)."""
             surface, imgs = frame_data(ctx, k)
             if surface.empty:
                 raise ValueError(f"frame {k}: keyframe with an empty scan: nothing to start tracking from")
-            # frame 0: the placed landmarks guide the fit; its own landmarks are the fitted head's, as
-            # on every later frame, so that frame 0 and the rest agree (FAP units are measured on
-            # frame 0: a jump there would scale every FAP)
-            targets = {i: placed[i] for i in range(len(placed)) if np.isfinite(placed[i]).all()} if k == 0 else {}
+            # the neutral frame: the placed landmarks guide the fit; its own landmarks are the fitted
+            # head's, as on every other frame, so that it and the rest agree (FAP units are measured on
+            # it: a jump there would scale every FAP)
+            targets = {i: placed[i] for i in range(len(placed)) if np.isfinite(placed[i]).all()} \
+                if k == p["neutral_frame"] else {}
             state = tracker.keyframe(surface, targets, FitState.from_vector(subject["start"], n_id), 1.0)
             return tracker.keyframe_of(k, imgs, fit.world(state, vertex_ids), surface, state)
 
-        key = start_segment(ctx.segment_start)
-        prev_state, prev_points, prev_imgs = ctx.state("fit"), ctx.state("landmarks"), None
-        if prev_state is not None:
-            prev_state, prev_points = FitState.from_vector(prev_state, n_id), prev_points.astype(np.float64)
+        a = ctx.frames.start
         out = Outputs.empty(len(ctx.frames), len(vertex_ids), len(tracker.cams), FitState.size(fit.model))
-        for i, f in enumerate(ctx.frames):
-            if f in keys and f != key.frame:
-                key = start_segment(f)
-            tracks = np.full(out.tracks.shape[1:], np.nan, np.float32)
-            if f == key.frame:
-                points, conf, state, imgs = key.points, np.ones(len(vertex_ids)), key.state, key.images
-            else:
-                surface, imgs = frame_data(ctx, f)
-                if surface.empty:
-                    ctx.warn("the scan is empty: landmarks held from the previous frame, confidence 0", f)
-                    points, conf, state = prev_points, np.zeros(len(vertex_ids)), prev_state
+        for walk in fp.walks(a, ctx.frames.stop, keyframes):
+            key, prev_state, prev_points, prev_imgs = None, None, None, None
+            if walk.step == 1 and walk.start == a and fp.carries_state(a, keyframes):
+                key = start_segment(fp.segment_start(a, keyframes))
+                prev_state = FitState.from_vector(ctx.state("fit"), n_id)
+                prev_points = ctx.state("landmarks").astype(np.float64)
+            for f in walk:
+                if f in keys:
+                    key = start_segment(f)
+                tracks = np.full(out.tracks.shape[1:], np.nan, np.float32)
+                if f == key.frame:
+                    points, conf, state, imgs = key.points, np.ones(len(vertex_ids)), key.state, key.images
                 else:
-                    tracks = tracker.observe(key, prev_imgs, prev_points, imgs)
-                    points, conf, state = tracker.lift(tracks, surface, prev_state, key)
-            out.put(i, points, conf, state, tracks)
-            prev_points, prev_state, prev_imgs = np.asarray(points, np.float64), state, imgs
+                    surface, imgs = frame_data(ctx, f)
+                    if surface.empty:
+                        ctx.warn("the scan is empty: landmarks held from the neighbouring frame, confidence 0", f)
+                        points, conf, state = prev_points, np.zeros(len(vertex_ids)), prev_state
+                    else:
+                        tracks = tracker.observe(key, prev_imgs, prev_points, imgs)
+                        points, conf, state = tracker.lift(tracks, surface, prev_state, key)
+                if f in ctx.frames:
+                    out.put(f - a, points, trust * np.asarray(conf), state, tracks)
+                prev_points, prev_state, prev_imgs = np.asarray(points, np.float64), state, imgs
         return out.as_dict(fit, n_id)
 
 

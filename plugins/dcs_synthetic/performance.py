@@ -88,7 +88,7 @@ class Performance(Node):
     version = 4
     doc = ("A seeded performance of the ICT head (speech, blinks, brow raises, smiles, rigid head motion) "
            "with its truth: meshes, landmarks, head pose, expression weights and reference FAPs per frame. "
-           "Frame 0 is neutral and faces forward (+z).")
+           "Frame 'neutral_frame' (0 by default) is neutral and faces forward (+z).")
     outputs = (
         Port("mesh", "mesh.sequence", "true vertex positions, mm", truth=True),
         Port("topology", "mesh.topology", "faces of the mesh"),
@@ -99,11 +99,14 @@ class Performance(Node):
         Port("shapes", "mesh.shapes", "the expression blendshapes the performance is made of (deltas, mm)",
              truth=True),
         Port("faps", "faps", "reference MPEG-4 FAPs: the true landmarks with the true head pose removed", truth=True),
-        Port("fapu", "fapu", "the neutral face the reference FAPs are measured against (frame 0)"),
+        Port("fapu", "fapu", "the neutral face the reference FAPs are measured against (frame 'neutral_frame')"),
     )
     params = (
         Param("frames", "int", 50, "frames in the take", min=1, max=1_000_000),
         Param("fps", "float", 25.0, "frame rate", min=1.0, max=1000.0, units="Hz"),
+        Param("neutral_frame", "int", 0, "the frame the performance starts at, neutral: the frames before it "
+              "play the performance's start mirrored (frame k - j as frame k + j), so the take starts "
+              "mid-expression", min=0, max=1_000_000),
         Param("identity_seed", "int", 3, "seed of the identity weights", min=0, max=2**31),
         Param("identity_sigma", "float", 0.6, "spread of the seeded identity weights", min=0.0, max=3.0),
         Param("identity_weights", "list", [], "explicit identity weights (the first ones); overrides the seed",
@@ -138,6 +141,8 @@ class Performance(Node):
         if params["identity_mesh"]:
             subject.identity_mesh(str(params["identity_mesh"]))
         n, fps = params["frames"], params["fps"]
+        if params["neutral_frame"] >= n:
+            raise SpecError(f"param 'neutral_frame' = {params['neutral_frame']}, but the take has {n} frames")
         return {"mesh": FrameSpec(n, (v, 3), "float32", fps=fps), "topology": StaticSpec(n), "albedo": StaticSpec(n),
                 "shapes": StaticSpec(n),
                 "landmarks": FrameSpec(n, (len(lmset.ids), 3), "float32", labels=lmset.ids, fps=fps),
@@ -172,9 +177,10 @@ class Performance(Node):
         p = ctx.params
         model = ict.load()
         lmset, ids, base, neutral = self._neutral(p)
-        perf = script.perform(p["expression_seed"], p["frames"] / p["fps"], p["max_rotation_deg"],
+        perf = script.perform(p["expression_seed"], max(p["neutral_frame"], p["frames"] - p["neutral_frame"]) / p["fps"],
+                              p["max_rotation_deg"],
                               p["max_translation_mm"], p["speech"])
-        t = np.arange(ctx.frames.start, ctx.frames.stop) / p["fps"]
+        t = np.abs(np.arange(ctx.frames.start, ctx.frames.stop) - p["neutral_frame"]) / p["fps"]
         weights = perf.weights(model.expression_names, t).astype(np.float32)
         local = model.pose(base, weights, self._expressions(p))
         angles, shift = perf.motion(t)
