@@ -56,7 +56,7 @@ def test_placement_finds_the_face_in_any_pose_and_unit(james, name, R, scale):
     assert np.median(err) <= 4.0, (name, np.median(err))
 
 
-def _scan_graph(tmp_path, vertices, faces, units="mm"):
+def _scan_graph(tmp_path, vertices, faces, units="mm", head=True):
     (tmp_path / "models").mkdir()
     meshio.write_vrml(tmp_path / "models" / "000000.wrl", vertices, faces)
     return write_graph(tmp_path, f"""\
@@ -64,7 +64,7 @@ dcsflow: 1
 nodes:
   - id: source
     type: capture.models
-    params: {{folder: models}}
+    params: {{folder: models, head: {str(head).lower()}}}
   - id: place
     type: landmarks.place
     params: {{units: {units}}}
@@ -101,7 +101,7 @@ def test_a_scan_with_no_face_is_never_placed_silently(tmp_path, capsys, shape):
 
 def test_a_scan_in_metres_is_read_as_metres_and_its_landmarks_given_in_metres(tmp_path, capsys, james):
     scan, annotated = james
-    g = _scan_graph(tmp_path, scan.vertices / 1000.0, scan.faces, units="auto")
+    g = _scan_graph(tmp_path, scan.vertices / 1000.0, scan.faces, units="auto", head=False)  # kept in metres
     assert run(g, tmp_path / "p.dcs", tmp_path / "out") == 0
     assert "read as m" in capsys.readouterr().err
     key = _keyframe(tmp_path)

@@ -4,11 +4,12 @@ Everything a rig measures is in the calibration's units, and those come from one
 by a person (the board's square size). A scale a few percent off gives a face a few percent too
 large or small, and every fit still converges: only the face's size can tell. The size measured
 is the eye separation, the MPEG-4 FAP unit ES (ISO/IEC 14496-2: the distance between the pupils,
-here the middles of each eye's corners where the set has no pupils), against the adult
-interpupillary distance: mean 63.4 mm, standard deviation 3.8 mm (N. A. Dodgson, "Variation and
-extrema of human interpupillary distance", Proc. SPIE 5291, 2004, from the 1988 US Army
-anthropometric survey). A face beyond ``SPREAD`` standard deviations of it is warned about: about
-one adult in twenty lies there, so the warning says that the scale is suspect, not wrong.
+here the middles of each eye's corners, MPEG-4's or iBUG 68's, where the set has no pupils),
+against the adult interpupillary distance: mean 63.4 mm, standard deviation 3.8 mm (N. A.
+Dodgson, "Variation and extrema of human interpupillary distance", Proc. SPIE 5291, 2004, from
+the 1988 US Army anthropometric survey). A face beyond ``SPREAD`` standard deviations of it is
+warned about: about one adult in twenty lies there, so the warning says that the scale is
+suspect, not wrong. (A unit wrong by a power of ten, far beyond: ``dcsflow.face.units``.)
 
 A scan too large for any face of the head model is not placed at all (the model cannot grow to
 it, so its eye separation stays human while its checks fail): there ``fitting_scale`` places the
@@ -36,17 +37,19 @@ SPREAD = 2.0
 SCALES = (0.8, 0.9, 1.1, 1.25)
 
 _PUPILS = ("3.5", "3.6")
-_CORNERS = (("3.7", "3.11"), ("3.8", "3.12"))  # each eye's outer and inner corner, left then right
+#: each eye's outer and inner corner, one eye then the other: MPEG-4's, then iBUG 68's
+_CORNERS = ((("3.7", "3.11"), ("3.8", "3.12")), (("ibug_36", "ibug_39"), ("ibug_42", "ibug_45")))
 
 
 def eye_separation(points: np.ndarray, lmset: LandmarkSet) -> float | None:
-    """The distance (mm) between the pupils, or between the middles of each eye's corners; None
-    where the set has neither (or they are not finite)."""
+    """The distance (mm) between the pupils, or between the middles of each eye's corners (the
+    MPEG-4 set's or iBUG 68's); None where the set has neither (or they are not finite)."""
     x = np.asarray(points, np.float64)
+    corners = next((eyes for eyes in _CORNERS if all(lmset.has(i) for eye in eyes for i in eye)), None)
     if all(lmset.has(i) for i in _PUPILS):
         left, right = x[lmset.index(_PUPILS[0])], x[lmset.index(_PUPILS[1])]
-    elif all(lmset.has(i) for eye in _CORNERS for i in eye):
-        left, right = (x[lmset.indices(list(eye))].mean(0) for eye in _CORNERS)
+    elif corners is not None:
+        left, right = (x[lmset.indices(list(eye))].mean(0) for eye in corners)
     else:
         return None
     d = float(np.linalg.norm(left - right))

@@ -8,6 +8,7 @@ import functools
 import numpy as np
 
 from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
+from dcsflow.face import units
 from dcsflow.face.conform import MIN_LANDMARKS, ConformError
 from dcsflow.face.surface import Surface
 
@@ -85,6 +86,9 @@ class Conform(Node):
         out = np.zeros((len(ctx.frames), len(conformer.vertices), 3), np.float32)
         fit = np.zeros((len(ctx.frames), 2))
         for i, (f, scan) in enumerate(zip(ctx.frames, ctx.read("scan"))):
+            problem = units.frame_problem(marks[i], scan["vertices"])
+            if problem is not None:
+                raise ValueError(f"frame {f}: {problem}")
             surface = Surface(scan["vertices"], scan["faces"])
             if surface.empty:
                 ctx.warn("the scan is empty: the mesh follows the landmarks only", f)

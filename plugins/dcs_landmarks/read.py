@@ -8,10 +8,8 @@ import functools
 import numpy as np
 
 from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
-from dcsflow.face import landmarkfile, landmarks
+from dcsflow.face import landmarkfile, landmarks, units
 from dcsflow.face.surface import Surface
-
-UNIT_SCALES = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
 
 
 @functools.lru_cache(maxsize=4)
@@ -30,7 +28,7 @@ def _given(path: str, set_path: str | None, mm_per_unit: float, first_point: int
 def given(p) -> landmarkfile.Given:
     if p["path"] is None:
         raise SpecError("param 'path' is required: the landmark file to read")
-    return _given(str(p["path"]), p["landmark_set"] and str(p["landmark_set"]), UNIT_SCALES[p["units"]],
+    return _given(str(p["path"]), p["landmark_set"] and str(p["landmark_set"]), units.MM_PER_UNIT[p["units"]],
                   p["first_point"])
 
 
@@ -41,7 +39,11 @@ class Read(Node):
            "array of a named set ([L, 3] or [F, L, 3]; a part of the set from param 'first_point'), menpo LJSON "
            "(iBUG 68) or MeshLab picked points (.pp). Frames and points the file leaves out are unknown (NaN, "
            "confidence 0). With scans connected, a point further than max_off_scan_mm from its frame's scan is "
-           "warned about, naming the frame and point, and gets confidence 0.")
+           "warned about, naming the frame and point, and gets confidence 0. The file's units are checked by the "
+           "eye separation of each frame (where the set has eye corners or pupils): off by a power of ten, the "
+           "file is refused before anything runs; with scans connected, landmarks that do not fit their frame's "
+           "scan (far outside it, or spanning a hundredth or three times its size) fail the frame "
+           "(dcsflow.face.units).")
     inputs = (Port("scan", "scan", "the take's scans: how many frames, and the surface each point is checked "
                    "against", optional=True),)
     outputs = (Port("landmarks", "landmarks", "the given landmarks per frame, mm (NaN where not given)"),
@@ -54,7 +56,7 @@ class Read(Node):
               "JSON file, iBUG 68 for LJSON, else the built-in MPEG-4 set)"),
         Param("first_point", "int", 0, "the set's point the first row (.npy) or the name '0' (.pp) is: 17 for "
               "iBUG 17-67", min=0, max=100_000),
-        Param("units", "str", "mm", "the file's units", choices=tuple(UNIT_SCALES)),
+        Param("units", "str", "mm", "the file's units", choices=tuple(units.MM_PER_UNIT)),
         Param("frame", "int", 0, "the take's frame the file's frame 0 is", min=0, max=10_000_000),
         Param("frames", "int", 0, "frames of the take when no scan is connected (0: up to the file's last)", min=0,
               max=10_000_000),
@@ -80,6 +82,10 @@ class Read(Node):
             raise SpecError(f"param 'drop' names {unknown}, which {params['path']} does not hold (it holds "
                             f"{', '.join(g.labels[:4])}, ...)")
         frames = self._frames(params)
+        for f, xyz in frames.items():
+            finding = units.landmark_units(xyz, g.labels, params["units"])
+            if finding is not None and finding.error:
+                raise SpecError(f"param 'path': {params['path']}: frame {f}: {finding.text}")
         scan = inputs.get("scan")
         n = scan.n_frames if scan is not None else (params["frames"] or max(frames) + 1)
         beyond = [f for f in frames if f >= n]
@@ -106,8 +112,16 @@ class Read(Node):
             if f in frames:
                 out[i] = frames[f]
         conf = np.isfinite(out).all(-1).astype(np.float32)
+        for i, f in enumerate(ctx.frames):
+            finding = units.landmark_units(out[i], g.labels, p["units"])
+            if finding is not None:  # a warning: errors were refused at plan time
+                ctx.warn(f"{p['path']}: {finding.text}", f, finding.values)
         if ctx.connected("scan"):
             for i, (f, scan) in enumerate(zip(ctx.frames, ctx.read("scan"))):
+                why = units.disagreement(out[i], scan["vertices"])
+                if why is not None:
+                    raise ValueError(f"frame {f}: {p['path']} and the frame's scan (input 'scan') are not in one "
+                                     f"unit: {why} (param 'units' of this node, and of the scan's source)")
                 self._check_on_scan(ctx, f, scan, out[i], conf[i], g.labels)
         return {"landmarks": out, "confidence": conf}
 
