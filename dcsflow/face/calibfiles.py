@@ -3,7 +3,9 @@
 
 - OpenCV ``FileStorage`` (YAML, XML, JSON), as ``stereoCalibrate`` users write them: one file with a
   sequence ``cameras``, one top-level map per camera, or a folder with a file per camera. Read
-  and written. OpenCV's conventions are dcsflow's: nothing is converted.
+  and written, with a sequence ``pods`` beside ``cameras`` where a camera serves several pods
+  (dcsflow's shared form, ``camera.shared_form``). OpenCV's conventions are dcsflow's: nothing is
+  converted.
 - COLMAP's text model (``cameras.txt`` and ``images.txt`` in a folder). Read and written. COLMAP
   puts the centre of the top-left pixel at (0.5, 0.5), OpenCV at (0, 0): principal points move
   by half a pixel. Its poses are world to camera as quaternion (w, x, y, z) and translation.
@@ -25,7 +27,7 @@ import numpy as np
 
 from dcsflow import RefusedPath, parse_float, parse_int, parsed, read_regular_file
 
-from .camera import CalibrationError, Camera, calibration_json, check_camera
+from .camera import POD_ROLES, CalibrationError, Camera, calibration_json, check_camera, pod_cameras, shared_form
 
 UNITS_MM = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
 #: the largest calibration file read: a rig of a thousand cameras takes a few MB
@@ -84,14 +86,55 @@ def _numbers(tokens, names, where: str, parse) -> list:
     return out
 
 
-def _checked(cams: list[Camera], path, projectors: list[Camera] = ()) -> dict:
+def _checked(cams: list[Camera], path, projectors: list[Camera] = (), pods=None) -> dict:
+    """The calibration of checked cameras; with ``pods`` (a file's shared form: ``cams`` are the
+    rig's, each once), every pod's cameras (``check_pods``, ``camera.pod_cameras``)."""
     for cam in [*cams, *projectors]:
         check_camera(cam, str(path))
     names = [c.name for c in cams]
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:
         raise CalibrationError(f"{path}: camera(s) {twice} appear more than once")
+    if pods is not None:
+        cams = pod_cameras({c.name: c for c in cams}, check_pods(pods, str(path), names))
     return calibration_json(cams, projectors)
+
+
+def check_pods(pods, where: str, names: list[str]) -> list[dict[str, str]]:
+    """A ``pods`` section (a list of maps of role to camera name) as plain data, each pod's roles
+    in POD_ROLES order; CalibrationError naming ``where``, the field and the camera where it is
+    not a list of pods, a pod names a role that is not one of POD_ROLES, a camera not in
+    ``names``, a stereo pair without both its cameras or pairing a camera with itself, or names
+    no camera, or where a camera of ``names`` is in no pod."""
+    if not isinstance(pods, list) or not pods:
+        raise CalibrationError(f"{where}: 'pods' is {pods!r}, not a list of pods (maps of left, right, colour "
+                               "to a camera's name)")
+    out = []
+    for i, pod in enumerate(pods):
+        at = f"{where}: pods[{i}]"
+        if not isinstance(pod, dict) or not pod:
+            raise CalibrationError(f"{at}: {pod!r} is not a pod (a map of left, right, colour to a camera's name)")
+        odd = sorted(set(pod) - set(POD_ROLES))
+        if odd:
+            raise CalibrationError(f"{at}: {odd} are not roles of a pod's cameras ({', '.join(POD_ROLES)})")
+        for role, name in pod.items():
+            if not isinstance(name, str):
+                raise CalibrationError(f"{at}.{role}: {name!r} is not a camera's name")
+            if name not in names:
+                raise CalibrationError(f"{at}.{role}: camera '{name}' is not one of the rig's cameras "
+                                       f"({', '.join(names)})")
+        pair = [r for r in ("left", "right") if r in pod]
+        if len(pair) == 1:
+            raise CalibrationError(f"{at}: camera '{pod[pair[0]]}' is {pair[0]} of a stereo pair that has no "
+                                   f"{'right' if pair[0] == 'left' else 'left'} camera")
+        if pair and pod["left"] == pod["right"]:
+            raise CalibrationError(f"{at}: camera '{pod['left']}' is both left and right: a stereo pair is two "
+                                   "cameras")
+        out.append({role: pod[role] for role in POD_ROLES if role in pod})
+    unused = [n for n in names if not any(n in pod.values() for pod in out)]
+    if unused:
+        raise CalibrationError(f"{where}: camera(s) {unused} are in no pod")
+    return out
 
 
 # ------------------------------------------------------------------------------------ OpenCV
@@ -142,7 +185,7 @@ def read_opencv(path: Path) -> dict:
     if not fs.isOpened():
         raise CalibrationError(f"{path}: cannot open as an OpenCV calibration file")
     root, cams = fs.root(), []
-    seq = root.getNode("cameras")
+    seq, pods = root.getNode("cameras"), root.getNode("pods")
     if not seq.empty() and seq.isSeq():
         for i in range(seq.size()):
             node = seq.at(i)
@@ -150,19 +193,37 @@ def read_opencv(path: Path) -> dict:
             cams.append(_from_opencv_node(name, node, str(path)))
     else:
         for name in root.keys():
-            if root.getNode(name).isMap():
+            if root.getNode(name).isMap() and name != "pods":
                 cams.append(_from_opencv_node(name, root.getNode(name), str(path)))
+    pods = None if pods.empty() else _opencv_pods(pods)
     fs.release()
     if not cams:
         raise CalibrationError(f"{path}: no cameras found")
-    return _checked(cams, path)
+    if pods is not None:  # the shared form: the pods give each camera's role and pod, not its name
+        cams = [Camera(c.name, c.width, c.height, c.K, c.R, c.t, c.dist) for c in cams]
+    return _checked(cams, path, pods=pods)
+
+
+def _opencv_pods(node) -> list | str:
+    """A FileStorage ``pods`` sequence as plain data (each pod a map of role to text), for
+    ``check_pods`` to judge; what is not a sequence of maps stays as text saying what it is."""
+    if not node.isSeq():
+        return "not a sequence"
+    out = []
+    for i in range(node.size()):
+        pod = node.at(i)
+        out.append({k: pod.getNode(k).string() if pod.getNode(k).isString() else pod.getNode(k).real()
+                    for k in pod.keys()} if pod.isMap() else f"entry {i}, not a map")
+    return out
 
 
 def write_opencv(calibration: dict, path) -> Path:
     """dcsflow's calibration as one OpenCV FileStorage file (YAML or XML by the suffix): a
     sequence ``cameras`` of maps with name, image_width, image_height, camera_matrix,
-    distortion_coefficients, R and T (mm)."""
+    distortion_coefficients, R and T (mm); where the rig's cameras serve several pods, each once
+    and a sequence ``pods`` of maps of role to camera name (``camera.shared_form``)."""
     path = Path(path)
+    calibration = shared_form(calibration)
     fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_WRITE)
     fs.write("units", calibration.get("units", "mm"))
     fs.startWriteStruct("cameras", cv2.FileNode_SEQ)
@@ -177,6 +238,14 @@ def write_opencv(calibration: dict, path) -> Path:
         fs.write("T", np.asarray(c["t"], float).reshape(3, 1))
         fs.endWriteStruct()
     fs.endWriteStruct()
+    if "pods" in calibration:
+        fs.startWriteStruct("pods", cv2.FileNode_SEQ)
+        for pod in calibration["pods"]:
+            fs.startWriteStruct("", cv2.FileNode_MAP)
+            for role, name in pod.items():
+                fs.write(role, name)
+            fs.endWriteStruct()
+        fs.endWriteStruct()
     fs.release()
     return path
 
@@ -263,12 +332,13 @@ def read_colmap(folder: Path, units: str = "mm") -> dict:
 def write_colmap(calibration: dict, folder) -> Path:
     """dcsflow's calibration as a COLMAP text model in ``folder``: a camera and an image per camera
     (the image named ``<camera>/000000.png``, as in a take folder), model OPENCV, or FULL_OPENCV
-    where k3 or the rational terms are not zero; positions in mm; an empty points3D.txt."""
+    where k3 or the rational terms are not zero; positions in mm; an empty points3D.txt. A camera
+    that serves several pods is written once, under its own name (COLMAP has no pods)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     cams = ["# CAMERA_ID MODEL WIDTH HEIGHT PARAMS[]"]
     imgs = ["# IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME", "# POINTS2D[] as (X, Y, POINT3D_ID)"]
-    for i, c in enumerate(calibration["cameras"], 1):
+    for i, c in enumerate(shared_form(calibration)["cameras"], 1):
         K, dist = np.asarray(c["K"], float), np.pad(np.asarray(c["dist"], float).ravel(), (0, 8))[:8]
         if abs(K[0, 1]) > 1e-12:
             raise CalibrationError(f"camera '{c['name']}': COLMAP's models have no skew (K[0][1] = {K[0, 1]:g})")
@@ -401,13 +471,24 @@ def _read_json(path: Path) -> dict:
             and isinstance(data["cameras"][0], dict) and "K" in data["cameras"][0]:
         for where, c in _entries(data, path):
             _check_json_numbers(c, f"{path}: {where}")
+            if "pods" in data and where.startswith("cameras"):
+                _check_rig_camera(c, f"{path}: {where}")
         try:
             cams = [Camera.from_json(c) for c in data["cameras"]]
             projectors = [Camera.from_json(c) for c in data.get("projectors", [])]
         except (KeyError, ValueError, TypeError, OverflowError) as e:
             raise CalibrationError(f"{path}: a camera entry lacks or mangles a field: {e}") from None
-        return _checked(cams, path, projectors)
+        return _checked(cams, path, projectors, data["pods"] if "pods" in data else None)
     return read_opencv(path)
+
+
+def _check_rig_camera(entry: dict, where: str) -> None:
+    """CalibrationError naming the entry where a camera of a file with pods says its own pod,
+    role or rig camera: the pods say them."""
+    said = [k for k in ("pod", "role", "rig_camera") if k in entry]
+    if said:
+        raise CalibrationError(f"{where}: camera '{entry.get('name')}': {said} are for the pods to say (the file "
+                               "has 'pods'): a camera of the rig is listed once, by name")
 
 
 #: a calibration JSON's camera fields that hold numbers: a whole number, or a (nested) list of numbers

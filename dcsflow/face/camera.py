@@ -10,13 +10,24 @@ K @ distort(x_cam / z). The calibration a rig writes and ``capture.images`` read
                   "dist": [k1, k2, p1, p2, k3],
                   "R": [[...], [...], [...]], "t": [tx, ty, tz]}, ...],
      "projectors": [...same fields, role "projector"...]}
+
+A camera of the rig may serve several pods (a converging rig's middle camera is the right of one
+pod's pair and the left of the next's, and maybe their colour camera too). The calibration then
+holds one entry per pod and role, named ``pod<i>.<role>``, each with ``rig_camera``, the name of
+the rig's camera it is (its folder of images in a take folder); a file holds such a rig in the
+shared form, each camera once and pods that name them (``pod_cameras``, ``shared_form``)::
+
+    {"units": "mm",
+     "cameras": [{"name": "middle", "width": ..., "K": ..., "dist": ..., "R": ..., "t": ...}, ...],
+     "pods": [{"left": "left", "right": "middle", "colour": "middle"}, {"left": "middle", "right": "right"}],
+     "projectors": [...]}
 """
 
 from __future__ import annotations
 
 import functools
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
@@ -33,6 +44,11 @@ class Camera:
     dist: np.ndarray = field(default_factory=lambda: np.zeros(5))
     pod: int = 0
     role: str = ""
+    rig_camera: str = ""                # the rig's camera this is, where a pod names it under another name
+
+    def __post_init__(self):
+        if not self.rig_camera:
+            object.__setattr__(self, "rig_camera", self.name)
 
     @property
     def centre(self) -> np.ndarray:
@@ -40,7 +56,8 @@ class Camera:
         return -self.R.T @ self.t
 
     def to_json(self) -> dict:
-        return {"name": self.name, "pod": self.pod, "role": self.role, "width": self.width,
+        shared = {"rig_camera": self.rig_camera} if self.rig_camera != self.name else {}
+        return {"name": self.name, "pod": self.pod, "role": self.role, **shared, "width": self.width,
                 "height": self.height, "K": self.K.tolist(), "dist": self.dist.tolist(), "R": self.R.tolist(),
                 "t": self.t.tolist()}
 
@@ -48,7 +65,7 @@ class Camera:
     def from_json(cls, d: dict) -> "Camera":
         return cls(d["name"], int(d["width"]), int(d["height"]), np.asarray(d["K"], float), np.asarray(d["R"], float),
                    np.asarray(d["t"], float).reshape(3), np.asarray(d.get("dist", [0] * 5), float).ravel(),
-                   int(d.get("pod", 0)), d.get("role", ""))
+                   int(d.get("pod", 0)), d.get("role", ""), d.get("rig_camera", ""))
 
     def project(self, points: np.ndarray) -> np.ndarray:
         """Pixels [n, 2] of world points [n, 3] (distortion applied), in the dtype of the points
@@ -125,6 +142,39 @@ def calibration_json(cameras: list[Camera], projectors: list[Camera] = ()) -> di
 def cameras_of(calibration: dict, role: str | None = None) -> list[Camera]:
     cams = [Camera.from_json(c) for c in calibration["cameras"]]
     return [c for c in cams if role is None or c.role == role]
+
+
+#: the roles a pod gives its cameras, in the order a calibration lists them
+POD_ROLES = ("left", "right", "colour")
+#: the fields of a camera that are the rig camera's own (the rest say where a pod uses it)
+_OWN_FIELDS = ("width", "height", "K", "dist", "R", "t")
+
+
+def pod_cameras(rig: dict[str, Camera], pods: list[dict[str, str]]) -> list[Camera]:
+    """Every pod's cameras, pod by pod in POD_ROLES order: each the rig camera its pod names for
+    the role (``pods``: role -> name in ``rig``), named ``pod<i>.<role>``."""
+    return [replace(rig[pod[role]], name=f"pod{i}.{role}", pod=i, role=role, rig_camera=pod[role])
+            for i, pod in enumerate(pods) for role in POD_ROLES if role in pod]
+
+
+def shared_form(calibration: dict) -> dict:
+    """The calibration as a file holds it: as it is where every entry is its own camera; else
+    the rig's cameras once each, by name, and the pods naming them, in pod order (``pod_cameras``
+    reverses it). CalibrationError where two entries of one rig camera disagree."""
+    entries = calibration["cameras"]
+    if all(c.get("rig_camera", c["name"]) == c["name"] for c in entries):
+        return calibration
+    rig: dict[str, dict] = {}
+    pods: dict[int, dict[str, str]] = {}
+    for c in entries:
+        name = c.get("rig_camera", c["name"])
+        own = {"name": name, **{k: c[k] for k in _OWN_FIELDS}}
+        if rig.setdefault(name, own) != own:
+            raise CalibrationError(f"camera '{name}': its pods' entries ({c['name']} and another) differ in "
+                                   "intrinsics or pose: a camera of the rig has one calibration")
+        pods.setdefault(c["pod"], {})[c["role"]] = name
+    return {"units": calibration.get("units", "mm"), "cameras": list(rig.values()),
+            "pods": [pods[p] for p in sorted(pods)], "projectors": calibration.get("projectors", [])}
 
 
 class CalibrationError(ValueError):

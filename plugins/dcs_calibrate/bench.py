@@ -1,12 +1,18 @@
 """Benchmarks of the calibration: a synthetic board take of 40 frames calibrated against
 the rig's true calibration, beside OpenCV's per-camera calibrateCamera as its tutorial runs it;
 then stereo and the scans of a face filmed by the same rig, with the calibration found and with
-the true one, against the true depth and the true face."""
+the true one, against the true depth and the true face. And a converging rig of three cameras
+whose middle one serves two pods, filmed as a take folder at 1024 x 1024 and calibrated as
+``dcsflow calibrate`` does it, each camera solved once."""
 
 from __future__ import annotations
 
+import contextlib
+import io
+import json
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import cv2
@@ -14,13 +20,23 @@ import numpy as np
 
 from dcsflow import Benchmark, Figure, Store, at_most, run_graph
 from dcsflow.face.board import Board
-from dcsflow.face.camera import Camera, cameras_of
+from dcsflow.face.camera import Camera, cameras_of, intrinsics, look_at, shared_form
 from dcsflow.face.porttypes import named
 
 from . import accuracy
 
 FRAMES = 40
 FACE_FRAMES = 2
+SHARED_SIZE = 1024      # px a side of the converging rig's cameras
+#: the converging rig's pods: two stereo pairs sharing the middle camera, and the middle camera
+#: alone as a colour pod (every camera is a colour camera)
+SHARED_PODS = [{"left": "left", "right": "middle", "colour": "left"},
+               {"left": "middle", "right": "right", "colour": "right"}, {"colour": "middle"}]
+#: the converging rig's board take: the board's front swept over 60 degrees (the rig spans 30),
+#: with the synthetic board's tilts and rolls, its centre wandering 250 mm in each axis (to the
+#: corners of every camera's image); seen through the synthetic rig's sensor (docs/sources.md)
+SHARED_MOTION = {"motion_seed": 0, "yaw_deg": 60.0, "tilt_deg": 35.0, "roll_deg": 30.0, "travel_mm": 250.0}
+SHARED_SENSOR = {"blur_px": 0.5, "shot_noise": 0.25, "read_noise_dn": 1.5, "noise_seed": 0}
 
 
 def _graph() -> str:
@@ -90,7 +106,90 @@ def _worst(rows: list[dict], key: str) -> tuple[float, str]:
     return row[key], row["name"]
 
 
+def converging_rig(size: int) -> list[Camera]:
+    """Three cameras, left, middle and right, 800 mm from the synthetic rig's target and 15
+    degrees apart around it, looking at it: the synthetic rig's lens (a field of 22 degrees, k1
+    -0.06, k2 0.02) on a square sensor of ``size`` pixels a side."""
+    from dcs_synthetic.rig import TARGET
+    K = intrinsics(size, size, size / 2 / np.tan(np.deg2rad(11.0)))
+    cams = []
+    for name, yaw in (("left", -15.0), ("middle", 0.0), ("right", 15.0)):
+        a = np.deg2rad(yaw)
+        R, t = look_at(TARGET + 800.0 * np.array([np.sin(a), 0.0, np.cos(a)]), TARGET)
+        cams.append(Camera(name, size, size, K, R, t, np.array([-0.06, 0.02, 0.0, 0.0, 0.0])))
+    return cams
+
+
+def write_board_take(folder: Path, cams: list[Camera], pods: list[dict], frames: int) -> Board:
+    """A board take folder filmed by ``cams`` (synthetic.board's default board moved as
+    SHARED_MOTION, seen through SHARED_SENSOR): a folder of PNGs per camera, board.json and
+    pods.json; the board."""
+    from dcs_synthetic.board import board_poses
+    from dcs_synthetic.boardview import board_view
+    from dcs_synthetic.optics import sensor
+    from dcs_synthetic.rig import TARGET
+    board = Board()
+    poses = board_poses(board, {"frames": frames, **SHARED_MOTION}, TARGET)
+    p = {**SHARED_SENSOR, "width": cams[0].width, "height": cams[0].height}
+
+    def shoot(job: tuple[int, int]) -> None:
+        frame, k = job
+        light, _ = board_view(cams[k], board, poses[frame])
+        seed = int(np.random.default_rng([p["noise_seed"], frame, k]).integers(2**31))
+        cv2.imwrite(str(folder / cams[k].name / f"{frame:06d}.png"), sensor(np.repeat(light[..., None], 3, 2), p, seed))
+    for cam in cams:
+        (folder / cam.name).mkdir(parents=True, exist_ok=True)
+    with ThreadPoolExecutor(2) as pool:
+        list(pool.map(shoot, [(f, k) for k in range(len(cams)) for f in range(frames)]))
+    (folder / "board.json").write_text(json.dumps(board.to_json()))
+    (folder / "pods.json").write_text(json.dumps({"pods": pods}))
+    return board
+
+
+def _shared_rig() -> list[Figure]:
+    """The converging rig's take (40 frames at SHARED_SIZE) calibrated as ``dcsflow calibrate``
+    does, the board found in the images it reads back: the accuracy of each camera of the rig
+    against the truth, and the cameras solved."""
+    from . import node
+    from .commands import read_pods, read_take
+    truth = converging_rig(SHARED_SIZE)
+    params = {p.name: p.default for p in node.PARAMS}
+    with tempfile.TemporaryDirectory() as d:
+        take = Path(d)
+        board = write_board_take(take, truth, SHARED_PODS, FRAMES)
+        t0 = time.perf_counter()
+        with contextlib.redirect_stdout(io.StringIO()):
+            views, pods = read_take(take, board, params["min_corners"], read_pods(take, None))
+        calib, report = node.run(board, views, params, pods)
+        seconds = time.perf_counter() - t0
+    found = cameras_of(shared_form(calib))
+    rows = accuracy.compare(found, truth)
+    figures = [Figure("converging rig, cameras solved (left, middle, right; the middle in 3 pods)",
+                      len(report["cameras"]), "", "== 3", len(report["cameras"]) == 3)]
+    for key, limit, unit, label in _ACCURACY:
+        value, name = _worst(rows, key)
+        figures.append(at_most(f"converging rig, {label}, worst of 3 cameras ({name})", value, limit, unit))
+    return figures + [
+        Figure("converging rig, reprojection RMS over every corner kept", round(report["rms_px"], 3), "px", "", True),
+        at_most(f"converging rig, dcsflow calibrate seconds, 3 cameras of {SHARED_SIZE} x {SHARED_SIZE} from "
+                f"{FRAMES} frames, reading included", seconds, 60.0, "s")]
+
+
+#: the accuracy rows: (compare's key, the gate, unit, label)
+_ACCURACY = (("focal_pct", 0.2, "%", "focal length error"),
+             ("principal_px", 1.0, "px", "principal point error"),
+             ("distortion_px", 0.2, "px", "distortion error, worst pixel of the image"),
+             ("position_mm", 1.0, "mm", "camera position error (rigs aligned)"),
+             ("rotation_deg", 0.1, "deg", "camera rotation error (rigs aligned)"))
+
+
 def calibration(quick: bool) -> list[Figure]:
+    """The 12 cameras of the default 4-pod rig, and the 3 of the converging rig whose middle
+    camera serves several pods."""
+    return _pod_rig() + _shared_rig()
+
+
+def _pod_rig() -> list[Figure]:
     """The 12 cameras of the default 4-pod rig from 40 frames of a ChArUco board (default noise)."""
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
@@ -111,11 +210,7 @@ def calibration(quick: bool) -> list[Figure]:
         scan = {n: _scan_error(store, f"scan_{n}", to_truth if n == "found" else np.eye(4)) for n in ("true", "found")}
     seconds = summary.nodes["calibrate"].seconds
     figures = []
-    for key, limit, unit, label in (("focal_pct", 0.2, "%", "focal length error"),
-                                    ("principal_px", 1.0, "px", "principal point error"),
-                                    ("distortion_px", 0.2, "px", "distortion error, worst pixel of the image"),
-                                    ("position_mm", 1.0, "mm", "camera position error (rigs aligned)"),
-                                    ("rotation_deg", 0.1, "deg", "camera rotation error (rigs aligned)")):
+    for key, limit, unit, label in _ACCURACY:
         value, name = _worst(rows, key)
         peer_value, _ = _worst(peer_rows, key) if key in ("focal_pct", "principal_px", "distortion_px") else (None, "")
         figures.append(at_most(f"{label}, worst of 12 cameras ({name})", value, limit, unit))
@@ -140,6 +235,7 @@ def calibration(quick: bool) -> list[Figure]:
 
 
 BENCHMARKS = [Benchmark("calibrate.board", "a rig calibrated from a synthetic ChArUco take against its true "
-                        "calibration, and stereo and scans with it against the true calibration's", calibration,
+                        "calibration, and stereo and scans with it against the true calibration's; a converging "
+                        "rig whose middle camera serves several pods, calibrated from its take folder", calibration,
               covers=("dcs_synthetic", "dcs_stereo", "dcs_mesh", "dcsflow.face.camera", "dcsflow.face.board",
                       "dcsflow.face.calibfiles"))]

@@ -10,10 +10,10 @@ from pathlib import Path
 
 import cv2
 
-from dcsflow import Command, RefusedPath, UserError, check_regular_file, float_arg, int_arg
+from dcsflow import Command, RefusedPath, UserError, check_regular_file, float_arg, int_arg, read_regular_file
 from dcsflow.face import calibfiles
 from dcsflow.face.board import Board, BoardError
-from dcsflow.face.camera import CalibrationError, cameras_of
+from dcsflow.face.camera import CalibrationError, cameras_of, shared_form
 
 from dcs_capture import imagefile
 from dcs_capture.images import frame_files
@@ -24,6 +24,8 @@ from .inputs import CameraInfo, Views
 
 FORMATS = ("json", "opencv", "colmap")
 ROLE_ORDER = {"left": 0, "right": 1, "colour": 2}
+#: the largest pods file read: a rig of a thousand pods takes under 100 kB
+MAX_PODS_BYTES = 1 << 20
 
 
 def _option(p) -> str:
@@ -43,9 +45,10 @@ def _format_of(path: Path, given: str | None) -> str:
 
 
 def write(calibration: dict, path: Path, fmt: str) -> Path:
-    """A calibration written in one of FORMATS."""
+    """A calibration written in one of FORMATS (the rig's cameras once each where they serve
+    several pods: ``camera.shared_form``)."""
     if fmt == "json":
-        path.write_text(json.dumps(calibration, indent=1))
+        path.write_text(json.dumps(shared_form(calibration), indent=1))
         return path
     if fmt == "opencv":
         return calibfiles.write_opencv(calibration, path)
@@ -54,8 +57,31 @@ def write(calibration: dict, path: Path, fmt: str) -> Path:
 
 # ---------------------------------------------------------------------------- the take folder
 
-def _sources(take: Path) -> dict[str, Path]:
-    """Camera name -> its image folder or video, in pod and role order."""
+def read_pods(take: Path, given: str | None) -> dict | None:
+    """The take's pods where its cameras are not named by pod and role (a camera serving several
+    pods): {file, pods} of ``--pods FILE``, else of TAKE/pods.json where there is one (a
+    calibration in the shared form serves too); None where there is none. ``_sources`` checks the
+    pods against the take's cameras."""
+    path = Path(given) if given else take / "pods.json"
+    if not given and not path.exists():
+        return None
+    try:
+        data = json.loads(read_regular_file(path, MAX_PODS_BYTES, "a pods file"))
+    except FileNotFoundError:
+        raise UserError(f"{path}: no pods file") from None
+    except RefusedPath as e:
+        raise UserError(str(e)) from None
+    except ValueError as e:
+        raise UserError(f"{path}: not readable JSON: {e}") from None
+    if not isinstance(data, dict) or "pods" not in data:
+        raise UserError(f"{path}: no 'pods' (a list of pods, each a map of left, right, colour to a camera's "
+                        "folder: docs/calibration.md)")
+    return {"file": str(path), "pods": data["pods"]}
+
+
+def _sources(take: Path, pods: dict | None = None) -> tuple[dict[str, Path], list[dict[str, str]] | None]:
+    """(camera name -> its image folder or video, the pods checked against them): in pod and role
+    order as the names say, or with ``pods`` (``read_pods``) as the pods first name them."""
     if not take.is_dir():
         raise UserError(f"{take}: not a take folder")
     try:
@@ -66,13 +92,21 @@ def _sources(take: Path) -> dict[str, Path]:
     except RefusedPath as e:
         raise UserError(str(e)) from None
     found.update(videos)
+    if pods is not None:
+        try:
+            checked = calibfiles.check_pods(pods["pods"], pods["file"], sorted(found))
+        except CalibrationError as e:
+            raise UserError(f"{e} (the take's camera folders and videos)") from None
+        order = list(dict.fromkeys(name for pod in checked for name in pod.values()))
+        return {name: found[name] for name in order}, checked
     nameless = [n for n in found if not calibfiles.role_of(n)]
     if nameless:
         raise UserError(f"{take}: camera folders {sorted(nameless)} are not named <pod>.left, <pod>.right or "
                         "<pod>.colour")
     if not found:
         raise UserError(f"{take}: no camera folders of images (<pod>.left/000000.png ...) or videos")
-    return dict(sorted(found.items(), key=lambda kv: (calibfiles.pod_of(kv[0]), ROLE_ORDER[calibfiles.role_of(kv[0])])))
+    return dict(sorted(found.items(), key=lambda kv: (calibfiles.pod_of(kv[0]),
+                                                      ROLE_ORDER[calibfiles.role_of(kv[0])]))), None
 
 
 def _frames(source: Path):
@@ -100,9 +134,16 @@ def _frames(source: Path):
         cap.release()
 
 
-def read_take(take: Path, board: Board, min_corners: int) -> Views:
-    """Every camera's views of the board in a take folder, found two images at a time."""
-    sources = _sources(take)
+def read_take(take: Path, board: Board, min_corners: int,
+              pods: dict | None = None) -> tuple[Views, list[dict[str, str]] | None]:
+    """(every camera's views of the board in a take folder, found two images at a time; the
+    take's pods, with ``pods`` from ``read_pods``): each camera of the rig once, however many
+    pods it serves."""
+    sources, checked = _sources(take, pods)
+    first_use: dict[str, tuple[int, str]] = {}   # camera -> (pod, role) where a pod first names it
+    for i, pod in enumerate(checked or []):
+        for role, name in pod.items():
+            first_use.setdefault(name, (i, role))
     infos, views = [], Views([])
     with ThreadPoolExecutor(2) as pool:
         for k, (name, source) in enumerate(sources.items()):
@@ -113,11 +154,12 @@ def read_take(take: Path, board: Board, min_corners: int) -> Views:
                                     f"{size[1]}x{size[0]}")
                 size = img.shape
                 jobs.append((frame, k, img))
-            infos.append(CameraInfo(name, size[1], size[0], calibfiles.pod_of(name), calibfiles.role_of(name)))
+            pod, role = first_use.get(name, (calibfiles.pod_of(name), calibfiles.role_of(name)))
+            infos.append(CameraInfo(name, size[1], size[0], pod, role))
             node.detect_into(views, board, jobs, min_corners, pool)
             print(f"  {name}: the board in {len(views.frames_of(k))} of {len(jobs)} frames", flush=True)
     views.cameras = infos
-    return views
+    return views, checked
 
 
 def _board(take: Path, given: str | None) -> Board:
@@ -142,6 +184,9 @@ def _calibrate_arguments(parser) -> None:
                         ".yaml / .xml (OpenCV), or a folder (COLMAP text)")
     parser.add_argument("--format", choices=FORMATS, help="the output's format (default: from its suffix)")
     parser.add_argument("--board", help="the board's JSON file (default: TAKE/board.json)")
+    parser.add_argument("--pods", help="the rig's pods where a camera serves several, JSON {\"pods\": [{\"left\": "
+                        "FOLDER, \"right\": FOLDER, \"colour\": FOLDER}, ...]} (default: TAKE/pods.json where "
+                        "there is one, else the folders' names say the pods)")
     parser.add_argument("--report", help="folder for report.json and coverage.png (default: beside the output)")
     for p in node.PARAMS:
         kind = {"int": int_arg, "float": float_arg, "str": str}[p.kind]
@@ -159,14 +204,15 @@ def _calibrate(args) -> int:
         except ValueError as e:
             raise UserError(str(e).replace(f"param '{p.name}'", _option(p))) from None
     board = _board(take, args.board)
+    pods = read_pods(take, args.pods)
     t0 = time.perf_counter()
     print(f"finding the board in {take}:", flush=True)
-    views = read_take(take, board, params["min_corners"])
+    views, checked = read_take(take, board, params["min_corners"], pods)
     print("solving ...", flush=True)
     from . import picture
     from .solve import CalibrationFailed
     try:
-        calibration, report = node.run(board, views, params)
+        calibration, report = node.run(board, views, params, checked)
     except CalibrationFailed as e:
         raise UserError(f"{take}: {e}") from None
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -237,7 +283,8 @@ def _files(args) -> int:
     if args.action == "show":
         for c in cameras_of(calibration):
             x, y, z = c.centre
-            print(f"{c.name:>14} ({c.role or 'no role'}, pod {c.pod}): {c.width}x{c.height}, f {c.K[0, 0]:.2f} "
+            shared = f", camera {c.rig_camera}" if c.rig_camera != c.name else ""
+            print(f"{c.name:>14} ({c.role or 'no role'}, pod {c.pod}{shared}): {c.width}x{c.height}, f {c.K[0, 0]:.2f} "
                   f"{c.K[1, 1]:.2f} px, principal point {c.K[0, 2]:.2f} {c.K[1, 2]:.2f}, at {x:.1f} {y:.1f} {z:.1f} mm")
         return 0
     if not args.output:

@@ -55,12 +55,14 @@ PARAMS = (
 )
 
 
-def run(board: Board, views: Views, params) -> tuple[dict, dict]:
-    """(calibration, report) from the views; solve.CalibrationFailed names a camera that cannot be calibrated."""
+def run(board: Board, views: Views, params, pods: list[dict[str, str]] | None = None) -> tuple[dict, dict]:
+    """(calibration, report) from the views, each camera solved once; with ``pods`` (role ->
+    camera name, where a camera serves several pods), the calibration holds every pod's cameras.
+    solve.CalibrationFailed names a camera that cannot be calibrated."""
     from . import rigfile, solve  # the solver's imports only when there is something to solve
     sol = solve.calibrate(views, board, params["distortion"], params["min_frames"], params["outlier_px"])
-    return (rigfile.calibration(views.cameras, sol, params["world"]),
-            rigfile.report(views, sol, params["min_coverage"], params["min_frames"]))
+    return (rigfile.calibration(views.cameras, sol, params["world"], pods),
+            rigfile.report(views, sol, params["min_coverage"], params["min_frames"], pods))
 
 
 class CalibrateBoard(Node):

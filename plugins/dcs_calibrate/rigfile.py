@@ -1,20 +1,23 @@
 """What a calibration run produces from a solution: dcsflow's calibration (docs/sources.md) in the
-frame asked for, and the report of how well it fits its take."""
+frame asked for, and the report of how well it fits its take. The solution holds each camera of
+the rig once; given the take's pods (role -> camera name, where a camera serves several pods),
+the calibration holds every pod's cameras (``camera.pod_cameras``)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from dcsflow.face.camera import Camera, calibration_json
+from dcsflow.face.camera import Camera, calibration_json, pod_cameras
 
 from .inputs import CameraInfo, Views
 from .solve import Solution, rig_frame
 COVERAGE_CELLS = (8, 6)   # the image's grid for coverage: a cell is covered if a corner was seen in it
 
 
-def calibration(infos: list[CameraInfo], sol: Solution, world: str) -> dict:
-    """The cameras in dcsflow's calibration format; ``world`` 'camera' keeps the first camera's
-    frame, 'rig' moves to ``solve.rig_frame`` (the subject's place, facing the cameras, +y up)."""
+def calibration(infos: list[CameraInfo], sol: Solution, world: str, pods: list[dict[str, str]] | None = None) -> dict:
+    """The cameras in dcsflow's calibration format, or with ``pods`` every pod's cameras;
+    ``world`` 'camera' keeps the first camera's frame, 'rig' moves to ``solve.rig_frame`` (the
+    subject's place, facing the cameras, +y up)."""
     to_old = rig_frame(sol.R, sol.t) if world == "rig" else np.eye(4)
     cams = []
     for c, info in enumerate(infos):
@@ -22,7 +25,7 @@ def calibration(infos: list[CameraInfo], sol: Solution, world: str) -> dict:
         R = sol.R[c] @ to_old[:3, :3]
         t = sol.R[c] @ to_old[:3, 3] + sol.t[c]
         cams.append(Camera(info.name, info.width, info.height, sol.K[c], R, t, sol.dist[c], info.pod, info.role))
-    return calibration_json(cams)
+    return calibration_json(cams if pods is None else pod_cameras({c.name: c for c in cams}, pods))
 
 
 def covered_cells(pixels: np.ndarray, width: int, height: int) -> set[tuple[int, int]]:
@@ -38,7 +41,8 @@ def coverage(pixels: np.ndarray, width: int, height: int) -> float:
     return len(covered_cells(pixels, width, height)) / (COVERAGE_CELLS[0] * COVERAGE_CELLS[1])
 
 
-def report(views: Views, sol: Solution, min_coverage: float, min_frames: int) -> dict:
+def report(views: Views, sol: Solution, min_coverage: float, min_frames: int,
+           pods: list[dict[str, str]] | None = None) -> dict:
     """Per camera: reprojection RMS over the corners kept, the frames used and dropped, corners,
     coverage, warnings (a camera whose corners covered less than ``min_coverage`` of its image,
     or that kept fewer than twice ``min_frames`` frames); per pod, its stereo pair's baseline and
@@ -66,16 +70,21 @@ def report(views: Views, sol: Solution, min_coverage: float, min_frames: int) ->
         all_err.append(err)
     err = np.concatenate(all_err)
     return {"rms_px": float(np.sqrt((err ** 2).sum(axis=1).mean())), "cameras": cameras,
-            "pods": stereo_pairs(views, sol), "frames": sorted(sol.board)}
+            "pods": stereo_pairs(views, sol, pods), "frames": sorted(sol.board)}
 
 
-def stereo_pairs(views: Views, sol: Solution) -> list[dict]:
+def stereo_pairs(views: Views, sol: Solution, pods: list[dict[str, str]] | None = None) -> list[dict]:
     """Each pod's mono pair: its baseline (mm, between the camera centres) and the angle (degrees)
-    between the two optical axes, from the solution."""
+    between the two optical axes, from the solution; the pods those of the cameras' names, or
+    ``pods``."""
     centres = -np.einsum("cji,cj->ci", sol.R, sol.t)
-    by_role = {(c.pod, c.role): k for k, c in enumerate(views.cameras)}
+    if pods is None:
+        by_role = {(c.pod, c.role): k for k, c in enumerate(views.cameras)}
+    else:
+        index = {c.name: k for k, c in enumerate(views.cameras)}
+        by_role = {(i, role): index[name] for i, pod in enumerate(pods) for role, name in pod.items()}
     out = []
-    for pod in sorted({c.pod for c in views.cameras}):
+    for pod in sorted({p for p, _ in by_role}):
         if (pod, "left") in by_role and (pod, "right") in by_role:
             a, b = by_role[pod, "left"], by_role[pod, "right"]
             cos = float(np.clip(sol.R[a][2] @ sol.R[b][2], -1.0, 1.0))

@@ -1,9 +1,11 @@
 """What the capture sources share: a take folder's calibration, its cameras in order, and the
-node that reads images of every camera frame by frame."""
+node that reads images of every camera frame by frame. A camera of the rig that serves several
+pods (``Camera.rig_camera``) has one folder or video, read once per frame for all of them."""
 
 from __future__ import annotations
 
 import abc
+from dataclasses import replace
 from pathlib import Path
 from typing import Iterator
 
@@ -47,6 +49,14 @@ def load_cameras(folder: Path, given: str | None) -> tuple[dict, list[Camera], l
     return calib, mono, colour
 
 
+def rig_cameras(cams: list[Camera]) -> list[Camera]:
+    """The rig's cameras behind the pods' cameras, each once, named as its folder or video."""
+    rig: dict[str, Camera] = {}
+    for c in cams:
+        rig.setdefault(c.rig_camera, replace(c, name=c.rig_camera))
+    return list(rig.values())
+
+
 def as_mono(img: np.ndarray) -> np.ndarray:
     return img if img.ndim == 2 else cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
 
@@ -87,11 +97,12 @@ class CameraSource(Node, abc.ABC):
 
     @abc.abstractmethod
     def frame_counts(self, folder: Path, cams: list[Camera]) -> dict[str, int]:
-        """Frames each camera has; SpecError for what the folder lacks."""
+        """Frames each of the rig's cameras (``rig_cameras``) has; SpecError for what the folder lacks."""
 
     @abc.abstractmethod
     def images(self, folder: Path, cam: Camera, start: int, count: int) -> Iterator[tuple[np.ndarray, str]]:
-        """The camera's images from frame ``start`` (of the folder), with where each came from."""
+        """The images of one of the rig's cameras (``rig_cameras``) from frame ``start`` (of the
+        folder), with where each came from."""
 
     def layout(self, params):
         if params["folder"] is None:
@@ -102,7 +113,7 @@ class CameraSource(Node, abc.ABC):
         except RefusedPath as e:
             raise SpecError(str(e)) from None
         calib, mono, colour = load_cameras(folder, params["calibration"])
-        counts = self.frame_counts(folder, mono + colour)
+        counts = self.frame_counts(folder, rig_cameras(mono + colour))
         most = max(counts.values())
         short = {n: c for n, c in counts.items() if c < most}
         if short:
@@ -116,7 +127,7 @@ class CameraSource(Node, abc.ABC):
     def specs(self, params, inputs, types):
         folder, calib, mono, colour, n = self.layout(params)
         h, w = mono[0].height, mono[0].width
-        fps = params["fps"] or self.recorded_fps(folder, mono + colour) or 25.0
+        fps = params["fps"] or self.recorded_fps(folder, rig_cameras(mono + colour)) or 25.0
         return {"mono": FrameSpec(n, (len(mono), h, w), "uint8", fps=fps),
                 "colour": FrameSpec(n, (len(colour), h, w, 3), "uint8", fps=fps), "calibration": StaticSpec(n)}
 
@@ -129,10 +140,14 @@ class CameraSource(Node, abc.ABC):
         h, w = mono[0].height, mono[0].width
         out_m = np.zeros((len(ctx.frames), len(mono), h, w), np.uint8)
         out_c = np.zeros((len(ctx.frames), len(colour), h, w, 3), np.uint8)
+        uses: dict[str, list] = {}   # rig camera -> (output, index, conversion) of each pod's camera it is
         for cams, out, convert in ((mono, out_m, as_mono), (colour, out_c, as_colour)):
             for k, cam in enumerate(cams):
-                images = self.images(folder, cam, first + ctx.frames.start, len(ctx.frames))
-                for i, (f, (img, source)) in enumerate(zip(ctx.frames, images)):
-                    check_size(img, cam, f, source)
+                uses.setdefault(cam.rig_camera, []).append((out, k, convert))
+        for cam in rig_cameras(mono + colour):
+            images = self.images(folder, cam, first + ctx.frames.start, len(ctx.frames))
+            for i, (f, (img, source)) in enumerate(zip(ctx.frames, images)):
+                check_size(img, cam, f, source)
+                for out, k, convert in uses[cam.name]:
                     out[i, k] = convert(img)
         return {"mono": out_m, "colour": out_c}
