@@ -12,7 +12,8 @@ from conftest import write_graph
 from dcsflow.engine import cli
 from dcsflow.face.camera import Camera, calibration_json, intrinsics, look_at
 
-from dcs_stereo.depthrange import DepthLimit, crowding, found_range, pod_range, scene_depths
+from dcs_stereo.depthrange import (DepthLimit, crowding, found_range, pod_range, scene_depths, subject_depths,
+                                   warn_if_left_out)
 from dcs_stereo.pair import ROW_TOLERANCE_PX, PairError, pair, rotation
 
 SIZE = 1024               # the tracker's rig: 1024 x 1024 cameras, 115 mm apart, the face 400-600 mm out
@@ -253,3 +254,22 @@ def test_crowding_counts_the_depths_at_or_beyond_each_limit():
     depths = np.array([0.0, np.nan, 400.0, 405.0, 500.0, 590.0, 700.0])
     shares = crowding(depths, 400.0, 600.0)
     assert shares == {"near": pytest.approx(2 / 5), "far": pytest.approx(2 / 5)}
+
+
+def test_a_wall_behind_the_face_is_left_out_of_the_range_found_and_said_so():
+    rng = np.random.default_rng(7)
+    face, wall = rng.normal(520.0, 25.0, 600), rng.normal(2500.0, 15.0, 400)
+    stray = rng.uniform(150.0, 3000.0, 20)          # mismatches between the two, anywhere
+    depths = np.concatenate([face, wall, stray])
+    near, far = found_range(depths, "pod 0")
+    lo, hi = np.percentile(face, [1, 99])
+    assert near <= lo and far >= hi and far < 1000.0          # the face's range, not the room's
+    assert found_range(wall, "pod 0")[0] > 1500.0              # a wall alone is the subject
+    warned = []
+    warn_if_left_out(lambda *a: warned.append(a), depths, subject_depths(depths), 3)
+    (text, frame, values), = warned
+    assert text.startswith("pod 3: ") and "outside the subject's depths" in text and "near_mm and far_mm" in text
+    assert 0.35 < values["share"] < 0.45 and 2000 < values["left_out_mm"][1] < 2600
+    warned.clear()
+    warn_if_left_out(lambda *a: warned.append(a), face, subject_depths(face), 3)
+    assert warned == []

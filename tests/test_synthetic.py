@@ -355,3 +355,46 @@ def test_the_rig_benchmark_runs(capsys):
     cli.main(["bench", "--quick", "--only", "synthetic.rig"])
     out = capsys.readouterr().out
     assert "FAIL" not in out and "synthetic rig, 12 cameras 640x480, per frame" in out
+
+
+CONVERGING = {"pods": 2, "arc_deg": 26.4, "distance_mm": 500.0, "baseline_mm": 115.0, "toe_in_deg": 10.0,
+              "colour_at": "left", "background_mm": 2000.0, "width": 256, "height": 256, "focal_mm": 8.0,
+              "pixel_um": 22.0, "projector_power": 0.0, "ambient": 0.8}
+
+
+def test_a_converging_rig_turns_its_cameras_in_and_films_the_wall_behind_the_head(tmp_path):
+    """Pods of cameras turned in 10 degrees from the pod's axis (20 between them, their axes
+    crossing 57.5 / tan(10 degrees) along it), colour from the left camera, and a wall 2 m behind
+    the head: in the true depth, the wall's points at their distance along each camera's axis."""
+    from scipy.ndimage import map_coordinates
+    from dcs_synthetic import rig as rig_module
+    params = ", ".join(f"{k}: {v}" for k, v in CONVERGING.items())
+    root = run(tmp_path, RIG.format(frames=1, chunk=1).replace(
+        "    inputs: {mesh", f"    params: {{{params}}}\n    inputs: {{mesh"))
+    cams = cameras_of(root["nodes/rig/calibration"].attrs["value"])
+    crossing = 57.5 / np.tan(np.deg2rad(10.0))
+    for pod in (0, 1):
+        left, right, colour = (next(c for c in cams if c.name == f"pod{pod}.{r}") for r in ("left", "right", "colour"))
+        assert np.degrees(np.arccos(left.R[2] @ right.R[2])) == pytest.approx(20.0, abs=1e-6)
+        middle = (left.centre + right.centre) / 2
+        axis = (rig_module.TARGET - middle) / np.linalg.norm(rig_module.TARGET - middle)
+        for c in (left, right):
+            assert np.degrees(np.arccos(c.R[2] @ axis)) == pytest.approx(10.0, abs=1e-6)
+            along = c.centre + c.R[2] * (crossing / np.cos(np.deg2rad(10.0)))
+            assert np.linalg.norm(along - (middle + crossing * axis)) < 1e-6
+        assert np.allclose(colour.R, left.R) and np.allclose(colour.t, left.t) and np.allclose(colour.dist, left.dist)
+    depth = root["nodes/rig/depth"][0]
+    wall_z = rig_module.TARGET[2] - 2000.0
+    grid = np.stack(np.meshgrid(np.arange(-1500.0, 1501.0, 25.0), np.arange(-1500.0, 1501.0, 25.0)), -1).reshape(-1, 2)
+    wall = np.column_stack([grid, np.full(len(grid), wall_z)])
+    for k, cam in enumerate(c for c in cams if c.role != "colour"):
+        px = cam.project(wall)
+        inside = (px > 1).all(1) & (px[:, 0] < cam.width - 2) & (px[:, 1] < cam.height - 2)
+        px, points = px[inside], wall[inside]
+        near = np.stack([depth[k][np.floor(px[:, 1]).astype(int) + dy, np.floor(px[:, 0]).astype(int) + dx]
+                         for dy in (0, 1) for dx in (0, 1)])
+        clear = (near > 1500).all(0)  # not behind the head
+        assert clear.sum() > 200 and (depth[k][(depth[k] > 0) & (depth[k] < 1500)] < 800).all()
+        seen = map_coordinates(depth[k], [px[clear, 1], px[clear, 0]], order=1)
+        expected = (points[clear] - cam.centre) @ cam.R[2]
+        assert np.abs(seen - expected).max() < 0.5, cam.name

@@ -203,10 +203,81 @@ def speed(quick: bool):
             at_most("the same / OpenCV's matcher and WLS calls alone", ours / raw, 1.5, "ratio")]
 
 
+#: a real studio's passive rig, as synthetic.rig params: three 1024x1024 colour cameras in a row 115 mm
+#: apart, the side ones turned in 20 degrees, the face 500 mm away, a wall 2 m behind it, no
+#: projector, even room light. A camera cannot stand in two pods, so each neighbouring pair is a pod
+#: of its own (two pods 6.6 degrees either side of the head, their cameras turned in 10 degrees from
+#: the pod's axis: 20 degrees between them), colour from each pod's left camera. The lens (8 mm on
+#: 5.5 um pixels, a field of 39 degrees) is one such a rig might have: the studio's own is not known.
+REAL_RIG = ("pods: 2, arc_deg: 26.4, distance_mm: 500.0, baseline_mm: 115.0, toe_in_deg: 10.0, colour_at: left, "
+            "width: 1024, height: 1024, focal_mm: 8.0, pixel_um: 5.5, background_mm: 2000.0, "
+            "projector_power: 0.0, ambient: 0.8")
+CONVERGING_PASSIVE = Path(__file__).resolve().parents[2] / "graphs" / "converging_passive.yaml"
+
+
+def _real_rig_graph(frames: int) -> str:
+    """graphs/converging_passive.yaml on a synthetic take of REAL_RIG (as tests/data/graphs/passive_synthetic.yaml
+    puts graphs/passive.yaml on the 3D-DCS's): the rig node filming the synthetic performance."""
+    return f"""\
+dcsflow: 1
+extends: {CONVERGING_PASSIVE}
+frame_chunk: {frames}
+override:
+  rig:
+    type: synthetic.rig
+    inputs: {{mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}
+    params: {{{REAL_RIG}}}
+  texture: {{params: {{camera_colour_space: linear}}}}
+  coloured: {{params: {{camera_colour_space: linear}}}}
+nodes:
+  - id: performance
+    type: synthetic.performance
+    params: {{frames: {frames}, identity_seed: 3, expression_seed: 0}}
+"""
+
+
+def real_rig(quick: bool):
+    """A take of REAL_RIG through capture.yaml with graphs/converging_passive.yaml, up to the tracked
+    landmarks, against the synthetic truth: the scans' distance to the true head and the share of
+    the face's vertices some pod sees that they cover (dcsflow.face.scanfigures, as mesh.accuracy),
+    and the landmarks' RMSE after the placed frame (dcs_landmarks.accuracy, as landmarks.trackers)."""
+    from dcsflow import Store, run_graph
+    from dcsflow.face import landmarks
+    from dcsflow.face.porttypes import named
+    from dcsflow.face.scanfigures import scan_figures
+    from dcs_landmarks import accuracy
+    frames = 3 if quick else 10
+    with tempfile.TemporaryDirectory() as d:
+        graph, store_path = Path(d) / "take.yaml", Path(d) / "take.dcs"
+        graph.write_text(_real_rig_graph(frames))
+        summary = run_graph(graph, store_path, until="landmarks")
+        st = Store.open(str(store_path))
+        every = range(0, frames)
+        meshes, faces = st.read_frames("performance", "mesh", every), st.read_static("performance", "topology")["faces"]
+        calib, true_depth = st.read_static("rig", "calibration"), st.read_frames("rig", "depth", every)
+        scans = st.read_ragged("scan", "scan", every, named("scan").fields)
+        got = [scan_figures(scans[f], meshes[f], faces, calib, true_depth[f]) for f in every]
+        marks = accuracy.measure(st.read_frames("performance", "landmarks", every),
+                                 st.read_frames("landmarks", "landmarks", every),
+                                 st.read_frames("landmarks", "confidence", every), landmarks.load_set())
+    seconds = sum(summary.nodes[n].seconds for n in ("stereo", "scan")) / frames
+    return [at_most(f"2 converging passive pods 1024x1024, face at 500 mm, wall 2 m behind ({frames} frames): "
+                    "scan's median distance to the true head", float(np.median([g.median_mm for g in got])), 0.5, "mm"),
+            Figure("the same: 95th percentile", round(float(np.median([g.p95_mm for g in got])), 3), "mm",
+                   "(for information)", True),
+            at_least("the same: seen face vertices within 2 mm of the scan", 100 * float(np.mean([g.coverage for g in got])),
+                     85.0, "%"),
+            at_most("the same: tracked landmarks' RMSE", marks.rmse, 1.5, "mm"),
+            Figure("the same: stereo + mesh.tsdf seconds a frame", round(seconds, 2), "s", "(for information)", True)]
+
+
 BENCHMARKS = [Benchmark("stereo.middlebury", "bad-1.0 and bad-2.0 on the Middlebury motorcycle pair, holes counted, ours and "
                         "plain OpenCV with the same params", middlebury),
               Benchmark("stereo.synthetic", "depth against the synthetic rig's truth on the face and the whole head, "
                         "both matchers", synthetic,
               covers=("dcs_synthetic", "dcsflow.face.camera")),
               Benchmark("stereo.speed", "stereo per frame on the synthetic rig", speed,
-              covers=("dcs_synthetic",))]
+              covers=("dcs_synthetic",)),
+              Benchmark("stereo.real_rig", "a real studio's passive rig of converging pods near the face, through "
+                        "capture.yaml with graphs/converging_passive.yaml, against the truth", real_rig,
+              covers=("dcs_synthetic", "dcs_mesh", "dcs_landmarks", "dcsflow.face"))]

@@ -1,7 +1,9 @@
 """Each pod's depth range: given (params ``near_mm``, ``far_mm``) or found from the take's first
 frame, whose corner features are matched across the pair along the rectified rows and
-triangulated, the depths' robust percentiles widened by a margin; and how much of a pod's depths
-crowd a limit of its range."""
+triangulated; the subject's depths are the nearest cluster of them that holds a fair share of the
+matches (a wall or a room behind it is another cluster, left out: holes in the depth maps), and
+its robust percentiles widened by a margin are the range; and how much of a pod's depths crowd a
+limit of its range."""
 
 from __future__ import annotations
 
@@ -23,6 +25,8 @@ MIN_MATCHES = 20         # fewer and the frame gives no range
 PERCENTILES = (1.0, 99.0)
 MARGIN = 0.15            # the range reaches this fraction of the percentiles' depths beyond them (the features
                          # miss the surfaces that turn away: on the synthetic rig the far ones lie 6-12 % beyond)
+CLUSTER_GAP = 0.05       # sorted depths further apart than this fraction of their depth: another cluster
+SUBJECT_SHARE = 0.2      # the nearest cluster with this share of the matches is the subject's
 SAMPLE_FRAME = 0         # the frame whose features find the ranges
 EDGE = 0.02              # a depth this fraction of a limit from it, or beyond, is at the limit
 CROWD_SHARE = 0.02       # more of a pod's depths than this at a limit: a warning
@@ -72,8 +76,21 @@ def found_range(depths: np.ndarray, where: str) -> tuple[float, float]:
     if len(depths) < MIN_MATCHES:
         raise PairError(f"{where}: only {len(depths)} features matched across the pair ({MIN_MATCHES} needed) to "
                         "find its depth range: give near_mm and far_mm")
-    lo, hi = np.percentile(depths, PERCENTILES)
+    lo, hi = np.percentile(subject_depths(depths), PERCENTILES)
     return _rounded(lo / (1 + MARGIN), np.floor), _rounded(hi * (1 + MARGIN), np.ceil)
+
+
+def subject_depths(depths: np.ndarray) -> np.ndarray:
+    """The depths of the nearest cluster holding SUBJECT_SHARE of them (the whole set where none
+    does): clusters are the runs of the sorted depths whose neighbours lie within CLUSTER_GAP of
+    each other, in proportion to their depth (single-linkage on log depth), so that a background a
+    metre behind the face, and the odd mismatch between them, fall outside the face's."""
+    d = np.sort(depths)
+    breaks = np.flatnonzero(np.diff(np.log(d)) > np.log1p(CLUSTER_GAP)) + 1
+    for run in np.split(d, breaks):
+        if len(run) >= SUBJECT_SHARE * len(d):
+            return run
+    return d
 
 
 def _rounded(value: float, direction) -> float:
@@ -137,6 +154,22 @@ def pod_range(pod: int, left, right, left_image: np.ndarray, right_image: np.nda
         raise PairError(f"pod {pod}: its depth range {out['near_mm']:g} to {out['far_mm']:g} mm is empty (the "
                         "given limit lies beyond the found one): give both near_mm and far_mm")
     if len(depths) >= MIN_MATCHES:
-        warn_if_crowded(warn, f"the features matched in frame {SAMPLE_FRAME}", depths, out["near_mm"],
+        subject = subject_depths(depths[np.isfinite(depths) & (depths > 0)]) if out["found"] else depths
+        warn_if_left_out(warn, depths, subject, pod)
+        warn_if_crowded(warn, f"the features matched in frame {SAMPLE_FRAME}", subject, out["near_mm"],
                         out["far_mm"], pod, SAMPLE_FRAME)
     return out
+
+
+def warn_if_left_out(warn: Callable, depths: np.ndarray, subject: np.ndarray, pod: int) -> None:
+    """``warn(text, frame, values)`` when more than CROWD_SHARE of the matched depths lie outside
+    the subject's cluster (a background, or another thing in view), which the found range leaves out."""
+    d = depths[np.isfinite(depths) & (depths > 0)]
+    share = 1 - len(subject) / max(1, len(d))
+    if share > CROWD_SHARE:
+        beyond = np.setdiff1d(d, subject)
+        lo, hi = np.percentile(beyond, [10, 90])
+        warn(f"pod {pod}: {100 * share:.0f} % of the features matched in frame {SAMPLE_FRAME} lie outside the "
+             f"subject's depths (most at {lo:.0f} to {hi:.0f} mm): left out of the depth range found, so they are "
+             "holes in the depth maps (give near_mm and far_mm to include them)", SAMPLE_FRAME,
+             {"pod": pod, "share": share, "left_out_mm": [float(lo), float(hi)]})

@@ -6,6 +6,10 @@ the mono cameras see the dots (from every projector) on the skin under dim room 
 cameras see the skin's albedo under their strobe, without dots. Optics blur, shot and read
 noise and 8-bit quantisation follow; lenses have radial distortion, which the calibration gives.
 
+Other rigs, off by default: pods whose cameras are turned in by a given angle (``toe_in_deg``),
+colour from each pod's left camera (``colour_at``), and a textured wall behind the head
+(``background_mm``, subject.background_wall) that stereo sees beyond the depths it searches.
+
 Where a camera's ray meets the inside of the head (through the eye sockets or an open mouth of
 the skin-only model) the pixel counts as unseen: depth 0 and dark, as an eye or mouth interior
 would not be measured by stereo either.
@@ -31,7 +35,7 @@ from dcsflow.face.camera import Camera, calibration_json, cameras_of, intrinsics
 from dcsflow.face.sampling import sample
 from dcsflow.face.surface import vertex_normals
 
-from . import boardview
+from . import boardview, subject
 from .optics import sensor
 
 o3d = lazy_import("open3d")
@@ -41,6 +45,7 @@ _POOL = threads.pool(2, "rig")
 
 
 LAYOUTS = ("arc", "corners")
+COLOUR_PLACES = ("above", "left")
 CORNER_ELEVATION_DEG = 20.0   # the corners layout's high and low pods, above and below eye level
 
 
@@ -71,15 +76,36 @@ def build_rig(params) -> tuple[list[Camera], list[Camera]]:
         R0, _ = look_at(centre, TARGET)
         right, up = R0[0], -R0[1]
         b = params["baseline_mm"] / 2
-        for role, offset in (("left", -b * right), ("right", b * right), ("colour", 0.5 * b * up)):
-            R, t = look_at(centre + offset, TARGET)
-            cams.append(Camera(f"pod{i}.{role}", w, h, K, R, t, dist if role != "colour" else dist * 0.5, i, role))
+        left, right_cam = (mono_pose(centre, R0[2], side * right, b, params) for side in (-1, 1))
+        above = look_at(centre + 0.5 * b * up, TARGET), dist * 0.5
+        colour = (left, dist) if params["colour_at"] == "left" else above
+        for role, (R, t), lens in (("left", left, dist), ("right", right_cam, dist), ("colour", *colour)):
+            cams.append(Camera(f"pod{i}.{role}", w, h, K, R, t, lens, i, role))
         pc = centre - 1.2 * b * up
         R, t = look_at(pc, TARGET)
         res = params["projector_px"]
         projs.append(Camera(f"pod{i}.projector", res, res, intrinsics(res, res, res / 2 / np.tan(np.deg2rad(14))),
                             R, t, np.zeros(5), i, "projector"))
     return cams, projs
+
+
+def mono_pose(centre: np.ndarray, axis: np.ndarray, side: np.ndarray, half_baseline: float,
+              params) -> tuple[np.ndarray, np.ndarray]:
+    """R, t of the mono camera at ``centre + half_baseline * side`` (``side`` a unit vector across
+    the pod's axis): aimed at the target, or with ``toe_in_deg`` given, turned in by that angle from
+    the pod's axis (towards the other camera), so that the pair's axes cross that far along it."""
+    position = centre + half_baseline * side
+    if params["toe_in_deg"] is None:
+        return look_at(position, TARGET)
+    turn = np.deg2rad(params["toe_in_deg"])
+    return look_at(position, position + np.cos(turn) * axis - np.sin(turn) * side)
+
+
+def background(params) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The textured wall ``background_mm`` behind the head (subject.background_wall), or None."""
+    if params["background_mm"] <= 0:
+        return None
+    return subject.background_wall((float(TARGET[0]), float(TARGET[1]), float(TARGET[2] - params["background_mm"])))
 
 
 @functools.lru_cache(maxsize=4)
@@ -198,6 +224,14 @@ class Rig(Node):
         Param("distance_mm", "float", 800.0, "distance from the pods to the head", min=200.0, max=5000.0, units="mm"),
         Param("baseline_mm", "float", 120.0, "distance between a pod's two mono cameras", min=10.0, max=1000.0,
               units="mm"),
+        Param("toe_in_deg", "float", None, "each mono camera turned in by this angle from its pod's axis, towards "
+              "the other (a converging pair: their axes cross baseline / 2 / tan(toe_in) along it); absent: each "
+              "camera aims at the head", min=0.0, max=45.0, units="deg"),
+        Param("colour_at", "str", "above", "where each pod's colour camera stands: 'above' the pair (the paper's "
+              "pods) or at the 'left' mono camera, seeing as it does (a rig of colour cameras that give stereo too)",
+              choices=COLOUR_PLACES),
+        Param("background_mm", "float", 0.0, "a textured wall this far behind the head, facing the rig (0: none, the "
+              "unlit backdrop)", min=0.0, max=20000.0, units="mm"),
         Param("layout", "str", "arc", "where the pods stand: 'arc' (over arc_deg in front of the head) or "
               "'corners' (the paper's: two pods on each corner of a square, one high, one low; pods 4 or 8)",
               choices=LAYOUTS),
@@ -251,6 +285,11 @@ class Rig(Node):
             raise ValueError(f"albedo has {len(albedo)} vertices, the mesh {meshes.shape[1]}")
         rgb = albedo.astype(np.float32) / 255.0 if albedo is not None else np.full((meshes.shape[1], 3), 0.7, np.float32)
         grey = rgb @ np.float32([0.3, 0.59, 0.11])
+        wall = background(p)
+        if wall is not None:
+            faces = np.concatenate([faces, wall[1] + meshes.shape[1]])
+            grey = np.concatenate([grey, wall[2]])
+            rgb = np.concatenate([rgb, np.repeat(wall[2][:, None], 3, axis=1)])
         slide = dot_slide(p["pattern_seed"], p["projector_px"], p["dot_density"], p["dot_px"])
         n, h, w = len(ctx.frames), p["height"], p["width"]
         mono = np.zeros((n, 2 * p["pods"], h, w), np.uint8)
@@ -259,7 +298,7 @@ class Rig(Node):
         mono_index = {c.name: j for j, c in enumerate(c for c in cams if c.role != "colour")}
         colour_index = {c.name: j for j, c in enumerate(c for c in cams if c.role == "colour")}
         for i, frame in enumerate(ctx.frames):
-            r = Renderer(meshes[i], faces)
+            r = Renderer(meshes[i] if wall is None else np.concatenate([meshes[i], wall[0]]), faces)
             # per triangle: position, albedo and light per projector for the mono cameras
             mono_table = r.table(np.concatenate([r.verts, grey[:, None], r.lit_by(projs)], axis=1))
 

@@ -137,3 +137,23 @@ def basis_residual(subject: np.ndarray, basis: np.ndarray, neutral: np.ndarray) 
     f = ict.FACE_VERTICES
     off = best_fit(subject, basis, neutral)[:f] - subject[:f]
     return float(np.sqrt(np.mean(np.sum(off ** 2, axis=1))))
+
+
+WALL_SIDE_MM = 6000.0     # the background wall's side: past every camera's view at a few metres
+WALL_SPACING_MM = 20.0    # its grid, each vertex a seeded grey: blobs of about this size
+
+
+@functools.lru_cache(maxsize=2)
+def background_wall(centre: tuple[float, float, float], seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A square wall WALL_SIDE_MM a side centred on ``centre`` (mm), across the z axis and facing +z
+    (the rig): vertices [V, 3] float32, faces [F, 3] int32 wound towards +z, and a grey per vertex
+    [V] float32 in [0.15, 0.85], seeded (a texture for stereo to match, of WALL_SPACING_MM blobs)."""
+    n = int(WALL_SIDE_MM / WALL_SPACING_MM) + 1
+    u = np.linspace(-WALL_SIDE_MM / 2, WALL_SIDE_MM / 2, n)
+    x, y = np.meshgrid(u + centre[0], u + centre[1])
+    vertices = np.stack([x.ravel(), y.ravel(), np.full(n * n, centre[2])], axis=1).astype(np.float32)
+    corner = (np.arange(n - 1)[:, None] * n + np.arange(n - 1)[None]).ravel()   # each cell's lower left
+    faces = np.concatenate([np.stack([corner, corner + 1, corner + n + 1], 1),
+                            np.stack([corner, corner + n + 1, corner + n], 1)]).astype(np.int32)
+    grey = np.random.default_rng(seed).uniform(0.15, 0.85, n * n).astype(np.float32)
+    return vertices, faces, grey

@@ -1,0 +1,31 @@
+# A passive rig of converging cameras close to the face: graphs/passive.yaml for cameras turned in
+# on a face 400-600 mm away (three 1024x1024 colour cameras in a row 115 mm apart, the side ones
+# turned in 20 degrees, each neighbouring pair a pod), with the studio's wall a few metres behind.
+# Only params of capture.yaml's nodes are set; each value was measured on the synthetic rig filming
+# such a take (benchmark stereo.real_rig; docs/sources.md, "A real passive rig, step by step").
+#
+# Give the take folder as for capture.yaml, in an overlay of this one:
+#
+#   dcsflow: 1
+#   extends: /path/to/dcsflow/graphs/converging_passive.yaml
+#   override:
+#     rig: {params: {folder: /studio/takes/T042}}
+dcsflow: 1
+extends: passive.yaml
+override:
+  stereo:
+    params:
+      # the face's depths along each pod's left camera: found from the features, the range reaches
+      # past the wall behind the head (and a few mismatched features) to more disparities than a
+      # pod may search; the head at 400-600 mm lies well inside this one, and the wall outside it
+      near_mm: 350
+      far_mm: 750
+      # the skin's texture spans more pixels at 0.34 mm a pixel than at the 3D-DCS's 0.5 mm: a
+      # wider window holds as much of it
+      block_size: 13
+      # the wall lies beyond the disparities searched, so what the matcher finds there is the best
+      # of wrong matches, scattered in small patches: dropping patches of under 2000 px that
+      # disagree with their neighbours makes it a hole (14.8 % of the wall's pixels had a false
+      # depth, 0.15 % with it)
+      speckle_window: 2000
+      speckle_range: 2
