@@ -93,8 +93,12 @@ TAKE_FRAMES = 30
 
 @pytest.fixture(scope="session")
 def tracked_take(tmp_path_factory):
-    from dcs_landmarks.bench import take_graph
-    text = take_graph(TAKE_FRAMES, frame_chunk=10, expression_seed=3) + """\
+    """The tracked take of a subject outside the fitters' basis (``subject.out_of_basis()``, the
+    subject the conformers' benchmark gates on: an identity over all 100 of ICT-FaceKit's shapes,
+    relief and bent expressions), so that no accuracy test reads the fitters' best case."""
+    from dcs_synthetic.benchtakes import take_graph
+    from dcs_synthetic.subject import out_of_basis
+    text = take_graph(TAKE_FRAMES, frame_chunk=10, expression_seed=3, subject=out_of_basis()) + """\
   - id: table
     type: export.landmarks
     inputs: {landmarks: edited.landmarks, confidence: edited.confidence}

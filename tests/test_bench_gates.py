@@ -8,7 +8,7 @@ import pytest
 
 from dcsflow.face import landmarks
 from dcs_conform import accuracy as conform_accuracy
-from dcs_debug.bench import tier_figures
+from dcs_debug.bench_suite import tier_figures
 from dcs_landmarks import accuracy as landmark_accuracy
 from dcs_texture.bench import seam_added
 

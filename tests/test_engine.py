@@ -472,7 +472,7 @@ def test_bench_figures_of_numpy_values_are_plain_json():
 def test_the_suite_bench_reads_every_count_of_pytests_summary():
     """engine.test_suite's reading of pytest's last line: a failure or an error is counted, never
     lost among the passes, and a line without counts (pytest crashed) gives none."""
-    from dcs_debug.bench import pytest_counts
+    from dcs_debug.bench_suite import pytest_counts
     assert pytest_counts("3 failed, 590 passed, 2 skipped, 1 error in 231.05s (0:03:51)") == {
         "failed": 3, "passed": 590, "skipped": 2, "error": 1}
     assert pytest_counts("595 passed, 4 errors in 230.00s") == {"passed": 595, "error": 4}

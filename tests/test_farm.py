@@ -84,15 +84,15 @@ def test_a_dask_worker_killed_mid_item_loses_nothing(tmp_path, where, request):
 def test_the_dask_benchmark_finds_one_element_changed(tmp_path):
     """The Dask benchmark's gate (every array of both stores equal) fails on one element of one array."""
     import zarr
-    from dcs_debug.bench import _same_arrays
+    from dcs_debug.benchlib import same_arrays
     from conftest import DATA
     for name in ("a", "b"):
         assert cli.main(["run", str(DATA / "graphs" / "small.yaml"), "--store", str(tmp_path / f"{name}.dcs"),
                          "--out", str(tmp_path / f"out_{name}")]) == 0
-    assert _same_arrays(tmp_path / "a.dcs", tmp_path / "b.dcs")
+    assert same_arrays(tmp_path / "a.dcs", tmp_path / "b.dcs")
     arrays = store_arrays(tmp_path / "b.dcs")
     path = next(k for k, v in arrays.items() if v.size and v.dtype.kind == "f")
     target = zarr.open_array(str(tmp_path / "b.dcs" / path), mode="r+")
     index = (0,) * target.ndim
     target[index] = target[index] + 1
-    assert not _same_arrays(tmp_path / "a.dcs", tmp_path / "b.dcs")
+    assert not same_arrays(tmp_path / "a.dcs", tmp_path / "b.dcs")

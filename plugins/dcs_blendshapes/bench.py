@@ -71,7 +71,7 @@ def accuracy(quick: bool) -> list[Figure]:
 
 
 def _accuracy(frames: int, subject: str, label: str, gated: bool) -> list[Figure]:
-    from dcs_conform.bench import conformed_take
+    from dcs_synthetic.benchtakes import conformed_take
     face = np.arange(ict.outline()[0]) < ict.FACE_VERTICES
     store, summary = conformed_take(frames, subject)
     root = zarr.open_group(str(store), mode="r")

@@ -12,66 +12,18 @@ frame switches.
 from __future__ import annotations
 
 import io
-import tempfile
 from contextlib import redirect_stdout
 from pathlib import Path
 
 import numpy as np
 import zarr
 
-from dcsflow import Benchmark, Figure, RunSummary, at_most, run_graph
+from dcsflow import Benchmark, Figure, at_most, run_graph
 from dcsflow.face import landmarks
 
+from dcs_synthetic.benchtakes import tracked_take
+
 from . import accuracy
-
-
-def placed_graph(frames: int, frame_chunk: int = 25, expression_seed: int = 0,
-                 subject: str = "identity_seed: 3") -> str:
-    """A graph of a synthetic take up to the landmark set placed on frame 0: performance, rig,
-    stereo, scans, place. ``subject``: the performance's params that make the face (YAML flow
-    mapping entries)."""
-    return f"""\
-dcsflow: 1
-frame_chunk: {frame_chunk}
-nodes:
-  - id: performance
-    type: synthetic.performance
-    params: {{frames: {frames}, {subject}, expression_seed: {expression_seed}}}
-  - id: rig
-    type: synthetic.rig
-    inputs: {{mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}
-  - id: stereo
-    type: stereo.sgbm
-    inputs: {{mono: rig.mono, colour: rig.colour, calibration: rig.calibration}}
-  - id: scan
-    type: mesh.tsdf
-    inputs: {{points: stereo.points, depth: stereo.depth, calibration: rig.calibration}}
-  - id: place
-    type: landmarks.place
-    inputs: {{scan: scan.scan, calibration: rig.calibration}}
-"""
-
-
-def take_graph(frames: int, frame_chunk: int = 25, expression_seed: int = 0,
-               subject: str = "identity_seed: 3") -> str:
-    """``placed_graph``, then both trackers, the re-tracking of edits and FAPs of the edited
-    landmarks (a conformer reads what two pods see as 'scan.overlap')."""
-    return placed_graph(frames, frame_chunk, expression_seed, subject) + """\
-  - id: track
-    type: landmarks.track
-    inputs: {colour: rig.colour, calibration: rig.calibration, scan: scan.scan, start: place.keyframe}
-  - id: project
-    type: landmarks.project
-    inputs: {scan: scan.scan, start: place.keyframe}
-  - id: edited
-    type: landmarks.retrack
-    inputs: {colour: rig.colour, calibration: rig.calibration, scan: scan.scan, landmarks: track.landmarks,
-             confidence: track.confidence, fit: track.fit, tracks: track.tracks, head: track.head,
-             subject: track.subject}
-  - id: faps
-    type: fap.encode
-    inputs: {landmarks: edited.landmarks}
-"""
 
 
 def _arrays(store: Path) -> dict:
@@ -80,39 +32,10 @@ def _arrays(store: Path) -> dict:
             for p in ("landmarks", "confidence")}
 
 
-#: the tracker without optical flow: the head fitted to each frame's scan alone
-FIT_ONLY = """\
-  - id: fit_only
-    type: landmarks.track
-    params: {flow: false}
-    inputs: {colour: rig.colour, calibration: rig.calibration, scan: scan.scan, start: place.keyframe}
-"""
-
-_TAKES: dict[str, tuple[Path, Path, RunSummary]] = {}
-_TMP: list[tempfile.TemporaryDirectory] = []
-
-
-def cached_take(graph_text: str) -> tuple[Path, Path, RunSummary]:
-    """(graph, store, run summary) of a graph run once per process: benchmarks that measure the same
-    take in one ``dcsflow bench`` command share its run. The store lives until the process ends."""
-    if graph_text not in _TAKES:
-        _TMP.append(tempfile.TemporaryDirectory())
-        graph = Path(_TMP[-1].name) / "take.yaml"
-        graph.write_text(graph_text)
-        store = Path(_TMP[-1].name) / "take.dcs"
-        _TAKES[graph_text] = graph, store, run_graph(graph, store)
-    return _TAKES[graph_text]
-
-
-def _take(frames: int) -> tuple[Path, Path, RunSummary]:
-    """The trackers' take: ``take_graph`` with the fit-only tracker beside."""
-    return cached_take(take_graph(frames) + FIT_ONLY)
-
-
 def trackers(quick: bool):
     frames = 50 if quick else 250
     lmset = landmarks.load_set()
-    graph, store, summary = _take(frames)
+    graph, store, summary = tracked_take(frames)
     root = zarr.open_group(str(store), mode="r")
     truth = root["nodes/performance/landmarks"][...]
     got = {node: accuracy.measure(truth, root[f"nodes/{node}/landmarks"][...],
@@ -192,7 +115,7 @@ def markup(quick: bool):
     from dcs_markup.server import MarkupServer
     from dcs_markup.take import MarkupTake
     frames = 50  # the demo's take
-    _, store, _ = _take(frames)
+    _, store, _ = tracked_take(frames)
     server = MarkupServer(MarkupTake(str(store)), port=0)
     threading.Thread(target=server.serve_forever, daemon=True).start()
     steps = 10 if quick else 40
@@ -227,4 +150,4 @@ def markup(quick: bool):
 BENCHMARKS = [Benchmark("landmarks.trackers", "landmark tracking against the truth on the synthetic rig", trackers,
               covers=("dcs_synthetic", "dcs_stereo", "dcs_mesh", "dcs_landmarks", "dcsflow.face")),
               Benchmark("landmarks.markup", "frame switches on the mark-up page in headless Chromium", markup,
-              covers=("dcs_markup", "dcsflow.engine"))]
+              covers=("dcs_markup", "dcs_synthetic", "dcs_stereo", "dcs_mesh", "dcsflow.engine"))]

@@ -15,8 +15,8 @@ from dcsflow.face import ict, landmarks, ljson, meshio, placement
 from dcsflow.face.surface import Surface
 
 from dcs_synthetic import subject
+from dcs_synthetic.benchtakes import placed_graph
 
-from .bench import placed_graph
 from .common import fitter, landmark_set
 
 OFF_MM = 3.0  # a placement this far off (RMSE) must be reported

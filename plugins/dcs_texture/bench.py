@@ -25,7 +25,7 @@ STILL = "speech: false, max_rotation_deg: 0.0, max_translation_mm: 0.0"
 
 
 def _graph(frames: int, subject: str, still: bool) -> str:
-    from dcs_landmarks.bench import take_graph
+    from dcs_synthetic.benchtakes import take_graph
     bake = "{tiles: [1001, 1002], camera_colour_space: linear}"
     out = take_graph(frames, frame_chunk=frames, subject=subject) + f"""\
   - id: conform
