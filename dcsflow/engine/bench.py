@@ -13,6 +13,7 @@ import platform
 import subprocess
 import sys
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable
@@ -112,6 +113,7 @@ class MeasuredRun:
 
     summary: RunSummary  # the driver's summary of the run
     peak_mb: float  # the process's peak resident memory, MB
+    cpu_seconds: float = 0.0  # the CPU time the process spent, all its threads (the driver's own work)
 
 
 # the fresh interpreter of run_measured: it reads the call from, and writes its MeasuredRun to, the
@@ -136,10 +138,11 @@ def _measure_here(folder: str) -> None:
     (VmHWM: ru_maxrss would carry the parent's peak across fork and exec)."""
     graph, store, out, options = pickle.loads((Path(folder) / "call.pickle").read_bytes())
     summary = run_graph(graph, store, out, **options)
+    cpu = time.process_time()
     try:
         with open("/proc/self/status") as f:
             kib = next(int(line.split()[1]) for line in f if line.startswith("VmHWM:"))
     except (OSError, StopIteration):
         import resource
         kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    (Path(folder) / "run.pickle").write_bytes(pickle.dumps(MeasuredRun(summary, kib / 1024)))
+    (Path(folder) / "run.pickle").write_bytes(pickle.dumps(MeasuredRun(summary, kib / 1024, cpu)))

@@ -91,7 +91,10 @@ class DaskExecutor:
             self._cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                                      dashboard_address=None)
             self._client = distributed.Client(self._cluster)
-        self.workers = max(1, len(self._client.scheduler_info().get("workers", {})) or (workers or 1))
+        # what can run at once is the cluster's threads, not its worker processes: a farm's workers
+        # often run several threads each (dask worker --nthreads)
+        threads = sum(w.get("nthreads", 1) for w in self._client.scheduler_info().get("workers", {}).values())
+        self.workers = max(1, threads or (workers or 1))
 
     def submit(self, fn, *args):
         # pure=False: an item must run each time it is submitted (a retry after a crash included)

@@ -10,11 +10,12 @@ from dcsflow import hookimpl
 from .local import Add, Scale, Square, Warn
 from .ragged import Count, Points
 from .sources import Fail, Load, Ramp
+from .standin import StandIn
 from .summary import FrameFiles, Summary
 from .temporal import Cumulative, Decay, Mean, MovingAverage, Relative
 
 NODES = [Ramp, Load, Fail, Warn, Scale, Square, Add, MovingAverage, Relative, Cumulative, Decay, Mean, Points, Count,
-         Summary, FrameFiles]
+         Summary, FrameFiles, StandIn]
 
 
 @hookimpl
@@ -24,5 +25,7 @@ def dcsflow_node_types():
 
 @hookimpl
 def dcsflow_benchmarks():
-    from . import bench
-    return bench.BENCHMARKS
+    from . import (bench_commands, bench_demo, bench_engine, bench_farm, bench_memory, bench_replay, bench_store,
+                   bench_suite)
+    return (bench_commands.BENCHMARKS + bench_engine.BENCHMARKS + bench_memory.BENCHMARKS + bench_farm.BENCHMARKS
+            + bench_replay.BENCHMARKS + bench_store.BENCHMARKS + bench_demo.BENCHMARKS + bench_suite.BENCHMARKS)
