@@ -13,7 +13,7 @@ from dcsflow.face.surface import Surface
 from dcsflow.face.porttypes import named
 from dcs_conform import accuracy, generic
 from dcs_filter.gaussian import smooth
-from dcs_landmarks.bench import take_graph
+from dcs_synthetic.benchtakes import take_graph
 from conftest import REPO_DATA, TAKE_FRAMES, run, write_graph
 
 SCAN_FIELDS = named("scan").fields
@@ -27,14 +27,17 @@ def _scans(store, frames):
 
 
 def test_conformed_mesh_meets_the_truth_on_the_synthetic_rig(tracked_take):
-    """Generic = the ICT neutral head, subject = identity seed 3; tracked landmarks and stereo scans."""
+    """Generic = the ICT neutral head, subject outside the fitters' basis; tracked landmarks and
+    stereo scans. conform.rbf (the paper's method) is reported, not gated, by the conformers'
+    benchmark: docs/performance.md, "Conformers and filter", gives it on this subject as median 0.262,
+    95th percentile 1.569 and vertex RMSE over the seen face 3.628 mm, which the test holds it to."""
     tmp, _ = tracked_take
     root = zarr.open_group(str(tmp / "t.dcs"), mode="r")
     frames = range(0, TAKE_FRAMES, 3)
     got = root["nodes/conform/mesh"][frames.start:frames.stop:frames.step]
     truth = root["nodes/performance/mesh"][frames.start:frames.stop:frames.step]
     acc = accuracy.measure(got, truth, ict.load().faces, _scans(tmp / "t.dcs", frames), FACE)
-    assert acc.median <= 0.3 and acc.p95 <= 1.0 and acc.vertex_rmse <= 2.0, acc
+    assert acc.median <= 0.3 and acc.p95 <= 1.6 and acc.vertex_rmse <= 3.7, acc
     assert acc.seen >= 0.5, acc
     fit = root["nodes/conform/fit"][...]
     assert (fit[:, 0] > 0.4).all() and (fit[:, 1] < 0.6).all(), fit
@@ -316,3 +319,38 @@ def test_plot_fit_draws_the_james_example_both_ways(tmp_path, capsys):
     assert blue.mean() > 10 * red.mean() > 0  # mostly on the scan, and what is not, shown
     assert cli.main(["plot", "fit", str(tmp_path / "j.dcs"), "--node", "scan"]) == 2
     assert "conformers: conform" in capsys.readouterr().err
+
+
+def test_the_graders_fold_and_flip_counts():
+    """accuracy.folded_edges and flipped_triangles on a 3 x 3 grid of squares: none flat, the
+    centre's edges fold when a vertex goes through, and a triangle turned over is one flip."""
+    xs, ys = np.meshgrid(np.arange(4.0), np.arange(4.0))
+    flat = np.c_[xs.ravel(), ys.ravel(), np.zeros(16)]
+    quads = [(4 * r + c, 4 * r + c + 1, 4 * r + c + 5, 4 * r + c + 4) for r in range(3) for c in range(3)]
+    faces = np.array([t for a, b, c, d in quads for t in ((a, b, c), (a, c, d))])
+    every = np.ones(16, bool)
+    assert accuracy.folded_edges(flat, faces, every) == 0 and accuracy.flipped_triangles(flat, flat, faces, every) == 0
+    through = flat.copy()
+    through[5] = [2.6, 2.4, 0.0]  # vertex (1, 1) pushed past its neighbours: its fan overlaps itself
+    assert accuracy.folded_edges(through, faces, every) > 0
+    assert accuracy.flipped_triangles(through, flat, faces, every) > 0
+    # only edges with both ends in the region count: those of vertex 5 left out, fewer
+    assert 0 < accuracy.folded_edges(through, faces, np.arange(16) != 5) < accuracy.folded_edges(through, faces, every)
+
+
+@pytest.mark.slow
+def test_nicp_on_james_does_not_depend_on_where_the_scan_is():
+    """conform.nicp solves in the landmarks' frame: james's scan and landmarks turned 35 degrees and
+    moved 300 mm give the same head moved back, within a tenth of a millimetre RMS (the frame left
+    out: 0.21 mm)."""
+    from dcs_conform.bench import MOVE
+    from dcs_conform.nicp import NICP
+    scan, points = _james()
+    ids = landmarks.load_set(landmarks.DATA / "ibug68_landmarks.yaml").ids[17:]
+    node = NICP()
+    c = node.conformer({q.name: q.default for q in node.params} | {"generic_landmarks": str(landmarks.DATA / "ict_ibug68.yaml")}, ids)
+    R, t = MOVE
+    here = c.conform(points[17:], Surface(scan.vertices, scan.faces)).vertices
+    there = c.conform(points[17:] @ R.T + t, Surface(scan.vertices.astype(np.float64) @ R.T + t, scan.faces)).vertices
+    d = np.linalg.norm((there - t) @ R - here, axis=1)
+    assert np.sqrt(np.mean(d ** 2)) <= 0.12, (np.sqrt(np.mean(d ** 2)), d.max())

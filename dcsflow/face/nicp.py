@@ -24,7 +24,28 @@ Where this differs from Amberg et al., and why:
   narrows as the field is allowed to bend; a last polishing stage at the final distance accepts
   any pair whose surfaces face the same side (``anneal``'s ``polish_angle``).
 
+- The solve runs in the frame that puts the template's own landmark vertices best on the
+  frame's landmarks (Kabsch; the rigid pose of the landmarks), and the result is put back: a
+  scan and landmarks moved rigidly come to the same problem up to rounding, wherever the rig
+  put the head. (The open3d queries are in float32: far from the origin their rounding alone
+  tipped pairs over the thresholds.)
+
 Vertices with no match follow the smooth field of their neighbours.
+
+The residual: each iteration's system is solved exactly (one sparse Cholesky-like factorisation,
+SuperLU in its symmetric mode); what is left is the energy above at the last pairing, reported as
+the RMS distance of the matched vertices to their scan points (``Result.rms``) and the share of
+snappable vertices matched. The pairing is a hard rule (distance, normal angle, border), so the
+result is not a smooth function of its input: on menpo3d's james a change of the scan at the
+float32 rounding (1e-5 mm) moves a few vertices by millimetres (ears, nostrils), and where the
+template has openings or folds the scan closes (nostrils, the eyes) the supple stages fold the
+mesh onto the closed surface (docs/conform.md gives the figures).
+
+References: B. Amberg, S. Romdhani, T. Vetter, "Optimal Step Nonrigid ICP Algorithms for Surface
+Registration", CVPR 2007; W. Kabsch, "A solution for the best rotation to relate two sets of
+vectors", Acta Crystallographica A32, 1976; R. W. Sumner, J. Popovic, "Deformation Transfer for
+Triangle Meshes", SIGGRAPH 2004 (the peer trimesh's ``nricp_sumner`` follows, which the
+benchmark runs beside this).
 """
 
 from __future__ import annotations
@@ -35,6 +56,7 @@ import numpy as np
 
 from dcsflow import lazy_import
 
+from .align import kabsch
 from .conform import Result, border_triangles, boundary_edges, factorise, laplacian
 from .surface import Surface, vertex_normals
 
@@ -83,15 +105,18 @@ def barycentric(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> n
 class NonRigidICP:
     """A template mesh (faces [T, 3], snappable vertices [V] bool) ready to be drawn onto scans.
 
+    ``reference`` [V, 3] is the template as made (the generic mesh): the solve works in the frame
+    that puts its landmark vertices best on the frame's landmarks (see the module's notes).
     ``scan_weight`` weighs a scan point's pull against a mesh vertex's (1: alike);
     ``scan_points`` caps how many scan vertices pull (an even subsample of a denser scan).
     """
 
-    def __init__(self, faces: np.ndarray, snap: np.ndarray, stages: tuple[Stage, ...] = anneal(),
+    def __init__(self, faces: np.ndarray, snap: np.ndarray, reference: np.ndarray, stages: tuple[Stage, ...] = anneal(),
                  max_normal_angle: float = 60.0, landmark_weight: float = 10.0, scan_weight: float = 1.0,
                  scan_points: int = 40_000):
         self.faces = np.asarray(faces, np.int64)
         self.snap = np.asarray(snap, bool)
+        self.reference = np.asarray(reference, np.float64)
         self.n = len(self.snap)
         self.K = laplacian(self.n, self.faces)
         self.stages = tuple(stages)
@@ -143,10 +168,22 @@ class NonRigidICP:
         return B, points[j]
 
     def fit(self, start: np.ndarray, surface: Surface, anchors: dict[int, np.ndarray]) -> Result:
-        """The vertices ``start`` [V, 3] drawn onto the scan, landmark vertices held on ``anchors``."""
+        """The vertices ``start`` [V, 3] drawn onto the scan, landmark vertices held on ``anchors``:
+        solved in the frame that puts the reference's landmark vertices best on the anchors (Kabsch),
+        the result put back."""
         start = np.asarray(start, np.float64)
         if surface.empty:
             return Result(start.copy(), 0.0, float("nan"))
+        ids = np.fromiter(anchors, np.int64, len(anchors))
+        R, t = kabsch(self.reference[ids], np.array([anchors[i] for i in ids], np.float64).reshape(-1, 3))
+
+        def local(x):
+            return (np.asarray(x, np.float64) - t) @ R
+        got = self._fit(local(start), Surface(local(surface.vertices), surface.faces),
+                        {i: local(x) for i, x in anchors.items()})
+        return Result(got.vertices @ R.T + t, got.matched, got.rms)
+
+    def _fit(self, start: np.ndarray, surface: Surface, anchors: dict[int, np.ndarray]) -> Result:
         on_border = border_triangles(surface)
         points, point_normals = self._scan_samples(surface)
         anchor_ids = np.fromiter(anchors, np.int64, len(anchors))

@@ -63,16 +63,29 @@ def measure(conformed: np.ndarray, truth: np.ndarray, faces: np.ndarray, scans: 
 
 
 def both_ways(vertices: np.ndarray, faces: np.ndarray, region: np.ndarray, scan_vertices: np.ndarray,
-              scan_faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+              scan_faces: np.ndarray, graded: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Distances (mm) from the region's vertices [V] bool to the scan, and from the scan's vertices
     to the region, each where the other has surface: a closest point farther than BORDER_BAND_MM
     from that surface's border. A fit over the whole region, not only the part that snapped; the
     border rule is the grader's own (a band in mm), not the conformer's (which triangles it snaps
-    to), so the grade does not leave out exactly what the fit left out."""
+    to), so the grade does not leave out exactly what the fit left out. ``graded`` [V] bool (by
+    default the region) narrows the vertices measured to the scan, not the surface the scan is
+    measured to (``facing_scan``)."""
     scan_faces = np.asarray(scan_faces, np.int64)
     part = faces[region[faces].all(1)]
-    return (_to_surface(vertices[region], scan_vertices, scan_faces),
+    return (_to_surface(vertices[region if graded is None else graded], scan_vertices, scan_faces),
             _to_surface(scan_vertices, vertices, part))
+
+
+def facing_scan(vertices: np.ndarray, reference: np.ndarray, faces: np.ndarray, region: np.ndarray,
+                scan_vertices: np.ndarray, scan_faces: np.ndarray) -> np.ndarray:
+    """[V] bool: the region's vertices whose surface faces the same side as the scan's at their
+    closest point, the side taken from ``reference`` (the generic head) turned by the rigid motion
+    that fits the region best. The others are surfaces the scan has none of: the mouth's inside
+    behind a closed lip line, the insides of nostrils a scan closes, the far side of an ear fold."""
+    normals = vertex_normals(np.asarray(reference, np.float64), faces) @ _rotation(reference, vertices, region).T
+    scan_normals = Surface(scan_vertices, np.asarray(scan_faces, np.int64)).closest(vertices)[1]
+    return region & (np.einsum("ij,ij->i", normals, scan_normals) > 0)
 
 
 def _to_surface(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -84,6 +97,42 @@ def _to_surface(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> 
     else:
         inside = np.ones(len(points), bool)
     return np.linalg.norm(closest - points, axis=1)[inside]
+
+
+def folded_edges(vertices: np.ndarray, faces: np.ndarray, region: np.ndarray) -> int:
+    """How many of the region's interior edges (both ends in ``region`` [V] bool) fold: the normals
+    of their two triangles turn more than 90 degrees from each other."""
+    normal = _triangle_normals(vertices, faces)
+    edges = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    owner = np.repeat(np.arange(len(faces)), 3)
+    order = np.lexsort((edges[:, 1], edges[:, 0]))
+    edges, owner = edges[order], owner[order]
+    pair = (edges[1:] == edges[:-1]).all(1) & region[edges[1:]].all(1)
+    a, b = owner[:-1][pair], owner[1:][pair]
+    return int(np.sum(np.einsum("ij,ij->i", normal[a], normal[b]) < 0))
+
+
+def flipped_triangles(vertices: np.ndarray, reference: np.ndarray, faces: np.ndarray, region: np.ndarray) -> int:
+    """How many of the region's triangles (all corners in ``region`` [V] bool) face the other way
+    from the same triangle of ``reference`` [V, 3] turned onto ``vertices`` by the rigid motion
+    that fits the region best (Kabsch; the reference: the generic mesh)."""
+    inside = region[faces].all(1)
+    turned = _triangle_normals(reference, faces) @ _rotation(reference, vertices, region).T
+    return int(np.sum(np.einsum("ij,ij->i", _triangle_normals(vertices, faces), turned)[inside] < 0))
+
+
+def _rotation(reference: np.ndarray, vertices: np.ndarray, region: np.ndarray) -> np.ndarray:
+    """The rotation [3, 3] of the rigid motion taking the region of ``reference`` nearest to ``vertices``."""
+    a = reference[region] - reference[region].mean(0)
+    b = vertices[region] - vertices[region].mean(0)
+    u, _, vt = np.linalg.svd(a.T @ b)
+    return (u @ np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt))]) @ vt).T
+
+
+def _triangle_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    v = np.asarray(vertices, np.float64)
+    n = np.cross(v[faces[:, 1]] - v[faces[:, 0]], v[faces[:, 2]] - v[faces[:, 0]])
+    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
 
 
 def _border_samples(vertices: np.ndarray, faces: np.ndarray, step_mm: float = 0.1) -> np.ndarray:

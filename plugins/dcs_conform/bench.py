@@ -6,51 +6,23 @@ from __future__ import annotations
 
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import zarr
 
-from dcsflow import Benchmark, Figure, RunSummary, at_least, at_most, run_graph
+from dcsflow import Benchmark, Figure, at_least, at_most, run_graph
 from dcsflow.face import ict, landmarks
 from dcsflow import Store
 from dcsflow.face.surface import Surface
 from dcsflow.face.porttypes import named
+from dcs_landmarks import accuracy as landmark_accuracy
+from dcs_synthetic.benchtakes import IN_BASIS, conformed_take
 
 from . import accuracy, generic
 
 SCAN_FIELDS = named("scan").fields
-
-
-def conformed_take(frames: int, subject: str) -> tuple[Path, RunSummary]:
-    """The store of a synthetic take through the trackers (the fit-only one beside), both conformers,
-    the filter and the blend-shape solves (from the smoothed mesh, from the landmarks, and the floor's
-    from the truth): the take this benchmark and ``blendshapes.accuracy`` measure, run once when they
-    run in one command."""
-    from dcs_landmarks.bench import FIT_ONLY, cached_take, take_graph
-    graph = take_graph(frames, subject=subject) + FIT_ONLY + """\
-  - id: rbf
-    type: conform.rbf
-    inputs: {scan: scan.overlap, landmarks: edited.landmarks}
-  - id: nicp
-    type: conform.nicp
-    inputs: {scan: scan.overlap, landmarks: edited.landmarks, start: edited.head}
-  - id: smooth
-    type: filter.gaussian
-    inputs: {input: nicp.mesh, pose: faps.pose}
-  - id: solve
-    type: blendshapes.solve
-    inputs: {mesh: smooth.output, pose: faps.pose}
-  - id: solve_landmarks
-    type: blendshapes.solve
-    inputs: {landmarks: edited.landmarks, pose: faps.pose}
-  - id: solve_truth
-    type: blendshapes.solve
-    inputs: {mesh: performance.mesh, pose: performance.pose}
-    truth: [mesh, pose]   # the floor: the solve given the true surface and head pose
-"""
-    _, store, summary = cached_take(graph)
-    return store, summary
 
 
 def _peer(name: str, g: generic.Generic, scan: dict, marks: np.ndarray, ids: tuple[str, ...]):
@@ -105,9 +77,49 @@ def _triple(a: accuracy.Accuracy) -> str:
     return f"{a.median:.3f} / {a.p95:.3f} / {a.vertex_rmse:.3f} / {a.whole_rmse:.3f}"
 
 
-def _take(frames: int, subject: str, label: str, targets: bool) -> list[Figure]:
-    """A synthetic take through the trackers and both conformers, against the truth."""
-    from dcs_landmarks import accuracy as landmark_accuracy
+@dataclass
+class Gate:
+    """A figure and the limit that gates it on the subject the benchmark is a measure of (outside
+    the fitters' basis); on the best case the same figure is reported."""
+    name: str
+    value: float
+    limit: float
+    unit: str
+
+    def gated(self) -> list[Figure]:
+        return [at_most(self.name, self.value, self.limit, self.unit)]
+
+    def reported(self) -> list[Figure]:
+        return [Figure(self.name, round(self.value, 4), self.unit, "(for information)", True)]
+
+
+@dataclass
+class Flags:
+    """The tracked landmarks' confidence flags against their gates (``flag_figures``), gated or
+    reported as a Gate is."""
+    label: str
+    marks: landmark_accuracy.Accuracy
+
+    def gated(self) -> list[Figure]:
+        return landmark_accuracy.flag_figures(self.label, self.marks, gated=True)
+
+    def reported(self) -> list[Figure]:
+        return landmark_accuracy.flag_figures(self.label, self.marks, gated=False)
+
+
+def gated(rows: list) -> list[Figure]:
+    """The rows as figures, each Gate and Flags gated."""
+    return [f for row in rows for f in (row.gated() if isinstance(row, (Gate, Flags)) else [row])]
+
+
+def reported(rows: list) -> list[Figure]:
+    """The rows as figures, each Gate and Flags reported (the other figures keep their own gates)."""
+    return [f for row in rows for f in (row.reported() if isinstance(row, (Gate, Flags)) else [row])]
+
+
+def _take(frames: int, subject: str, label: str) -> tuple[list, zarr.Group, list[dict]]:
+    """A synthetic take through the trackers and both conformers, against the truth: its rows
+    (figures, and Gates and Flags for the caller to gate or report), its store's root and its scans."""
     from dcs_landmarks.common import landmark_set
     face = np.arange(len(ict.load().neutral)) < ict.FACE_VERTICES
     faces = ict.load().faces
@@ -128,19 +140,17 @@ def _take(frames: int, subject: str, label: str, targets: bool) -> list[Figure]:
     floor_off = np.linalg.norm(floor_marks[1:] - true_marks[1:], axis=-1)
     per_frame = summary.nodes["nicp"].seconds / frames
     nicp, smooth = got["nicp"], got["smooth"]
-    check = at_most if targets else (lambda name, value, limit, unit: Figure(name, round(value, 4), unit,
-                                                                              "(for information)", True))
-    figures = [
-        check(f"{label}: conform.nicp from the tracked head, vertex to its own true vertex, RMSE over the seen "
-              f"face ({frames} frames)", nicp.vertex_rmse, 1.5, "mm"),
+    rows = [
+        Gate(f"{label}: conform.nicp from the tracked head, vertex to its own true vertex, RMSE over the seen "
+             f"face ({frames} frames)", nicp.vertex_rmse, 1.5, "mm"),
         Figure(f"{label}: the same, the part along the surface", round(nicp.along_rmse, 3), "mm",
                "(for information)", True),
-        check(f"{label}: the same over the whole face region", nicp.whole_rmse, 2.5, "mm"),
-        check(f"{label}: conform.nicp to the true surface, median (seen face)", nicp.median, 0.3, "mm"),
-        check(f"{label}: the same, 95th percentile", nicp.p95, 1.0, "mm"),
-        check(f"{label}: smoothed (filter.gaussian, sigma 1, head pose), to the true surface, median",
-              smooth.median, 0.3, "mm"),
-        check(f"{label}: smoothed, 95th percentile", smooth.p95, 1.0, "mm"),
+        Gate(f"{label}: the same over the whole face region", nicp.whole_rmse, 2.5, "mm"),
+        Gate(f"{label}: conform.nicp to the true surface, median (seen face)", nicp.median, 0.3, "mm"),
+        Gate(f"{label}: the same, 95th percentile", nicp.p95, 1.0, "mm"),
+        Gate(f"{label}: smoothed (filter.gaussian, sigma 1, head pose), to the true surface, median",
+             smooth.median, 0.3, "mm"),
+        Gate(f"{label}: smoothed, 95th percentile", smooth.p95, 1.0, "mm"),
         Figure(f"{label}: smoothed, vertex RMSE seen / whole face", f"{smooth.vertex_rmse:.3f} / "
                f"{smooth.whole_rmse:.3f}", "mm", "(for information)", True),
         Figure(f"{label}: conform.rbf (spline from the generic): median / p95 / vertex RMSE seen / whole",
@@ -158,20 +168,17 @@ def _take(frames: int, subject: str, label: str, targets: bool) -> list[Figure]:
         Figure(f"{label}: share of the face's vertices the pods see", round(100 * nicp.seen, 1), "%",
                "(for information)", True),
         at_most(f"{label}: conform.nicp seconds a frame (engine items)", per_frame, 1.0, "s"),
-        check(f"{label}: tracked landmarks, RMSE", marks.rmse, 1.0, "mm"),
-        check(f"{label}: tracked landmarks, 95th percentile", marks.p95, 2.0, "mm"),
-        check(f"{label}: tracked landmarks, drift (RMSE last 50 frames / first 50)", marks.drift, 1.3, "ratio"),
-        check(f"{label}: tracked landmark-frames off by more than 2 mm", 100 * marks.off, 2.0, "%"),
-        *landmark_accuracy.flag_figures(f"{label}: tracked landmarks", marks, targets),
-        check(f"{label}: landmarks.track's RMSE / the fit-only tracker's (flow off: the head fitted to each scan "
-              "alone)", track.rmse / fit_only.rmse, 1.0, "ratio"),
+        Gate(f"{label}: tracked landmarks, RMSE", marks.rmse, 1.0, "mm"),
+        Gate(f"{label}: tracked landmarks, 95th percentile", marks.p95, 2.0, "mm"),
+        Gate(f"{label}: tracked landmarks, drift (RMSE last 50 frames / first 50)", marks.drift, 1.3, "ratio"),
+        Gate(f"{label}: tracked landmark-frames off by more than 2 mm", 100 * marks.off, 2.0, "%"),
+        Flags(f"{label}: tracked landmarks", marks),
+        Gate(f"{label}: landmarks.track's RMSE / the fit-only tracker's (flow off: the head fitted to each scan "
+             "alone)", track.rmse / fit_only.rmse, 1.0, "ratio"),
         Figure(f"{label}: fit only: RMSE / 95th percentile / drift", f"{fit_only.rmse:.3f} / {fit_only.p95:.3f} / "
                f"{fit_only.drift:.3f}", "mm", "(baseline)", True),
     ]
-    if targets:
-        figures += _dense_scan(scans[frames // 2], root["nodes/edited/landmarks"][frames // 2],
-                               tuple(root["nodes/edited/landmarks"].attrs["labels"]))
-    return figures
+    return rows, root, scans
 
 
 def _james(peers: bool) -> list[Figure]:
@@ -188,12 +195,20 @@ def _james(peers: bool) -> list[Figure]:
     placement = str(landmarks.DATA / "ict_ibug68.yaml")
     face = np.arange(len(ict.load().neutral)) < ict.FACE_VERTICES
     surface = Surface(scan.vertices, scan.faces)
-    runs = {}
+    runs, conformers = {}, {}
     for node in (NICP(), RBF()):
         conformer = node.conformer({p.name: p.default for p in node.params} | {"generic_landmarks": placement}, ids)
         conformer.conform(points, surface)  # the spline's factorisation, made once per worker
-        t0 = time.perf_counter()
-        runs[node.type] = conformer.conform(points, surface).vertices, time.perf_counter() - t0
+        timed = []
+        for _ in range(2):  # the faster of two: one run's time on a shared machine is mostly its load
+            t0 = time.perf_counter()
+            vertices = conformer.conform(points, surface).vertices
+            timed.append(time.perf_counter() - t0)
+        runs[node.type] = vertices, min(timed)
+        conformers[node.type] = conformer
+    R, t = MOVE
+    moved = Surface(scan.vertices.astype(np.float64) @ R.T + t, scan.faces)  # stored as float32, as a scan is
+    back = (conformers["conform.nicp"].conform(points @ R.T + t, moved).vertices - t) @ R
     if peers:
         g = generic.load(None, 1.0, placement, None)
         for name in ("nricp_amberg", "nricp_sumner"):
@@ -207,10 +222,15 @@ def _james(peers: bool) -> list[Figure]:
             figures += [at_most("james: conform.nicp, face region to the scan where it has surface (off its border "
                                 "band), median",
                                 float(np.median(to_scan)), 0.3, "mm"),
-                        at_most("james: the same, 95th percentile", float(np.percentile(to_scan, 95)), 2.0, "mm"),
+                        *_james_shape("james", vertices, scan, face),
+                        *_james_shape("james moved rigidly (35 deg yaw, 300 mm), the result moved back", back, scan,
+                                      face),
+                        at_most("james: conform.nicp moved back against the unmoved one, RMS over the head",
+                                float(np.sqrt(np.mean(np.sum((back - vertices) ** 2, axis=1)))), 0.05, "mm"),
+                        Figure("james: the same, largest", round(float(np.linalg.norm(back - vertices, axis=1).max()),
+                                                                 2), "mm", "(for information)", True),
                         at_most("james: the scan to the face region where it has surface, median",
                                 float(np.median(to_face)), 0.3, "mm"),
-                        at_most("james: the same, 95th percentile", float(np.percentile(to_face, 95)), 2.0, "mm"),
                         Figure(f"james: share of the face region graded / of the scan (closest points over "
                                f"{accuracy.BORDER_BAND_MM:g} mm from the other's border)",
                                f"{100 * len(to_scan) / face.sum():.1f} / {100 * len(to_face) / len(scan.vertices):.1f}",
@@ -218,14 +238,56 @@ def _james(peers: bool) -> list[Figure]:
                         at_most("james: conform.nicp seconds", seconds, 1.0, "s")]
         figures.append(Figure(f"james: {name}: face to scan median / p95, scan to face median / p95 "
                               f"({seconds:.1f} s)", line, "mm", "(peer)" if "trimesh" in name else "(ours)", True))
+    if peers:
+        figures.append(at_least("james: trimesh nricp_sumner's seconds / conform.nicp's (the same input)",
+                                runs["trimesh nricp_sumner"][1] / runs["conform.nicp"][1], 10.0, "ratio"))
     return figures
 
 
+#: the rigid move the bench gives james's scan and landmarks: 35 degrees of yaw (about the scan's
+#: up axis, y) and 300 mm of translation
+MOVE = (np.array([[np.cos(np.deg2rad(35.0)), 0.0, np.sin(np.deg2rad(35.0))], [0.0, 1.0, 0.0],
+                  [-np.sin(np.deg2rad(35.0)), 0.0, np.cos(np.deg2rad(35.0))]]), np.array([173.2, 173.2, 173.2]))
+
+
+def _james_shape(label: str, vertices: np.ndarray, scan, face: np.ndarray) -> list[Figure]:
+    """The gated rows of one conformed head on james: both ways over the face region (with the
+    ears) where the other has surface, and its folded edges and flipped triangles (the grader's own
+    count, against the generic head)."""
+    faces = ict.load().faces.astype(np.int64)
+    to_scan, to_face = accuracy.both_ways(vertices, faces, face, scan.vertices, scan.faces)
+    generic = ict.load().neutral.astype(np.float64)
+    facing = accuracy.both_ways(vertices, faces, face, scan.vertices, scan.faces,
+                                accuracy.facing_scan(vertices, generic, faces, face, scan.vertices, scan.faces))[0]
+    return [at_most(f"{label}: face region to the scan, 95th percentile", float(np.percentile(to_scan, 95)), 1.5,
+                    "mm"),
+            at_most(f"{label}: face region to the scan, share over 2 mm", 100 * float(np.mean(to_scan > 2.0)), 3.0,
+                    "%"),
+            Figure(f"{label}: the same over the region's vertices facing the scan's side (accuracy.facing_scan: "
+                   f"the mouth's inside, nostrils and far sides of folds left out): 95th percentile / share over "
+                   f"2 mm / share of the graded vertices kept", f"{np.percentile(facing, 95):.2f} / "
+                   f"{100 * np.mean(facing > 2.0):.2f} / {100 * len(facing) / len(to_scan):.1f}", "mm / % / %",
+                   "(for information)", True),
+            at_most(f"{label}: the scan to the face region, 95th percentile", float(np.percentile(to_face, 95)), 0.9,
+                    "mm"),
+            at_most(f"{label}: folded edges of the face region (dihedral turn over 90 degrees; the generic has "
+                    f"{accuracy.folded_edges(generic, faces, face)})",
+                    accuracy.folded_edges(vertices, faces, face), 40, "edges"),
+            at_most(f"{label}: flipped triangles of the face region (against the generic, rigidly fitted)",
+                    accuracy.flipped_triangles(vertices, generic, faces, face), 5,
+                    "triangles")]
+
+
 def conformer(quick: bool):
+    """The out-of-basis subject's take gated, with conform.rbf's time on a dense scan of it; the best
+    case's reported."""
     from dcs_synthetic.subject import out_of_basis
     frames = 15 if quick else 100
-    figures = _take(frames, out_of_basis(), "out-of-basis subject", True)
-    return figures + _take(15 if quick else 50, "identity_seed: 3", "best case, a subject of the fitted basis", False)
+    rows, root, scans = _take(frames, out_of_basis(), "out-of-basis subject")
+    marks = root["nodes/edited/landmarks"]
+    dense = _dense_scan(scans[frames // 2], marks[frames // 2], tuple(marks.attrs["labels"]))
+    best, _, _ = _take(15 if quick else 50, IN_BASIS, "best case, a subject of the fitted basis")
+    return gated(rows) + dense + reported(best)
 
 
 def james(quick: bool):

@@ -47,7 +47,7 @@ FROM_START = (4.0, 3, 1.0)  # 4 times max_distance_mm
 
 class NICP(Conform):
     type = "conform.nicp"
-    version = 1
+    version = 2
     whole_head = True
     takes_start = True
     inputs = Conform.inputs + (Port("start", "mesh.sequence", "a first guess per frame in the generic's topology, "
@@ -86,7 +86,7 @@ class NICP(Conform):
         def icp(first_distance: float, stages: int, stiffness: float) -> NonRigidICP:
             schedule = anneal(p["stiffness"] or stiffness, p["max_distance_mm"], p["first_distance_mm"] or first_distance,
                               p["stages"] or stages, polish_angle=p["polish_angle_deg"])
-            return NonRigidICP(g.faces, g.snap, schedule, p["max_normal_angle_deg"], p["landmark_weight"],
+            return NonRigidICP(g.faces, g.snap, g.vertices, schedule, p["max_normal_angle_deg"], p["landmark_weight"],
                                p["scan_weight"])
         distance, stages, stiffness = FROM_START
         return SplineThenICP(spline, icp(*FROM_SPLINE), icp(distance * p["max_distance_mm"], stages, stiffness))
