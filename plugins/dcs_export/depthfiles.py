@@ -11,11 +11,10 @@ import numpy as np
 
 from dcsflow import FileSpec, Node, Param, Port, SpecError
 
+from .exr import EXR_PIXELS, write_exr
 from .naming import DIGITS, FOLDER
 
 MAX_DN = 65535
-#: the EXR pixel types a depth map can be written in
-EXR_PIXELS = {"float": np.float32, "half": np.float16}
 
 
 def _depth_cameras(calib: dict, n_maps: int) -> list[dict]:
@@ -34,14 +33,6 @@ def write_png_levels(path, image: np.ndarray, step: float) -> None:
     levels = np.rint(image / step)
     levels[levels > MAX_DN] = 0
     path.write_bytes(cv2.imencode(".png", levels.astype(np.uint16))[1].tobytes())
-
-
-def write_exr(path, image: np.ndarray, pixel_type: str) -> None:
-    """A depth map (mm, 0 unknown) as a one-channel OpenEXR scanline image: channel Z, lossless ZIP."""
-    import OpenEXR  # only when writing: the plugin loads with every command
-    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-    with OpenEXR.File(header, {"Z": image.astype(EXR_PIXELS[pixel_type])}) as exr:
-        exr.write(str(path))
 
 
 class DepthFiles(Node):

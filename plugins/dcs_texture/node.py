@@ -15,7 +15,7 @@ from dcsflow.face import threads
 from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
 from dcsflow.face.camera import cameras_of
 
-from .atlas import AtlasError, atlas_of
+from .atlas import Atlas, AtlasError, atlas_of
 from .blend import LIGHTS, POOL, BlendParams, blend
 from .colour import COLOUR_SPACES, srgb_codes
 from .fill import fill_holes
@@ -69,6 +69,29 @@ BLEND_PARAMS = (
 )
 
 
+#: the atlas's params, for every node that lays out values in a mesh's UV atlas
+ATLAS_SIZE = Param("size", "int", 1024, "texels along each tile's side", min=16, max=16384, units="px")
+ATLAS_TILES = Param("tiles", "list", [1001], "the UDIM tiles of the layout, in the texture's order (1001: u, v in "
+                    "0..1; 1002: u in 1..2; the ICT head uses 1001 and 1002)", item_kind="int", min=1001, max=1999)
+ATLAS_GUTTER = Param("gutter", "int", 2, "texels around each UV chart that take its border's values (for "
+                     "filtered lookups)", min=0, max=64, units="px")
+
+
+def check_tiles(params) -> None:
+    """SpecError unless param 'tiles' lists distinct UDIM tiles."""
+    if len(set(params["tiles"])) != len(params["tiles"]) or not params["tiles"]:
+        raise SpecError(f"param 'tiles' {params['tiles']} must list distinct UDIM tiles")
+
+
+def atlas_for(topology: dict, n_vertices: int, p) -> Atlas:
+    """The atlas the params 'size', 'tiles' and 'gutter' make of a topology; SpecError naming input
+    'topology' for a layout that cannot be laid out so."""
+    try:
+        return atlas_of(topology, n_vertices, p["size"], tuple(p["tiles"]), p["gutter"])
+    except AtlasError as e:
+        raise SpecError(f"input 'topology': {e}") from None
+
+
 def blend_params(p) -> BlendParams:
     return BlendParams(ViewParams(p["min_cos"], p["angle_power"], p["depth_tol_mm"], p["feather_px"]),
                        p["light"], p["camera_colour_space"], p["even_out"])
@@ -106,22 +129,18 @@ class Bake(Node):
                Port("stats", "series", "coverage (the fraction of texels on the mesh a camera saw), each colour "
                     "camera's share of the weight and its gains per channel"))
     params = (
-        Param("size", "int", 1024, "texels along each tile's side", min=16, max=16384, units="px"),
-        Param("tiles", "list", [1001], "the UDIM tiles of the layout, in the texture's order (1001: u, v in 0..1; "
-              "1002: u in 1..2; the ICT head uses 1001 and 1002)", item_kind="int", min=1001, max=1999),
+        ATLAS_SIZE, ATLAS_TILES,
         Param("bit_depth", "int", 8, "bits per channel of the texture: 8 or 16", choices=(8, 16)),
     ) + BLEND_PARAMS + (
         Param("feather_texels", "float", 8.0, "a view's weight also rises over this many texels from where it "
               "stops on the surface (an occlusion by an eyelid or a nostril's rim, a grazing cut-off)", min=0.0,
               max=256.0, units="px"),
-        Param("gutter", "int", 2, "texels around each UV chart coloured from its border (for filtered lookups)",
-              min=0, max=64, units="px"),
+        ATLAS_GUTTER,
     )
 
     def specs(self, params, inputs, types):
         mesh, colour = inputs["mesh"], inputs["colour"]
-        if len(set(params["tiles"])) != len(params["tiles"]) or not params["tiles"]:
-            raise SpecError(f"param 'tiles' {params['tiles']} must list distinct UDIM tiles")
+        check_tiles(params)
         n = min(mesh.n_frames, colour.n_frames)
         s, t = params["size"], len(params["tiles"])
         dtype = "uint16" if params["bit_depth"] == 16 else "uint8"
@@ -142,10 +161,7 @@ class Bake(Node):
         topology = ctx.static("topology")
         meshes, images = ctx.read("mesh"), ctx.read("colour")
         check_cameras(cams, images)
-        try:
-            atlas = atlas_of(topology, meshes.shape[1], p["size"], tuple(p["tiles"]), p["gutter"])
-        except AtlasError as e:
-            raise SpecError(f"input 'topology': {e}") from None
+        atlas = atlas_for(topology, meshes.shape[1], p)
         bp = blend_params(p)
         n = len(ctx.frames)
         texture = np.zeros((n, *atlas.shape, 3), np.uint16 if p["bit_depth"] == 16 else np.uint8)
