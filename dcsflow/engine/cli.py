@@ -100,11 +100,16 @@ def cmd_run(args) -> int:
     def say(line: str) -> None:
         print(line, file=sys.stderr)
 
+    def told(event) -> None:  # the edited frames' outputs are complete: the mark-up page's rerun reports it
+        if event.kind == "edited frames done":
+            from . import plan
+            say(f"edited frames done: frames {plan.frame_spans(event.frames)}, in {event.seconds:.1f} s")
+
     summary = driver.run(
         g, store, out, executor=args.executor, workers=args.workers, scheduler=args.scheduler, frames=args.frames,
         until=args.until, force=tuple(args.force), keep_going=args.keep_going,
         explain=(lambda line: say(f"explain: {line}")) if args.explain else None,
-        progress=not args.json, warn=lambda line: say(f"warning: {line}"), repair=args.repair)
+        progress=not args.json, warn=lambda line: say(f"warning: {line}"), repair=args.repair, on_event=told)
     if args.repair:
         say(f"repair: {len(summary.repaired)} damaged items found and recomputed" if summary.repaired
             else "repair: every stored output matches what its item wrote")

@@ -3,9 +3,10 @@ and records what succeeded in the manifest. The only writer of the manifest."""
 
 from __future__ import annotations
 
+import bisect
+import heapq
 import sys
 import time
-from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -19,11 +20,13 @@ from .errors import RunError, StoreError
 from .graph import Graph
 from .journal import Journal
 from .lock import store_lock
-from .manifest import ItemRecord, Manifest
+from .manifest import STATIC, ItemRecord, Manifest
 from .node import FrameSpec, RaggedSpec
 from .store import Store
 
 _FLUSH_SECONDS = 1.0
+#: how often a run reads the journal again for edits made while it runs
+_JOURNAL_SECONDS = 0.5
 
 
 @dataclass
@@ -56,6 +59,11 @@ class RunSummary:
     compute_seconds: float = 0.0
     repaired: list[str] | None = None  # with --repair: the items it found damaged
     skipped: list[str] | None = None  # with --frames: the whole-take nodes it leaves out
+    #: the frames whose journal edits changed since the items reading them last ran
+    edited_frames: list[int] = field(default_factory=list)
+    #: seconds from the run's start until every per-frame item holding one of them had finished
+    edited_frames_done_seconds: float | None = None
+    replanned: int = 0  # how many times an edit made while the run went on took over the work still pending
 
     @property
     def ran(self) -> int:
@@ -76,6 +84,12 @@ class RunSummary:
             out["repaired"] = self.repaired
         if self.skipped is not None:  # and what --frames left out, when asked
             out["skipped"] = self.skipped
+        if self.edited_frames:
+            out["edited_frames"] = self.edited_frames
+        if self.edited_frames_done_seconds is not None:
+            out["edited_frames_done_seconds"] = round(self.edited_frames_done_seconds, 3)
+        if self.replanned:
+            out["replanned"] = self.replanned
         if self.warnings or self.recorded:  # new: raised by this run; else recorded when the item last ran
             out["warnings"] = ([w.to_json() | {"new": True} for w in self.warnings]
                                + [w.to_json() | {"new": False} for w in self.recorded])
@@ -158,10 +172,10 @@ class Progress:
             self.bars[node_id] = tqdm(total=len(np_.items), desc=node_id, unit="item", position=i,
                                       leave=True, file=sys.stderr, dynamic_ncols=True)
 
-    def step(self, node_id: str) -> None:
+    def step(self, node_id: str, by: int = 1) -> None:
         bar = self.bars.get(node_id)
         if bar is not None:
-            bar.update(1)
+            bar.update(by)
 
     def close(self) -> None:
         for bar in self.bars.values():
@@ -171,17 +185,18 @@ class Progress:
 def run(graph: Graph, store_location: str, out_dir: str, executor: str = "serial", workers: int | None = None,
         scheduler: str | None = None, frames: tuple[int, int] | None = None, until: str | None = None,
         force: tuple[str, ...] = (), keep_going: bool = False, explain: Callable[[str], None] | None = None,
-        progress: bool = True, warn: Callable[[str], None] | None = None, repair: bool = False) -> RunSummary:
+        progress: bool = True, warn: Callable[[str], None] | None = None, repair: bool = False,
+        on_event: Callable[["RunEvent"], None] | None = None) -> RunSummary:
     """Run every stale item of a graph on a store (created if it is not there), its files written
     into ``out_dir``: the run's summary. ``executor``, ``workers`` and ``scheduler`` choose the
     executor (``executors.make``); the other arguments are ``RunRequest``'s. A store that cannot
     be written is a RunError."""
     t0 = time.perf_counter()
     request = RunRequest(graph, store_location, out_dir, frames, until, tuple(force), keep_going, explain, progress,
-                         warn, repair)
+                         warn, repair, on_event)
     ex = executors_mod.make(executor, workers, scheduler)  # an unreachable cluster is found before the store is touched
     try:
-        summary = _run(request, ex)
+        summary = _run(request, ex, t0)
         summary.seconds = time.perf_counter() - t0
         return summary
     except OSError as e:
@@ -208,11 +223,31 @@ class RunRequest:
     progress: bool = True  # progress bars on a terminal
     warn: Callable[[str], None] | None = None  # told the nodes' warnings, retries and repairs
     repair: bool = False  # check every stored output and compute the damaged ones again
+    on_event: Callable[["RunEvent"], None] | None = None  # told each item's start and end as they happen (``RunEvent``)
 
 
-def _run(request: RunRequest, ex) -> RunSummary:
+@dataclass(frozen=True)
+class RunEvent:
+    """What a run tells ``on_event`` as it goes, ``seconds`` after it started. ``kind``:
+
+    - ``"started"``: ``item`` was handed to the executor (again, at a retry);
+    - ``"finished"``: ``item`` is done, computed or cached;
+    - ``"edited frames done"``: every per-frame item holding one of ``frames``, the frames whose
+      journal edits changed since the items reading them last ran, has finished: the edited
+      frames' outputs are complete while the rest of the run goes on;
+    - ``"replanned"``: an edit made while the run went on changed what items read (on ``frames``);
+      the items still pending run on the new plan, and those it already finished that the edit
+      reaches run again."""
+
+    kind: str
+    seconds: float
+    item: tuple[str, int] | None = None
+    frames: tuple[int, ...] = ()
+
+
+def _run(request: RunRequest, ex, started: float) -> RunSummary:
     """The run of ``request`` on the executor ``ex``, under the store's lock (its ``seconds`` are
-    the caller's to set)."""
+    the caller's to set; ``started``: its ``time.perf_counter()`` at the start)."""
     graph, warn = request.graph, request.warn
     store = Store.create_or_open(request.store_location, graph.source.frame_chunk)
     out_path = Path(request.out_dir).resolve()
@@ -229,10 +264,12 @@ def _run(request: RunRequest, ex) -> RunSummary:
         runrecord.write(store.engine_dir, graph.source.path, out_path, lock.generation)
         damaged = _repair(plan, store, manifest, out_path, warn) if request.repair else None
         bars = Progress(plan, request.progress)
+        watch = JournalWatch(journal, lambda j: plan_mod.build(graph, j, request.frames, request.until))
         try:
-            summary = Loop(plan, store, manifest, ex, str(out_path), set(request.force), request.keep_going,
-                           request.explain, bars, warn, graph.source.retries).run()
-            for node, _ in retention.drop(plan, manifest, store):
+            loop = Loop(plan, store, manifest, ex, str(out_path), set(request.force), request.keep_going,
+                        request.explain, bars, warn, graph.source.retries, watch, request.on_event, started)
+            summary = loop.run()
+            for node, _ in retention.drop(loop.plan, manifest, store):
                 summary.nodes[node].dropped += 1
         finally:
             bars.close()
@@ -274,31 +311,72 @@ def _log_failure(store: Store, item, res) -> None:
     folder.write("failures.log", before + entry.encode())
 
 
+#: the rank of an item no edited frame needs that holds no frame of its own (whole-take, static)
+_LAST = 1 << 62
+
+
+def ranks(plan: plan_mod.Plan, edited: list[int]) -> tuple[dict, set]:
+    """Each item's rank in the queue, and the per-frame items holding an edited frame (sorted
+    ``edited``). A per-frame item's rank is how many frames its own lie from the nearest edited
+    one; an item an edited frame's chain needs ranks with the nearest item needing it (the window
+    halo, the previous segment, the static outputs); whole-take items rank last unless such an item
+    needs them. Without edited frames every item ranks 0: the plan's order."""
+    if not edited:
+        return dict.fromkeys(plan.items, 0), set()
+    rank = {i: _LAST if i[1] == STATIC or plan.nodes[i[0]].node.footprint.whole else _distance(it.frames, edited)
+            for i, it in plan.items.items()}
+    holding = {i for i, r in rank.items() if r == 0}
+    for i in reversed(plan.items):  # an item's dependencies are planned before it
+        for d in plan.items[i].deps:
+            if d in rank and rank[i] < rank[d]:
+                rank[d] = rank[i]
+    return rank, holding
+
+
+def _distance(frames: tuple[int, int], edited: list[int]) -> int:
+    """How many frames [a, b) lie from the nearest of the sorted ``edited`` (0: it holds one)."""
+    a, b = frames
+    k = bisect.bisect_left(edited, a)
+    after = edited[k] - (b - 1) if k < len(edited) else _LAST
+    before = a - edited[k - 1] if k else _LAST
+    return max(0, min(after, before))
+
+
 @dataclass
 class Queue:
-    """Which planned items may start: an item is ready once every item it needs has finished;
-    the items downstream of a failed one never become ready."""
+    """Which planned items may start, and which first: an item is ready once every item it needs
+    has finished; the ready ones start by rank (``ranks``: nearest an edited frame first), then in
+    plan order (a heap of ``(rank, plan index)``); the items downstream of a failed one never
+    become ready."""
 
     waiting: dict  # item -> how many of its dependencies have not finished
     dependents: dict  # item -> the items that need it
-    ready: deque
+    order: dict  # item -> (its rank, its index in the plan)
+    ready: list  # a heap of (rank, plan index, item)
     blocked: set = field(default_factory=set)
 
     @classmethod
-    def of(cls, items: dict) -> "Queue":
+    def of(cls, items: dict, rank: dict | None = None) -> "Queue":
         waiting = {i: sum(1 for d in it.deps if d in items) for i, it in items.items()}
         dependents: dict = {i: [] for i in items}
         for i, it in items.items():
             for d in it.deps:
                 if d in items:
                     dependents[d].append(i)
-        return cls(waiting, dependents, deque(i for i, n in waiting.items() if n == 0))
+        order = {i: (rank[i] if rank else 0, n) for n, i in enumerate(items)}
+        ready = [(*order[i], i) for i, n in waiting.items() if n == 0]
+        heapq.heapify(ready)
+        return cls(waiting, dependents, order, ready)
+
+    def pop(self):
+        """The ready item to start next."""
+        return heapq.heappop(self.ready)[-1]
 
     def finished(self, i) -> None:
         for j in self.dependents[i]:
             self.waiting[j] -= 1
             if self.waiting[j] == 0 and j not in self.blocked:
-                self.ready.append(j)
+                heapq.heappush(self.ready, (*self.order[j], j))
 
     def failed(self, i) -> None:
         stack = list(self.dependents[i])
@@ -310,23 +388,61 @@ class Queue:
 
 
 @dataclass
+class JournalWatch:
+    """The journal read again while a run goes on (at most every ``every`` seconds, or at once when
+    asked): a new plan (``build(journal)``) when it took an entry that changes the edits some item
+    of the run's plan reads; None when it took none, or none that matters, or the new plan has other
+    items (``--frames``, where a new keyframe changes what the frames need: the next run's)."""
+
+    journal: Journal
+    build: Callable[[Journal], plan_mod.Plan]
+    every: float = _JOURNAL_SECONDS
+    checked: float = field(default_factory=time.monotonic)
+
+    def new_plan(self, plan: plan_mod.Plan, at_once: bool = False) -> plan_mod.Plan | None:
+        if not at_once and time.monotonic() - self.checked < self.every:
+            return None
+        self.checked = time.monotonic()
+        if not self.journal.read_new():
+            return None
+        new = self.build(self.journal)
+        if new.items.keys() != plan.items.keys() or all(
+                new.nodes[n].journal_digests == np_.journal_digests for n, np_ in plan.nodes.items()):
+            return None
+        return new
+
+
+@dataclass
 class Loop:
     """One run's items through an executor: cached ones skipped, the rest submitted a few more
-    than there are workers at a time, each result recorded (or retried, or its dependents
-    blocked) as it comes back.
+    than there are workers at a time (``window``), each result recorded (or retried, or its dependents
+    blocked) as it comes back. The ready items start nearest the frames the journal changed first
+    (``Queue``, ``ranks``). An edit made while the run goes on takes over the work still pending:
+    when the journal takes one that changes what items read, the loop starts nothing more, lets
+    what is in flight come back, and goes on with a new plan, through which every item passes again
+    (those this run finished that the edit does not reach are cached, without counting again).
 
     An item is named by its key in ``plan.items``, ``(node, chunk)``. The state, and who changes it:
 
-    - ``plan``, ``store``, ``ex`` (what ``executors.make`` gives: ``submit(fn, *args)`` and
+    - ``store``, ``ex`` (what ``executors.make`` gives: ``submit(fn, *args)`` and
       ``wait(futures)``), ``out_dir``, ``force``, ``keep_going``, ``explain``, ``bars``, ``warn``,
-      ``retries``: the run's, given and never changed.
+      ``retries``, ``watch`` (a ``JournalWatch``, or None), ``on_event``, ``started`` (the run's
+      ``time.perf_counter()`` at its start): the run's, given and never changed.
+    - ``plan``: the plan the items run on; given, and replaced by ``take_over``.
+    - ``next_plan``: the plan of an edit made while the run goes on, from ``watch``, set by
+      ``drain`` (which then starts nothing more) until ``run`` hands it to ``take_over``.
+    - ``counted``: item -> what the summary counts it as (``"cached"`` or ``"ran"``, and whether
+      it was computed in part); set by ``start`` and ``settle``, taken back by ``uncount`` when an
+      item finished on an earlier plan runs again on the new one.
+    - ``holding``: the per-frame items holding an edited frame not yet finished (``ranks``); set
+      by ``queued``, ``finished`` removes each and, at the last, notes the time in the summary.
     - ``manifest``: the store's record of completed items; ``start`` forgets the record of an item
       it submits, ``settle`` records each item that succeeded, ``run`` flushes it now and then.
     - ``summary``: the counts the run returns; ``start`` counts the cached and partial items and the
       warnings they recorded, ``settle`` the items that ran, were computed again or failed, their
       seconds, warnings and failures, ``run`` the items never run.
-    - ``queue``: which items may start (``Queue``); ``run`` takes the ready ones, ``finished``
-      releases an item's dependents, ``settle`` blocks those of a failed item.
+    - ``queue``: which items may start (``Queue``, made by ``queued``); ``drain`` takes the ready
+      ones, ``finished`` releases an item's dependents, ``settle`` blocks those of a failed item.
     - ``inflight``: future -> item, for what the executor holds; ``submit`` adds, ``run`` removes
       what the executor gives back.
     - ``keys``: item -> (its cache key, what it read), from ``start`` (or ``submit_when_readable``
@@ -342,7 +458,7 @@ class Loop:
       for an item computed in part; ``start`` sets it, ``kept_warnings`` takes it when it succeeds.
     - ``lasts``: item -> the record of its last run as it was before this one; ``start`` sets it,
       ``settle`` (through ``kept_warnings`` on success) removes it.
-    - ``stop``: set by ``settle`` at a failure without ``keep_going``; then ``run`` starts nothing
+    - ``stop``: set by ``settle`` at a failure without ``keep_going``; then ``drain`` starts nothing
       more and waits for what is in flight.
     """
 
@@ -357,8 +473,14 @@ class Loop:
     bars: "Progress"
     warn: Callable[[str], None] | None
     retries: int
+    watch: JournalWatch | None = None
+    on_event: Callable[[RunEvent], None] | None = None
+    started: float = field(default_factory=time.perf_counter)
     summary: RunSummary = None
     queue: Queue = None
+    next_plan: plan_mod.Plan | None = None
+    counted: dict = field(default_factory=dict)
+    holding: set = field(default_factory=set)
     inflight: dict = field(default_factory=dict)
     keys: dict = field(default_factory=dict)
     attempts: dict = field(default_factory=dict)
@@ -370,14 +492,31 @@ class Loop:
 
     def __post_init__(self):
         self.summary = RunSummary({n: NodeSummary() for n, np_ in self.plan.nodes.items() if np_.items})
-        self.queue = Queue.of(self.plan.items)
+        self.queue, _ = self.queued(self.plan)
 
     def run(self) -> RunSummary:
-        limit = max(1, getattr(self.ex, "workers", 1) * 2)
+        while True:
+            self.drain()
+            if self.stop or self.summary.failures or self.watch is None:
+                break
+            plan = self.next_plan or self.watch.new_plan(self.plan, at_once=True)
+            if plan is None:
+                break
+            self.take_over(plan)
+        self.manifest.flush()
+        nodes = self.summary.nodes.values()
+        self.summary.not_run = len(self.plan.items) - sum(n.ran + n.cached + n.failed for n in nodes)
+        return self.summary
+
+    def drain(self) -> None:
+        """Start the ready items, a few more than there are workers at a time, and record what
+        comes back, until none is left, or until an edit made meanwhile waits (``next_plan``) and
+        nothing is in flight."""
         last_flush = time.monotonic()
+        self.next_plan = None
         while self.queue.ready or self.inflight:
-            while self.queue.ready and len(self.inflight) < limit and not self.stop:
-                self.start(self.queue.ready.popleft())
+            while self.queue.ready and len(self.inflight) < self.window() and not self.stop and self.next_plan is None:
+                self.start(self.queue.pop())
             if not self.inflight:
                 break
             for fut in self.ex.wait(list(self.inflight)):
@@ -385,23 +524,61 @@ class Loop:
             if time.monotonic() - last_flush > _FLUSH_SECONDS:
                 self.manifest.flush()
                 last_flush = time.monotonic()
-        self.manifest.flush()
-        nodes = self.summary.nodes.values()
-        self.summary.not_run = len(self.plan.items) - sum(n.ran + n.cached + n.failed for n in nodes)
-        return self.summary
+            if self.next_plan is None and self.watch is not None:
+                self.next_plan = self.watch.new_plan(self.plan)
+
+    def window(self) -> int:
+        """How many items the executor may hold at once. The serial executor computes an item as it
+        is handed it: one, so that each item starts by its rank once the one before is recorded. A
+        pool: twice its workers, so that none idles while the driver records a result, but only one
+        beyond them while items holding an edited frame are pending, so that the next item of their
+        chain queues behind no more than one other."""
+        if isinstance(self.ex, executors_mod.SerialExecutor):
+            return 1
+        workers = max(1, getattr(self.ex, "workers", 1))
+        return workers + 1 if self.holding else 2 * workers
+
+    def queued(self, plan: plan_mod.Plan) -> tuple[Queue, list[int]]:
+        """The queue of a plan's items, ranked by the frames whose journal edits changed since the
+        items reading them last ran (and those frames); the items holding them are what the
+        summary's ``edited_frames_done_seconds`` waits for."""
+        edited = plan_mod.edited_frames(plan, self.manifest)
+        rank, holding = ranks(plan, edited)
+        self.holding |= holding  # with those an earlier plan of this run left pending
+        if self.holding:
+            self.summary.edited_frames = sorted(set(self.summary.edited_frames) | set(edited))
+            self.summary.edited_frames_done_seconds = None
+        return Queue.of(plan.items, rank), edited
+
+    def take_over(self, plan: plan_mod.Plan) -> None:
+        """Go on with the plan of an edit made while the run went on (nothing is in flight)."""
+        self.plan = plan
+        self.queue, frames = self.queued(plan)
+        self.summary.replanned += 1
+        if self.explain is not None:
+            self.explain(f"the journal changed during the run (frames {plan_mod.frame_spans(frames)}): the items "
+                         "still pending, and those done that the edit reaches, run on a new plan")
+        self.event("replanned", frames=tuple(frames))
 
     def start(self, i) -> None:
-        """Count the item as cached if it is fresh; else forget its old record and submit it."""
+        """Count the item as cached if it is fresh (once: an item finished on an earlier plan of
+        this run is not counted again); else forget its old record and submit it."""
         it = plan_mod.as_run(self.plan.items[i], self.manifest)
         key, reads = plan_mod.item_key(self.plan, it, self.manifest)
         rec = self.manifest.node(it.node).items.get(it.chunk)
         fresh_key = rec is not None and rec.key == key
-        if it.node not in self.force and fresh_key and rec.files_intact(Path(self.out_dir)):
+        forced = it.node in self.force and i not in self.counted  # forced once a run
+        if not forced and fresh_key and rec.files_intact(Path(self.out_dir)):
+            if i in self.counted:
+                self.finished(i, again=True)
+                return
             self.summary.nodes[it.node].cached += 1
             self.summary.recorded += warnings_record.of_item(it.node, it.chunk, rec.frames, rec.warnings)
+            self.counted[i] = ("cached", False)
             self.finished(i)
             return
-        forced = it.node in self.force
+        if i in self.counted:
+            self.uncount(i)
         parts = None if forced or fresh_key else self.partial(it, rec, reads)
         if rec is not None and not forced:
             self.lasts[i] = rec
@@ -450,14 +627,46 @@ class Loop:
             self.attempts[d] = 1
             self.submit_when_readable(d)
 
+    def uncount(self, i) -> None:
+        """Take back what the summary counts for an item finished on an earlier plan of this run,
+        which the new one runs again."""
+        kind, part = self.counted.pop(i)
+        ns = self.summary.nodes[i[0]]
+        if kind == "cached":
+            ns.cached -= 1
+        else:
+            ns.ran -= 1
+            self.summary.ran_items.remove(i)
+        ns.partial -= part
+        self.summary.warnings = [w for w in self.summary.warnings if (w.node, w.chunk) != i]
+        self.summary.recorded = [w for w in self.summary.recorded if (w.node, w.chunk) != i]
+        self.bars.step(i[0], -1)
+
     def submit(self, i) -> None:
         task = task_for(self.plan, plan_mod.as_run(self.plan.items[i], self.manifest), self.out_dir,
                         self.parts.get(i), self.lasts.get(i), self.keys[i][1])
+        self.event("started", i)
         self.inflight[self.ex.submit(workitem.run, task, self.store.location)] = i
 
-    def finished(self, i) -> None:
-        self.bars.step(i[0])
+    def finished(self, i, again: bool = False) -> None:
+        """An item is done (or, ``again``, found on a later plan as this run left it): release what
+        needs it."""
+        if not again:
+            self.bars.step(i[0])
         self.queue.finished(i)
+        self.event("finished", i)
+        if i in self.holding:
+            self.holding.discard(i)
+            if not self.holding:
+                self.summary.edited_frames_done_seconds = self.event("edited frames done",
+                                                                     frames=tuple(self.summary.edited_frames))
+
+    def event(self, kind: str, item=None, frames: tuple[int, ...] = ()) -> float:
+        """Tell ``on_event`` (if any) what happened now: the seconds since the run started."""
+        seconds = time.perf_counter() - self.started
+        if self.on_event is not None:
+            self.on_event(RunEvent(kind, seconds, item, frames))
+        return seconds
 
     def settle(self, i, fut) -> None:
         """Record what came back: done, run again (a retry), or failed."""
@@ -485,6 +694,7 @@ class Loop:
                     self.submit(j)
         elif res.ok:
             key, reads = self.keys.pop(i)
+            self.counted[i] = ("ran", i in self.parts)
             kept = self.kept_warnings(i)
             self.summary.warnings += warnings_record.of_item(it.node, it.chunk, it.frames, res.warnings)
             self.summary.recorded += warnings_record.of_item(it.node, it.chunk, it.frames, kept)

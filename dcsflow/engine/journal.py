@@ -84,6 +84,13 @@ class Journal:
         """Read the entries appended since the last read."""
         self.entries.extend(Entry(**r) for r in self._log.new_records())
 
+    def read_new(self) -> int:
+        """Read the entries other writers appended since this journal was last read (a running
+        driver watching for edits): how many there were."""
+        before = len(self.entries)
+        self._read()
+        return len(self.entries) - before
+
     # -------------------------------------------------------------- state
 
     def active(self) -> list[Entry]:

@@ -358,6 +358,23 @@ def _edited_frames(before: dict, now: dict) -> set[int]:
     return {int(f) for f in set(old_j) | set(new_j) if old_j.get(f) != new_j.get(f)}
 
 
+def edited_frames(plan: Plan, manifest: Manifest) -> list[int]:
+    """The frames whose journal edits changed since the items reading them last ran (an edit, an
+    undo or a redo): per item of a node that reads a journal, the edits its record read against
+    those it reads now. Items never run count none: all their work is new."""
+    out: set[int] = set()
+    for node_id, np_ in plan.nodes.items():
+        if not np_.node.cls.journal:
+            continue
+        records = manifest.node(node_id).items
+        for it in np_.items:
+            rec = records.get(it.chunk)
+            if rec is not None:
+                now = {str(f): np_.journal_digests[f].hex()[:8] for f in as_run(it, manifest).journal_frames}
+                out |= _edited_frames(rec.reads, {"journal": now})
+    return sorted(out)
+
+
 def partial(plan: Plan, item: PlannedItem, before: dict, now: dict) -> list[tuple[int, int]] | None:
     """The runs of an item's output frames to compute again when only some input frames (or
     journal edits) changed since its last run (``before``, its record's reads) and its footprint

@@ -16,6 +16,8 @@ from dcsflow import GraphErrors, StoreError, UserError
 from .take import MarkupError
 
 LOG = "markup-rerun.log"
+#: how the line `dcsflow run` prints when every item holding an edited frame has finished begins
+EDITED_DONE = "edited frames done:"
 
 
 class Rerun:
@@ -85,14 +87,17 @@ class Rerun:
             return self._state()
 
     def _state(self) -> dict:
+        """Whether the rerun goes on, its exit status, its last lines, and ``edited_done``: the
+        line `dcsflow run` prints once the edited frames' outputs are complete (None until then)."""
         if self._proc is None:
-            return {"running": False, "returncode": None, "log": ""}
+            return {"running": False, "returncode": None, "log": "", "edited_done": None}
         code = self._proc.poll()
         try:
-            tail = self.log.read_text(errors="replace").replace("\r", "\n").splitlines()[-12:]
+            lines = self.log.read_text(errors="replace").replace("\r", "\n").splitlines()
         except OSError:
-            tail = []
-        return {"running": code is None, "returncode": code, "log": "\n".join(tail)}
+            lines = []
+        done = next((line for line in lines if line.startswith(EDITED_DONE)), None)
+        return {"running": code is None, "returncode": code, "log": "\n".join(lines[-12:]), "edited_done": done}
 
 
 def _log_path(location: str, engine_dir) -> Path:
