@@ -71,13 +71,16 @@ nodes:
     type: filter.gaussian
     inputs: {input: conform.mesh, pose: faps.pose}
     params: {sigma: 1.0}
+  - id: textures   # the atlases' PNGs, once: fbx and usd name these files (textures/texture.<tile>.<frame>.png)
+    type: export.texture
+    inputs: {texture: texture.texture, info: texture.info}
   - id: fbx
     type: export.fbx
     inputs: {mesh: smooth.output, topology: conform.topology, landmarks: landmarks.landmarks, pose: faps.pose,
-             texture: texture.texture, texture_info: texture.info}
+             textures: textures.folder}
   - id: usd
     type: export.usd
-    inputs: {mesh: smooth.output, topology: conform.topology, texture: texture.texture, texture_info: texture.info}
+    inputs: {mesh: smooth.output, topology: conform.topology, textures: textures.folder}
   - id: point_cache
     type: export.pc2
     inputs: {mesh: smooth.output, topology: conform.topology}

@@ -22,6 +22,7 @@ import fnmatch
 import hashlib
 import io
 import json
+import os
 import re
 import shutil
 import struct
@@ -133,7 +134,8 @@ def fbx_surface(path: Path, store) -> list[str]:
 
 def skinned_fbx(path: Path, store) -> list[str]:
     """The skinned rig (fbx): played by ufbx at several frames against smooth.output, at rest at
-    the first frame; every vertex's skin weights sum to 1; its textures are files beside it."""
+    the first frame; every vertex's skin weights sum to 1; its textures are the files of textures/
+    (the export.texture node's folder, shared with usd), one a tile, the first frame's."""
     from dcs_export import readback
     mesh = frames(store, "smooth", "output")
     pick = [0, len(mesh) // 2, len(mesh) - 1]
@@ -150,9 +152,10 @@ def skinned_fbx(path: Path, store) -> list[str]:
     for vertices, weights in readback.ufbx_skin_weights(path).values():
         np.add.at(total, vertices, weights)
     out += differs(path, "each vertex's skin weights' sum", total, np.ones_like(total), WEIGHT_SUM)
-    for material in readback.ufbx_materials(path):
-        if material["diffuse"] is None or not (path.parent / material["diffuse"]).is_file():
-            out.append(f"{path}: material {material['name']}: texture {material['diffuse']} is not a file beside it")
+    tiles = store.read_static("texture", "info")["tiles"]
+    named = [material["diffuse"] for material in readback.ufbx_materials(path)]
+    out += unequal(path, "textures named", named, [f"textures/texture.{t}.000000.png" for t in tiles])
+    out += [f"{path}: names texture {t}, which is not a file" for t in named if not (path.parent / t).is_file()]
     return out + fbx_surface(path, store)
 
 
@@ -173,7 +176,8 @@ def blendshape_fbx(path: Path, store) -> list[str]:
 
 def usd_mesh(path: Path, store) -> list[str]:
     """The mesh sequence (usd): points at every frame against smooth.output in the stage's units,
-    triangles and UVs against conform.topology, and every texture file it names on disk."""
+    triangles and UVs against conform.topology, and the texture files it names those of textures/
+    (each tile's every frame), on disk."""
     from dcs_export import readback
     mesh = frames(store, "smooth", "output")
     info, points = readback.usd_points(path, "/dcsflow/usd", list(range(len(mesh))))
@@ -185,7 +189,8 @@ def usd_mesh(path: Path, store) -> list[str]:
     out += differs(path, "triangles", surface["faces"], topo["faces"], 0)
     out += differs(path, "UVs", surface["uv"], topo["uv"][topo["faces_uv"]], 1e-6)
     tiles = store.read_static("texture", "info")["tiles"]
-    out += unequal(path, "texture files named", len(surface["textures"]), len(tiles) * len(mesh))
+    out += unequal(path, "texture files named", sorted(Path(os.path.relpath(t, path.parent)).as_posix() for t in surface["textures"]),
+                   sorted(f"textures/texture.{t}.{f:06d}.png" for t in tiles for f in range(len(mesh))))
     return out + [f"{path}: names texture {t}, which is not a file" for t in surface["textures"] if not t.is_file()]
 
 
@@ -267,8 +272,8 @@ def vrml_model(path: Path, store) -> list[str]:
 # ------------------------------------------------------------------ texture PNGs (Pillow)
 
 def texture_png(path: Path, store) -> list[str]:
-    """<file>_textures/texture.<tile>.<frame>.png: that tile of that frame of texture.texture,
-    pixel for pixel (PNG is lossless)."""
+    """textures/texture.<tile>.<frame>.png (the export.texture node's, which fbx and usd name):
+    that tile of that frame of texture.texture, pixel for pixel (PNG is lossless)."""
     from PIL import Image
     _, tile, frame, _ = path.name.split(".")
     tiles = store.read_static("texture", "info")["tiles"]
@@ -276,6 +281,16 @@ def texture_png(path: Path, store) -> list[str]:
     with Image.open(path) as image:
         got = np.asarray(image.convert("RGB"))
     return differs(path, "pixels", got, want, 0)
+
+
+def texture_folder(path: Path, store) -> list[str]:
+    """textures/texture.json: texture.info's tiles, size and colour space, and how the folder's
+    files are named (the names the texture_png check reads)."""
+    got, info = json.loads(path.read_text()), store.read_static("texture", "info")
+    out = unequal(path, "tiles, size, colour space", [got.get(k) for k in ("tiles", "size", "colour_space")],
+                  [info[k] for k in ("tiles", "size", "colour_space")])
+    return out + unequal(path, "names", [got.get(k) for k in ("folder", "texture", "frame_digits", "mask")],
+                         ["textures", "texture.<tile>.<frame>.png", 6, None])
 
 
 # ------------------------------------------------------------------ landmarks, CSV and JSON
@@ -433,7 +448,8 @@ CHECKS = {
     "rig_usd.usdc": usdskel_rig,
     "point_cache.pc2": point_cache,
     "models/*.wrl": vrml_model,
-    "*_textures/texture.*.png": texture_png,
+    "textures/texture.*.png": texture_png,
+    "textures/texture.json": texture_folder,
     "landmark_table.csv": landmark_csv,
     "landmark_table.json": landmark_json,
     "live_link.csv": live_link,
@@ -475,7 +491,8 @@ def test_every_exported_file_is_claimed_by_one_check(demo_run):
     """A file no check claims (a new exporter's) fails: each export gets a check of its meaning."""
     _, out, _ = demo_run
     names = [str(p.relative_to(out)) for p in sorted(out.rglob("*")) if p.is_file()]
-    assert len(names) > 30
+    assert len(names) > 25
+    assert [n for n in names if "_textures/" in n] == []  # fbx and usd name textures/, writing no PNGs of their own
     assert [(n, claims(n)) for n in names if len(claims(n)) != 1] == []
     assert [pattern for pattern in CHECKS if not any(fnmatch.fnmatchcase(n, pattern) for n in names)] == []
 
@@ -540,12 +557,11 @@ def changed_landmark(copy: Path) -> None:
 
 def tampered_copy(out: Path, name: str, tmp: Path, change) -> Path:
     """A copy in ``tmp`` of an export of the output folder's top level (and of the textures it
-    names, <stem>_textures/), changed in place by ``change(copy)``."""
+    names, textures/), changed in place by ``change(copy)``."""
     copy = tmp / name
     shutil.copyfile(out / name, copy)
-    textures = out / f"{copy.stem}_textures"
-    if textures.is_dir():
-        shutil.copytree(textures, tmp / textures.name)
+    if not (tmp / "textures").is_dir():
+        shutil.copytree(out / "textures", tmp / "textures")
     change(copy)
     return copy
 

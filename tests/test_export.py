@@ -5,6 +5,7 @@ import csv
 import gzip
 import json
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -351,3 +352,69 @@ nodes:
     assert info["fps"] == 30.0
     rows = (out / "live.csv").read_text().splitlines()
     assert rows[1].startswith("00:00:00:00.000") and rows[8].startswith("00:00:00:07.000")
+
+
+SHARED_TEXTURES = """\
+dcsflow: 1
+nodes:
+  - {id: performance, type: synthetic.performance, params: {frames: 2}}
+  - {id: rig, type: synthetic.rig, inputs: {mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}
+  - {id: bake, type: texture.bake, truth: [mesh], params: {size: 64, tiles: [1001, 1002], camera_colour_space: linear},
+     inputs: {mesh: performance.mesh, topology: performance.topology, colour: rig.colour, calibration: rig.calibration}}
+  - {id: textures, type: export.texture, inputs: {texture: bake.texture, info: bake.info}}
+  - {id: usd, type: export.usd, truth: [mesh], inputs: {mesh: performance.mesh, topology: performance.topology,
+     textures: textures.folder}}
+  - {id: fbx, type: export.fbx, truth: [mesh], params: {rig: cache, file: rigs/fbx.fbx},
+     inputs: {mesh: performance.mesh, topology: performance.topology, textures: textures.folder}}
+"""
+
+
+@pytest.mark.slow
+def test_fbx_and_usd_name_the_shared_texture_folder_and_its_files_resolve(tmp_path):
+    """With input textures (an export.texture node's folder) the FBX (in a sub-folder) and the USD
+    write no PNGs of their own: ufbx, pxr and Blender find each tile's image in textures/, the PNG
+    of that tile and frame of the bake."""
+    import cv2
+    from pxr import Usd, UsdShade
+    assert run(write_graph(tmp_path, SHARED_TEXTURES), tmp_path / "s.dcs", tmp_path / "out") == 0
+    out, store = tmp_path / "out", zarr.open_group(str(tmp_path / "s.dcs"), mode="r")
+    texture, tiles = store["nodes/bake/texture"][...], (1001, 1002)
+    pngs = sorted(p.relative_to(out).as_posix() for p in out.rglob("*.png"))
+    assert pngs == [f"textures/texture.{t}.{f:06d}.png" for t in tiles for f in range(2)]
+
+    def pixels(path):
+        return cv2.imread(str(path), cv2.IMREAD_UNCHANGED)[..., ::-1]
+
+    materials = readback.ufbx_materials(out / "rigs" / "fbx.fbx")
+    assert [m["diffuse"] for m in materials] == [f"../textures/texture.{t}.000000.png" for t in tiles]
+    for k, m in enumerate(materials):
+        assert np.array_equal(pixels(out / "rigs" / m["diffuse"]), texture[0, k])
+    stage = Usd.Stage.Open(str(out / "usd.usdc"))
+    for k, tile in enumerate(tiles):
+        image = UsdShade.Shader(stage.GetPrimAtPath(f"/dcsflow/usd_looks/tile{tile}/texture"))
+        for f in range(2):
+            resolved = image.GetInput("file").GetAttr().Get(f).resolvedPath
+            assert resolved and np.array_equal(pixels(resolved), texture[f, k]), (tile, f, resolved)
+    job = [{"kind": kind, "path": str(path), "frame": 0, "png": str(tmp_path / f"{kind}.png"), "size": 64,
+            "vertex": 2217} for kind, path in (("usd", out / "usd.usdc"), ("fbx", out / "rigs" / "fbx.fbx"))]
+    (tmp_path / "job.json").write_text(json.dumps(job))
+    done = subprocess.run([str(blender_python()), str(ROOT / "tests" / "blender" / "render_texture.py"),
+                           str(tmp_path / "job.json"), str(tmp_path / "out.json")],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    for entry, res in zip(job, json.loads((tmp_path / "out.json").read_text())):
+        images = [i for i in res["images"] if i["base_color"]]
+        files = sorted(str(Path(i["file"]).resolve()) for i in images)
+        assert files == [str((out / "textures" / f"texture.{t}.000000.png").resolve()) for t in tiles], (entry, files)
+        assert all(i["size"] == [64, 64] for i in images), (entry["kind"], images)  # Blender loaded each file
+
+
+def test_shared_and_own_textures_together_are_refused_naming_the_node(tmp_path, capsys):
+    """Inputs textures and texture together: exit 2 before running, the node and both inputs named."""
+    g = write_graph(tmp_path, SHARED_TEXTURES.replace(
+        "textures: textures.folder}}\n", "textures: textures.folder, texture: bake.texture, texture_info: bake.info}}\n"))
+    capsys.readouterr()
+    assert cli.main(["validate", str(g)]) == 2
+    err = capsys.readouterr().err
+    assert "node 'usd'" in err and "input 'textures'" in err and "'texture' and 'texture_info'" in err, err
+    assert "Traceback" not in err, err

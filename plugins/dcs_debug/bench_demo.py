@@ -46,7 +46,12 @@ def demo(quick: bool):
                                              keep="".join(f"  {n}:\n    keep: true\n" for n in dropping)))
         got = run_measured(graph, Path(d) / "demo.dcs")
         kept = per_frame_mb(Store.open(str(Path(d) / "demo.dcs"), "r"), frames)
-        exports = sum(f.stat().st_size for f in (Path(d) / "out").rglob("*") if f.is_file()) / frames / 1e6
+        exported: dict[str, float] = {}  # MB a frame by the output folder's entry (a file or an exporter's folder)
+        for f in (Path(d) / "out").rglob("*"):
+            if f.is_file():
+                top = f.relative_to(Path(d) / "out").parts[0]
+                exported[top] = exported.get(top, 0.0) + f.stat().st_size / frames / 1e6
+        exports = sum(exported.values())
         graph.write_text(graph.read_text().replace("keep: true", "keep: false"))
         dcsflow.collect(dcsflow.load_graph(graph), str(Path(d) / "demo.dcs"))
         dropped = per_frame_mb(Store.open(str(Path(d) / "demo.dcs"), "r"), frames)
@@ -70,6 +75,8 @@ def demo(quick: bool):
         at_most(f"its store a frame, {', '.join(dropping) or 'nothing'} dropped (keep: false)", sum(dropped.values()),
                 2.0, "MB"),
         Figure("its exports a frame", round(exports, 2), "MB", "(for information)", True),
+        *(Figure(f"  exports a frame: {name}", round(mb, 2), "MB", "(for information)", True)
+          for name, mb in sorted(exported.items(), key=lambda kv: -kv[1])[:6]),
         Figure("its peak resident memory", round(got.peak_mb), "MB", "(for information)", True),
         *(Figure(f"store a frame: {n}", round(mb, 2), "MB", "(for information)", True) for n, mb in largest),
         *(Figure(f"seconds a frame: {n}", round(s.seconds / frames, 3), "s", "(for information)", True)

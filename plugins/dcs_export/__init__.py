@@ -1,6 +1,6 @@
 """Exporters: files for other packages, written into the run's output folder."""
 
-from dcsflow import hookimpl
+from dcsflow import PortType, hookimpl
 
 from .alembic import Alembic
 from .creatoon import CreaToon
@@ -9,6 +9,7 @@ from .texturefiles import TextureFiles
 from .fap import FapFile
 from .fbx import FBX
 from .landmarks import LandmarksFile
+from .maps import MapFiles
 from .pointcache import MDD, PC2
 from .pose import PoseFile
 from .take import TakeFolder
@@ -21,7 +22,13 @@ from .weights import LiveLink, WeightsFile
 @hookimpl
 def dcsflow_node_types():
     return [VRML, FapFile, LandmarksFile, PC2, MDD, USD, FBX, CreaToon, WeightsFile, LiveLink, USDSkel, PoseFile,
-            TakeFolder, DepthFiles, PointFiles, TextureFiles, Alembic]
+            TakeFolder, DepthFiles, PointFiles, TextureFiles, Alembic, MapFiles]
+
+
+@hookimpl
+def dcsflow_port_types():
+    return [PortType("texture.files", "static", "a folder of texture PNGs in the output folder (export.texture's): "
+                     "{folder, tiles, frame_digits, texture: how its files are named, and the atlas's info}")]
 
 
 @hookimpl

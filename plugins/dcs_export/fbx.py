@@ -35,7 +35,7 @@ from .fbx_texture import add_textures
 from .fbxscene import Scene, geometry, model
 from .meshseq import MeshSequenceExporter
 from .rate import MASK_INPUT
-from .textures import TEXTURE_INPUTS, check_texture_inputs
+from .textures import SHARED_TEXTURES, TEXTURE_INPUTS, check_texture_inputs, textured
 
 class FBX(MeshSequenceExporter):
     type = "export.fbx"
@@ -43,7 +43,8 @@ class FBX(MeshSequenceExporter):
     doc = ("Writes the mesh sequence as binary FBX 7.4 with its UVs and normals, the head's rigid motion on a root "
            "node, and the animation as a skinned rig keyed per frame (rig: skin), as blend shapes keyed by the "
            "FAPs (rig: blendshapes) or as a PC2 point cache beside it (rig: cache); a texture atlas, where given, as "
-           "PNGs in <file stem>_textures/ and a textured material per UDIM tile (the first frame's image).")
+           "a textured material per UDIM tile (the first frame's image), its PNGs those of an export.texture "
+           "node's folder (input textures) or written into <file stem>_textures/ (inputs texture, texture_info).")
     extension = ".fbx"
     inputs = MeshSequenceExporter.inputs + (
         Port("pose", "pose", "the head pose per frame (e.g. fap.encode's), for the root; else fitted to the mesh",
@@ -58,7 +59,7 @@ class FBX(MeshSequenceExporter):
         Port("weights", "series", "each shape's weight per frame (0 to 1), named by its labels, with input shapes",
              optional=True),
         MASK_INPUT,
-    ) + TEXTURE_INPUTS
+    ) + TEXTURE_INPUTS + (SHARED_TEXTURES,)
     params = MeshSequenceExporter.common_params + (
         Param("rig", "str", "skin", "how the animation is carried: skin, blendshapes or cache",
               choices=("skin", "blendshapes", "cache")),
@@ -105,7 +106,7 @@ class FBX(MeshSequenceExporter):
         scene.add(geom)
         scene.oo(geom_id, mesh_id)
         scene.oo(mesh_id, root_id if ctx.params["rig"] != "skin" else 0)
-        if ctx.connected("texture"):
+        if textured(ctx):
             add_textures(ctx, scene, mesh_id, geom, frames)
         scene.animate(root_id, "Lcl Translation", list("XYZ"), poses[:, :3, 3] * scale)
         scene.animate(root_id, "Lcl Rotation", list("XYZ"), np.rad2deg(headpose.euler_xyz(poses[:, :3, :3])))

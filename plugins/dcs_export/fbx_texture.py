@@ -1,6 +1,6 @@
 """``export.fbx`` with a texture atlas: a Phong material per UDIM tile, its diffuse colour a
-texture of the tile's image (the first frame's; the numbered files of every frame beside it, as
-packages load an image sequence), on the faces whose UVs lie in the tile."""
+texture of the tile's image (the first frame's; the numbered files of every frame in the same
+folder, as packages load an image sequence), on the faces whose UVs lie in the tile."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 
 from . import fbxbinary as fb
 from .fbxscene import Scene, name_of, p70
-from .textures import faces_per_tile, write_beside
+from .textures import faces_per_tile, texture_files, tiles_of
 
 
 def _material_layer(geom: fb.Record, material_of_face: np.ndarray) -> None:
@@ -26,10 +26,11 @@ def _material_layer(geom: fb.Record, material_of_face: np.ndarray) -> None:
 
 
 def add_textures(ctx, scene: Scene, mesh_id: int, geom: fb.Record, frames: range) -> None:
-    """Input texture as PNGs beside the FBX and a textured material per tile on the mesh model."""
+    """A textured material per tile on the mesh model, its images input texture written as PNGs
+    beside the FBX or those of input textures' folder."""
     file = ctx.params["file"] or f"{ctx.node}.fbx"
-    files = write_beside(ctx, file, frames)
-    per_tile = faces_per_tile(ctx.static("topology"), ctx.static("texture_info")["tiles"])
+    files = texture_files(ctx, file, frames)
+    per_tile = faces_per_tile(ctx.static("topology"), tiles_of(ctx))
     material_of_face = np.zeros(len(ctx.static("topology")["faces"]), np.int64)
     for k, (tile, faces) in enumerate(per_tile.items()):
         material_of_face[faces] = k

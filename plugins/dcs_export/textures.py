@@ -2,12 +2,19 @@
 (``texture.<tile>.<frame>.png``, 8 or 16 bits, and ``mask.<tile>.<frame>.png``: 255 where a
 colour camera saw the texel), and which faces each tile's material covers.
 
+An exporter's textures are written one of two ways: into a folder of its own beside its file
+(inputs ``texture`` and ``texture_info``), or once for every exporter by an ``export.texture``
+node, whose folder the exporter's materials name (input ``textures``, that node's output
+``folder``): the same PNGs are then not written twice, and an exporter does not run again when only
+the pixels change.
+
 Each tile gets a material of its own on the faces whose UVs lie in it, its image wrapping
 (repeat): a package that knows nothing of UDIM reads u in 1..2 of tile 1002 as its image's 0..1,
 so the textures show in any package without help."""
 
 from __future__ import annotations
 
+import posixpath
 from pathlib import PurePosixPath
 
 import cv2
@@ -26,15 +33,55 @@ TEXTURE_INPUTS = (
 )
 
 
+#: an export.texture node's folder, for exporters whose materials name its PNGs instead of writing their own
+SHARED_TEXTURES = Port("textures", "texture.files", "the folder of PNGs an export.texture node writes (its output "
+                       "'folder'): the materials name its files, relative to the exported file, and none are "
+                       "written beside it (in place of inputs texture and texture_info)", optional=True)
+
+
 def check_texture_inputs(inputs: dict) -> None:
-    """SpecError unless inputs texture and texture_info come together."""
+    """SpecError unless inputs texture and texture_info come together (and, where the node has
+    input textures, not with it)."""
     have = {p for p in ("texture", "texture_info") if inputs.get(p) is not None}
     if len(have) == 1:
         raise SpecError("inputs 'texture' and 'texture_info' go together: connect both or neither")
+    if have and inputs.get("textures") is not None:
+        raise SpecError("input 'textures' (an export.texture node's folder, shared) or inputs 'texture' and "
+                        "'texture_info' (PNGs of its own beside the file): connect one, not both")
 
 
 def file_name(kind: str, tile: int, frame: int, digits: int) -> str:
+    """A texture file's name in its folder: kind 'texture' or 'mask', the UDIM tile, the frame."""
     return f"{kind}.{tile}.{frame:0{digits}d}.png"
+
+
+def textured(ctx) -> bool:
+    """Whether the exporter is given a texture, its own or an export.texture node's folder."""
+    return ctx.connected("texture") or ctx.connected("textures")
+
+
+def tiles_of(ctx) -> list[int]:
+    """The texture's UDIM tiles, from whichever texture input the exporter is given."""
+    return (ctx.static("textures") if ctx.connected("textures") else ctx.static("texture_info"))["tiles"]
+
+
+def texture_files(ctx, file: str, frames: range) -> dict[int, list[str]]:
+    """Each tile's PNG per frame, as paths relative to the exported file (a path in the output
+    folder): those of input textures' folder, or written now into <file stem>_textures/."""
+    if not ctx.connected("textures"):
+        return write_beside(ctx, file, frames)
+    shared = ctx.static("textures")
+    check_topology(ctx.static("topology"), shared["tiles"])
+    here = posixpath.dirname(file) or "."
+    return {tile: [_relative(f"{shared['folder']}/{file_name('texture', tile, f, shared['frame_digits'])}", here)
+                   for f in frames] for tile in shared["tiles"]}
+
+
+def _relative(path: str, start: str) -> str:
+    """A path of the output folder relative to folder ``start`` of it, anchored (./ or ../), as
+    USD resolves a path relative to its layer."""
+    rel = posixpath.relpath(path, start)
+    return rel if rel.startswith("../") else f"./{rel}"
 
 
 #: PNG encoding runs beside the reads (cv2.imencode lets go of the GIL): two tiles at a time

@@ -14,7 +14,8 @@ import numpy as np
 from dcsflow import Param, Port
 
 from .meshseq import MeshSequenceExporter
-from .textures import TEXTURE_INPUTS, check_texture_inputs, faces_per_tile, write_beside
+from .textures import SHARED_TEXTURES, TEXTURE_INPUTS, check_texture_inputs, faces_per_tile, texture_files, textured, \
+    tiles_of
 
 
 def _samples(block: np.ndarray, before: np.ndarray | None, after: np.ndarray | None, a: int,
@@ -69,7 +70,7 @@ def write_uv(mesh, topo: dict) -> None:
         st.SetIndices(Vt.IntArray.FromNumpy(np.asarray(topo["faces_uv"], np.int32).ravel()))
 
 
-def write_materials(stage, mesh, prim_path: str, topology: dict, info: dict, files: dict[int, list[str]],
+def write_materials(stage, mesh, prim_path: str, topology: dict, tiles: list[int], files: dict[int, list[str]],
                     frames: range) -> None:
     """A UsdPreviewSurface material per UDIM tile, its diffuse colour a UsdUVTexture of the tile's
     image (``files[tile]``: one path a frame, relative to the layer; time-sampled, the first also
@@ -79,7 +80,7 @@ def write_materials(stage, mesh, prim_path: str, topology: dict, info: dict, fil
     looks = f"{prim_path}_looks"
     UsdGeom.Scope.Define(stage, looks)
     UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim())
-    for tile, faces in faces_per_tile(topology, info["tiles"]).items():
+    for tile, faces in faces_per_tile(topology, tiles).items():
         material = UsdShade.Material.Define(stage, f"{looks}/tile{tile}")
         surface = UsdShade.Shader.Define(stage, f"{looks}/tile{tile}/surface")
         surface.CreateIdAttr("UsdPreviewSurface")
@@ -121,12 +122,13 @@ class USD(MeshSequenceExporter):
     version = 1
     doc = ("Writes the mesh sequence as USD (usd-core): a UsdGeomMesh with its UVs (primvars:st), points sampled "
            "in time where they change, the frame rate and metersPerUnit; long takes in value clips; the head pose, "
-           "where given, as a time-sampled Xform; a texture atlas, where given, as PNGs in <file stem>_textures/ "
-           "and a UsdPreviewSurface material per UDIM tile whose texture file is time-sampled per frame.")
+           "where given, as a time-sampled Xform; a texture atlas, where given, as a UsdPreviewSurface material per "
+           "UDIM tile whose texture file is time-sampled per frame, its PNGs those of an export.texture node's "
+           "folder (input textures) or written into <file stem>_textures/ (inputs texture, texture_info).")
     extension = ".usdc"
     inputs = MeshSequenceExporter.inputs + (
         Port("pose", "pose", "the head pose per frame: written as the time-sampled transform of an Xform "
-             "<node>_head", optional=True),) + TEXTURE_INPUTS
+             "<node>_head", optional=True),) + TEXTURE_INPUTS + (SHARED_TEXTURES,)
     params = MeshSequenceExporter.common_params + (
         Param("clip_frames", "int", 500, "frames per value clip; a take no longer than this is one file",
               min=10, max=1_000_000),
@@ -185,9 +187,9 @@ class USD(MeshSequenceExporter):
             clips.SetClipTimes(times)
         if ctx.connected("pose"):
             write_pose(stage, f"{prim_path}_head", ctx.read("pose"), frames, self.scale(ctx))
-        if ctx.connected("texture"):
-            write_materials(stage, mesh, prim_path, ctx.static("topology"), ctx.static("texture_info"),
-                            write_beside(ctx, name, frames), frames)
+        if textured(ctx):
+            write_materials(stage, mesh, prim_path, ctx.static("topology"), tiles_of(ctx),
+                            texture_files(ctx, name, frames), frames)
         stage.GetRootLayer().Export(str(ctx.output_file(name)))
         return {}
 
