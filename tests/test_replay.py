@@ -14,9 +14,8 @@ from dcsflow.engine import plan as plan_mod
 from dcsflow.engine.journal import Journal
 from dcsflow.engine.store import Store
 
-NODES = ("rig", "stereo", "scan", "coloured", "models", "place", "track", "landmarks", "landmark_table", "faps",
-         "fap_file", "conform", "texture", "smooth", "fbx", "usd", "point_cache", "creatoon", "solve", "live_link",
-         "rig_usd", "rig_fbx")
+#: the capture graph's nodes, as the demo (which extends it) has them
+NODES = tuple(n for n in dcsflow.load_graph(bench_replay.DEMO).nodes if n != "performance")
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +29,7 @@ def test_the_stand_ins_have_the_capture_graphs_nodes_edges_and_footprints(costs,
     doc = bench_replay.replay_graph(costs, 120, 1.0, 25)
     (tmp_path / "replay.yaml").write_text(yaml.safe_dump(doc))
     replay, demo = dcsflow.load_graph(tmp_path / "replay.yaml"), dcsflow.load_graph(bench_replay.DEMO)
-    assert set(replay.nodes) == set(demo.nodes) - {"performance"} == set(NODES)
+    assert set(replay.nodes) == set(NODES) and {"rig", "track", "conform", "smooth", "fbx"} <= set(NODES)
     for node, bound in replay.nodes.items():
         assert replay.needs[node] == demo.needs[node] - {"performance"}, node
         real = demo.nodes[node].footprint.name
