@@ -20,9 +20,18 @@ override:
       # pod may search; the head at 400-600 mm lies well inside this one, and the wall outside it
       near_mm: 350
       far_mm: 750
-      # the skin's texture spans more pixels at 0.34 mm a pixel than at the 3D-DCS's 0.5 mm: a
-      # wider window holds as much of it
-      block_size: 13
+      # skin in focus at 0.34 mm a pixel shows pores and freckles a pixel or two across (the
+      # synthetic rig's skin_detail): a 7 px window holds enough of them and reaches less far
+      # across the face's edges than passive.yaml's 9 (13 px: 75.4 % of the seen face covered,
+      # 9: 78.3 %, 7: 79.1 %, 5: 79.1 %)
+      block_size: 7
+      # the WLS filter's confidence taken at the depth edges it finds too: the temples and the
+      # sides of the nose, seen obliquely, are what it marks as edges (radius 1: 79.1 % covered,
+      # 0: 82.7 %)
+      edge_radius: 0
+      # the skin's own detail matches more precisely than the albedo's blotches: less smoothing
+      # keeps more of the face's edges (passive.yaml's 6 px: 82.7 % covered, 3 px: 83.4 %)
+      smooth_px: 3.0
       # the wall lies beyond the disparities searched, so what the matcher finds there is the best
       # of wrong matches, scattered in small patches: dropping patches of under 2000 px that
       # disagree with their neighbours makes it a hole (14.8 % of the wall's pixels had a false

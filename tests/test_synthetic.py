@@ -398,3 +398,101 @@ def test_a_converging_rig_turns_its_cameras_in_and_films_the_wall_behind_the_hea
         seen = map_coordinates(depth[k], [px[clear, 1], px[clear, 0]], order=1)
         expected = (points[clear] - cam.centre) @ cam.R[2]
         assert np.abs(seen - expected).max() < 0.5, cam.name
+
+
+# ------------------------------------------------------------------------------------ the skin's detail
+
+
+#: the rig_take's images before the skin's detail existed (mono and colour bytes, both frames):
+#: the default rig must film them unchanged
+DEFAULT_RIG_SHA256 = "8bbd4df6b38c2a49fbe275e612edcdc5f1f182a6918d5c48c6c5c5c114979399"
+
+
+def test_the_default_rig_films_the_images_it_filmed_before_the_skin_had_detail(rig_take):
+    import hashlib
+    tmp, root = rig_take
+    images = root["nodes/rig/mono"][...].tobytes() + root["nodes/rig/colour"][...].tobytes()
+    assert hashlib.sha256(images).hexdigest() == DEFAULT_RIG_SHA256
+
+
+SKIN_TAKE = """\
+dcsflow: 1
+frame_chunk: 2
+nodes:
+  - id: performance
+    type: synthetic.performance
+    params: {{frames: 2, fps: 1.0, identity_seed: 5, expression_seed: 2}}
+  - id: plain
+    type: synthetic.rig
+    params: {{{params}}}
+    inputs: {{mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}
+  - id: detailed
+    type: synthetic.rig
+    params: {{{params}, skin_detail: true}}
+    inputs: {{mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}
+"""
+
+
+@pytest.fixture(scope="module")
+def skin_take(tmp_path_factory):
+    """A passive converging rig filming a moving head (frames 1 s apart) without the skin's
+    detail (node 'plain') and with it ('detailed'), on noiseless sensors: what they see is the
+    skin's alone."""
+    rig = {**CONVERGING, "background_mm": 0.0, "width": 256, "height": 256, "pixel_um": 11.0, "shot_noise": 0.0,
+           "read_noise_dn": 0.0}
+    return run(tmp_path_factory.mktemp("skin"), SKIN_TAKE.format(params=", ".join(f"{k}: {v}" for k, v in rig.items())))
+
+
+def _skin_points(root, count=4000, seed=0):
+    """Seeded points of the face's skin (a triangle and barycentric coordinates each) that pod 0's
+    left camera (its colour camera too) sees in both frames: their pixels in each."""
+    faces = root["nodes/performance/topology/faces"][...]
+    face = np.flatnonzero((faces < ict.FACE_VERTICES).all(1))
+    rng = np.random.default_rng(seed)
+    tri = faces[rng.choice(face, count)]
+    b = rng.dirichlet(np.ones(3), count)
+    cam = next(c for c in cameras_of(root["nodes/detailed/calibration"].attrs["value"]) if c.name == "pod0.left")
+    pixels, seen = [], np.ones(count, bool)
+    for f in (0, 1):
+        mesh = root["nodes/performance/mesh"][f].astype(np.float64)
+        points = np.einsum("nk,nkd->nd", b, mesh[tri])
+        px = cam.project(points)
+        ij = np.rint(px).astype(int)
+        inside = (ij >= 2).all(1) & (ij[:, 0] < cam.width - 2) & (ij[:, 1] < cam.height - 2)
+        ij = np.clip(ij, 0, cam.width - 1)
+        depth = root["nodes/detailed/depth"][f, 0][ij[:, 1], ij[:, 0]]
+        seen &= inside & (np.abs(depth - cam.depth_of(points)) < 0.3)
+        pixels.append(px)
+    return [px[seen] for px in pixels]
+
+
+def test_the_skins_detail_is_fine_and_moves_with_the_skin(skin_take):
+    """With skin_detail the colour and mono cameras see detail at the scale of pixels on the face
+    (a Laplacian well above the plain albedo's), and it is the skin's: the same skin point has
+    the same detail a second later, after the head moved, where a point 2 mm (3 pixels) away
+    has not."""
+    from dcsflow.face.sampling import sample
+    face = skin_take["nodes/detailed/depth"][1, 0] > 0
+
+    def lap(img):
+        img = img.astype(float)
+        out = np.abs(img[1:-1, 1:-1] * 4 - img[:-2, 1:-1] - img[2:, 1:-1] - img[1:-1, :-2] - img[1:-1, 2:])
+        return out[face[1:-1, 1:-1]].mean()
+
+    for port in ("colour", "mono"):
+        plain, detailed = (skin_take[f"nodes/{node}/{port}"][1, 0] for node in ("plain", "detailed"))
+        plain, detailed = (x.mean(axis=2) if port == "colour" else x for x in (plain, detailed))
+        assert lap(detailed) > 1.5 * lap(plain), port
+    first, later = _skin_points(skin_take)
+    moved = np.linalg.norm(later - first, axis=1)
+    assert len(first) > 500 and np.median(moved) > 2.0  # the head moved by pixels
+    grey = {node: [skin_take[f"nodes/{node}/colour"][f, 0].astype(np.float32).mean(axis=2) for f in (0, 1)]
+            for node in ("plain", "detailed")}
+
+    def detail(frame, px):  # the detail alone: the detailed image less the plain one
+        return sample(grey["detailed"][frame], px) - sample(grey["plain"][frame], px)
+
+    then = detail(0, first)
+    same, stayed, beside = (np.corrcoef(then, detail(1, px))[0, 1] for px in (later, first, later + [3.0, 0.0]))
+    # the skin point's detail, not the pixel's, and none of it 2 mm away
+    assert same > 0.9 and stayed < same - 0.2 and beside < 0.5, (same, stayed, beside)

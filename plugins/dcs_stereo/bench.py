@@ -211,7 +211,7 @@ def speed(quick: bool):
 #: 5.5 um pixels, a field of 39 degrees) is one such a rig might have: the studio's own is not known.
 REAL_RIG = ("pods: 2, arc_deg: 26.4, distance_mm: 500.0, baseline_mm: 115.0, toe_in_deg: 10.0, colour_at: left, "
             "width: 1024, height: 1024, focal_mm: 8.0, pixel_um: 5.5, background_mm: 2000.0, "
-            "projector_power: 0.0, ambient: 0.8")
+            "projector_power: 0.0, ambient: 0.8, skin_detail: true")
 CONVERGING_PASSIVE = Path(__file__).resolve().parents[2] / "graphs" / "converging_passive.yaml"
 
 

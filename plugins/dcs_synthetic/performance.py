@@ -9,7 +9,7 @@ from dcsflow.face import anchored, fap, headpose, ict, landmarks
 
 sparse = lazy_import("scipy.sparse")
 
-from . import script, subject
+from . import script, skin, subject
 
 
 def _identity(params) -> np.ndarray:
@@ -25,7 +25,8 @@ def _identity(params) -> np.ndarray:
 def _skin_grain(faces: np.ndarray, n: int, seed: int = 11) -> np.ndarray:
     """Seeded per-vertex brightness variation of skin, [n] around 1: fine grain (pores, blemishes),
     softened over each vertex's neighbours, and sparse darker freckles. At the head model's
-    2-3 mm vertex spacing it is the finest texture the mesh can carry."""
+    2-3 mm vertex spacing it is the finest texture the mesh can carry (finer: the rig's
+    ``skin_detail``, dcs_synthetic.skin)."""
     rng = np.random.default_rng(seed)
     grain = rng.normal(0.0, 1.0, n)
     freckles = np.where(rng.uniform(size=n) < 0.06, -2.5, 0.0)
@@ -44,7 +45,7 @@ def albedo(neutral: np.ndarray, faces: np.ndarray, landmarks68: np.ndarray) -> n
     lm = neutral[landmarks68]
     x, y, z = neutral.T
     mottle = 1.0 + 0.05 * np.sin(x / 9.0) * np.cos(y / 11.0) + 0.03 * np.sin((y + z) / 5.0)
-    rgb = np.array([205.0, 160.0, 135.0])[None] * (mottle * _skin_grain(faces, len(neutral)))[:, None]
+    rgb = skin.SKIN_RGB[None] * (mottle * _skin_grain(faces, len(neutral)))[:, None]
 
     def near(points, radius):
         d = np.linalg.norm(neutral[:, None] - points[None], axis=2).min(1)

@@ -10,6 +10,14 @@ Other rigs, off by default: pods whose cameras are turned in by a given angle (`
 colour from each pod's left camera (``colour_at``), and a textured wall behind the head
 (``background_mm``, subject.background_wall) that stereo sees beyond the depths it searches.
 
+The skin's detail (``skin_detail``, off by default): the albedo every camera sees, colour and mono,
+multiplied at each ray's hit by the seeded texture of pores, freckles and mottling of
+dcs_synthetic.skin, read in the head's UV atlas at the hit (the topology's ``uv`` and
+``faces_uv`` interpolated by its barycentric coordinates, so the detail moves with the skin),
+prefiltered to the camera's pixel. It is the rig's, not the performance's, because it is finer
+than the vertices the performance's per-vertex albedo lives on: only a hit has a point between
+them.
+
 Where a camera's ray meets the inside of the head (through the eye sockets or an open mouth of
 the skin-only model) the pixel counts as unseen: depth 0 and dark, as an eye or mouth interior
 would not be measured by stereo either.
@@ -18,8 +26,8 @@ would not be measured by stereo either.
 from __future__ import annotations
 
 import functools
-
 import os
+from dataclasses import dataclass
 
 # Open3D's OpenMP threads otherwise spin for a while after each ray cast, taking the cores from
 # the NumPy shading that follows (measured: projecting 1.6k points went from 0.8 ms to 13 ms).
@@ -35,7 +43,7 @@ from dcsflow.face.camera import Camera, calibration_json, cameras_of, intrinsics
 from dcsflow.face.sampling import sample
 from dcsflow.face.surface import vertex_normals
 
-from . import boardview, subject
+from . import boardview, skin, subject
 from .optics import sensor
 
 o3d = lazy_import("open3d")
@@ -135,6 +143,24 @@ def pinhole(cams: list[Camera], points: np.ndarray) -> np.ndarray:
     return out
 
 
+def interpolate(table, tri: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """A per-triangle table (Renderer.table) at barycentric uv [2, n] of triangles tri [n]: [k, n]."""
+    first, du, dv = (np.take(t, tri, axis=1) for t in table)
+    du *= uv[0]
+    dv *= uv[1]
+    first += du
+    first += dv
+    return first
+
+
+def corner_table(values: np.ndarray, corners: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Values [U, k] of each triangle's corners by their own indices corners [F, 3] (the atlas'
+    faces_uv), laid out as Renderer.table lays out per-vertex values."""
+    c = np.take(np.asarray(values, np.float32).T, corners, axis=1)  # [k, F, 3]
+    return (np.ascontiguousarray(c[..., 0]), np.ascontiguousarray(c[..., 1] - c[..., 0]),
+            np.ascontiguousarray(c[..., 2] - c[..., 0]))
+
+
 class Renderer:
     """One frame's scene, cast from every camera of the rig."""
 
@@ -151,14 +177,18 @@ class Renderer:
         """Per-vertex values [V, k] laid out per triangle, ready for interpolation by barycentric
         (u, v): the value at each triangle's first corner and the differences to the other two,
         three arrays [k, F] (a row per value, so that each value is contiguous once gathered)."""
-        c = np.take(np.asarray(values, np.float32).T, self.faces, axis=1)  # [k, F, 3]
-        return (np.ascontiguousarray(c[..., 0]), np.ascontiguousarray(c[..., 1] - c[..., 0]),
-                np.ascontiguousarray(c[..., 2] - c[..., 0]))
+        return corner_table(values, self.faces)
 
     def cast(self, cam: Camera, table) -> tuple[np.ndarray, np.ndarray]:
         """What a camera sees: the pixel indices seen [n] and the table's values [k, n]
         interpolated at the surface point each of them sees. A hit on a back face (the inside of
         the head, through a hole) is unseen."""
+        pixels, tri, uv = self.hits(cam)
+        return pixels, interpolate(table, tri, uv)
+
+    def hits(self, cam: Camera) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The pixel indices a camera sees the surface at [n], the triangle each sees [n] and the
+        barycentric (u, v) [2, n] of the point on it."""
         # only the rows of pixels the mesh spans (with a margin): the rest see nothing
         py = cam.project(self.verts[::7])[:, 1]
         y0, y1 = (int(np.clip(v, 0, cam.height)) for v in (np.floor(py.min()) - 4, np.ceil(py.max()) + 5))
@@ -171,12 +201,7 @@ class Renderer:
         hit = np.flatnonzero(np.take(np.append(facing, False), ids, mode="clip"))
         tri = np.take(ids, hit)
         uv = np.take(ans["primitive_uvs"].numpy(), hit, axis=0).T.copy()
-        first, du, dv = (np.take(t, tri, axis=1) for t in table)
-        du *= uv[0]
-        dv *= uv[1]
-        first += du
-        first += dv
-        return hit + y0 * cam.width, first
+        return hit + y0 * cam.width, tri, uv
 
     def facing(self, point: np.ndarray) -> np.ndarray:
         """[V] per vertex: the cosine between its normal and the direction to a point, 0 if negative."""
@@ -197,9 +222,39 @@ class Renderer:
         return out
 
 
+@dataclass(frozen=True)
+class SkinDetail:
+    """The skin's texture (dcs_synthetic.skin) and where each of the head's triangles lies in its
+    atlas; the triangles past ``head_faces`` (the wall) have none."""
+    texture: skin.Texture
+    atlas: tuple[np.ndarray, np.ndarray, np.ndarray]
+    head_faces: int
+
+    @classmethod
+    def of(cls, topology: dict, head_faces: int, params) -> "SkinDetail":
+        if "uv" not in topology or "faces_uv" not in topology:
+            raise ValueError("param 'skin_detail' needs the input 'topology' to carry the head's UV atlas "
+                             "('uv' and 'faces_uv', as synthetic.performance's does)")
+        return cls(skin.texture(params["skin_seed"]), corner_table(topology["uv"], topology["faces_uv"]), head_faces)
+
+    def apply(self, values: np.ndarray, tri: np.ndarray, uv: np.ndarray, cam: Camera, head: np.ndarray) -> None:
+        """Multiplies the colours [3, n] (or greys [1, n]) a camera sees at triangles tri [n],
+        barycentric uv [2, n], by the texture there, prefiltered to the camera's pixel at the
+        head's distance (its vertices ``head``' mean depth)."""
+        on = None if tri.max(initial=0) < self.head_faces else np.flatnonzero(tri < self.head_faces)
+        if on is not None:
+            tri, uv = tri[on], uv[:, on]
+        footprint = float((head.mean(0) - cam.centre) @ cam.R[2]) / cam.K[0, 0]
+        factor = skin.factors(self.texture, interpolate(self.atlas, tri, uv), footprint, grey=len(values) == 1)
+        if on is None:
+            values *= factor
+        else:
+            values[:, on] *= factor
+
+
 class Rig(Node):
     type = "synthetic.rig"
-    version = 2
+    version = 3
     doc = ("The paper's 3D Dynamic Capture System, rendered: pods of two mono cameras and a colour camera "
            "with random-dot projectors, real intrinsics, distortion, blur and sensor noise; with true depth.")
     takes_truth = True  # it films the true subject: that is what a simulator is for
@@ -248,6 +303,9 @@ class Rig(Node):
         Param("read_noise_dn", "float", 1.5, "read noise (standard deviation)", min=0.0, max=50.0, units="DN"),
         Param("shot_noise", "float", 0.25, "shot noise: variance in DN^2 per DN of signal", min=0.0, max=10.0),
         Param("noise_seed", "int", 0, "seed of the sensor noise", min=0, max=2**31),
+        Param("skin_detail", "bool", False, "the skin's detail finer than the mesh (pores, freckles, mottling; "
+              "dcs_synthetic.skin) on the albedo every camera sees, carried by the topology's UV atlas"),
+        Param("skin_seed", "int", 0, "seed of the skin's detail", min=0, max=2**31),
     )
 
     def specs(self, params, inputs, types):
@@ -284,8 +342,9 @@ class Rig(Node):
         if albedo is not None and len(albedo) != meshes.shape[1]:
             raise ValueError(f"albedo has {len(albedo)} vertices, the mesh {meshes.shape[1]}")
         rgb = albedo.astype(np.float32) / 255.0 if albedo is not None else np.full((meshes.shape[1], 3), 0.7, np.float32)
-        grey = rgb @ np.float32([0.3, 0.59, 0.11])
-        wall = background(p)
+        grey = rgb @ skin.LUMA
+        detail = SkinDetail.of(ctx.static("topology"), len(faces), p) if p["skin_detail"] else None
+        wall, n_head = background(p), meshes.shape[1]
         if wall is not None:
             faces = np.concatenate([faces, wall[1] + meshes.shape[1]])
             grey = np.concatenate([grey, wall[2]])
@@ -307,18 +366,24 @@ class Rig(Node):
                 seed = int(np.random.default_rng([p["noise_seed"], frame, k]).integers(2**31))
                 if cam.role == "colour":
                     # the strobe sits at the camera: the albedo shaded by the cosine to it, per vertex
-                    seen, a = r.cast(cam, r.table(rgb * (p["strobe"] * r.facing(cam.centre))[:, None]))
+                    seen, tri, uv = r.hits(cam)
+                    a = interpolate(r.table(rgb * (p["strobe"] * r.facing(cam.centre))[:, None]), tri, uv)
+                    if detail is not None:
+                        detail.apply(a, tri, uv, cam, r.verts[:n_head])
                     value = np.zeros((h * w, 3), np.float32)
                     value[seen] = a.T
                     colour[i, colour_index[cam.name]] = sensor(value.reshape(h, w, 3), p, seed)
                     return
-                seen, a = r.cast(cam, mono_table)
+                seen, tri, uv = r.hits(cam)
+                a = interpolate(mono_table, tri, uv)
                 dots = np.zeros(a.shape[1], np.float32)
                 for j, px in enumerate(pinhole(projs, a[:3].T)):
                     dots += sample(slide, px) * a[4 + j]
                 dots *= p["projector_power"]
                 dots += p["ambient"]
                 dots *= a[3]
+                if detail is not None:
+                    detail.apply(dots[None], tri, uv, cam, r.verts[:n_head])
                 value = np.zeros(h * w, np.float32)
                 value[seen] = dots
                 m = mono_index[cam.name]
