@@ -29,7 +29,8 @@ _LAZY = {"load_graph": ("graph", "load"), "run": ("driver", "run"), "RunSummary"
          "status": ("status", "status"), "last_run": ("runrecord", "read"),
          "Store": ("store", "Store"), "draw_graph": ("drawing", "draw"), "collect": ("driver", "collect"),
          "DASK_WORKER_ENVIRON": ("executors", "DASK_WORKER_ENVIRON"),
-         "StoreWarnings": ("warnings_record", "StoreWarnings")}
+         "StoreWarnings": ("warnings_record", "StoreWarnings"),
+         "EDITED_FRAMES_DONE": ("driver", "EDITED_FRAMES_DONE")}
 
 
 def __getattr__(name: str):

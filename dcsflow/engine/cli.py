@@ -101,9 +101,9 @@ def cmd_run(args) -> int:
         print(line, file=sys.stderr)
 
     def told(event) -> None:  # the edited frames' outputs are complete: the mark-up page's rerun reports it
-        if event.kind == "edited frames done":
+        if event.kind == driver.EDITED_FRAMES_DONE:
             from . import plan
-            say(f"edited frames done: frames {plan.frame_spans(event.frames)}, in {event.seconds:.1f} s")
+            say(f"{driver.EDITED_FRAMES_DONE}: frames {plan.frame_spans(event.frames)}, in {event.seconds:.1f} s")
 
     summary = driver.run(
         g, store, out, executor=args.executor, workers=args.workers, scheduler=args.scheduler, frames=args.frames,

@@ -27,6 +27,9 @@ from .store import Store
 _FLUSH_SECONDS = 1.0
 #: how often a run reads the journal again for edits made while it runs
 _JOURNAL_SECONDS = 0.5
+#: the kind of the RunEvent that says the edited frames' outputs are complete (and how the command
+#: line's line about it begins)
+EDITED_FRAMES_DONE = "edited frames done"
 
 
 @dataclass
@@ -658,7 +661,7 @@ class Loop:
         if i in self.holding:
             self.holding.discard(i)
             if not self.holding:
-                self.summary.edited_frames_done_seconds = self.event("edited frames done",
+                self.summary.edited_frames_done_seconds = self.event(EDITED_FRAMES_DONE,
                                                                      frames=tuple(self.summary.edited_frames))
 
     def event(self, kind: str, item=None, frames: tuple[int, ...] = ()) -> float:

@@ -11,8 +11,8 @@ The rule is the reader's, so that it holds on every store, an object store witho
 writes included: a reader takes only what the newest generation wrote, and ignores every older
 generation's files. (The manifest's newest generation starts with a snapshot of the state it took
 over, so nothing it stands on is in an older generation's files; dcsflow.engine.manifest.) Files
-of a store from before generations (``seg-<seq>.jsonl``, ``last_run.json``) are generation 0 and
-read as they always were.
+of a store from before generations (``seg-<seq>.jsonl``, ``last_run.json``) are generation 0:
+every segment replays, with no snapshot.
 
 The journal needs no fence: it holds the users' edits, and a driver only reads it.
 """
@@ -30,9 +30,9 @@ def segment_name(generation: int, seq: int) -> str:
     return f"seg-g{generation:06d}-{seq:08d}.jsonl" if generation else f"seg-{seq:08d}.jsonl"
 
 
-def record_name(stem: str, generation: int, ext: str = "json") -> str:
+def record_name(stem: str, generation: int) -> str:
     """A whole record's file name (``last_run-g000003.json``; generation 0: ``last_run.json``)."""
-    return f"{stem}-g{generation:06d}.{ext}" if generation else f"{stem}.{ext}"
+    return f"{stem}-g{generation:06d}.json" if generation else f"{stem}.json"
 
 
 def generation(name: str) -> int:

@@ -137,8 +137,9 @@ class Lease:
         while not self._stop.wait(self.seconds / 3):
             try:
                 gens = self._generations()
-                if gens and gens[-1] != self.name:
-                    self._lost = f"another run took it{_who(self._read(gens[-1]))}"
+                if gens[-1:] != [self.name]:  # another run's lease, or none: one that took it has removed ours
+                    self._lost = (f"another run took it{_who(self._read(gens[-1]))}" if gens else
+                                  "another run took it and has finished")
                     return
                 renewed = self._record | {"expires": time.time() + self.seconds}
                 self.folder.write(self.name, json.dumps(renewed).encode())

@@ -338,7 +338,9 @@ def node_records(engine_dir) -> dict[str, dict]:
         segs = _standing(folder)
         if segs is not None:
             break
-    for _, text in segs or ():
+    else:
+        raise StoreError(f"{folder}: the manifest's segments kept changing while it was read; try again")
+    for _, text in segs:
         for line in text.splitlines():
             try:
                 r = json.loads(line)

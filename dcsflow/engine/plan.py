@@ -370,9 +370,14 @@ def edited_frames(plan: Plan, manifest: Manifest) -> list[int]:
         for it in np_.items:
             rec = records.get(it.chunk)
             if rec is not None:
-                now = {str(f): np_.journal_digests[f].hex()[:8] for f in as_run(it, manifest).journal_frames}
+                now = journal_reads(np_, as_run(it, manifest).journal_frames)
                 out |= _edited_frames(rec.reads, {"journal": now})
     return sorted(out)
+
+
+def journal_reads(np_: NodePlan, frames) -> dict[str, str]:
+    """How an item's record says which journal edits it read: frame -> the edit's short digest."""
+    return {str(f): np_.journal_digests[f].hex()[:8] for f in frames}
 
 
 def partial(plan: Plan, item: PlannedItem, before: dict, now: dict) -> list[tuple[int, int]] | None:
@@ -437,7 +442,7 @@ def item_key(plan: Plan, item: PlannedItem, manifest: Manifest) -> tuple[str, di
     if item.journal_frames:
         jd = {f: np_.journal_digests[f] for f in item.journal_frames}
         parts.append(b"journal:" + b"".join(f.to_bytes(8, "little") + d for f, d in jd.items()))
-        reads["journal"] = {str(f): d.hex()[:8] for f, d in jd.items()}
+        reads["journal"] = journal_reads(np_, item.journal_frames)
     if item.state:
         st = manifest.node(item.node)
         prev = item.frames[0] - 1

@@ -92,7 +92,10 @@ def _footprint_params(bound) -> dict:
         params["halo"] = fp.halo
     elif fp.name == "reference":
         params["reference"] = list(fp.frames)
-    elif fp.name in ("segmented", "outward"):  # outward from the demo's neutral frame 0: segmented from 0
+    elif fp.name in ("segmented", "outward"):
+        if fp.name == "outward" and fp.anchor != 0:  # outward from frame 0 is segmented; from another frame is not
+            raise ValueError(f"{bound.id}: the replay stands in for an outward footprint from frame 0 only "
+                             f"(its anchor is frame {fp.anchor})")
         params["footprint"] = "segmented"
         params["keyframes"] = list(bound.node.keyframes(bound.params))
     return params

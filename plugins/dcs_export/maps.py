@@ -25,8 +25,8 @@ class MapFiles(Node):
               Port("mask", "texture.mask", "where it was measured: written beside it", optional=True))
     outputs = (Port("files", "files", "the EXR images and maps.json"),)
     params = (FOLDER, DIGITS,
-              Param("pixel_type", "str", "half", "the EXR's pixels: half (16-bit: steps of 0.5 um up to 0.5 mm, "
-                    "2 um up to 2 mm, far below a scan's noise) or float (32-bit)", choices=tuple(EXR_PIXELS)),
+              Param("pixel_type", "str", "half", "the EXR's pixels: half (16-bit: steps of 0.25 um up to 0.5 mm, "
+                    "1 um up to 2 mm, far below a scan's noise) or float (32-bit)", choices=tuple(EXR_PIXELS)),
               Param("tiles", "list", [1001], "the UDIM tiles of the maps, in their order (as texture.displacement's "
                     "param 'tiles')", item_kind="int", min=1001, max=1999))
 

@@ -57,14 +57,20 @@ def ufbx_skin_weights(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
 def _ufbx_skin_weights(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     import ufbx
     scene = ufbx.load_file(str(path), strict=True)
-    mesh = scene.meshes[0]
-    clusters = mesh.skin_deformers[0].clusters
+    meshes = scene.meshes
+    mesh = meshes[0]
+    deformers = mesh.skin_deformers
+    deformer = deformers[0]
+    clusters = deformer.clusters
     out = {}
     for i in range(len(clusters)):
         c = clusters[i]
-        out[c.bone_node.name] = (np.array(list(c.vertices)), np.array(list(c.weights)))
-        del c
-    del clusters, mesh, scene
+        bone = c.bone_node
+        out[bone.name] = (np.array(list(c.vertices)), np.array(list(c.weights)))
+        del bone, c
+    # every wrapper held until here and freed before the one it came from: a wrapper outliving its
+    # parent (a temporary such as mesh.skin_deformers[0]) crashes ufbx's bindings when it goes
+    del clusters, deformer, deformers, mesh, meshes, scene
     return out
 
 

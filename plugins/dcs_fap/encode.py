@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
-from dcsflow.face import fap, landmarks
+from dcsflow.face import fap, landmarks, norms
 
 
 def landmark_ids(params, spec) -> landmarks.LandmarkSet:
@@ -18,7 +18,7 @@ def landmark_ids(params, spec) -> landmarks.LandmarkSet:
         raise SpecError(str(e)) from None
 
 
-#: inner lips further apart than this share of the eye separation (the eye corners' midpoints) on the
+#: inner lips further apart than this share of the eye separation (ES, its pupils or eye corners) on the
 #: neutral frame: its mouth is open. MPEG-4's neutral face has the lips in contact (ISO/IEC 14496-2,
 #: Annex C); on the synthetic performance's faces the neutral's inner lips are 0.01 to 0.04 apart,
 #: speech and open smiles 0.13 and more (jawOpen 0.18 with a smile: 0.13 to 0.17; jawOpen 0.5:
@@ -27,16 +27,15 @@ LIPS_APART = 0.08
 
 
 def lips_apart(xyz: np.ndarray, lmset: landmarks.LandmarkSet) -> tuple[float, float] | None:
-    """The inner lips' gap (2.2 to 2.3) in mm and as a share of the eye separation, or None where
-    the set or the frame lacks the points."""
-    need = ("2.2", "2.3", "3.7", "3.8", "3.11", "3.12")
-    if not all(lmset.has(i) for i in need):
+    """The inner lips' gap (2.2 to 2.3) in mm and as a share of the eye separation
+    (dcsflow.face.norms), or None where the set or the frame lacks the points."""
+    if not (lmset.has("2.2") and lmset.has("2.3")):
         return None
-    p = {i: np.asarray(xyz[lmset.index(i)], float) for i in need}
-    if not all(np.isfinite(v).all() for v in p.values()):
+    eyes = norms.eye_separation(xyz, lmset)
+    lips = np.asarray(xyz[lmset.indices(["2.2", "2.3"])], float)
+    gap = float(np.linalg.norm(lips[0] - lips[1]))
+    if eyes is None or not np.isfinite(gap):
         return None
-    gap = float(np.linalg.norm(p["2.2"] - p["2.3"]))
-    eyes = float(np.linalg.norm((p["3.7"] + p["3.11"]) / 2 - (p["3.8"] + p["3.12"]) / 2))
     return gap, gap / max(eyes, 1e-9)
 
 

@@ -17,7 +17,7 @@ from .take import MarkupError
 
 LOG = "markup-rerun.log"
 #: how the line `dcsflow run` prints when every item holding an edited frame has finished begins
-EDITED_DONE = "edited frames done:"
+EDITED_DONE = f"{dcsflow.EDITED_FRAMES_DONE}:"
 
 
 class Rerun:

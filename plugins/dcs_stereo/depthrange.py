@@ -26,7 +26,8 @@ PERCENTILES = (1.0, 99.0)
 MARGIN = 0.15            # the range reaches this fraction of the percentiles' depths beyond them (the features
                          # miss the surfaces that turn away: on the synthetic rig the far ones lie 6-12 % beyond)
 CLUSTER_GAP = 0.05       # sorted depths further apart than this fraction of their depth: another cluster
-SUBJECT_SHARE = 0.2      # the nearest cluster with this share of the matches is the subject's
+SUBJECT_SHARE = 0.05     # the nearest cluster with this share of the matches (and MIN_MATCHES) is the subject's:
+                         # a textured wall behind a face can hold most of the features
 SAMPLE_FRAME = 0         # the frame whose features find the ranges
 EDGE = 0.02              # a depth this fraction of a limit from it, or beyond, is at the limit
 CROWD_SHARE = 0.02       # more of a pod's depths than this at a limit: a warning
@@ -68,11 +69,16 @@ def _best(query: np.ndarray, train: np.ndarray, mask: np.ndarray) -> dict[int, i
     return found
 
 
+def known(depths: np.ndarray) -> np.ndarray:
+    """The depths that are known (finite and ahead: 0 and NaN mean unknown)."""
+    return depths[np.isfinite(depths) & (depths > 0)]
+
+
 def found_range(depths: np.ndarray, where: str) -> tuple[float, float]:
     """(near, far) mm around the depths: their PERCENTILES widened by MARGIN, rounded outwards to
     two significant digits and a half (so that frames of one scene share one range); PairError
     naming ``where`` if there are too few."""
-    depths = depths[np.isfinite(depths) & (depths > 0)]
+    depths = known(depths)
     if len(depths) < MIN_MATCHES:
         raise PairError(f"{where}: only {len(depths)} features matched across the pair ({MIN_MATCHES} needed) to "
                         "find its depth range: give near_mm and far_mm")
@@ -81,14 +87,14 @@ def found_range(depths: np.ndarray, where: str) -> tuple[float, float]:
 
 
 def subject_depths(depths: np.ndarray) -> np.ndarray:
-    """The depths of the nearest cluster holding SUBJECT_SHARE of them (the whole set where none
-    does): clusters are the runs of the sorted depths whose neighbours lie within CLUSTER_GAP of
+    """The depths of the nearest cluster holding SUBJECT_SHARE of them and MIN_MATCHES (the whole
+    set where none does): clusters are the runs of the sorted depths whose neighbours lie within CLUSTER_GAP of
     each other, in proportion to their depth (single-linkage on log depth), so that a background a
     metre behind the face, and the odd mismatch between them, fall outside the face's."""
     d = np.sort(depths)
     breaks = np.flatnonzero(np.diff(np.log(d)) > np.log1p(CLUSTER_GAP)) + 1
     for run in np.split(d, breaks):
-        if len(run) >= SUBJECT_SHARE * len(d):
+        if len(run) >= max(MIN_MATCHES, SUBJECT_SHARE * len(d)):
             return run
     return d
 
@@ -112,7 +118,7 @@ class DepthLimit(Param):
 def crowding(depths: np.ndarray, near: float, far: float) -> dict[str, float]:
     """{"near": share, "far": share} of the depths (mm, 0 or NaN unknown) that lie within EDGE of
     each limit or beyond it."""
-    d = depths[np.isfinite(depths) & (depths > 0)]
+    d = known(depths)
     if not len(d):
         return {"near": 0.0, "far": 0.0}
     return {"near": float(np.mean(d <= near * (1 + EDGE))), "far": float(np.mean(d >= far * (1 - EDGE)))}
@@ -154,7 +160,7 @@ def pod_range(pod: int, left, right, left_image: np.ndarray, right_image: np.nda
         raise PairError(f"pod {pod}: its depth range {out['near_mm']:g} to {out['far_mm']:g} mm is empty (the "
                         "given limit lies beyond the found one): give both near_mm and far_mm")
     if len(depths) >= MIN_MATCHES:
-        subject = subject_depths(depths[np.isfinite(depths) & (depths > 0)]) if out["found"] else depths
+        subject = subject_depths(known(depths)) if out["found"] else depths
         warn_if_left_out(warn, depths, subject, pod)
         warn_if_crowded(warn, f"the features matched in frame {SAMPLE_FRAME}", subject, out["near_mm"],
                         out["far_mm"], pod, SAMPLE_FRAME)
@@ -164,7 +170,7 @@ def pod_range(pod: int, left, right, left_image: np.ndarray, right_image: np.nda
 def warn_if_left_out(warn: Callable, depths: np.ndarray, subject: np.ndarray, pod: int) -> None:
     """``warn(text, frame, values)`` when more than CROWD_SHARE of the matched depths lie outside
     the subject's cluster (a background, or another thing in view), which the found range leaves out."""
-    d = depths[np.isfinite(depths) & (depths > 0)]
+    d = known(depths)
     share = 1 - len(subject) / max(1, len(d))
     if share > CROWD_SHARE:
         beyond = np.setdiff1d(d, subject)

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dcsflow import FrameSpec, Node, Param, Port
+from dcsflow import FrameSpec, Node, Param, Port, SpecError
 from dcsflow.face.surface import Surface, vertex_normals
 
 from .atlas import Atlas
@@ -131,7 +131,7 @@ class Displacement(Node):
     version = 1
     doc = ("Each frame's displacement map of a fixed-topology mesh (the conformed or smoothed head) in its UV atlas: "
            "at every texel the signed distance (mm, positive outwards) along the mesh's interpolated normal to the "
-           "frame's scan, the nearer hit of a ray each way within 'max_mm'; texels with no hit marked 0 in 'mask' "
+           "frame's scan, the first hit of one ray cast from 'max_mm' behind, within 2 'max_mm'; texels with no hit marked 0 in 'mask' "
            "and filled from their neighbours (pull-push), gutters too.")
     inputs = (Port("mesh", "mesh.sequence", "the mesh per frame, mm, in the scan's frame"),
               Port("topology", "mesh.topology", "its faces and UV layout"),
@@ -153,7 +153,10 @@ class Displacement(Node):
     def specs(self, params, inputs, types):
         check_tiles(params)
         mesh, scan = inputs["mesh"], inputs["scan"]
-        n = min(mesh.n_frames, scan.n_frames)
+        if mesh.n_frames != scan.n_frames:
+            raise SpecError(f"input 'mesh' has {mesh.n_frames} frames, input 'scan' {scan.n_frames}: give both of "
+                            "one take")
+        n = mesh.n_frames
         shape = (len(params["tiles"]), params["size"], params["size"])
         return {"displacement": FrameSpec(n, shape, "float32", fps=mesh.fps),
                 "mask": FrameSpec(n, shape, "uint8", fps=mesh.fps),
