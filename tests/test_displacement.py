@@ -72,7 +72,8 @@ nodes:
   - {{id: scan, type: test.displaced, truth: [mesh], inputs: {{mesh: performance.mesh, topology: performance.topology}}}}
   - {{id: detail, type: texture.displacement, truth: [mesh], params: {{size: {size}, tiles: {tiles}, max_mm: 1.0}},
      inputs: {{mesh: performance.mesh, topology: performance.topology, scan: scan.scan}}}}
-  - {{id: maps, type: export.maps, params: {{pixel_type: {pixel}, tiles: {tiles}}}, inputs: {{displacement: detail.displacement, mask: detail.mask}}}}
+  - {{id: maps, type: export.maps, params: {{pixel_type: {pixel}}}, inputs: {{displacement: detail.displacement, mask: detail.mask,
+     info: detail.info}}}}
 """
 
 

@@ -22,24 +22,23 @@ class MapFiles(Node):
            "mask.<tile>.<frame>.exr (1 where the scan was measured, 0 where the map is filled) and "
            "<folder>/maps.json (tiles, size, units, channel, file names). Each image's top row is v = 1 of its tile.")
     inputs = (Port("displacement", "texture.displacement", "the displacement map per frame"),
-              Port("mask", "texture.mask", "where it was measured: written beside it", optional=True))
+              Port("mask", "texture.mask", "where it was measured: written beside it", optional=True),
+              Port("info", "texture.map_info", "the maps' tiles and size (texture.displacement's info)"))
     outputs = (Port("files", "files", "the EXR images and maps.json"),)
     params = (FOLDER, DIGITS,
               Param("pixel_type", "str", "half", "the EXR's pixels: half (16-bit: steps of 0.25 um up to 0.5 mm, "
-                    "1 um up to 2 mm, far below a scan's noise) or float (32-bit)", choices=tuple(EXR_PIXELS)),
-              Param("tiles", "list", [1001], "the UDIM tiles of the maps, in their order (as texture.displacement's "
-                    "param 'tiles')", item_kind="int", min=1001, max=1999))
+                    "1 um up to 2 mm, far below a scan's noise) or float (32-bit)", choices=tuple(EXR_PIXELS)))
 
     def specs(self, params, inputs, types):
         return {"files": FileSpec(inputs["displacement"].n_frames)}
 
     def compute(self, ctx):
         folder, digits, pixel = ctx.params["folder"] or ctx.node, ctx.params["digits"], ctx.params["pixel_type"]
-        tiles = list(ctx.params["tiles"])
+        tiles = list(ctx.static("info")["tiles"])
         displacement = ctx.read("displacement")
         if displacement.shape[1] != len(tiles):
-            raise ValueError(f"input 'displacement' has {displacement.shape[1]} tiles, param 'tiles' lists "
-                             f"{len(tiles)} ({tiles}): list the tiles texture.displacement was given")
+            raise ValueError(f"input 'displacement' has {displacement.shape[1]} tiles, input 'info' names "
+                             f"{len(tiles)} ({tiles}): connect the info of the node that made the maps")
         mask = ctx.read("mask") if ctx.connected("mask") else None
         for i, frame in enumerate(ctx.frames):
             for k, tile in enumerate(tiles):

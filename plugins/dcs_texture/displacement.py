@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dcsflow import FrameSpec, Node, Param, Port, SpecError
+from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
 from dcsflow.face.surface import Surface, vertex_normals
 
 from .atlas import Atlas
@@ -137,6 +137,7 @@ class Displacement(Node):
               Port("topology", "mesh.topology", "its faces and UV layout"),
               Port("scan", "scan", "the scan mesh per frame (scan.scan, or scan.overlap: where pods overlap)"))
     outputs = (Port("displacement", "texture.displacement", "the displacement map per frame, mm along the normal"),
+               Port("info", "texture.map_info", "its tiles, in the order of the maps, and size"),
                Port("mask", "texture.mask", "1 where the scan was hit, 0 where the map is filled"),
                Port("stats", "series", "coverage (the fraction of texels on the mesh the scan was hit at), mean and "
                     "RMS displacement over them (mm: a mean far from 0 is the mesh sitting off the scan)"))
@@ -158,9 +159,12 @@ class Displacement(Node):
                             "one take")
         n = mesh.n_frames
         shape = (len(params["tiles"]), params["size"], params["size"])
-        return {"displacement": FrameSpec(n, shape, "float32", fps=mesh.fps),
+        return {"info": StaticSpec(n), "displacement": FrameSpec(n, shape, "float32", fps=mesh.fps),
                 "mask": FrameSpec(n, shape, "uint8", fps=mesh.fps),
                 "stats": FrameSpec(n, (len(STAT_LABELS),), "float64", labels=STAT_LABELS, fps=mesh.fps)}
+
+    def compute_static(self, ctx):
+        return {"info": {"tiles": list(ctx.params["tiles"]), "size": ctx.params["size"]}}
 
     def compute(self, ctx):
         p = ctx.params

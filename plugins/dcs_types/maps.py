@@ -18,6 +18,8 @@ MAP_TYPES = (
              "tiles, rows from the top of each tile): mm along the mesh's normal, positive outwards; filled where "
              "not measured (its texture.mask says where it was)", "float32", ("T", "S", "S"), units="mm",
              step=DISPLACEMENT_STEP_MM, bounds=DISPLACEMENT_BOUNDS),
+    PortType("texture.map_info", "static", "what a map atlas is: {tiles: its UDIM tiles in the order of the maps' "
+             "first dimension, size: texels a side}"),
     PortType("texture.mask", "frames", "where a map of a UV atlas was measured [tiles, S, S]: 1 measured, 0 filled "
              "from its neighbours (or off the mesh)", "uint8", ("T", "S", "S")),
 )
