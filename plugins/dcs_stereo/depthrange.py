@@ -131,8 +131,8 @@ def warn_if_crowded(warn: Callable, what: str, depths: np.ndarray, near: float, 
         if share > CROWD_SHARE:
             value = near if limit == "near" else far
             warn(f"pod {pod}: {100 * share:.1f} % of {what} lie at the {limit} limit of its depth range "
-                 f"({near:g} to {far:g} mm) or beyond: the face, or what is behind it, may reach past it (widen "
-                 f"{limit}_mm, or leave it 'auto')", frame, {"pod": pod, "limit": limit, "limit_mm": value, "share": share,
+                 f"({near:g} to {far:g} mm) or beyond: the face may reach past it (widen {limit}_mm, or "
+                 "leave it 'auto')", frame, {"pod": pod, "limit": limit, "limit_mm": value, "share": share,
                                              "near_mm": near, "far_mm": far})
 
 
