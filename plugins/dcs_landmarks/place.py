@@ -10,6 +10,7 @@ from dcsflow import Node, Param, Port, SpecError, StaticSpec
 from dcsflow.face import meshio
 from dcsflow.face.camera import cameras_of
 from dcsflow.face import align, landmarks, norms, placement
+from dcsflow.face.units import MM_PER_UNIT
 from dcsflow.face.surface import Surface
 
 from .common import NEUTRAL_FRAME, SET_PARAMS, check_neutral_frame, fitter, landmark_set
@@ -34,14 +35,11 @@ def _base(params, lmset: landmarks.LandmarkSet):
     return mesh.vertices.astype(np.float64), placement.positions(lmset, mesh.vertices.astype(np.float64))
 
 
-UNIT_SCALES = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
-
-
 def _scale(units: str, vertices: np.ndarray) -> tuple[float, str]:
     """(millimetres per scan unit, the unit's name) from param 'units'."""
     if units == "auto":
         return placement.units_of(vertices)
-    return UNIT_SCALES[units], units
+    return MM_PER_UNIT[units], units
 
 
 def _warn_if_another_scale_fits(ctx, frame: int, surface: Surface, vertex_ids, cams) -> None:
