@@ -1,5 +1,6 @@
 import hashlib
 import os
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -116,15 +117,32 @@ def tracked_take(tmp_path_factory):
     return tmp, g
 
 
+def _group(item) -> str:
+    """The xdist group of a test: "tracked_take" for the tests that need the tracked take, else its file's."""
+    return "tracked_take" if "tracked_take" in getattr(item, "fixturenames", ()) else item.module.__name__
+
+
 def pytest_collection_modifyitems(items):
     """The tests that need the tracked take are slow (it takes two to three minutes to build). For
     ``-n 2`` (pytest-xdist, ``--dist loadgroup``) they run on one worker, so it is built once;
-    every other file's tests stay together, so a module's own fixture is built once too."""
-    for item in items:
-        fixtures = getattr(item, "fixturenames", ())
-        if "tracked_take" in fixtures:
+    every other file's tests stay together, so a module's own fixture is built once too.
+
+    xdist hands the groups out in the order of their first test (``--no-loadscope-reorder``, in
+    pyproject.toml), so the groups are put in the order the longest run should start first: the
+    tracked take's (the longest chain: it starts at once on one worker while the other takes the
+    rest), then the groups with the most tests marked slow, then the most tests, so that no long
+    group starts last and leaves the other worker idle. Within a group the tests keep their order."""
+    groups = [_group(item) for item in items]
+    slow, size = Counter(), Counter(groups)
+    for item, group in zip(items, groups):
+        if group == "tracked_take":
             item.add_marker(pytest.mark.slow)
-        item.add_marker(pytest.mark.xdist_group("tracked_take" if "tracked_take" in fixtures else item.module.__name__))
+        item.add_marker(pytest.mark.xdist_group(group))
+        slow[group] += item.get_closest_marker("slow") is not None
+    first = {group: i for i, group in reversed(list(enumerate(groups)))}
+    rank = {group: (group != "tracked_take", -slow[group], -size[group], first[group]) for group in size}
+    order = sorted(range(len(items)), key=lambda i: (rank[groups[i]], i))
+    items[:] = [items[i] for i in order]
 
 
 @pytest.fixture(scope="session")
