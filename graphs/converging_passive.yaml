@@ -2,7 +2,9 @@
 # on a face 400-600 mm away (three 1024x1024 colour cameras in a row 115 mm apart, the side ones
 # turned in 20 degrees, each neighbouring pair a pod), with the studio's wall a few metres behind.
 # Only params of capture.yaml's nodes are set; each value was measured on the synthetic rig filming
-# such a take (benchmark stereo.real_rig; docs/sources.md, "A real passive rig, step by step").
+# such a take (benchmark stereo.real_rig; docs/sources.md, "A real passive rig, step by step"): the
+# depth range on the row of three cameras itself, the other values' sweeps (their figures below) on
+# two pods of two cameras each, 115 mm apart and turned in 10 degrees, that stood in for it.
 #
 # Give the take folder as for capture.yaml, in an overlay of this one:
 #
@@ -15,11 +17,10 @@ extends: passive.yaml
 override:
   stereo:
     params:
-      # the face's depths along each pod's left camera: found from the features, the range reaches
-      # past the wall behind the head (and a few mismatched features) to more disparities than a
-      # pod may search; the head at 400-600 mm lies well inside this one, and the wall outside it
-      near_mm: 350
-      far_mm: 750
+      # near_mm and far_mm are left to be found (capture.yaml's 'auto'): the nearest cluster of the
+      # features matched is the face's (400-675 mm in one pod, 375-680 in the other, the head's true
+      # depths 430-655), the wall 2 m behind it another, left out; the fixed 350-750 covered 87.4 %
+      # of the seen face, the range found 87.6 % (2 frames)
       # skin in focus at 0.34 mm a pixel shows pores and freckles a pixel or two across (the
       # synthetic rig's skin_detail): a 7 px window holds enough of them and reaches less far
       # across the face's edges than passive.yaml's 9 (13 px: 75.4 % of the seen face covered,

@@ -1,7 +1,8 @@
 """A camera of the rig that serves several pods (a converging rig's middle camera): the
 calibration's shared form (each camera once, pods naming them) read and written, its errors, a
 take folder whose middle camera's images serve two pods read once per frame by capture.images, and
-dcsflow calibrate solving each camera of a board take once."""
+dcsflow calibrate solving each camera of a board take once, and synthetic.rig's row of cameras
+shared between pods, each rendered once, through stereo."""
 
 import json
 import shutil
@@ -18,6 +19,7 @@ from dcsflow.face.camera import cameras_of, shared_form
 from dcs_calibrate import accuracy
 from dcs_calibrate.bench import SHARED_PODS, converging_rig, write_board_take
 from dcs_calibrate.commands import write
+from dcs_synthetic import rig as synthetic_rig
 from conftest import write_graph
 
 SIZE, FRAMES = 320, 8   # small images, few frames: each camera must see the board in 5
@@ -135,3 +137,80 @@ nodes:
     assert np.array_equal(mono[:, 1], np.stack([cv2.cvtColor(m[..., ::-1], cv2.COLOR_BGR2GRAY) for m in middle]))
     depth = root["nodes/stereo/depth"][...]
     assert depth.shape == (2, 2, SIZE, SIZE) and all((depth[:, p] > 0).mean() > 0.05 for p in range(2))
+
+
+#: a small row of three cameras 115 mm apart, the side ones turned in 20 degrees, 500 mm from the
+#: face (benchmark stereo.real_rig's rig at a quarter of its pixels, a wall 2 m behind)
+ROW = ("layout: row, pods: 2, distance_mm: 500.0, baseline_mm: 115.0, toe_in_deg: 20.0, width: 256, height: 256, "
+       "focal_mm: 8.0, pixel_um: 22.0, background_mm: 2000.0, projector_power: 0.0, ambient: 0.8")
+ROW_PODS = [{"left": "camera0", "right": "camera1", "colour": "camera0"},
+            {"left": "camera1", "right": "camera2", "colour": "camera1"}, {"colour": "camera2"}]
+
+
+@pytest.fixture(scope="module")
+def row_take(tmp_path_factory):
+    """One frame of the synthetic row rig and stereo on it: (store root, the cameras each render
+    cast rays from, in order)."""
+    tmp = tmp_path_factory.mktemp("row")
+    g = write_graph(tmp, f"""\
+dcsflow: 1
+nodes:
+  - {{id: performance, type: synthetic.performance, params: {{frames: 1}}}}
+  - {{id: rig, type: synthetic.rig, params: {{{ROW}}},
+     inputs: {{mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}}}
+  - {{id: stereo, type: stereo.sgbm, params: {{block_size: 7, near_mm: 350, far_mm: 750}},
+     inputs: {{mono: rig.mono, colour: rig.colour, calibration: rig.calibration}}}}
+""")
+    cast, hits = [], synthetic_rig.Renderer.hits
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(synthetic_rig.Renderer, "hits", lambda self, cam: cast.append(cam.name) or hits(self, cam))
+        assert cli.main(["run", str(g), "--store", str(tmp / "t.dcs"), "--out", str(tmp / "out")]) == 0
+    return zarr.open_group(str(tmp / "t.dcs"), mode="r"), cast
+
+
+def test_the_row_rig_writes_each_camera_once_and_its_pods_naming_them(row_take, tmp_path):
+    from dcsflow import Store
+    calib = Store.open(str(row_take[0].store.root)).read_static("rig", "calibration")
+    shared = shared_form(calib)
+    assert [c["name"] for c in shared["cameras"]] == ["camera0", "camera1", "camera2"]
+    assert shared["pods"] == ROW_PODS
+    again = calibfiles.read_calibration(write(calib, tmp_path / "calibration.json", "json"))
+    assert again["cameras"] == calib["cameras"]   # as capture.images would read it from a take folder
+    middle = {c.name: c for c in cameras_of(calib)}
+    assert np.array_equal(middle["pod0.right"].R, middle["pod1.left"].R) and middle["pod1.left"].rig_camera == "camera1"
+    turned = [np.degrees(np.arccos(c["R"][2][2] * -1)) for c in shared["cameras"]]   # each axis against -z
+    assert np.allclose(turned, [20.0, 0.0, 20.0], atol=1e-6)
+
+
+def test_the_row_rig_renders_each_camera_once_a_frame_and_shares_its_images(row_take):
+    root, cast = row_take
+    assert sorted(cast) == ["camera0", "camera1", "camera2"]   # one frame: one render each, the middle's too
+    mono, colour, depth = (root[f"nodes/rig/{k}"][...] for k in ("mono", "colour", "depth"))
+    assert mono.shape == (1, 4, 256, 256) and colour.shape == (1, 3, 256, 256, 3)
+    assert np.array_equal(mono[:, 1], mono[:, 2]) and np.array_equal(depth[:, 1], depth[:, 2])
+    assert not np.array_equal(mono[:, 0], mono[:, 1])
+    for k, cam in enumerate((0, 1, 1, 2)):   # each pod's mono image is its camera's colour image's grey
+        assert np.array_equal(mono[0, k], cv2.cvtColor(colour[0, cam], cv2.COLOR_RGB2GRAY)), k
+
+
+def test_a_pair_sharing_the_middle_camera_gives_depth_near_the_truth(row_take):
+    from dcsflow.face import seen
+    from dcsflow import Store
+    root, _ = row_take
+    st = Store.open(str(root.store.root))
+    err, valid = seen.depth_errors(st.read_static("rig", "calibration"), st.read_frames("rig", "depth", range(1)),
+                                   st.read_frames("stereo", "depth", range(1)), st.read_frames("performance", "mesh",
+                                                                                                range(1)))
+    assert valid > 0.7 and np.median(np.abs(err)) < 1.0, (valid, np.median(np.abs(err)))
+
+
+def test_the_row_rig_films_no_board(tmp_path, capsys):
+    g = write_graph(tmp_path, f"""\
+dcsflow: 1
+nodes:
+  - {{id: board, type: synthetic.board, params: {{frames: 1}}}}
+  - {{id: rig, type: synthetic.rig, params: {{{ROW}}}, inputs: {{board: board.board, board_pose: board.pose}}}}
+""")
+    assert cli.main(["run", str(g), "--store", str(tmp_path / "t.dcs")]) == 2
+    err = capsys.readouterr().err
+    assert "layout 'row' films a subject" in err and "Traceback" not in err

@@ -53,6 +53,6 @@ def test_plugins_say_which_outputs_are_truth(capsys):
     assert cli.main(["plugins", "--json"]) == 0
     nodes = {n["type"]: n for n in json.loads(capsys.readouterr().out)["nodes"]}
     truth = lambda t: {p["name"] for p in nodes[t]["outputs"] if p.get("truth")}
-    assert truth("synthetic.performance") == {"mesh", "landmarks", "pose", "weights", "shapes", "faps"}
+    assert truth("synthetic.performance") == {"mesh", "landmarks", "pose", "weights", "shapes", "faps", "wrinkles"}
     assert truth("synthetic.rig") == {"depth"}
     assert truth("stereo.sgbm") == set()

@@ -169,7 +169,7 @@ def _with_wls(params, make):
 
 class SGBM(_Stereo):
     type = "stereo.sgbm"
-    version = 6
+    version = 7
     doc = ("Semi-global matching (OpenCV, 3-way) per pod, left-right checked, refined to sub-pixel against the images "
            "and smoothed, to rig-frame points.")
     params = _COMMON
@@ -191,7 +191,7 @@ _BM_CHANGES = {"block_size": {"default": 11, "min": 5}, "edge_radius": {"default
 
 class BM(_Stereo):
     type = "stereo.bm"
-    version = 6
+    version = 7
     doc = "Block matching (OpenCV) per pod: faster and coarser than stereo.sgbm; the same outputs."
     params = tuple(dataclasses.replace(p, **_BM_CHANGES.get(p.name, {})) for p in _COMMON)
 

@@ -204,12 +204,11 @@ def speed(quick: bool):
 
 
 #: a real studio's passive rig, as synthetic.rig params: three 1024x1024 colour cameras in a row 115 mm
-#: apart, the side ones turned in 20 degrees, the face 500 mm away, a wall 2 m behind it, no
-#: projector, even room light. A camera cannot stand in two pods, so each neighbouring pair is a pod
-#: of its own (two pods 6.6 degrees either side of the head, their cameras turned in 10 degrees from
-#: the pod's axis: 20 degrees between them), colour from each pod's left camera. The lens (8 mm on
-#: 5.5 um pixels, a field of 39 degrees) is one such a rig might have: the studio's own is not known.
-REAL_RIG = ("pods: 2, arc_deg: 26.4, distance_mm: 500.0, baseline_mm: 115.0, toe_in_deg: 10.0, colour_at: left, "
+#: apart (layout 'row'), the side ones turned in 20 degrees, the face 500 mm away, a wall 2 m behind
+#: it, no projector, even room light; each neighbouring pair a pod, so the middle camera is the right
+#: camera of one pod and the left of the other. The lens (8 mm on 5.5 um pixels, a field of 39
+#: degrees) is one such a rig might have: the studio's own is not known.
+REAL_RIG = ("layout: row, pods: 2, distance_mm: 500.0, baseline_mm: 115.0, toe_in_deg: 20.0, "
             "width: 1024, height: 1024, focal_mm: 8.0, pixel_um: 5.5, background_mm: 2000.0, "
             "projector_power: 0.0, ambient: 0.8, skin_detail: true")
 CONVERGING_PASSIVE = Path(__file__).resolve().parents[2] / "graphs" / "converging_passive.yaml"
@@ -261,8 +260,9 @@ def real_rig(quick: bool):
                                  st.read_frames("landmarks", "landmarks", every),
                                  st.read_frames("landmarks", "confidence", every), landmarks.load_set())
     seconds = sum(summary.nodes[n].seconds for n in ("stereo", "scan")) / frames
-    return [at_most(f"2 converging passive pods 1024x1024, face at 500 mm, wall 2 m behind ({frames} frames): "
-                    "scan's median distance to the true head", float(np.median([g.median_mm for g in got])), 0.5, "mm"),
+    return [at_most(f"3 converging passive cameras 1024x1024 in 2 pods, face at 500 mm, wall 2 m behind "
+                    f"({frames} frames): scan's median distance to the true head",
+                    float(np.median([g.median_mm for g in got])), 0.5, "mm"),
             Figure("the same: 95th percentile", round(float(np.median([g.p95_mm for g in got])), 3), "mm",
                    "(for information)", True),
             at_least("the same: seen face vertices within 2 mm of the scan", 100 * float(np.mean([g.coverage for g in got])),
@@ -278,6 +278,7 @@ BENCHMARKS = [Benchmark("stereo.middlebury", "bad-1.0 and bad-2.0 on the Middleb
               covers=("dcs_synthetic", "dcsflow.face.camera")),
               Benchmark("stereo.speed", "stereo per frame on the synthetic rig", speed,
               covers=("dcs_synthetic",)),
-              Benchmark("stereo.real_rig", "a real studio's passive rig of converging pods near the face, through "
-                        "capture.yaml with graphs/converging_passive.yaml, against the truth", real_rig,
+              Benchmark("stereo.real_rig", "a real studio's passive rig near the face, three converging cameras in a row "
+                        "whose middle one serves both pods, through capture.yaml with graphs/converging_passive.yaml, "
+                        "against the truth", real_rig,
               covers=("dcs_synthetic", "dcs_mesh", "dcs_landmarks", "dcsflow.face"))]

@@ -25,7 +25,9 @@ MIN_MATCHES = 20         # fewer and the frame gives no range
 PERCENTILES = (1.0, 99.0)
 MARGIN = 0.15            # the range reaches this fraction of the percentiles' depths beyond them (the features
                          # miss the surfaces that turn away: on the synthetic rig the far ones lie 6-12 % beyond)
-CLUSTER_GAP = 0.05       # sorted depths further apart than this fraction of their depth: another cluster
+CLUSTER_GAP = 0.15       # sorted depths further apart than this fraction of their depth: another cluster (a face's
+                         # own features lie up to 12 % apart, front to cheeks, seen by converging cameras at 500 mm;
+                         # a wall a metre or more behind it, 100 % and more)
 SUBJECT_SHARE = 0.05     # the nearest cluster with this share of the matches (and MIN_MATCHES) is the subject's:
                          # a textured wall behind a face can hold most of the features
 SAMPLE_FRAME = 0         # the frame whose features find the ranges

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 
 from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec, lazy_import
-from dcsflow.face import anchored, fap, headpose, ict, landmarks
+from dcsflow.face import anchored, fap, headpose, ict, landmarks, topologyspec
 
 sparse = lazy_import("scipy.sparse")
 
-from . import script, skin, subject
+from . import script, skin, subject, wrinkles
 
 
 def _identity(params) -> np.ndarray:
@@ -86,9 +86,10 @@ def _landmarks(params) -> tuple[landmarks.LandmarkSet, np.ndarray]:
 
 class Performance(Node):
     type = "synthetic.performance"
-    version = 4
+    version = 5
     doc = ("A seeded performance of the ICT head (speech, blinks, brow raises, smiles, rigid head motion) "
-           "with its truth: meshes, landmarks, head pose, expression weights and reference FAPs per frame. "
+           "with its truth: meshes, landmarks, head pose, expression weights and reference FAPs per frame, and "
+           "with 'wrinkles' the depths of the expression folds finer than the mesh (synthetic.rig films them). "
            "Frame 'neutral_frame' (0 by default) is neutral and faces forward (+z).")
     outputs = (
         Port("mesh", "mesh.sequence", "true vertex positions, mm", truth=True),
@@ -101,6 +102,8 @@ class Performance(Node):
              truth=True),
         Port("faps", "faps", "reference MPEG-4 FAPs: the true landmarks with the true head pose removed", truth=True),
         Port("fapu", "fapu", "the neutral face the reference FAPs are measured against (frame 'neutral_frame')"),
+        Port("wrinkles", "series", "each expression fold's depth (mm; dcs_synthetic.wrinkles; 0 without param "
+             "'wrinkles')", truth=True),
     )
     params = (
         Param("frames", "int", 50, "frames in the take", min=1, max=1_000_000),
@@ -122,6 +125,9 @@ class Performance(Node):
               "which no basis shape has", min=0.0, max=20.0, units="mm"),
         Param("expression_warp", "float", 0.0, "bend each expression by a seeded smooth field of this fraction "
               "of its size, out of the fitted expressions' span", min=0.0, max=2.0),
+        Param("wrinkles", "bool", False, "expression folds finer than the mesh (forehead lines, crow's feet, "
+              "nasolabial folds, 0.5 to 1.4 mm deep; dcs_synthetic.wrinkles), for synthetic.rig to film from "
+              "output 'wrinkles'"),
         Param("subject_seed", "int", 0, "seed of the relief and the expression bends", min=0, max=2**31),
         Param("expression_seed", "int", 0, "seed of the performance", min=0, max=2**31),
         Param("speech", "bool", True, "perform speech-like jaw and lip motion"),
@@ -144,12 +150,15 @@ class Performance(Node):
         n, fps = params["frames"], params["fps"]
         if params["neutral_frame"] >= n:
             raise SpecError(f"param 'neutral_frame' = {params['neutral_frame']}, but the take has {n} frames")
-        return {"mesh": FrameSpec(n, (v, 3), "float32", fps=fps), "topology": StaticSpec(n), "albedo": StaticSpec(n),
+        _, faces, uv, faces_uv = ict.mesh()
+        topology = StaticSpec(n, labels=topologyspec.labels({"faces": faces, "uv": uv, "faces_uv": faces_uv}))
+        return {"mesh": FrameSpec(n, (v, 3), "float32", fps=fps), "topology": topology, "albedo": StaticSpec(n),
                 "shapes": StaticSpec(n),
                 "landmarks": FrameSpec(n, (len(lmset.ids), 3), "float32", labels=lmset.ids, fps=fps),
                 "pose": FrameSpec(n, (4, 4), "float64", fps=fps),
                 "weights": FrameSpec(n, (len(expression_names),), "float32", labels=expression_names, fps=fps),
-                "faps": FrameSpec(n, (68,), "int32", fps=fps), "fapu": StaticSpec(n, labels=lmset.ids)}
+                "faps": FrameSpec(n, (68,), "int32", fps=fps), "fapu": StaticSpec(n, labels=lmset.ids),
+                "wrinkles": FrameSpec(n, (len(wrinkles.NAMES),), "float32", labels=wrinkles.NAMES, fps=fps)}
 
     def _neutral(self, params) -> tuple[landmarks.LandmarkSet, np.ndarray, np.ndarray, fap.NeutralFace]:
         model = ict.load()
@@ -196,4 +205,7 @@ class Performance(Node):
         head_frame = (local[:, ids].astype(np.float64) - neutral.pivot) @ neutral.axes.T
         head_rot = neutral.axes @ rot @ neutral.axes.T
         faps = fap.faps_from_local(head_frame, head_rot, neutral, lmset)
-        return {"mesh": mesh, "landmarks": mesh[:, ids], "pose": pose, "weights": weights, "faps": faps}
+        folds = (wrinkles.depths(weights, model.expression_names) if p["wrinkles"] else
+                 np.zeros((len(t), len(wrinkles.NAMES)), np.float32))
+        return {"mesh": mesh, "landmarks": mesh[:, ids], "pose": pose, "weights": weights, "faps": faps,
+                "wrinkles": folds}

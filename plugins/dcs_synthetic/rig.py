@@ -10,6 +10,14 @@ Other rigs, off by default: pods whose cameras are turned in by a given angle (`
 colour from each pod's left camera (``colour_at``), and a textured wall behind the head
 (``background_mm``, subject.background_wall) that stereo sees beyond the depths it searches.
 
+A row of colour cameras shared between pods (``layout: row``): ``pods + 1`` cameras in a line
+across the head's front, ``baseline_mm`` apart, each neighbouring pair a pod, so that a camera
+inside the row is the right camera of one pod and the left of the next. Each camera is rendered
+once a frame, in colour (the skin's albedo under the room light and any projectors' dots), and its
+pods' mono images are that image's grey, as ``capture.images`` makes them from a take folder; the
+calibration names each pod's cameras by the rig camera they are (``Camera.rig_camera``, the
+shared form of dcsflow.face.camera).
+
 The skin's detail (``skin_detail``, off by default): the albedo every camera sees, colour and mono,
 multiplied at each ray's hit by the seeded texture of pores, freckles and mottling of
 dcs_synthetic.skin, read in the head's UV atlas at the hit (the topology's ``uv`` and
@@ -17,6 +25,10 @@ dcs_synthetic.skin, read in the head's UV atlas at the hit (the topology's ``uv`
 prefiltered to the camera's pixel. It is the rig's, not the performance's, because it is finer
 than the vertices the performance's per-vertex albedo lives on: only a hit has a point between
 them.
+
+The subject's wrinkles (input ``wrinkles``: synthetic.performance's fold depths per frame): the head
+cut finer near its folds and moved by them (dcs_synthetic.wrinkles), so the cameras, the projectors'
+light and shadows and the true depth all see the grooves as geometry.
 
 Where a camera's ray meets the inside of the head (through the eye sockets or an open mouth of
 the skin-only model) the pixel counts as unseen: depth 0 and dark, as an eye or mouth interior
@@ -39,11 +51,12 @@ import numpy as np  # noqa: E402
 from dcsflow.face import threads
 from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec, lazy_import
 from dcsflow.face.board import Board
-from dcsflow.face.camera import Camera, calibration_json, cameras_of, intrinsics, look_at, pixel_rays
+from dcsflow.face.camera import (Camera, calibration_json, cameras_of, intrinsics, look_at, pixel_rays, pod_cameras,
+                                 shared_form)
 from dcsflow.face.sampling import sample
 from dcsflow.face.surface import vertex_normals
 
-from . import boardview, skin, subject
+from . import boardview, skin, subject, wrinkles
 from .optics import sensor
 
 o3d = lazy_import("open3d")
@@ -52,7 +65,7 @@ TARGET = np.array([0.0, 10.0, 60.0])  # the point of the head the pods aim at (m
 _POOL = threads.pool(2, "rig")
 
 
-LAYOUTS = ("arc", "corners")
+LAYOUTS = ("arc", "corners", "row")
 COLOUR_PLACES = ("above", "left")
 CORNER_ELEVATION_DEG = 20.0   # the corners layout's high and low pods, above and below eye level
 
@@ -71,12 +84,26 @@ def pod_directions(params) -> list[tuple[float, float]]:
     return [(float(az), float(el)) for az in corners for el in high_low]
 
 
+def mono_lens(params) -> tuple[np.ndarray, np.ndarray]:
+    """(K, distortion) of the rig's mono lenses."""
+    f_px = params["focal_mm"] / (params["pixel_um"] / 1000.0)
+    return intrinsics(params["width"], params["height"], f_px), np.array([params["k1"], params["k2"], 0.0, 0.0, 0.0])
+
+
+def projector(name: str, pod: int, position: np.ndarray, params) -> Camera:
+    """A pod's dot projector at ``position``, aimed at the target."""
+    R, t = look_at(position, TARGET)
+    res = params["projector_px"]
+    return Camera(name, res, res, intrinsics(res, res, res / 2 / np.tan(np.deg2rad(14))), R, t, np.zeros(5), pod,
+                  "projector")
+
+
 def build_rig(params) -> tuple[list[Camera], list[Camera]]:
     """Cameras (pod-major: left, right, colour) and one projector per pod."""
+    if params["layout"] == "row":
+        return row_rig(params)
     w, h = params["width"], params["height"]
-    f_px = params["focal_mm"] / (params["pixel_um"] / 1000.0)
-    K = intrinsics(w, h, f_px)
-    dist = np.array([params["k1"], params["k2"], 0.0, 0.0, 0.0])
+    K, dist = mono_lens(params)
     cams, projs = [], []
     for i, (az, el) in enumerate(pod_directions(params)):
         d = params["distance_mm"]
@@ -89,11 +116,38 @@ def build_rig(params) -> tuple[list[Camera], list[Camera]]:
         colour = (left, dist) if params["colour_at"] == "left" else above
         for role, (R, t), lens in (("left", left, dist), ("right", right_cam, dist), ("colour", *colour)):
             cams.append(Camera(f"pod{i}.{role}", w, h, K, R, t, lens, i, role))
-        pc = centre - 1.2 * b * up
-        R, t = look_at(pc, TARGET)
-        res = params["projector_px"]
-        projs.append(Camera(f"pod{i}.projector", res, res, intrinsics(res, res, res / 2 / np.tan(np.deg2rad(14))),
-                            R, t, np.zeros(5), i, "projector"))
+        projs.append(projector(f"pod{i}.projector", i, centre - 1.2 * b * up, params))
+    return cams, projs
+
+
+def row_pods(names: list[str]) -> list[dict[str, str]]:
+    """The pods of a row of cameras (named left to right): each neighbouring pair a pod, its colour
+    camera its left one; the last camera, left of no pod, a pod of its colour camera alone."""
+    pairs = [{"left": a, "right": b, "colour": a} for a, b in zip(names, names[1:])]
+    return pairs + [{"colour": names[-1]}]
+
+
+def row_rig(params) -> tuple[list[Camera], list[Camera]]:
+    """The ``row`` layout: ``pods + 1`` cameras named ``camera0``, ``camera1``, ... from left to
+    right, in a line across the head's front ``distance_mm`` from the target, ``baseline_mm``
+    apart, all aimed at one point: the target, or with ``toe_in_deg`` the point where the end
+    cameras' axes cross when each is turned in by that angle (the middle of an odd row looks
+    straight ahead). Every pod's cameras (``row_pods``, camera.pod_cameras) and one projector per
+    stereo pod, below the middle of its pair."""
+    K, dist = mono_lens(params)
+    count, spacing = params["pods"] + 1, params["baseline_mm"]
+    centre = TARGET + np.array([0.0, 0.0, params["distance_mm"]])
+    R0, _ = look_at(centre, TARGET)
+    right, up, axis = R0[0], -R0[1], R0[2]
+    turn = params["toe_in_deg"]
+    half_width = spacing * (count - 1) / 2
+    aim = TARGET if turn is None else centre + axis * half_width / max(np.tan(np.deg2rad(turn)), 1e-9)
+    positions = [centre + (k * spacing - half_width) * right for k in range(count)]
+    rig = {f"camera{k}": Camera(f"camera{k}", params["width"], params["height"], K, *look_at(x, aim), dist)
+           for k, x in enumerate(positions)}
+    cams = pod_cameras(rig, row_pods(list(rig)))
+    projs = [projector(f"pod{i}.projector", i, (a + b) / 2 - 0.6 * spacing * up, params)
+             for i, (a, b) in enumerate(zip(positions, positions[1:]))]
     return cams, projs
 
 
@@ -141,6 +195,24 @@ def pinhole(cams: list[Camera], points: np.ndarray) -> np.ndarray:
         out[j, :, 0] = (x * P[0, 0] + y * P[0, 1] + z * P[0, 2] + P[0, 3]) / w
         out[j, :, 1] = (x * P[1, 0] + y * P[1, 1] + z * P[1, 2] + P[1, 3]) / w
     return out
+
+
+def room_light(hits: np.ndarray, first_lit: int, projs: list[Camera], slide: np.ndarray, p) -> np.ndarray:
+    """The light [n] on the surface points a camera sees (``hits`` [k, n]: their positions in the
+    first three rows, from row ``first_lit`` on how much each projector lights them): the dots of
+    every projector times ``projector_power``, plus the room light ``ambient``."""
+    dots = np.zeros(hits.shape[1], np.float32)
+    for j, px in enumerate(pinhole(projs, hits[:3].T)):
+        dots += sample(slide, px) * hits[first_lit + j]
+    dots *= p["projector_power"]
+    dots += p["ambient"]
+    return dots
+
+
+def axial_depth(cam: Camera, hits: np.ndarray) -> np.ndarray:
+    """The depth [n] along a camera's optical axis of the points (``hits``' first three rows) it sees."""
+    centre, axis = cam.centre.astype(np.float32), cam.R[2].astype(np.float32)
+    return (hits[0] - centre[0]) * axis[0] + (hits[1] - centre[1]) * axis[1] + (hits[2] - centre[2]) * axis[2]
 
 
 def interpolate(table, tri: np.ndarray, uv: np.ndarray) -> np.ndarray:
@@ -252,6 +324,39 @@ class SkinDetail:
             values[:, on] *= factor
 
 
+def film_row(r: Renderer, calib: dict, projs: list[Camera], slide: np.ndarray, rgb: np.ndarray,
+             detail: SkinDetail | None, n_head: int, p, frame: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One frame of the ``row`` layout: (mono [2 pods, H, W], colour [cameras, H, W, 3], true depth
+    [2 pods, H, W]), each of the rig's cameras rendered once, in colour (the albedo ``rgb`` [V, 3]
+    under ``room_light``), and its pods' mono images its grey; its true depth serves each of them."""
+    rig = [Camera.from_json(c) for c in shared_form(calib)["cameras"]]
+    lit = projs if p["projector_power"] > 0 else []
+    table = r.table(np.concatenate([r.verts, rgb, r.lit_by(lit)], axis=1))
+    h, w = p["height"], p["width"]
+    images, depths = {}, {}
+
+    def shoot(k: int) -> None:
+        cam = rig[k]
+        seen, tri, uv = r.hits(cam)
+        a = interpolate(table, tri, uv)
+        light = a[3:6] * room_light(a, 6, lit, slide, p)
+        if detail is not None:
+            detail.apply(light, tri, uv, cam, r.verts[:n_head])
+        value = np.zeros((h * w, 3), np.float32)
+        value[seen] = light.T
+        seed = int(np.random.default_rng([p["noise_seed"], frame, k]).integers(2**31))
+        images[cam.name] = sensor(value.reshape(h, w, 3), p, seed)
+        depths[cam.name] = np.zeros(h * w, np.float32)
+        depths[cam.name][seen] = axial_depth(cam, a)
+
+    list(_POOL.map(shoot, range(len(rig))))   # two cameras at a time, as Rig.compute
+    cams = cameras_of(calib)
+    mono = [c.rig_camera for c in cams if c.role != "colour"]
+    return (np.stack([cv2.cvtColor(images[c], cv2.COLOR_RGB2GRAY) for c in mono]),
+            np.stack([images[c.rig_camera] for c in cams if c.role == "colour"]),
+            np.stack([depths[c].reshape(h, w) for c in mono]))
+
+
 class Rig(Node):
     type = "synthetic.rig"
     version = 3
@@ -261,15 +366,18 @@ class Rig(Node):
     inputs = (Port("mesh", "mesh.sequence", "the subject per frame, mm", optional=True),
               Port("topology", "mesh.topology", "its faces (with 'mesh')", optional=True),
               Port("albedo", "mesh.colours", "its colour per vertex", optional=True),
+              Port("wrinkles", "series", "its folds' depths per frame (synthetic.performance's 'wrinkles'), filmed as "
+                   "geometry finer than the mesh (dcs_synthetic.wrinkles)", optional=True),
               Port("board", "calibration.board", "a calibration board to film instead of a subject "
                    "(synthetic.board; with 'board_pose')", optional=True),
               Port("board_pose", "board.pose", "the board's pose per frame", optional=True))
     outputs = (Port("mono", "images.mono", "mono cameras, pod-major (pod0.left, pod0.right, pod1.left, ...)"),
-               Port("colour", "images.colour", "colour cameras, one per pod"),
+               Port("colour", "images.colour", "colour cameras, one per pod (layout 'row': one per camera)"),
                Port("depth", "depth", "true depth per mono camera (mm along the optical axis, 0 unseen)", truth=True),
                Port("calibration", "calibration", "cameras and projectors (docs/sources.md)"))
     params = (
-        Param("pods", "int", 4, "pods of 2 mono + 1 colour camera", min=2, max=8),
+        Param("pods", "int", 4, "pods of 2 mono + 1 colour camera (layout 'row': the pairs of pods + 1 cameras)",
+              min=2, max=8),
         Param("width", "int", 640, "image width", min=64, max=4096, units="px"),
         Param("height", "int", 480, "image height", min=48, max=4096, units="px"),
         Param("focal_mm", "float", 12.0, "lens focal length", min=2.0, max=200.0, units="mm"),
@@ -280,15 +388,18 @@ class Rig(Node):
         Param("baseline_mm", "float", 120.0, "distance between a pod's two mono cameras", min=10.0, max=1000.0,
               units="mm"),
         Param("toe_in_deg", "float", None, "each mono camera turned in by this angle from its pod's axis, towards "
-              "the other (a converging pair: their axes cross baseline / 2 / tan(toe_in) along it); absent: each "
-              "camera aims at the head", min=0.0, max=45.0, units="deg"),
+              "the other (a converging pair: their axes cross baseline / 2 / tan(toe_in) along it; layout 'row': the "
+              "end cameras turned in by it, every camera aimed where their axes cross); absent: each camera aims at "
+              "the head", min=0.0, max=45.0, units="deg"),
         Param("colour_at", "str", "above", "where each pod's colour camera stands: 'above' the pair (the paper's "
-              "pods) or at the 'left' mono camera, seeing as it does (a rig of colour cameras that give stereo too)",
-              choices=COLOUR_PLACES),
+              "pods) or at the 'left' mono camera, seeing as it does (a rig of colour cameras that give stereo too); layout 'row': "
+              "every camera is a colour camera, this param unused", choices=COLOUR_PLACES),
         Param("background_mm", "float", 0.0, "a textured wall this far behind the head, facing the rig (0: none, the "
               "unlit backdrop)", min=0.0, max=20000.0, units="mm"),
         Param("layout", "str", "arc", "where the pods stand: 'arc' (over arc_deg in front of the head) or "
-              "'corners' (the paper's: two pods on each corner of a square, one high, one low; pods 4 or 8)",
+              "'corners' (the paper's: two pods on each corner of a square, one high, one low; pods 4 or 8) or 'row' "
+              "(pods + 1 colour cameras in a line baseline_mm apart, each neighbouring pair a pod, so that a camera "
+              "inside the row serves two pods; rendered once each, the pods' mono images their grey)",
               choices=LAYOUTS),
         Param("arc_deg", "float", 150.0, "the arc in front of the head the pods spread over", min=0.0, max=360.0,
               units="deg"),
@@ -321,8 +432,11 @@ class Rig(Node):
         if board and inputs.get("board") is None:
             raise SpecError("input 'board_pose' needs input 'board' (what the board looks like)")
         n = (inputs["mesh"] if subject else inputs["board_pose"]).n_frames
+        if board and params["layout"] == "row":
+            raise SpecError("layout 'row' films a subject: give the rig inputs 'mesh' and 'topology', not a board")
         p, h, w = params["pods"], params["height"], params["width"]
-        return {"mono": FrameSpec(n, (2 * p, h, w), "uint8"), "colour": FrameSpec(n, (p, h, w, 3), "uint8"),
+        colours = p + 1 if params["layout"] == "row" else p
+        return {"mono": FrameSpec(n, (2 * p, h, w), "uint8"), "colour": FrameSpec(n, (colours, h, w, 3), "uint8"),
                 "depth": FrameSpec(n, (2 * p, h, w), "float32"), "calibration": StaticSpec(n)}
 
     def compute_static(self, ctx):
@@ -342,8 +456,12 @@ class Rig(Node):
         if albedo is not None and len(albedo) != meshes.shape[1]:
             raise ValueError(f"albedo has {len(albedo)} vertices, the mesh {meshes.shape[1]}")
         rgb = albedo.astype(np.float32) / 255.0 if albedo is not None else np.full((meshes.shape[1], 3), 0.7, np.float32)
+        topology = ctx.static("topology")
+        if ctx.connected("wrinkles"):  # the head cut finer near its folds, moved by them
+            meshes, topology, rgb = wrinkles.film(topology, meshes, ctx.read("wrinkles"), rgb)
+            faces = topology["faces"]
         grey = rgb @ skin.LUMA
-        detail = SkinDetail.of(ctx.static("topology"), len(faces), p) if p["skin_detail"] else None
+        detail = SkinDetail.of(topology, len(faces), p) if p["skin_detail"] else None
         wall, n_head = background(p), meshes.shape[1]
         if wall is not None:
             faces = np.concatenate([faces, wall[1] + meshes.shape[1]])
@@ -352,12 +470,15 @@ class Rig(Node):
         slide = dot_slide(p["pattern_seed"], p["projector_px"], p["dot_density"], p["dot_px"])
         n, h, w = len(ctx.frames), p["height"], p["width"]
         mono = np.zeros((n, 2 * p["pods"], h, w), np.uint8)
-        colour = np.zeros((n, p["pods"], h, w, 3), np.uint8)
+        colour = np.zeros((n, sum(c.role == "colour" for c in cams), h, w, 3), np.uint8)
         depth = np.zeros((n, 2 * p["pods"], h, w), np.float32)
         mono_index = {c.name: j for j, c in enumerate(c for c in cams if c.role != "colour")}
         colour_index = {c.name: j for j, c in enumerate(c for c in cams if c.role == "colour")}
         for i, frame in enumerate(ctx.frames):
             r = Renderer(meshes[i] if wall is None else np.concatenate([meshes[i], wall[0]]), faces)
+            if p["layout"] == "row":
+                mono[i], colour[i], depth[i] = film_row(r, calib, projs, slide, rgb, detail, n_head, p, frame)
+                continue
             # per triangle: position, albedo and light per projector for the mono cameras
             mono_table = r.table(np.concatenate([r.verts, grey[:, None], r.lit_by(projs)], axis=1))
 
@@ -376,11 +497,7 @@ class Rig(Node):
                     return
                 seen, tri, uv = r.hits(cam)
                 a = interpolate(mono_table, tri, uv)
-                dots = np.zeros(a.shape[1], np.float32)
-                for j, px in enumerate(pinhole(projs, a[:3].T)):
-                    dots += sample(slide, px) * a[4 + j]
-                dots *= p["projector_power"]
-                dots += p["ambient"]
+                dots = room_light(a, 4, projs, slide, p)
                 dots *= a[3]
                 if detail is not None:
                     detail.apply(dots[None], tri, uv, cam, r.verts[:n_head])
@@ -388,9 +505,7 @@ class Rig(Node):
                 value[seen] = dots
                 m = mono_index[cam.name]
                 mono[i, m] = sensor(value.reshape(h, w), p, seed)
-                centre, axis = cam.centre.astype(np.float32), cam.R[2].astype(np.float32)
-                depth[i, m].flat[seen] = ((a[0] - centre[0]) * axis[0] + (a[1] - centre[1]) * axis[1]
-                                          + (a[2] - centre[2]) * axis[2])
+                depth[i, m].flat[seen] = axial_depth(cam, a)
 
             # Two cameras at a time: while Open3D casts one camera's rays (without the GIL), the
             # other camera shades. Each camera writes its own images and draws from its own seeded
