@@ -9,10 +9,10 @@ folder), so a second run reuses them: `dcsflow run` then computes nothing again.
 --img: where the pictures go (default docs/img beside this file).
 
 The takes: the README's demo graph with its stereo kept (graphs/demo.yaml reads it only to make
-the scans, and drops it), docs/examples/james.yaml, docs/examples/board_take.yaml, and a FAP file
-of data/fap-files. The pictures that compare with the truth read the synthetic performance's true
-arrays from the store: drawing a picture is a measurement, not a node. Nothing here is run by
-dcsflow itself.
+the scans, and drops it) and graphs/displaced.yaml on its store, docs/examples/james.yaml,
+docs/examples/board_take.yaml, and a FAP file of data/fap-files. The pictures that compare with
+the truth read the synthetic performance's true arrays from the store: drawing a picture is a
+measurement, not a node. Nothing here is run by dcsflow itself.
 """
 
 from __future__ import annotations
@@ -49,15 +49,28 @@ class Work:
         self.folder = folder
         folder.mkdir(parents=True, exist_ok=True)
 
+    def _stereo_kept(self, name: str) -> Path:
+        """graphs/NAME.yaml with its stereo kept, as an overlay in the work folder: a run of it on the
+        demo's store leaves there the stereo that the stereo pictures read."""
+        graph = self.folder / f"{name}.yaml"
+        graph.write_text(f"# graphs/{name}.yaml with its stereo kept, for docs/pictures.py\ndcsflow: 1\n"
+                         f"extends: {ROOT / 'graphs' / f'{name}.yaml'}\noverride:\n  stereo: {{keep: true}}\n")
+        return graph
+
     @functools.cached_property
     def demo(self) -> tuple[Path, Path]:
         """The demo take: its store and its output folder."""
-        graph = self.folder / "demo.yaml"
-        graph.write_text(f"# graphs/demo.yaml with its stereo kept, for docs/pictures.py\ndcsflow: 1\n"
-                         f"extends: {ROOT / 'graphs' / 'demo.yaml'}\noverride:\n  stereo: {{keep: true}}\n")
         store, out = self.folder / "demo.dcs", self.folder / "demo-out"
-        dcsflow("run", graph, "--store", store, "--out", out)
+        dcsflow("run", self._stereo_kept("demo"), "--store", store, "--out", out)
         return store, out
+
+    @functools.cached_property
+    def displaced(self) -> Path:
+        """The demo's output folder after graphs/displaced.yaml ran on its store: the displacement
+        maps, and the USD and FBX displaced by them (only those nodes run)."""
+        store, out = self.demo
+        dcsflow("run", self._stereo_kept("displaced"), "--store", store, "--out", out)
+        return out
 
     @functools.cached_property
     def james(self) -> Path:
@@ -337,6 +350,14 @@ def texture_in_blender(work: Work, path: Path) -> str:
             "demo-out")
 
 
+def displacement_in_blender(work: Work, path: Path) -> str:
+    blender = ROOT / ".venv-blender" / "bin" / "python"
+    subprocess.run([str(blender), str(ROOT / "tests" / "blender" / "render_texture.py"), "--displaced",
+                    str(work.displaced), str(path)], check=True, cwd=ROOT)
+    return ("dcsflow run graphs/demo.yaml; dcsflow run graphs/displaced.yaml --store demo.dcs --out demo-out; "
+            ".venv-blender/bin/python tests/blender/render_texture.py --displaced demo-out")
+
+
 def demo_graph(work: Work, path: Path) -> str:
     graph, store = ROOT / "tests" / "data" / "graphs" / "demo_short.yaml", work.folder / "demo_short.dcs"
     dcsflow("run", graph, "--store", store, "--out", work.folder / "demo_short-out")
@@ -413,7 +434,7 @@ PICTURES = {f.__name__ + suffix: f for f, suffix in (
     (rig_colour, ".png"), (rig_depth, ".png"), (stereo_depth, ".png"), (stereo_density, ".png"), (stereo_cloud, ".png"), (scan_tsdf, ".png"),
     (landmarks_on_scan, ".png"), (landmark_error, ".png"), (trajectory, ".png"), (conform_james, ".png"),
     (calibration_coverage, ".png"), (fap_preview, ".png"), (markup, ".png"), (markup_wireframe, ".png"),
-    (markup_next, ".png"), (texture_in_blender, ".png"))}
+    (markup_next, ".png"), (texture_in_blender, ".png"), (displacement_in_blender, ".png"))}
 
 
 def _machine() -> str:

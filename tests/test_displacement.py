@@ -138,9 +138,9 @@ def test_export_maps_writes_one_exr_per_tile_and_frame(baked):
 
 
 def test_a_topology_without_uvs_and_a_tile_left_out_are_named(tmp_path, capsys):
-    """A layout the atlas cannot hold is found when the item reads the topology (exit 1, the node
-    and the input named); tiles that are no list of tiles are bad params (exit 2, before anything
-    runs)."""
+    """A layout the atlas cannot hold is found at plan time from the topology's spec (exit 2, the
+    node, the input and the tile named), or where a spec says nothing when the item reads the data
+    (``atlas_for``); tiles that are no list of tiles are bad params (exit 2, before anything runs)."""
     from dcs_texture.displacement import Displacement
     from dcs_texture.node import atlas_for
     from dcsflow import SpecError
@@ -148,9 +148,9 @@ def test_a_topology_without_uvs_and_a_tile_left_out_are_named(tmp_path, capsys):
     with pytest.raises(SpecError, match="input 'topology'.*no UVs"):
         atlas_for({"faces": np.zeros((1, 3), np.int32)}, 3, params)
     g = _graph(tmp_path, tiles=[1001])
-    assert cli.main(["run", str(g), "--store", str(tmp_path / "t.dcs"), "--out", str(tmp_path / "o")]) == 1
+    assert cli.main(["run", str(g), "--store", str(tmp_path / "t.dcs"), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
-    assert "detail" in err and "1002" in err and "param 'tiles'" in err and "Traceback" not in err
+    assert "node 'detail'" in err and "1002" in err and "param 'tiles'" in err and "Traceback" not in err
     g = _graph(tmp_path, tiles=[])
     assert cli.main(["run", str(g), "--store", str(tmp_path / "u.dcs"), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err

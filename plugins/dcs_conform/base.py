@@ -8,7 +8,7 @@ import functools
 import numpy as np
 
 from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
-from dcsflow.face import units
+from dcsflow.face import topologyspec, units
 from dcsflow.face.conform import MIN_LANDMARKS, ConformError
 from dcsflow.face.surface import Surface
 
@@ -73,7 +73,8 @@ class Conform(Node):
         if start is not None and tuple(start.frame_shape) != (len(g.vertices), 3):
             raise SpecError(f"input 'start' holds meshes of shape {start.frame_shape}: the generic mesh has "
                             f"{len(g.vertices)} vertices")
-        return {"mesh": FrameSpec(n, (len(g.vertices), 3), "float32"), "topology": StaticSpec(n),
+        return {"mesh": FrameSpec(n, (len(g.vertices), 3), "float32"),
+                "topology": StaticSpec(n, labels=topologyspec.labels(g.topology())),
                 "fit": FrameSpec(n, (2,), "float64")}
 
     def compute_static(self, ctx):

@@ -28,7 +28,9 @@ def dcsflow_node_types():
 @hookimpl
 def dcsflow_port_types():
     return [PortType("texture.files", "static", "a folder of texture PNGs in the output folder (export.texture's): "
-                     "{folder, tiles, frame_digits, texture: how its files are named, and the atlas's info}")]
+                     "{folder, tiles, frame_digits, texture: how its files are named, and the atlas's info}"),
+            PortType("texture.map_files", "static", "a folder of displacement maps in the output folder (export.maps'): "
+                     "{folder, tiles, size, units, frame_digits, displacement and mask: how its files are named}")]
 
 
 @hookimpl

@@ -35,6 +35,7 @@ from .fbx_texture import add_textures
 from .fbxscene import Scene, geometry, model
 from .meshseq import MeshSequenceExporter
 from .rate import MASK_INPUT
+from .maps import MAPS_INPUT, check_maps_input
 from .textures import SHARED_TEXTURES, TEXTURE_INPUTS, check_texture_inputs, textured
 
 class FBX(MeshSequenceExporter):
@@ -44,7 +45,8 @@ class FBX(MeshSequenceExporter):
            "node, and the animation as a skinned rig keyed per frame (rig: skin), as blend shapes keyed by the "
            "FAPs (rig: blendshapes) or as a PC2 point cache beside it (rig: cache); a texture atlas, where given, as "
            "a textured material per UDIM tile (the first frame's image), its PNGs those of an export.texture "
-           "node's folder (input textures) or written into <file stem>_textures/ (inputs texture, texture_info).")
+           "node's folder (input textures) or written into <file stem>_textures/ (inputs texture, texture_info); with "
+           "input maps (an export.maps node's folder), each material's DisplacementColor a texture of its tile's map.")
     extension = ".fbx"
     inputs = MeshSequenceExporter.inputs + (
         Port("pose", "pose", "the head pose per frame (e.g. fap.encode's), for the root; else fitted to the mesh",
@@ -59,7 +61,7 @@ class FBX(MeshSequenceExporter):
         Port("weights", "series", "each shape's weight per frame (0 to 1), named by its labels, with input shapes",
              optional=True),
         MASK_INPUT,
-    ) + TEXTURE_INPUTS + (SHARED_TEXTURES,)
+    ) + TEXTURE_INPUTS + (SHARED_TEXTURES, MAPS_INPUT)
     params = MeshSequenceExporter.common_params + (
         Param("rig", "str", "skin", "how the animation is carried: skin, blendshapes or cache",
               choices=("skin", "blendshapes", "cache")),
@@ -72,6 +74,7 @@ class FBX(MeshSequenceExporter):
     def specs(self, params, inputs, types):
         out = super().specs(params, inputs, types)
         check_texture_inputs(inputs)
+        check_maps_input(inputs, inputs["mesh"].n_frames)
         have = {p for p, spec in inputs.items() if spec is not None}
         for pair in (("faps", "fapu"), ("shapes", "weights")):
             if len(have & set(pair)) == 1:
@@ -107,7 +110,7 @@ class FBX(MeshSequenceExporter):
         scene.oo(geom_id, mesh_id)
         scene.oo(mesh_id, root_id if ctx.params["rig"] != "skin" else 0)
         if textured(ctx):
-            add_textures(ctx, scene, mesh_id, geom, frames)
+            add_textures(ctx, scene, mesh_id, geom, frames, scale)
         scene.animate(root_id, "Lcl Translation", list("XYZ"), poses[:, :3, 3] * scale)
         scene.animate(root_id, "Lcl Rotation", list("XYZ"), np.rad2deg(headpose.euler_xyz(poses[:, :3, :3])))
         if ctx.params["rig"] == "skin":

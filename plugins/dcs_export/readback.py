@@ -86,8 +86,9 @@ def usd_points(path: Path, prim: str, frames: list[int]) -> tuple[dict, np.ndarr
 
 
 def ufbx_materials(path: Path) -> list[dict]:
-    """What ufbx reads of the first mesh's materials: each one's name, the relative file name of
-    its diffuse colour texture (None without one) and how many faces it covers."""
+    """What ufbx reads of the first mesh's materials: each one's name, the relative file names of
+    its diffuse colour and displacement textures (None without one), its displacement factor and
+    how many faces it covers."""
     return in_child(_ufbx_materials, path)
 
 
@@ -99,7 +100,10 @@ def _ufbx_materials(path: Path) -> list[dict]:
     out = []
     for k, m in enumerate(mesh.materials):
         diffuse = [t.texture.relative_filename for t in m.textures if t.material_prop == "DiffuseColor"]
-        out.append({"name": m.name, "diffuse": diffuse[0] if diffuse else None, "faces": int(counts[k])})
+        relief = [t.texture.relative_filename for t in m.textures if t.material_prop == "DisplacementColor"]
+        out.append({"name": m.name, "diffuse": diffuse[0] if diffuse else None, "faces": int(counts[k]),
+                    "displacement": relief[0] if relief else None,
+                    "displacement_factor": float(m.fbx.displacement_factor.value_vec4[0])})
     return out
 
 

@@ -73,11 +73,11 @@ def texture_files(ctx, file: str, frames: range) -> dict[int, list[str]]:
     shared = ctx.static("textures")
     check_topology(ctx.static("topology"), shared["tiles"])
     here = posixpath.dirname(file) or "."
-    return {tile: [_relative(f"{shared['folder']}/{file_name('texture', tile, f, shared['frame_digits'])}", here)
+    return {tile: [relative_to(f"{shared['folder']}/{file_name('texture', tile, f, shared['frame_digits'])}", here)
                    for f in frames] for tile in shared["tiles"]}
 
 
-def _relative(path: str, start: str) -> str:
+def relative_to(path: str, start: str) -> str:
     """A path of the output folder relative to folder ``start`` of it, anchored (./ or ../), as
     USD resolves a path relative to its layer."""
     rel = posixpath.relpath(path, start)

@@ -13,6 +13,7 @@ import numpy as np
 
 from dcsflow import Param, Port
 
+from .maps import MAPS_INPUT, check_maps_input, displacement_files
 from .meshseq import MeshSequenceExporter
 from .textures import SHARED_TEXTURES, TEXTURE_INPUTS, check_texture_inputs, faces_per_tile, texture_files, textured, \
     tiles_of
@@ -71,11 +72,12 @@ def write_uv(mesh, topo: dict) -> None:
 
 
 def write_materials(stage, mesh, prim_path: str, topology: dict, tiles: list[int], files: dict[int, list[str]],
-                    frames: range) -> None:
+                    frames: range, displacement: dict[int, list[str]] | None = None, scale: float = 1.0) -> None:
     """A UsdPreviewSurface material per UDIM tile, its diffuse colour a UsdUVTexture of the tile's
     image (``files[tile]``: one path a frame, relative to the layer; time-sampled, the first also
     the default) on primvars:st, wrapping; bound to a GeomSubset of the faces whose UVs lie in the
-    tile."""
+    tile. With ``displacement`` (the tile's maps, mm, in the same way), the surface's displacement
+    input is a UsdUVTexture of the tile's map, raw, its channel times ``scale`` (file units a mm)."""
     from pxr import Sdf, UsdGeom, UsdShade
     looks = f"{prim_path}_looks"
     UsdGeom.Scope.Define(stage, looks)
@@ -88,22 +90,37 @@ def write_materials(stage, mesh, prim_path: str, topology: dict, tiles: list[int
         reader = UsdShade.Shader.Define(stage, f"{looks}/tile{tile}/st")
         reader.CreateIdAttr("UsdPrimvarReader_float2")
         reader.CreateInput("varname", Sdf.ValueTypeNames.Token).Set("st")
-        image = UsdShade.Shader.Define(stage, f"{looks}/tile{tile}/texture")
-        image.CreateIdAttr("UsdUVTexture")
-        file_input = image.CreateInput("file", Sdf.ValueTypeNames.Asset)
-        file_input.Set(Sdf.AssetPath(files[tile][0]))
-        for frame, path in zip(frames, files[tile]):
-            file_input.Set(Sdf.AssetPath(path), float(frame))
-        image.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(reader.ConnectableAPI(), "result")
-        for wrap in ("wrapS", "wrapT"):
-            image.CreateInput(wrap, Sdf.ValueTypeNames.Token).Set("repeat")
-        image.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set("sRGB")
+        image = _texture(stage, f"{looks}/tile{tile}/texture", reader, files[tile], frames, "sRGB")
         rgb = image.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
         surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(rgb)
+        if displacement is not None:
+            relief = _texture(stage, f"{looks}/tile{tile}/displacement", reader, displacement[tile], frames, "raw")
+            relief.CreateInput("scale", Sdf.ValueTypeNames.Float4).Set((scale, scale, scale, scale))
+            relief.CreateInput("bias", Sdf.ValueTypeNames.Float4).Set((0.0, 0.0, 0.0, 0.0))
+            r = relief.CreateOutput("r", Sdf.ValueTypeNames.Float)
+            surface.CreateInput("displacement", Sdf.ValueTypeNames.Float).ConnectToSource(r)
+            material.CreateDisplacementOutput().ConnectToSource(surface.ConnectableAPI(), "displacement")
         material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
         subset = UsdGeom.Subset.CreateGeomSubset(mesh, f"tile{tile}", UsdGeom.Tokens.face,
                                                  faces.astype(int).tolist(), "materialBind")
         UsdShade.MaterialBindingAPI.Apply(subset.GetPrim()).Bind(material)
+
+
+def _texture(stage, path: str, reader, files: list[str], frames: range, colour_space: str):
+    """A UsdUVTexture at ``path`` on the reader's UVs, wrapping, its file time-sampled per frame
+    (the first also the default)."""
+    from pxr import Sdf, UsdShade
+    image = UsdShade.Shader.Define(stage, path)
+    image.CreateIdAttr("UsdUVTexture")
+    file_input = image.CreateInput("file", Sdf.ValueTypeNames.Asset)
+    file_input.Set(Sdf.AssetPath(files[0]))
+    for frame, file in zip(frames, files):
+        file_input.Set(Sdf.AssetPath(file), float(frame))
+    image.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(reader.ConnectableAPI(), "result")
+    for wrap in ("wrapS", "wrapT"):
+        image.CreateInput(wrap, Sdf.ValueTypeNames.Token).Set("repeat")
+    image.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set(colour_space)
+    return image
 
 
 def write_pose(stage, path: str, poses: np.ndarray, frames: range, scale: float) -> None:
@@ -124,11 +141,12 @@ class USD(MeshSequenceExporter):
            "in time where they change, the frame rate and metersPerUnit; long takes in value clips; the head pose, "
            "where given, as a time-sampled Xform; a texture atlas, where given, as a UsdPreviewSurface material per "
            "UDIM tile whose texture file is time-sampled per frame, its PNGs those of an export.texture node's "
-           "folder (input textures) or written into <file stem>_textures/ (inputs texture, texture_info).")
+           "folder (input textures) or written into <file stem>_textures/ (inputs texture, texture_info); with "
+           "input maps (an export.maps node's folder), each material's displacement a UsdUVTexture of its tile's map.")
     extension = ".usdc"
     inputs = MeshSequenceExporter.inputs + (
         Port("pose", "pose", "the head pose per frame: written as the time-sampled transform of an Xform "
-             "<node>_head", optional=True),) + TEXTURE_INPUTS + (SHARED_TEXTURES,)
+             "<node>_head", optional=True),) + TEXTURE_INPUTS + (SHARED_TEXTURES, MAPS_INPUT)
     params = MeshSequenceExporter.common_params + (
         Param("clip_frames", "int", 500, "frames per value clip; a take no longer than this is one file",
               min=10, max=1_000_000),
@@ -188,14 +206,18 @@ class USD(MeshSequenceExporter):
         if ctx.connected("pose"):
             write_pose(stage, f"{prim_path}_head", ctx.read("pose"), frames, self.scale(ctx))
         if textured(ctx):
-            write_materials(stage, mesh, prim_path, ctx.static("topology"), tiles_of(ctx),
-                            texture_files(ctx, name, frames), frames)
+            tiles = tiles_of(ctx)
+            maps = displacement_files(ctx, name, frames, tiles) if ctx.connected("maps") else None
+            write_materials(stage, mesh, prim_path, ctx.static("topology"), tiles, texture_files(ctx, name, frames),
+                            frames, maps, self.scale(ctx))
         stage.GetRootLayer().Export(str(ctx.output_file(name)))
         return {}
 
     def specs(self, params, inputs, types):
         check_texture_inputs(inputs)
-        return super().specs(params, inputs, types)
+        out = super().specs(params, inputs, types)
+        check_maps_input(inputs, inputs["mesh"].n_frames)
+        return out
 
     def _rest(self, ctx, mesh, first: np.ndarray, clipped: bool) -> None:
         """Topology, UVs and, in one file, the first frame's points as the rest pose (with clips a

@@ -18,29 +18,38 @@ from dcsflow import RunSummary, run_graph
 IN_BASIS = "identity_seed: 3"
 
 
-def placed_graph(frames: int, frame_chunk: int = 25, expression_seed: int = 0, subject: str = IN_BASIS) -> str:
-    """A graph of a synthetic take up to the landmark set placed on frame 0: performance, rig,
-    stereo, scans, place. ``subject``: the performance's params that make the face (YAML flow
-    mapping entries)."""
+def scanned_graph(frames: int, frame_chunk: int, performance: str, wrinkles: bool = False) -> str:
+    """A graph of a synthetic take up to its fused scans: performance, rig, stereo, scan.
+    ``performance``: the performance's params besides its frames (YAML flow mapping entries);
+    ``wrinkles``: the subject wrinkled (docs/sources.md, "Wrinkles"), and the rig filming them."""
+    wrinkled = (", wrinkles: true", ",\n             wrinkles: performance.wrinkles") if wrinkles else ("", "")
     return f"""\
 dcsflow: 1
 frame_chunk: {frame_chunk}
 nodes:
   - id: performance
     type: synthetic.performance
-    params: {{frames: {frames}, {subject}, expression_seed: {expression_seed}}}
+    params: {{frames: {frames}, {performance}{wrinkled[0]}}}
   - id: rig
     type: synthetic.rig
-    inputs: {{mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo}}
+    inputs: {{mesh: performance.mesh, topology: performance.topology, albedo: performance.albedo{wrinkled[1]}}}
   - id: stereo
     type: stereo.sgbm
     inputs: {{mono: rig.mono, colour: rig.colour, calibration: rig.calibration}}
   - id: scan
     type: mesh.tsdf
     inputs: {{points: stereo.points, depth: stereo.depth, calibration: rig.calibration}}
+"""
+
+
+def placed_graph(frames: int, frame_chunk: int = 25, expression_seed: int = 0, subject: str = IN_BASIS) -> str:
+    """A graph of a synthetic take up to the landmark set placed on frame 0: ``scanned_graph``,
+    then place. ``subject``: the performance's params that make the face (YAML flow mapping
+    entries)."""
+    return scanned_graph(frames, frame_chunk, f"{subject}, expression_seed: {expression_seed}") + """\
   - id: place
     type: landmarks.place
-    inputs: {{scan: scan.scan, calibration: rig.calibration}}
+    inputs: {scan: scan.scan, calibration: rig.calibration}
 """
 
 

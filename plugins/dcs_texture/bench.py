@@ -16,7 +16,7 @@ import numpy as np
 from dcsflow import Benchmark, Figure, Store, at_least, at_most, run_graph, run_measured
 from dcsflow.face.camera import cameras_of
 
-from . import accuracy
+from . import accuracy, displacement_bench
 
 TILES = (1001, 1002)
 FACE_TILE = 0            # tile 1001 holds the ICT head's face, ears and front of the neck
@@ -270,3 +270,4 @@ BENCHMARKS = [Benchmark("texture", "texture.bake against the true albedo on the 
                         "fitters' basis, the conformed head): PSNR, coverage, seams, flicker, speed and memory, beside "
                         "Open3D's project_images_to_albedo", texture,
               covers=("dcs_conform", "dcs_synthetic", "dcs_stereo", "dcs_mesh", "dcs_landmarks", "dcsflow.face"))]
+BENCHMARKS += displacement_bench.BENCHMARKS

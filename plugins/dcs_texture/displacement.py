@@ -43,7 +43,7 @@ from dcsflow.face.surface import Surface, vertex_normals
 from .atlas import Atlas
 from .blend import POOL
 from .fill import fill_holes
-from .node import ATLAS_GUTTER, ATLAS_SIZE, ATLAS_TILES, LOW_COVERAGE, atlas_for, check_tiles
+from .node import ATLAS_GUTTER, ATLAS_SIZE, ATLAS_TILES, LOW_COVERAGE, atlas_for, check_layout_spec, check_tiles
 from .points import SurfacePoints, runs_touching
 
 STAT_LABELS = ("coverage", "mean_mm", "rms_mm")
@@ -74,13 +74,23 @@ def _hits(scan: Surface, points: np.ndarray, normals: np.ndarray, max_mm: float,
     """The signed distance [n] (NaN for none) from each point to the first scan surface on its
     normal's line from ``max_mm`` behind it to ``max_mm`` ahead (one ray each, cast from behind),
     and the cosine between the normal and the triangle hit [n] (0 for none)."""
-    rays = np.concatenate([points - np.float32(max_mm) * normals, normals], axis=1)
-    ans = scan.scene.cast_rays(np.ascontiguousarray(rays, np.float32))
+    rays = np.empty((len(points), 6), np.float32)
+    np.multiply(normals, np.float32(-max_mm), out=rays[:, :3])
+    rays[:, :3] += points
+    rays[:, 3:] = normals
+    ans = scan.scene.cast_rays(rays)
     t = ans["t_hit"].numpy()
     cos = np.abs(np.einsum("ij,ij->i", ans["primitive_normals"].numpy(), normals))
     counted = (t <= 2.0 * max_mm) & (cos >= min_cos)   # a NaN normal (a degenerate triangle) counts as grazing
     return (np.where(counted, t - np.float32(max_mm), np.nan).astype(np.float32),
             np.where(counted, cos, 0.0).astype(np.float32))
+
+
+def _at_runs(points: SurfacePoints, runs, values: np.ndarray) -> np.ndarray:
+    """Per-vertex values [V, k] interpolated at the points of the runs only [n, k] float32 (the
+    interpolation's rows of each run, not every point's)."""
+    values = np.asarray(values, np.float32)
+    return np.concatenate([points.interpolate[a:b] @ values for a, b in zip(runs.begin, runs.end)]).astype(np.float32)
 
 
 def measure(verts: np.ndarray, faces: np.ndarray, points: SurfacePoints, scan: Surface, max_mm: float,
@@ -95,9 +105,9 @@ def measure(verts: np.ndarray, faces: np.ndarray, points: SurfacePoints, scan: S
     runs = runs_touching(points, _reach(verts, faces, scan, max_mm))
     if not len(runs.begin):
         return Measured(distance, cos)
-    both = runs.rows(np.asarray(points.interpolate @ np.hstack([verts, vertex_normals(verts, faces)]), np.float32))
+    both = _at_runs(points, runs, np.hstack([verts, vertex_normals(verts, faces)]))
     normals = both[:, 3:]
-    normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), np.float32(1e-12))
+    normals /= np.maximum(np.sqrt(np.einsum("ij,ij->i", normals, normals))[:, None], np.float32(1e-12))
     d, c = _hits(scan, both[:, :3], normals, max_mm, min_cos)
     for a, b, o in zip(runs.begin, runs.end, runs.offset):
         distance[a:b], cos[a:b] = d[o:o + b - a], c[o:o + b - a]
@@ -153,6 +163,7 @@ class Displacement(Node):
 
     def specs(self, params, inputs, types):
         check_tiles(params)
+        check_layout_spec(inputs["topology"], params)
         mesh, scan = inputs["mesh"], inputs["scan"]
         if mesh.n_frames != scan.n_frames:
             raise SpecError(f"input 'mesh' has {mesh.n_frames} frames, input 'scan' {scan.n_frames}: give both of "

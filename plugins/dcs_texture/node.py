@@ -11,7 +11,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from dcsflow.face import threads
+from dcsflow.face import threads, topologyspec
 from dcsflow import FrameSpec, Node, Param, Port, SpecError, StaticSpec
 from dcsflow.face.camera import cameras_of
 
@@ -83,6 +83,21 @@ def check_tiles(params) -> None:
         raise SpecError(f"param 'tiles' {params['tiles']} must list distinct UDIM tiles")
 
 
+def check_layout_spec(topology, params) -> None:
+    """SpecError at plan time, naming input 'topology', where its spec's labels say it has no UV
+    layout or reaches tiles param 'tiles' leaves out (dcsflow.face.topologyspec; a spec without
+    labels is checked when the item reads the data, by ``atlas_for``)."""
+    if topology is None or not topology.labels:
+        return
+    if not topologyspec.has_uvs(topology.labels):
+        raise SpecError("input 'topology' has no UV layout (no 'uv' and 'faces_uv'): texture a generic with one "
+                        "(the ICT head has one; an OBJ generic needs 'vt' coordinates)")
+    missing = sorted(set(topologyspec.tiles(topology.labels)) - set(params["tiles"]))
+    if missing:
+        raise SpecError(f"input 'topology' has UVs in UDIM tile(s) {missing}, which param 'tiles' {list(params['tiles'])} "
+                        f"does not list: add them (tile 1001 is u, v in 0..1, 1002 u in 1..2)")
+
+
 def atlas_for(topology: dict, n_vertices: int, p) -> Atlas:
     """The atlas the params 'size', 'tiles' and 'gutter' make of a topology; SpecError naming input
     'topology' for a layout that cannot be laid out so."""
@@ -141,6 +156,7 @@ class Bake(Node):
     def specs(self, params, inputs, types):
         mesh, colour = inputs["mesh"], inputs["colour"]
         check_tiles(params)
+        check_layout_spec(inputs["topology"], params)
         n = min(mesh.n_frames, colour.n_frames)
         s, t = params["size"], len(params["tiles"])
         dtype = "uint16" if params["bit_depth"] == 16 else "uint8"
