@@ -4,11 +4,12 @@ from dcsflow import hookimpl
 
 from .nicp import NICP
 from .rbf import RBF
+from .skinflow import SkinFlow
 
 
 @hookimpl
 def dcsflow_node_types():
-    return [RBF, NICP]
+    return [RBF, NICP, SkinFlow]
 
 
 @hookimpl

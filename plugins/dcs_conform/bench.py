@@ -323,6 +323,100 @@ nodes:
 ]
 
 
+#: the take conform.skinflow is measured on: the out-of-basis subject at 10 frames a second (its expressions
+#: start half a second in: frame 5), filmed with the skin's detail (synthetic.rig's skin_detail)
+SKINFLOW_FPS = 10.0
+SKINFLOW = """\
+  - id: nicp
+    type: conform.nicp
+    inputs: {scan: scan.overlap, landmarks: edited.landmarks, start: edited.head}
+  - id: skinflow
+    type: conform.skinflow
+    inputs: {mesh: nicp.mesh, topology: nicp.topology, scan: scan.overlap, colour: rig.colour,
+             calibration: rig.calibration}
+"""
+
+
+def anchored_drift(conformed: np.ndarray, truth: np.ndarray, faces: np.ndarray, region: np.ndarray,
+                   anchor: int = 0) -> tuple[float, float]:
+    """RMSE (mm) over ``region`` [V] bool of each conformed vertex [F, V, 3] from where the true
+    surface carries the vertex's place at the anchor frame (its coordinates in the frame of its
+    closest true triangle there, two edges and the normal, the same in each frame's true triangle):
+    total and the part along the true surface. What a correspondence kept through time is graded
+    by, whatever the anchor's own slide."""
+    _, _, tri = Surface(truth[anchor], faces).closest_triangles(conformed[anchor][region])
+    corners = faces[tri]
+
+    def frames(mesh):
+        a, b, c = (mesh[corners[:, k]].astype(np.float64) for k in range(3))
+        n = np.cross(b - a, c - a)
+        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
+        return a, np.stack([b - a, c - a, n], axis=2)  # columns: the edges and the normal
+    origin, basis = frames(truth[anchor])
+    coords = np.linalg.solve(basis, (conformed[anchor][region] - origin)[..., None])
+    total, along = [], []
+    for f in range(len(truth)):
+        if f == anchor:
+            continue
+        origin, basis = frames(truth[f])
+        off = conformed[f][region] - origin - (basis @ coords)[..., 0]
+        normal = basis[:, :, 2]
+        total.append(np.sum(off ** 2, axis=1))
+        along.append(np.sum((off - np.einsum("ij,ij->i", off, normal)[:, None] * normal) ** 2, axis=1))
+    return float(np.sqrt(np.mean(np.concatenate(total)))), float(np.sqrt(np.mean(np.concatenate(along))))
+
+
+def skin_flow(quick: bool):
+    """conform.skinflow after conform.nicp on the out-of-basis subject filmed with the skin's detail:
+    before and after, against each vertex's own true vertex and against the skin point it sat on at
+    the anchor frame; and the landmarks read off the mesh (its vertices of the landmark set)."""
+    from dcs_landmarks.common import landmark_set
+    from dcs_synthetic.benchtakes import cached_take, take_graph
+    from dcs_synthetic.subject import out_of_basis
+    frames = 20 if quick else 60
+    graph = take_graph(frames, subject=f"{out_of_basis()}, fps: {SKINFLOW_FPS}")
+    rig = "    type: synthetic.rig\n"
+    _, store, summary = cached_take(graph.replace(rig, rig + "    params: {skin_detail: true}\n") + SKINFLOW)
+    root = zarr.open_group(str(store), mode="r")
+    scans = Store.open(str(store), "r").read_ragged("scan", "overlap", range(frames), SCAN_FIELDS)
+    surfaces = [Surface(s["vertices"], s["faces"]) for s in scans]
+    truth = root["nodes/performance/mesh"][...]
+    faces = ict.load().faces.astype(np.int64)
+    face = np.arange(len(truth[0])) < ict.FACE_VERTICES
+    true_marks = root["nodes/performance/landmarks"][...]
+    vid = landmark_set({"landmark_set": None, "ict_landmarks": None})[1]
+    seen = np.zeros(len(face), bool)  # the face's vertices the pods see in any frame after the anchor
+    for t, s in zip(truth[1:], surfaces[1:]):
+        seen |= accuracy.seen_face(t, s, face)
+    rows, graded, drifts = [], {}, {}
+    for name in ("nicp", "skinflow"):
+        mesh = root[f"nodes/{name}/mesh"][...]
+        a = graded[name] = accuracy.measure(mesh[1:], truth[1:], faces, surfaces[1:], face)
+        drift, drift_along = drifts[name] = anchored_drift(mesh, truth, faces, seen)
+        off = np.linalg.norm(mesh[1:, vid].astype(np.float64) - true_marks[1:], axis=-1)
+        rows.append(Figure(f"{name}: vertex to its own true vertex, RMSE seen face / along the surface / whole "
+                           f"face; to its anchor-frame skin point, RMSE / along; landmarks off the mesh, RMSE "
+                           f"({frames - 1} frames after the anchor)",
+                           f"{a.vertex_rmse:.3f} / {a.along_rmse:.3f} / {a.whole_rmse:.3f}; {drift:.3f} / "
+                           f"{drift_along:.3f}; {np.sqrt(np.mean(off ** 2)):.3f}", "mm",
+                           "(before)" if name == "nicp" else "(after)", True))
+    now = graded["skinflow"]
+    tracked = root["nodes/skinflow/fit"][1:, 0]
+    return rows + [
+        at_most("conform.skinflow: along-surface drift from the anchor-frame skin point, after / before",
+                drifts["skinflow"][1] / drifts["nicp"][1], 0.8, "ratio"),
+        at_most("conform.skinflow: vertex to its own true vertex, RMSE over the seen face", now.vertex_rmse, 1.0,
+                "mm"),
+        at_most("conform.skinflow: the same, the part along the surface", now.along_rmse, 0.7, "mm"),
+        at_most("conform.skinflow: the same over the whole face region", now.whole_rmse, 1.3, "mm"),
+        at_most("conform.skinflow: to the true surface, 95th percentile (seen face)", now.p95, 1.0, "mm"),
+        Figure("conform.skinflow: share of the mesh's vertices tracked, mean over the frames",
+               round(100 * float(np.mean(tracked)), 1), "%", "(for information)", True),
+        at_most("conform.skinflow seconds a frame (engine items)", summary.nodes["skinflow"].seconds / frames, 2.0,
+                "s"),
+    ]
+
+
 BENCHMARKS = [Benchmark("conform", "the conformers against the truth on a subject outside the fitters' basis (and the "
                         "best case), and their speed", conformer,
               covers=("dcs_filter", "dcs_synthetic", "dcs_stereo", "dcs_mesh", "dcs_landmarks", "dcsflow.face")),
@@ -330,4 +424,7 @@ BENCHMARKS = [Benchmark("conform", "the conformers against the truth on a subjec
                         "beside trimesh's two non-rigid ICPs", james,
               covers=("dcsflow.face",)),
               Benchmark("filter.gaussian", "the Gaussian filter's throughput", gaussian,
-              covers=("dcs_filter", "dcs_synthetic", "dcsflow.engine"))]
+              covers=("dcs_filter", "dcs_synthetic", "dcsflow.engine")),
+              Benchmark("conform.skinflow", "conform.skinflow after conform.nicp on the out-of-basis subject filmed "
+                        "with the skin's detail: the slide along the skin before and after", skin_flow,
+              covers=("dcs_synthetic", "dcs_stereo", "dcs_mesh", "dcs_landmarks", "dcsflow.face"))]
