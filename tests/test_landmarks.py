@@ -166,8 +166,7 @@ def test_a_touch_up_rejoins_the_track_within_a_few_frames(tracked_take, capsys):
     status = after["nodes/edited/status"]
     assert status[TOUCHED, 0] == 1  # within 1 mm: a touch-up
     retracked = np.flatnonzero(status[:, 0] != 0)
-    # it rejoins the track: 7 frames re-tracked on this take of a subject outside the tracker's basis (on the
-    # demo's subject made of it, at most 5: the touch-up row of `dcsflow bench --only engine.demo`)
+    # it rejoins the track: 7 frames re-tracked on this take of a subject outside the tracker's basis
     assert retracked[0] == TOUCHED and retracked[-1] <= TOUCHED + 8, retracked
     assert (status[retracked[-1] - 2:retracked[-1] + 1, 1] <= 0.05).all()  # 3 within 0.05 mm before handing back
     # what reads the landmarks sees a change only at the frames off the track by more than 0.05 mm

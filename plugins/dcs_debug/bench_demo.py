@@ -3,45 +3,194 @@ take a frame, ``dcsflow gc``, and the edit loop after a touch-up and a correctio
 
 from __future__ import annotations
 
+import json
+import shlex
+import subprocess
+import sys
 import tempfile
+import time
+import urllib.error
+import urllib.request
 from pathlib import Path
 
 import dcsflow
-from dcsflow import Benchmark, Figure, Journal, Store, at_most, run_measured
+from dcsflow import Benchmark, Figure, Store, at_most, run_measured
 
 from .benchlib import DEMO, KEEPING_DEMO, per_frame_mb
 
 
-def _edit_loop(graph: Path, store: Path, frames: int, frame: int, mm: float) -> dict:
-    """Move landmark 2.1 by ``mm`` along x at ``frame`` (a journal edit, as dcsflow landmarks edit
-    makes) and run the graph again in a fresh process: its seconds, items run, and how many frames
-    after the edited one landmarks.retrack tracked again (its status: not the track's own). The
-    edit is undone after, and the store run back to the track."""
-    st = Store.open(str(store))
-    labels = list(st.labels("landmarks", "landmarks"))
-    xyz = st.read_frames("landmarks", "landmarks", range(frame, frame + 1))[0][labels.index("2.1")]
-    Journal(st.engine_dir).set("landmarks", frame, "2.1", [float(xyz[0]) + mm, float(xyz[1]), float(xyz[2])])
-    summary = run_measured(graph, store).summary
+#: the README's demo, in the folder the README's commands run in: this graph, its store beside it
+README = DEMO.parents[1] / "README.md"
+#: how long the page's API is polled for the edited frame's answers while a rerun goes on (s)
+_POLL = 0.2
+
+
+def readme_commands() -> list[list[str]]:
+    """The commands of README.md's block that edits a landmark after the demo, each split as a
+    shell splits it (its comment dropped): the bench runs what the README says."""
+    blocks = README.read_text().split("```")[1::2]
+    block = next((b for b in blocks if "dcsflow landmarks edit" in b), None)
+    if block is None:
+        raise RuntimeError(f"{README}: no block with `dcsflow landmarks edit`: the demo's edit is not in the README")
+    return [shlex.split(line, comments=True) for line in block.splitlines() if line.startswith("dcsflow ")]
+
+
+def readme_command(commands: list[list[str]], *words: str) -> list[str]:
+    """The README's command that begins ``dcsflow WORDS``."""
+    found = next((c for c in commands if tuple(c[1:1 + len(words)]) == words), None)
+    if found is None:
+        raise RuntimeError(f"{README}: no `dcsflow {' '.join(words)}` after the demo")
+    return found
+
+
+def with_option(command: list[str], option: str, *values: str) -> list[str]:
+    """The command with ``option`` given ``values`` (in place of what it gave, or added)."""
+    if option not in command:
+        return [*command, option, *values]
+    at = command.index(option)
+    return [*command[:at + 1], *values, *command[at + 1 + len(values):]]
+
+
+def _dcsflow(command: list[str], cwd: Path, **popen) -> subprocess.CompletedProcess:
+    """A ``dcsflow ...`` command line of the README run in ``cwd`` by this Python; RuntimeError if it fails."""
+    done = subprocess.run([sys.executable, "-m", "dcsflow", *command[1:]], cwd=cwd, capture_output=True, text=True,
+                          check=False, **popen)
+    if done.returncode != 0:
+        raise RuntimeError(f"`{shlex.join(command)}` exited {done.returncode}: {done.stderr[-2000:]}")
+    return done
+
+
+class _Page:
+    """A ``dcsflow markup`` server of its own process, and its API."""
+
+    def __init__(self, command: list[str], cwd: Path):
+        self.proc = subprocess.Popen([sys.executable, "-m", "dcsflow", *with_option(command, "--port", "0")[1:]],
+                                     cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+        line = self.proc.stdout.readline()
+        if "http://" not in line:
+            self.proc.kill()
+            raise RuntimeError(f"`{shlex.join(command)}` printed no address: {line!r}")
+        self.url = line[line.index("http://"):].strip().rstrip("/")
+
+    def get(self, path: str) -> bytes | None:
+        """The answer's body, or None when it is not 200 (a chunk being rewritten: 503)."""
+        try:
+            with urllib.request.urlopen(self.url + path, timeout=30) as r:
+                return r.read()
+        except urllib.error.HTTPError:
+            return None
+
+    def post(self, path: str) -> dict:
+        req = urllib.request.Request(self.url + path, b"{}", {"Content-Type": "application/json"})
+        with urllib.request.urlopen(req, timeout=30) as r:
+            return json.loads(r.read())
+
+    def close(self) -> None:
+        self.proc.terminate()
+        self.proc.wait(timeout=30)
+
+
+def _settled(answers: list[tuple[float, bytes | None]], final: bytes) -> float:
+    """When the answers became the final one and stayed it: the time of the first of the last run
+    of answers equal to it (at most one poll late; inf when the last answer was another)."""
+    at = None
+    for t, body in answers:
+        if body != final:
+            at = None
+        elif at is None:
+            at = t
+    return at if at is not None else float("inf")
+
+
+def page_rerun(page: _Page, frame: int) -> dict:
+    """POST /api/rerun, as the page's Rerun button does, then GET the frame's conformed mesh and
+    landmarks every _POLL s until the rerun ends: the seconds until each was served as it stands
+    after the rerun, the whole rerun's seconds, and the line `dcsflow run` printed when the edited
+    frames were done. RuntimeError if the rerun fails or leaves the frame's mesh as it was."""
+    paths = {"mesh": f"/api/frames/{frame}/generic", "landmarks": f"/api/frames/{frame}/landmarks"}
+    before = page.get(paths["mesh"])
+    t0 = time.perf_counter()
+    page.post("/api/rerun")
+    answers: dict[str, list] = {k: [] for k in paths}
+    while True:
+        progress = json.loads(page.get("/api/rerun"))["progress"]
+        ended = time.perf_counter() - t0
+        if not progress["running"]:
+            break
+        for k, path in paths.items():
+            answers[k].append((time.perf_counter() - t0, page.get(path)))
+        time.sleep(_POLL)
+    if progress["returncode"] != 0:
+        raise RuntimeError(f"the page's rerun exited {progress['returncode']}: {progress['log']}")
+    final = {k: page.get(path) for k, path in paths.items()}
+    if final["mesh"] == before:
+        raise RuntimeError(f"the page's rerun left frame {frame}'s conformed mesh as it was: the edit reached nothing")
+    shown = {k: _settled(answers[k], final[k]) for k in paths}
+    return {"shown": shown, "seconds": ended, "edited_done": progress["edited_done"]}
+
+
+def _retracked(store: Path, frame: int, frames: int) -> int:
+    """How many frames after ``frame`` landmarks.retrack tracked again (its status: not the track's own)."""
     status = Store.open(str(store), "r").read_frames("landmarks", "status", range(frame + 1, frames))
-    Journal(st.engine_dir).undo()
-    run_measured(graph, store)  # back to the track, for the next edit
-    partial = sum(n.partial for n in summary.nodes.values())
-    return {"frame": frame, "mm": mm, "seconds": summary.seconds, "ran": summary.ran, "partial": partial,
-            "retracked": int((status[:, 0] != 0).sum())}
+    return int((status[:, 0] != 0).sum())
+
+
+def readme_edit(folder: Path, frames: int) -> dict:
+    """The README's edit after the demo, as it stands (at frame 5 of a quick take, which has no
+    frame 30), in ``folder`` (the demo's graph in graphs/, its store demo.dcs), rerun from the
+    mark-up page's Rerun: ``page_rerun``'s figures, the frame, and the frames tracked again."""
+    commands = readme_commands()
+    edit = readme_command(commands, "landmarks", "edit")
+    frame = int(edit[edit.index("--frame") + 1])
+    if frame >= frames:
+        frame = frames - 5
+        edit = with_option(edit, "--frame", str(frame))
+    page = _Page(readme_command(commands, "markup"), folder)
+    try:
+        page.get("/api/rerun")  # what will rerun, as the page asks when it opens
+        _dcsflow(edit, folder)
+        got = page_rerun(page, frame)
+    finally:
+        page.close()
+    store = folder / readme_command(commands, "markup")[2]
+    return got | {"frame": frame, "retracked": _retracked(store, frame, frames), "command": shlex.join(edit)}
+
+
+def correction(folder: Path, frames: int, frame: int, mm: float) -> dict:
+    """Landmark 2.1 moved ``mm`` along x from where it is at ``frame`` (`dcsflow landmarks show`
+    and `edit` of the README at that frame) and the README's `dcsflow run ... --explain`: its
+    seconds (the process's, start-up included), the frames tracked again, and per node the
+    seconds its items took (from ``--json``)."""
+    commands = readme_commands()
+    show = with_option(readme_command(commands, "landmarks", "show"), "--frame", str(frame))
+    rows = json.loads(_dcsflow([*show, "--json"], folder).stdout)["landmarks"]
+    x, y, z = next(r["xyz"] for r in rows if r["id"] == "2.1")
+    edit = with_option(with_option(readme_command(commands, "landmarks", "edit"), "--frame", str(frame)),
+                       "--xyz", f"{x + mm:.4f}", f"{y:.4f}", f"{z:.4f}")
+    _dcsflow(edit, folder)
+    t0 = time.perf_counter()
+    done = _dcsflow([*readme_command(commands, "run"), "--json"], folder)
+    seconds = time.perf_counter() - t0
+    summary = json.loads(done.stdout)
+    store = folder / readme_command(commands, "markup")[2]
+    return {"frame": frame, "mm": mm, "seconds": seconds, "ran": summary["ran"],
+            "retracked": _retracked(store, frame, frames),
+            "nodes": {n: s["seconds"] for n, s in summary["nodes"].items() if s["ran"]}}
 
 
 def demo(quick: bool):
     """The README's demo from scratch in a fresh process, its intermediates kept: its seconds, peak
     memory, the bytes its store and exports take a frame (and which nodes take the most bytes and
     the most seconds); then ``dcsflow gc`` by the demo's own graph, and the store a frame without
-    its intermediates; then the edit loop: a touch-up (0.3 mm) and a correction (2 mm), each run
-    again."""
+    its intermediates; then the README's edit, rerun from the mark-up page (``readme_edit``), and a
+    5 mm correction at frame 10 run again by the README's command (``correction``)."""
     if not DEMO.exists():
         raise RuntimeError(f"{DEMO}: the demo graph is not there (a source checkout has it)")
     frames = 10 if quick else 50
     dropping = [n for n, b in dcsflow.load_graph(DEMO).nodes.items() if not b.decl.keep]
     with tempfile.TemporaryDirectory() as d:
-        graph = Path(d) / "demo.yaml"
+        graph = Path(d) / "graphs" / "demo.yaml"  # where the README's commands find it, run in d
+        graph.parent.mkdir()
         graph.write_text(KEEPING_DEMO.format(demo=DEMO, frames=frames,
                                              keep="".join(f"  {n}:\n    keep: true\n" for n in dropping)))
         got = run_measured(graph, Path(d) / "demo.dcs")
@@ -55,21 +204,26 @@ def demo(quick: bool):
         graph.write_text(graph.read_text().replace("keep: true", "keep: false"))
         dcsflow.collect(dcsflow.load_graph(graph), str(Path(d) / "demo.dcs"))
         dropped = per_frame_mb(Store.open(str(Path(d) / "demo.dcs"), "r"), frames)
-        touch_up = _edit_loop(graph, Path(d) / "demo.dcs", frames, min(30, frames - 5), 0.3)
-        correction = _edit_loop(graph, Path(d) / "demo.dcs", frames, min(10, frames - 5), 2.0)
+        edited = readme_edit(Path(d), frames)
+        corrected = correction(Path(d), frames, min(10, frames - 5), 5.0)
     largest = sorted(kept.items(), key=lambda kv: -kv[1])[:6]
     slowest = sorted(got.summary.nodes.items(), key=lambda kv: -kv[1].seconds)[:6]
     items = got.summary.ran
+    page = f"the README's edit (`{edited['command']}`), Rerun on the mark-up page"
     return [
-        at_most(f"a {touch_up['mm']} mm edit of landmark 2.1 at frame {touch_up['frame']}: the run after it",
-                touch_up["seconds"], 10.0, "s"),
-        at_most("  frames tracked again after the edited one", touch_up["retracked"], 5, "frames"),
-        Figure(f"  items run ({touch_up['ran']} of {items}), of them computing only some frames", touch_up["partial"],
-               "items", "(for information)", True),
-        Figure(f"a {correction['mm']} mm correction at frame {correction['frame']}: the run after it",
-               round(correction["seconds"], 1), "s", "(for information)", True),
-        Figure("  frames tracked again after the edited one", correction["retracked"], "frames", "(for information)",
+        at_most(f"{page}: frame {edited['frame']}'s mesh and landmarks served", max(edited["shown"].values()),
+                3.0, "s"),
+        Figure("  its mesh served", round(edited["shown"]["mesh"], 1), "s", "(for information)", True),
+        Figure("  its landmarks served", round(edited["shown"]["landmarks"], 1), "s", "(for information)", True),
+        at_most(f"{page}: the whole rerun", edited["seconds"], 25.0, "s"),
+        Figure("  frames tracked again after the edited one", edited["retracked"], "frames", "(for information)", True),
+        at_most(f"a {corrected['mm']:g} mm correction at frame {corrected['frame']}: the README's `dcsflow run`",
+                corrected["seconds"], 30.0, "s"),
+        Figure(f"  items run (of {items})", corrected["ran"], "items", "(for information)", True),
+        Figure("  frames tracked again after the edited one", corrected["retracked"], "frames", "(for information)",
                True),
+        *(Figure(f"  its seconds in {n}", round(s, 1), "s", "(for information)", True)
+          for n, s in sorted(corrected["nodes"].items(), key=lambda kv: -kv[1])[:5]),
         at_most(f"demo, {frames} frames from scratch", got.summary.seconds, 120.0 * frames / 50, "s"),
         at_most("its store a frame, intermediates kept", sum(kept.values()), 5.0, "MB"),
         at_most(f"its store a frame, {', '.join(dropping) or 'nothing'} dropped (keep: false)", sum(dropped.values()),

@@ -1,9 +1,16 @@
 """What the page's edits will rerun, and rerunning it: the graph that last ran on the store (its
-run record), asked for its status, and run again as a ``dcsflow run`` of its own process."""
+run record), asked for its status, and run again as a ``dcsflow run`` of its own process.
+
+That process is started ahead, when the page first asks what will rerun (as it opens) and after
+each rerun ends: it imports the engine, the plugins and the libraries their nodes load on first
+use, and waits for the command line on its standard input. Rerun hands it one, so the run starts
+computing at once instead of after seconds of imports (the edited frames' first items are what
+the page waits for). It ends when its standard input closes: the server stopped."""
 
 from __future__ import annotations
 
 import hashlib
+import json
 import subprocess
 import sys
 import tempfile
@@ -18,6 +25,28 @@ from .take import MarkupError
 LOG = "markup-rerun.log"
 #: how the line `dcsflow run` prints when every item holding an edited frame has finished begins
 EDITED_DONE = f"{dcsflow.EDITED_FRAMES_DONE}:"
+#: what the nodes of a capture graph import on first use, imported ahead by the waiting process
+PRELOADED = ("open3d", "scipy.spatial", "scipy.sparse.linalg", "cv2")
+#: the waiting process: the engine and the plugins imported (and the modules it is given), then
+#: ``{"argv": ..., "log": ...}`` read from stdin and run as a command line, its output in the log
+_WAITING = """\
+import json, os, sys
+from dcsflow.engine import cli, registry
+registry.load()
+for name in sys.argv[1:]:
+    try:
+        __import__(name)
+    except ImportError:  # the node that needs it says so when it runs
+        pass
+order = sys.stdin.readline()
+if not order:
+    sys.exit(0)
+order = json.loads(order)
+log = os.open(order["log"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+os.dup2(log, 1)
+os.dup2(log, 2)
+sys.exit(cli.main(order["argv"]))
+"""
 
 
 class Rerun:
@@ -28,7 +57,22 @@ class Rerun:
         self._graph = None
         self._graph_stamp = None
         self._proc: subprocess.Popen | None = None
+        self._waiting: subprocess.Popen | None = None
         self._lock = threading.Lock()
+
+    def _wait_ahead(self) -> None:
+        """Start the process the next rerun will be (unless one waits already)."""
+        if self._waiting is None or self._waiting.poll() is not None:
+            self._waiting = subprocess.Popen([sys.executable, "-c", _WAITING, *PRELOADED], stdin=subprocess.PIPE,
+                                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, text=True)
+
+    def close(self) -> None:
+        """Let the waiting process end (its stdin closed); a rerun going on goes on."""
+        with self._lock:
+            if self._waiting is not None:
+                self._waiting.stdin.close()
+                self._waiting.wait()
+                self._waiting = None
 
     def _load(self):
         record = dcsflow.last_run(self.engine_dir)
@@ -43,19 +87,24 @@ class Rerun:
         return record, self._graph
 
     def pending(self) -> dict:
-        """Per node the items a run would redo now, with the first reasons; or why it is not known."""
+        """Per node the items a run would redo now, with the first reasons; or why it is not known
+        (while a rerun goes on it is not asked: the status would take the rerun's time, and change
+        as it goes)."""
         with self._lock:
-            running = self._proc is not None and self._proc.poll() is None
+            if self._proc is not None and self._proc.poll() is None:
+                return {"known": False, "why": "a rerun is going on: what is left to do is known when it ends",
+                        "running": True}
+            self._wait_ahead()
             try:
                 record, graph = self._load()
                 result = dcsflow.status(graph, self.location, str(record.out))
             except GraphErrors as e:
-                return {"known": False, "why": "; ".join(str(x) for x in e.errors), "running": running}
+                return {"known": False, "why": "; ".join(str(x) for x in e.errors), "running": False}
             except (StoreError, UserError, OSError) as e:
-                return {"known": False, "why": str(e), "running": running}
+                return {"known": False, "why": str(e), "running": False}
         nodes = {n: {"stale": s.stale, "fresh": s.fresh, "reasons": s.reasons[:3]} for n, s in result.items()
                  if s.stale}
-        return {"known": True, "graph": str(record.graph), "nodes": nodes, "running": running}
+        return {"known": True, "graph": str(record.graph), "nodes": nodes, "running": False}
 
     def drawing(self) -> str:
         """The graph that last ran, drawn as an HTML page, coloured by what a run would redo now;
@@ -75,11 +124,13 @@ class Rerun:
             if self._proc is not None and self._proc.poll() is None:
                 return self._state()
             record, _ = self._load()
-            log = open(self.log, "w")
-            self._proc = subprocess.Popen(
-                [sys.executable, "-m", "dcsflow", "run", str(record.graph), "--store", self.location,
-                 "--out", str(record.out)], stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-            log.close()
+            self._wait_ahead()
+            self.log.write_text("")  # the last rerun's lines are not this one's
+            order = {"argv": ["run", str(record.graph), "--store", self.location, "--out", str(record.out)],
+                     "log": str(self.log)}
+            self._proc, self._waiting = self._waiting, None
+            self._proc.stdin.write(json.dumps(order) + "\n")
+            self._proc.stdin.close()
             return self._state()
 
     def state(self) -> dict:
@@ -92,6 +143,8 @@ class Rerun:
         if self._proc is None:
             return {"running": False, "returncode": None, "log": "", "edited_done": None}
         code = self._proc.poll()
+        if code is not None:
+            self._wait_ahead()
         try:
             lines = self.log.read_text(errors="replace").replace("\r", "\n").splitlines()
         except OSError:

@@ -94,6 +94,10 @@ class MarkupServer(ThreadingHTTPServer):
             return
         super().handle_error(request, client_address)
 
+    def server_close(self):
+        super().server_close()
+        self.rerun.close()
+
     @property
     def url(self) -> str:
         host, port = self.server_address[:2]

@@ -393,12 +393,14 @@ class Markup {
       }
       $('rerun').disabled = p.running || !nodes.length;
       this.showProgress(p.progress);
-      if (p.running) setTimeout(() => this.refreshPending(), 1000);
+      if (p.running) setTimeout(() => this.refreshPending(), 500);
     } catch (e) { this.fail(e); }
   }
 
   showProgress(progress) {
     $('rerun-log').textContent = progress.log || '';
+    if (progress.running && progress.edited_done && !this.editedShown) this.goto(this.frame, false);  // done first
+    this.editedShown = progress.running && !!progress.edited_done;
     if (this.wasRunning && !progress.running) {
       this.say(progress.returncode === 0 ? 'rerun done' : `rerun failed (exit ${progress.returncode}): see its log`);
       this.goto(this.frame, false);
