@@ -42,11 +42,11 @@ nodes:
     inputs: {scan: scan.scan, calibration: rig.calibration}
   - id: track
     type: landmarks.track
-    params: {neutral_frame: *neutral_frame}
+    params: {neutral_frame: *neutral_frame, segment_frames: &segment_frames 0}   # restarts (graphs/farm.yaml)
     inputs: {colour: rig.colour, calibration: rig.calibration, scan: scan.scan, start: place.keyframe}
   - id: landmarks
     type: landmarks.retrack
-    params: {neutral_frame: *neutral_frame}
+    params: {neutral_frame: *neutral_frame, segment_frames: *segment_frames}
     inputs: {colour: rig.colour, calibration: rig.calibration, scan: scan.scan, landmarks: track.landmarks,
              confidence: track.confidence, fit: track.fit, tracks: track.tracks, head: track.head,
              subject: track.subject}

@@ -33,7 +33,7 @@ class StandIn(Node):
     version = 1
     doc = ("Another node's place in a graph: its footprint, its inputs (x0..x7 per frame, s0..s3 static), a sleep "
            "of ms_per_frame for each frame an item computes (of the whole take for footprint 'whole') and of "
-           "static_ms for its static item; y is the sum of what it read.")
+           "static_ms for its static item, and of ms_per_item for each other item; y is the sum of what it read.")
     inputs = (tuple(Port(f"x{i}", "series", optional=True) for i in range(FRAME_INPUTS))
               + tuple(Port(f"s{i}", "table", optional=True) for i in range(STATIC_INPUTS)))
     outputs = (Port("y", "series"), Port("static", "table"))
@@ -48,6 +48,8 @@ class StandIn(Node):
               max=10_000_000),
         Param("static_frame", "int", 0, "the frame its static item reads", min=0, max=10_000_000),
         Param("ms_per_frame", "float", 0.0, "the work an item does a frame it computes", min=0, max=600_000,
+              units="ms", affects_output=False),
+        Param("ms_per_item", "float", 0.0, "the fixed work of an item, whatever its frames", min=0, max=600_000,
               units="ms", affects_output=False),
         Param("static_ms", "float", 0.0, "the work of its static item", min=0, max=600_000, units="ms",
               affects_output=False),
@@ -83,7 +85,7 @@ class StandIn(Node):
 
     def compute(self, ctx):
         frames = ctx.n_frames if ctx.params["footprint"] == "whole" else len(ctx.frames)
-        _sleep(ctx.params["ms_per_frame"] * frames)
+        _sleep(ctx.params["ms_per_item"] + ctx.params["ms_per_frame"] * frames)
         return {"y": np.full((len(ctx.frames), 1), self._sum(ctx, None))}
 
     @staticmethod

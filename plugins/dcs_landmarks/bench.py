@@ -2,7 +2,9 @@
 
 A take through performance, rig, stereo and TSDF meshing; the set placed on frame 0; then
 ``landmarks.track`` and, as the baseline, ``landmarks.project``, both against the true landmarks.
-The full run also edits one landmark at frame 120 and checks what reruns, and that undo gives the
+The same tracker restarting every
+RESTART_FRAMES frames (param 'segment_frames', what graphs/farm.yaml sets for a farm) is graded
+beside it: what a restart costs the landmarks. The full run also edits one landmark at frame 120 and checks what reruns, and that undo gives the
 same store back.
 
 The mark-up page's benchmark opens a take of the demo's length in headless Chromium and times
@@ -24,6 +26,16 @@ from dcsflow.face import landmarks
 from dcs_synthetic.benchtakes import tracked_take
 
 from . import accuracy
+
+
+#: the restarted tracker's segments: one an item of the engine's default chunk, the most a farm could split
+RESTART_FRAMES = 25
+RESTARTED = f"""\
+  - id: restarted
+    type: landmarks.track
+    params: {{segment_frames: {RESTART_FRAMES}}}
+    inputs: {{colour: rig.colour, calibration: rig.calibration, scan: scan.scan, start: place.keyframe}}
+"""
 
 
 def _arrays(store: Path) -> dict:
@@ -61,7 +73,7 @@ def trackers(quick: bool):
         Figure("project: landmark-frames off by more than 2 mm", round(100 * p.off, 1), "%", "(baseline)", True),
         Figure("track: seconds a frame", round(per_frame, 3), "s", "(for information)", True),
     ]
-    figures += _faps(root)
+    figures += _faps(root) + _restarted(graph, store, truth, t, lmset)
     if not quick:
         figures += _edit_at_120(graph, store, frames)
     return figures
@@ -73,6 +85,20 @@ def _faps(root) -> list[Figure]:
     lip_jaw, rotation = accuracy.fap_errors(root["nodes/faps/faps"][...], root["nodes/performance/faps"][...], mask)
     return [at_most("FAPs of tracked landmarks: lip and jaw FAPs, median abs. error", lip_jaw, 20.0, "units"),
             at_most("FAPs of tracked landmarks: head rotation error, max", rotation, 0.5, "deg")]
+
+
+def _restarted(graph: Path, store: Path, truth: np.ndarray, track: accuracy.Accuracy, lmset) -> list[Figure]:
+    """The tracker restarting every RESTART_FRAMES frames, run into the take's store beside the
+    others, against the truth and against the tracker tracking from the neutral frame alone."""
+    restarted = graph.with_name("restarted.yaml")
+    restarted.write_text(graph.read_text() + RESTARTED)
+    run_graph(restarted, store)
+    root = zarr.open_group(str(store), mode="r")
+    r = accuracy.measure(truth, root["nodes/restarted/landmarks"][...], root["nodes/restarted/confidence"][...], lmset)
+    return [at_most(f"track restarting every {RESTART_FRAMES} frames: RMSE / the track's from the neutral frame alone",
+                    r.rmse / track.rmse, 1.1, "ratio"),
+            Figure("  its RMSE / 95th percentile / landmark-frames off by more than 2 mm",
+                   f"{r.rmse:.3f} / {r.p95:.3f} / {100 * r.off:.1f} %", "mm", "(for information)", True)]
 
 
 def _edit_at_120(graph: Path, store: Path, frames: int) -> list[Figure]:

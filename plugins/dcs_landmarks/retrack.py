@@ -19,7 +19,10 @@ frames in a row, the frames beyond it are the track's own; after the neutral fra
 its segment there (``ctx.end_segment``): the items after it are not run again. Before it an item
 reads the frames up to the next edit (or the neutral frame) and walks down from there, so an edit
 at frame k reruns the items from k towards frame 0, none between k and the neutral frame; their
-frames past the rejoin come out as the track's, and what reads them is not run again.
+frames past the rejoin come out as the track's, and what reads them is not run again. With param
+'segment_frames' (the track's restarts, graphs/farm.yaml) a re-track also ends at a restart: the
+track starts afresh there from the neutral frame's fit, so what the edit corrected does not reach
+past it.
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ from dcsflow.face.camera import cameras_of
 from dcsflow.face.fit import FitState
 
 from .common import NEUTRAL_FRAME, check_neutral_frame, edited_frames, fitter, frame_edits, landmark_set
-from .track import Keyframe, Outputs, Tracker, frame_data
+from .track import SEGMENT_FRAMES, Keyframe, Outputs, Tracker, frame_data, restarts
 
 COPY, TOUCH_UP, CORRECTION = 0, 1, 2
 STATUS = ("mode", "offset_mm", "agreeing")
@@ -44,7 +47,8 @@ class Retrack(Node):
            "frame is fitted to meet its edits, and the frames after it are tracked again until they agree with the "
            "automatic track (param 'rejoin_mm' for 'rejoin_frames' frames); from there on they are the track's, as is "
            "every re-tracked frame within 'rejoin_mm' of it. Edits before param 'neutral_frame' (the track's) are "
-           "re-tracked backwards, towards frame 0. An "
+           "re-tracked backwards, towards frame 0. A re-track ends at the track's restarts (param 'segment_frames', "
+           "the track's). An "
            "edit within 'touch_up_mm' of the track is lifted from the track's own 2D tracks; one further off is "
            "tracked anew by optical flow from the edited frame. Edits are source data kept in the store's journal; "
            "undo them with dcsflow landmarks undo.")
@@ -73,6 +77,7 @@ class Retrack(Node):
               min=0.0, max=100.0, units="mm"),
         Param("rejoin_frames", "int", 3, "for this many frames in a row", min=1, max=10_000),
         NEUTRAL_FRAME,
+        SEGMENT_FRAMES,
     )
     journal = "landmarks"
 
@@ -80,7 +85,7 @@ class Retrack(Node):
         return Outward(params["neutral_frame"])
 
     def keyframes(self, params):
-        return []  # the edited frames, which the engine adds
+        return restarts(params, [])  # the track's restarts; the edited frames, the engine adds
 
     def specs(self, params, inputs, types):
         lm = inputs["landmarks"]
@@ -105,7 +110,9 @@ class Retrack(Node):
         n_id = len(fit.model.identities)
         tracker = Tracker(tp, cameras_of(ctx.static("calibration"), "colour"), vertex_ids)
         fp, edited = self.footprint(p), edited_frames(ctx)
-        walks = fp.walks(ctx.frames.start, ctx.frames.stop, edited)
+        track_restarts = set(restarts(p, [], ctx.n_frames))  # the track starts afresh there: so does the re-track
+        keyframes = restarts(p, edited, ctx.n_frames)
+        walks = fp.walks(ctx.frames.start, ctx.frames.stop, keyframes)
         a = ctx.frames.start
         span = range(a, max([ctx.frames.stop] + [w.start + 1 for w in walks if w.step == -1]))
         auto = {port: ctx.read(port, span) for port in ("landmarks", "confidence", "fit", "tracks", "head")}
@@ -133,11 +140,11 @@ class Retrack(Node):
         for walk in walks:
             mode, agreeing, key = COPY, 0, None
             prev_points = prev_state = prev_imgs = None
-            carried = walk.step == 1 and walk.start == a and fp.carries_state(a, edited)
+            carried = walk.step == 1 and walk.start == a and fp.carries_state(a, keyframes)
             prev = ctx.state("status") if carried else None  # the frame before: re-tracked, not yet handed back?
             if prev is not None and prev[0] != COPY and prev[2] < p["rejoin_frames"]:
                 mode, agreeing = int(prev[0]), int(prev[2])
-                e = fp.segment_start(a, edited)  # the edited frame: the confidence's reference, a correction's start
+                e = fp.segment_start(a, keyframes)  # the edited frame: the confidence's reference, a correction's start
                 _, key = edited_frame(e, frame_edits(ctx, lmset, e))
             if carried:
                 prev_points, prev_state = ctx.state("landmarks").astype(np.float64), ctx.state("fit")
@@ -148,6 +155,10 @@ class Retrack(Node):
                 i = f - a
                 edits = frame_edits(ctx, lmset, f)
                 tracks = auto["tracks"][i]
+                if f in track_restarts and mode != COPY and not edits:
+                    mode, agreeing, key = COPY, 0, None
+                    if walk.step == 1:
+                        ended = f
                 if edits:
                     mode, key = edited_frame(f, edits)
                     points, conf, state, imgs, agreeing = key.points, np.ones(L), key.state, key.images, 0

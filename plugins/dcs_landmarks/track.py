@@ -18,9 +18,11 @@ it than at the segment's keyframe (a misfit that grew there is what puts a landm
 the keyframe already had, the subject's and the scan's own, is not held against it), and 0 throughout
 when the placement it starts from has confidence 0 (common.start_trust). Keyframes: the neutral
 frame (param 'neutral_frame', where ``landmarks.place`` put the set) and the frames of param
-'keyframes'; the track runs outward from the neutral frame (``dcsflow.Outward``): forwards to the
-end, backwards to frame 0, the flow of a frame before it started where the frame after it
-projects. Manual edits are not
+'keyframes', and with param 'segment_frames' every that many frames from the neutral frame both ways
+(a farm's take tracked in parallel segments, graphs/farm.yaml); the track runs outward from the
+neutral frame (``dcsflow.Outward``): forwards to the end, backwards to frame 0, the flow of a frame
+before it started where the frame after it projects. Every segment starts from the neutral frame's
+fit, fitted onto its keyframe's scan (``Tracker.keyframe``). Manual edits are not
 this node's: ``landmarks.retrack`` corrects its track from each edited frame until the two agree.
 """
 
@@ -39,6 +41,29 @@ from dcsflow.face.surface import Surface, vertex_normals
 
 from .common import (NEUTRAL_FRAME, SET_PARAMS, UNTRUSTED_KEYFRAME, SegmentedTracker, check_neutral_frame, fitter,
                      landmark_set, start_trust)
+
+#: the longest take a frame param allows (NEUTRAL_FRAME's bound): restarts are given up to it
+LAST_FRAME = 10_000_000
+
+SEGMENT_FRAMES = Param(
+    "segment_frames", "int", 0, "restart the track every this many frames from the neutral frame, both ways, so "
+    "that a farm tracks the take's segments in parallel; 0: no restarts but the neutral frame and param "
+    "'keyframes'; one value for landmarks.track and landmarks.retrack (a YAML anchor, graphs/farm.yaml)",
+    min=0, max=LAST_FRAME, units="frames")
+
+
+def restarts(params, others, stop: int = LAST_FRAME) -> list[int]:
+    """The frames in [0, stop) that the track restarts at, sorted: ``others`` (the neutral frame,
+    param 'keyframes', edited frames) and, with param 'segment_frames', the neutral frame plus and
+    minus every multiple of it (a lattice of up to LAST_FRAME / segment_frames frames, merged
+    without hashing it)."""
+    every, neutral = params["segment_frames"], params["neutral_frame"]
+    others = {k for k in others if k < stop}
+    if not every:
+        return sorted(others)
+    off_lattice = [k for k in others if (k - neutral) % every]
+    return sorted(off_lattice + list(range(neutral % every, stop, every)))
+
 
 LK = dict(winSize=(21, 21), maxLevel=3, criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 0.01))
 
@@ -217,7 +242,7 @@ class Track(SegmentedTracker):
     doc = ("Tracks the landmark set through a take: optical flow in the colour cameras from the keyframe to each "
            "frame (chained flow where that fails), lifted to 3D by fitting the generic head to the frame's scan and "
            "to every track at once, then onto the scan. A confidence per landmark and frame. Starts at param "
-           "'neutral_frame' and runs forwards to the end and backwards to frame 0, restarting at param 'keyframes'. Landmarks placed with confidence 0 give every frame tracked from them confidence "
+           "'neutral_frame' and runs forwards to the end and backwards to frame 0, restarting at param 'keyframes' and every param 'segment_frames'. Landmarks placed with confidence 0 give every frame tracked from them confidence "
            "0, or fail (param 'untrusted_keyframe'). Manual edits are landmarks.retrack's: it corrects this track "
            "from each edit until the two agree again.")
     inputs = (Port("colour", "images.colour", "the colour cameras"),
@@ -238,6 +263,7 @@ class Track(SegmentedTracker):
         NEUTRAL_FRAME,
         Param("keyframes", "list", [], "extra frames to restart at (the neutral frame always is)",
               item_kind="int", min=0, max=10_000_000),
+        SEGMENT_FRAMES,
         Param("fb_max_px", "float", 1.0, "largest forward-backward flow error of a good track", min=0.05, max=20.0,
               units="px"),
         Param("min_correlation", "float", 0.7, "least patch correlation of a good track", min=-1.0, max=1.0),
@@ -258,6 +284,9 @@ class Track(SegmentedTracker):
 
     def static_frames(self, params):
         return [params["neutral_frame"]]
+
+    def keyframes(self, params):
+        return restarts(params, super().keyframes(params))
 
     def specs(self, params, inputs, types):
         lmset, _ = landmark_set(params)
@@ -306,7 +335,8 @@ class Track(SegmentedTracker):
         n_id = len(fit.model.identities)
         tracker = Tracker(p, cameras_of(ctx.static("calibration"), "colour"), vertex_ids)
         placed = np.array(ctx.static("start")["xyz"], float)
-        fp, keyframes = self.footprint(p), self.keyframes(p)
+        fp = self.footprint(p)
+        keyframes = restarts(p, super().keyframes(p), ctx.n_frames)
         keys = set(fp.keys(keyframes))
         trust = start_trust(ctx, ctx.frames)
 
