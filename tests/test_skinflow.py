@@ -73,3 +73,29 @@ def test_the_mesh_slid_along_the_skin_comes_back_where_the_images_see_it(filmed)
     assert np.mean(weights[seen] > 0) > 0.5
     assert before > 1.0 and after < 0.5 * before, (before, after)
     assert np.percentile(surface.distance(moved[seen]), 95) < 0.05  # on the surface still
+
+
+def test_items_past_the_anchors_chunk_read_their_own_frames_and_the_anchor(tmp_path):
+    """In items of one frame, frame 1's item reads its inputs at frame 1 and at the anchor, frame 0:
+    the node runs there as in one item, and leaves the anchor's mesh as it was given."""
+    graph = FILMED.replace("dcsflow: 1\n", "dcsflow: 1\nframe_chunk: 1\n") + """\
+  - id: stereo
+    type: stereo.sgbm
+    inputs: {mono: rig.mono, colour: rig.colour, calibration: rig.calibration}
+  - id: scan
+    type: mesh.tsdf
+    inputs: {points: stereo.points, depth: stereo.depth, calibration: rig.calibration}
+  - id: skinflow
+    type: conform.skinflow
+    truth: [mesh]   # the true mesh stands for a conformed one
+    inputs: {mesh: performance.mesh, topology: performance.topology, scan: scan.scan, colour: rig.colour,
+             calibration: rig.calibration}
+"""
+    (tmp_path / "g.yaml").write_text(graph)
+    summary = run_graph(tmp_path / "g.yaml", tmp_path / "g.dcs")
+    assert summary.nodes["skinflow"].ran == 2
+    root = zarr.open_group(str(tmp_path / "g.dcs"), mode="r")
+    given, got = root["nodes/performance/mesh"][...], root["nodes/skinflow/mesh"][...]
+    assert np.array_equal(got[0], given[0].astype(np.float32))
+    assert root["nodes/skinflow/fit"][1, 0] > 0.3  # frame 1 tracked from the anchor
+    assert np.percentile(np.linalg.norm(got[1] - given[1], axis=1), 95) < 2.0

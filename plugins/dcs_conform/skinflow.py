@@ -233,10 +233,11 @@ class SkinFlow(Node):
         anchor_imgs = [grey(im) for im in ctx.read("colour", range(a, a + 1))[0]]
         anchor_views = all_views(anchor, faces, cams, p["min_view_cos"])
         L = laplacian(len(anchor), faces)
-        meshes = ctx.read("mesh")
+        own = ctx.frames  # the item's frames: past the anchor's chunk, the inputs are read there and at the anchor
+        meshes = ctx.read("mesh", own)
         out = meshes.astype(np.float32).copy()
-        fit = np.zeros((len(ctx.frames), 2))
-        for i, (f, scan, colour) in enumerate(zip(ctx.frames, ctx.read("scan"), ctx.read("colour"))):
+        fit = np.zeros((len(own), 2))
+        for i, (f, scan, colour) in enumerate(zip(own, ctx.read("scan", own), ctx.read("colour", own))):
             if f == a:
                 fit[i] = 1.0, 0.0  # the anchor is where it is
                 continue
