@@ -86,13 +86,6 @@ def _hits(scan: Surface, points: np.ndarray, normals: np.ndarray, max_mm: float,
             np.where(counted, cos, 0.0).astype(np.float32))
 
 
-def _at_runs(points: SurfacePoints, runs, values: np.ndarray) -> np.ndarray:
-    """Per-vertex values [V, k] interpolated at the points of the runs only [n, k] float32 (the
-    interpolation's rows of each run, not every point's)."""
-    values = np.asarray(values, np.float32)
-    return np.concatenate([points.interpolate[a:b] @ values for a, b in zip(runs.begin, runs.end)]).astype(np.float32)
-
-
 def measure(verts: np.ndarray, faces: np.ndarray, points: SurfacePoints, scan: Surface, max_mm: float,
             min_cos: float) -> Measured:
     """A frame's mesh (verts [V, 3], faces [F, 3]) against its scan at the surface points (an
@@ -105,7 +98,9 @@ def measure(verts: np.ndarray, faces: np.ndarray, points: SurfacePoints, scan: S
     runs = runs_touching(points, _reach(verts, faces, scan, max_mm))
     if not len(runs.begin):
         return Measured(distance, cos)
-    both = _at_runs(points, runs, np.hstack([verts, vertex_normals(verts, faces)]))
+    # every point interpolated in one product, then the runs' rows taken: quicker than a product per run
+    both = runs.rows(np.asarray(points.interpolate @ np.hstack([verts, vertex_normals(verts, faces)]).astype(np.float32),
+                                np.float32))
     normals = both[:, 3:]
     normals /= np.maximum(np.sqrt(np.einsum("ij,ij->i", normals, normals))[:, None], np.float32(1e-12))
     d, c = _hits(scan, both[:, :3], normals, max_mm, min_cos)
