@@ -35,11 +35,9 @@ parallel, an edit of one frame recomputes that frame only). The anchor frame is 
 
 The residual. The anchor's own slide is carried into every frame (the images say which skin a
 vertex sat on at the anchor, not which it should have); what is corrected is the drift the frames
-add to it. On the synthetic subject outside the basis (20 frames at 10 a second, skin detail on)
-the anchor's slide is 1.6 mm of conform.nicp's 1.64 mm along the surface, the drift from the
-anchor 0.56 mm: the node takes the drift of the frames the face holds still from 0.13 to 0.07 mm,
-of the tracked vertices of a speaking frame from 0.33 to 0.25 mm, but most of the drift is where
-no track passes the checks (the lips and around an open mouth): 0.56 to 0.52 mm overall.
+add to it. On the synthetic subject outside the basis nearly all of conform.nicp's along-surface
+error is the anchor's own slide, and most of the drift left is where no track passes the checks
+(the lips and around an open mouth): docs/performance.md, conform.skinflow, gives the figures.
 """
 
 from __future__ import annotations

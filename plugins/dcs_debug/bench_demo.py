@@ -178,6 +178,25 @@ def correction(folder: Path, frames: int, frame: int, mm: float) -> dict:
             "nodes": {n: s["seconds"] for n, s in summary["nodes"].items() if s["ran"]}}
 
 
+def exported_mb(out: Path, frames: int) -> dict[str, float]:
+    """MB a frame of each entry of an output folder (a file, or an exporter's folder)."""
+    sizes: dict[str, float] = {}
+    for f in out.rglob("*"):
+        if f.is_file():
+            top = f.relative_to(out).parts[0]
+            sizes[top] = sizes.get(top, 0.0) + f.stat().st_size / frames / 1e6
+    return sizes
+
+
+def gzipped_exports(graph: Path, folder: Path, frames: int) -> dict[str, float]:
+    """The demo's exports written again into a folder of their own with export.vrml's gzip on (an
+    overlay of the demo's graph on its store: only the exporters run), MB a frame by entry."""
+    packed = folder / "graphs" / "demo_wrz.yaml"
+    packed.write_text(f"dcsflow: 1\nextends: {graph.name}\noverride:\n  models: {{params: {{gzip: true}}}}\n")
+    _dcsflow(["dcsflow", "run", str(packed.relative_to(folder)), "--store", "demo.dcs", "--out", "out_wrz"], folder)
+    return exported_mb(folder / "out_wrz", frames)
+
+
 def demo(quick: bool):
     """The README's demo from scratch in a fresh process, its intermediates kept: its seconds, peak
     memory, the bytes its store and exports take a frame (and which nodes take the most bytes and
@@ -195,17 +214,14 @@ def demo(quick: bool):
                                              keep="".join(f"  {n}:\n    keep: true\n" for n in dropping)))
         got = run_measured(graph, Path(d) / "demo.dcs")
         kept = per_frame_mb(Store.open(str(Path(d) / "demo.dcs"), "r"), frames)
-        exported: dict[str, float] = {}  # MB a frame by the output folder's entry (a file or an exporter's folder)
-        for f in (Path(d) / "out").rglob("*"):
-            if f.is_file():
-                top = f.relative_to(Path(d) / "out").parts[0]
-                exported[top] = exported.get(top, 0.0) + f.stat().st_size / frames / 1e6
+        exported = exported_mb(Path(d) / "out", frames)
         exports = sum(exported.values())
         graph.write_text(graph.read_text().replace("keep: true", "keep: false"))
         dcsflow.collect(dcsflow.load_graph(graph), str(Path(d) / "demo.dcs"))
         dropped = per_frame_mb(Store.open(str(Path(d) / "demo.dcs"), "r"), frames)
         edited = readme_edit(Path(d), frames)
         corrected = correction(Path(d), frames, min(10, frames - 5), 5.0)
+        packed = sum(gzipped_exports(graph, Path(d), frames).values())
     largest = sorted(kept.items(), key=lambda kv: -kv[1])[:6]
     slowest = sorted(got.summary.nodes.items(), key=lambda kv: -kv[1].seconds)[:6]
     items = got.summary.ran
@@ -229,6 +245,7 @@ def demo(quick: bool):
         at_most(f"its store a frame, {', '.join(dropping) or 'nothing'} dropped (keep: false)", sum(dropped.values()),
                 2.0, "MB"),
         Figure("its exports a frame", round(exports, 2), "MB", "(for information)", True),
+        at_most("its exports a frame with export.vrml's param gzip on (the scans as .wrz)", packed, 8.0, "MB"),
         *(Figure(f"  exports a frame: {name}", round(mb, 2), "MB", "(for information)", True)
           for name, mb in sorted(exported.items(), key=lambda kv: -kv[1])[:6]),
         Figure("its peak resident memory", round(got.peak_mb), "MB", "(for information)", True),
