@@ -91,8 +91,15 @@ def test_the_commit_says_when_the_checkout_has_changes(tmp_path):
     subprocess.run([*git, "commit", "-qm", "a"], check=True)
     clean = figures.commit(tmp_path)
     assert len(clean) >= 7 and "uncommitted" not in clean
-    (tmp_path / "a").write_text("2")
+    (tmp_path / "doc.md").write_text("x")
+    subprocess.run([*git, "add", "doc.md"], check=True)
+    subprocess.run([*git, "commit", "-qm", "doc"], check=True)
+    clean = figures.commit(tmp_path)
+    (tmp_path / "doc.md").write_text("figures")  # the document the figures go into is the command's output
+    assert figures.commit(tmp_path, tmp_path / "doc.md") == clean
     assert figures.commit(tmp_path) == clean + " with uncommitted changes"
+    (tmp_path / "a").write_text("2")
+    assert figures.commit(tmp_path, tmp_path / "doc.md") == clean + " with uncommitted changes"
 
 
 def test_a_failing_benchmark_is_reported_and_the_others_still_written(monkeypatch, tmp_path, capsys):

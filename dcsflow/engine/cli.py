@@ -272,7 +272,7 @@ def cmd_bench(args) -> int:
     if args.mark_stale:
         return _mark_stale(Path(args.mark_stale), chosen)
     doc = _figures_doc(args, [b.name for b in chosen])
-    measured = f"{time.strftime('%Y-%m-%d')}, commit {figures.commit(doc.parent if doc else Path.cwd())}"
+    measured = f"{time.strftime('%Y-%m-%d')}, commit {figures.commit(doc.parent if doc else Path.cwd(), doc)}"
     results, all_ok = [], True
     report = sys.stderr if args.json else sys.stdout  # with --json, stdout holds the JSON alone
     for b in chosen:

@@ -66,12 +66,17 @@ def git(folder: Path, *args: str) -> subprocess.CompletedProcess:
     return subprocess.run(["git", "-C", str(folder), *args], capture_output=True, text=True, check=False)
 
 
-def commit(folder: Path) -> str:
-    """The commit of the checkout holding ``folder``, short, and whether tracked files differ from it."""
+def commit(folder: Path, written: Path | None = None) -> str:
+    """The commit of the checkout holding ``folder``, short, and whether tracked files differ from
+    it, ``written`` aside (the document the figures go into: the command's own output, which an
+    earlier benchmark's figures may have changed)."""
     head = git(folder, "rev-parse", "--short", "HEAD")
     if head.returncode != 0:
         return "not a git checkout"
-    changed = git(folder, "status", "--porcelain", "--untracked-files=no").stdout.strip()
+    top = Path(git(folder, "rev-parse", "--show-toplevel").stdout.strip())
+    listed = git(folder, "status", "--porcelain", "--untracked-files=no").stdout.splitlines()
+    aside = written.resolve() if written is not None else None
+    changed = [line for line in listed if (top / line[3:]).resolve() != aside]
     return head.stdout.strip() + (" with uncommitted changes" if changed else "")
 
 
