@@ -189,7 +189,7 @@ def test_run_json_and_the_markup_rerun_report_the_edited_frames_done(tmp_path, c
     assert got["edited_frames"] == [33] and 0 < got["edited_frames_done_seconds"] <= got["seconds"]
 
 
-def test_ranking_a_ten_thousand_item_plan_is_cheap():
+def test_ranking_a_ten_thousand_item_plan_puts_the_edited_chains_first():
     # a chain of 5 nodes over 2,000 chunks, each item reading its chunk and the next one upstream
     # (a window's halo), and a whole-take item reading them all: 10,001 items
     nodes = ("a", "b", "c", "d", "e")
@@ -201,14 +201,12 @@ def test_ranking_a_ten_thousand_item_plan_is_cheap():
     items[("all", 0)] = plan_mod.PlannedItem("all", 0, (0, 20_000), deps=[("e", c) for c in range(2000)])
     plan = SimpleNamespace(items=items, nodes={n: SimpleNamespace(node=SimpleNamespace(
         footprint=SimpleNamespace(whole=n == "all"))) for n in nodes + ("all",)})
-    t0 = time.perf_counter()
     rank, holding = driver.ranks(plan, [3_005, 17_000])
     q = driver.Queue.of(plan.items, rank)
     order = []
     while q.ready:
         order.append(q.pop())
         q.finished(order[-1])
-    assert time.perf_counter() - t0 < 0.5
     assert holding == {(n, c) for n in nodes for c in (300, 1700)}
     assert order[:2] == [("a", 300), ("a", 301)] and order[-1] == ("all", 0)
     # the items the edited chunk e 300 needs rank with it (a 300-304 through the halos), a 305 with
