@@ -36,12 +36,14 @@ from bpy_extras.object_utils import world_to_camera_view
 from mathutils import Vector
 
 
+def node_materials(mesh):
+    """The mesh's materials that have node trees."""
+    return [slot.material for slot in mesh.material_slots if slot.material is not None and slot.material.use_nodes]
+
+
 def images_of(mesh) -> list[dict]:
     out = []
-    for slot in mesh.material_slots:
-        mat = slot.material
-        if mat is None or not mat.use_nodes:
-            continue
+    for mat in node_materials(mesh):
         for node in mat.node_tree.nodes:
             if node.type == "TEX_IMAGE" and node.image is not None:
                 img = node.image
@@ -63,10 +65,7 @@ def displacement_images(mesh) -> list[tuple]:
     """(material, image node, Displacement node) for each image node that feeds a Displacement
     node's height, directly or through a Separate Color node."""
     out = []
-    for slot in mesh.material_slots:
-        mat = slot.material
-        if mat is None or not mat.use_nodes:
-            continue
+    for mat in node_materials(mesh):
         for link in mat.node_tree.links:
             if link.to_node.type != "DISPLACEMENT" or link.to_socket.name != "Height":
                 continue
@@ -121,9 +120,8 @@ def wire_displacement(mesh, maps: dict[str, tuple[str, float]], folder: str) -> 
     """A Displacement node per material named in ``maps``, its height the red channel of the map's
     image (non-colour data), of the given scale, into the material's output."""
     import os
-    for slot in mesh.material_slots:
-        mat = slot.material
-        if mat is None or mat.name not in maps:
+    for mat in node_materials(mesh):
+        if mat.name not in maps:
             continue
         file, scale = maps[mat.name]
         tree = mat.node_tree
@@ -145,11 +143,9 @@ def wire_displacement(mesh, maps: dict[str, tuple[str, float]], folder: str) -> 
 
 def unwire_displacement(mesh) -> None:
     """Every material's displacement cut off its output: the head as its mesh alone."""
-    for slot in mesh.material_slots:
-        mat = slot.material
-        if mat is not None and mat.use_nodes:
-            for link in [l for l in mat.node_tree.links if l.to_socket.name == "Displacement"]:
-                mat.node_tree.links.remove(link)
+    for mat in node_materials(mesh):
+        for link in [l for l in mat.node_tree.links if l.to_socket.name == "Displacement"]:
+            mat.node_tree.links.remove(link)
 
 
 def stage(mesh, size: int, zoom: float = 1.0) -> None:
