@@ -15,13 +15,17 @@ import numpy as np
 UDIM = "udim "
 
 
+def face_tiles(topology: dict) -> np.ndarray:
+    """Each face's UDIM tile [F], the one its UV centre lies in (the topology has 'uv' and 'faces_uv')."""
+    centre = np.asarray(topology["uv"], np.float64)[np.asarray(topology["faces_uv"])].mean(1)
+    return 1001 + np.floor(centre[:, 0]).astype(np.int64) + 10 * np.floor(centre[:, 1]).astype(np.int64)
+
+
 def labels(topology: dict) -> tuple[str, ...]:
     keys = tuple(k for k in ("faces", "uv", "faces_uv") if k in topology and len(topology[k]))
     if not has_uvs(keys):
         return keys
-    centre = np.asarray(topology["uv"], np.float64)[np.asarray(topology["faces_uv"])].mean(1)
-    tiles = np.unique(1001 + np.floor(centre[:, 0]).astype(np.int64) + 10 * np.floor(centre[:, 1]).astype(np.int64))
-    return keys + tuple(f"{UDIM}{t}" for t in tiles.tolist())
+    return keys + tuple(f"{UDIM}{t}" for t in np.unique(face_tiles(topology)).tolist())
 
 
 def has_uvs(spec_labels: tuple[str, ...]) -> bool:

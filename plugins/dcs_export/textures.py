@@ -21,7 +21,7 @@ import cv2
 import numpy as np
 
 from dcsflow import Port, SpecError
-from dcsflow.face import threads
+from dcsflow.face import threads, topologyspec
 
 from . import png
 
@@ -114,8 +114,7 @@ def write_frame(ctx, folder: str, frame: int, info: dict, digits: int, masks: bo
 
 def faces_per_tile(topology: dict, tiles: list[int]) -> dict[int, np.ndarray]:
     """The faces whose UVs lie in each tile (by their UV centre)."""
-    centre = np.asarray(topology["uv"], np.float64)[np.asarray(topology["faces_uv"])].mean(1)
-    tile = 1001 + np.floor(centre[:, 0]).astype(int) + 10 * np.floor(centre[:, 1]).astype(int)
+    tile = topologyspec.face_tiles(topology)
     return {t: np.flatnonzero(tile == t) for t in tiles}
 
 
