@@ -30,7 +30,8 @@ _LAZY = {"load_graph": ("graph", "load"), "run": ("driver", "run"), "RunSummary"
          "Store": ("store", "Store"), "draw_graph": ("drawing", "draw"), "collect": ("driver", "collect"),
          "DASK_WORKER_ENVIRON": ("executors", "DASK_WORKER_ENVIRON"),
          "StoreWarnings": ("warnings_record", "StoreWarnings"),
-         "EDITED_FRAMES_DONE": ("driver", "EDITED_FRAMES_DONE")}
+         "EDITED_FRAMES_DONE": ("driver", "EDITED_FRAMES_DONE"),
+         "EDITED_FRAMES_FIRST": ("driver", "EDITED_FRAMES_FIRST")}
 
 
 def __getattr__(name: str):

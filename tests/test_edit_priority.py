@@ -57,7 +57,12 @@ def test_the_edited_frames_chain_starts_first_and_is_done_before_the_run(tmp_pat
     # every item of `both` is stale too (forced): in plan order they would start before both 7
     summary, events = _run(_graph(tmp_path, cost=25), store, force=("both",))
     started = _started(events)
-    assert started[:5] == [("src", 7), ("scaled", 7), ("smooth", 7), ("acc", 7), ("both", 7)], started
+    # frame 75 first, alone, down the chain but for the forced node; then what is left of its items:
+    # src 7 and scaled 7 none (only frame 75 changed), smooth 7 its neighbours, acc 7 (sequential) whole
+    first = next(n for n, e in enumerate(events) if e.kind == "edited frames first")
+    assert first == 0 and events[0].frames == (75,) and summary.edited_frames_first_seconds == events[0].seconds
+    assert {n: s.first for n, s in summary.nodes.items() if s.first} == {"src": 1, "scaled": 1, "smooth": 1, "acc": 1}
+    assert started[:3] == [("smooth", 7), ("acc", 7), ("both", 7)], started
     assert started[-1] == ("total", 0)  # the whole-take item last
     # then nearest first: both 6 and 8 (one frame away) before both 5 and 9, both 0 last of them
     both = [c for n, c in started if n == "both"]
@@ -68,7 +73,7 @@ def test_the_edited_frames_chain_starts_first_and_is_done_before_the_run(tmp_pat
     assert 0 < summary.edited_frames_done_seconds < summary.seconds
     # done once both 7 (the last node holding frame 75) finished: acc 8 and 9 (to the end of the
     # segment), the other 9 of `both` and the whole-take item had yet to start
-    assert _started(events[:done]) == started[:5] and len(_started(events[done:])) == 12
+    assert _started(events[:done]) == started[:3] and len(_started(events[done:])) == 12
     assert summary.to_json()["edited_frames_done_seconds"] == round(summary.edited_frames_done_seconds, 3)
 
 
@@ -135,10 +140,11 @@ def test_an_edit_while_a_run_goes_on_takes_over_the_work_pending(tmp_path):
     took_over = next(n for n, e in enumerate(events) if e.kind == "replanned")
     on_the_old_plan = set(_started(events[:took_over]))
     assert on_the_old_plan == set(started[:16])  # taken over once the item in hand was recorded
-    # the items that ran on the old plan and that the edit reaches ran again, once; no other twice
-    twice = {i for i in set(started) if started.count(i) == 2}
-    assert max(started.count(i) for i in set(started)) <= 2
-    assert twice == reached & on_the_old_plan and {("src", 2), ("scaled", 2)} <= twice
+    # the items that ran on the old plan and that the edit reaches, src 2 and scaled 2, computed
+    # only the edited frame again (alone, first: ``front``), and none started twice
+    assert reached & on_the_old_plan == {("src", 2), ("scaled", 2)}
+    assert all(started.count(i) == 1 for i in set(started))
+    assert summary.nodes["src"].first == summary.nodes["scaled"].first == 1
     # the items it reaches that were still pending ran once, with the edit: the work it took over
     assert {("acc", 2), ("both", 2), ("total", 0)} <= reached - on_the_old_plan
     assert all(started.count(i) == 1 for i in reached - on_the_old_plan)
@@ -165,7 +171,9 @@ def test_an_edit_at_the_runs_last_item_is_taken_over_before_it_ends(tmp_path):
     events = []
     summary, _ = _run(_graph(tmp_path), store, on_event=edit_at_the_end)
     assert summary.replanned == 1 and summary.edited_frames == [5, 45]
-    assert _started(events).count(("src", 0)) == 1 and _started(events).count(("total", 0)) == 2
+    # src 0's frame 5 computed alone first (``front``), nothing else of it; total run again
+    assert _started(events).count(("src", 0)) == 0 and summary.nodes["src"].first == 2
+    assert _started(events).count(("total", 0)) == 2
     assert _run(_graph(tmp_path), store)[0].ran == 0
 
 
@@ -180,13 +188,15 @@ def test_run_json_and_the_markup_rerun_report_the_edited_frames_done(tmp_path, c
     rerun._proc.wait(timeout=60)
     state = rerun.state()
     assert state["returncode"] == 0, state["log"]
+    assert state["edited_first"].startswith("edited frames first: frames 12, in "), state["log"]
     assert state["edited_done"].startswith("edited frames done: frames 12, in "), state["log"]
     _edit(store, 33)
     assert cli.main(["run", str(g), "--store", str(store), "--json"]) == 0
     captured = capsys.readouterr()
     got = json.loads(captured.out)
-    assert "edited frames done: frames 33, in " in captured.err
+    assert "edited frames done: frames 33, in " in captured.err and "edited frames first: frames 33, in " in captured.err
     assert got["edited_frames"] == [33] and 0 < got["edited_frames_done_seconds"] <= got["seconds"]
+    assert 0 < got["edited_frames_first_seconds"] <= got["edited_frames_done_seconds"]
 
 
 def test_ranking_a_ten_thousand_item_plan_puts_the_edited_chains_first():

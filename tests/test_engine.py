@@ -282,7 +282,9 @@ def test_status_reports_reasons(chain, capsys):
     assert s["scaled"]["stale"] == 1 and "after upstream src" in s["scaled"]["reasons"][0]
     assert cli.main(["run", str(g), "--store", str(store), "--out", str(out), "--explain"]) == 0
     err = capsys.readouterr().err
-    assert "explain: scaled frames 20-29: input 'x' (src.y) changed on frames 23" in err
+    assert "explain: scaled frames 20-29: computing edited frames 23 alone first" in err
+    assert "explain: scaled frames 20-29: every frame whose reads changed was computed alone first: nothing left" in err
+    assert "explain: smooth frames 20-29: input 'x' (scaled.y) changed on frames 23; computing frames 20-22, 24-26" in err
     (out / "csv.csv").unlink()
     assert cli.main(["status", str(g), "--store", str(store), "--out", str(out), "--json"]) == 0
     s = json.loads(capsys.readouterr().out)

@@ -49,16 +49,20 @@ def test_an_edit_computes_only_the_frames_it_reaches(tmp_path, capsys):
     _run(capsys, g, tmp_path / "inc.dcs")
     _edit(tmp_path / "inc.dcs", 14, [5.0, 6.0, 7.0])
     summary, explained = _run(capsys, g, tmp_path / "inc.dcs", "--explain")
-    lines = {line.split(": ")[1]: line for line in explained.splitlines() if line.startswith("explain: ")}
-    assert "computing frames 14 again, keeping the other 9" in lines["src frames 10-19"]
-    assert "computing frames 14 again, keeping the other 9" in lines["scaled frames 10-19"]
-    assert "computing frames 12-16 again, keeping the other 5" in lines["smooth frames 10-19"]
-    assert "computing frames 12-16 again" in lines["pts frames 10-19"]  # a ragged output, merged
+    explain = [line for line in explained.splitlines() if line.startswith("explain: ")]
+    # the edited frame first, alone, down the whole chain (``front``): what it reads is final
+    first = {line.split(": ")[1] for line in explain if line.endswith("computing edited frames 14 alone first")}
+    assert first == {f"{n} frames 10-19" for n in ("src", "scaled", "smooth", "rel", "pts")}  # count's frame 14 stands
+    lines = {line.split(": ")[1]: line for line in explain if not line.endswith("alone first")}
+    assert lines["src frames 10-19"].endswith("every frame whose reads changed was computed alone first: nothing left")
+    assert lines["scaled frames 10-19"].endswith("computed alone first: nothing left")
+    assert "computing frames 12-13, 15-16 again, keeping the other 6" in lines["smooth frames 10-19"]
+    assert "computing frames 12-13, 15-16 again" in lines["pts frames 10-19"]  # a ragged output, merged
     assert "smooth frames 0-9" not in lines and "smooth frames 20-29" not in lines  # the halo of 2 stops short
     assert {n: summary["nodes"][n].get("partial", 0) for n in ("src", "scaled", "smooth", "pts", "count")} == \
         dict.fromkeys(("src", "scaled", "smooth", "pts", "count"), 1)
     # the reference frame is not among those changed: rel too runs only 12-16
-    assert "computing frames 12-16 again" in lines["rel frames 10-19"]
+    assert "computing frames 12-13, 15-16 again" in lines["rel frames 10-19"]
 
     _edit(tmp_path / "clean.dcs", 14, [5.0, 6.0, 7.0])
     _run(capsys, g, tmp_path / "clean.dcs")
@@ -74,8 +78,11 @@ def test_a_change_at_the_reference_frame_reruns_every_frame(tmp_path, capsys):
     _run(capsys, g, tmp_path / "s.dcs")
     _edit(tmp_path / "s.dcs", 3, [1.0, 1.0, 1.0])
     _, explained = _run(capsys, g, tmp_path / "s.dcs", "--explain")
-    rel = [line for line in explained.splitlines() if line.startswith("explain: rel frames")]
-    assert len(rel) == 3 and not any("keeping" in line for line in rel)  # frame 3 is every frame's reference
+    rel = [line for line in explained.splitlines() if line.startswith("explain: rel frames")
+           and not line.endswith("alone first")]
+    # frame 3 is every frame's reference: each frame computed again, but frame 3 itself, computed first alone
+    assert len(rel) == 3 and rel[0].endswith("computing frames 0-2, 4-9 again, keeping the other 1")
+    assert not any("keeping" in line for line in rel[1:])
 
 
 def test_coupled_and_stateful_footprints_are_not_separable():

@@ -49,7 +49,8 @@ def test_the_rerun_stops_where_the_correction_rejoins(tmp_path, capsys):
     after = _y(tmp_path / "inc.dcs")
     changed = np.flatnonzero((after["dec"] != before["dec"]).any(1))
     assert changed[0] == 14 and 20 <= changed[-1] < 30  # the offset of ~8 halves under 0.01 within 10 frames
-    assert summary["nodes"]["dec"] == {"ran": 2, "cached": 4, "failed": 0, "seconds": summary["nodes"]["dec"]["seconds"]}
+    assert summary["nodes"]["dec"] == {"ran": 2, "cached": 4, "failed": 0, "first": 1,  # the edited frame alone first
+                                       "seconds": summary["nodes"]["dec"]["seconds"]}
     assert any(f"dec frames 20-29: ended its segment at frame {changed[-1] + 1}" in line for line in explained)
     assert summary["nodes"]["sq"]["ran"] == 2 and summary["nodes"]["sq"]["partial"] == 2
 

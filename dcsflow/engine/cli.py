@@ -100,10 +100,10 @@ def cmd_run(args) -> int:
     def say(line: str) -> None:
         print(line, file=sys.stderr)
 
-    def told(event) -> None:  # the edited frames' outputs are complete: the mark-up page's rerun reports it
-        if event.kind == driver.EDITED_FRAMES_DONE:
+    def told(event) -> None:  # the edited frames computed alone, then complete: the mark-up page's rerun reports both
+        if event.kind in (driver.EDITED_FRAMES_FIRST, driver.EDITED_FRAMES_DONE):
             from . import plan
-            say(f"{driver.EDITED_FRAMES_DONE}: frames {plan.frame_spans(event.frames)}, in {event.seconds:.1f} s")
+            say(f"{event.kind}: frames {plan.frame_spans(event.frames)}, in {event.seconds:.1f} s")
 
     summary = driver.run(
         g, store, out, executor=args.executor, workers=args.workers, scheduler=args.scheduler, frames=args.frames,

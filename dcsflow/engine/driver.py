@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Callable
 
 from . import executors as executors_mod
+from . import front
 from . import plan as plan_mod
 from . import repair as repair_mod
 from . import retention, runrecord, workitem
@@ -30,6 +31,9 @@ _JOURNAL_SECONDS = 0.5
 #: the kind of the RunEvent that says the edited frames' outputs are complete (and how the command
 #: line's line about it begins)
 EDITED_FRAMES_DONE = "edited frames done"
+#: the kind of the RunEvent that says the edited frames were computed alone ahead of their items
+#: (``front``), and how the command line's line about it begins
+EDITED_FRAMES_FIRST = "edited frames first"
 
 
 @dataclass
@@ -41,10 +45,12 @@ class NodeSummary:
     recomputed: int = 0  # cached items computed again for what reads them (their outputs were dropped)
     dropped: int = 0     # items whose per-frame outputs this run dropped (keep: false)
     partial: int = 0     # items of those that ran that computed only the frames whose inputs changed
+    first: int = 0       # edited frames computed alone ahead of their items (``front``)
 
     def to_json(self) -> dict:
         out = {"ran": self.ran, "cached": self.cached, "failed": self.failed, "seconds": round(self.seconds, 3)}
-        extra = (("recomputed", self.recomputed), ("dropped", self.dropped), ("partial", self.partial))
+        extra = (("recomputed", self.recomputed), ("dropped", self.dropped), ("partial", self.partial),
+                 ("first", self.first))
         return out | {k: v for k, v in extra if v}
 
 
@@ -66,6 +72,9 @@ class RunSummary:
     edited_frames: list[int] = field(default_factory=list)
     #: seconds from the run's start until every per-frame item holding one of them had finished
     edited_frames_done_seconds: float | None = None
+    #: seconds from the run's start until the edited frames computed alone ahead of their items were
+    #: (``front``; None when none was)
+    edited_frames_first_seconds: float | None = None
     replanned: int = 0  # how many times an edit made while the run went on took over the work still pending
 
     @property
@@ -91,6 +100,8 @@ class RunSummary:
             out["edited_frames"] = self.edited_frames
         if self.edited_frames_done_seconds is not None:
             out["edited_frames_done_seconds"] = round(self.edited_frames_done_seconds, 3)
+        if self.edited_frames_first_seconds is not None:
+            out["edited_frames_first_seconds"] = round(self.edited_frames_first_seconds, 3)
         if self.replanned:
             out["replanned"] = self.replanned
         if self.warnings or self.recorded:  # new: raised by this run; else recorded when the item last ran
@@ -235,9 +246,11 @@ class RunEvent:
 
     - ``"started"``: ``item`` was handed to the executor (again, at a retry);
     - ``"finished"``: ``item`` is done, computed or cached;
-    - ``"edited frames done"``: every per-frame item holding one of ``frames``, the frames whose
-      journal edits changed since the items reading them last ran, has finished: the edited
-      frames' outputs are complete while the rest of the run goes on;
+    - ``"edited frames first"``: ``frames``, of those whose journal edits changed since the items
+      reading them last ran (the edited frames), were computed alone ahead of their items as far
+      down the graph as that is exact (``front``); the rest of the run follows;
+    - ``"edited frames done"``: every per-frame item holding one of ``frames``, the edited frames,
+      has finished: the edited frames' outputs are complete while the rest of the run goes on;
     - ``"replanned"``: an edit made while the run went on changed what items read (on ``frames``);
       the items still pending run on the new plan, and those it already finished that the edit
       reaches run again."""
@@ -424,6 +437,8 @@ class Loop:
     when the journal takes one that changes what items read, the loop starts nothing more, lets
     what is in flight come back, and goes on with a new plan, through which every item passes again
     (those this run finished that the edit does not reach are cached, without counting again).
+    Before the items of a plan whose edited frames changed, those frames are computed alone as far
+    down the graph as that is exact (``first``, ``front``).
 
     An item is named by its key in ``plan.items``, ``(node, chunk)``. The state, and who changes it:
 
@@ -461,6 +476,10 @@ class Loop:
       for an item computed in part; ``start`` sets it, ``kept_warnings`` takes it when it succeeds.
     - ``lasts``: item -> the record of its last run as it was before this one; ``start`` sets it,
       ``settle`` (through ``kept_warnings`` on success) removes it.
+    - ``edited``: the frames whose journal edits changed since the items reading them last ran, on
+      the plan; set by ``__post_init__`` and ``take_over`` (``queued``), read by ``first``.
+    - ``firsts``: item -> its frames ``first`` computed alone this run, whose warnings the summary
+      counts as new when the item keeps them; set by ``computed_alone``, read by ``kept_warnings``.
     - ``stop``: set by ``settle`` at a failure without ``keep_going``; then ``drain`` starts nothing
       more and waits for what is in flight.
     """
@@ -491,14 +510,17 @@ class Loop:
     recomputing: dict = field(default_factory=dict)
     parts: dict = field(default_factory=dict)
     lasts: dict = field(default_factory=dict)
+    edited: list = field(default_factory=list)
+    firsts: dict = field(default_factory=dict)
     stop: bool = False
 
     def __post_init__(self):
         self.summary = RunSummary({n: NodeSummary() for n, np_ in self.plan.nodes.items() if np_.items})
-        self.queue, _ = self.queued(self.plan)
+        self.queue, self.edited = self.queued(self.plan)
 
     def run(self) -> RunSummary:
         while True:
+            self.first()
             self.drain()
             if self.stop or self.summary.failures or self.watch is None:
                 break
@@ -556,12 +578,76 @@ class Loop:
     def take_over(self, plan: plan_mod.Plan) -> None:
         """Go on with the plan of an edit made while the run went on (nothing is in flight)."""
         self.plan = plan
-        self.queue, frames = self.queued(plan)
+        self.queue, self.edited = self.queued(plan)
+        frames = self.edited
         self.summary.replanned += 1
         if self.explain is not None:
             self.explain(f"the journal changed during the run (frames {plan_mod.frame_spans(frames)}): the items "
                          "still pending, and those done that the edit reaches, run on a new plan")
         self.event("replanned", frames=tuple(frames))
+
+    def first(self) -> None:
+        """Compute the edited frames alone ahead of their items, as far down the graph as that is
+        exact (``front``), each recorded as it comes back; then tell ``on_event`` which were."""
+        done: set[int] = set()
+        for it, frames in front.steps(self.plan, self.manifest, self.store, Path(self.out_dir), self.force,
+                                      self.edited):
+            if self.computed_alone(it, frames):
+                done.update(frames)
+        if done:
+            self.summary.edited_frames_first_seconds = self.event(EDITED_FRAMES_FIRST, frames=tuple(sorted(done)))
+
+    def computed_alone(self, it: plan_mod.PlannedItem, frames: list[int]) -> bool:
+        """Compute an item's ``frames`` alone and record the item with them (``front``); False when
+        that failed (then the item has no record, and the run computes it whole)."""
+        i, st = it.id, self.manifest.node(it.node)
+        rec = st.items[it.chunk]
+        parts = [(f, f + 1) for f in frames]
+        reads = front.first_reads(self.plan, it, rec, frames, self.manifest)
+        task = task_for(self.plan, it, self.out_dir, (parts, {p: st.frame_digests(p, range(*it.frames))
+                                                              for p in st.digests}))
+        if self.explain is not None:
+            self.explain(f"{it.label()}: computing edited frames {plan_mod.frame_spans(frames)} alone first")
+        self.manifest.invalidate([i])
+        fut = self.ex.submit(workitem.run, task, self.store.location)
+        while not self.ex.wait([fut]):
+            pass
+        try:
+            res = fut.result()
+        except Exception as e:  # the executor lost it (a worker died)
+            res = workitem.Result(it.node, it.chunk, ok=False, error=f"worker lost: {type(e).__name__}: {e}")
+        if not res.ok:
+            _log_failure(self.store, it, res)
+            self.say(f"{it.label()}: computing edited frames {plan_mod.frame_spans(frames)} alone failed "
+                     f"({res.error}): the run computes the whole item")
+            return False
+        warnings = warnings_record.kept(rec.warnings, parts) + res.warnings
+        self.manifest.done(it.node, it.chunk, front.first_key(reads), it.frames, res.digests, reads, {}, rec.ended,
+                           [w.to_json() for w in warnings])
+        self.manifest.flush()
+        self.summary.nodes[it.node].first += len(frames)
+        self.firsts[i] = sorted(set(self.firsts.get(i, ())) | set(frames))
+        return True
+
+    def nothing_left(self, i, it: plan_mod.PlannedItem, rec: ItemRecord, key: str, reads: dict) -> None:
+        """A stale item whose every frame whose reads changed was computed alone first: recorded
+        under its key as the store holds it, with nothing more computed."""
+        st = self.manifest.node(it.node)
+        if self.explain is not None:
+            self.explain(f"{it.label()}: every frame whose reads changed was computed alone first: nothing left")
+        self.manifest.done(it.node, it.chunk, key, it.frames, {p: st.frame_digests(p, range(*it.frames))
+                                                               for p in st.digests},
+                           reads, rec.files, rec.ended, rec.warnings)
+        firsts = set(self.firsts.get(i, ()))
+        for w in warnings_record.of_item(it.node, it.chunk, it.frames, rec.warnings):  # an item's own: raised first
+            new = w.warning.frame in firsts or (w.warning.frame is None and bool(firsts))
+            (self.summary.warnings if new else self.summary.recorded).append(w)
+        ns = self.summary.nodes[it.node]
+        ns.ran += 1
+        ns.partial += 1
+        self.counted[i] = ("ran", True)
+        self.summary.ran_items.append(i)
+        self.finished(i)
 
     def start(self, i) -> None:
         """Count the item as cached if it is fresh (once: an item finished on an earlier plan of
@@ -583,6 +669,9 @@ class Loop:
         if i in self.counted:
             self.uncount(i)
         parts = None if forced or fresh_key else self.partial(it, rec, reads)
+        if parts == []:
+            self.nothing_left(i, it, rec, key, reads)
+            return
         if rec is not None and not forced:
             self.lasts[i] = rec
         if self.explain is not None:
@@ -607,7 +696,7 @@ class Loop:
         be kept as stored (it has a record, writes no files, and its outputs are not dropped)."""
         if rec is None or rec.files or retention.is_dropped(self.store, self.plan, it):
             return None
-        return plan_mod.partial(self.plan, it, rec.reads, reads)
+        return plan_mod.partial(self.plan, it, rec.reads, reads, self.manifest)
 
     def submit_when_readable(self, i) -> None:
         """Submit an item, or first the dropped items it reads (computed again, each once)."""
@@ -698,11 +787,13 @@ class Loop:
         elif res.ok:
             key, reads = self.keys.pop(i)
             self.counted[i] = ("ran", i in self.parts)
-            kept = self.kept_warnings(i)
-            self.summary.warnings += warnings_record.of_item(it.node, it.chunk, it.frames, res.warnings)
-            self.summary.recorded += warnings_record.of_item(it.node, it.chunk, it.frames, kept)
+            kept_new, kept_old = self.kept_warnings(i)
+            for w in kept_new:
+                self.say(f"{it.label()}: {w.line()}")
+            self.summary.warnings += warnings_record.of_item(it.node, it.chunk, it.frames, kept_new + res.warnings)
+            self.summary.recorded += warnings_record.of_item(it.node, it.chunk, it.frames, kept_old)
             self.manifest.done(it.node, it.chunk, key, it.frames, res.digests, reads, res.files, res.ended,
-                               [w.to_json() for w in kept + res.warnings])
+                               [w.to_json() for w in kept_new + kept_old + res.warnings])
             if self.explain is not None and res.ended is not None and res.ended > it.frames[0]:
                 self.explain(f"{it.label()}: ended its segment at frame {res.ended}: the items after it read no "
                              "keyframe before them, and are cached where their own frames did not change")
@@ -738,11 +829,14 @@ class Loop:
         self.summary.recorded = [w for w in self.summary.recorded if (w.node, w.chunk) != (it.node, it.chunk)]
         self.summary.warnings += warnings_record.of_item(it.node, it.chunk, it.frames, warnings)
 
-    def kept_warnings(self, i) -> list[warnings_record.NodeWarning]:
-        """The warnings of the frames a partly computed item kept (none for an item computed whole)."""
+    def kept_warnings(self, i) -> tuple[list[warnings_record.NodeWarning], list[warnings_record.NodeWarning]]:
+        """The warnings of the frames a partly computed item kept (none for an item computed whole):
+        those of its frames computed alone first this run (new), and the others."""
         parts = self.parts.pop(i, None)
         last = self.lasts.pop(i, None)
-        return warnings_record.kept(last.warnings, parts[0]) if parts and last else []
+        kept = warnings_record.kept(last.warnings, parts[0]) if parts and last else []
+        firsts = set(self.firsts.get(i, ()))
+        return [w for w in kept if w.frame in firsts], [w for w in kept if w.frame not in firsts]
 
     def say(self, message: str) -> None:
         if self.warn is not None:

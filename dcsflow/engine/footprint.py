@@ -49,6 +49,12 @@ class Footprint(abc.ABC):
         """True when the item at [a, b) continues from its own output at frame a - 1."""
         return False
 
+    def alone(self, f: int, keyframes: list[int]) -> bool:
+        """True when output frame ``f`` follows from what ``reads(f, f + 1, ...)`` reads alone,
+        whatever item holds it, so that it can be computed before the rest of its item: every
+        frame of a separable footprint; a segment's first frame of a sequential one."""
+        return self.separable
+
     def describe(self) -> str:
         return self.name
 
@@ -125,6 +131,9 @@ class Segmented(Footprint):
     def carries_state(self, a, keyframes):
         return a > 0 and self.segment_start(a, keyframes) < a
 
+    def alone(self, f, keyframes):
+        return self.segment_start(f, keyframes) == f
+
 
 @dataclass(frozen=True)
 class Whole(Footprint):
@@ -188,6 +197,9 @@ class Outward(Footprint):
 
     def carries_state(self, a, keyframes):
         return a > self.anchor and self.segment_start(a, keyframes) < a
+
+    def alone(self, f, keyframes):
+        return self.segment_start(f, keyframes) == f
 
     def describe(self):
         return f"outward({self.anchor})"

@@ -380,10 +380,12 @@ def journal_reads(np_: NodePlan, frames) -> dict[str, str]:
     return {str(f): np_.journal_digests[f].hex()[:8] for f in frames}
 
 
-def partial(plan: Plan, item: PlannedItem, before: dict, now: dict) -> list[tuple[int, int]] | None:
+def partial(plan: Plan, item: PlannedItem, before: dict, now: dict,
+            manifest: Manifest) -> list[tuple[int, int]] | None:
     """The runs of an item's output frames to compute again when only some input frames (or
     journal edits) changed since its last run (``before``, its record's reads) and its footprint
-    is separable; None when the whole item must run."""
+    is separable; None when the whole item must run; none (an empty list) when every frame whose
+    reads changed was computed alone since from what it reads now (``FRONT``)."""
     np_ = plan.nodes[item.node]
     fp = np_.node.footprint
     if item.chunk == STATIC or not fp.separable or any(before.get(k) != now.get(k) for k in _BESIDE_FRAMES):
@@ -401,9 +403,33 @@ def partial(plan: Plan, item: PlannedItem, before: dict, now: dict) -> list[tupl
     edited = _edited_frames(before, now)
     if edited:
         affected.update(fp.affected(frames, edited, np_.n_frames, list(item.keyframes)))
-    if not affected or len(affected) == len(frames):
+    if not affected:
+        return None
+    alone = before.get(FRONT, {})
+    affected -= {f for f in affected if str(f) in alone and alone[str(f)] == frame_key(plan, item, f, manifest)}
+    if len(affected) == len(frames):
         return None
     return _runs(sorted(affected))
+
+
+#: the field of an item's record that holds, per output frame computed alone since the item last
+#: ran whole (the edited frames first), that frame's own key: {str(frame): key}
+FRONT = "front"
+
+
+def frame_item(plan: Plan, item: PlannedItem, f: int) -> PlannedItem:
+    """Output frame ``f`` of an item as an item of its own: what that frame alone reads (for a
+    frame its footprint computes alone, ``Footprint.alone``), with the item's keyframes."""
+    reads = part_reads(plan, item, f, f + 1)
+    read = {g for r in reads for a, b in r.ranges for g in range(a, b)} if reads else {f}
+    return replace(item, frames=(f, f + 1), reads=reads, state=False, resumed=False,
+                   journal_frames=tuple(g for g in item.journal_frames if g in read))
+
+
+def frame_key(plan: Plan, item: PlannedItem, f: int, manifest: Manifest) -> str:
+    """The cache key of an item's output frame ``f`` computed alone (``frame_item``), from the
+    digests its inputs have now."""
+    return item_key(plan, frame_item(plan, item, f), manifest)[0]
 
 
 def part_reads(plan: Plan, item: PlannedItem, a: int, b: int) -> tuple[InputRead, ...]:

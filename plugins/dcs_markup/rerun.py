@@ -25,6 +25,8 @@ from .take import MarkupError
 LOG = "markup-rerun.log"
 #: how the line `dcsflow run` prints when every item holding an edited frame has finished begins
 EDITED_DONE = f"{dcsflow.EDITED_FRAMES_DONE}:"
+#: and when the edited frames were computed alone, ahead of their items
+EDITED_FIRST = f"{dcsflow.EDITED_FRAMES_FIRST}:"
 #: what the nodes of a capture graph import on first use, imported ahead by the waiting process
 PRELOADED = ("open3d", "scipy.spatial", "scipy.sparse.linalg", "cv2")
 #: the waiting process: the engine and the plugins imported (and the modules it is given), then
@@ -138,10 +140,11 @@ class Rerun:
             return self._state()
 
     def _state(self) -> dict:
-        """Whether the rerun goes on, its exit status, its last lines, and ``edited_done``: the
-        line `dcsflow run` prints once the edited frames' outputs are complete (None until then)."""
+        """Whether the rerun goes on, its exit status, its last lines, ``edited_first``: the line
+        `dcsflow run` prints once the edited frames were computed alone ahead of their items, and
+        ``edited_done``: the one once their items are complete (each None until then)."""
         if self._proc is None:
-            return {"running": False, "returncode": None, "log": "", "edited_done": None}
+            return {"running": False, "returncode": None, "log": "", "edited_first": None, "edited_done": None}
         code = self._proc.poll()
         if code is not None:
             self._wait_ahead()
@@ -149,8 +152,10 @@ class Rerun:
             lines = self.log.read_text(errors="replace").replace("\r", "\n").splitlines()
         except OSError:
             lines = []
+        first = next((line for line in lines if line.startswith(EDITED_FIRST)), None)
         done = next((line for line in lines if line.startswith(EDITED_DONE)), None)
-        return {"running": code is None, "returncode": code, "log": "\n".join(lines[-12:]), "edited_done": done}
+        return {"running": code is None, "returncode": code, "log": "\n".join(lines[-12:]), "edited_first": first,
+                "edited_done": done}
 
 
 def _log_path(location: str, engine_dir) -> Path:

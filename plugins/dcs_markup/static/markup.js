@@ -399,8 +399,10 @@ class Markup {
 
   showProgress(progress) {
     $('rerun-log').textContent = progress.log || '';
-    if (progress.running && progress.edited_done && !this.editedShown) this.goto(this.frame, false);  // done first
-    this.editedShown = progress.running && !!progress.edited_done;
+    // the edited frame drawn again as soon as it was computed alone, and once its items are done
+    const edited = progress.running ? (progress.edited_done ? 2 : progress.edited_first ? 1 : 0) : 0;
+    if (edited > (this.editedShown || 0)) this.goto(this.frame, false);
+    this.editedShown = edited;
     if (this.wasRunning && !progress.running) {
       this.say(progress.returncode === 0 ? 'rerun done' : `rerun failed (exit ${progress.returncode}): see its log`);
       this.goto(this.frame, false);
