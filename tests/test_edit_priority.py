@@ -59,8 +59,10 @@ def test_the_edited_frames_chain_starts_first_and_is_done_before_the_run(tmp_pat
     started = _started(events)
     # frame 75 first, alone, down the chain but for the forced node; then what is left of its items:
     # src 7 and scaled 7 none (only frame 75 changed), smooth 7 its neighbours, acc 7 (sequential) whole
-    first = next(n for n, e in enumerate(events) if e.kind == "edited frames first")
-    assert first == 0 and events[0].frames == (75,) and summary.edited_frames_first_seconds == events[0].seconds
+    firsts = [e for e in events if e.kind == "edited frames first"]
+    assert events[:len(firsts)] == firsts and [e.item for e in firsts] == [("src", 7), ("scaled", 7), ("smooth", 7),
+                                                                            ("acc", 7)]
+    assert all(e.frames == (75,) for e in firsts) and summary.edited_frames_first_seconds == firsts[-1].seconds
     assert {n: s.first for n, s in summary.nodes.items() if s.first} == {"src": 1, "scaled": 1, "smooth": 1, "acc": 1}
     assert started[:3] == [("smooth", 7), ("acc", 7), ("both", 7)], started
     assert started[-1] == ("total", 0)  # the whole-take item last
@@ -188,13 +190,13 @@ def test_run_json_and_the_markup_rerun_report_the_edited_frames_done(tmp_path, c
     rerun._proc.wait(timeout=60)
     state = rerun.state()
     assert state["returncode"] == 0, state["log"]
-    assert state["edited_first"].startswith("edited frames first: frames 12, in "), state["log"]
+    assert state["edited_first"].startswith("edited frames first: frames 12 of node 'both', in "), state["log"]
     assert state["edited_done"].startswith("edited frames done: frames 12, in "), state["log"]
     _edit(store, 33)
     assert cli.main(["run", str(g), "--store", str(store), "--json"]) == 0
     captured = capsys.readouterr()
     got = json.loads(captured.out)
-    assert "edited frames done: frames 33, in " in captured.err and "edited frames first: frames 33, in " in captured.err
+    assert "edited frames done: frames 33, in " in captured.err and "edited frames first: frames 33 of node 'src', in " in captured.err
     assert got["edited_frames"] == [33] and 0 < got["edited_frames_done_seconds"] <= got["seconds"]
     assert 0 < got["edited_frames_first_seconds"] <= got["edited_frames_done_seconds"]
 

@@ -24,6 +24,7 @@ def test_the_rerun_is_the_process_started_ahead_and_runs_the_last_graph(tmp_path
     assert rerun.pending()["known"]  # the page opens: what will rerun, and the next rerun's process started
     waiting = rerun._waiting
     assert waiting is not None and waiting.poll() is None
+    assert rerun._ready.wait(timeout=60) and rerun.pending()["ready"]  # its imports done
     Journal(st.engine_dir).set("debug", 15, "y", [9.0, 9.0, 9.0])
     assert rerun.pending()["nodes"]["scaled"]["stale"] == 1
     assert rerun.start()["running"]

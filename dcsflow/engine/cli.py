@@ -103,7 +103,8 @@ def cmd_run(args) -> int:
     def told(event) -> None:  # the edited frames computed alone, then complete: the mark-up page's rerun reports both
         if event.kind in (driver.EDITED_FRAMES_FIRST, driver.EDITED_FRAMES_DONE):
             from . import plan
-            say(f"{event.kind}: frames {plan.frame_spans(event.frames)}, in {event.seconds:.1f} s")
+            of = f" of node '{event.item[0]}'" if event.item else ""
+            say(f"{event.kind}: frames {plan.frame_spans(event.frames)}{of}, in {event.seconds:.1f} s")
 
     summary = driver.run(
         g, store, out, executor=args.executor, workers=args.workers, scheduler=args.scheduler, frames=args.frames,

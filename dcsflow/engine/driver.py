@@ -31,7 +31,7 @@ _JOURNAL_SECONDS = 0.5
 #: the kind of the RunEvent that says the edited frames' outputs are complete (and how the command
 #: line's line about it begins)
 EDITED_FRAMES_DONE = "edited frames done"
-#: the kind of the RunEvent that says the edited frames were computed alone ahead of their items
+#: the kind of the RunEvent that says a node's edited frames were computed alone ahead of its items
 #: (``front``), and how the command line's line about it begins
 EDITED_FRAMES_FIRST = "edited frames first"
 
@@ -72,8 +72,8 @@ class RunSummary:
     edited_frames: list[int] = field(default_factory=list)
     #: seconds from the run's start until every per-frame item holding one of them had finished
     edited_frames_done_seconds: float | None = None
-    #: seconds from the run's start until the edited frames computed alone ahead of their items were
-    #: (``front``; None when none was)
+    #: seconds from the run's start until the last of the edited frames computed alone ahead of their
+    #: items was (``front``; None when none was)
     edited_frames_first_seconds: float | None = None
     replanned: int = 0  # how many times an edit made while the run went on took over the work still pending
 
@@ -246,9 +246,9 @@ class RunEvent:
 
     - ``"started"``: ``item`` was handed to the executor (again, at a retry);
     - ``"finished"``: ``item`` is done, computed or cached;
-    - ``"edited frames first"``: ``frames``, of those whose journal edits changed since the items
-      reading them last ran (the edited frames), were computed alone ahead of their items as far
-      down the graph as that is exact (``front``); the rest of the run follows;
+    - ``"edited frames first"``: ``frames`` of ``item``'s, of those whose journal edits changed
+      since the items reading them last ran (the edited frames), were computed alone ahead of its
+      items (``front``: node by node down the graph as far as that is exact, before any item starts);
     - ``"edited frames done"``: every per-frame item holding one of ``frames``, the edited frames,
       has finished: the edited frames' outputs are complete while the rest of the run goes on;
     - ``"replanned"``: an edit made while the run went on changed what items read (on ``frames``);
@@ -588,14 +588,11 @@ class Loop:
 
     def first(self) -> None:
         """Compute the edited frames alone ahead of their items, as far down the graph as that is
-        exact (``front``), each recorded as it comes back; then tell ``on_event`` which were."""
-        done: set[int] = set()
+        exact (``front``), each item's recorded and told to ``on_event`` as it comes back."""
         for it, frames in front.steps(self.plan, self.manifest, self.store, Path(self.out_dir), self.force,
                                       self.edited):
             if self.computed_alone(it, frames):
-                done.update(frames)
-        if done:
-            self.summary.edited_frames_first_seconds = self.event(EDITED_FRAMES_FIRST, frames=tuple(sorted(done)))
+                self.summary.edited_frames_first_seconds = self.event(EDITED_FRAMES_FIRST, it.id, tuple(frames))
 
     def computed_alone(self, it: plan_mod.PlannedItem, frames: list[int]) -> bool:
         """Compute an item's ``frames`` alone and record the item with them (``front``); False when

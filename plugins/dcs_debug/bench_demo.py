@@ -21,8 +21,8 @@ from .benchlib import DEMO, KEEPING_DEMO, per_frame_mb
 
 #: the README's demo, in the folder the README's commands run in: this graph, its store beside it
 README = DEMO.parents[1] / "README.md"
-#: how long the page's API is polled for the edited frame's answers while a rerun goes on (s)
-_POLL = 0.2
+#: how often the page asks for the rerun's progress while it goes on (s; markup.js, refreshPending)
+_PAGE_POLL = 0.5
 
 
 def readme_commands() -> list[list[str]]:
@@ -92,7 +92,7 @@ class _Page:
 
 def _settled(answers: list[tuple[float, bytes | None]], final: bytes) -> float:
     """When the answers became the final one and stayed it: the time of the first of the last run
-    of answers equal to it (at most one poll late; inf when the last answer was another)."""
+    of answers equal to it (inf when the last answer was another)."""
     at = None
     for t, body in answers:
         if body != final:
@@ -102,31 +102,50 @@ def _settled(answers: list[tuple[float, bytes | None]], final: bytes) -> float:
     return at if at is not None else float("inf")
 
 
+def wait_ready(page: _Page, timeout: float = 60.0) -> float:
+    """Ask what will rerun, as the page does after an edit, until the next rerun's process is ready
+    (its imports done): the seconds it took. RuntimeError after ``timeout``."""
+    t0 = time.perf_counter()
+    while not json.loads(page.get("/api/rerun")).get("ready"):
+        if time.perf_counter() - t0 > timeout:
+            raise RuntimeError(f"the mark-up page's rerun process was not ready after {timeout:g} s")
+        time.sleep(_PAGE_POLL)
+    return time.perf_counter() - t0
+
+
 def page_rerun(page: _Page, frame: int) -> dict:
-    """POST /api/rerun, as the page's Rerun button does, then GET the frame's conformed mesh and
-    landmarks every _POLL s until the rerun ends: the seconds until each was served as it stands
-    after the rerun, the whole rerun's seconds, and the line `dcsflow run` printed when the edited
-    frames were done. RuntimeError if the rerun fails or leaves the frame's mesh as it was."""
+    """POST /api/rerun, as the page's Rerun button does, then what the page does while it goes
+    on: GET its progress every _PAGE_POLL s, and GET the frame's conformed mesh and landmarks
+    again each time the progress says a node computed the edited frames alone, when they are done,
+    and when the rerun ends (markup.js, showProgress). The seconds until each was shown as
+    it stands after the rerun (a reload from which on every reload gave the final answer), the
+    whole rerun's seconds, and the lines `dcsflow run` printed about the edited frames.
+    RuntimeError if the rerun fails or leaves the frame's mesh as it was."""
     paths = {"mesh": f"/api/frames/{frame}/generic", "landmarks": f"/api/frames/{frame}/landmarks"}
     before = page.get(paths["mesh"])
     t0 = time.perf_counter()
     page.post("/api/rerun")
-    answers: dict[str, list] = {k: [] for k in paths}
+    reloads: dict[str, list] = {k: [] for k in paths}
+    told = (None, None)  # the progress's last lines about the edited frames
     while True:
         progress = json.loads(page.get("/api/rerun"))["progress"]
         ended = time.perf_counter() - t0
         if not progress["running"]:
             break
-        for k, path in paths.items():
-            answers[k].append((time.perf_counter() - t0, page.get(path)))
-        time.sleep(_POLL)
+        now = (progress["edited_first"], progress["edited_done"])
+        if now != told and any(now):
+            for k, path in paths.items():
+                reloads[k].append((time.perf_counter() - t0, page.get(path)))
+        told = now
+        time.sleep(_PAGE_POLL)
     if progress["returncode"] != 0:
         raise RuntimeError(f"the page's rerun exited {progress['returncode']}: {progress['log']}")
     final = {k: page.get(path) for k, path in paths.items()}
     if final["mesh"] == before:
         raise RuntimeError(f"the page's rerun left frame {frame}'s conformed mesh as it was: the edit reached nothing")
-    shown = {k: _settled(answers[k], final[k]) for k in paths}
-    return {"shown": shown, "seconds": ended, "edited_done": progress["edited_done"]}
+    shown = {k: _settled(reloads[k] + [(ended, final[k])], final[k]) for k in paths}
+    return {"shown": shown, "seconds": ended, "edited_first": progress["edited_first"],
+            "edited_done": progress["edited_done"]}
 
 
 def _retracked(store: Path, frame: int, frames: int) -> int:
@@ -138,7 +157,8 @@ def _retracked(store: Path, frame: int, frames: int) -> int:
 def readme_edit(folder: Path, frames: int) -> dict:
     """The README's edit after the demo, as it stands (at frame 5 of a quick take, which has no
     frame 30), in ``folder`` (the demo's graph in graphs/, its store demo.dcs), rerun from the
-    mark-up page's Rerun: ``page_rerun``'s figures, the frame, and the frames tracked again."""
+    mark-up page's Rerun once its process is ready: ``page_rerun``'s figures, the frame, and the
+    frames tracked again."""
     commands = readme_commands()
     edit = readme_command(commands, "landmarks", "edit")
     frame = int(edit[edit.index("--frame") + 1])
@@ -149,6 +169,7 @@ def readme_edit(folder: Path, frames: int) -> dict:
     try:
         page.get("/api/rerun")  # what will rerun, as the page asks when it opens
         _dcsflow(edit, folder)
+        wait_ready(page)
         got = page_rerun(page, frame)
     finally:
         page.close()

@@ -25,12 +25,15 @@ from .take import MarkupError
 LOG = "markup-rerun.log"
 #: how the line `dcsflow run` prints when every item holding an edited frame has finished begins
 EDITED_DONE = f"{dcsflow.EDITED_FRAMES_DONE}:"
-#: and when the edited frames were computed alone, ahead of their items
+#: and when a node's edited frames were computed alone, ahead of its items
 EDITED_FIRST = f"{dcsflow.EDITED_FRAMES_FIRST}:"
 #: what the nodes of a capture graph import on first use, imported ahead by the waiting process
 PRELOADED = ("open3d", "scipy.spatial", "scipy.sparse.linalg", "cv2")
-#: the waiting process: the engine and the plugins imported (and the modules it is given), then
-#: ``{"argv": ..., "log": ...}`` read from stdin and run as a command line, its output in the log
+#: what the waiting process prints once it has imported all it imports ahead
+READY = "ready"
+#: the waiting process: the engine and the plugins imported (and the modules it is given), READY
+#: printed, then ``{"argv": ..., "log": ...}`` read from stdin and run as a command line, its
+#: output in the log
 _WAITING = """\
 import json, os, sys
 from dcsflow.engine import cli, registry
@@ -40,6 +43,7 @@ for name in sys.argv[1:]:
         __import__(name)
     except ImportError:  # the node that needs it says so when it runs
         pass
+print("%s", flush=True)
 order = sys.stdin.readline()
 if not order:
     sys.exit(0)
@@ -48,7 +52,7 @@ log = os.open(order["log"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
 os.dup2(log, 1)
 os.dup2(log, 2)
 sys.exit(cli.main(order["argv"]))
-"""
+""" % READY
 
 
 class Rerun:
@@ -60,13 +64,17 @@ class Rerun:
         self._graph_stamp = None
         self._proc: subprocess.Popen | None = None
         self._waiting: subprocess.Popen | None = None
+        self._ready = threading.Event()  # the waiting process printed READY
         self._lock = threading.Lock()
 
     def _wait_ahead(self) -> None:
-        """Start the process the next rerun will be (unless one waits already)."""
+        """Start the process the next rerun will be (unless one waits already), and a thread that
+        notes when it is ready (its imports done)."""
         if self._waiting is None or self._waiting.poll() is not None:
             self._waiting = subprocess.Popen([sys.executable, "-c", _WAITING, *PRELOADED], stdin=subprocess.PIPE,
-                                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, text=True)
+                                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+            self._ready = ready = threading.Event()
+            threading.Thread(target=_note_ready, args=(self._waiting.stdout, ready), daemon=True).start()
 
     def close(self) -> None:
         """Let the waiting process end (its stdin closed); a rerun going on goes on."""
@@ -89,9 +97,10 @@ class Rerun:
         return record, self._graph
 
     def pending(self) -> dict:
-        """Per node the items a run would redo now, with the first reasons; or why it is not known
-        (while a rerun goes on it is not asked: the status would take the rerun's time, and change
-        as it goes)."""
+        """Per node the items a run would redo now, with the first reasons, and whether the next
+        rerun's process is ready (``ready``: its imports done, so that it computes at once); or why
+        it is not known (while a rerun goes on it is not asked: the status would take the rerun's
+        time, and change as it goes)."""
         with self._lock:
             if self._proc is not None and self._proc.poll() is None:
                 return {"known": False, "why": "a rerun is going on: what is left to do is known when it ends",
@@ -106,7 +115,8 @@ class Rerun:
                 return {"known": False, "why": str(e), "running": False}
         nodes = {n: {"stale": s.stale, "fresh": s.fresh, "reasons": s.reasons[:3]} for n, s in result.items()
                  if s.stale}
-        return {"known": True, "graph": str(record.graph), "nodes": nodes, "running": False}
+        return {"known": True, "graph": str(record.graph), "nodes": nodes, "running": False,
+                "ready": self._ready.is_set()}
 
     def drawing(self) -> str:
         """The graph that last ran, drawn as an HTML page, coloured by what a run would redo now;
@@ -140,9 +150,9 @@ class Rerun:
             return self._state()
 
     def _state(self) -> dict:
-        """Whether the rerun goes on, its exit status, its last lines, ``edited_first``: the line
-        `dcsflow run` prints once the edited frames were computed alone ahead of their items, and
-        ``edited_done``: the one once their items are complete (each None until then)."""
+        """Whether the rerun goes on, its exit status, its last lines, ``edited_first``: the last
+        line `dcsflow run` printed when a node's edited frames were computed alone ahead of its
+        items, and ``edited_done``: the one once their items are complete (each None until then)."""
         if self._proc is None:
             return {"running": False, "returncode": None, "log": "", "edited_first": None, "edited_done": None}
         code = self._proc.poll()
@@ -152,10 +162,17 @@ class Rerun:
             lines = self.log.read_text(errors="replace").replace("\r", "\n").splitlines()
         except OSError:
             lines = []
-        first = next((line for line in lines if line.startswith(EDITED_FIRST)), None)
+        first = next((line for line in reversed(lines) if line.startswith(EDITED_FIRST)), None)
         done = next((line for line in lines if line.startswith(EDITED_DONE)), None)
         return {"running": code is None, "returncode": code, "log": "\n".join(lines[-12:]), "edited_first": first,
                 "edited_done": done}
+
+
+def _note_ready(stdout, ready: threading.Event) -> None:
+    """Set ``ready`` once the waiting process prints READY (its imports done)."""
+    if stdout.readline().strip() == READY:
+        ready.set()
+    stdout.close()
 
 
 def _log_path(location: str, engine_dir) -> Path:

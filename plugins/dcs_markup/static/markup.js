@@ -399,9 +399,10 @@ class Markup {
 
   showProgress(progress) {
     $('rerun-log').textContent = progress.log || '';
-    // the edited frame drawn again as soon as it was computed alone, and once its items are done
-    const edited = progress.running ? (progress.edited_done ? 2 : progress.edited_first ? 1 : 0) : 0;
-    if (edited > (this.editedShown || 0)) this.goto(this.frame, false);
+    // the edited frame drawn again each time a node computed it alone, and once its items are done
+    const edited = progress.running ? `${progress.edited_first}|${progress.edited_done}` : '';
+    if (progress.running && edited !== this.editedShown && (progress.edited_first || progress.edited_done))
+      this.goto(this.frame, false);
     this.editedShown = edited;
     if (this.wasRunning && !progress.running) {
       this.say(progress.returncode === 0 ? 'rerun done' : `rerun failed (exit ${progress.returncode}): see its log`);
