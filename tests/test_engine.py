@@ -547,3 +547,24 @@ def test_frames_says_which_whole_take_nodes_it_skips(chain, capsys):
     r = run_json(capsys, g, "--store", store, "--out", out)
     # the summary of docs/design.md, The command line, as it is without --frames
     assert "skipped" not in r and r["nodes"]["csv"]["ran"] == 1
+
+
+def test_a_take_that_shrinks_and_grows_back_computes_the_frames_it_lost(tmp_path, capsys):
+    """The frames past a shorter take go with the resize: when it grows back to its old length,
+    the items holding them run again, not cached under their old keys (found by
+    test_incremental_property: 11 frames, then 8, then 11)."""
+    def graph(frames):
+        return write_graph(tmp_path, f"""\
+dcsflow: 1
+frame_chunk: 3
+nodes:
+  - {{id: src, type: debug.ramp, params: {{frames: {frames}, width: 2}}}}
+""")
+    store = tmp_path / "s.dcs"
+    first = run_json(capsys, graph(11), "--store", store, "--out", tmp_path / "out")
+    want = np.asarray(zarr.open_group(str(store), mode="r")["nodes/src/y"])
+    run_json(capsys, graph(8), "--store", store, "--out", tmp_path / "out")
+    again = run_json(capsys, graph(11), "--store", store, "--out", tmp_path / "out")
+    got = np.asarray(zarr.open_group(str(store), mode="r")["nodes/src/y"])
+    assert first["ran"] == 4 and again["nodes"]["src"]["ran"] >= 2  # the item of frames 6-8 and that of 9-10
+    assert np.array_equal(got, want) and np.abs(got[9:]).sum() > 0

@@ -144,7 +144,9 @@ def task_for(plan: plan_mod.Plan, item: plan_mod.PlannedItem, out_dir: str,
 def prepare(plan: plan_mod.Plan, store: Store, manifest: Manifest, repair: bool = False, warn=None) -> list[str]:
     """Create or reshape the arrays of every node in the plan (the driver's job, before any item).
     An output whose metadata is damaged is an error naming it, or with ``repair`` is made anew
-    (the repaired ones are returned, in words)."""
+    (the repaired ones are returned, in words). The records of items reaching past a take that got
+    shorter go: the frames they wrote went with the resize, and a take that grows again must
+    compute them anew."""
     repaired = []
     for node_id, np_ in plan.nodes.items():
         if not np_.items:
@@ -171,6 +173,8 @@ def prepare(plan: plan_mod.Plan, store: Store, manifest: Manifest, repair: bool 
                 remade |= store.ensure_ragged(node_id, p.name)
         if remade and manifest.node(node_id).items:
             manifest.reset(node_id)
+        manifest.invalidate([(node_id, c) for c, rec in manifest.node(node_id).items.items()
+                             if c != STATIC and rec.frames[1] > np_.n_frames])
     return repaired
 
 
