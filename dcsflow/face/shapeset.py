@@ -138,8 +138,9 @@ def _fbx_channels(mesh) -> tuple[list[str], np.ndarray]:
 
 def _fbx_shapes(path: str) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
     """(names, neutral [V, 3] mm, deltas [S, V, 3] mm, triangles) of the first mesh with blend shapes.
-    ufbx objects live only inside the helpers, which return plain arrays: none outlives the scene."""
+    The helpers return plain arrays; the scene and its meshes are never freed (``isolated.keep``)."""
     import ufbx
+    from .isolated import keep
     scene = ufbx.load_file(path, target_axes=ufbx.axes_right_handed_y_up, target_unit_meters=0.001,
                            space_conversion=ufbx.SpaceConversion.MODIFY_GEOMETRY)
     with_shapes = [m for m in scene.meshes if len(m.blend_deformers)]
@@ -149,7 +150,7 @@ def _fbx_shapes(path: str) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarra
     neutral = np.array([[v.x, v.y, v.z] for v in mesh.vertices])
     names, deltas = _fbx_channels(mesh)
     tris = _fbx_triangles(mesh)
-    del mesh, with_shapes, scene
+    keep(scene, with_shapes, mesh)
     return names, neutral, deltas, tris
 
 

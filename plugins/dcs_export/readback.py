@@ -1,5 +1,6 @@
 """Reading exported files back with independent readers (ufbx, pxr), for tests and benchmarks.
-Each ufbx read runs in a child process of its own (dcsflow.face.isolated)."""
+Each ufbx read runs in a child process of its own, which never frees the scene it read
+(dcsflow.face.isolated)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dcsflow.face.isolated import in_child
+from dcsflow.face.isolated import in_child, keep
 
 
 def ufbx_positions(path: Path, times: list[float]) -> tuple[dict, np.ndarray]:
@@ -44,7 +45,7 @@ def _ufbx_positions(path: Path, times: list[float]) -> tuple[dict, np.ndarray]:
             xyz = _moved(xyz, m.instances[0].geometry_to_world)
         out.append(xyz)
         del m, ev  # an evaluated scene must be freed before the scene it came from, and its parts before it
-    del mesh, scene
+    keep(mesh, scene)
     return info, np.stack(out)
 
 
@@ -68,9 +69,9 @@ def _ufbx_skin_weights(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         bone = c.bone_node
         out[bone.name] = (np.array(list(c.vertices)), np.array(list(c.weights)))
         del bone, c
-    # every wrapper held until here and freed before the one it came from: a wrapper outliving its
-    # parent (a temporary such as mesh.skin_deformers[0]) crashes ufbx's bindings when it goes
-    del clusters, deformer, deformers, mesh, meshes, scene
+    # every wrapper held until here: one outliving its parent (a temporary such as
+    # mesh.skin_deformers[0]) crashes ufbx's bindings when it goes
+    keep(clusters, deformer, deformers, mesh, meshes, scene)
     return out
 
 
@@ -104,6 +105,7 @@ def _ufbx_materials(path: Path) -> list[dict]:
         out.append({"name": m.name, "diffuse": diffuse[0] if diffuse else None, "faces": int(counts[k]),
                     "displacement": relief[0] if relief else None,
                     "displacement_factor": float(m.fbx.displacement_factor.value_vec4[0])})
+    keep(mesh, scene)
     return out
 
 
@@ -130,9 +132,8 @@ def _ufbx_mesh(path: Path) -> dict:
         for i in range(len(wrapped)):
             channel = wrapped[i]
             channels.append(str(channel.name))
-            del channel
-        del wrapped, deformer
-    del blends, mesh, scene
+        keep(wrapped, deformer)
+    keep(blends, mesh, scene)
     return {"faces": faces, "uv": uv, "channels": channels}
 
 
