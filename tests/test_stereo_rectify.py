@@ -270,6 +270,9 @@ def test_a_wall_behind_the_face_is_left_out_of_the_range_found_and_said_so():
     (text, frame, values), = warned
     assert text.startswith("pod 3: ") and "outside the subject's depths" in text and "near_mm and far_mm" in text
     assert 0.35 < values["share"] < 0.45 and 2000 < values["left_out_mm"][1] < 2600
+    # the wall beyond, the strays on both sides: said apart
+    assert "beyond it: the background" in text and "nearer than it: mismatched features" in text
+    assert 0.35 < values["beyond"] < values["share"] and 0 < values["nearer"] < 0.02
     warned.clear()
     warn_if_left_out(lambda *a: warned.append(a), face, subject_depths(face), 3)
     assert warned == []

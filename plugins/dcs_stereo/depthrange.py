@@ -171,13 +171,23 @@ def pod_range(pod: int, left, right, left_image: np.ndarray, right_image: np.nda
 
 def warn_if_left_out(warn: Callable, depths: np.ndarray, subject: np.ndarray, pod: int) -> None:
     """``warn(text, frame, values)`` when more than CROWD_SHARE of the matched depths lie outside
-    the subject's cluster (a background, or another thing in view), which the found range leaves out."""
+    the subject's cluster, which the found range leaves out: those beyond it (a background, another
+    thing in view) and those nearer (mismatched features, or something in front), said apart."""
     d = known(depths)
     share = 1 - len(subject) / max(1, len(d))
-    if share > CROWD_SHARE:
-        beyond = np.setdiff1d(d, subject)
-        lo, hi = np.percentile(beyond, [10, 90])
-        warn(f"pod {pod}: {100 * share:.0f} % of the features matched in frame {SAMPLE_FRAME} lie outside the "
-             f"subject's depths (most at {lo:.0f} to {hi:.0f} mm): left out of the depth range found, so they are "
-             "holes in the depth maps (give near_mm and far_mm to include them)", SAMPLE_FRAME,
-             {"pod": pod, "share": share, "left_out_mm": [float(lo), float(hi)]})
+    if share <= CROWD_SHARE:
+        return
+    left_out = np.setdiff1d(d, subject)
+    lo, hi = np.percentile(left_out, [10, 90])
+    nearer = left_out[left_out < subject.min()] if len(subject) else left_out[:0]
+    beyond = left_out[left_out > subject.max()] if len(subject) else left_out
+    where = "; ".join(f"{100 * len(part) / len(d):.0f} % {what} (most at {np.percentile(part, 10):.0f} to "
+                      f"{np.percentile(part, 90):.0f} mm)"
+                      for part, what in ((nearer, "nearer than it: mismatched features, or something in front of it"),
+                                         (beyond, "beyond it: the background, or another thing in view"))
+                      if len(part))
+    warn(f"pod {pod}: {100 * share:.0f} % of the features matched in frame {SAMPLE_FRAME} lie outside the "
+         f"subject's depths ({where}): left out of the depth range found, so they are holes in the depth maps "
+         "(give near_mm and far_mm to include them)", SAMPLE_FRAME,
+         {"pod": pod, "share": share, "left_out_mm": [float(lo), float(hi)],
+          "nearer": len(nearer) / len(d), "beyond": len(beyond) / len(d)})
