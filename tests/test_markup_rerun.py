@@ -34,6 +34,8 @@ def test_the_rerun_is_the_process_started_ahead_and_runs_the_last_graph(tmp_path
     assert waiting.wait(timeout=60) == 0
     state = rerun.state()
     assert state["returncode"] == 0 and "done: ran 2, cached 4" in state["log"], state["log"]
+    # per node how far it is, a line per item done or found cached (the log is no terminal)
+    assert "progress: 3/3 src frames " in state["log"] and "progress: 3/3 scaled frames " in state["log"]
     assert state["edited_done"].startswith("edited frames done: frames 15")
     assert rerun.pending()["nodes"] == {}
     following = rerun._waiting  # the next rerun's, started once this one ended

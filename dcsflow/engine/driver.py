@@ -179,21 +179,33 @@ def prepare(plan: plan_mod.Plan, store: Store, manifest: Manifest, repair: bool 
 
 
 class Progress:
-    """One tqdm bar per node, on a terminal only."""
+    """How many of each node's items are done: a tqdm bar per node on a terminal; elsewhere (a log
+    file, the mark-up page's rerun) a line per item done or found cached,
+    ``progress: k/n NODE frames a-b``."""
 
     def __init__(self, plan: plan_mod.Plan, enabled: bool):
-        self.bars = {}
-        if not (enabled and sys.stderr.isatty()):
+        self.bars, self.done, self.plan = {}, {}, plan
+        if not enabled:
+            return
+        nodes = [(node_id, len(np_.items)) for node_id, np_ in plan.nodes.items() if np_.items]
+        if not sys.stderr.isatty():
+            self.done = {node_id: [0, n] for node_id, n in nodes}
             return
         from tqdm import tqdm
-        for i, (node_id, np_) in enumerate(n for n in plan.nodes.items() if n[1].items):
-            self.bars[node_id] = tqdm(total=len(np_.items), desc=node_id, unit="item", position=i,
+        for i, (node_id, n) in enumerate(nodes):
+            self.bars[node_id] = tqdm(total=n, desc=node_id, unit="item", position=i,
                                       leave=True, file=sys.stderr, dynamic_ncols=True)
 
-    def step(self, node_id: str, by: int = 1) -> None:
-        bar = self.bars.get(node_id)
+    def step(self, item: tuple[str, int], by: int = 1) -> None:
+        bar = self.bars.get(item[0])
         if bar is not None:
             bar.update(by)
+        count = self.done.get(item[0])
+        if count is not None:
+            count[0] += by
+            planned = self.plan.items.get(item)
+            if by > 0 and planned is not None:
+                print(f"progress: {count[0]}/{count[1]} {planned.label()}", file=sys.stderr, flush=True)
 
     def close(self) -> None:
         for bar in self.bars.values():
@@ -238,7 +250,7 @@ class RunRequest:
     force: tuple[str, ...] = ()  # nodes whose items run even when cached (``--force``)
     keep_going: bool = False  # after a failed item, run every item that does not need it
     explain: Callable[[str], None] | None = None  # told why each item that runs is stale
-    progress: bool = True  # progress bars on a terminal
+    progress: bool = True  # progress bars on a terminal, else a line per item (``Progress``)
     warn: Callable[[str], None] | None = None  # told the nodes' warnings, retries and repairs
     repair: bool = False  # check every stored output and compute the damaged ones again
     on_event: Callable[["RunEvent"], None] | None = None  # told each item's start and end as they happen (``RunEvent``)
@@ -733,7 +745,7 @@ class Loop:
         ns.partial -= part
         self.summary.warnings = [w for w in self.summary.warnings if (w.node, w.chunk) != i]
         self.summary.recorded = [w for w in self.summary.recorded if (w.node, w.chunk) != i]
-        self.bars.step(i[0], -1)
+        self.bars.step(i, -1)
 
     def submit(self, i) -> None:
         task = task_for(self.plan, plan_mod.as_run(self.plan.items[i], self.manifest), self.out_dir,
@@ -745,7 +757,7 @@ class Loop:
         """An item is done (or, ``again``, found on a later plan as this run left it): release what
         needs it."""
         if not again:
-            self.bars.step(i[0])
+            self.bars.step(i)
         self.queue.finished(i)
         self.event("finished", i)
         if i in self.holding:
