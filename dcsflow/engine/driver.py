@@ -343,6 +343,15 @@ def _log_failure(store: Store, item, res) -> None:
     folder.write("failures.log", before + entry.encode())
 
 
+def _result(fut, item) -> workitem.Result:
+    """What an item's future gave back: its result, or a failure when the executor lost it (a
+    worker died)."""
+    try:
+        return fut.result()
+    except Exception as e:
+        return workitem.Result(item.node, item.chunk, ok=False, error=f"worker lost: {type(e).__name__}: {e}")
+
+
 #: the rank of an item no edited frame needs that holds no frame of its own (whole-take, static)
 _LAST = 1 << 62
 
@@ -493,7 +502,8 @@ class Loop:
     - ``lasts``: item -> the record of its last run as it was before this one; ``start`` sets it,
       ``settle`` (through ``kept_warnings`` on success) removes it.
     - ``edited``: the frames whose journal edits changed since the items reading them last ran, on
-      the plan; set by ``__post_init__`` and ``take_over`` (``queued``), read by ``first``.
+      the plan, and ``chain``: the items holding them and those they need (rank 0, ``ranks``); set
+      by ``queued``, read by ``first``.
     - ``firsts``: item -> its frames ``first`` computed alone this run, whose warnings the summary
       counts as new when the item keeps them; set by ``computed_alone``, read by ``kept_warnings``.
     - ``stop``: set by ``settle`` at a failure without ``keep_going``; then ``drain`` starts nothing
@@ -527,12 +537,13 @@ class Loop:
     parts: dict = field(default_factory=dict)
     lasts: dict = field(default_factory=dict)
     edited: list = field(default_factory=list)
+    chain: set = field(default_factory=set)
     firsts: dict = field(default_factory=dict)
     stop: bool = False
 
     def __post_init__(self):
         self.summary = RunSummary({n: NodeSummary() for n, np_ in self.plan.nodes.items() if np_.items})
-        self.queue, self.edited = self.queued(self.plan)
+        self.queue = self.queued(self.plan)
 
     def run(self) -> RunSummary:
         while True:
@@ -579,34 +590,34 @@ class Loop:
         workers = max(1, getattr(self.ex, "workers", 1))
         return workers + 1 if self.holding else 2 * workers
 
-    def queued(self, plan: plan_mod.Plan) -> tuple[Queue, list[int]]:
+    def queued(self, plan: plan_mod.Plan) -> Queue:
         """The queue of a plan's items, ranked by the frames whose journal edits changed since the
-        items reading them last ran (and those frames); the items holding them are what the
-        summary's ``edited_frames_done_seconds`` waits for."""
+        items reading them last ran (``edited``, and the items their chain needs: ``chain``); the
+        items holding them are what the summary's ``edited_frames_done_seconds`` waits for."""
         edited = plan_mod.edited_frames(plan, self.manifest)
         rank, holding = ranks(plan, edited)
+        self.edited, self.chain = edited, {i for i, r in rank.items() if r == 0} if edited else set()
         self.holding |= holding  # with those an earlier plan of this run left pending
         if self.holding:
             self.summary.edited_frames = sorted(set(self.summary.edited_frames) | set(edited))
             self.summary.edited_frames_done_seconds = None
-        return Queue.of(plan.items, rank), edited
+        return Queue.of(plan.items, rank)
 
     def take_over(self, plan: plan_mod.Plan) -> None:
         """Go on with the plan of an edit made while the run went on (nothing is in flight)."""
         self.plan = plan
-        self.queue, self.edited = self.queued(plan)
-        frames = self.edited
+        self.queue = self.queued(plan)
         self.summary.replanned += 1
         if self.explain is not None:
-            self.explain(f"the journal changed during the run (frames {plan_mod.frame_spans(frames)}): the items "
-                         "still pending, and those done that the edit reaches, run on a new plan")
-        self.event("replanned", frames=tuple(frames))
+            self.explain(f"the journal changed during the run (frames {plan_mod.frame_spans(self.edited)}): the "
+                         "items still pending, and those done that the edit reaches, run on a new plan")
+        self.event("replanned", frames=tuple(self.edited))
 
     def first(self) -> None:
         """Compute the edited frames alone ahead of their items, as far down the graph as that is
         exact (``front``), each item's recorded and told to ``on_event`` as it comes back."""
-        for it, frames in front.steps(self.plan, self.manifest, self.store, Path(self.out_dir), self.force,
-                                      self.edited):
+        for it, frames in front.steps(self.plan, self.chain, self.manifest, self.store, Path(self.out_dir),
+                                      self.force, self.edited):
             if self.computed_alone(it, frames):
                 self.summary.edited_frames_first_seconds = self.event(EDITED_FRAMES_FIRST, it.id, tuple(frames))
 
@@ -617,18 +628,14 @@ class Loop:
         rec = st.items[it.chunk]
         parts = [(f, f + 1) for f in frames]
         reads = front.first_reads(self.plan, it, rec, frames, self.manifest)
-        task = task_for(self.plan, it, self.out_dir, (parts, {p: st.frame_digests(p, range(*it.frames))
-                                                              for p in st.digests}))
+        task = task_for(self.plan, it, self.out_dir, (parts, st.outputs(range(*it.frames))))
         if self.explain is not None:
             self.explain(f"{it.label()}: computing edited frames {plan_mod.frame_spans(frames)} alone first")
         self.manifest.invalidate([i])
         fut = self.ex.submit(workitem.run, task, self.store.location)
         while not self.ex.wait([fut]):
             pass
-        try:
-            res = fut.result()
-        except Exception as e:  # the executor lost it (a worker died)
-            res = workitem.Result(it.node, it.chunk, ok=False, error=f"worker lost: {type(e).__name__}: {e}")
+        res = _result(fut, it)
         if not res.ok:
             _log_failure(self.store, it, res)
             self.say(f"{it.label()}: computing edited frames {plan_mod.frame_spans(frames)} alone failed "
@@ -648,13 +655,11 @@ class Loop:
         st = self.manifest.node(it.node)
         if self.explain is not None:
             self.explain(f"{it.label()}: every frame whose reads changed was computed alone first: nothing left")
-        self.manifest.done(it.node, it.chunk, key, it.frames, {p: st.frame_digests(p, range(*it.frames))
-                                                               for p in st.digests},
-                           reads, rec.files, rec.ended, rec.warnings)
-        firsts = set(self.firsts.get(i, ()))
-        for w in warnings_record.of_item(it.node, it.chunk, it.frames, rec.warnings):  # an item's own: raised first
-            new = w.warning.frame in firsts or (w.warning.frame is None and bool(firsts))
-            (self.summary.warnings if new else self.summary.recorded).append(w)
+        self.manifest.done(it.node, it.chunk, key, it.frames, st.outputs(range(*it.frames)), reads, rec.files,
+                           rec.ended, rec.warnings)
+        new, old = self.raised_first(i, [warnings_record.NodeWarning.from_json(w) for w in rec.warnings])
+        self.summary.warnings += warnings_record.of_item(it.node, it.chunk, it.frames, new)
+        self.summary.recorded += warnings_record.of_item(it.node, it.chunk, it.frames, old)
         ns = self.summary.nodes[it.node]
         ns.ran += 1
         ns.partial += 1
@@ -697,7 +702,7 @@ class Loop:
             self.explain(f"{it.label()}: {why}")
         if parts:
             st = self.manifest.node(it.node)
-            self.parts[i] = parts, {p: st.frame_digests(p, range(*it.frames)) for p in st.digests}
+            self.parts[i] = parts, st.outputs(range(*it.frames))
             self.summary.nodes[it.node].partial += 1
         self.manifest.invalidate([i])
         self.keys[i] = (key, reads)
@@ -777,10 +782,7 @@ class Loop:
         """Record what came back: done, run again (a retry), or failed."""
         it = self.plan.items[i]
         ns = self.summary.nodes[it.node]
-        try:
-            res = fut.result()
-        except Exception as e:  # the executor lost the item (a worker died)
-            res = workitem.Result(it.node, it.chunk, ok=False, error=f"worker lost: {type(e).__name__}: {e}")
+        res = _result(fut, it)
         ns.seconds += res.seconds
         self.summary.compute_seconds += res.compute_seconds
         for w in res.warnings:
@@ -847,9 +849,17 @@ class Loop:
         those of its frames computed alone first this run (new), and the others."""
         parts = self.parts.pop(i, None)
         last = self.lasts.pop(i, None)
-        kept = warnings_record.kept(last.warnings, parts[0]) if parts and last else []
+        return self.raised_first(i, warnings_record.kept(last.warnings, parts[0]) if parts and last else [])
+
+    def raised_first(self, i, warnings: list[warnings_record.NodeWarning]) -> tuple[list, list]:
+        """Of an item's recorded warnings, those its frames computed alone this run raised (about
+        those frames, or about the item when some were: its own record then holds no older ones),
+        and the others."""
         firsts = set(self.firsts.get(i, ()))
-        return [w for w in kept if w.frame in firsts], [w for w in kept if w.frame not in firsts]
+        new, old = [], []
+        for w in warnings:
+            (new if w.frame in firsts or (w.frame is None and firsts) else old).append(w)
+        return new, old
 
     def say(self, message: str) -> None:
         if self.warn is not None:

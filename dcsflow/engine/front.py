@@ -68,14 +68,18 @@ class Finality:
         return all(d[0] in self.statics for d in item.deps if d[1] == STATIC)
 
 
-def steps(plan: Plan, manifest: Manifest, store: Store, out_dir: Path, force: set,
+def steps(plan: Plan, chain: set, manifest: Manifest, store: Store, out_dir: Path, force: set,
           edited: list[int]) -> Iterator[tuple[PlannedItem, list[int]]]:
     """The items (as they run now, ``plan.as_run``) and their edited frames to compute alone, in
-    plan order. The caller computes and records each (``first_reads``, ``first_key``) before it
-    asks for the next: what is final downstream follows from the manifest as it then stands."""
+    plan order, of ``chain``: the items holding an edited frame and every item they need (what
+    a frame computed alone can read lies there). The caller computes and records each
+    (``first_reads``, ``first_key``) before it asks for the next: what is final downstream follows
+    from the manifest as it then stands."""
     final = Finality(plan, store)
     edited_set = set(edited)
     for i, planned in plan.items.items():
+        if i not in chain:
+            continue
         it = plan_mod.as_run(planned, manifest)
         rec = manifest.node(it.node).items.get(it.chunk)
         key, reads = plan_mod.item_key(plan, it, manifest)
@@ -94,7 +98,8 @@ def steps(plan: Plan, manifest: Manifest, store: Store, out_dir: Path, force: se
         wanted = sorted(f for f in edited_set & set(frames) if f not in final.frames[it.node])
         if not usable or not wanted:
             continue
-        alone = [f for f in wanted if fp.alone(f, list(it.keyframes)) and final.computable(plan_mod.frame_item(plan, it, f))]
+        alone = [f for f in wanted
+                 if fp.alone(f, list(it.keyframes)) and final.computable(plan_mod.frame_item(plan, it, f))]
         if alone and len(alone) < len(frames):
             yield it, alone
             final.frames[it.node] |= set(alone)
@@ -117,7 +122,10 @@ def _final_frames(plan: Plan, it: PlannedItem, rec: ItemRecord | None, fresh: bo
         kept = set() if parts is None else set(frames) - {f for a, b in parts for f in range(a, b)}
     else:  # computed whole again: only its frames computed alone from what they read now stand
         alone = rec.reads.get(plan_mod.FRONT, {})
-        kept = {f for f in frames if alone.get(str(f)) == plan_mod.frame_key(plan, it, f, manifest)}
+        kept = {int(f) for f, key in alone.items()
+                if int(f) in frames and key == plan_mod.frame_key(plan, it, int(f), manifest)}
+    if final.reads_final(it.reads):  # all the item reads: so all each of its frames reads
+        return kept
     return {f for f in kept if final.reads_final(plan_mod.frame_item(plan, it, f).reads)}
 
 

@@ -96,6 +96,10 @@ class NodeState:
         out = bytes(buf[frames.start * SIZE:frames.stop * SIZE])
         return out + _ZERO * (len(frames) - len(out) // SIZE)
 
+    def outputs(self, frames: range) -> dict[str, bytes]:
+        """Each per-frame output's digests of ``frames``, as ``frame_digests``."""
+        return {port: self.frame_digests(port, frames) for port in self.digests}
+
     def set_frame_digests(self, port: str, start: int, blob: bytes) -> None:
         buf = self.digests.setdefault(port, bytearray())
         end = start * SIZE + len(blob)
@@ -310,7 +314,7 @@ class Manifest:
                 if chunk == STATIC:
                     out = {p: d.hex() for p, d in st.statics.items()}
                 else:
-                    out = {p: st.frame_digests(p, range(*rec.frames)).hex() for p in st.digests}
+                    out = {p: d.hex() for p, d in st.outputs(range(*rec.frames)).items()}
                 records.append(_done_record(node_id, chunk, rec, out))
         return records
 

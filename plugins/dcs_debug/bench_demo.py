@@ -102,15 +102,14 @@ def _settled(answers: list[tuple[float, bytes | None]], final: bytes) -> float:
     return at if at is not None else float("inf")
 
 
-def wait_ready(page: _Page, timeout: float = 60.0) -> float:
+def wait_ready(page: _Page, timeout: float = 60.0) -> None:
     """Ask what will rerun, as the page does after an edit, until the next rerun's process is ready
-    (its imports done): the seconds it took. RuntimeError after ``timeout``."""
+    (its imports done); RuntimeError after ``timeout``."""
     t0 = time.perf_counter()
     while not json.loads(page.get("/api/rerun")).get("ready"):
         if time.perf_counter() - t0 > timeout:
             raise RuntimeError(f"the mark-up page's rerun process was not ready after {timeout:g} s")
         time.sleep(_PAGE_POLL)
-    return time.perf_counter() - t0
 
 
 def page_rerun(page: _Page, frame: int) -> dict:
